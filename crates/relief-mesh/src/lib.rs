@@ -1,1 +1,375 @@
-//! TODO crate doc
+//! relief-mesh turns Wavefront OBJ/MTL files (and a few procedural shapes) into indexed
+//! triangle meshes with complete tangent frames, on the CPU: it owns text normalisation,
+//! parsing through `tobj`, triangulation, normal and tangent generation (MikkTSpace or a fast
+//! approximation, always followed by one fix-up pass), material descriptions with resolved
+//! texture paths, and a report of everything it dropped or repaired. It must never know
+//! about wgpu, GPUs, texture pixels or shaders: its output is plain vertex/index data in one
+//! fixed convention (right-handed, Y up, UVs in texture space with the origin top-left,
+//! tangent along +u, `w` = bitangent sign with the bitangent pointing along OBJ +v).
+
+mod build;
+mod error;
+mod mtl;
+mod report;
+pub mod shapes;
+mod tangents;
+mod text;
+mod triangulate;
+mod writer;
+
+use std::cell::RefCell;
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::Path;
+
+use serde::Serialize;
+
+pub use error::MeshError;
+pub use mtl::{MaterialDesc, TextureRef};
+pub use report::{MeshReport, MeshSummary, NormalSource};
+pub use tangents::{TangentMethod, TangentStats, generate_tangents};
+
+/// One vertex as the renderer uploads it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Vertex {
+    /// Object-space position.
+    pub position: [f32; 3],
+    /// Unit normal.
+    pub normal: [f32; 3],
+    /// Texture-space UV: origin top-left, `v` down.
+    pub uv: [f32; 2],
+    /// Unit tangent (direction of increasing `u`) and `w` = ±1, the bitangent sign:
+    /// bitangent = `w * cross(normal, tangent.xyz)` = direction of increasing OBJ `v`.
+    pub tangent: [f32; 4],
+}
+
+/// A range of [`Mesh::indices`] drawn with one material.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Submesh {
+    /// Index into [`ObjScene::materials`], `None` when the face had no (known) material.
+    pub material: Option<usize>,
+    /// Range into [`Mesh::indices`] (a multiple of 3 long).
+    pub indices: Range<u32>,
+}
+
+/// An axis-aligned bounding box. An empty set of points gives all zeros.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize)]
+pub struct Aabb {
+    /// Minimum corner.
+    pub min: [f32; 3],
+    /// Maximum corner.
+    pub max: [f32; 3],
+}
+
+impl Aabb {
+    /// The box around `points` (all zeros when there are none).
+    pub fn from_points<'a>(points: impl IntoIterator<Item = &'a [f32; 3]>) -> Aabb {
+        let mut min = [f32::INFINITY; 3];
+        let mut max = [f32::NEG_INFINITY; 3];
+        let mut any = false;
+        for p in points {
+            any = true;
+            for k in 0..3 {
+                min[k] = min[k].min(p[k]);
+                max[k] = max[k].max(p[k]);
+            }
+        }
+        if any { Aabb { min, max } } else { Aabb::default() }
+    }
+
+    /// The box around both.
+    pub fn union(&self, other: &Aabb) -> Aabb {
+        Aabb::from_points([&self.min, &self.max, &other.min, &other.max])
+    }
+}
+
+/// An indexed triangle mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mesh {
+    /// Object/group name.
+    pub name: String,
+    /// Welded vertices.
+    pub vertices: Vec<Vertex>,
+    /// Triangle list, counter-clockwise seen from the front.
+    pub indices: Vec<u32>,
+    /// Per-material ranges of `indices`, covering it.
+    pub submeshes: Vec<Submesh>,
+    /// Per-vertex colours (`v x y z r g b`), if the file had them.
+    pub colors: Option<Vec<[f32; 3]>>,
+    /// Whether `uv` is real. Without UVs the mesh is for flat shading only.
+    pub has_uvs: bool,
+    /// Whether `tangent` was computed from UVs (otherwise it is an arbitrary valid frame).
+    pub has_tangents: bool,
+}
+
+impl Mesh {
+    /// Bounding box of the vertices.
+    pub fn bounds(&self) -> Aabb {
+        Aabb::from_points(self.vertices.iter().map(|v| &v.position))
+    }
+
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+}
+
+/// How [`load_obj`] processes the file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadOptions {
+    /// Tangent method; `None` = don't compute (frames are then arbitrary but valid).
+    pub tangents: Option<TangentMethod>,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            tangents: Some(TangentMethod::MikkTSpace),
+        }
+    }
+}
+
+/// Everything loaded from one OBJ file.
+#[derive(Clone, Debug)]
+pub struct ObjScene {
+    /// One mesh per OBJ object/group (consecutive `usemtl` parts merged into submeshes).
+    pub meshes: Vec<Mesh>,
+    /// Materials of all `mtllib` files, in load order.
+    pub materials: Vec<MaterialDesc>,
+    /// What was loaded, dropped and repaired.
+    pub report: MeshReport,
+}
+
+/// Loads an OBJ file and its MTL libraries.
+pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<ObjScene, MeshError> {
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    load_obj_from_bytes(&bytes, path, options)
+}
+
+/// Loads OBJ text. `path` is where the text notionally lives: it names the file in errors and
+/// its folder is where `mtllib` files are looked up.
+pub fn load_obj_from_str(text: &str, path: &Path, options: &LoadOptions) -> Result<ObjScene, MeshError> {
+    load_obj_from_bytes(text.as_bytes(), path, options)
+}
+
+/// Like [`load_obj_from_str`], for bytes that may not be valid UTF-8.
+pub fn load_obj_from_bytes(bytes: &[u8], path: &Path, options: &LoadOptions) -> Result<ObjScene, MeshError> {
+    let base_dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
+    let no_geometry = |reason: String| MeshError::NoGeometry {
+        path: path.to_path_buf(),
+        reason,
+    };
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(no_geometry("the file is empty".into()));
+    }
+    let pre = text::preprocess_obj(bytes, path, &base_dir)?;
+    let log = RefCell::new(mtl::MtlLog::default());
+    let topts = tobj::LoadOptions {
+        triangulate: false,
+        single_index: false,
+        ignore_points: false,
+        ignore_lines: false,
+        ..Default::default()
+    };
+    let (models, mats) = tobj::load_obj_buf(&mut pre.text.as_bytes(), &topts, |p| {
+        mtl::load_mtl(&base_dir, p, &log)
+    })
+    .map_err(|e| MeshError::Parse {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let log = log.into_inner();
+    let tobj_mats = mats.unwrap_or_default();
+    let materials = mtl::convert(&tobj_mats, &log, &base_dir);
+
+    // Match tobj's faces with the pre-pass records (1:1 in file order).
+    let face_count = |m: &tobj::Model| {
+        if m.mesh.face_arities.is_empty() {
+            m.mesh.indices.len() / 3
+        } else {
+            m.mesh.face_arities.len()
+        }
+    };
+    let total: usize = models.iter().map(face_count).sum();
+    let infos_ok = total == pre.faces.len();
+    let mut bst = build::BuildStats::default();
+    if !infos_ok {
+        bst.warnings.push(format!(
+            "internal: parser saw {total} faces, pre-pass {}; per-face UV/normal/smoothing data ignored",
+            pre.faces.len()
+        ));
+    }
+    let mut parts = Vec::with_capacity(models.len());
+    let mut offset = 0;
+    for m in &models {
+        let n = face_count(m);
+        let infos = if infos_ok { pre.faces.get(offset..offset + n) } else { None };
+        offset += n;
+        parts.push(build::build_part(m, infos, &mut bst));
+    }
+    let merged = build::merge_parts(parts);
+
+    let mut report = MeshReport {
+        file: path.to_path_buf(),
+        materials: materials.clone(),
+        tangent_method: options.tangents,
+        ..MeshReport::default()
+    };
+    let mut meshes = Vec::with_capacity(merged.len());
+    for (part, subs) in merged {
+        if part.verts.len() > u32::MAX as usize / 2 {
+            return Err(MeshError::TooLarge {
+                path: path.to_path_buf(),
+                count: part.verts.len(),
+            });
+        }
+        let normals = part.normals;
+        let (mesh, ts) = build::finish(
+            part.name,
+            part.verts,
+            part.indices,
+            subs,
+            part.colors,
+            part.has_uvs,
+            options.tangents,
+        );
+        if let Some(ts) = &ts {
+            report.degenerate_uv_faces += ts.degenerate_uv_triangles;
+            report.mirrored_vertices += ts.mirrored_vertices;
+            report.tangent_fallbacks += ts.fixed();
+            report.tangent_split_vertices += ts.split_vertices;
+            if ts.unsolved_corners > 0 {
+                report.warnings.push(format!(
+                    "mesh '{}': MikkTSpace left {} corner(s) without a tangent; fixed up",
+                    mesh.name, ts.unsolved_corners
+                ));
+            }
+        }
+        if !mesh.has_uvs {
+            report.warnings.push(format!(
+                "mesh '{}' has no texture coordinates: usable for flat shading only, no tangents",
+                mesh.name
+            ));
+        }
+        report.meshes.push(MeshSummary {
+            name: mesh.name.clone(),
+            vertices: mesh.vertices.len(),
+            triangles: mesh.triangle_count(),
+            submesh_materials: mesh.submeshes.iter().map(|s| s.material).collect(),
+            has_uvs: mesh.has_uvs,
+            has_tangents: mesh.has_tangents,
+            has_colors: mesh.colors.is_some(),
+            normals,
+        });
+        meshes.push(mesh);
+    }
+    report.vertex_count = meshes.iter().map(|m| m.vertices.len()).sum();
+    report.triangle_count = meshes.iter().map(Mesh::triangle_count).sum();
+    report.bounds = meshes
+        .iter()
+        .map(Mesh::bounds)
+        .reduce(|a, b| a.union(&b))
+        .unwrap_or_default();
+    report.triangulation_fallbacks = bst.fan_fallbacks;
+    report.degenerate_polygons = bst.degenerate_polygons;
+    report.zero_area_triangles = bst.zero_area_triangles;
+    report.normal_fixups = bst.normal_fixups;
+
+    let st = &pre.stats;
+    let put = |m: &mut BTreeMap<String, usize>, k: &str, v: usize| {
+        if v > 0 {
+            m.insert(k.to_owned(), v);
+        }
+    };
+    put(&mut report.faces_dropped, "fewer than 3 vertices", bst.dropped_too_few + st.empty_faces);
+    put(&mut report.faces_dropped, "non-finite position", bst.dropped_non_finite);
+    put(&mut report.stripped, "'l' polylines", st.lines_stripped);
+    put(&mut report.stripped, "'p' points", st.points_stripped);
+    put(&mut report.stripped, "'v' w components", st.w_components_stripped);
+    put(&mut report.stripped, "empty 'usemtl'", st.empty_usemtl);
+    put(&mut report.text_fixes, "byte order mark", usize::from(st.text.bom));
+    put(&mut report.text_fixes, "invalid UTF-8 replaced", usize::from(st.text.invalid_utf8));
+    put(&mut report.text_fixes, "CR line ends", st.text.cr_line_ends);
+    put(&mut report.text_fixes, "line continuations", st.text.continuations);
+    put(&mut report.text_fixes, "one-value 'vt' padded", st.short_vt_padded);
+    put(&mut report.text_fixes, "texture coordinates non-finite", bst.texcoord_fixups);
+    put(&mut report.text_fixes, "vertex colours non-finite", bst.color_fixups);
+    let mut warnings = st.warnings.clone();
+    if st.w_components_stripped > 0 {
+        warnings.push(format!(
+            "{} 'v' line(s) had a 4th (w) component; it was ignored, not divided through",
+            st.w_components_stripped
+        ));
+    }
+    if st.lines_stripped + st.points_stripped > 0 {
+        warnings.push(format!(
+            "{} 'l' and {} 'p' primitive(s) ignored (not surfaces)",
+            st.lines_stripped, st.points_stripped
+        ));
+    }
+    if st.mixed_vt_faces > 0 {
+        warnings.push(format!(
+            "{} face(s) have texture coordinates on some corners only; treated as having none",
+            st.mixed_vt_faces
+        ));
+    }
+    if st.mixed_vn_faces > 0 {
+        warnings.push(format!(
+            "{} face(s) have normals on some corners only; normals regenerated",
+            st.mixed_vn_faces
+        ));
+    }
+    if bst.dropped_non_finite > 0 {
+        warnings.push(format!(
+            "{} face(s) dropped: they use a non-finite (nan/inf/overflowing) position",
+            bst.dropped_non_finite
+        ));
+    }
+    warnings.extend(bst.warnings);
+    warnings.extend(log.warnings);
+    for m in &materials {
+        for (slot, t) in [("map_Kd", &m.albedo_map), ("normal map", &m.normal_map), ("height map", &m.height_map)] {
+            if let Some(t) = t {
+                if !t.exists {
+                    warnings.push(format!(
+                        "material '{}': {slot} {} does not exist",
+                        m.name,
+                        t.path.display()
+                    ));
+                }
+            }
+        }
+    }
+    report.warnings = warnings;
+
+    if report.triangle_count == 0 {
+        let mut why = Vec::new();
+        if pre.faces.is_empty() && st.empty_faces == 0 {
+            why.push("the file has no faces".to_owned());
+        }
+        for (k, v) in &report.faces_dropped {
+            why.push(format!("{v} face(s) dropped ({k})"));
+        }
+        for (k, v) in &report.stripped {
+            if k.starts_with("'l'") || k.starts_with("'p'") {
+                why.push(format!("{v} {k} ignored"));
+            }
+        }
+        return Err(no_geometry(why.join("; ")));
+    }
+    for w in &report.warnings {
+        log::warn!("{}: {w}", path.display());
+    }
+    Ok(ObjScene {
+        meshes,
+        materials,
+        report,
+    })
+}
+
+#[cfg(test)]
+mod tests;

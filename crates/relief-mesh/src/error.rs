@@ -1,0 +1,64 @@
+//! The one error type of the crate. Every variant names the file it is about.
+
+use std::path::PathBuf;
+
+/// Why a mesh could not be loaded. Every message starts with the file path.
+#[derive(thiserror::Error, Debug)]
+#[non_exhaustive]
+pub enum MeshError {
+    /// The file could not be read at all.
+    #[error("{}: cannot read file: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A line of the file is malformed.
+    #[error("{}: line {line}: {message}", path.display())]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number in the file (after joining `\` continuations, the first line).
+        line: usize,
+        /// What is wrong with the line.
+        message: String,
+    },
+    /// A face refers to a position that does not exist.
+    #[error("{}: line {line}: face index {index} out of range ({count} vertices)", path.display())]
+    IndexOutOfRange {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number of the face.
+        line: usize,
+        /// The index as written in the file (may be negative = relative).
+        index: i64,
+        /// How many positions had been defined when the face was read.
+        count: usize,
+    },
+    /// `tobj` rejected the (already normalised) text.
+    #[error("{}: OBJ parser error: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The parser's complaint.
+        message: String,
+    },
+    /// The file parsed but nothing renderable is left.
+    #[error("{}: no usable geometry: {reason}", path.display())]
+    NoGeometry {
+        /// The file.
+        path: PathBuf,
+        /// Why nothing is left (what was dropped).
+        reason: String,
+    },
+    /// The mesh is larger than 32-bit indices can address.
+    #[error("{}: too large: {count} vertices do not fit 32-bit indices", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// The number of vertices that was needed.
+        count: usize,
+    },
+}

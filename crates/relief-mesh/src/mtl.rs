@@ -1,0 +1,217 @@
+//! MTL handling: the material loader given to `tobj`, texture-option stripping and the
+//! conversion of `tobj` materials into [`MaterialDesc`].
+
+use std::cell::RefCell;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::text;
+
+/// A texture named by a material.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TextureRef {
+    /// The texture file, resolved relative to the folder of the MTL file that names it.
+    pub path: PathBuf,
+    /// Whether that file exists (checked once, at load time).
+    pub exists: bool,
+    /// The `-bm` bump multiplier (1.0 when absent). Only meaningful for normal/height maps.
+    pub bump_multiplier: f32,
+}
+
+/// The parts of an MTL material relief uses.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MaterialDesc {
+    /// `newmtl` name.
+    pub name: String,
+    /// `Kd` (default 0.8 grey).
+    pub diffuse: [f32; 3],
+    /// `Ns` (default 0).
+    pub shininess: f32,
+    /// `map_Kd`.
+    pub albedo_map: Option<TextureRef>,
+    /// `norm`, else `map_Bump` / `bump`.
+    pub normal_map: Option<TextureRef>,
+    /// `disp` / `map_disp`.
+    pub height_map: Option<TextureRef>,
+}
+
+/// Options that take exactly this many arguments.
+fn option_arity(opt: &str) -> Option<(usize, usize)> {
+    Some(match opt {
+        "-blendu" | "-blendv" | "-boost" | "-bm" | "-clamp" | "-texres" | "-imfchan" | "-type"
+        | "-colorspace" | "-cc" => (1, 1),
+        "-mm" => (2, 2),
+        "-o" | "-s" | "-t" => (1, 3),
+        _ => return None,
+    })
+}
+
+/// Splits a texture statement (what follows `map_Kd` etc.) into the file name and the bump
+/// multiplier. Options (`-bm 3`, `-s 1 1 1`, `-clamp on`, ...) may come before or after the
+/// file name; the file name itself may contain spaces. Backslashes become `/`.
+pub(crate) fn parse_texture_spec(spec: &str) -> (String, f32) {
+    // Tokens with their byte ranges.
+    let mut toks: Vec<(usize, usize)> = Vec::new();
+    let b = spec.as_bytes();
+    let mut i = 0;
+    while i < b.len() {
+        while i < b.len() && b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        let start = i;
+        while i < b.len() && !b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i > start {
+            toks.push((start, i));
+        }
+    }
+    let tok = |k: usize| &spec[toks[k].0..toks[k].1];
+    let mut bm = 1.0f32;
+    // Consumes the option at k; returns the index after its arguments.
+    let consume = |k: usize, bm: &mut f32| -> usize {
+        let name = tok(k);
+        let Some((min, max)) = option_arity(name) else {
+            return k + 1;
+        };
+        let mut j = k + 1;
+        let mut taken = 0;
+        while j < toks.len() && taken < max {
+            let t = tok(j);
+            let numeric = t.parse::<f32>().is_ok();
+            if taken >= min && !numeric {
+                break;
+            }
+            if name == "-bm" {
+                if let Ok(v) = t.parse::<f32>() {
+                    if v.is_finite() {
+                        *bm = v;
+                    }
+                }
+            }
+            j += 1;
+            taken += 1;
+        }
+        j
+    };
+    let mut k = 0;
+    while k < toks.len() && option_arity(tok(k)).is_some() {
+        k = consume(k, &mut bm);
+    }
+    if k >= toks.len() {
+        return (String::new(), bm);
+    }
+    let first = k;
+    let mut end = toks.len();
+    let mut j = first + 1;
+    while j < toks.len() {
+        if option_arity(tok(j)).is_some() {
+            end = j;
+            break;
+        }
+        j += 1;
+    }
+    let mut j = end;
+    while j < toks.len() {
+        j = consume(j, &mut bm);
+    }
+    let name = spec[toks[first].0..toks[end - 1].1].replace('\\', "/");
+    (name, bm)
+}
+
+/// One MTL file the loader was asked for.
+#[derive(Debug, Default)]
+pub(crate) struct MtlLog {
+    /// (MTL path, number of materials it contributed), in load order.
+    pub loaded: Vec<(PathBuf, usize)>,
+    pub warnings: Vec<String>,
+}
+
+/// The material loader handed to `tobj::load_obj_buf`: reads and normalises the MTL text.
+pub(crate) fn load_mtl(base_dir: &Path, name: &Path, log: &RefCell<MtlLog>) -> tobj::MTLLoadResult {
+    let path = base_dir.join(name);
+    let bytes = match std::fs::read(&path) {
+        Ok(b) => b,
+        Err(e) => {
+            log.borrow_mut()
+                .warnings
+                .push(format!("material library {} not loaded: {e}", path.display()));
+            return Err(tobj::LoadError::OpenFileFailed);
+        }
+    };
+    let (text, _fixes) = text::normalise_mtl(&bytes);
+    match tobj::load_mtl_buf(&mut text.as_bytes()) {
+        Ok((mats, map)) => {
+            log.borrow_mut().loaded.push((path, mats.len()));
+            Ok((mats, map))
+        }
+        Err(e) => {
+            log.borrow_mut()
+                .warnings
+                .push(format!("material library {} not parsed: {e}", path.display()));
+            Err(e)
+        }
+    }
+}
+
+fn texture(dir: &Path, spec: Option<&str>) -> Option<TextureRef> {
+    let (name, bm) = parse_texture_spec(spec?);
+    if name.is_empty() {
+        return None;
+    }
+    let path = dir.join(&name);
+    let exists = path.is_file();
+    Some(TextureRef {
+        path,
+        exists,
+        bump_multiplier: bm,
+    })
+}
+
+/// Converts `tobj`'s materials, resolving textures relative to the MTL each came from.
+pub(crate) fn convert(mats: &[tobj::Material], log: &MtlLog, base_dir: &Path) -> Vec<MaterialDesc> {
+    let mut dirs: Vec<PathBuf> = Vec::with_capacity(mats.len());
+    for (p, n) in &log.loaded {
+        let d = p.parent().map_or_else(|| base_dir.to_path_buf(), Path::to_path_buf);
+        dirs.extend(std::iter::repeat_n(d, *n));
+    }
+    mats.iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let dir = dirs.get(i).map_or(base_dir, PathBuf::as_path);
+            let unknown = |k: &str| m.unknown_param.get(k).map(String::as_str);
+            let normal = unknown("norm").or(m.normal_texture.as_deref());
+            let height = unknown("disp").or(unknown("map_disp"));
+            MaterialDesc {
+                name: m.name.clone(),
+                diffuse: m.diffuse.unwrap_or([0.8; 3]),
+                shininess: m.shininess.unwrap_or(0.0),
+                albedo_map: texture(dir, m.diffuse_texture.as_deref()),
+                normal_map: texture(dir, normal),
+                height_map: texture(dir, height),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_texture_spec as p;
+
+    #[test]
+    fn texture_options_are_stripped() {
+        assert_eq!(p("-bm 3 bump.jpg"), ("bump.jpg".into(), 3.0));
+        assert_eq!(p("-s 1 1 1 -o 0.1 a b.png"), ("a b.png".into(), 1.0));
+        assert_eq!(p("-s 0.1 0.2 specular.jpg"), ("specular.jpg".into(), 1.0));
+        assert_eq!(p("-clamp on -texres 512 x.png "), ("x.png".into(), 1.0));
+        assert_eq!(p("-imfchan r bumpmap2.jpg -bm 1.5"), ("bumpmap2.jpg".into(), 1.5));
+        assert_eq!(p("-mm 0.1 0.3 h.jpg"), ("h.jpg".into(), 1.0));
+        assert_eq!(p("-type cube_top s.jpg"), ("s.jpg".into(), 1.0));
+        assert_eq!(p("-blendu on diffuse.jpg"), ("diffuse.jpg".into(), 1.0));
+        assert_eq!(p("bump -bm 2 bump 01.png").0, "bump");
+        assert_eq!(p("-bm 2 bump 01.png"), ("bump 01.png".into(), 2.0));
+        assert_eq!(p("tex\\a.png"), ("tex/a.png".into(), 1.0));
+        assert_eq!(p("-bm 2").0, "");
+    }
+}

@@ -1,0 +1,167 @@
+//! Polygon triangulation.
+//!
+//! `tobj` fan-triangulates, which is wrong for concave polygons. relief projects each polygon
+//! onto the plane of its Newell normal and ear-clips it with `earcutr`, then checks the result
+//! by area (the triangles' projected areas must add up to the polygon's); on a mismatch
+//! (self-intersecting or otherwise broken polygon) it falls back to a fan and says so.
+
+use glam::DVec3;
+
+/// How a polygon was triangulated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum TriOutcome {
+    /// Triangle, convex quad or ear clipping that passed the area check.
+    Ok,
+    /// Ear clipping failed or did not cover the polygon's area; a fan was used.
+    FanFallback,
+    /// The polygon has (numerically) zero area; a fan was used.
+    Degenerate,
+}
+
+/// Newell normal of a polygon (length = twice the area for planar polygons).
+pub(crate) fn newell(poly: &[DVec3]) -> DVec3 {
+    let mut n = DVec3::ZERO;
+    for i in 0..poly.len() {
+        let a = poly[i];
+        let b = poly[(i + 1) % poly.len()];
+        n.x += (a.y - b.y) * (a.z + b.z);
+        n.y += (a.z - b.z) * (a.x + b.x);
+        n.z += (a.x - b.x) * (a.y + b.y);
+    }
+    n
+}
+
+fn fan(n: usize, out: &mut Vec<[u32; 3]>) {
+    for i in 1..n.saturating_sub(1) {
+        out.push([0, i as u32, i as u32 + 1]);
+    }
+}
+
+/// Triangulates the polygon `poly` (in order), appending triangles of local corner indices
+/// to `out`, wound like the polygon. `scratch` is reused between calls.
+pub(crate) fn triangulate(poly: &[DVec3], out: &mut Vec<[u32; 3]>, scratch: &mut Vec<f64>) -> TriOutcome {
+    let n = poly.len();
+    if n < 3 {
+        return TriOutcome::Degenerate;
+    }
+    if n == 3 {
+        out.push([0, 1, 2]);
+        return TriOutcome::Ok;
+    }
+    let normal = newell(poly);
+    let len = normal.length();
+    let scale: f64 = poly
+        .iter()
+        .zip(poly.iter().skip(1))
+        .map(|(a, b)| (*a - *b).length_squared())
+        .sum();
+    if !len.is_finite() || !scale.is_finite() || len <= 1e-12 * scale {
+        fan(n, out);
+        return TriOutcome::Degenerate;
+    }
+    let nz = normal / len;
+    if n == 4 {
+        // Convex quad: split along the shorter diagonal (order independent, as MikkTSpace
+        // recommends).
+        let convex = (0..4).all(|i| {
+            let a = poly[(i + 3) % 4];
+            let b = poly[i];
+            let c = poly[(i + 1) % 4];
+            (b - a).cross(c - b).dot(nz) > 0.0
+        });
+        if convex {
+            let d02 = (poly[0] - poly[2]).length_squared();
+            let d13 = (poly[1] - poly[3]).length_squared();
+            if d02 <= d13 {
+                out.extend_from_slice(&[[0, 1, 2], [0, 2, 3]]);
+            } else {
+                out.extend_from_slice(&[[1, 2, 3], [1, 3, 0]]);
+            }
+            return TriOutcome::Ok;
+        }
+    }
+    // Project onto the plane.
+    let u = nz.any_orthonormal_vector();
+    let v = nz.cross(u);
+    let origin = poly[0];
+    scratch.clear();
+    for p in poly {
+        let d = *p - origin;
+        scratch.push(d.dot(u));
+        scratch.push(d.dot(v));
+    }
+    let pt = |i: usize, s: &[f64]| (s[2 * i], s[2 * i + 1]);
+    let mut poly_area = 0.0;
+    for i in 0..n {
+        let (x0, y0) = pt(i, scratch);
+        let (x1, y1) = pt((i + 1) % n, scratch);
+        poly_area += x0 * y1 - x1 * y0;
+    }
+    poly_area = 0.5 * poly_area.abs();
+    let start = out.len();
+    if let Ok(tris) = earcutr::earcut(scratch, &[], 2) {
+        let mut area = 0.0;
+        for t in tris.chunks_exact(3) {
+            let (a, b, c) = (t[0], t[1], t[2]);
+            let (ax, ay) = pt(a, scratch);
+            let (bx, by) = pt(b, scratch);
+            let (cx, cy) = pt(c, scratch);
+            let cross = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay);
+            area += 0.5 * cross.abs();
+            // (u, v, n) is right-handed, so positive 2D area = counter-clockwise about n,
+            // which is the polygon's winding.
+            if cross >= 0.0 {
+                out.push([a as u32, b as u32, c as u32]);
+            } else {
+                out.push([a as u32, c as u32, b as u32]);
+            }
+        }
+        if (area - poly_area).abs() <= 1e-4 * poly_area.max(f64::MIN_POSITIVE) {
+            return TriOutcome::Ok;
+        }
+    }
+    out.truncate(start);
+    fan(n, out);
+    TriOutcome::FanFallback
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn area(poly: &[DVec3], tris: &[[u32; 3]]) -> f64 {
+        tris.iter()
+            .map(|t| {
+                let (a, b, c) = (poly[t[0] as usize], poly[t[1] as usize], poly[t[2] as usize]);
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum()
+    }
+
+    #[test]
+    fn concave_polygon_area_is_preserved() {
+        // An arrow whose fan from vertex 0 would leave the polygon.
+        let poly: Vec<DVec3> = [(0.0, 0.0), (2.0, 1.0), (0.0, 2.0), (1.0, 1.0)]
+            .iter()
+            .map(|&(x, y)| DVec3::new(x, y, 0.0))
+            .collect();
+        // A fan from vertex 0 would cover the notch at (1, 1) and leave the polygon.
+        let mut out = Vec::new();
+        let mut s = Vec::new();
+        assert_eq!(triangulate(&poly, &mut out, &mut s), TriOutcome::Ok);
+        let expected = 0.5 * newell(&poly).length();
+        assert!((area(&poly, &out) - expected).abs() < 1e-9, "{out:?}");
+        for t in &out {
+            let (a, b, c) = (poly[t[0] as usize], poly[t[1] as usize], poly[t[2] as usize]);
+            assert!((b - a).cross(c - a).z > 0.0, "winding kept");
+        }
+    }
+
+    #[test]
+    fn collinear_polygon_is_degenerate() {
+        let poly: Vec<DVec3> = (0..5).map(|i| DVec3::new(i as f64, 0.0, 0.0)).collect();
+        let mut out = Vec::new();
+        assert_eq!(triangulate(&poly, &mut out, &mut Vec::new()), TriOutcome::Degenerate);
+        assert_eq!(out.len(), 3);
+    }
+}
