@@ -25,11 +25,20 @@ impl VariantKey {
     /// flat instead, and [`VariantKey::degraded_from`] tells the caller it happened so it can say so.
     pub fn new(method: ShadingMethod, mesh_has_tangents: bool) -> Self {
         if mesh_has_tangents {
-            Self { method, layout: VertexLayout::PositionNormalUvTangent }
+            Self {
+                method,
+                layout: VertexLayout::PositionNormalUvTangent,
+            }
         } else if method.needs_tangents() {
-            Self { method: ShadingMethod::Flat, layout: VertexLayout::PositionNormalUv }
+            Self {
+                method: ShadingMethod::Flat,
+                layout: VertexLayout::PositionNormalUv,
+            }
         } else {
-            Self { method, layout: VertexLayout::PositionNormalUv }
+            Self {
+                method,
+                layout: VertexLayout::PositionNormalUv,
+            }
         }
     }
 
@@ -48,14 +57,22 @@ mod tests {
         let key = VariantKey::new(ShadingMethod::ParallaxOffset, false);
         assert_eq!(key.method, ShadingMethod::Flat);
         assert_eq!(key.layout, VertexLayout::PositionNormalUv);
-        assert_eq!(key.degraded_from(ShadingMethod::ParallaxOffset), Some(ShadingMethod::ParallaxOffset));
+        assert_eq!(
+            key.degraded_from(ShadingMethod::ParallaxOffset),
+            Some(ShadingMethod::ParallaxOffset)
+        );
     }
 
     #[test]
     fn distinct_methods_give_distinct_keys() {
-        let keys: std::collections::HashSet<_> =
-            ShadingMethod::ALL.iter().map(|&m| VariantKey::new(m, true)).collect();
+        let keys: std::collections::HashSet<_> = ShadingMethod::ALL
+            .iter()
+            .map(|&m| VariantKey::new(m, true))
+            .collect();
         assert_eq!(keys.len(), ShadingMethod::ALL.len());
-        assert_eq!(VariantKey::new(ShadingMethod::Flat, true).degraded_from(ShadingMethod::Flat), None);
+        assert_eq!(
+            VariantKey::new(ShadingMethod::Flat, true).degraded_from(ShadingMethod::Flat),
+            None
+        );
     }
 }

@@ -5,9 +5,11 @@ use serde::{Deserialize, Serialize};
 /// The tutorial's three modes come first; later methods (steep, occlusion, relief and cone-step
 /// parallax, the true-geometry reference) are added as new variants and new rows in
 /// [`ShadingMethod::ALL`], without changing the variant key or the renderer's structure.
+///
+/// Deliberately not `#[non_exhaustive]`: the renderer matches on it exhaustively, so adding a
+/// method fails to compile until its shader entry point is named there.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-#[non_exhaustive]
 pub enum ShadingMethod {
     /// (a) No bump, no parallax: per-pixel lighting with the interpolated vertex normal.
     Flat,
@@ -30,7 +32,8 @@ pub enum TextureSlot {
 
 impl ShadingMethod {
     /// Every method, in the order the user cycles through them.
-    pub const ALL: &'static [ShadingMethod] = &[Self::Flat, Self::NormalMapped, Self::ParallaxOffset];
+    pub const ALL: &'static [ShadingMethod] =
+        &[Self::Flat, Self::NormalMapped, Self::ParallaxOffset];
 
     /// Stable identifier used in key maps, file names and reports.
     pub fn id(self) -> &'static str {
@@ -60,7 +63,11 @@ impl ShadingMethod {
         match self {
             Self::Flat => &[TextureSlot::Albedo],
             Self::NormalMapped => &[TextureSlot::Albedo, TextureSlot::Normal],
-            Self::ParallaxOffset => &[TextureSlot::Albedo, TextureSlot::Normal, TextureSlot::Height],
+            Self::ParallaxOffset => &[
+                TextureSlot::Albedo,
+                TextureSlot::Normal,
+                TextureSlot::Height,
+            ],
         }
     }
 

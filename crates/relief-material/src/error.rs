@@ -1,0 +1,51 @@
+//! Errors of loading and preparing material textures.
+
+use std::path::PathBuf;
+
+use crate::TextureSlot;
+
+/// Why a material texture could not be loaded or prepared. Every file error names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MaterialError {
+    /// The texture file does not exist.
+    #[error("texture file {} not found", path.display())]
+    NotFound {
+        /// The file that was asked for.
+        path: PathBuf,
+    },
+    /// The file exists but could not be read.
+    #[error("could not read texture file {}: {source}", path.display())]
+    Io {
+        /// The file that was read.
+        path: PathBuf,
+        /// What the operating system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not an image the decoder understands (corrupt, truncated, unknown format).
+    #[error("could not decode image {}: {source}", path.display())]
+    Decode {
+        /// The file that was decoded.
+        path: PathBuf,
+        /// What the decoder said.
+        #[source]
+        source: image::ImageError,
+    },
+    /// The image decoded but cannot serve the slot it was given to.
+    #[error("image {} cannot be used as a {slot:?} texture: {reason}", path.display())]
+    Unsupported {
+        /// The file (or `<in-memory>` for procedural images).
+        path: PathBuf,
+        /// The slot the image was meant for.
+        slot: TextureSlot,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The material has no image for a slot that was requested without a default.
+    #[error("the material has no {slot:?} texture")]
+    MissingSlot {
+        /// The slot that was requested.
+        slot: TextureSlot,
+    },
+}

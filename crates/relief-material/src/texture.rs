@@ -1,0 +1,680 @@
+//! CPU-side texture images with their full mip chains, their loaders, and upload to wgpu.
+//!
+//! Three kinds of image exist, one per [`TextureSlot`]:
+//!
+//! | slot   | format                          | mips averaged in            |
+//! |--------|---------------------------------|-----------------------------|
+//! | albedo | [`TexelFormat::Rgba8UnormSrgb`] | linear light (decoded sRGB) |
+//! | normal | [`TexelFormat::Rgba8Unorm`]     | vector space, renormalised  |
+//! | height | [`TexelFormat::R16Float`]       | height                      |
+//!
+//! Normal and height maps are never stored in an sRGB format: sampling a flat normal `(0.5, 0.5,
+//! 1)` through sRGB decoding would return `(0.21, 0.21, 1)` and tilt it by about 39°. Heights are
+//! kept in `R16Float` (filterable in core WebGPU, unlike the native-only `R16Unorm`), which keeps
+//! 11 significant bits: 16-bit height PNGs are not squashed through 8 bits.
+//!
+//! Mip chains use a box filter with fractional footprints, so non-power-of-two sizes (348 → 174 →
+//! 87 → 43 → …) are filtered without dropping the odd row or column.
+
+use std::borrow::Cow;
+use std::path::{Path, PathBuf};
+
+use half::f16;
+use image::DynamicImage;
+
+use crate::{HeightConvention, HeightField, MaterialError, TextureSlot};
+
+/// The texel format of a [`TextureImage`], and of the wgpu texture it uploads to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum TexelFormat {
+    /// 8-bit RGBA, sRGB-encoded colour, linear alpha. Albedo.
+    Rgba8UnormSrgb,
+    /// 8-bit RGBA, linear. Tangent-space normal maps (`n * 0.5 + 0.5`).
+    Rgba8Unorm,
+    /// One 16-bit float channel. Height maps.
+    R16Float,
+}
+
+impl TexelFormat {
+    /// Bytes per texel.
+    pub fn bytes_per_texel(self) -> u32 {
+        match self {
+            Self::Rgba8UnormSrgb | Self::Rgba8Unorm => 4,
+            Self::R16Float => 2,
+        }
+    }
+
+    /// The matching wgpu format.
+    pub fn wgpu_format(self) -> wgpu::TextureFormat {
+        match self {
+            Self::Rgba8UnormSrgb => wgpu::TextureFormat::Rgba8UnormSrgb,
+            Self::Rgba8Unorm => wgpu::TextureFormat::Rgba8Unorm,
+            Self::R16Float => wgpu::TextureFormat::R16Float,
+        }
+    }
+}
+
+/// Number of mip levels of a full chain: `floor(log2(max(width, height))) + 1`.
+pub fn mip_count(width: u32, height: u32) -> u32 {
+    let largest = width.max(height).max(1);
+    32 - largest.leading_zeros()
+}
+
+/// Size of mip `level` of a `width × height` image: each level halves, rounding down, never below 1.
+pub fn mip_size(width: u32, height: u32, level: u32) -> (u32, u32) {
+    ((width >> level).max(1), (height >> level).max(1))
+}
+
+/// Rounds a row length in bytes up to [`wgpu::COPY_BYTES_PER_ROW_ALIGNMENT`] (256).
+pub fn padded_bytes_per_row(unpadded: u32) -> u32 {
+    let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    unpadded.div_ceil(align) * align
+}
+
+/// Copies `rows` rows of `unpadded` bytes each into rows of [`padded_bytes_per_row`] bytes.
+///
+/// Borrows `data` unchanged when the rows are already aligned.
+pub fn pad_rows(data: &[u8], unpadded: u32, rows: u32) -> Cow<'_, [u8]> {
+    let padded = padded_bytes_per_row(unpadded);
+    if padded == unpadded {
+        return Cow::Borrowed(data);
+    }
+    let mut out = vec![0u8; padded as usize * rows as usize];
+    for (src, dst) in data
+        .chunks_exact(unpadded as usize)
+        .zip(out.chunks_exact_mut(padded as usize))
+    {
+        dst[..src.len()].copy_from_slice(src);
+    }
+    Cow::Owned(out)
+}
+
+/// A texture uploaded to the GPU: the texture with every mip level, and a view of all of them.
+#[derive(Debug)]
+pub struct GpuTexture {
+    /// The texture.
+    pub texture: wgpu::Texture,
+    /// A view of the whole mip chain.
+    pub view: wgpu::TextureView,
+}
+
+/// A texture on the CPU with its full mip chain, ready to upload.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TextureImage {
+    /// Width of level 0 in texels.
+    pub width: u32,
+    /// Height of level 0 in texels.
+    pub height: u32,
+    /// Texel format of every level.
+    pub format: TexelFormat,
+    /// Tightly packed texel rows of each level, level 0 first; [`mip_count`] levels.
+    pub mips: Vec<Vec<u8>>,
+}
+
+/// The name errors give to images that did not come from a file.
+fn in_memory() -> PathBuf {
+    PathBuf::from("<in-memory>")
+}
+
+/// Decodes an image file, naming the file in every error. The format is guessed from the content,
+/// not the extension.
+pub fn decode_image(path: impl AsRef<Path>) -> Result<DynamicImage, MaterialError> {
+    let path = path.as_ref();
+    let io_error = |source: std::io::Error| {
+        if source.kind() == std::io::ErrorKind::NotFound {
+            MaterialError::NotFound {
+                path: path.to_owned(),
+            }
+        } else {
+            MaterialError::Io {
+                path: path.to_owned(),
+                source,
+            }
+        }
+    };
+    let reader = image::ImageReader::open(path)
+        .map_err(io_error)?
+        .with_guessed_format()
+        .map_err(io_error)?;
+    reader.decode().map_err(|source| match source {
+        image::ImageError::IoError(source) => io_error(source),
+        source => MaterialError::Decode {
+            path: path.to_owned(),
+            source,
+        },
+    })
+}
+
+/// Loads an albedo (base colour) image as sRGB RGBA8 with a mip chain averaged in linear light.
+pub fn load_albedo(path: impl AsRef<Path>) -> Result<TextureImage, MaterialError> {
+    Ok(TextureImage::albedo_from_image(&decode_image(path)?))
+}
+
+/// Loads a tangent-space normal map (OpenGL convention, +Y up) as linear RGBA8.
+///
+/// A greyscale image is refused with [`MaterialError::Unsupported`] rather than loaded: it has no
+/// x/y/z channels, and is almost always a height map given to the wrong slot (bake a normal map
+/// from it with `relief bake-normal`). A map whose average z is not positive is loaded with a
+/// warning in the log: it is probably not a tangent-space map.
+pub fn load_normal_map(path: impl AsRef<Path>) -> Result<TextureImage, MaterialError> {
+    let path = path.as_ref();
+    TextureImage::normal_from_image_named(&decode_image(path)?, path)
+}
+
+/// Loads a height map as one `R16Float` channel, white = high after applying `convention`.
+///
+/// 16-bit greyscale keeps its precision; 8-bit greyscale works too; colour images are converted to
+/// luminance.
+pub fn load_height_map(
+    path: impl AsRef<Path>,
+    convention: HeightConvention,
+) -> Result<TextureImage, MaterialError> {
+    Ok(TextureImage::height_from_image(
+        &decode_image(path)?,
+        convention,
+    ))
+}
+
+/// sRGB-encoded value in `0..=1` to linear light.
+pub fn srgb_to_linear(v: f32) -> f32 {
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Linear light in `0..=1` to an sRGB-encoded value.
+pub fn linear_to_srgb(v: f32) -> f32 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.003_130_8 {
+        v * 12.92
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+fn unorm8(v: f32) -> u8 {
+    (v.clamp(0.0, 1.0) * 255.0).round() as u8
+}
+
+/// For each destination texel along one axis, the source texels it covers and their weights
+/// (summing to 1). A destination texel covers `src / dst` source texels, fractionally at the ends.
+fn box_weights(src: u32, dst: u32) -> Vec<Vec<(usize, f32)>> {
+    let scale = f64::from(src) / f64::from(dst);
+    (0..dst)
+        .map(|d| {
+            let start = f64::from(d) * scale;
+            let end = start + scale;
+            let mut weights = Vec::new();
+            let mut s = start.floor() as usize;
+            while (s as f64) < end && s < src as usize {
+                let overlap = end.min(s as f64 + 1.0) - start.max(s as f64);
+                if overlap > 1e-9 {
+                    weights.push((s, (overlap / scale) as f32));
+                }
+                s += 1;
+            }
+            weights
+        })
+        .collect()
+}
+
+/// Box-filters `channels`-interleaved `src` (`sw × sh`) down to `dw × dh`, separably.
+fn downsample(
+    src: &[f32],
+    channels: usize,
+    (sw, sh): (u32, u32),
+    (dw, dh): (u32, u32),
+) -> Vec<f32> {
+    let wx = box_weights(sw, dw);
+    let wy = box_weights(sh, dh);
+    let (sw, dw) = (sw as usize, dw as usize);
+    // Horizontal pass: sh rows of dw texels.
+    let mut horizontal = vec![0.0f32; dw * sh as usize * channels];
+    for row in 0..sh as usize {
+        for (dx, weights) in wx.iter().enumerate() {
+            let out = &mut horizontal[(row * dw + dx) * channels..][..channels];
+            for &(sx, w) in weights {
+                let texel = &src[(row * sw + sx) * channels..][..channels];
+                for (o, &t) in out.iter_mut().zip(texel) {
+                    *o += w * t;
+                }
+            }
+        }
+    }
+    // Vertical pass.
+    let mut out = vec![0.0f32; dw * dh as usize * channels];
+    for (dy, weights) in wy.iter().enumerate() {
+        for &(sy, w) in weights {
+            let src_row = &horizontal[sy * dw * channels..][..dw * channels];
+            let dst_row = &mut out[dy * dw * channels..][..dw * channels];
+            for (o, &t) in dst_row.iter_mut().zip(src_row) {
+                *o += w * t;
+            }
+        }
+    }
+    out
+}
+
+/// Builds levels 1.. of a chain from `base` (level 0 in filter space), encoding each with `encode`.
+fn build_chain(
+    (width, height): (u32, u32),
+    channels: usize,
+    level0: Vec<u8>,
+    base: Vec<f32>,
+    encode: impl Fn(&[f32], &mut Vec<u8>),
+) -> Vec<Vec<u8>> {
+    let levels = mip_count(width, height);
+    let mut mips = Vec::with_capacity(levels as usize);
+    mips.push(level0);
+    let mut current = base;
+    for level in 1..levels {
+        let next = downsample(
+            &current,
+            channels,
+            mip_size(width, height, level - 1),
+            mip_size(width, height, level),
+        );
+        let mut bytes = Vec::with_capacity(next.len() / channels * 4);
+        for texel in next.chunks_exact(channels) {
+            encode(texel, &mut bytes);
+        }
+        mips.push(bytes);
+        current = next;
+    }
+    mips
+}
+
+fn encode_height(texel: &[f32], bytes: &mut Vec<u8>) {
+    bytes.extend_from_slice(&f16::from_f32(texel[0]).to_le_bytes());
+}
+
+impl TextureImage {
+    /// An albedo texture from a decoded image (its values are taken as sRGB-encoded).
+    pub fn albedo_from_image(image: &DynamicImage) -> Self {
+        let rgba = image.to_rgba8();
+        let (width, height) = rgba.dimensions();
+        let lut: Vec<f32> = (0..=255u8)
+            .map(|v| srgb_to_linear(f32::from(v) / 255.0))
+            .collect();
+        let base = rgba
+            .as_raw()
+            .chunks_exact(4)
+            .flat_map(|t| {
+                [
+                    lut[t[0] as usize],
+                    lut[t[1] as usize],
+                    lut[t[2] as usize],
+                    f32::from(t[3]) / 255.0,
+                ]
+            })
+            .collect();
+        let mips = build_chain((width, height), 4, rgba.into_raw(), base, |t, bytes| {
+            bytes.extend_from_slice(&[
+                unorm8(linear_to_srgb(t[0])),
+                unorm8(linear_to_srgb(t[1])),
+                unorm8(linear_to_srgb(t[2])),
+                unorm8(t[3]),
+            ]);
+        });
+        Self {
+            width,
+            height,
+            format: TexelFormat::Rgba8UnormSrgb,
+            mips,
+        }
+    }
+
+    /// A normal-map texture from a decoded image; see [`load_normal_map`] for what is refused.
+    pub fn normal_from_image(image: &DynamicImage) -> Result<Self, MaterialError> {
+        Self::normal_from_image_named(image, &in_memory())
+    }
+
+    fn normal_from_image_named(image: &DynamicImage, path: &Path) -> Result<Self, MaterialError> {
+        if !image.color().has_color() {
+            return Err(MaterialError::Unsupported {
+                path: path.to_owned(),
+                slot: TextureSlot::Normal,
+                reason: "greyscale image has no x/y/z channels; it looks like a height map \
+                         (derive a normal map from it with `relief bake-normal`)"
+                    .into(),
+            });
+        }
+        let level0 = image.to_rgba8();
+        let (width, height) = level0.dimensions();
+        // Filter in vector space, from the full-precision source (16-bit maps stay 16-bit here).
+        let base: Vec<f32> = image
+            .to_rgba32f()
+            .into_raw()
+            .chunks_exact(4)
+            .flat_map(|t| [t[0] * 2.0 - 1.0, t[1] * 2.0 - 1.0, t[2] * 2.0 - 1.0, t[3]])
+            .collect();
+        let mean_z = base.chunks_exact(4).map(|t| f64::from(t[2])).sum::<f64>()
+            / (base.len() / 4).max(1) as f64;
+        if mean_z <= 0.0 {
+            log::warn!(
+                "normal map {} has mean z {mean_z:.2} <= 0: it is probably not a tangent-space normal map",
+                path.display()
+            );
+        }
+        let mips = build_chain((width, height), 4, level0.into_raw(), base, |t, bytes| {
+            let n = glam::Vec3::new(t[0], t[1], t[2]).normalize_or(glam::Vec3::Z);
+            bytes.extend_from_slice(&[
+                unorm8(n.x * 0.5 + 0.5),
+                unorm8(n.y * 0.5 + 0.5),
+                unorm8(n.z * 0.5 + 0.5),
+                unorm8(t[3]),
+            ]);
+        });
+        Ok(Self {
+            width,
+            height,
+            format: TexelFormat::Rgba8Unorm,
+            mips,
+        })
+    }
+
+    /// A height texture from a decoded image, keeping 16-bit precision where the image has it.
+    pub fn height_from_image(image: &DynamicImage, convention: HeightConvention) -> Self {
+        Self::from_height_field(&HeightField::from_image(image, convention))
+    }
+
+    /// A height texture from a height field (values in `0..=1`, white = high).
+    pub fn from_height_field(field: &HeightField) -> Self {
+        let (width, height) = (field.width, field.height);
+        let level0 = field
+            .data
+            .iter()
+            .flat_map(|&h| f16::from_f32(h).to_le_bytes())
+            .collect();
+        let mips = build_chain(
+            (width, height),
+            1,
+            level0,
+            field.data.clone(),
+            encode_height,
+        );
+        Self {
+            width,
+            height,
+            format: TexelFormat::R16Float,
+            mips,
+        }
+    }
+
+    /// The 1×1 texture that leaves a surface unchanged for `slot`: white albedo, flat normal
+    /// `(0.5, 0.5, 1)`, height 0.
+    pub fn neutral(slot: TextureSlot) -> Self {
+        let (format, texel) = match slot {
+            TextureSlot::Albedo => (TexelFormat::Rgba8UnormSrgb, vec![255, 255, 255, 255]),
+            TextureSlot::Normal => (TexelFormat::Rgba8Unorm, vec![128, 128, 255, 255]),
+            TextureSlot::Height => (TexelFormat::R16Float, f16::ZERO.to_le_bytes().to_vec()),
+        };
+        Self {
+            width: 1,
+            height: 1,
+            format,
+            mips: vec![texel],
+        }
+    }
+
+    /// Size of mip `level`.
+    pub fn level_size(&self, level: u32) -> (u32, u32) {
+        mip_size(self.width, self.height, level)
+    }
+
+    /// Number of mip levels held.
+    pub fn mip_level_count(&self) -> u32 {
+        self.mips.len() as u32
+    }
+
+    /// The bytes of texel `(x, y)` of mip `level`, if it exists.
+    pub fn texel(&self, level: u32, x: u32, y: u32) -> Option<&[u8]> {
+        let (w, h) = self.level_size(level);
+        if x >= w || y >= h {
+            return None;
+        }
+        let bpt = self.format.bytes_per_texel() as usize;
+        self.mips
+            .get(level as usize)?
+            .get((y as usize * w as usize + x as usize) * bpt..)?
+            .get(..bpt)
+    }
+
+    /// Mip `level` of a height texture decoded back to a [`HeightField`]; `None` for other formats.
+    pub fn height_field(&self, level: u32) -> Option<HeightField> {
+        if self.format != TexelFormat::R16Float {
+            return None;
+        }
+        let (w, h) = self.level_size(level);
+        let data = self
+            .mips
+            .get(level as usize)?
+            .chunks_exact(2)
+            .map(|b| f16::from_le_bytes([b[0], b[1]]).to_f32())
+            .collect();
+        Some(HeightField::new(w, h, data))
+    }
+
+    /// Uploads every mip level to a new texture (usage `TEXTURE_BINDING | COPY_DST`).
+    ///
+    /// Rows are padded to [`wgpu::COPY_BYTES_PER_ROW_ALIGNMENT`]; `write_texture` would accept
+    /// tight rows, but the padded layout is the one buffer copies require, so a staging path can
+    /// reuse it.
+    pub fn upload(&self, device: &wgpu::Device, queue: &wgpu::Queue, label: &str) -> GpuTexture {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: self.width,
+                height: self.height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: self.mip_level_count(),
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: self.format.wgpu_format(),
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        for (level, data) in self.mips.iter().enumerate() {
+            let level = level as u32;
+            let (w, h) = self.level_size(level);
+            let unpadded = w * self.format.bytes_per_texel();
+            let bytes = pad_rows(data, unpadded, h);
+            queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: level,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                &bytes,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded_bytes_per_row(unpadded)),
+                    rows_per_image: Some(h),
+                },
+                wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some(label),
+            ..Default::default()
+        });
+        GpuTexture { texture, view }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::{ImageBuffer, Luma, Rgb, RgbImage};
+
+    #[test]
+    fn npot_chain_has_floor_sizes() {
+        let field = HeightField::from_fn(348, 348, |x, y| ((x + y) % 7) as f32 / 7.0);
+        let tex = TextureImage::from_height_field(&field);
+        let sizes: Vec<u32> = (0..tex.mip_level_count())
+            .map(|l| tex.level_size(l).0)
+            .collect();
+        assert_eq!(sizes, [348, 174, 87, 43, 21, 10, 5, 2, 1]);
+        assert_eq!(mip_count(348, 348), 9);
+        for (level, mip) in tex.mips.iter().enumerate() {
+            let (w, h) = tex.level_size(level as u32);
+            assert_eq!(mip.len(), (w * h * 2) as usize, "level {level}");
+        }
+        assert_eq!(mip_count(640, 1), 10);
+        assert_eq!(mip_size(640, 1, 9), (1, 1));
+    }
+
+    #[test]
+    fn box_filter_of_odd_sizes_preserves_the_mean() {
+        for (src, dst) in [(87, 43), (5, 2), (3, 1), (2, 1), (1, 1)] {
+            let weights = box_weights(src, dst);
+            let total: f32 = weights.iter().flatten().map(|&(_, w)| w).sum();
+            assert!((total - dst as f32).abs() < 1e-4, "{src}->{dst}: {total}");
+        }
+        let field = HeightField::from_fn(87, 87, |x, y| ((x * 31 + y * 17) % 11) as f32 / 10.0);
+        let mean = field.data.iter().sum::<f32>() / field.data.len() as f32;
+        let top = TextureImage::from_height_field(&field)
+            .height_field(6)
+            .expect("R16");
+        assert_eq!((top.width, top.height), (1, 1));
+        assert!(
+            (top.data[0] - mean).abs() < 2e-3,
+            "{} vs {mean}",
+            top.data[0]
+        );
+    }
+
+    #[test]
+    fn row_padding_for_a_348_wide_r16_image() {
+        let unpadded = 348 * TexelFormat::R16Float.bytes_per_texel();
+        assert_eq!(unpadded, 696);
+        assert_eq!(padded_bytes_per_row(unpadded), 768);
+        assert_eq!(padded_bytes_per_row(256), 256);
+        assert_eq!(padded_bytes_per_row(1), 256);
+        let data: Vec<u8> = (0..696 * 3).map(|i| (i % 251) as u8).collect();
+        let padded = pad_rows(&data, 696, 3);
+        assert_eq!(padded.len(), 768 * 3);
+        for row in 0..3 {
+            assert_eq!(
+                &padded[row * 768..row * 768 + 696],
+                &data[row * 696..(row + 1) * 696]
+            );
+            assert!(
+                padded[row * 768 + 696..(row + 1) * 768]
+                    .iter()
+                    .all(|&b| b == 0)
+            );
+        }
+        let aligned = vec![7u8; 512];
+        assert!(matches!(pad_rows(&aligned, 256, 2), Cow::Borrowed(_)));
+    }
+
+    #[test]
+    fn normal_map_mips_are_renormalised() {
+        // Alternating normals tilted ±45° in x: their plain average is (0, 0, 0.707).
+        let image = RgbImage::from_fn(64, 64, |x, y| {
+            if (x + y) % 2 == 0 {
+                Rgb([218, 128, 218])
+            } else {
+                Rgb([37, 128, 218])
+            }
+        });
+        let tex =
+            TextureImage::normal_from_image(&DynamicImage::ImageRgb8(image)).expect("colour map");
+        assert_eq!(tex.format, TexelFormat::Rgba8Unorm);
+        for level in 1..tex.mip_level_count() {
+            let (w, h) = tex.level_size(level);
+            for (x, y) in [(0, 0), (w - 1, h - 1), (w / 2, h / 2)] {
+                let t = tex.texel(level, x, y).expect("texel");
+                let n = glam::Vec3::new(t[0] as f32, t[1] as f32, t[2] as f32) / 255.0 * 2.0 - 1.0;
+                assert!(
+                    (n.length() - 1.0).abs() < 0.02,
+                    "level {level} ({x},{y}): |n| = {}",
+                    n.length()
+                );
+                assert!(n.z > 0.99, "averaged normal points up: {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn greyscale_normal_map_is_refused() {
+        let grey = DynamicImage::ImageLuma8(ImageBuffer::from_pixel(4, 4, Luma([128u8])));
+        let err = TextureImage::normal_from_image(&grey).expect_err("greyscale");
+        assert!(
+            matches!(
+                err,
+                MaterialError::Unsupported {
+                    slot: TextureSlot::Normal,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert!(err.to_string().contains("height map"), "{err}");
+    }
+
+    #[test]
+    fn srgb_albedo_mips_average_in_linear_light() {
+        let checker = RgbImage::from_fn(8, 8, |x, y| {
+            if (x + y) % 2 == 0 {
+                Rgb([0, 0, 0])
+            } else {
+                Rgb([255; 3])
+            }
+        });
+        let tex = TextureImage::albedo_from_image(&DynamicImage::ImageRgb8(checker.clone()));
+        assert_eq!(tex.format, TexelFormat::Rgba8UnormSrgb);
+        assert_eq!(
+            tex.mips[0],
+            DynamicImage::ImageRgb8(checker).to_rgba8().into_raw(),
+            "level 0 kept exactly"
+        );
+        for level in 1..tex.mip_level_count() {
+            let t = tex.texel(level, 0, 0).expect("texel");
+            assert!(
+                (187..=189).contains(&t[0]),
+                "level {level}: {} (128 would mean sRGB averaging)",
+                t[0]
+            );
+            assert_eq!(t[3], 255);
+        }
+    }
+
+    #[test]
+    fn srgb_round_trip_is_exact_for_8_bit() {
+        for v in 0..=255u8 {
+            assert_eq!(
+                unorm8(linear_to_srgb(srgb_to_linear(f32::from(v) / 255.0))),
+                v
+            );
+        }
+    }
+
+    #[test]
+    fn neutral_textures() {
+        let n = TextureImage::neutral(TextureSlot::Normal);
+        assert_eq!(
+            (n.width, n.height, n.format),
+            (1, 1, TexelFormat::Rgba8Unorm)
+        );
+        assert_eq!(n.texel(0, 0, 0), Some(&[128u8, 128, 255, 255][..]));
+        assert_eq!(
+            TextureImage::neutral(TextureSlot::Albedo).texel(0, 0, 0),
+            Some(&[255u8; 4][..])
+        );
+        let h = TextureImage::neutral(TextureSlot::Height)
+            .height_field(0)
+            .expect("R16");
+        assert_eq!(h.data, vec![0.0]);
+    }
+}
