@@ -1,4 +1,5 @@
 //! `relief inspect`: owned by the relief-mesh work.
+use anyhow::Context;
 use clap::Args;
 
 /// Arguments of `relief inspect`.
@@ -11,7 +12,16 @@ pub struct InspectArgs {
     pub json: bool,
 }
 
-/// Runs `relief inspect`.
-pub fn run(_args: &InspectArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not yet implemented")
+/// Runs `relief inspect`: loads the OBJ (with MikkTSpace tangents) and prints its report.
+pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
+    let scene = relief_mesh::load_obj(&args.file, &relief_mesh::LoadOptions::default())
+        .with_context(|| format!("inspecting {}", args.file.display()))?;
+    if args.json {
+        let text = serde_json::to_string_pretty(&scene.report)
+            .with_context(|| format!("writing the report of {} as JSON", args.file.display()))?;
+        println!("{text}");
+    } else {
+        print!("{}", scene.report);
+    }
+    Ok(())
 }
