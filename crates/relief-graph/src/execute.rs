@@ -66,10 +66,9 @@ pub fn execute<C>(
         let Some(node) = nodes.get_mut(pass) else {
             continue;
         };
-        // Debug groups make each pass show up by name in RenderDoc and validation messages.
-        encoder.push_debug_group(pass);
+        // No push_debug_group around the node: lavapipe (the CI adapter) segfaults on debug
+        // labels in command buffers; nodes label their own passes instead.
         node.record(encoder, resources, context);
-        encoder.pop_debug_group();
     }
     Ok(())
 }
