@@ -1,6 +1,6 @@
 //! Ordering, culling and transient allocation.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use crate::error::GraphError;
 use crate::graph::{PassDecl, PassKind, RenderGraph, TextureInfo};
@@ -114,9 +114,9 @@ impl RenderGraph {
 }
 
 fn check_duplicate_passes(passes: &[PassDecl]) -> Result<(), GraphError> {
-    let mut seen = HashMap::new();
+    let mut seen = HashSet::new();
     for pass in passes {
-        if seen.insert(pass.name.as_str(), ()).is_some() {
+        if !seen.insert(pass.name.as_str()) {
             return Err(GraphError::DuplicatePass {
                 pass: pass.name.clone(),
             });
