@@ -298,7 +298,8 @@ pub fn load_obj_from_bytes(bytes: &[u8], path: &Path, options: &LoadOptions) -> 
     put(&mut report.text_fixes, "one-value 'vt' padded", st.short_vt_padded);
     put(&mut report.text_fixes, "texture coordinates non-finite", bst.texcoord_fixups);
     put(&mut report.text_fixes, "vertex colours non-finite", bst.color_fixups);
-    let mut warnings = st.warnings.clone();
+    let mut warnings = std::mem::take(&mut report.warnings);
+    warnings.extend(st.warnings.iter().cloned());
     if st.w_components_stripped > 0 {
         warnings.push(format!(
             "{} 'v' line(s) had a 4th (w) component; it was ignored, not divided through",
