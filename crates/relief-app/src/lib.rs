@@ -1,1 +1,60 @@
-//! TODO crate doc
+//! The app: an ECS world (`hecs`), the systems that run each frame, the window with its egui
+//! overlay, and headless rendering to PNG.
+//!
+//! It owns the loop input → update → extract → render and the glue between crates: key-map
+//! actions become [`Settings`] changes, components become a [`relief_render::FrameScene`]. It
+//! must not know how meshes are parsed, how textures are encoded, how passes are ordered or
+//! which shader entry point a method uses; those belong to `relief-mesh`, `relief-material`,
+//! `relief-graph` and `relief-render`.
+
+mod app;
+pub mod components;
+pub mod headless;
+pub mod overlay;
+pub mod scenes;
+mod settings;
+pub mod systems;
+pub mod window;
+
+use std::path::PathBuf;
+
+pub use app::{App, DEFAULT_KEYMAP, load_keymap};
+pub use components::{Light, OrbitCamera, Renderable, Shading, Spin, Transform};
+pub use settings::Settings;
+
+/// Everything that can stop the app from starting or drawing.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum AppError {
+    /// The renderer failed.
+    #[error(transparent)]
+    Render(#[from] relief_render::RenderError),
+    /// A mesh failed to load.
+    #[error(transparent)]
+    Mesh(#[from] relief_mesh::MeshError),
+    /// A material's texture failed to load.
+    #[error(transparent)]
+    Material(#[from] relief_material::MaterialError),
+    /// The key map was invalid.
+    #[error(transparent)]
+    KeyMap(#[from] relief_input::KeyMapError),
+    /// A file had nothing to draw.
+    #[error("{}: the file has no triangles to draw", .0.display())]
+    EmptyScene(PathBuf),
+    /// Writing an output file failed.
+    #[error("{}: {source}", path.display())]
+    Write {
+        /// The file being written.
+        path: PathBuf,
+        /// Why it failed.
+        source: image::ImageError,
+    },
+    /// An output folder could not be created.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The folder or file.
+        path: PathBuf,
+        /// Why it failed.
+        source: std::io::Error,
+    },
+}

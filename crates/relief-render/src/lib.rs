@@ -1,1 +1,69 @@
-//! TODO crate doc
+//! The renderer: turns an extracted [`FrameScene`] into pixels with wgpu.
+//!
+//! It owns GPU meshes and materials, the pipeline-variant cache (one pipeline per
+//! [`relief_material::VariantKey`], compiled on first use), the surface shader from `shaders/`,
+//! the frame's render graph (surface pass, optional overlay pass), GPU pass timing with timestamp
+//! queries, and offscreen targets for headless rendering. It must not know about windows, the
+//! ECS world, input or egui: the app extracts a [`FrameScene`] and may hand in an
+//! [`OverlayPass`] that records on top of the frame.
+
+mod frame;
+mod gpu;
+mod material;
+mod mesh;
+mod offscreen;
+mod pipeline;
+mod renderer;
+mod scene;
+pub mod shader;
+mod timing;
+mod uniforms;
+pub mod variant;
+
+use std::path::PathBuf;
+
+pub use frame::{FRAME, OVERLAY_PASS, OverlayPass, SURFACE_PASS};
+pub use gpu::GpuContext;
+pub use material::Specular;
+pub use offscreen::{OFFSCREEN_FORMAT, OffscreenTarget, Pixels};
+pub use pipeline::TargetFormats;
+pub use renderer::{DEPTH_FORMAT, FrameReport, FrameTarget, Renderer};
+pub use scene::{Camera, DrawItem, FrameScene, MaterialId, MeshId, PointLight};
+pub use timing::{PassTimer, PassTiming};
+
+/// Everything that can go wrong while setting up or drawing.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RenderError {
+    /// No adapter matched (no GPU and no software driver installed).
+    #[error(
+        "no graphics adapter found ({0}); without a GPU install Mesa's lavapipe: apt-get install mesa-vulkan-drivers"
+    )]
+    NoAdapter(String),
+    /// The adapter refused to open a device.
+    #[error("could not open the graphics device: {0}")]
+    NoDevice(String),
+    /// A shader file failed to load, parse or validate.
+    #[error("shader {}: {message}", path.display())]
+    Shader {
+        /// The shader file.
+        path: PathBuf,
+        /// What was wrong, with line and column where naga gave them.
+        message: String,
+    },
+    /// A material's texture could not be loaded.
+    #[error(transparent)]
+    Material(#[from] relief_material::MaterialError),
+    /// The frame graph was inconsistent.
+    #[error(transparent)]
+    Graph(#[from] relief_graph::GraphError),
+    /// A draw named a mesh that was never added.
+    #[error("mesh {0} was never added to the renderer")]
+    UnknownMesh(usize),
+    /// A draw named a material that was never added.
+    #[error("material {0} was never added to the renderer")]
+    UnknownMaterial(usize),
+    /// Reading pixels or timings back from the GPU failed.
+    #[error("reading back from the GPU failed: {0}")]
+    Readback(String),
+}

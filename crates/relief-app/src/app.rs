@@ -1,0 +1,134 @@
+//! The app: one ECS world, its systems, and the renderer, shared by the window and headless runs.
+
+use std::path::Path;
+
+use hecs::World;
+use relief_input::{InputEvent, InputState, KeyMap};
+use relief_material::ShadingMethod;
+use relief_mesh::MeshReport;
+use relief_render::{FrameReport, FrameTarget, GpuContext, MaterialId, OverlayPass, Renderer};
+
+use crate::AppError;
+use crate::scenes::{DemoAssets, spawn_demo_cube, spawn_obj_scene};
+use crate::settings::Settings;
+use crate::systems::{extract_system, input_system, update_system};
+
+/// The default key map, kept as data in `assets/keymap.toml`.
+pub const DEFAULT_KEYMAP: &str = include_str!("../../../assets/keymap.toml");
+
+/// Builds the default key map, with `user_file`'s bindings replacing those actions' defaults.
+pub fn load_keymap(user_file: Option<&Path>) -> Result<KeyMap, AppError> {
+    let mut map = KeyMap::from_toml_str(DEFAULT_KEYMAP, "assets/keymap.toml")?;
+    if let Some(path) = user_file {
+        map.merge(&KeyMap::load(path)?);
+    }
+    Ok(map)
+}
+
+/// The world, its systems and the renderer.
+pub struct App {
+    /// The GPU the app renders with.
+    pub gpu: GpuContext,
+    /// The renderer holding the scene's meshes, materials and pipelines.
+    pub renderer: Renderer,
+    /// Entities and their components.
+    pub world: World,
+    /// User choices (method, pause, overlay, parallax, light).
+    pub settings: Settings,
+    input: InputState,
+    materials: Vec<MaterialId>,
+    last_report: FrameReport,
+}
+
+impl App {
+    /// Creates an empty app rendering into `color_format` targets.
+    pub fn new(
+        gpu: GpuContext,
+        color_format: wgpu::TextureFormat,
+        keymap: KeyMap,
+    ) -> Result<Self, AppError> {
+        let renderer = Renderer::new(&gpu, color_format)?;
+        Ok(Self {
+            gpu,
+            renderer,
+            world: World::new(),
+            settings: Settings::default(),
+            input: InputState::new(keymap),
+            materials: Vec::new(),
+            last_report: FrameReport::default(),
+        })
+    }
+
+    /// Adds the tutorial's rock cube.
+    pub fn load_demo_cube(&mut self, assets: &DemoAssets) -> Result<(), AppError> {
+        let materials = spawn_demo_cube(
+            &mut self.world,
+            &mut self.renderer,
+            &self.gpu,
+            assets,
+            &self.settings,
+        )?;
+        self.materials.extend(materials);
+        Ok(())
+    }
+
+    /// Adds every mesh of an OBJ file with its materials and returns the mesh report.
+    pub fn load_obj(&mut self, path: &Path) -> Result<MeshReport, AppError> {
+        let (materials, report) = spawn_obj_scene(
+            &mut self.world,
+            &mut self.renderer,
+            &self.gpu,
+            path,
+            &self.settings,
+        )?;
+        self.materials.extend(materials);
+        Ok(report)
+    }
+
+    /// Feeds one device event to the input system.
+    pub fn handle_input(&mut self, event: &InputEvent) {
+        self.input.handle(event);
+    }
+
+    /// Selects a shading method directly (the overlay's picker, scripted runs).
+    pub fn set_method(&mut self, method: ShadingMethod) {
+        self.settings.method = method;
+    }
+
+    /// Runs the input and update systems for a frame `dt` seconds long.
+    pub fn update(&mut self, dt: f32) {
+        input_system(&mut self.world, &self.input, &mut self.settings);
+        self.input.end_frame();
+        update_system(&mut self.world, &self.settings, dt);
+        self.apply_parallax();
+    }
+
+    fn apply_parallax(&mut self) {
+        for &material in &self.materials {
+            if self.renderer.parallax(material) != Some(self.settings.parallax) {
+                if let Err(error) =
+                    self.renderer
+                        .set_parallax(&self.gpu, material, self.settings.parallax)
+                {
+                    log::warn!("{error}");
+                }
+            }
+        }
+    }
+
+    /// Extracts the frame from the world and draws it, with `overlay` on top when given.
+    pub fn render(
+        &mut self,
+        target: FrameTarget<'_>,
+        overlay: Option<&mut dyn OverlayPass>,
+    ) -> Result<&FrameReport, AppError> {
+        let scene = extract_system(&self.world, &self.settings);
+        self.last_report = self.renderer.render(&self.gpu, &scene, target, overlay)?;
+        Ok(&self.last_report)
+    }
+
+    /// What the last rendered frame did.
+    pub fn last_report(&self) -> &FrameReport {
+        &self.last_report
+    }
+}

@@ -1,0 +1,220 @@
+//! Building worlds: the tutorial's rock cube, and scenes loaded from OBJ files.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use hecs::World;
+use relief_material::{HeightConvention, Material, ParallaxParams, TextureSource};
+use relief_mesh::{LoadOptions, MaterialDesc, Mesh, MeshReport, shapes};
+use relief_render::{GpuContext, MaterialId, Renderer, Specular};
+
+use crate::AppError;
+use crate::components::{Light, OrbitCamera, Renderable, Shading, Spin, Transform};
+use crate::settings::Settings;
+
+/// The files the demo cube uses, under the `assets/` folder.
+pub struct DemoAssets {
+    /// The folder holding them.
+    pub dir: PathBuf,
+}
+
+impl DemoAssets {
+    /// The repository's `assets/` folder, as seen from the compiled crate.
+    pub fn bundled() -> Self {
+        Self {
+            dir: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets")),
+        }
+    }
+
+    fn file(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// The rock material: sRGB albedo, linear normal map, 16-bit height map.
+    pub fn rock_material(&self) -> Material {
+        Material::new(self.file("rock_albedo.png"))
+            .with_normal(self.file("rock_normal.png"))
+            .with_height(self.file("rock_height.png"), HeightConvention::Height)
+    }
+
+    /// The cube mesh from `cube.obj`, or the procedural cube when the file is absent.
+    pub fn cube_mesh(&self) -> Result<Mesh, AppError> {
+        let path = self.file("cube.obj");
+        if !path.exists() {
+            return Ok(shapes::cube(1.0));
+        }
+        let mut scene = relief_mesh::load_obj(&path, &LoadOptions::default())?;
+        if scene.meshes.is_empty() {
+            return Err(AppError::EmptyScene(path));
+        }
+        Ok(scene.meshes.swap_remove(0))
+    }
+}
+
+fn spawn_camera_and_light(world: &mut World, target: Vec3, distance: f32) {
+    world.spawn((OrbitCamera {
+        target,
+        distance,
+        yaw: 0.55,
+        pitch: 0.42,
+        fov_y: 0.8,
+    },));
+    world.spawn((Light {
+        color: Vec3::splat(1.0),
+        ambient: 0.08,
+    },));
+}
+
+/// Fills `world` with the tutorial's scene: one rock-textured cube turning slowly under a point light.
+pub fn spawn_demo_cube(
+    world: &mut World,
+    renderer: &mut Renderer,
+    gpu: &GpuContext,
+    assets: &DemoAssets,
+    settings: &Settings,
+) -> Result<Vec<MaterialId>, AppError> {
+    let mesh = assets.cube_mesh()?;
+    let mesh_id = renderer.add_mesh(gpu, &mesh);
+    let mut material = assets.rock_material();
+    material.params = settings.parallax;
+    let material_id = renderer.add_material(gpu, &material, "rock")?;
+    world.spawn((
+        Transform::default(),
+        Renderable {
+            mesh: mesh_id,
+            material: material_id,
+            submesh: None,
+        },
+        Shading(settings.method),
+        Spin {
+            axis: Vec3::new(0.25, 1.0, 0.1).normalize(),
+            radians_per_second: 0.35,
+        },
+    ));
+    spawn_camera_and_light(world, Vec3::ZERO, 2.7);
+    Ok(vec![material_id])
+}
+
+/// Fills `world` from an OBJ file: one entity per submesh, each with its MTL material.
+///
+/// Texture files the MTL names but that are missing or unreadable are reported as warnings and
+/// left out; the scene still loads. Returns the materials and the mesh report.
+pub fn spawn_obj_scene(
+    world: &mut World,
+    renderer: &mut Renderer,
+    gpu: &GpuContext,
+    path: &Path,
+    settings: &Settings,
+) -> Result<(Vec<MaterialId>, MeshReport), AppError> {
+    let scene = relief_mesh::load_obj(path, &LoadOptions::default())?;
+    let mut materials = Vec::with_capacity(scene.materials.len());
+    for desc in &scene.materials {
+        let id = register_obj_material(renderer, gpu, desc, settings.parallax)?;
+        materials.push(id);
+    }
+    let fallback = renderer.add_material_textures(
+        gpu,
+        relief_material::MaterialTextures::from_images("default", [None, None, None]),
+        settings.parallax,
+        Specular::default(),
+    );
+    materials.push(fallback);
+    let mut bounds_min = Vec3::splat(f32::INFINITY);
+    let mut bounds_max = Vec3::splat(f32::NEG_INFINITY);
+    for mesh in &scene.meshes {
+        if mesh.indices.is_empty() {
+            continue;
+        }
+        let bounds = mesh.bounds();
+        bounds_min = bounds_min.min(Vec3::from(bounds.min));
+        bounds_max = bounds_max.max(Vec3::from(bounds.max));
+        let mesh_id = renderer.add_mesh(gpu, mesh);
+        for (index, submesh) in mesh.submeshes.iter().enumerate() {
+            let material = submesh
+                .material
+                .and_then(|m| materials.get(m).copied())
+                .unwrap_or(fallback);
+            world.spawn((
+                Transform::default(),
+                Renderable {
+                    mesh: mesh_id,
+                    material,
+                    submesh: Some(index),
+                },
+                Shading(settings.method),
+            ));
+        }
+    }
+    if !bounds_min.is_finite() {
+        return Err(AppError::EmptyScene(path.to_owned()));
+    }
+    let centre = (bounds_min + bounds_max) * 0.5;
+    let radius = ((bounds_max - bounds_min).length() * 0.5).max(1e-3);
+    spawn_camera_and_light(world, centre, radius * 2.4);
+    Ok((materials, scene.report))
+}
+
+fn register_obj_material(
+    renderer: &mut Renderer,
+    gpu: &GpuContext,
+    desc: &MaterialDesc,
+    parallax: ParallaxParams,
+) -> Result<MaterialId, AppError> {
+    let existing = |texture: &Option<relief_mesh::TextureRef>| {
+        texture.as_ref().and_then(|texture| {
+            if texture.exists {
+                Some(texture.path.clone())
+            } else {
+                log::warn!(
+                    "material '{}': texture {} is missing; leaving it out",
+                    desc.name,
+                    texture.path.display()
+                );
+                None
+            }
+        })
+    };
+    let albedo =
+        existing(&desc.albedo_map).map_or_else(|| solid_colour(desc.diffuse), TextureSource::File);
+    let mut material = Material::new(albedo);
+    if let Some(path) = existing(&desc.normal_map) {
+        material = material.with_normal(path);
+    }
+    if let Some(path) = existing(&desc.height_map) {
+        material = material.with_height(path, HeightConvention::Height);
+    }
+    material.params = parallax;
+    let specular = Specular {
+        exponent: desc.shininess.max(1.0),
+        ..Specular::default()
+    };
+    let textures = match relief_material::MaterialTextures::load(&material, desc.name.as_str()) {
+        Ok(textures) => textures,
+        Err(error) => {
+            // A corrupt texture should cost that texture, not the whole scene.
+            log::warn!(
+                "material '{}': {error}; using its base colour only",
+                desc.name
+            );
+            let fallback = Material::new(solid_colour(desc.diffuse));
+            relief_material::MaterialTextures::load(&fallback, desc.name.as_str())?
+        }
+    };
+    Ok(renderer.add_material_textures(gpu, textures, parallax, specular))
+}
+
+/// A 1×1 albedo of an MTL `Kd` colour, for materials without (a readable) `map_Kd`.
+fn solid_colour(diffuse: [f32; 3]) -> TextureSource {
+    let [r, g, b] = diffuse.map(|c| {
+        if c.is_finite() {
+            (c.clamp(0.0, 1.0) * 255.0).round() as u8
+        } else {
+            255
+        }
+    });
+    TextureSource::Image(image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(
+        1,
+        1,
+        image::Rgb([r, g, b]),
+    )))
+}

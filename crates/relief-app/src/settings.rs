@@ -1,0 +1,39 @@
+//! App-wide state that is not attached to an entity.
+
+use relief_material::{ParallaxParams, ShadingMethod};
+
+/// What the user has chosen; the overlay edits it, systems read it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// The shading method applied to every entity with a [`crate::Shading`] component.
+    pub method: ShadingMethod,
+    /// Whether spinning entities stand still.
+    pub paused: bool,
+    /// Whether the egui overlay is drawn.
+    pub overlay_visible: bool,
+    /// Set once the user asked to quit.
+    pub quit_requested: bool,
+    /// Parallax scale and bias of the scene's materials.
+    pub parallax: ParallaxParams,
+    /// Light position: angle around the scene's Y axis (radians) and height.
+    pub light_angle: f32,
+    /// Light height above the target.
+    pub light_height: f32,
+    /// Light distance from the Y axis.
+    pub light_radius: f32,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            method: ShadingMethod::ParallaxOffset,
+            paused: false,
+            overlay_visible: true,
+            quit_requested: false,
+            parallax: ParallaxParams::default(),
+            light_angle: 0.6,
+            light_height: 2.0,
+            light_radius: 3.0,
+        }
+    }
+}

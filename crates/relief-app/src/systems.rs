@@ -1,0 +1,143 @@
+//! The systems of one frame, run in this order: input → update → extract (→ render).
+
+use glam::{Quat, Vec3};
+use hecs::World;
+use relief_input::InputState;
+use relief_material::ShadingMethod;
+use relief_render::{Camera, DrawItem, FrameScene, PointLight};
+
+use crate::components::{Light, OrbitCamera, Renderable, Shading, Spin, Transform};
+use crate::settings::Settings;
+
+/// Action names the app understands; the key map (`assets/keymap.toml`) binds them to keys.
+pub mod actions {
+    /// Prefix of the per-method actions: `shading.` + [`relief_material::ShadingMethod::id`].
+    pub const SHADING_PREFIX: &str = "shading.";
+    /// Steps to the next shading method (a click, as opposed to a drag).
+    pub const SHADING_CYCLE: &str = "shading.cycle";
+    /// Held while dragging to orbit the camera.
+    pub const CAMERA_ORBIT: &str = "camera.orbit";
+    /// Pauses or resumes spinning.
+    pub const PAUSE: &str = "pause";
+    /// Shows or hides the overlay.
+    pub const OVERLAY_TOGGLE: &str = "overlay.toggle";
+    /// Leaves the app.
+    pub const QUIT: &str = "quit";
+}
+
+/// Cursor travel (pixels) beyond which a press is a drag, not a click.
+const CLICK_SLOP: f64 = 4.0;
+/// Orbit speed in radians per pixel of drag.
+const ORBIT_RADIANS_PER_PIXEL: f32 = 0.008;
+/// Zoom factor per wheel line.
+const ZOOM_PER_LINE: f32 = 0.9;
+
+/// Turns this frame's actions into setting changes and camera moves.
+pub fn input_system(world: &mut World, input: &InputState, settings: &mut Settings) {
+    for &method in ShadingMethod::ALL {
+        if input.just_pressed(&format!("{}{}", actions::SHADING_PREFIX, method.id())) {
+            settings.method = method;
+        }
+    }
+    let (dx, dy) = input.drag_delta(actions::CAMERA_ORBIT);
+    let dragging = input.drag_distance(actions::CAMERA_ORBIT) >= CLICK_SLOP;
+    if input.just_released(actions::SHADING_CYCLE) && !dragging {
+        settings.method = settings.method.next();
+    }
+    if input.just_pressed(actions::PAUSE) {
+        settings.paused = !settings.paused;
+    }
+    if input.just_pressed(actions::OVERLAY_TOGGLE) {
+        settings.overlay_visible = !settings.overlay_visible;
+    }
+    if input.just_pressed(actions::QUIT) {
+        settings.quit_requested = true;
+    }
+    let wheel = input.wheel();
+    for camera in world.query_mut::<&mut OrbitCamera>() {
+        if dragging {
+            camera.yaw -= dx as f32 * ORBIT_RADIANS_PER_PIXEL;
+            camera.pitch = (camera.pitch + dy as f32 * ORBIT_RADIANS_PER_PIXEL).clamp(-1.5, 1.5);
+        }
+        if wheel.is_finite() && wheel != 0.0 {
+            camera.distance = (camera.distance * ZOOM_PER_LINE.powf(wheel))
+                .clamp(OrbitCamera::MIN_DISTANCE, OrbitCamera::MAX_DISTANCE);
+        }
+    }
+    for shading in world.query_mut::<&mut Shading>() {
+        shading.0 = settings.method;
+    }
+}
+
+/// Advances animation by `dt` seconds.
+pub fn update_system(world: &mut World, settings: &Settings, dt: f32) {
+    if settings.paused || !dt.is_finite() {
+        return;
+    }
+    for (transform, spin) in world.query_mut::<(&mut Transform, &Spin)>() {
+        let axis = spin.axis.try_normalize().unwrap_or(Vec3::Y);
+        transform.rotation = (Quat::from_axis_angle(axis, spin.radians_per_second * dt)
+            * transform.rotation)
+            .normalize();
+    }
+}
+
+/// Copies what the renderer needs out of the world.
+pub fn extract_system(world: &World, settings: &Settings) -> FrameScene {
+    let camera = world
+        .query::<&OrbitCamera>()
+        .iter()
+        .next()
+        .map(|orbit| Camera {
+            eye: orbit.eye(),
+            target: orbit.target,
+            fov_y: orbit.fov_y,
+            near: 0.05,
+            far: 200.0,
+        })
+        .unwrap_or(Camera {
+            eye: Vec3::new(0.0, 0.0, 4.0),
+            target: Vec3::ZERO,
+            fov_y: 0.8,
+            near: 0.05,
+            far: 200.0,
+        });
+    let (sin, cos) = settings.light_angle.sin_cos();
+    let light_position = camera.target
+        + Vec3::new(
+            settings.light_radius * sin,
+            settings.light_height,
+            settings.light_radius * cos,
+        );
+    let light = world
+        .query::<&Light>()
+        .iter()
+        .next()
+        .map(|light| PointLight {
+            position: light_position,
+            color: light.color,
+            ambient: light.ambient,
+        })
+        .unwrap_or(PointLight {
+            position: light_position,
+            color: Vec3::ONE,
+            ambient: 0.08,
+        });
+    let draws = world
+        .query::<(&Transform, &Renderable, Option<&Shading>)>()
+        .iter()
+        .map(|(transform, renderable, shading)| DrawItem {
+            mesh: renderable.mesh,
+            material: renderable.material,
+            submesh: renderable.submesh,
+            transform: transform.matrix(),
+            method: shading.map_or(ShadingMethod::Flat, |shading| shading.0),
+        })
+        .collect();
+    FrameScene {
+        camera,
+        light,
+        draws,
+        clear_color: [0.02, 0.02, 0.025],
+    }
+}

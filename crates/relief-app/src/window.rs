@@ -1,0 +1,280 @@
+//! The window: winit event loop, wgpu surface, egui overlay, and the frame loop
+//! input → update → extract → render.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use relief_input::InputEvent;
+use relief_render::{FrameTarget, GpuContext};
+use winit::application::ApplicationHandler;
+use winit::event::WindowEvent;
+use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::window::{Window, WindowId};
+
+use crate::overlay::{EguiOverlay, OverlayStats, overlay_ui};
+use crate::scenes::DemoAssets;
+use crate::{App, AppError, load_keymap};
+
+/// What the window shows.
+#[derive(Clone, Debug, Default)]
+pub struct WindowOptions {
+    /// Initial inner size in physical pixels.
+    pub size: (u32, u32),
+    /// An OBJ file to show instead of the demo cube.
+    pub obj: Option<PathBuf>,
+    /// A key map overriding the defaults.
+    pub keymap: Option<PathBuf>,
+}
+
+/// Why the window could not run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WindowError {
+    /// There is no display to open a window on (no X server or Wayland compositor).
+    #[error("no display: {0}")]
+    NoDisplay(String),
+    /// The event loop or window failed.
+    #[error("window system error: {0}")]
+    Window(String),
+    /// The surface could not be created or configured.
+    #[error("surface error: {0}")]
+    Surface(String),
+    /// The app failed to start or draw.
+    #[error(transparent)]
+    App(#[from] AppError),
+}
+
+/// Opens the window and runs until the user quits.
+pub fn run(options: WindowOptions) -> Result<(), WindowError> {
+    let event_loop = EventLoop::new().map_err(|error| {
+        let message = error.to_string();
+        // winit says which variables it looked for when there is no display at all.
+        if message.contains("DISPLAY") || message.contains("WAYLAND") || message.contains("display")
+        {
+            WindowError::NoDisplay(message)
+        } else {
+            WindowError::Window(message)
+        }
+    })?;
+    let mut handler = Handler {
+        options,
+        running: None,
+        error: None,
+    };
+    event_loop
+        .run_app(&mut handler)
+        .map_err(|error| WindowError::Window(error.to_string()))?;
+    handler.error.map_or(Ok(()), Err)
+}
+
+struct Handler {
+    options: WindowOptions,
+    running: Option<Running>,
+    error: Option<WindowError>,
+}
+
+struct Running {
+    window: Arc<Window>,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    app: App,
+    egui_state: egui_winit::State,
+    overlay: EguiOverlay,
+    last_frame: Instant,
+    frame_ms: f32,
+}
+
+impl Running {
+    fn start(event_loop: &ActiveEventLoop, options: &WindowOptions) -> Result<Self, WindowError> {
+        let (width, height) = options.size;
+        let attributes = Window::default_attributes()
+            .with_title("relief — bump, normal and parallax mapping")
+            .with_inner_size(winit::dpi::PhysicalSize::new(width.max(1), height.max(1)));
+        let window = Arc::new(
+            event_loop
+                .create_window(attributes)
+                .map_err(|error| WindowError::Window(error.to_string()))?,
+        );
+        let mut descriptor = wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
+            event_loop.owned_display_handle(),
+        ));
+        descriptor.backends =
+            wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY | wgpu::Backends::GL);
+        let instance = wgpu::Instance::new(descriptor);
+        let surface = instance
+            .create_surface(window.clone())
+            .map_err(|error| WindowError::Surface(error.to_string()))?;
+        let gpu = GpuContext::with_instance(instance, Some(&surface)).map_err(AppError::from)?;
+        let capabilities = surface.get_capabilities(&gpu.adapter);
+        let format = capabilities
+            .formats
+            .iter()
+            .copied()
+            .find(wgpu::TextureFormat::is_srgb)
+            .or_else(|| capabilities.formats.first().copied())
+            .ok_or_else(|| WindowError::Surface("the surface offers no formats".to_owned()))?;
+        let size = window.inner_size();
+        let config = wgpu::SurfaceConfiguration {
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            format,
+            width: size.width.max(1),
+            height: size.height.max(1),
+            // Fifo is the one mode every backend offers (llvmpipe's GL offers nothing else).
+            present_mode: wgpu::PresentMode::Fifo,
+            desired_maximum_frame_latency: 2,
+            alpha_mode: capabilities
+                .alpha_modes
+                .first()
+                .copied()
+                .unwrap_or(wgpu::CompositeAlphaMode::Auto),
+            view_formats: Vec::new(),
+            color_space: wgpu::SurfaceColorSpace::Auto,
+        };
+        surface.configure(&gpu.device, &config);
+        let overlay = EguiOverlay::new(&gpu.device, &gpu.queue, format);
+        let mut app = App::new(gpu, format, load_keymap(options.keymap.as_deref())?)?;
+        match &options.obj {
+            Some(path) => {
+                let report = app.load_obj(path)?;
+                log::info!("{report}");
+            }
+            None => app.load_demo_cube(&DemoAssets::bundled())?,
+        }
+        let egui_ctx = egui::Context::default();
+        let egui_state = egui_winit::State::new(
+            egui_ctx,
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(app.gpu.device.limits().max_texture_dimension_2d as usize),
+        );
+        Ok(Self {
+            window,
+            surface,
+            config,
+            app,
+            egui_state,
+            overlay,
+            last_frame: Instant::now(),
+            frame_ms: 0.0,
+        })
+    }
+
+    fn resize(&mut self, width: u32, height: u32) {
+        // A minimised window reports 0×0: keep the old configuration and draw nothing.
+        if width == 0 || height == 0 {
+            return;
+        }
+        self.config.width = width;
+        self.config.height = height;
+        self.surface.configure(&self.app.gpu.device, &self.config);
+    }
+
+    fn redraw(&mut self) -> Result<(), WindowError> {
+        let now = Instant::now();
+        let dt = now.duration_since(self.last_frame).as_secs_f32();
+        self.last_frame = now;
+        self.frame_ms = dt * 1000.0;
+        self.app.update(dt);
+        let size = self.window.inner_size();
+        if size.width == 0 || size.height == 0 {
+            return Ok(());
+        }
+        let frame = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(frame)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(frame) => frame,
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                self.surface.configure(&self.app.gpu.device, &self.config);
+                return Ok(());
+            }
+            other => {
+                log::warn!("skipping a frame: {other:?}");
+                return Ok(());
+            }
+        };
+        let view = frame
+            .texture
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        let stats = OverlayStats {
+            frame_ms: self.frame_ms,
+            pass_timings: self.app.last_report().timings.clone(),
+            adapter: self.app.gpu.adapter_description(),
+            degraded: self.app.last_report().degraded.clone(),
+        };
+        let raw_input = self.egui_state.take_egui_input(&self.window);
+        let ctx = self.egui_state.egui_ctx().clone();
+        let settings = &mut self.app.settings;
+        let output = ctx.run_pass(raw_input, |ctx| overlay_ui(ctx, settings, &stats));
+        // Platform output carries cursor and clipboard changes; the repaint request it may carry
+        // is ignored because the loop redraws continuously anyway.
+        self.egui_state
+            .handle_platform_output(&self.window, output.platform_output.clone());
+        self.overlay
+            .prepare(&ctx, output, (self.config.width, self.config.height));
+        let target = FrameTarget {
+            view: &view,
+            size: (self.config.width, self.config.height),
+        };
+        let overlay: Option<&mut dyn relief_render::OverlayPass> =
+            if self.app.settings.overlay_visible {
+                Some(&mut self.overlay)
+            } else {
+                None
+            };
+        self.app.render(target, overlay)?;
+        self.window.pre_present_notify();
+        self.app.gpu.queue.present(frame);
+        Ok(())
+    }
+}
+
+impl ApplicationHandler for Handler {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.running.is_some() {
+            return;
+        }
+        match Running::start(event_loop, &self.options) {
+            Ok(running) => self.running = Some(running),
+            Err(error) => {
+                self.error = Some(error);
+                event_loop.exit();
+            }
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(running) = self.running.as_mut() else {
+            return;
+        };
+        let egui_response = running.egui_state.on_window_event(&running.window, &event);
+        match &event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => running.resize(size.width, size.height),
+            WindowEvent::RedrawRequested => {
+                if let Err(error) = running.redraw() {
+                    self.error = Some(error);
+                    event_loop.exit();
+                    return;
+                }
+                if running.app.settings.quit_requested {
+                    event_loop.exit();
+                }
+            }
+            _ => {}
+        }
+        // A click on a slider belongs to egui, not to the mode cycler behind it.
+        if !egui_response.consumed {
+            if let Some(input) = InputEvent::from_window_event(&event) {
+                running.app.handle_input(&input);
+            }
+        }
+    }
+
+    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+        if let Some(running) = &self.running {
+            running.window.request_redraw();
+        }
+    }
+}

@@ -1,0 +1,84 @@
+use crate::RenderError;
+
+/// The wgpu objects every other part of the renderer borrows.
+pub struct GpuContext {
+    /// The instance the adapter came from; a window surface must be made from the same one.
+    pub instance: wgpu::Instance,
+    /// The adapter in use (lavapipe, llvmpipe or a real GPU).
+    pub adapter: wgpu::Adapter,
+    /// The logical device.
+    pub device: wgpu::Device,
+    /// The queue work is submitted on.
+    pub queue: wgpu::Queue,
+    /// Whether GPU pass timings can be measured on this device.
+    pub timestamps: bool,
+}
+
+impl GpuContext {
+    /// Opens a device with no surface, for headless rendering and tests.
+    ///
+    /// `WGPU_BACKEND` (`vulkan`, `gl`, …) chooses the backend; by default every native backend is
+    /// tried, so llvmpipe's GL is used when it is the only adapter.
+    pub fn headless() -> Result<Self, RenderError> {
+        let instance = Self::new_instance();
+        Self::with_instance(instance, None)
+    }
+
+    /// Creates the instance with the backends `WGPU_BACKEND` asks for.
+    pub fn new_instance() -> wgpu::Instance {
+        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        descriptor.backends =
+            wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY | wgpu::Backends::GL);
+        wgpu::Instance::new(descriptor)
+    }
+
+    /// Opens a device on `instance` that can present to `surface`, if one is given.
+    pub fn with_instance(
+        instance: wgpu::Instance,
+        surface: Option<&wgpu::Surface<'_>>,
+    ) -> Result<Self, RenderError> {
+        let adapter =
+            pollster::block_on(
+                instance.request_adapter(&wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::from_env()
+                        .unwrap_or(wgpu::PowerPreference::HighPerformance),
+                    force_fallback_adapter: false,
+                    compatible_surface: surface,
+                    ..Default::default()
+                }),
+            )
+            .map_err(|error| RenderError::NoAdapter(error.to_string()))?;
+        let wanted = wgpu::Features::TIMESTAMP_QUERY;
+        let features = adapter.features() & wanted;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("relief device"),
+            required_features: features,
+            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|error| RenderError::NoDevice(error.to_string()))?;
+        let info = adapter.get_info();
+        log::info!(
+            "adapter: {} ({:?}, {:?})",
+            info.name,
+            info.backend,
+            info.device_type
+        );
+        Ok(Self {
+            instance,
+            adapter,
+            device,
+            queue,
+            timestamps: features.contains(wanted),
+        })
+    }
+
+    /// A one-line description of the adapter, for reports.
+    pub fn adapter_description(&self) -> String {
+        let info = self.adapter.get_info();
+        format!(
+            "{} ({:?}, driver {} {})",
+            info.name, info.backend, info.driver, info.driver_info
+        )
+    }
+}

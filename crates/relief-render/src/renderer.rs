@@ -1,0 +1,390 @@
+use std::collections::HashMap;
+
+use relief_graph::{PassKind, PassNode, RenderGraph, TextureInfo, TransientPool};
+use relief_material::{Material, MaterialTextures, ParallaxParams, ShadingMethod, VariantKey};
+use relief_mesh::Mesh;
+
+use crate::frame::{
+    DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SURFACE_PASS,
+    SurfacePass,
+};
+use crate::gpu::GpuContext;
+use crate::material::{GpuMaterial, Specular};
+use crate::mesh::GpuMesh;
+use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
+use crate::scene::{FrameScene, MaterialId, MeshId};
+use crate::shader::{ShaderSource, validate};
+use crate::timing::{PassTimer, PassTiming};
+use crate::uniforms::{FrameUniform, OBJECT_UNIFORM_STRIDE, ObjectUniform};
+use crate::{RenderError, shader};
+
+/// The depth format of every surface pass.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+const MAX_TIMED_PASSES: u32 = 8;
+
+/// Where a frame is drawn.
+pub struct FrameTarget<'a> {
+    /// The colour view (a swapchain image or an offscreen texture) in the renderer's colour format.
+    pub view: &'a wgpu::TextureView,
+    /// Its size in pixels.
+    pub size: (u32, u32),
+}
+
+/// What happened while drawing a frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameReport {
+    /// Passes in the order they ran.
+    pub passes: Vec<String>,
+    /// Passes the graph culled because no output needed them.
+    pub culled: Vec<String>,
+    /// The pipeline variants the draws used, in draw order, without repeats.
+    pub variants: Vec<VariantKey>,
+    /// Methods that could not run on a mesh (no tangent frame) and the method used instead.
+    pub degraded: Vec<(ShadingMethod, ShadingMethod)>,
+    /// GPU time of each pass, when the device supports timestamp queries.
+    pub timings: Vec<PassTiming>,
+}
+
+/// Draws [`FrameScene`]s: owns GPU meshes, materials, the pipeline cache and the frame graph.
+pub struct Renderer {
+    layouts: BindLayouts,
+    pipelines: PipelineCache,
+    sampler: wgpu::Sampler,
+    frame_uniform: wgpu::Buffer,
+    frame_bind_group: wgpu::BindGroup,
+    objects: ObjectUniforms,
+    meshes: Vec<GpuMesh>,
+    materials: Vec<GpuMaterial>,
+    transients: TransientPool,
+    timer: PassTimer,
+}
+
+/// A uniform buffer holding one transform per draw at a dynamic offset, grown on demand.
+struct ObjectUniforms {
+    buffer: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    capacity: u64,
+}
+
+impl ObjectUniforms {
+    fn new(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, capacity: u64) -> Self {
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("object transforms"),
+            size: capacity * OBJECT_UNIFORM_STRIDE,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("object transforms"),
+            layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &buffer,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<ObjectUniform>() as u64),
+                }),
+            }],
+        });
+        Self {
+            buffer,
+            bind_group,
+            capacity,
+        }
+    }
+}
+
+impl Renderer {
+    /// Creates a renderer drawing into `color_format` targets with the bundled surface shader.
+    pub fn new(gpu: &GpuContext, color_format: wgpu::TextureFormat) -> Result<Self, RenderError> {
+        Self::with_shader(gpu, color_format, &shader::bundled_surface_shader())
+    }
+
+    /// Creates a renderer with the given surface shader source, validated first.
+    pub fn with_shader(
+        gpu: &GpuContext,
+        color_format: wgpu::TextureFormat,
+        source: &ShaderSource,
+    ) -> Result<Self, RenderError> {
+        validate(source)?;
+        let device = &gpu.device;
+        let layouts = BindLayouts::new(device);
+        let pipelines = PipelineCache::new(
+            device,
+            source,
+            TargetFormats {
+                color: color_format,
+                depth: DEPTH_FORMAT,
+            },
+        );
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("material sampler"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let frame_uniform = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame uniform"),
+            size: std::mem::size_of::<FrameUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let frame_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &layouts.frame,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_uniform.as_entire_binding(),
+            }],
+        });
+        let objects = ObjectUniforms::new(device, &layouts.object, 16);
+        let timer = PassTimer::new(device, &gpu.queue, gpu.timestamps, MAX_TIMED_PASSES);
+        Ok(Self {
+            layouts,
+            pipelines,
+            sampler,
+            frame_uniform,
+            frame_bind_group,
+            objects,
+            meshes: Vec::new(),
+            materials: Vec::new(),
+            transients: TransientPool::new(),
+            timer,
+        })
+    }
+
+    /// Replaces the surface shader, keeping the current one if the new source does not validate.
+    ///
+    /// Compiled pipelines are dropped and rebuilt lazily from the new module.
+    pub fn reload_shader(
+        &mut self,
+        gpu: &GpuContext,
+        source: &ShaderSource,
+    ) -> Result<(), RenderError> {
+        validate(source)?;
+        self.pipelines = PipelineCache::new(&gpu.device, source, self.pipelines.formats());
+        Ok(())
+    }
+
+    /// The colour format this renderer draws into.
+    pub fn color_format(&self) -> wgpu::TextureFormat {
+        self.pipelines.formats().color
+    }
+
+    /// Uploads a mesh's vertex and index buffers.
+    pub fn add_mesh(&mut self, gpu: &GpuContext, mesh: &Mesh) -> MeshId {
+        self.meshes.push(GpuMesh::upload(&gpu.device, mesh));
+        MeshId(self.meshes.len() - 1)
+    }
+
+    /// Registers a material; its textures are decoded now and uploaded when a method first needs them.
+    pub fn add_material(
+        &mut self,
+        gpu: &GpuContext,
+        material: &Material,
+        label: &str,
+    ) -> Result<MaterialId, RenderError> {
+        let textures = MaterialTextures::load(material, label)?;
+        Ok(self.add_material_textures(gpu, textures, material.params, Specular::default()))
+    }
+
+    /// Registers already decoded textures with their parameters.
+    pub fn add_material_textures(
+        &mut self,
+        gpu: &GpuContext,
+        textures: MaterialTextures,
+        params: ParallaxParams,
+        specular: Specular,
+    ) -> MaterialId {
+        self.materials.push(GpuMaterial::new(
+            &gpu.device,
+            &gpu.queue,
+            textures,
+            params,
+            specular,
+        ));
+        MaterialId(self.materials.len() - 1)
+    }
+
+    /// Changes a material's parallax scale and bias.
+    pub fn set_parallax(
+        &mut self,
+        gpu: &GpuContext,
+        material: MaterialId,
+        params: ParallaxParams,
+    ) -> Result<(), RenderError> {
+        let entry = self
+            .materials
+            .get_mut(material.0)
+            .ok_or(RenderError::UnknownMaterial(material.0))?;
+        entry.set_params(&gpu.queue, params);
+        Ok(())
+    }
+
+    /// A material's current parallax parameters.
+    pub fn parallax(&self, material: MaterialId) -> Option<ParallaxParams> {
+        self.materials.get(material.0).map(|entry| entry.params)
+    }
+
+    /// The pipeline variants compiled so far.
+    pub fn compiled_variants(&self) -> Vec<VariantKey> {
+        self.pipelines.compiled()
+    }
+
+    /// The texture slots of `material` that are on the GPU.
+    pub fn uploaded_textures(&self, material: MaterialId) -> Vec<relief_material::TextureSlot> {
+        self.materials
+            .get(material.0)
+            .map(|entry| entry.textures.uploaded_slots())
+            .unwrap_or_default()
+    }
+
+    /// Transient textures the frame graph has allocated since the renderer was made.
+    pub fn transient_allocations(&self) -> usize {
+        self.transients.allocations()
+    }
+
+    /// Draws `scene` into `target`, with `overlay` on top when given, and reports what ran.
+    pub fn render(
+        &mut self,
+        gpu: &GpuContext,
+        scene: &FrameScene,
+        target: FrameTarget<'_>,
+        overlay: Option<&mut dyn OverlayPass>,
+    ) -> Result<FrameReport, RenderError> {
+        let (width, height) = target.size;
+        if width == 0 || height == 0 {
+            // A minimised window has nothing to show; drawing into it would be a validation error.
+            return Ok(FrameReport::default());
+        }
+        let mut report = FrameReport::default();
+        let draws = self.prepare(gpu, scene, &mut report)?;
+        let aspect = width as f32 / height as f32;
+        gpu.queue.write_buffer(
+            &self.frame_uniform,
+            0,
+            bytemuck::bytes_of(&FrameUniform::new(&scene.camera, &scene.light, aspect)),
+        );
+
+        let mut graph = RenderGraph::new();
+        graph.import(FRAME);
+        graph
+            .add_pass(SURFACE_PASS, PassKind::Render)
+            .creates(
+                DEPTH,
+                TextureInfo::new(
+                    target.size,
+                    DEPTH_FORMAT,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT,
+                )
+                .with_label("depth"),
+            )
+            .writes(FRAME);
+        if overlay.is_some() {
+            graph
+                .add_pass(OVERLAY_PASS, PassKind::Render)
+                .reads(FRAME)
+                .writes(FRAME);
+        }
+        graph.output(FRAME);
+        let plan = graph.compile()?;
+        self.transients.prepare(&gpu.device, &plan);
+
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
+        self.timer.begin_frame();
+        {
+            let mut nodes: HashMap<String, Box<dyn PassNode<FrameContext<'_, '_>>>> =
+                HashMap::new();
+            nodes.insert(SURFACE_PASS.to_owned(), Box::new(SurfacePass));
+            nodes.insert(OVERLAY_PASS.to_owned(), Box::new(OverlayNode));
+            let mut resources = self.transients.resources(&plan);
+            resources.insert(FRAME, target.view);
+            let [r, g, b] = scene.clear_color;
+            let mut context = FrameContext {
+                pipelines: &self.pipelines,
+                meshes: &self.meshes,
+                materials: &self.materials,
+                draws: &draws,
+                frame_bind_group: &self.frame_bind_group,
+                object_bind_group: &self.objects.bind_group,
+                timer: &mut self.timer,
+                overlay,
+                clear_color: wgpu::Color { r, g, b, a: 1.0 },
+            };
+            relief_graph::execute(&plan, &mut nodes, &mut encoder, &resources, &mut context)?;
+        }
+        self.timer.resolve(&mut encoder);
+        gpu.queue.submit([encoder.finish()]);
+        report.timings = self.timer.read(&gpu.device);
+        report.passes = plan.order;
+        report.culled = plan.culled;
+        Ok(report)
+    }
+
+    /// Compiles the pipelines, uploads the textures and writes the transforms the draws need.
+    fn prepare(
+        &mut self,
+        gpu: &GpuContext,
+        scene: &FrameScene,
+        report: &mut FrameReport,
+    ) -> Result<Vec<PreparedDraw>, RenderError> {
+        let needed = scene.draws.len().max(1) as u64;
+        if needed > self.objects.capacity {
+            self.objects = ObjectUniforms::new(
+                &gpu.device,
+                &self.layouts.object,
+                needed.next_power_of_two(),
+            );
+        }
+        let mut draws = Vec::with_capacity(scene.draws.len());
+        let mut transforms = vec![0u8; (scene.draws.len() as u64 * OBJECT_UNIFORM_STRIDE) as usize];
+        for (index, item) in scene.draws.iter().enumerate() {
+            let mesh = self
+                .meshes
+                .get(item.mesh.0)
+                .ok_or(RenderError::UnknownMesh(item.mesh.0))?;
+            let material = self
+                .materials
+                .get_mut(item.material.0)
+                .ok_or(RenderError::UnknownMaterial(item.material.0))?;
+            let key = VariantKey::new(item.method, mesh.has_tangents);
+            if let Some(requested) = key.degraded_from(item.method) {
+                report.degraded.push((requested, key.method));
+            }
+            material.prepare(
+                &gpu.device,
+                &gpu.queue,
+                &self.layouts,
+                &self.sampler,
+                key.method,
+            );
+            self.pipelines.get(&gpu.device, &self.layouts, key);
+            if !report.variants.contains(&key) {
+                report.variants.push(key);
+            }
+            let offset = index as u64 * OBJECT_UNIFORM_STRIDE;
+            let uniform = ObjectUniform::new(item.transform);
+            let bytes = bytemuck::bytes_of(&uniform);
+            transforms[offset as usize..offset as usize + bytes.len()].copy_from_slice(bytes);
+            draws.push(PreparedDraw {
+                key,
+                mesh: item.mesh.0,
+                material: item.material.0,
+                submesh: item.submesh,
+                object_offset: offset as u32,
+            });
+        }
+        if !transforms.is_empty() {
+            gpu.queue.write_buffer(&self.objects.buffer, 0, &transforms);
+        }
+        Ok(draws)
+    }
+}

@@ -1,0 +1,118 @@
+//! The tutorial's cube: a lit, rock-textured cube turning under a point light, shaded (a) flat,
+//! (b) with normal mapping or (c) with normal mapping plus offset-limited parallax.
+//!
+//! `cargo run --release --example cube` opens a window (keys 1/2/3, click to cycle, drag to
+//! orbit, wheel to zoom, Space pauses, F1 hides the overlay, Esc quits). Without a display, or
+//! with `--headless`, it renders each mode to a PNG instead.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Parser;
+use relief::app::headless::render_methods;
+use relief::app::scenes::DemoAssets;
+use relief::app::window::{WindowError, WindowOptions};
+use relief::app::{App, load_keymap};
+use relief::material::ShadingMethod;
+use relief::render::{GpuContext, OFFSCREEN_FORMAT};
+
+#[derive(Parser)]
+#[command(about = "The rock cube in the tutorial's three shading modes")]
+struct Args {
+    /// Render each mode to a PNG instead of opening a window.
+    #[arg(long)]
+    headless: bool,
+    /// Folder for headless PNGs.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Image or initial window size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Draw this OBJ file (with its MTL materials) instead of the rock cube.
+    #[arg(long)]
+    obj: Option<PathBuf>,
+    /// A key map file whose bindings replace the defaults of the actions it lists.
+    #[arg(long)]
+    keymap: Option<PathBuf>,
+    /// Frames rendered per mode in headless runs; GPU times are the median over them.
+    #[arg(long, default_value_t = 5)]
+    frames: usize,
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{text}' is not WIDTHxHEIGHT"))?;
+    let parse = |s: &str| {
+        s.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&v| (1..=8192).contains(&v))
+    };
+    match (parse(w), parse(h)) {
+        (Some(w), Some(h)) => Ok((w, h)),
+        _ => Err(format!(
+            "'{text}': width and height must be whole numbers from 1 to 8192"
+        )),
+    }
+}
+
+fn run_headless(args: &Args) -> anyhow::Result<()> {
+    let gpu = GpuContext::headless()?;
+    println!("adapter: {}", gpu.adapter_description());
+    let mut app = App::new(gpu, OFFSCREEN_FORMAT, load_keymap(args.keymap.as_deref())?)?;
+    match &args.obj {
+        Some(path) => {
+            let report = app
+                .load_obj(path)
+                .with_context(|| format!("loading {}", path.display()))?;
+            println!("{report}");
+        }
+        None => app.load_demo_cube(&DemoAssets::bundled())?,
+    }
+    let shots = render_methods(
+        &mut app,
+        ShadingMethod::ALL,
+        args.size,
+        args.frames,
+        &args.out,
+        "cube",
+    )?;
+    for shot in &shots {
+        let surface = shot.median_ms(relief::render::SURFACE_PASS);
+        let time = surface.map_or_else(
+            || "not timed (no timestamp queries)".to_owned(),
+            |ms| format!("{ms:.3} ms"),
+        );
+        println!(
+            "{:<40} {}  surface pass: {time}",
+            shot.method.label(),
+            shot.path.display()
+        );
+    }
+    Ok(())
+}
+
+fn main() -> anyhow::Result<()> {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let args = Args::parse();
+    if args.headless {
+        return run_headless(&args);
+    }
+    let options = WindowOptions {
+        size: args.size,
+        obj: args.obj.clone(),
+        keymap: args.keymap.clone(),
+    };
+    match relief::app::window::run(options) {
+        Err(WindowError::NoDisplay(reason)) => {
+            eprintln!("No display is available ({reason}).");
+            eprintln!(
+                "Rendering each mode headless to {} instead.",
+                args.out.display()
+            );
+            run_headless(&args)
+        }
+        other => other.map_err(Into::into),
+    }
+}
