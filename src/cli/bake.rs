@@ -1,5 +1,11 @@
 //! `relief bake-normal` and `relief gen-assets`: owned by the relief-material work.
+use std::path::Path;
+
+use anyhow::Context as _;
 use clap::Args;
+use relief_material::bake::normal_from_height;
+use relief_material::procedural::{rock_albedo, rock_height};
+use relief_material::{HeightConvention, HeightField, ParallaxParams, decode_image};
 
 /// Arguments of `relief bake-normal`.
 #[derive(Args)]
@@ -9,6 +15,17 @@ pub struct BakeNormalArgs {
     /// Where to write the normal map (PNG).
     #[arg(long)]
     pub out: std::path::PathBuf,
+    /// Relief depth of a full black-to-white step, in units of the texture's width (the same
+    /// quantity as the parallax scale s when the texture covers the UV square once).
+    #[arg(long, default_value_t = DEFAULT_STRENGTH)]
+    pub strength: f32,
+    /// The input is a depth map (white = deep): it is inverted before baking.
+    #[arg(long)]
+    pub depth: bool,
+    /// Treat the height map as not tileable: one-sided differences at the edges instead of
+    /// wrapping around.
+    #[arg(long)]
+    pub no_wrap: bool,
 }
 
 /// Arguments of `relief gen-assets`.
@@ -17,14 +34,82 @@ pub struct GenAssetsArgs {
     /// Output folder.
     #[arg(long, default_value = "assets")]
     pub out: std::path::PathBuf,
+    /// Width and height of the generated textures, in texels.
+    #[arg(long, default_value_t = 1024)]
+    pub size: u32,
+    /// Seed of the procedural rock.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u32,
+    /// Strength of the baked normal map (see `bake-normal --strength`).
+    #[arg(long, default_value_t = DEFAULT_STRENGTH)]
+    pub strength: f32,
+}
+
+/// The default baking strength: a relief as deep as the default parallax scale, so the normal map
+/// and the parallax offset describe the same surface.
+const DEFAULT_STRENGTH: f32 = ParallaxParams::DEFAULT_SCALE;
+
+fn save(image: impl Into<image::DynamicImage>, path: &Path) -> anyhow::Result<()> {
+    image
+        .into()
+        .save_with_format(path, image::ImageFormat::Png)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// Runs `relief bake-normal`.
-pub fn run_bake_normal(_args: &BakeNormalArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not yet implemented")
+pub fn run_bake_normal(args: &BakeNormalArgs) -> anyhow::Result<()> {
+    let image = decode_image(&args.height)
+        .with_context(|| format!("reading height map {}", args.height.display()))?;
+    if image.color().has_color() {
+        log::warn!(
+            "{} is not greyscale; using its luminance as height",
+            args.height.display()
+        );
+    }
+    anyhow::ensure!(
+        args.strength.is_finite() && args.strength >= 0.0,
+        "--strength must be a non-negative number"
+    );
+    let convention = if args.depth {
+        HeightConvention::Depth
+    } else {
+        HeightConvention::Height
+    };
+    let height = HeightField::from_image(&image, convention);
+    let normal = normal_from_height(&height, args.strength, !args.no_wrap);
+    save(normal, &args.out)?;
+    println!(
+        "{} ({}x{}) -> {} (strength {}{})",
+        args.height.display(),
+        height.width,
+        height.height,
+        args.out.display(),
+        args.strength,
+        if args.depth { ", depth inverted" } else { "" }
+    );
+    Ok(())
 }
 
 /// Runs `relief gen-assets`.
-pub fn run_gen_assets(_args: &GenAssetsArgs) -> anyhow::Result<()> {
-    anyhow::bail!("not yet implemented")
+pub fn run_gen_assets(args: &GenAssetsArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(args.size > 0, "--size must be positive");
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let height = rock_height(args.size, args.seed);
+    let height_path = args.out.join("rock_height.png");
+    save(
+        image::DynamicImage::ImageLuma16(height.to_luma16()),
+        &height_path,
+    )?;
+    let normal_path = args.out.join("rock_normal.png");
+    save(
+        normal_from_height(&height, args.strength, true),
+        &normal_path,
+    )?;
+    let albedo_path = args.out.join("rock_albedo.png");
+    save(rock_albedo(&height, args.seed), &albedo_path)?;
+    for path in [&height_path, &normal_path, &albedo_path] {
+        println!("wrote {}", path.display());
+    }
+    Ok(())
 }

@@ -1,7 +1,7 @@
 //! Procedural, tileable rock: a cobblestone height field and a matching albedo.
 //!
 //! Everything is built from three small tileable noises over the UV square, written here rather
-//! than pulled in: gradient (Perlin-style) noise summed into fbm, ridged noise for cracks, and
+//! than pulled in: gradient (Perlin-style) noise summed into fbm, its zero contours for cracks, and
 //! cellular (Worley) noise whose `F2 − F1` gives the crevices between stones. Each noise is
 //! periodic in whole lattice cells per tile, so the results wrap seamlessly.
 
@@ -76,24 +76,6 @@ fn fbm(u: f32, v: f32, period: u32, octaves: u32, seed: u32) -> f32 {
     sum / norm
 }
 
-/// Ridged fbm: sharp crests where the noise crosses zero; `0..1`, 1 on the ridges.
-fn ridged(u: f32, v: f32, period: u32, octaves: u32, seed: u32) -> f32 {
-    let (mut sum, mut amplitude, mut norm, mut p) = (0.0, 1.0, 0.0, period);
-    for octave in 0..octaves {
-        let n = gradient_noise(
-            u * p as f32,
-            v * p as f32,
-            p,
-            seed.wrapping_add(octave * 104_729),
-        );
-        sum += amplitude * (1.0 - n.abs()).powi(2);
-        norm += amplitude;
-        amplitude *= 0.5;
-        p *= 2;
-    }
-    sum / norm
-}
-
 /// Cellular noise with `cells × cells` jittered feature points per tile: the distances (in cell
 /// units) to the nearest and second-nearest points, and the id of the nearest cell.
 fn worley(u: f32, v: f32, cells: u32, seed: u32) -> (f32, f32, u32) {
@@ -132,13 +114,16 @@ pub fn rock_height(size: u32, seed: u32) -> HeightField {
         let (f1, f2, id) = worley(wu, wv, 7, seed);
         let edge = f2 - f1;
         // 0 in the crevice, 1 on the stone; the rounded shoulder makes cobbles, not plateaus.
-        let stone = smoothstep(0.0, 0.3, edge);
+        let stone = smoothstep(0.0, 0.32, edge);
         let shoulder = 1.0 - (1.0 - stone).powi(3);
-        let dome = shoulder * (0.72 + 0.28 * unit(hash(id))) * (1.0 - 0.25 * f1 * f1);
-        let rough = fbm(u, v, 16, 5, seed ^ 0x3c3);
-        let cracks = smoothstep(0.93, 0.995, ridged(u, v, 6, 2, seed ^ 0x9f1));
+        let dome = shoulder * (0.72 + 0.28 * unit(hash(id))) * (1.0 - 0.45 * f1 * f1);
+        let rough = fbm(u, v, 8, 6, seed ^ 0x3c3);
+        // Long cracks along the zero contours of one noise, only where a mask allows them.
+        let crack_line = smoothstep(0.975, 0.998, 1.0 - gradient_noise(u * 6.0, v * 6.0, 6, seed ^ 0x9f1).abs());
+        let crack_mask = smoothstep(0.1, 0.4, fbm(u, v, 3, 2, seed ^ 0x5e5));
+        let cracks = crack_line * crack_mask;
         let grit = fbm(u, v, 128, 2, seed ^ 0x77);
-        dome + stone * (0.07 * rough - 0.12 * cracks) + 0.015 * grit + 0.03 * rough
+        dome + stone * (0.10 * rough - 0.10 * cracks) + 0.015 * grit + 0.03 * rough
     });
     field.normalize();
     field
@@ -183,10 +168,11 @@ pub fn rock_albedo(height: &HeightField, seed: u32) -> RgbImage {
         let tint = smoothstep(-0.4, 0.5, fbm(u, v, 3, 4, seed ^ 0x1234));
         let mottling = smoothstep(-0.3, 0.6, fbm(u, v, 12, 3, seed ^ 0x4321));
         let speckle = fbm(u, v, 128, 2, seed ^ 0xabcd);
+        let grain = fbm(u, v, 24, 3, seed ^ 0xbeef);
         let cavity = ((blurred.get(x, y) - hv) * 8.0).clamp(0.0, 1.0);
         let light = (0.22 + 0.78 * smoothstep(0.02, 0.45, hv))
             * (1.0 - 0.55 * cavity)
-            * (1.0 + 0.12 * speckle)
+            * (1.0 + 0.15 * speckle + 0.12 * grain)
             + 0.08 * smoothstep(0.75, 1.0, hv);
         let colour: [f32; 3] = std::array::from_fn(|c| {
             let base = grey[c] + tint * (brown[c] - grey[c]);

@@ -69,3 +69,45 @@ fn missing_slots_get_neutral_defaults_only_when_asked() {
     assert_eq!(textures.upload_count(), 1, "the default is uploaded once");
     assert!(textures.uploaded_slots().is_empty(), "defaults are not the material's own slots");
 }
+
+#[test]
+fn every_mip_of_a_348_wide_height_map_reads_back_exactly() {
+    use relief_material::texture::{pad_rows, padded_bytes_per_row};
+    let Some((device, queue)) = device() else { return };
+    let image = TextureImage::from_height_field(&rock_height(348, 9));
+    let gpu = image.upload(&device, &queue, "readback");
+    for level in [0, 2, 8] {
+        let (w, h) = image.level_size(level);
+        let unpadded = w * 2;
+        let padded = padded_bytes_per_row(unpadded);
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: u64::from(padded * h),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &gpu.texture,
+                mip_level: level,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(h) },
+            },
+            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+        );
+        queue.submit([encoder.finish()]);
+        buffer.slice(..).map_async(wgpu::MapMode::Read, |result| result.unwrap());
+        device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+        let data = buffer.slice(..).get_mapped_range().unwrap().to_vec();
+        let expected = pad_rows(&image.mips[level as usize], unpadded, h);
+        for row in 0..h as usize {
+            let range = row * padded as usize..row * padded as usize + unpadded as usize;
+            assert_eq!(data[range.clone()], expected[range], "level {level} row {row}");
+        }
+    }
+}
