@@ -24,18 +24,30 @@ fn write_obj(path: &Path) {
     let row = N + 1;
     for j in 0..row {
         for i in 0..row {
-            let (x, z) = (i as f32 / N as f32 * 2.0 - 1.0, j as f32 / N as f32 * 2.0 - 1.0);
+            let (x, z) = (
+                i as f32 / N as f32 * 2.0 - 1.0,
+                j as f32 / N as f32 * 2.0 - 1.0,
+            );
             writeln!(s, "v {x:.6} {:.6} {z:.6}", height(x, z)).unwrap();
         }
     }
     for j in 0..row {
         for i in 0..row {
-            writeln!(s, "vt {:.6} {:.6}", i as f32 / N as f32, 1.0 - j as f32 / N as f32).unwrap();
+            writeln!(
+                s,
+                "vt {:.6} {:.6}",
+                i as f32 / N as f32,
+                1.0 - j as f32 / N as f32
+            )
+            .unwrap();
         }
     }
     for j in 0..row {
         for i in 0..row {
-            let (x, z) = (i as f32 / N as f32 * 2.0 - 1.0, j as f32 / N as f32 * 2.0 - 1.0);
+            let (x, z) = (
+                i as f32 / N as f32 * 2.0 - 1.0,
+                j as f32 / N as f32 * 2.0 - 1.0,
+            );
             let dx = 0.15 * (x * 3.0).cos() * (z * 2.0).cos();
             let dz = -0.1 * (x * 3.0).sin() * (z * 2.0).sin();
             let n = Vec3::new(-dx, 1.0, -dz).normalize();
@@ -50,7 +62,10 @@ fn write_obj(path: &Path) {
             writeln!(s, "f {a}/{a}/{a} {c}/{c}/{c} {d}/{d}/{d}").unwrap();
         }
     }
-    std::fs::File::create(path).unwrap().write_all(s.as_bytes()).unwrap();
+    std::fs::File::create(path)
+        .unwrap()
+        .write_all(s.as_bytes())
+        .unwrap();
 }
 
 fn vm_kib(key: &str) -> Option<u64> {
@@ -62,7 +77,10 @@ fn vm_kib(key: &str) -> Option<u64> {
 fn extras(path: &Path) -> String {
     let mut out = String::new();
     // Peak memory of one load (no tangents, then MikkTSpace).
-    for (label, t) in [("no tangents", None), ("MikkTSpace", Some(TangentMethod::MikkTSpace))] {
+    for (label, t) in [
+        ("no tangents", None),
+        ("MikkTSpace", Some(TangentMethod::MikkTSpace)),
+    ] {
         let _ = std::fs::write("/proc/self/clear_refs", "5");
         let before = vm_kib("VmRSS:").unwrap_or(0);
         let t0 = Instant::now();
@@ -86,7 +104,10 @@ fn extras(path: &Path) -> String {
     let file_mib = std::fs::metadata(path).map(|m| m.len() >> 20).unwrap_or(0);
     writeln!(out, "OBJ file size: {file_mib} MiB").unwrap();
     // Largest angle between the two methods' tangents.
-    let base = load_obj(path, &LoadOptions { tangents: None }).unwrap().meshes.remove(0);
+    let base = load_obj(path, &LoadOptions { tangents: None })
+        .unwrap()
+        .meshes
+        .remove(0);
     let mut mikk = base.clone();
     let mut fast = base.clone();
     let t0 = Instant::now();
@@ -152,10 +173,16 @@ fn main() {
         g.finish();
     }
     {
-        let base = load_obj(&path, &LoadOptions { tangents: None }).unwrap().meshes.remove(0);
+        let base = load_obj(&path, &LoadOptions { tangents: None })
+            .unwrap()
+            .meshes
+            .remove(0);
         let mut g = c.benchmark_group("tangents_1m");
         g.sampling_mode(criterion::SamplingMode::Flat);
-        for (name, m) in [("fast", TangentMethod::Fast), ("mikktspace", TangentMethod::MikkTSpace)] {
+        for (name, m) in [
+            ("fast", TangentMethod::Fast),
+            ("mikktspace", TangentMethod::MikkTSpace),
+        ] {
             g.bench_function(name, |b| {
                 b.iter_batched(
                     || base.clone(),

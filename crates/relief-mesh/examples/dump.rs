@@ -15,7 +15,9 @@ fn walk(d: &Path, out: &mut Vec<PathBuf>) {
 }
 
 fn main() {
-    let root = std::env::args().nth(1).unwrap_or_else(|| "../shared/testdata".into());
+    let root = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "../shared/testdata".into());
     let mut files = Vec::new();
     walk(Path::new(&root), &mut files);
     files.sort();

@@ -58,7 +58,11 @@ fn corner_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
 
 /// Builds one model. `infos` are the pre-pass face records for this model's faces, if they
 /// could be matched up.
-pub(crate) fn build_part(model: &tobj::Model, infos: Option<&[FaceInfo]>, st: &mut BuildStats) -> Part {
+pub(crate) fn build_part(
+    model: &tobj::Model,
+    infos: Option<&[FaceInfo]>,
+    st: &mut BuildStats,
+) -> Part {
     let m = &model.mesh;
     let npos = m.positions.len() / 3;
     let ntex = m.texcoords.len() / 2;
@@ -76,10 +80,13 @@ pub(crate) fn build_part(model: &tobj::Model, infos: Option<&[FaceInfo]>, st: &m
     } else {
         m.face_arities.len()
     };
-    let pos_ok: Vec<bool> = (0..npos).map(|i| p3(&m.positions, i).iter().all(|x| x.is_finite())).collect();
+    let pos_ok: Vec<bool> = (0..npos)
+        .map(|i| p3(&m.positions, i).iter().all(|x| x.is_finite()))
+        .collect();
 
     // Triangles as corner triples, and their face.
-    let mut tris: Vec<[u32; 3]> = Vec::with_capacity(corners.saturating_sub(2 * nfaces).max(corners / 3));
+    let mut tris: Vec<[u32; 3]> =
+        Vec::with_capacity(corners.saturating_sub(2 * nfaces).max(corners / 3));
     let mut tri_face: Vec<u32> = Vec::with_capacity(tris.capacity());
     let mut local: Vec<[u32; 3]> = Vec::new();
     let mut poly: Vec<DVec3> = Vec::new();
@@ -97,7 +104,10 @@ pub(crate) fn build_part(model: &tobj::Model, infos: Option<&[FaceInfo]>, st: &m
             st.dropped_too_few += 1;
             continue;
         }
-        if !idx.iter().all(|&v| pos_ok.get(v as usize).copied().unwrap_or(false)) {
+        if !idx
+            .iter()
+            .all(|&v| pos_ok.get(v as usize).copied().unwrap_or(false))
+        {
             st.dropped_non_finite += 1;
             continue;
         }
@@ -116,7 +126,10 @@ pub(crate) fn build_part(model: &tobj::Model, infos: Option<&[FaceInfo]>, st: &m
             continue;
         }
         poly.clear();
-        poly.extend(idx.iter().map(|&v| DVec3::from(p3(&m.positions, v as usize).map(f64::from))));
+        poly.extend(
+            idx.iter()
+                .map(|&v| DVec3::from(p3(&m.positions, v as usize).map(f64::from))),
+        );
         local.clear();
         match triangulate(&poly, &mut local, &mut scratch) {
             TriOutcome::Ok => {}
@@ -215,7 +228,9 @@ pub(crate) fn build_part(model: &tobj::Model, infos: Option<&[FaceInfo]>, st: &m
     if need_acc {
         let mut acc: Vec<DVec3> = vec![DVec3::ZERO; nnid as usize];
         for t in &tris {
-            let p = t.map(|c| DVec3::from(p3(&m.positions, m.indices[c as usize] as usize).map(f64::from)));
+            let p = t.map(|c| {
+                DVec3::from(p3(&m.positions, m.indices[c as usize] as usize).map(f64::from))
+            });
             let Some(fnrm) = (p[1] - p[0]).cross(p[2] - p[0]).try_normalize() else {
                 continue;
             };
@@ -326,8 +341,12 @@ pub(crate) fn merge_parts(parts: Vec<Part>) -> Vec<(Part, Vec<Submesh>)> {
         if p.indices.is_empty() {
             continue;
         }
-        if let Some((acc, subs)) = out.last_mut() {
-            if acc.name == p.name && acc.has_uvs == p.has_uvs && acc.normals == p.normals {
+        if let Some((acc, subs)) = out.last_mut()
+            && acc.name == p.name
+            && acc.has_uvs == p.has_uvs
+            && acc.normals == p.normals
+        {
+            {
                 let base = acc.verts.len() as u32;
                 let start = acc.indices.len() as u32;
                 acc.indices.extend(p.indices.iter().map(|i| i + base));
@@ -376,7 +395,13 @@ pub(crate) fn finish(
     method: Option<TangentMethod>,
 ) -> (Mesh, Option<TangentStats>) {
     let stats = match (has_uvs, method) {
-        (true, Some(m)) => Some(tangents::compute(&mut verts, &mut indices, &mut colors, m, false)),
+        (true, Some(m)) => Some(tangents::compute(
+            &mut verts,
+            &mut indices,
+            &mut colors,
+            m,
+            false,
+        )),
         _ => {
             tangents::arbitrary_frames(&mut verts);
             None

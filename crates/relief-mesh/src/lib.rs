@@ -75,7 +75,11 @@ impl Aabb {
                 max[k] = max[k].max(p[k]);
             }
         }
-        if any { Aabb { min, max } } else { Aabb::default() }
+        if any {
+            Aabb { min, max }
+        } else {
+            Aabb::default()
+        }
     }
 
     /// The box around both.
@@ -152,12 +156,20 @@ pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<ObjScene, MeshErro
 
 /// Loads OBJ text. `path` is where the text notionally lives: it names the file in errors and
 /// its folder is where `mtllib` files are looked up.
-pub fn load_obj_from_str(text: &str, path: &Path, options: &LoadOptions) -> Result<ObjScene, MeshError> {
+pub fn load_obj_from_str(
+    text: &str,
+    path: &Path,
+    options: &LoadOptions,
+) -> Result<ObjScene, MeshError> {
     load_obj_from_bytes(text.as_bytes(), path, options)
 }
 
 /// Like [`load_obj_from_str`], for bytes that may not be valid UTF-8.
-pub fn load_obj_from_bytes(bytes: &[u8], path: &Path, options: &LoadOptions) -> Result<ObjScene, MeshError> {
+pub fn load_obj_from_bytes(
+    bytes: &[u8],
+    path: &Path,
+    options: &LoadOptions,
+) -> Result<ObjScene, MeshError> {
     let base_dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
     let no_geometry = |reason: String| MeshError::NoGeometry {
         path: path.to_path_buf(),
@@ -173,7 +185,6 @@ pub fn load_obj_from_bytes(bytes: &[u8], path: &Path, options: &LoadOptions) -> 
         single_index: false,
         ignore_points: false,
         ignore_lines: false,
-        ..Default::default()
     };
     let (models, mats) = tobj::load_obj_buf(&mut pre.text.as_bytes(), &topts, |p| {
         mtl::load_mtl(&base_dir, p, &log)
@@ -207,7 +218,11 @@ pub fn load_obj_from_bytes(bytes: &[u8], path: &Path, options: &LoadOptions) -> 
     let mut offset = 0;
     for m in &models {
         let n = face_count(m);
-        let infos = if infos_ok { pre.faces.get(offset..offset + n) } else { None };
+        let infos = if infos_ok {
+            pre.faces.get(offset..offset + n)
+        } else {
+            None
+        };
         offset += n;
         parts.push(build::build_part(m, infos, &mut bst));
     }
@@ -285,19 +300,55 @@ pub fn load_obj_from_bytes(bytes: &[u8], path: &Path, options: &LoadOptions) -> 
             m.insert(k.to_owned(), v);
         }
     };
-    put(&mut report.faces_dropped, "fewer than 3 vertices", bst.dropped_too_few + st.empty_faces);
-    put(&mut report.faces_dropped, "non-finite position", bst.dropped_non_finite);
+    put(
+        &mut report.faces_dropped,
+        "fewer than 3 vertices",
+        bst.dropped_too_few + st.empty_faces,
+    );
+    put(
+        &mut report.faces_dropped,
+        "non-finite position",
+        bst.dropped_non_finite,
+    );
     put(&mut report.stripped, "'l' polylines", st.lines_stripped);
     put(&mut report.stripped, "'p' points", st.points_stripped);
-    put(&mut report.stripped, "'v' w components", st.w_components_stripped);
+    put(
+        &mut report.stripped,
+        "'v' w components",
+        st.w_components_stripped,
+    );
     put(&mut report.stripped, "empty 'usemtl'", st.empty_usemtl);
-    put(&mut report.text_fixes, "byte order mark", usize::from(st.text.bom));
-    put(&mut report.text_fixes, "invalid UTF-8 replaced", usize::from(st.text.invalid_utf8));
+    put(
+        &mut report.text_fixes,
+        "byte order mark",
+        usize::from(st.text.bom),
+    );
+    put(
+        &mut report.text_fixes,
+        "invalid UTF-8 replaced",
+        usize::from(st.text.invalid_utf8),
+    );
     put(&mut report.text_fixes, "CR line ends", st.text.cr_line_ends);
-    put(&mut report.text_fixes, "line continuations", st.text.continuations);
-    put(&mut report.text_fixes, "one-value 'vt' padded", st.short_vt_padded);
-    put(&mut report.text_fixes, "texture coordinates non-finite", bst.texcoord_fixups);
-    put(&mut report.text_fixes, "vertex colours non-finite", bst.color_fixups);
+    put(
+        &mut report.text_fixes,
+        "line continuations",
+        st.text.continuations,
+    );
+    put(
+        &mut report.text_fixes,
+        "one-value 'vt' padded",
+        st.short_vt_padded,
+    );
+    put(
+        &mut report.text_fixes,
+        "texture coordinates non-finite",
+        bst.texcoord_fixups,
+    );
+    put(
+        &mut report.text_fixes,
+        "vertex colours non-finite",
+        bst.color_fixups,
+    );
     let mut warnings = std::mem::take(&mut report.warnings);
     warnings.extend(st.warnings.iter().cloned());
     if st.w_components_stripped > 0 {
@@ -333,15 +384,19 @@ pub fn load_obj_from_bytes(bytes: &[u8], path: &Path, options: &LoadOptions) -> 
     warnings.extend(bst.warnings);
     warnings.extend(log.warnings);
     for m in &materials {
-        for (slot, t) in [("map_Kd", &m.albedo_map), ("normal map", &m.normal_map), ("height map", &m.height_map)] {
-            if let Some(t) = t {
-                if !t.exists {
-                    warnings.push(format!(
-                        "material '{}': {slot} {} does not exist",
-                        m.name,
-                        t.path.display()
-                    ));
-                }
+        for (slot, t) in [
+            ("map_Kd", &m.albedo_map),
+            ("normal map", &m.normal_map),
+            ("height map", &m.height_map),
+        ] {
+            if let Some(t) = t
+                && !t.exists
+            {
+                warnings.push(format!(
+                    "material '{}': {slot} {} does not exist",
+                    m.name,
+                    t.path.display()
+                ));
             }
         }
     }

@@ -83,12 +83,11 @@ pub(crate) fn parse_texture_spec(spec: &str) -> (String, f32) {
             if taken >= min && !numeric {
                 break;
             }
-            if name == "-bm" {
-                if let Ok(v) = t.parse::<f32>() {
-                    if v.is_finite() {
-                        *bm = v;
-                    }
-                }
+            if name == "-bm"
+                && let Ok(v) = t.parse::<f32>()
+                && v.is_finite()
+            {
+                *bm = v;
             }
             j += 1;
             taken += 1;
@@ -134,9 +133,10 @@ pub(crate) fn load_mtl(base_dir: &Path, name: &Path, log: &RefCell<MtlLog>) -> t
     let bytes = match std::fs::read(&path) {
         Ok(b) => b,
         Err(e) => {
-            log.borrow_mut()
-                .warnings
-                .push(format!("material library {} not loaded: {e}", path.display()));
+            log.borrow_mut().warnings.push(format!(
+                "material library {} not loaded: {e}",
+                path.display()
+            ));
             return Err(tobj::LoadError::OpenFileFailed);
         }
     };
@@ -147,9 +147,10 @@ pub(crate) fn load_mtl(base_dir: &Path, name: &Path, log: &RefCell<MtlLog>) -> t
             Ok((mats, map))
         }
         Err(e) => {
-            log.borrow_mut()
-                .warnings
-                .push(format!("material library {} not parsed: {e}", path.display()));
+            log.borrow_mut().warnings.push(format!(
+                "material library {} not parsed: {e}",
+                path.display()
+            ));
             Err(e)
         }
     }
@@ -173,7 +174,9 @@ fn texture(dir: &Path, spec: Option<&str>) -> Option<TextureRef> {
 pub(crate) fn convert(mats: &[tobj::Material], log: &MtlLog, base_dir: &Path) -> Vec<MaterialDesc> {
     let mut dirs: Vec<PathBuf> = Vec::with_capacity(mats.len());
     for (p, n) in &log.loaded {
-        let d = p.parent().map_or_else(|| base_dir.to_path_buf(), Path::to_path_buf);
+        let d = p
+            .parent()
+            .map_or_else(|| base_dir.to_path_buf(), Path::to_path_buf);
         dirs.extend(std::iter::repeat_n(d, *n));
     }
     mats.iter()
@@ -205,7 +208,10 @@ mod tests {
         assert_eq!(p("-s 1 1 1 -o 0.1 a b.png"), ("a b.png".into(), 1.0));
         assert_eq!(p("-s 0.1 0.2 specular.jpg"), ("specular.jpg".into(), 1.0));
         assert_eq!(p("-clamp on -texres 512 x.png "), ("x.png".into(), 1.0));
-        assert_eq!(p("-imfchan r bumpmap2.jpg -bm 1.5"), ("bumpmap2.jpg".into(), 1.5));
+        assert_eq!(
+            p("-imfchan r bumpmap2.jpg -bm 1.5"),
+            ("bumpmap2.jpg".into(), 1.5)
+        );
         assert_eq!(p("-mm 0.1 0.3 h.jpg"), ("h.jpg".into(), 1.0));
         assert_eq!(p("-type cube_top s.jpg"), ("s.jpg".into(), 1.0));
         assert_eq!(p("-blendu on diffuse.jpg"), ("diffuse.jpg".into(), 1.0));

@@ -126,14 +126,22 @@ impl fmt::Display for MeshReport {
                 m.vertices,
                 m.triangles,
                 m.submesh_materials.len(),
-                if m.has_uvs { "yes" } else { "no (flat shading only)" },
+                if m.has_uvs {
+                    "yes"
+                } else {
+                    "no (flat shading only)"
+                },
                 if m.has_tangents { "yes" } else { "no" },
                 if m.has_colors { "yes" } else { "no" },
                 m.normals
             )?;
         }
         for mat in &self.materials {
-            writeln!(f, "  material '{}': Kd {:?}, Ns {}", mat.name, mat.diffuse, mat.shininess)?;
+            writeln!(
+                f,
+                "  material '{}': Kd {:?}, Ns {}",
+                mat.name, mat.diffuse, mat.shininess
+            )?;
             for (slot, t) in [
                 ("albedo", &mat.albedo_map),
                 ("normal", &mat.normal_map),

@@ -89,12 +89,7 @@ impl bevy_mikktspace::Geometry for MikkGeom<'_> {
     fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
         uv_obj(self.v(face, vert), self.texture_space)
     }
-    fn set_tangent(
-        &mut self,
-        t: Option<bevy_mikktspace::TangentSpace>,
-        face: usize,
-        vert: usize,
-    ) {
+    fn set_tangent(&mut self, t: Option<bevy_mikktspace::TangentSpace>, face: usize, vert: usize) {
         if let Some(slot) = self.out.get_mut(face * 3 + vert) {
             *slot = t.map(|t| t.tangent_encoded());
         }
@@ -102,7 +97,11 @@ impl bevy_mikktspace::Geometry for MikkGeom<'_> {
 }
 
 /// Runs MikkTSpace and returns one encoded tangent per corner (`None` = unsolved).
-pub(crate) fn mikk_corners(verts: &[Vertex], indices: &[u32], texture_space: bool) -> Vec<Option<[f32; 4]>> {
+pub(crate) fn mikk_corners(
+    verts: &[Vertex],
+    indices: &[u32],
+    texture_space: bool,
+) -> Vec<Option<[f32; 4]>> {
     let mut g = MikkGeom {
         verts,
         indices,
@@ -170,7 +169,12 @@ fn mikk(
 }
 
 /// Per-triangle accumulation: flat arrays, one pass over triangles, one over vertices.
-fn fast(verts: &mut [Vertex], indices: &[u32], texture_space: bool, stats: &mut TangentStats) -> Vec<bool> {
+fn fast(
+    verts: &mut [Vertex],
+    indices: &[u32],
+    texture_space: bool,
+    stats: &mut TangentStats,
+) -> Vec<bool> {
     let n = verts.len();
     let mut tan = vec![[0f32; 3]; n];
     let mut bit = vec![[0f32; 3]; n];
@@ -252,14 +256,17 @@ fn orthonormalise(n: Vec3, t: Vec3) -> Option<Vec3> {
 /// The fix-up pass every frame goes through: normals unit; tangents Gram-Schmidt'ed against
 /// the normal; degenerate tangents replaced by a neighbour's (through shared triangles) or by
 /// [`fallback_tangent`]; `w` forced to ±1. Leaves no NaN and nothing non-unit.
-pub(crate) fn fixup(verts: &mut [Vertex], indices: &[u32], solved: &[bool], stats: &mut TangentStats) {
+pub(crate) fn fixup(
+    verts: &mut [Vertex],
+    indices: &[u32],
+    solved: &[bool],
+    stats: &mut TangentStats,
+) {
     let n = verts.len();
     let mut good = vec![false; n];
     let mut any_bad = false;
     for (i, v) in verts.iter_mut().enumerate() {
-        let nrm = Vec3::from(v.normal)
-            .try_normalize()
-            .unwrap_or(Vec3::Y);
+        let nrm = Vec3::from(v.normal).try_normalize().unwrap_or(Vec3::Y);
         v.normal = nrm.into();
         let w = if v.tangent[3] < 0.0 { -1.0 } else { 1.0 };
         let t = Vec3::new(v.tangent[0], v.tangent[1], v.tangent[2]);

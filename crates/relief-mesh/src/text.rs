@@ -272,7 +272,10 @@ pub(crate) fn preprocess_obj(
                     }
                     "vt" => {
                         if n == 0 {
-                            return Err(syntax(line_no, "a texture coordinate needs 2 numbers, found 0".into()));
+                            return Err(syntax(
+                                line_no,
+                                "a texture coordinate needs 2 numbers, found 0".into(),
+                            ));
                         }
                         st.texcoords += 1;
                         if n == 1 {
@@ -307,12 +310,17 @@ pub(crate) fn preprocess_obj(
                             return Err(syntax(line_no, format!("bad face corner '{tok}'")));
                         }
                         let idx: i64 = part.parse().map_err(|_| {
-                            syntax(line_no, format!("bad face corner '{tok}': '{part}' is not an index"))
+                            syntax(
+                                line_no,
+                                format!("bad face corner '{tok}': '{part}' is not an index"),
+                            )
                         })?;
                         if idx == 0 {
                             return Err(syntax(
                                 line_no,
-                                format!("face corner '{tok}' uses index 0 (OBJ indices start at 1)"),
+                                format!(
+                                    "face corner '{tok}' uses index 0 (OBJ indices start at 1)"
+                                ),
                             ));
                         }
                         let count = [st.positions, st.texcoords, st.normals][slot];
@@ -342,7 +350,10 @@ pub(crate) fn preprocess_obj(
                         }
                     }
                     if c[0] == 0 {
-                        return Err(syntax(line_no, format!("face corner '{tok}' has no position index")));
+                        return Err(syntax(
+                            line_no,
+                            format!("face corner '{tok}' has no position index"),
+                        ));
                     }
                     corners.push(c);
                 }
@@ -393,7 +404,8 @@ pub(crate) fn preprocess_obj(
             "usemtl" => {
                 if rest.is_empty() {
                     st.empty_usemtl += 1;
-                    st.warnings.push(format!("line {line_no}: empty 'usemtl' ignored"));
+                    st.warnings
+                        .push(format!("line {line_no}: empty 'usemtl' ignored"));
                 } else {
                     out.push_str("usemtl ");
                     out.push_str(rest);
@@ -472,14 +484,21 @@ mod tests {
     #[test]
     fn mtllib_split() {
         let d = Path::new("/nonexistent-dir");
-        assert_eq!(split_mtllib("a.mtl  b\\ c.mtl", d), vec!["a.mtl", "b c.mtl"]);
+        assert_eq!(
+            split_mtllib("a.mtl  b\\ c.mtl", d),
+            vec!["a.mtl", "b c.mtl"]
+        );
     }
 
     #[test]
     fn faces_rewritten_absolute() {
         let p = Path::new("t.obj");
-        let pre = preprocess_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf -3/1 -2/1 -1/1\nl 1 2\n", p, p)
-            .expect("valid");
+        let pre = preprocess_obj(
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf -3/1 -2/1 -1/1\nl 1 2\n",
+            p,
+            p,
+        )
+        .expect("valid");
         assert!(pre.text.contains("f 1/1 2/1 3/1\n"), "{}", pre.text);
         assert!(!pre.text.contains("\nl "));
         assert_eq!(pre.stats.lines_stripped, 1);
@@ -490,8 +509,12 @@ mod tests {
     #[test]
     fn relative_vt_before_start_is_reported() {
         let p = Path::new("t.obj");
-        let pre = preprocess_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/-2 2/-1 3/-1\n", p, p)
-            .expect("valid");
+        let pre = preprocess_obj(
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/-2 2/-1 3/-1\n",
+            p,
+            p,
+        )
+        .expect("valid");
         assert_eq!(pre.stats.bad_vt_refs, 1);
         assert!(!pre.faces[0].has_vt);
         assert_eq!(pre.stats.mixed_vt_faces, 1);

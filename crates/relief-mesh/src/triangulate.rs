@@ -39,7 +39,11 @@ fn fan(n: usize, out: &mut Vec<[u32; 3]>) {
 
 /// Triangulates the polygon `poly` (in order), appending triangles of local corner indices
 /// to `out`, wound like the polygon. `scratch` is reused between calls.
-pub(crate) fn triangulate(poly: &[DVec3], out: &mut Vec<[u32; 3]>, scratch: &mut Vec<f64>) -> TriOutcome {
+pub(crate) fn triangulate(
+    poly: &[DVec3],
+    out: &mut Vec<[u32; 3]>,
+    scratch: &mut Vec<f64>,
+) -> TriOutcome {
     let n = poly.len();
     if n < 3 {
         return TriOutcome::Degenerate;
@@ -132,7 +136,11 @@ mod tests {
     fn area(poly: &[DVec3], tris: &[[u32; 3]]) -> f64 {
         tris.iter()
             .map(|t| {
-                let (a, b, c) = (poly[t[0] as usize], poly[t[1] as usize], poly[t[2] as usize]);
+                let (a, b, c) = (
+                    poly[t[0] as usize],
+                    poly[t[1] as usize],
+                    poly[t[2] as usize],
+                );
                 0.5 * (b - a).cross(c - a).length()
             })
             .sum()
@@ -152,7 +160,11 @@ mod tests {
         let expected = 0.5 * newell(&poly).length();
         assert!((area(&poly, &out) - expected).abs() < 1e-9, "{out:?}");
         for t in &out {
-            let (a, b, c) = (poly[t[0] as usize], poly[t[1] as usize], poly[t[2] as usize]);
+            let (a, b, c) = (
+                poly[t[0] as usize],
+                poly[t[1] as usize],
+                poly[t[2] as usize],
+            );
             assert!((b - a).cross(c - a).z > 0.0, "winding kept");
         }
     }
@@ -161,7 +173,10 @@ mod tests {
     fn collinear_polygon_is_degenerate() {
         let poly: Vec<DVec3> = (0..5).map(|i| DVec3::new(i as f64, 0.0, 0.0)).collect();
         let mut out = Vec::new();
-        assert_eq!(triangulate(&poly, &mut out, &mut Vec::new()), TriOutcome::Degenerate);
+        assert_eq!(
+            triangulate(&poly, &mut out, &mut Vec::new()),
+            TriOutcome::Degenerate
+        );
         assert_eq!(out.len(), 3);
     }
 }

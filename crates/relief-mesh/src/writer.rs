@@ -11,7 +11,15 @@ impl Mesh {
     pub fn to_obj_string(&self) -> String {
         let mut s = String::with_capacity(self.vertices.len() * 80 + self.indices.len() * 8);
         let _ = writeln!(s, "# written by relief-mesh");
-        let _ = writeln!(s, "o {}", if self.name.is_empty() { "mesh" } else { &self.name });
+        let _ = writeln!(
+            s,
+            "o {}",
+            if self.name.is_empty() {
+                "mesh"
+            } else {
+                &self.name
+            }
+        );
         for v in &self.vertices {
             let _ = writeln!(s, "v {} {} {}", v.position[0], v.position[1], v.position[2]);
         }

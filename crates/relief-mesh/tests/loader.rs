@@ -18,7 +18,10 @@ fn testdata() -> Option<PathBuf> {
         return Some(p);
     }
     if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("test data folder {} is missing (CI=true, so this fails)", p.display());
+        panic!(
+            "test data folder {} is missing (CI=true, so this fails)",
+            p.display()
+        );
     }
     eprintln!("skipping: test data folder {} is missing", p.display());
     None
@@ -42,7 +45,11 @@ fn opts(t: Option<TangentMethod>) -> LoadOptions {
 }
 
 fn load_str(text: &str) -> Result<ObjScene, MeshError> {
-    load_obj_from_str(text, Path::new("/nonexistent/inline.obj"), &LoadOptions::default())
+    load_obj_from_str(
+        text,
+        Path::new("/nonexistent/inline.obj"),
+        &LoadOptions::default(),
+    )
 }
 
 /// Checks every frame: finite, unit normal, unit tangent orthogonal to it, w = ±1.
@@ -51,19 +58,47 @@ fn assert_frames(m: &Mesh, what: &str) {
         let n = Vec3::from(v.normal);
         let t = Vec3::new(v.tangent[0], v.tangent[1], v.tangent[2]);
         assert!(
-            v.position.iter().chain(&v.normal).chain(&v.uv).chain(&v.tangent).all(|x| x.is_finite()),
+            v.position
+                .iter()
+                .chain(&v.normal)
+                .chain(&v.uv)
+                .chain(&v.tangent)
+                .all(|x| x.is_finite()),
             "{what}: vertex {i} not finite: {v:?}"
         );
-        assert!((n.length() - 1.0).abs() < 1e-4, "{what}: vertex {i} normal not unit: {v:?}");
-        assert!((t.length() - 1.0).abs() < 1e-4, "{what}: vertex {i} tangent not unit: {v:?}");
-        assert!(n.dot(t).abs() < 1e-3, "{what}: vertex {i} tangent not orthogonal: {v:?}");
-        assert!(v.tangent[3] == 1.0 || v.tangent[3] == -1.0, "{what}: vertex {i} w: {v:?}");
+        assert!(
+            (n.length() - 1.0).abs() < 1e-4,
+            "{what}: vertex {i} normal not unit: {v:?}"
+        );
+        assert!(
+            (t.length() - 1.0).abs() < 1e-4,
+            "{what}: vertex {i} tangent not unit: {v:?}"
+        );
+        assert!(
+            n.dot(t).abs() < 1e-3,
+            "{what}: vertex {i} tangent not orthogonal: {v:?}"
+        );
+        assert!(
+            v.tangent[3] == 1.0 || v.tangent[3] == -1.0,
+            "{what}: vertex {i} w: {v:?}"
+        );
     }
     for idx in &m.indices {
-        assert!((*idx as usize) < m.vertices.len(), "{what}: index out of range");
+        assert!(
+            (*idx as usize) < m.vertices.len(),
+            "{what}: index out of range"
+        );
     }
-    let covered: u32 = m.submeshes.iter().map(|s| s.indices.end - s.indices.start).sum();
-    assert_eq!(covered as usize, m.indices.len(), "{what}: submeshes cover the index buffer");
+    let covered: u32 = m
+        .submeshes
+        .iter()
+        .map(|s| s.indices.end - s.indices.start)
+        .sum();
+    assert_eq!(
+        covered as usize,
+        m.indices.len(),
+        "{what}: submeshes cover the index buffer"
+    );
 }
 
 enum Expect {
@@ -79,52 +114,141 @@ use Expect::{Err as E, Ok as O};
 const EXPECTED: &[(&str, Expect)] = &[
     ("bevy_mikktspace/data/cube.obj", O(1, 30, 24, 0)),
     ("bevy_mikktspace/data/doomcone.obj", O(1, 637, 363, 0)),
-    ("bevy_mikktspace/data/doomcone_smooth.obj", O(1, 374, 366, 0)),
-    ("bevy_mikktspace/data/rancid_geometry.obj", O(1, 4545, 4103, 0)),
-    ("tinyobjloader/models/catmark_torus_creases0.obj", O(1, 128, 64, 0)),
-    ("tinyobjloader/models/colorspace-issue-184.obj", O(1, 3, 1, 1)),
+    (
+        "bevy_mikktspace/data/doomcone_smooth.obj",
+        O(1, 374, 366, 0),
+    ),
+    (
+        "bevy_mikktspace/data/rancid_geometry.obj",
+        O(1, 4545, 4103, 0),
+    ),
+    (
+        "tinyobjloader/models/catmark_torus_creases0.obj",
+        O(1, 128, 64, 0),
+    ),
+    (
+        "tinyobjloader/models/colorspace-issue-184.obj",
+        O(1, 3, 1, 1),
+    ),
     ("tinyobjloader/models/cornell_box.obj", O(8, 72, 36, 5)),
-    ("tinyobjloader/models/cornell_box_multimaterial.obj", O(8, 72, 36, 5)),
-    ("tinyobjloader/models/cube-vertex-w-component.obj", O(6, 24, 12, 5)),
+    (
+        "tinyobjloader/models/cornell_box_multimaterial.obj",
+        O(8, 72, 36, 5),
+    ),
+    (
+        "tinyobjloader/models/cube-vertex-w-component.obj",
+        O(6, 24, 12, 5),
+    ),
     ("tinyobjloader/models/cube-vertexcol.obj", O(6, 24, 12, 5)),
     ("tinyobjloader/models/cube.obj", O(6, 24, 12, 5)),
-    ("tinyobjloader/models/invalid-face-definition.obj", E("invalid-face-definition.obj: no usable geometry: 2 face(s) dropped (fewer than 3 vertices)")),
-    ("tinyobjloader/models/invalid-relative-vertex-index.obj", E("invalid-relative-vertex-index.obj: line 1: face index -4 out of range (0 vertices)")),
+    (
+        "tinyobjloader/models/invalid-face-definition.obj",
+        E(
+            "invalid-face-definition.obj: no usable geometry: 2 face(s) dropped (fewer than 3 vertices)",
+        ),
+    ),
+    (
+        "tinyobjloader/models/invalid-relative-vertex-index.obj",
+        E("invalid-relative-vertex-index.obj: line 1: face index -4 out of range (0 vertices)"),
+    ),
     ("tinyobjloader/models/issue-138.obj", O(2, 24, 12, 2)),
-    ("tinyobjloader/models/issue-161-inconsistent-f.obj", O(1, 24, 12, 5)),
-    ("tinyobjloader/models/issue-162-smoothing-group.obj", O(2, 24, 12, 2)),
-    ("tinyobjloader/models/issue-235-usemtl-then-o.obj", O(2, 6, 2, 2)),
-    ("tinyobjloader/models/issue-244-mtl-searchpaths.obj", O(2, 6, 2, 0)),
-    ("tinyobjloader/models/issue-246-usemtl-whitespace.obj", O(1, 3, 1, 1)),
-    ("tinyobjloader/models/issue-248-texres-texopt.obj", O(6, 24, 12, 5)),
-    ("tinyobjloader/models/issue-356-leading-spaces-newmtl.obj", E("issue-356-leading-spaces-newmtl.obj: no usable geometry: the file has no faces")),
+    (
+        "tinyobjloader/models/issue-161-inconsistent-f.obj",
+        O(1, 24, 12, 5),
+    ),
+    (
+        "tinyobjloader/models/issue-162-smoothing-group.obj",
+        O(2, 24, 12, 2),
+    ),
+    (
+        "tinyobjloader/models/issue-235-usemtl-then-o.obj",
+        O(2, 6, 2, 2),
+    ),
+    (
+        "tinyobjloader/models/issue-244-mtl-searchpaths.obj",
+        O(2, 6, 2, 0),
+    ),
+    (
+        "tinyobjloader/models/issue-246-usemtl-whitespace.obj",
+        O(1, 3, 1, 1),
+    ),
+    (
+        "tinyobjloader/models/issue-248-texres-texopt.obj",
+        O(6, 24, 12, 5),
+    ),
+    (
+        "tinyobjloader/models/issue-356-leading-spaces-newmtl.obj",
+        E("issue-356-leading-spaces-newmtl.obj: no usable geometry: the file has no faces"),
+    ),
     ("tinyobjloader/models/issue-92.obj", O(1, 3, 1, 1)),
     ("tinyobjloader/models/issue-95-2.obj", O(1, 3, 1, 1)),
     ("tinyobjloader/models/issue-95.obj", O(1, 3, 1, 1)),
-    ("tinyobjloader/models/leading-decimal-dot-issue-201.obj", O(1, 3, 1, 1)),
-    ("tinyobjloader/models/line-prim.obj", E("line-prim.obj: no usable geometry: the file has no faces; 2 'l' polylines ignored")),
+    (
+        "tinyobjloader/models/leading-decimal-dot-issue-201.obj",
+        O(1, 3, 1, 1),
+    ),
+    (
+        "tinyobjloader/models/line-prim.obj",
+        E("line-prim.obj: no usable geometry: the file has no faces; 2 'l' polylines ignored"),
+    ),
     ("tinyobjloader/models/map-bump.obj", O(1, 676, 400, 2)),
-    ("tinyobjloader/models/missing_material_file.obj", O(8, 72, 36, 0)),
-    ("tinyobjloader/models/mtl filename with whitespace issue46.obj", O(6, 24, 12, 1)),
-    ("tinyobjloader/models/mtllib-multiple-files-issue-112.obj", O(1, 3, 1, 1)),
+    (
+        "tinyobjloader/models/missing_material_file.obj",
+        O(8, 72, 36, 0),
+    ),
+    (
+        "tinyobjloader/models/mtl filename with whitespace issue46.obj",
+        O(6, 24, 12, 1),
+    ),
+    (
+        "tinyobjloader/models/mtllib-multiple-files-issue-112.obj",
+        O(1, 3, 1, 1),
+    ),
     ("tinyobjloader/models/no_material.obj", O(8, 72, 36, 0)),
     ("tinyobjloader/models/norm-texopt.obj", O(1, 3, 1, 1)),
     ("tinyobjloader/models/pbr-mat-ext.obj", O(1, 4, 2, 1)),
-    ("tinyobjloader/models/points-prim.obj", E("points-prim.obj: no usable geometry: the file has no faces; 1 'p' points ignored")),
+    (
+        "tinyobjloader/models/points-prim.obj",
+        E("points-prim.obj: no usable geometry: the file has no faces; 1 'p' points ignored"),
+    ),
     ("tinyobjloader/models/refl.obj", O(6, 24, 12, 5)),
     ("tinyobjloader/models/skin-weight.obj", O(6, 24, 12, 5)),
-    ("tinyobjloader/models/smoothing-group-two-squares.obj", O(1, 5, 3, 0)),
+    (
+        "tinyobjloader/models/smoothing-group-two-squares.obj",
+        O(1, 5, 3, 0),
+    ),
     ("tinyobjloader/models/smoothing-normal.obj", O(2, 10, 6, 5)),
-    ("tinyobjloader/models/test-nan.obj", E("test-nan.obj: line 14: coordinate '1.#IND' is not a number")),
-    ("tinyobjloader/models/texture-filename-with-whitespace.obj", O(6, 24, 12, 5)),
-    ("tinyobjloader/models/texture-options-issue-85.obj", O(1, 3, 1, 3)),
-    ("tinyobjloader/models/tr-and-d-issue-43.obj", O(1, 676, 400, 2)),
+    (
+        "tinyobjloader/models/test-nan.obj",
+        E("test-nan.obj: line 14: coordinate '1.#IND' is not a number"),
+    ),
+    (
+        "tinyobjloader/models/texture-filename-with-whitespace.obj",
+        O(6, 24, 12, 5),
+    ),
+    (
+        "tinyobjloader/models/texture-options-issue-85.obj",
+        O(1, 3, 1, 3),
+    ),
+    (
+        "tinyobjloader/models/tr-and-d-issue-43.obj",
+        O(1, 676, 400, 2),
+    ),
     ("tinyobjloader/models/usemtl-issue-104.obj", O(1, 12, 6, 5)),
-    ("tinyobjloader/models/usemtl-issue-68.obj", O(1, 676, 400, 2)),
+    (
+        "tinyobjloader/models/usemtl-issue-68.obj",
+        O(1, 676, 400, 2),
+    ),
     ("tobj/obj/cornell_box.obj", O(8, 72, 36, 5)),
     ("tobj/obj/empty_name_triangle.obj", O(1, 3, 1, 0)),
-    ("tobj/obj/invalid_index.obj", E("invalid_index.obj: line 12: face index 7 out of range (6 vertices)")),
-    ("tobj/obj/lines.obj", E("lines.obj: no usable geometry: the file has no faces; 3 'l' polylines ignored")),
+    (
+        "tobj/obj/invalid_index.obj",
+        E("invalid_index.obj: line 12: face index 7 out of range (6 vertices)"),
+    ),
+    (
+        "tobj/obj/lines.obj",
+        E("lines.obj: no usable geometry: the file has no faces; 3 'l' polylines ignored"),
+    ),
     ("tobj/obj/quad.obj", O(3, 13, 5, 0)),
     ("tobj/obj/quad_colored_merge.obj", O(1, 6, 2, 0)),
     ("tobj/obj/triangle.obj", O(1, 3, 1, 0)),
@@ -179,11 +303,19 @@ fn every_testdata_obj_loads_as_expected() {
             (O(meshes, verts, tris, mats), Ok(s)) => {
                 let r = &s.report;
                 assert_eq!(
-                    (s.meshes.len(), r.vertex_count, r.triangle_count, s.materials.len()),
+                    (
+                        s.meshes.len(),
+                        r.vertex_count,
+                        r.triangle_count,
+                        s.materials.len()
+                    ),
                     (*meshes, *verts, *tris, *mats),
                     "{rel}"
                 );
-                assert_eq!(s.meshes.iter().map(Mesh::triangle_count).sum::<usize>(), *tris);
+                assert_eq!(
+                    s.meshes.iter().map(Mesh::triangle_count).sum::<usize>(),
+                    *tris
+                );
                 for m in &s.meshes {
                     assert_frames(m, rel);
                 }
@@ -199,7 +331,10 @@ fn every_testdata_obj_loads_as_expected() {
             (E(msg), Err(e)) => {
                 let text = e.to_string();
                 assert!(text.contains(msg), "{rel}: got {text:?}, expected {msg:?}");
-                assert!(text.starts_with(&path.display().to_string()), "{rel}: names the file: {text}");
+                assert!(
+                    text.starts_with(&path.display().to_string()),
+                    "{rel}: names the file: {text}"
+                );
             }
             (O(..), Err(e)) => panic!("{rel}: expected success, got {e}"),
             (E(msg), Ok(_)) => panic!("{rel}: expected error {msg:?}, got success"),
@@ -214,7 +349,9 @@ fn load_td(rel: &str) -> Option<ObjScene> {
 
 #[test]
 fn w_component_is_not_divided_through() {
-    let Some(s) = load_td("tinyobjloader/models/cube-vertex-w-component.obj") else { return };
+    let Some(s) = load_td("tinyobjloader/models/cube-vertex-w-component.obj") else {
+        return;
+    };
     assert_eq!(s.report.bounds.max, [2.0, 2.0, 2.0]);
     assert_eq!(s.report.stripped.get("'v' w components"), Some(&8));
 }
@@ -228,9 +365,18 @@ fn polylines_are_not_filled() {
 
 #[test]
 fn mixed_vt_object_has_no_uvs_and_warns() {
-    let Some(s) = load_td("tinyobjloader/models/issue-161-inconsistent-f.obj") else { return };
+    let Some(s) = load_td("tinyobjloader/models/issue-161-inconsistent-f.obj") else {
+        return;
+    };
     assert!(!s.meshes[0].has_uvs && !s.meshes[0].has_tangents);
-    assert!(s.report.warnings.iter().any(|w| w.contains("some faces have texture coordinates")), "{:?}", s.report.warnings);
+    assert!(
+        s.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("some faces have texture coordinates")),
+        "{:?}",
+        s.report.warnings
+    );
 }
 
 #[test]
@@ -239,13 +385,21 @@ fn texture_paths_options_and_spaces() {
     let s = load_td("tinyobjloader/models/texture-filename-with-whitespace.obj").unwrap();
     let m = s.materials.iter().find(|m| m.name == "white").unwrap();
     let albedo = m.albedo_map.as_ref().unwrap();
-    assert_eq!(albedo.path, root.join("tinyobjloader/models/texture 01.png"));
+    assert_eq!(
+        albedo.path,
+        root.join("tinyobjloader/models/texture 01.png")
+    );
     assert!(!albedo.exists);
     let red = s.materials.iter().find(|m| m.name == "red").unwrap();
     let bump = red.normal_map.as_ref().unwrap();
     assert_eq!(bump.path, root.join("tinyobjloader/models/bump 01.png"));
     assert_eq!(bump.bump_multiplier, 2.0);
-    assert!(s.report.warnings.iter().any(|w| w.contains("texture 01.png does not exist")));
+    assert!(
+        s.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("texture 01.png does not exist"))
+    );
 
     let s = load_td("tinyobjloader/models/norm-texopt.obj").unwrap();
     let n = s.materials[0].normal_map.as_ref().unwrap();
@@ -255,28 +409,63 @@ fn texture_paths_options_and_spaces() {
     let s = load_td("tinyobjloader/models/texture-options-issue-85.obj").unwrap();
     let bm2 = s.materials.iter().find(|m| m.name == "bm2").unwrap();
     let n = bm2.normal_map.as_ref().unwrap();
-    assert_eq!((n.path.file_name().unwrap().to_str().unwrap(), n.bump_multiplier), ("bumpmap2.jpg", 1.5));
+    assert_eq!(
+        (
+            n.path.file_name().unwrap().to_str().unwrap(),
+            n.bump_multiplier
+        ),
+        ("bumpmap2.jpg", 1.5)
+    );
     let bm3 = s.materials.iter().find(|m| m.name == "bm3").unwrap();
-    assert_eq!(bm3.height_map.as_ref().unwrap().path.file_name().unwrap(), "displacement.jpg");
+    assert_eq!(
+        bm3.height_map.as_ref().unwrap().path.file_name().unwrap(),
+        "displacement.jpg"
+    );
 }
 
 #[test]
 fn missing_mtl_is_a_warning() {
-    let Some(s) = load_td("trimesh/models/jacked.obj") else { return };
-    assert!(s.report.warnings.iter().any(|w| w.contains("nonexistent.mtl") && w.contains("not loaded")), "{:?}", s.report.warnings);
+    let Some(s) = load_td("trimesh/models/jacked.obj") else {
+        return;
+    };
+    assert!(
+        s.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("nonexistent.mtl") && w.contains("not loaded")),
+        "{:?}",
+        s.report.warnings
+    );
     let s = load_td("tinyobjloader/models/mtllib-multiple-files-issue-112.obj").unwrap();
     assert_eq!(s.materials.len(), 1);
-    assert_eq!(s.report.warnings.iter().filter(|w| w.contains("not loaded")).count(), 2);
+    assert_eq!(
+        s.report
+            .warnings
+            .iter()
+            .filter(|w| w.contains("not loaded"))
+            .count(),
+        2
+    );
 }
 
 #[test]
 fn vertex_colors_and_nan_colors() {
-    let Some(s) = load_td("tinyobjloader/models/cube-vertexcol.obj") else { return };
-    assert!(s.meshes.iter().all(|m| m.colors.as_ref().is_some_and(|c| c.len() == m.vertices.len())));
+    let Some(s) = load_td("tinyobjloader/models/cube-vertexcol.obj") else {
+        return;
+    };
+    assert!(s.meshes.iter().all(|m| {
+        m.colors
+            .as_ref()
+            .is_some_and(|c| c.len() == m.vertices.len())
+    }));
     let s = load_td("trimesh/models/nancolor.obj").unwrap();
     let c = s.meshes[0].colors.as_ref().unwrap();
     assert!(c.iter().flatten().all(|x| x.is_finite()));
-    assert!(s.report.text_fixes.contains_key("vertex colours non-finite"));
+    assert!(
+        s.report
+            .text_fixes
+            .contains_key("vertex colours non-finite")
+    );
 }
 
 #[test]
@@ -287,15 +476,23 @@ fn smoothing_groups_drive_generated_normals() {
     let flat = load_str(&format!("{base}s off\nf 1 2 3 4\nf 2 5 6 3\n")).unwrap();
     assert_eq!(smooth.report.vertex_count, 6);
     assert_eq!(flat.report.vertex_count, 8);
-    let shared = smooth.meshes[0].vertices.iter().find(|v| v.position == [1.0, 0.0, 0.0]).unwrap();
+    let shared = smooth.meshes[0]
+        .vertices
+        .iter()
+        .find(|v| v.position == [1.0, 0.0, 0.0])
+        .unwrap();
     let n = Vec3::from(shared.normal);
-    assert!((n - Vec3::new(-1.0, 1.0, 0.0).normalize()).length() < 1e-5, "{n}");
+    assert!(
+        (n - Vec3::new(-1.0, 1.0, 0.0).normalize()).length() < 1e-5,
+        "{n}"
+    );
 }
 
 #[test]
 fn concave_polygon_is_triangulated_by_area() {
     // An L-shaped hexagon (area 3) whose fan from vertex 0 would leave the polygon.
-    let s = load_str("v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nf 3 4 5 6 1 2\n").unwrap();
+    let s =
+        load_str("v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nf 3 4 5 6 1 2\n").unwrap();
     let m = &s.meshes[0];
     assert_eq!(m.triangle_count(), 4);
     let mut area = 0.0;
@@ -318,30 +515,58 @@ fn text_normalisation() {
     let s = load_obj_from_bytes(&bytes, Path::new("x.obj"), &LoadOptions::default()).unwrap();
     assert_eq!(s.report.triangle_count, 2);
     let t = &s.report.text_fixes;
-    assert_eq!((t.get("byte order mark"), t.get("line continuations")), (Some(&1), Some(&1)));
+    assert_eq!(
+        (t.get("byte order mark"), t.get("line continuations")),
+        (Some(&1), Some(&1))
+    );
     assert!(t.contains_key("invalid UTF-8 replaced") && t.contains_key("CR line ends"));
     assert_eq!(s.report.stripped.get("empty 'usemtl'"), Some(&1));
 }
 
 #[test]
 fn non_finite_positions_drop_faces() {
-    let s = load_str("v nan 0 0\nv 1 0 0\nv 0 1 0\nv 1e39 0 0\nv 1 1 0\nf 1 2 3\nf 2 5 3\nf 4 2 3\n").unwrap();
+    let s =
+        load_str("v nan 0 0\nv 1 0 0\nv 0 1 0\nv 1e39 0 0\nv 1 1 0\nf 1 2 3\nf 2 5 3\nf 4 2 3\n")
+            .unwrap();
     assert_eq!(s.report.triangle_count, 1);
     assert_eq!(s.report.faces_dropped.get("non-finite position"), Some(&2));
-    let e = load_str("v inf 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap_err().to_string();
-    assert!(e.contains("inline.obj: no usable geometry: 1 face(s) dropped (non-finite position)"), "{e}");
+    let e = load_str("v inf 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("inline.obj: no usable geometry: 1 face(s) dropped (non-finite position)"),
+        "{e}"
+    );
 }
 
 #[test]
 fn bad_input_gives_clear_errors() {
     let cases: &[(&str, &str)] = &[
         ("", "inline.obj: no usable geometry: the file is empty"),
-        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "line 4: face corner '0' uses index 0"),
-        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "line 4: face index 4 out of range (3 vertices)"),
-        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n", "line 4: face index -4 out of range (3 vertices)"),
-        ("v 0 0 0\nv 1 0", "line 2: a position needs 3 numbers, found 2"),
-        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n", "line 4: bad face corner 'x'"),
-        ("vn 0 0 1\nf 1//1 2//1 3//1\n", "line 2: face index 1 out of range (0 vertices)"),
+        (
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n",
+            "line 4: face corner '0' uses index 0",
+        ),
+        (
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",
+            "line 4: face index 4 out of range (3 vertices)",
+        ),
+        (
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n",
+            "line 4: face index -4 out of range (3 vertices)",
+        ),
+        (
+            "v 0 0 0\nv 1 0",
+            "line 2: a position needs 3 numbers, found 2",
+        ),
+        (
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n",
+            "line 4: bad face corner 'x'",
+        ),
+        (
+            "vn 0 0 1\nf 1//1 2//1 3//1\n",
+            "line 2: face index 1 out of range (0 vertices)",
+        ),
     ];
     for (text, msg) in cases {
         match load_str(text) {
@@ -352,7 +577,11 @@ fn bad_input_gives_clear_errors() {
     // Truncated mid-corner: `3/` is still a valid corner without vt.
     assert!(load_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3/").is_ok());
     let e = load_obj(Path::new("/nonexistent/file.obj"), &LoadOptions::default()).unwrap_err();
-    assert!(e.to_string().starts_with("/nonexistent/file.obj: cannot read file"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("/nonexistent/file.obj: cannot read file"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -361,7 +590,8 @@ fn truncated_real_files_never_panic() {
     let bytes = std::fs::read(root.join("tinyobjloader/models/map-bump.obj")).unwrap();
     with_timeout(move || {
         for cut in (0..bytes.len()).step_by(997) {
-            let _ = load_obj_from_bytes(&bytes[..cut], Path::new("cut.obj"), &LoadOptions::default());
+            let _ =
+                load_obj_from_bytes(&bytes[..cut], Path::new("cut.obj"), &LoadOptions::default());
         }
     });
 }
@@ -377,21 +607,35 @@ fn mirrored_quads() -> &'static str {
 #[test]
 fn handedness_on_mirrored_uvs() {
     for method in [TangentMethod::MikkTSpace, TangentMethod::Fast] {
-        let s = load_obj_from_str(mirrored_quads(), Path::new("m.obj"), &opts(Some(method))).unwrap();
+        let s =
+            load_obj_from_str(mirrored_quads(), Path::new("m.obj"), &opts(Some(method))).unwrap();
         let m = &s.meshes[0];
         assert_frames(m, "mirrored");
         for t in m.indices.chunks(3) {
-            let cx: f32 = t.iter().map(|&i| m.vertices[i as usize].position[0]).sum::<f32>() / 3.0;
+            let cx: f32 = t
+                .iter()
+                .map(|&i| m.vertices[i as usize].position[0])
+                .sum::<f32>()
+                / 3.0;
             for &i in t {
                 let v = m.vertices[i as usize];
                 let n = Vec3::from(v.normal);
                 let tan = Vec3::new(v.tangent[0], v.tangent[1], v.tangent[2]);
                 let bit = v.tangent[3] * n.cross(tan);
-                assert!((bit - Vec3::Y).length() < 1e-4, "{method:?}: bitangent {bit} must be +Y (OBJ v up)");
+                assert!(
+                    (bit - Vec3::Y).length() < 1e-4,
+                    "{method:?}: bitangent {bit} must be +Y (OBJ v up)"
+                );
                 if cx < 1.0 {
-                    assert!((tan - Vec3::X).length() < 1e-4 && v.tangent[3] == 1.0, "{method:?} left {v:?}");
+                    assert!(
+                        (tan - Vec3::X).length() < 1e-4 && v.tangent[3] == 1.0,
+                        "{method:?} left {v:?}"
+                    );
                 } else {
-                    assert!((tan + Vec3::X).length() < 1e-4 && v.tangent[3] == -1.0, "{method:?} right {v:?}");
+                    assert!(
+                        (tan + Vec3::X).length() < 1e-4 && v.tangent[3] == -1.0,
+                        "{method:?} right {v:?}"
+                    );
                 }
             }
         }
@@ -442,7 +686,10 @@ fn compare(ours: &Mesh, reference: &[Option<[f32; 4]>], what: &str, tol: f32) ->
         }
         let v = ours.vertices[ours.indices[c] as usize];
         let t = Vec3::new(v.tangent[0], v.tangent[1], v.tangent[2]);
-        assert!((t - rt).length() < tol, "{what}: corner {c}: ours {t} reference {rt}");
+        assert!(
+            (t - rt).length() < tol,
+            "{what}: corner {c}: ours {t} reference {rt}"
+        );
         assert_eq!(v.tangent[3], r[3], "{what}: corner {c} sign");
         compared += 1;
     }
@@ -457,12 +704,26 @@ fn mikktspace_matches_bevy_on_sample_cube() {
     let path = root.join("bevy_mikktspace/data/cube.obj");
     let (models, _) = tobj::load_obj(&path, &tobj::LoadOptions::default()).unwrap();
     let m = &models[0].mesh;
-    let mut g = RefGeom { pos: vec![], nrm: vec![], uv: vec![], out: vec![] };
+    let mut g = RefGeom {
+        pos: vec![],
+        nrm: vec![],
+        uv: vec![],
+        out: vec![],
+    };
     for c in 0..m.indices.len() {
-        let (p, t, n) = (m.indices[c] as usize, m.texcoord_indices[c] as usize, m.normal_indices[c] as usize);
-        g.pos.push([m.positions[3 * p], m.positions[3 * p + 1], m.positions[3 * p + 2]]);
+        let (p, t, n) = (
+            m.indices[c] as usize,
+            m.texcoord_indices[c] as usize,
+            m.normal_indices[c] as usize,
+        );
+        g.pos.push([
+            m.positions[3 * p],
+            m.positions[3 * p + 1],
+            m.positions[3 * p + 2],
+        ]);
         g.uv.push([m.texcoords[2 * t], m.texcoords[2 * t + 1]]);
-        g.nrm.push([m.normals[3 * n], m.normals[3 * n + 1], m.normals[3 * n + 2]]);
+        g.nrm
+            .push([m.normals[3 * n], m.normals[3 * n + 1], m.normals[3 * n + 2]]);
     }
     let reference = with_timeout(move || run_ref(g));
     let s = load_obj(&path, &LoadOptions::default()).unwrap();
@@ -487,9 +748,24 @@ fn mikktspace_matches_bevy_on_all_sample_data() {
         });
         let m = s.meshes[0].clone();
         let g = RefGeom {
-            pos: m.indices.iter().map(|&i| m.vertices[i as usize].position).collect(),
-            nrm: m.indices.iter().map(|&i| m.vertices[i as usize].normal).collect(),
-            uv: m.indices.iter().map(|&i| { let u = m.vertices[i as usize].uv; [u[0], 1.0 - u[1]] }).collect(),
+            pos: m
+                .indices
+                .iter()
+                .map(|&i| m.vertices[i as usize].position)
+                .collect(),
+            nrm: m
+                .indices
+                .iter()
+                .map(|&i| m.vertices[i as usize].normal)
+                .collect(),
+            uv: m
+                .indices
+                .iter()
+                .map(|&i| {
+                    let u = m.vertices[i as usize].uv;
+                    [u[0], 1.0 - u[1]]
+                })
+                .collect(),
             out: vec![],
         };
         let reference = with_timeout(move || run_ref(g));
@@ -498,7 +774,11 @@ fn mikktspace_matches_bevy_on_all_sample_data() {
         assert_eq!(stats.method, TangentMethod::MikkTSpace);
         // 1e-5: the fix-up pass re-orthogonalises against the normalised normal.
         let n = compare(&regenerated, &reference, name, 1e-5);
-        assert!(n * 2 >= m.indices.len(), "{name}: compared only {n} of {}", m.indices.len());
+        assert!(
+            n * 2 >= m.indices.len(),
+            "{name}: compared only {n} of {}",
+            m.indices.len()
+        );
     }
 }
 
@@ -509,7 +789,10 @@ fn rancid_geometry_has_no_nan_with_either_method() {
         let path = root.join("bevy_mikktspace/data/rancid_geometry.obj");
         let s = with_timeout(move || load_obj(&path, &opts(Some(method))).unwrap());
         assert_frames(&s.meshes[0], "rancid");
-        assert!(s.report.tangent_fallbacks > 0, "{method:?}: the fix-ups are counted");
+        assert!(
+            s.report.tangent_fallbacks > 0,
+            "{method:?}: the fix-ups are counted"
+        );
         assert!(s.report.zero_area_triangles > 0);
         assert_eq!(s.report.stripped.get("'l' polylines"), Some(&90));
     }
@@ -520,7 +803,13 @@ fn shapes_have_the_documented_frames() {
     let c = shapes::cube(2.0);
     assert_eq!((c.vertices.len(), c.triangle_count()), (24, 12));
     assert_frames(&c, "cube");
-    assert_eq!(c.bounds(), Aabb { min: [-1.0; 3], max: [1.0; 3] });
+    assert_eq!(
+        c.bounds(),
+        Aabb {
+            min: [-1.0; 3],
+            max: [1.0; 3]
+        }
+    );
     for face in c.vertices.chunks(4) {
         let mut uvs: Vec<[f32; 2]> = face.iter().map(|v| v.uv).collect();
         uvs.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -535,21 +824,43 @@ fn shapes_have_the_documented_frames() {
             assert!(((p.dot(t) + 1.0) * 0.5 - v.uv[0]).abs() < 1e-6);
             assert!(((1.0 - p.dot(b)) * 0.5 - v.uv[1]).abs() < 1e-6);
             if n.y.abs() < 0.5 {
-                assert!((b - Vec3::Y).length() < 1e-6, "side faces: image up is world up");
+                assert!(
+                    (b - Vec3::Y).length() < 1e-6,
+                    "side faces: image up is world up"
+                );
             }
         }
     }
     let p = shapes::plane(2.0);
     assert_frames(&p, "plane");
-    let far_left = p.vertices.iter().find(|v| v.position == [-1.0, 0.0, -1.0]).unwrap();
-    assert_eq!(far_left.uv, [0.0, 0.0], "texture origin top-left at the far-left corner");
+    let far_left = p
+        .vertices
+        .iter()
+        .find(|v| v.position == [-1.0, 0.0, -1.0])
+        .unwrap();
+    assert_eq!(
+        far_left.uv,
+        [0.0, 0.0],
+        "texture origin top-left at the far-left corner"
+    );
     assert_eq!(far_left.normal, [0.0, 1.0, 0.0]);
-    assert!((Vec3::new(far_left.tangent[0], far_left.tangent[1], far_left.tangent[2]) - Vec3::X).length() < 1e-6);
+    assert!(
+        (Vec3::new(
+            far_left.tangent[0],
+            far_left.tangent[1],
+            far_left.tangent[2]
+        ) - Vec3::X)
+            .length()
+            < 1e-6
+    );
     let g = shapes::grid(4.0, 16);
     assert_eq!((g.vertices.len(), g.triangle_count()), (17 * 17, 512));
     for t in g.indices.chunks(3) {
         let q = |k: usize| Vec3::from(g.vertices[t[k] as usize].position);
-        assert!((q(1) - q(0)).cross(q(2) - q(0)).y > 0.0, "counter-clockwise seen from +Y");
+        assert!(
+            (q(1) - q(0)).cross(q(2) - q(0)).y > 0.0,
+            "counter-clockwise seen from +Y"
+        );
     }
 }
 
@@ -561,9 +872,15 @@ fn obj_writer_round_trips() {
     let m = &s.meshes[0];
     assert_eq!((m.vertices.len(), m.triangle_count()), (24, 12));
     for v in &c.vertices {
-        let w = m.vertices.iter().find(|w| w.position == v.position && w.normal == v.normal).unwrap();
+        let w = m
+            .vertices
+            .iter()
+            .find(|w| w.position == v.position && w.normal == v.normal)
+            .unwrap();
         assert_eq!(w.uv, v.uv);
-        assert!((Vec3::from_slice(&w.tangent[..3]) - Vec3::from_slice(&v.tangent[..3])).length() < 1e-5);
+        assert!(
+            (Vec3::from_slice(&w.tangent[..3]) - Vec3::from_slice(&v.tangent[..3])).length() < 1e-5
+        );
     }
 }
 
@@ -573,8 +890,18 @@ fn no_uvs_means_flat_shading_report() {
     let m = &s.meshes[0];
     assert!(!m.has_uvs && !m.has_tangents);
     assert_frames(m, "no uv");
-    assert!(s.report.warnings.iter().any(|w| w.contains("no texture coordinates")));
-    let s = load_obj_from_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n", Path::new("a.obj"), &opts(None)).unwrap();
+    assert!(
+        s.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("no texture coordinates"))
+    );
+    let s = load_obj_from_str(
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",
+        Path::new("a.obj"),
+        &opts(None),
+    )
+    .unwrap();
     assert!(s.meshes[0].has_uvs && !s.meshes[0].has_tangents);
 }
 
