@@ -13,7 +13,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&out)?;
     let height = rock_height(size, seed);
     image::DynamicImage::ImageLuma16(height.to_luma16()).save(out.join("rock_height.png"))?;
-    normal_from_height(&height, ParallaxParams::DEFAULT_SCALE, true).save(out.join("rock_normal.png"))?;
+    normal_from_height(&height, ParallaxParams::DEFAULT_SCALE, true)
+        .save(out.join("rock_normal.png"))?;
     rock_albedo(&height, seed).save(out.join("rock_albedo.png"))?;
     println!("wrote {}", out.display());
     Ok(())

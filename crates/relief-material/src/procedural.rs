@@ -119,7 +119,11 @@ pub fn rock_height(size: u32, seed: u32) -> HeightField {
         let dome = shoulder * (0.72 + 0.28 * unit(hash(id))) * (1.0 - 0.45 * f1 * f1);
         let rough = fbm(u, v, 8, 6, seed ^ 0x3c3);
         // Long cracks along the zero contours of one noise, only where a mask allows them.
-        let crack_line = smoothstep(0.975, 0.998, 1.0 - gradient_noise(u * 6.0, v * 6.0, 6, seed ^ 0x9f1).abs());
+        let crack_line = smoothstep(
+            0.975,
+            0.998,
+            1.0 - gradient_noise(u * 6.0, v * 6.0, 6, seed ^ 0x9f1).abs(),
+        );
         let crack_mask = smoothstep(0.1, 0.4, fbm(u, v, 3, 2, seed ^ 0x5e5));
         let cracks = crack_line * crack_mask;
         let grit = fbm(u, v, 128, 2, seed ^ 0x77);

@@ -458,7 +458,8 @@ impl TextureImage {
         Some(HeightField::new(w, h, data))
     }
 
-    /// Uploads every mip level to a new texture (usage `TEXTURE_BINDING | COPY_DST`).
+    /// Uploads every mip level to a new texture (usage `TEXTURE_BINDING | COPY_DST | COPY_SRC`;
+    /// `COPY_SRC` lets tests and tools read the texture back).
     ///
     /// Rows are padded to [`wgpu::COPY_BYTES_PER_ROW_ALIGNMENT`]; `write_texture` would accept
     /// tight rows, but the padded layout is the one buffer copies require, so a staging path can
@@ -475,7 +476,9 @@ impl TextureImage {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: self.format.wgpu_format(),
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_DST
+                | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         for (level, data) in self.mips.iter().enumerate() {
