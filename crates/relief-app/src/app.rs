@@ -6,9 +6,12 @@ use hecs::World;
 use relief_input::{InputEvent, InputState, KeyMap};
 use relief_material::ShadingMethod;
 use relief_mesh::MeshReport;
-use relief_render::{FrameReport, FrameTarget, GpuContext, MaterialId, OverlayPass, Renderer};
+use relief_render::{
+    FrameReport, FrameTarget, GpuContext, MaterialId, OverlayPass, Renderer, Specular,
+};
 
 use crate::AppError;
+use crate::components::{Light, OrbitCamera, Renderable, Shading, Transform};
 use crate::scenes::{DemoAssets, spawn_demo_cube, spawn_obj_scene};
 use crate::settings::Settings;
 use crate::systems::{extract_system, input_system, update_system};
@@ -83,6 +86,53 @@ impl App {
         )?;
         self.materials.extend(materials);
         Ok(report)
+    }
+
+    /// Adds one surface of a custom scene: `mesh` drawn with `textures` at `transform`, shaded by
+    /// the current method. Its material follows the parallax settings like the demo's.
+    pub fn spawn_surface(
+        &mut self,
+        mesh: &relief_mesh::Mesh,
+        textures: relief_material::MaterialTextures,
+        transform: Transform,
+    ) -> hecs::Entity {
+        let mesh = self.renderer.add_mesh(&self.gpu, mesh);
+        let material = self.renderer.add_material_textures(
+            &self.gpu,
+            textures,
+            self.settings.parallax,
+            Specular::default(),
+        );
+        self.materials.push(material);
+        self.world.spawn((
+            transform,
+            Renderable {
+                mesh,
+                material,
+                submesh: None,
+            },
+            Shading(self.settings.method),
+        ))
+    }
+
+    /// Replaces the camera (and adds a white light if the world has none).
+    pub fn set_camera(&mut self, camera: OrbitCamera) {
+        let cameras: Vec<hecs::Entity> = self
+            .world
+            .query::<(hecs::Entity, &OrbitCamera)>()
+            .iter()
+            .map(|(e, _)| e)
+            .collect();
+        for entity in cameras {
+            let _ = self.world.despawn(entity);
+        }
+        self.world.spawn((camera,));
+        if self.world.query::<&Light>().iter().next().is_none() {
+            self.world.spawn((Light {
+                color: glam::Vec3::ONE,
+                ambient: 0.08,
+            },));
+        }
     }
 
     /// Feeds one device event to the input system.

@@ -101,7 +101,7 @@ impl EguiOverlay {
 
     /// Takes a finished egui pass: applies its texture changes (every frame, or egui panics in
     /// debug builds) and keeps its tessellated shapes for [`OverlayPass::record`].
-    pub fn prepare(&mut self, ctx: &egui::Context, output: egui::FullOutput, size: (u32, u32)) {
+    pub fn prepare(&mut self, ctx: &egui::Context, mut output: egui::FullOutput, size: (u32, u32)) {
         for (id, deltas) in &output.textures_delta.set {
             for delta in deltas {
                 self.renderer
@@ -111,7 +111,9 @@ impl EguiOverlay {
         for id in &output.textures_delta.free {
             self.renderer.free_texture(id);
         }
-        self.paint_jobs = ctx.tessellate(output.shapes, output.pixels_per_point);
+        output.textures_delta.clear();
+        self.paint_jobs =
+            ctx.tessellate(std::mem::take(&mut output.shapes), output.pixels_per_point);
         self.screen = egui_wgpu::ScreenDescriptor {
             size_in_pixels: [size.0, size.1],
             pixels_per_point: output.pixels_per_point,

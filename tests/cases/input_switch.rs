@@ -1,0 +1,107 @@
+//! Input drives the pipeline variant: synthetic events in, the next frame's pipeline out.
+
+use relief::app::headless::render_to_pixels;
+use relief::app::{App, OrbitCamera};
+use relief::input::{InputEvent, MouseButton};
+use relief::material::{ShadingMethod, VariantKey};
+use relief::render::OffscreenTarget;
+use winit::keyboard::KeyCode;
+
+use super::support::demo_app;
+
+fn frame_variants(app: &mut App) -> Vec<VariantKey> {
+    app.update(0.0);
+    let target = OffscreenTarget::new(&app.gpu, 64, 64);
+    render_to_pixels(app, &target).expect("frame renders");
+    app.last_report().variants.clone()
+}
+
+fn key(app: &mut App, key: KeyCode) {
+    app.handle_input(&InputEvent::Key { key, pressed: true });
+    app.handle_input(&InputEvent::Key {
+        key,
+        pressed: false,
+    });
+}
+
+#[test]
+fn pressing_2_draws_the_next_frame_with_the_normal_mapping_pipeline() {
+    let Some(mut app) = demo_app() else { return };
+    key(&mut app, KeyCode::Digit1);
+    assert_eq!(
+        frame_variants(&mut app),
+        vec![VariantKey::new(ShadingMethod::Flat, true)]
+    );
+    key(&mut app, KeyCode::Digit2);
+    assert_eq!(
+        frame_variants(&mut app),
+        vec![VariantKey::new(ShadingMethod::NormalMapped, true)]
+    );
+    key(&mut app, KeyCode::Digit3);
+    assert_eq!(
+        frame_variants(&mut app),
+        vec![VariantKey::new(ShadingMethod::ParallaxOffset, true)]
+    );
+    assert_eq!(
+        app.renderer.compiled_variants().len(),
+        3,
+        "each variant compiled once, on first use"
+    );
+}
+
+fn orbit_yaw(app: &App) -> f32 {
+    app.world
+        .query::<&OrbitCamera>()
+        .iter()
+        .next()
+        .expect("a camera")
+        .yaw
+}
+
+#[test]
+fn a_click_cycles_the_mode_and_a_drag_orbits_instead() {
+    let Some(mut app) = demo_app() else { return };
+    app.set_method(ShadingMethod::Flat);
+    let press = InputEvent::MouseButton {
+        button: MouseButton::Left,
+        pressed: true,
+    };
+    let release = InputEvent::MouseButton {
+        button: MouseButton::Left,
+        pressed: false,
+    };
+    app.handle_input(&InputEvent::CursorMoved { x: 100.0, y: 100.0 });
+    app.handle_input(&press);
+    app.handle_input(&release);
+    assert_eq!(
+        frame_variants(&mut app),
+        vec![VariantKey::new(ShadingMethod::NormalMapped, true)]
+    );
+
+    let yaw_before = orbit_yaw(&app);
+    app.handle_input(&press);
+    app.update(0.0);
+    app.handle_input(&InputEvent::CursorMoved { x: 160.0, y: 110.0 });
+    app.update(0.0);
+    app.handle_input(&release);
+    assert_eq!(
+        frame_variants(&mut app),
+        vec![VariantKey::new(ShadingMethod::NormalMapped, true)],
+        "a drag must not cycle the mode"
+    );
+    assert!(
+        (orbit_yaw(&app) - yaw_before).abs() > 0.1,
+        "a drag must orbit the camera"
+    );
+}
+
+#[test]
+fn space_pauses_f1_hides_the_overlay_and_escape_quits() {
+    let Some(mut app) = demo_app() else { return };
+    assert!(!app.settings.paused && app.settings.overlay_visible && !app.settings.quit_requested);
+    key(&mut app, KeyCode::Space);
+    key(&mut app, KeyCode::F1);
+    key(&mut app, KeyCode::Escape);
+    app.update(0.016);
+    assert!(app.settings.paused && !app.settings.overlay_visible && app.settings.quit_requested);
+}

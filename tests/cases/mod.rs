@@ -1,0 +1,5 @@
+mod input_switch;
+mod modes;
+mod scene_needs;
+mod support;
+mod window;

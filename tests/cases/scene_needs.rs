@@ -1,0 +1,110 @@
+//! The renderer builds only what the scene calls for: pipelines, textures and passes.
+
+use relief::app::headless::render_to_pixels;
+use relief::app::{App, OrbitCamera, Transform, load_keymap};
+use relief::material::{MaterialTextures, ShadingMethod, TextureSlot, VariantKey};
+use relief::mesh::shapes;
+use relief::render::{FrameTarget, OFFSCREEN_FORMAT, OffscreenTarget};
+
+use super::support::{demo_app, gpu};
+
+#[test]
+fn a_flat_scene_uploads_only_the_albedo_and_compiles_one_pipeline() {
+    let Some(mut app) = demo_app() else { return };
+    app.set_method(ShadingMethod::Flat);
+    app.update(0.0);
+    let target = OffscreenTarget::new(&app.gpu, 64, 64);
+    render_to_pixels(&mut app, &target).expect("renders");
+    let material = relief_material_of(&app);
+    assert_eq!(
+        app.renderer.uploaded_textures(material),
+        vec![TextureSlot::Albedo]
+    );
+    assert_eq!(
+        app.renderer.compiled_variants(),
+        vec![VariantKey::new(ShadingMethod::Flat, true)]
+    );
+    assert_eq!(
+        app.last_report().passes,
+        vec!["surface".to_owned()],
+        "no overlay pass without an overlay"
+    );
+
+    app.set_method(ShadingMethod::ParallaxOffset);
+    app.update(0.0);
+    render_to_pixels(&mut app, &target).expect("renders");
+    assert_eq!(
+        app.renderer.uploaded_textures(material),
+        vec![
+            TextureSlot::Albedo,
+            TextureSlot::Normal,
+            TextureSlot::Height
+        ]
+    );
+    assert_eq!(app.renderer.compiled_variants().len(), 2);
+    assert_eq!(
+        app.renderer.transient_allocations(),
+        1,
+        "the depth buffer is allocated once and reused"
+    );
+}
+
+fn relief_material_of(app: &App) -> relief::render::MaterialId {
+    app.world
+        .query::<&relief::app::Renderable>()
+        .iter()
+        .next()
+        .expect("the cube")
+        .material
+}
+
+#[test]
+fn a_mesh_without_tangents_is_drawn_flat_and_says_so() {
+    let Some(gpu) = gpu() else { return };
+    let mut app =
+        App::new(gpu, OFFSCREEN_FORMAT, load_keymap(None).expect("key map")).expect("app");
+    let mut mesh = shapes::plane(2.0);
+    mesh.has_tangents = false;
+    app.spawn_surface(
+        &mesh,
+        MaterialTextures::from_images("bare", [None, None, None]),
+        Transform::default(),
+    );
+    app.set_camera(OrbitCamera {
+        target: glam::Vec3::ZERO,
+        distance: 3.0,
+        yaw: 0.0,
+        pitch: 0.8,
+        fov_y: 0.8,
+    });
+    app.set_method(ShadingMethod::ParallaxOffset);
+    app.update(0.0);
+    let target = OffscreenTarget::new(&app.gpu, 32, 32);
+    render_to_pixels(&mut app, &target).expect("renders");
+    let report = app.last_report();
+    assert_eq!(
+        report.degraded,
+        vec![(ShadingMethod::ParallaxOffset, ShadingMethod::Flat)]
+    );
+    assert_eq!(
+        report.variants,
+        vec![VariantKey::new(ShadingMethod::Flat, false)]
+    );
+}
+
+#[test]
+fn a_zero_sized_target_renders_nothing_and_does_not_fail() {
+    let Some(mut app) = demo_app() else { return };
+    let target = OffscreenTarget::new(&app.gpu, 8, 8);
+    app.update(0.0);
+    let report = app
+        .render(
+            FrameTarget {
+                view: &target.view,
+                size: (0, 0),
+            },
+            None,
+        )
+        .expect("a minimised window is fine");
+    assert!(report.passes.is_empty() && report.variants.is_empty());
+}

@@ -1,0 +1,163 @@
+//! Shared test plumbing: the GPU (or a clear skip), the demo app, reference-image checks.
+
+use std::path::{Path, PathBuf};
+
+use relief::app::scenes::DemoAssets;
+use relief::app::{App, load_keymap};
+use relief::render::{GpuContext, OFFSCREEN_FORMAT, Pixels};
+
+/// True when running under CI, where a missing tool is a failure rather than a skip.
+pub fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|value| value == "true")
+}
+
+/// Reports a missing system tool: fails under CI, otherwise explains and lets the test skip.
+pub fn missing_tool(what: &str, install: &str) {
+    assert!(!in_ci(), "{what} is missing; CI must install it: {install}");
+    eprintln!("SKIPPED: {what} is missing; install it with `{install}` to run this test");
+}
+
+/// A GPU context, or `None` (after [`missing_tool`]) when no adapter exists.
+pub fn gpu() -> Option<GpuContext> {
+    match GpuContext::headless() {
+        Ok(gpu) => Some(gpu),
+        Err(error) => {
+            missing_tool(
+                &format!("a wgpu adapter ({error})"),
+                "apt-get install -y mesa-vulkan-drivers",
+            );
+            None
+        }
+    }
+}
+
+/// An app drawing the demo rock cube offscreen, or `None` without a GPU.
+pub fn demo_app() -> Option<App> {
+    let gpu = gpu()?;
+    let keymap = load_keymap(None).expect("the bundled key map parses");
+    let mut app = App::new(gpu, OFFSCREEN_FORMAT, keymap).expect("app starts");
+    app.load_demo_cube(&DemoAssets::bundled())
+        .expect("bundled assets load");
+    Some(app)
+}
+
+/// Mean absolute difference per channel (0–255) between two same-sized images.
+pub fn mean_abs_diff(a: &Pixels, b: &Pixels) -> f64 {
+    assert_eq!(
+        (a.width, a.height),
+        (b.width, b.height),
+        "images differ in size"
+    );
+    let total: u64 = a
+        .rgba
+        .iter()
+        .zip(&b.rgba)
+        .map(|(x, y)| u64::from(x.abs_diff(*y)))
+        .sum();
+    total as f64 / a.rgba.len() as f64
+}
+
+fn rgb(pixels: &Pixels) -> Vec<u8> {
+    pixels
+        .rgba
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect()
+}
+
+/// FLIP error statistics of `test` against `reference`: (mean, 99th percentile).
+pub fn flip_error(reference: &Pixels, test: &Pixels) -> (f32, f32) {
+    let reference_image =
+        nv_flip::FlipImageRgb8::with_data(reference.width, reference.height, &rgb(reference));
+    let test_image = nv_flip::FlipImageRgb8::with_data(test.width, test.height, &rgb(test));
+    let error = nv_flip::flip(
+        reference_image,
+        test_image,
+        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+    );
+    let mut pool = nv_flip::FlipPool::from_image(&error);
+    (pool.mean(), pool.get_percentile(0.99, false))
+}
+
+fn output_dir() -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("image-tests");
+    std::fs::create_dir_all(&dir).expect("test output folder");
+    dir
+}
+
+fn save(pixels: &Pixels, path: &Path) {
+    image::RgbaImage::from_raw(pixels.width, pixels.height, pixels.rgba.clone())
+        .expect("pixel buffer matches its size")
+        .save(path)
+        .expect("writing a test image");
+}
+
+fn load(path: &Path) -> Option<Pixels> {
+    let image = image::open(path).ok()?.to_rgba8();
+    Some(Pixels {
+        width: image.width(),
+        height: image.height(),
+        rgba: image.into_raw(),
+    })
+}
+
+/// Compares `actual` with `tests/reference/<name>.png` by FLIP.
+///
+/// A missing or mismatched reference fails; it is never recreated silently. To accept new
+/// output on purpose, run with `RELIEF_BLESS=1`, look at the images, and commit them.
+/// On failure `<name>-actual.png` and `<name>-difference.png` are written for inspection.
+pub fn assert_matches_reference(name: &str, actual: &Pixels, max_mean: f32, max_p99: f32) {
+    let reference_path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/reference")
+        .join(format!("{name}.png"));
+    if std::env::var("RELIEF_BLESS").is_ok_and(|v| v == "1") {
+        save(actual, &reference_path);
+        eprintln!("blessed {}", reference_path.display());
+        return;
+    }
+    let actual_path = output_dir().join(format!("{name}-actual.png"));
+    let Some(reference) = load(&reference_path) else {
+        save(actual, &actual_path);
+        panic!(
+            "reference image {} is missing; the output is at {} (re-run with RELIEF_BLESS=1 to accept it)",
+            reference_path.display(),
+            actual_path.display()
+        );
+    };
+    assert_eq!(
+        (reference.width, reference.height),
+        (actual.width, actual.height),
+        "{name}: size differs from {}",
+        reference_path.display()
+    );
+    let (mean, p99) = flip_error(&reference, actual);
+    if mean > max_mean || p99 > max_p99 {
+        save(actual, &actual_path);
+        let error_map: Vec<u8> = {
+            let reference_image = nv_flip::FlipImageRgb8::with_data(
+                reference.width,
+                reference.height,
+                &rgb(&reference),
+            );
+            let test_image =
+                nv_flip::FlipImageRgb8::with_data(actual.width, actual.height, &rgb(actual));
+            nv_flip::flip(
+                reference_image,
+                test_image,
+                nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+            )
+            .apply_color_lut(&nv_flip::magma_lut())
+            .to_vec()
+        };
+        let difference_path = output_dir().join(format!("{name}-difference.png"));
+        image::RgbImage::from_raw(actual.width, actual.height, error_map)
+            .expect("error map size")
+            .save(&difference_path)
+            .expect("writing the difference image");
+        panic!(
+            "{name}: FLIP mean {mean:.4} (limit {max_mean}), 99th percentile {p99:.4} (limit {max_p99}); see {} and {}",
+            actual_path.display(),
+            difference_path.display()
+        );
+    }
+}

@@ -1,0 +1,3 @@
+//! Integration tests of the whole engine, linked once into one binary.
+
+mod cases;
