@@ -3,7 +3,11 @@
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "relief", version, about = "Inspect meshes and bake surface-detail textures")]
+#[command(
+    name = "relief",
+    version,
+    about = "Inspect meshes and bake surface-detail textures"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -108,7 +108,11 @@ pub fn run_gen_assets(args: &GenAssetsArgs) -> anyhow::Result<()> {
     )?;
     let albedo_path = args.out.join("rock_albedo.png");
     save(rock_albedo(&height, args.seed), &albedo_path)?;
-    for path in [&height_path, &normal_path, &albedo_path] {
+    // The tutorial's cube, each face mapped to the whole texture, as an OBJ a user can edit.
+    let cube_path = args.out.join("cube.obj");
+    std::fs::write(&cube_path, relief_mesh::shapes::cube(1.0).to_obj_string())
+        .with_context(|| format!("writing {}", cube_path.display()))?;
+    for path in [&height_path, &normal_path, &albedo_path, &cube_path] {
         println!("wrote {}", path.display());
     }
     Ok(())
