@@ -1,0 +1,108 @@
+//! Every shader variant parses and validates with naga, without a GPU, and each fragment entry
+//! point reads exactly the textures its shading method declares.
+
+use std::collections::BTreeSet;
+
+use relief_material::{ShadingMethod, TextureSlot, VariantKey};
+use relief_render::shader::{bundled_surface_shader, load_shader, validate};
+use relief_render::variant::{texture_binding, variant_shader};
+
+const MATERIAL_GROUP: u32 = 2;
+
+fn all_keys() -> Vec<VariantKey> {
+    ShadingMethod::ALL
+        .iter()
+        .flat_map(|&m| [VariantKey::new(m, true), VariantKey::new(m, false)])
+        .collect()
+}
+
+#[test]
+fn every_variant_names_entry_points_that_exist_with_the_right_stage() {
+    let source = bundled_surface_shader();
+    let module = validate(&source).expect("the bundled shader validates");
+    for key in all_keys() {
+        let shader = variant_shader(key);
+        for (name, stage) in [
+            (shader.vertex_entry, naga::ShaderStage::Vertex),
+            (shader.fragment_entry, naga::ShaderStage::Fragment),
+        ] {
+            assert!(
+                module
+                    .entry_points
+                    .iter()
+                    .any(|entry| entry.name == name && entry.stage == stage),
+                "{key:?}: entry point {name} ({stage:?}) is not in {}",
+                source.path.display()
+            );
+        }
+    }
+}
+
+#[test]
+fn each_fragment_entry_reads_exactly_its_methods_textures() {
+    let source = bundled_surface_shader();
+    let module = naga::front::wgsl::parse_str(&source.text).expect("parses");
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&module)
+    .expect("validates");
+    for &method in ShadingMethod::ALL {
+        let entry = variant_shader(VariantKey::new(method, true)).fragment_entry;
+        let index = module
+            .entry_points
+            .iter()
+            .position(|e| e.name == entry)
+            .expect("entry exists");
+        let function_info = info.get_entry_point(index);
+        let used: BTreeSet<u32> = module
+            .global_variables
+            .iter()
+            .filter(|(handle, _)| !function_info[*handle].is_empty())
+            .filter_map(|(_, variable)| variable.binding.as_ref())
+            .filter(|binding| binding.group == MATERIAL_GROUP)
+            .map(|binding| binding.binding)
+            .filter(|&binding| binding >= texture_binding(TextureSlot::Albedo))
+            .collect();
+        let declared: BTreeSet<u32> = method
+            .texture_slots()
+            .iter()
+            .map(|&slot| texture_binding(slot))
+            .collect();
+        assert_eq!(
+            used,
+            declared,
+            "{entry} reads texture bindings {used:?}, but {} declares {declared:?}",
+            method.id()
+        );
+    }
+}
+
+#[test]
+fn a_broken_shader_file_is_reported_with_its_name_and_line() {
+    let dir = std::env::temp_dir().join(format!("relief-shader-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("broken.wgsl");
+    let text = bundled_surface_shader().text.replace(
+        "fn fs_flat(input: VertexOutput)",
+        "fn fs_flat(input: VertexOutput",
+    );
+    std::fs::write(&path, text).expect("write shader");
+    let error = load_shader(&path)
+        .expect_err("a syntax error must be reported")
+        .to_string();
+    assert!(
+        error.contains("broken.wgsl"),
+        "the message names the file: {error}"
+    );
+    assert!(
+        error.contains("expected"),
+        "the message says what is wrong: {error}"
+    );
+    let missing = load_shader(&dir.join("absent.wgsl"))
+        .expect_err("a missing file must be reported")
+        .to_string();
+    assert!(missing.contains("absent.wgsl"), "{missing}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
