@@ -155,13 +155,12 @@ impl App {
 
     fn apply_parallax(&mut self) {
         for &material in &self.materials {
-            if self.renderer.parallax(material) != Some(self.settings.parallax) {
-                if let Err(error) =
+            if self.renderer.parallax(material) != Some(self.settings.parallax)
+                && let Err(error) =
                     self.renderer
                         .set_parallax(&self.gpu, material, self.settings.parallax)
-                {
-                    log::warn!("{error}");
-                }
+            {
+                log::warn!("{error}");
             }
         }
     }

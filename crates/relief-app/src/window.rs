@@ -265,10 +265,10 @@ impl ApplicationHandler for Handler {
             _ => {}
         }
         // A click on a slider belongs to egui, not to the mode cycler behind it.
-        if !egui_response.consumed {
-            if let Some(input) = InputEvent::from_window_event(&event) {
-                running.app.handle_input(&input);
-            }
+        if !egui_response.consumed
+            && let Some(input) = InputEvent::from_window_event(&event)
+        {
+            running.app.handle_input(&input);
         }
     }
 

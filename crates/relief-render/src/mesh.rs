@@ -23,8 +23,9 @@ impl GpuMesh {
             contents: bytemuck::cast_slice(&mesh.indices),
             usage: wgpu::BufferUsages::INDEX,
         });
+        let whole = 0..mesh.indices.len() as u32;
         let submeshes = if mesh.submeshes.is_empty() {
-            vec![0..mesh.indices.len() as u32]
+            std::iter::once(whole).collect()
         } else {
             mesh.submeshes
                 .iter()
