@@ -25,9 +25,9 @@ struct Args {
     /// Folder for headless PNGs.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Image or initial window size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "512x512", value_parser = parse_size)]
-    size: (u32, u32),
+    /// Image size (default 512x512) or initial window size (default 1024x720), WIDTHxHEIGHT.
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(u32, u32)>,
     /// Draw this OBJ file (with its MTL materials) instead of the rock cube.
     #[arg(long)]
     obj: Option<PathBuf>,
@@ -70,14 +70,16 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         }
         None => app.load_demo_cube(&DemoAssets::bundled())?,
     }
+    let size = args.size.unwrap_or((512, 512));
     let shots = render_methods(
         &mut app,
         ShadingMethod::ALL,
-        args.size,
+        size,
         args.frames,
         &args.out,
         "cube",
     )?;
+    let mut summary = Vec::new();
     for shot in &shots {
         let surface = shot.median_ms(relief::render::SURFACE_PASS);
         let time = surface.map_or_else(
@@ -85,11 +87,26 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
             |ms| format!("{ms:.3} ms"),
         );
         println!(
-            "{:<40} {}  surface pass: {time}",
+            "{:<40} {}  surface pass (median of {}): {time}",
             shot.method.label(),
-            shot.path.display()
+            shot.path.display(),
+            shot.timings.len()
         );
+        summary.push(serde_json::json!({
+            "method": shot.method.id(),
+            "image": shot.path,
+            "surface_pass_median_ms": surface,
+            "frames": shot.timings.len(),
+        }));
     }
+    let report = serde_json::json!({
+        "adapter": app.gpu.adapter_description(),
+        "size": [size.0, size.1],
+        "methods": summary,
+    });
+    let report_path = args.out.join("timings.json");
+    std::fs::write(&report_path, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", report_path.display()))?;
     Ok(())
 }
 
@@ -100,7 +117,7 @@ fn main() -> anyhow::Result<()> {
         return run_headless(&args);
     }
     let options = WindowOptions {
-        size: args.size,
+        size: args.size.unwrap_or((1024, 720)),
         obj: args.obj.clone(),
         keymap: args.keymap.clone(),
     };

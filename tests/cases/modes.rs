@@ -170,3 +170,60 @@ fn parallax_shift_follows_s_times_view_vector_and_vanishes_at_zero() {
         );
     }
 }
+
+/// Brightness at the centre of a plane whose normal map is the constant `encoded` colour, lit
+/// from a low light at `light_angle` around the plane (0 = +Z, π/2 = +X, π = −Z).
+fn centre_brightness(encoded: [u8; 3], light_angle: f32) -> Option<u8> {
+    let gpu = gpu()?;
+    let mut app =
+        App::new(gpu, OFFSCREEN_FORMAT, load_keymap(None).expect("key map")).expect("app");
+    let albedo = image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(
+        4,
+        4,
+        image::Rgb([200, 200, 200]),
+    ));
+    let normal =
+        image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(4, 4, image::Rgb(encoded)));
+    let textures = MaterialTextures::from_images(
+        "tilted",
+        [
+            Some(TextureImage::albedo_from_image(&albedo)),
+            Some(TextureImage::normal_from_image(&normal).expect("a colour normal map")),
+            None,
+        ],
+    );
+    app.spawn_surface(&shapes::plane(2.0), textures, Transform::default());
+    app.set_camera(OrbitCamera {
+        target: glam::Vec3::ZERO,
+        distance: 3.0,
+        yaw: 0.0,
+        pitch: 1.5,
+        fov_y: 0.6,
+    });
+    app.settings.light_angle = light_angle;
+    app.settings.light_radius = 3.0;
+    app.settings.light_height = 1.0;
+    let target = OffscreenTarget::new(&app.gpu, 33, 33);
+    let pixels = render(&mut app, ShadingMethod::NormalMapped, &target);
+    Some(pixels.rgba[((16 * 33 + 16) * 4) as usize])
+}
+
+#[test]
+fn normal_map_red_tilts_along_u_and_green_toward_image_up() {
+    use std::f32::consts::{FRAC_PI_2, PI};
+    // The plane maps u to +X and image up (OBJ v, the bitangent) to −Z (relief_mesh::shapes::plane).
+    let Some(red_toward_x) = centre_brightness([218, 128, 218], FRAC_PI_2) else {
+        return;
+    };
+    let red_away = centre_brightness([218, 128, 218], -FRAC_PI_2).expect("gpu");
+    assert!(
+        red_toward_x > red_away + 20,
+        "+red must face +u (+X): lit {red_toward_x} vs {red_away}"
+    );
+    let green_toward_up = centre_brightness([128, 218, 218], PI).expect("gpu");
+    let green_away = centre_brightness([128, 218, 218], 0.0).expect("gpu");
+    assert!(
+        green_toward_up > green_away + 20,
+        "+green must face image up (OpenGL convention, −Z here): lit {green_toward_up} vs {green_away}"
+    );
+}
