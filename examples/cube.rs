@@ -31,6 +31,9 @@ struct Args {
     /// Draw this OBJ file (with its MTL materials) instead of the rock cube.
     #[arg(long)]
     obj: Option<PathBuf>,
+    /// Folder with the demo's textures and cube OBJ (default: this repository's `assets/`).
+    #[arg(long)]
+    assets: Option<PathBuf>,
     /// A key map file whose bindings replace the defaults of the actions it lists.
     #[arg(long)]
     keymap: Option<PathBuf>,
@@ -57,6 +60,12 @@ fn parse_size(text: &str) -> Result<(u32, u32), String> {
     }
 }
 
+fn demo_assets(args: &Args) -> DemoAssets {
+    args.assets
+        .clone()
+        .map_or_else(DemoAssets::bundled, |dir| DemoAssets { dir })
+}
+
 fn run_headless(args: &Args) -> anyhow::Result<()> {
     let gpu = GpuContext::headless()?;
     println!("adapter: {}", gpu.adapter_description());
@@ -68,7 +77,7 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
                 .with_context(|| format!("loading {}", path.display()))?;
             println!("{report}");
         }
-        None => app.load_demo_cube(&DemoAssets::bundled())?,
+        None => app.load_demo_cube(&demo_assets(args))?,
     }
     let size = args.size.unwrap_or((512, 512));
     let shots = render_methods(
@@ -120,6 +129,7 @@ fn main() -> anyhow::Result<()> {
         size: args.size.unwrap_or((1024, 720)),
         obj: args.obj.clone(),
         keymap: args.keymap.clone(),
+        assets: args.assets.clone(),
     };
     match relief::app::window::run(options) {
         Err(WindowError::NoDisplay(reason)) => {

@@ -25,6 +25,8 @@ pub struct WindowOptions {
     pub obj: Option<PathBuf>,
     /// A key map overriding the defaults.
     pub keymap: Option<PathBuf>,
+    /// Where the demo cube's files are; `None` for the repository's `assets/`.
+    pub assets: Option<PathBuf>,
 }
 
 /// Why the window could not run.
@@ -139,7 +141,13 @@ impl Running {
                 let report = app.load_obj(path)?;
                 log::info!("{report}");
             }
-            None => app.load_demo_cube(&DemoAssets::bundled())?,
+            None => {
+                let assets = options
+                    .assets
+                    .clone()
+                    .map_or_else(DemoAssets::bundled, |dir| DemoAssets { dir });
+                app.load_demo_cube(&assets)?;
+            }
         }
         let egui_ctx = egui::Context::default();
         let egui_state = egui_winit::State::new(
