@@ -227,3 +227,32 @@ fn normal_map_red_tilts_along_u_and_green_toward_image_up() {
         "+green must face image up (OpenGL convention, −Z here): lit {green_toward_up} vs {green_away}"
     );
 }
+
+#[test]
+fn the_gl_backend_matches_the_same_references() {
+    // llvmpipe's GL is what a machine without Vulkan drivers falls back to.
+    let gpu = match relief::render::GpuContext::headless_on(wgpu::Backends::GL) {
+        Ok(gpu) => gpu,
+        Err(error) => {
+            super::support::missing_tool(
+                &format!("an OpenGL adapter ({error})"),
+                "apt-get install -y libegl1 libgl1-mesa-dri",
+            );
+            return;
+        }
+    };
+    let mut app =
+        App::new(gpu, OFFSCREEN_FORMAT, load_keymap(None).expect("key map")).expect("app");
+    app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())
+        .expect("assets");
+    let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE);
+    for method in ShadingMethod::ALL {
+        let pixels = render(&mut app, *method, &target);
+        assert_matches_reference(
+            &format!("cube_{}", method.id()),
+            &pixels,
+            MAX_FLIP_MEAN,
+            MAX_FLIP_P99,
+        );
+    }
+}

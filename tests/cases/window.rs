@@ -53,7 +53,7 @@ fn start_xvfb() -> (Reaper, String) {
     (Reaper(child), format!(":{}", line.trim()))
 }
 
-fn example_binary() -> PathBuf {
+pub fn example_binary() -> PathBuf {
     // Integration tests live in target/<profile>/deps; cargo builds examples into
     // target/<profile>/examples before running tests.
     let exe = std::env::current_exe().expect("test binary path");

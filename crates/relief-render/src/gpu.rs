@@ -24,6 +24,13 @@ impl GpuContext {
         Self::with_instance(instance, None)
     }
 
+    /// Opens a device with no surface on one of `backends` only, e.g. to compare backends.
+    pub fn headless_on(backends: wgpu::Backends) -> Result<Self, RenderError> {
+        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        descriptor.backends = backends;
+        Self::with_instance(wgpu::Instance::new(descriptor), None)
+    }
+
     /// Creates the instance with the backends `WGPU_BACKEND` asks for.
     pub fn new_instance() -> wgpu::Instance {
         let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
