@@ -8,6 +8,7 @@
 //! (which corners had `vt`/`vn`, the smoothing group, the source line).
 
 use std::borrow::Cow;
+use std::ops::Range;
 use std::path::Path;
 
 use crate::error::MeshError;
@@ -29,32 +30,68 @@ pub(crate) fn logical_lines<E>(
     mut f: impl FnMut(usize, &str) -> Result<(), E>,
 ) -> Result<TextFixes, E> {
     let mut fixes = TextFixes::default();
-    let text: Cow<'_, str> = String::from_utf8_lossy(bytes);
-    if matches!(text, Cow::Owned(_)) {
-        fixes.invalid_utf8 = true;
+    let text = decode(bytes, &mut fixes);
+    let s = strip_bom(&text, &mut fixes);
+    for_each_line(s, &mut fixes, |n, line, _| f(n, line))?;
+    Ok(fixes)
+}
+
+fn decode<'a>(bytes: &'a [u8], fixes: &mut TextFixes) -> Cow<'a, str> {
+    // `from_utf8` has an ASCII fast path that `from_utf8_lossy` lacks; the result is the same.
+    match std::str::from_utf8(bytes) {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => {
+            fixes.invalid_utf8 = true;
+            Cow::Owned(String::from_utf8_lossy(bytes).into_owned())
+        }
     }
-    let mut s: &str = &text;
-    if let Some(rest) = s.strip_prefix('\u{feff}') {
-        fixes.bom = true;
-        s = rest;
+}
+
+fn strip_bom<'s>(s: &'s str, fixes: &mut TextFixes) -> &'s str {
+    match s.strip_prefix('\u{feff}') {
+        Some(rest) => {
+            fixes.bom = true;
+            rest
+        }
+        None => s,
     }
+}
+
+/// The line loop of [`logical_lines`] on decoded text. Besides the line, `f` gets the span of
+/// `s` that holds it with its terminator when that span could stand for `line + "\n"` in a
+/// rewritten text: the line is a plain slice of `s` ended by LF or by the end of the text
+/// (line-based readers such as `tobj` cannot tell a missing final LF apart).
+fn for_each_line<E>(
+    s: &str,
+    fixes: &mut TextFixes,
+    mut f: impl FnMut(usize, &str, Option<Range<usize>>) -> Result<(), E>,
+) -> Result<(), E> {
     let bytes = s.as_bytes();
     let mut pos = 0usize;
     let mut line_no = 0usize;
     let mut joined = String::new();
     let mut joined_start = 0usize;
+    // Without CRs, the end of a line is the next LF, which `find` locates with `memchr`.
+    let has_cr = bytes.contains(&b'\r');
     while pos < bytes.len() {
         line_no += 1;
-        let end = bytes[pos..]
-            .iter()
-            .position(|&b| b == b'\n' || b == b'\r')
-            .map_or(bytes.len(), |p| pos + p);
+        let start = pos;
+        let end = if has_cr {
+            bytes[pos..]
+                .iter()
+                .position(|&b| b == b'\n' || b == b'\r')
+                .map_or(bytes.len(), |p| pos + p)
+        } else {
+            s[pos..].find('\n').map_or(bytes.len(), |p| pos + p)
+        };
         let line = &s[pos..end];
         // Advance past the line ending.
         pos = end;
+        let mut plain_end = true;
         if pos < bytes.len() {
             if bytes[pos] == b'\r' {
                 fixes.cr_line_ends += 1;
+                plain_end = false;
                 pos += 1;
                 if pos < bytes.len() && bytes[pos] == b'\n' {
                     pos += 1;
@@ -74,17 +111,17 @@ pub(crate) fn logical_lines<E>(
             continue;
         }
         if joined.is_empty() {
-            f(line_no, line)?;
+            f(line_no, line, plain_end.then_some(start..pos))?;
         } else {
             joined.push_str(line);
-            f(joined_start, &joined)?;
+            f(joined_start, &joined, None)?;
             joined.clear();
         }
     }
     if !joined.is_empty() {
-        f(joined_start, &joined)?;
+        f(joined_start, &joined, None)?;
     }
-    Ok(fixes)
+    Ok(())
 }
 
 /// Cuts a `#` comment off a line. A `#` only starts a comment at the start of the line or
@@ -133,9 +170,10 @@ pub(crate) struct PreStats {
     pub warnings: Vec<String>,
 }
 
-/// The rewritten OBJ text plus what `tobj` cannot tell us.
-pub(crate) struct PreObj {
-    pub text: String,
+/// The rewritten OBJ text plus what `tobj` cannot tell us. The text borrows the input when
+/// no line needed rewriting.
+pub(crate) struct PreObj<'a> {
+    pub text: Cow<'a, str>,
     pub faces: Vec<FaceInfo>,
     pub stats: PreStats,
 }
@@ -153,9 +191,196 @@ fn push_uint(out: &mut String, mut n: u64) {
             break;
         }
     }
-    for &c in &buf[i..] {
-        out.push(c as char);
+    if let Ok(digits) = std::str::from_utf8(&buf[i..]) {
+        out.push_str(digits);
     }
+}
+
+/// Builds the pre-pass output. Most lines of a typical file come out exactly as they went in,
+/// so runs of such lines are remembered as spans of the source and copied in one go, and a
+/// file with nothing to rewrite is not copied at all.
+struct Emit<'s> {
+    src: &'s str,
+    out: Option<String>,
+    run: Range<usize>,
+}
+
+impl<'s> Emit<'s> {
+    fn new(src: &'s str) -> Self {
+        Emit {
+            src,
+            out: None,
+            run: 0..0,
+        }
+    }
+
+    /// The source span (a line and its terminator) goes to the output unchanged.
+    fn keep(&mut self, span: Range<usize>) {
+        if self.run.is_empty() {
+            self.run = span;
+        } else if self.run.end == span.start {
+            self.run.end = span.end;
+        } else {
+            self.flush();
+            self.run = span;
+        }
+    }
+
+    fn flush(&mut self) {
+        if self.run.is_empty() {
+            return;
+        }
+        let src = self.src;
+        let run = std::mem::replace(&mut self.run, 0..0);
+        self.out
+            .get_or_insert_with(|| String::with_capacity(src.len() + src.len() / 8))
+            .push_str(src.get(run).unwrap_or_default());
+    }
+
+    /// The buffer to write a rewritten line into (after everything kept so far).
+    fn buf(&mut self) -> &mut String {
+        self.flush();
+        let cap = self.src.len() + self.src.len() / 8;
+        self.out.get_or_insert_with(|| String::with_capacity(cap))
+    }
+
+    /// Writes `line` + LF, or keeps the source when that is what it holds already (`line` is
+    /// a trimmed slice of `raw`, so equal lengths mean equal text).
+    fn line(&mut self, span: Option<Range<usize>>, raw: &str, line: &str) {
+        match span {
+            Some(sp) if line.len() == raw.len() => self.keep(sp),
+            _ => {
+                let b = self.buf();
+                b.push_str(line);
+                b.push('\n');
+            }
+        }
+    }
+
+    /// Writes `text` + LF, or keeps the source when `raw` is exactly `text`.
+    fn text(&mut self, span: Option<Range<usize>>, raw: &str, text: &str) {
+        match span {
+            Some(sp) if raw == text => self.keep(sp),
+            _ => {
+                let b = self.buf();
+                b.push_str(text);
+                b.push('\n');
+            }
+        }
+    }
+
+    fn finish(mut self) -> Cow<'s, str> {
+        match self.out {
+            None => Cow::Borrowed(self.src.get(self.run).unwrap_or_default()),
+            Some(_) => {
+                self.flush();
+                Cow::Owned(self.out.unwrap_or_default())
+            }
+        }
+    }
+}
+
+/// Number of whitespace-separated tokens (as `split_ascii_whitespace` counts them).
+fn count_tokens(s: &[u8]) -> usize {
+    let mut n = 0;
+    let mut in_tok = false;
+    for &b in s {
+        let ws = b.is_ascii_whitespace();
+        n += usize::from(!ws && !in_tok);
+        in_tok = !ws;
+    }
+    n
+}
+
+/// What [`fast_face`] learnt beyond the corners.
+struct FastFace {
+    /// The line could be the canonical form: single spaces between corners, and every corner
+    /// written with the same parts and slashes (see [`slashes_for`]).
+    shape: Option<(u32, u8)>,
+}
+
+/// The slashes a canonical corner with parts `mask` (1 = v, 2 = vt, 4 = vn) has.
+fn slashes_for(mask: u8) -> u32 {
+    if mask & 4 != 0 {
+        2
+    } else if mask & 2 != 0 {
+        1
+    } else {
+        0
+    }
+}
+
+/// Parses the corners of an `f` line when they are all plain, in range, absolute indices
+/// without leading zeros. Anything else (relative or zero indices, signs, other characters,
+/// out-of-range references, a 4th index) gives `None`, and the caller's general parser
+/// handles the line with its diagnostics. On `Some`, `corners` holds what the general
+/// parser would have produced.
+fn fast_face(rest: &[u8], counts: [usize; 3], corners: &mut Vec<[u64; 3]>) -> Option<FastFace> {
+    corners.clear();
+    let mut shape: Option<(u32, u8)> = None;
+    let mut uniform = true;
+    let mut i = 0;
+    let n = rest.len();
+    let mut first = true;
+    while i < n {
+        // Separator run.
+        let ws_start = i;
+        while i < n && rest[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i == n {
+            break;
+        }
+        let single_space = i - ws_start == 1 && rest[ws_start] == b' ';
+        if !first && !single_space {
+            uniform = false;
+        }
+        first = false;
+        let mut c = [0u64; 3];
+        let mut slot = 0usize;
+        let mut slashes = 0u32;
+        let mut mask = 0u8;
+        loop {
+            let d0 = i;
+            let mut v = 0u64;
+            while i < n && rest[i].is_ascii_digit() {
+                v = v * 10 + u64::from(rest[i] - b'0');
+                i += 1;
+                if i - d0 > 18 {
+                    return None;
+                }
+            }
+            if i > d0 {
+                if slot > 2 || rest[d0] == b'0' || v > counts[slot] as u64 {
+                    return None;
+                }
+                c[slot] = v;
+                mask |= 1 << slot;
+            }
+            if i < n && rest[i] == b'/' {
+                i += 1;
+                slot += 1;
+                slashes += 1;
+                continue;
+            }
+            if i < n && !rest[i].is_ascii_whitespace() {
+                return None;
+            }
+            break;
+        }
+        if c[0] == 0 {
+            return None;
+        }
+        corners.push(c);
+        match shape {
+            None => shape = Some((slashes, mask)),
+            Some(s) if s != (slashes, mask) => uniform = false,
+            Some(_) => {}
+        }
+    }
+    Some(FastFace {
+        shape: shape.filter(|&(sl, m)| uniform && sl == slashes_for(m)),
+    })
 }
 
 /// Resolves one index of a face corner against the number of elements defined so far.
@@ -206,12 +431,45 @@ pub(crate) fn split_mtllib(rest: &str, base_dir: &Path) -> Vec<String> {
 
 /// Runs the OBJ pre-pass. `path` names the file in errors; `base_dir` is where `mtllib`
 /// names are looked up.
-pub(crate) fn preprocess_obj(
-    bytes: &[u8],
+pub(crate) fn preprocess_obj<'a>(
+    bytes: &'a [u8],
     path: &Path,
     base_dir: &Path,
-) -> Result<PreObj, MeshError> {
-    let mut out = String::with_capacity(bytes.len() + bytes.len() / 8);
+) -> Result<PreObj<'a>, MeshError> {
+    preprocess(bytes, path, base_dir, true)
+}
+
+/// `fast = false` turns off the verbatim copies and the happy-path parsers, leaving the
+/// general code alone; tests compare the two.
+fn preprocess<'a>(
+    bytes: &'a [u8],
+    path: &Path,
+    base_dir: &Path,
+    fast: bool,
+) -> Result<PreObj<'a>, MeshError> {
+    let mut fixes = TextFixes::default();
+    match decode(bytes, &mut fixes) {
+        Cow::Borrowed(s) => preprocess_str(s, fixes, path, base_dir, fast),
+        Cow::Owned(s) => {
+            let p = preprocess_str(&s, fixes, path, base_dir, fast)?;
+            Ok(PreObj {
+                text: Cow::Owned(p.text.into_owned()),
+                faces: p.faces,
+                stats: p.stats,
+            })
+        }
+    }
+}
+
+fn preprocess_str<'s>(
+    text: &'s str,
+    mut fixes: TextFixes,
+    path: &Path,
+    base_dir: &Path,
+    fast: bool,
+) -> Result<PreObj<'s>, MeshError> {
+    let src = strip_bom(text, &mut fixes);
+    let mut em = Emit::new(src);
     let mut faces: Vec<FaceInfo> = Vec::new();
     let mut st = PreStats::default();
     let mut smoothing = 0u32;
@@ -224,214 +482,284 @@ pub(crate) fn preprocess_obj(
         message,
     };
 
-    let fixes = logical_lines(bytes, |line_no, raw| -> Result<(), MeshError> {
-        let line = strip_comment(raw).trim();
-        if line.is_empty() {
-            return Ok(());
-        }
-        let (key, rest) = match line.find(|c: char| c.is_ascii_whitespace()) {
-            Some(i) => (&line[..i], line[i..].trim_start()),
-            None => (line, ""),
-        };
-        match key {
-            "v" | "vt" | "vn" => {
-                let mut n = 0usize;
-                for tok in rest.split_ascii_whitespace() {
-                    if tok.contains('#') {
-                        return Err(syntax(
-                            line_no,
-                            format!(
-                                "coordinate '{tok}' is not a number (MSVC-style NaN/infinity \
-                                 spellings like 1.#IND are not supported)"
-                            ),
-                        ));
-                    }
-                    n += 1;
+    // Where the next `#` in `src` is, searched once per stretch instead of once per line.
+    let mut next_hash: Option<usize> = None;
+
+    for_each_line(
+        src,
+        &mut fixes,
+        |line_no, raw, span| -> Result<(), MeshError> {
+            let span = if fast { span } else { None };
+            let has_hash = match &span {
+                Some(sp) => {
+                    let at = match next_hash {
+                        Some(h) if h >= sp.start => h,
+                        _ => src
+                            .get(sp.start..)
+                            .and_then(|t| t.find('#'))
+                            .map_or(src.len(), |h| sp.start + h),
+                    };
+                    next_hash = Some(at);
+                    at < sp.end
                 }
-                match key {
-                    "v" => {
-                        if n < 3 {
-                            return Err(syntax(
-                                line_no,
-                                format!("a position needs 3 numbers, found {n}"),
-                            ));
-                        }
-                        st.positions += 1;
-                        if n == 4 {
-                            // `v x y z w`: tobj would divide xyz by w; a rational weight has
-                            // no meaning for a polygon mesh, so it is dropped.
-                            st.w_components_stripped += 1;
-                            out.push('v');
-                            for tok in rest.split_ascii_whitespace().take(3) {
-                                out.push(' ');
-                                out.push_str(tok);
-                            }
-                            out.push('\n');
-                            return Ok(());
-                        }
-                    }
-                    "vt" => {
-                        if n == 0 {
-                            return Err(syntax(
-                                line_no,
-                                "a texture coordinate needs 2 numbers, found 0".into(),
-                            ));
-                        }
-                        st.texcoords += 1;
-                        if n == 1 {
-                            st.short_vt_padded += 1;
-                            out.push_str(line);
-                            out.push_str(" 0\n");
-                            return Ok(());
-                        }
-                    }
-                    _ => {
-                        if n < 3 {
-                            return Err(syntax(
-                                line_no,
-                                format!("a normal needs 3 numbers, found {n}"),
-                            ));
-                        }
-                        st.normals += 1;
-                    }
-                }
-                out.push_str(line);
-                out.push('\n');
+                None => raw.as_bytes().contains(&b'#'),
+            };
+            let line = if has_hash { strip_comment(raw) } else { raw }.trim();
+            if line.is_empty() {
+                return Ok(());
             }
-            "f" => {
-                corners.clear();
-                for tok in rest.split_ascii_whitespace() {
-                    let mut c = [0u64; 3];
-                    for (slot, part) in tok.split('/').enumerate() {
-                        if part.is_empty() {
-                            continue;
-                        }
-                        if slot > 2 {
-                            return Err(syntax(line_no, format!("bad face corner '{tok}'")));
-                        }
-                        let idx: i64 = part.parse().map_err(|_| {
-                            syntax(
-                                line_no,
-                                format!("bad face corner '{tok}': '{part}' is not an index"),
-                            )
-                        })?;
-                        if idx == 0 {
-                            return Err(syntax(
-                                line_no,
-                                format!(
-                                    "face corner '{tok}' uses index 0 (OBJ indices start at 1)"
-                                ),
-                            ));
-                        }
-                        let count = [st.positions, st.texcoords, st.normals][slot];
-                        match resolve(idx, count) {
-                            Some(a) => c[slot] = a,
-                            None if slot == 0 => {
-                                return Err(MeshError::IndexOutOfRange {
-                                    path: path.to_path_buf(),
-                                    line: line_no,
-                                    index: idx,
-                                    count,
-                                });
+            let (key, rest) = match line.bytes().position(|c| c.is_ascii_whitespace()) {
+                Some(i) => (&line[..i], line[i..].trim_start()),
+                None => (line, ""),
+            };
+            match key {
+                "v" | "vt" | "vn" => {
+                    let n = if fast && !has_hash {
+                        count_tokens(rest.as_bytes())
+                    } else {
+                        let mut n = 0usize;
+                        for tok in rest.split_ascii_whitespace() {
+                            if tok.contains('#') {
+                                return Err(syntax(
+                                    line_no,
+                                    format!(
+                                        "coordinate '{tok}' is not a number (MSVC-style NaN/infinity \
+                                     spellings like 1.#IND are not supported)"
+                                    ),
+                                ));
                             }
-                            None => {
-                                let (what, counter) = if slot == 1 {
-                                    ("texture coordinate", &mut st.bad_vt_refs)
-                                } else {
-                                    ("normal", &mut st.bad_vn_refs)
-                                };
-                                *counter += 1;
-                                if *counter <= MAX_WARNINGS_PER_KIND {
-                                    st.warnings.push(format!(
-                                        "line {line_no}: {what} index {idx} out of range ({count} defined); ignored"
-                                    ));
+                            n += 1;
+                        }
+                        n
+                    };
+                    match key {
+                        "v" => {
+                            if n < 3 {
+                                return Err(syntax(
+                                    line_no,
+                                    format!("a position needs 3 numbers, found {n}"),
+                                ));
+                            }
+                            st.positions += 1;
+                            if n == 4 {
+                                // `v x y z w`: tobj would divide xyz by w; a rational weight has
+                                // no meaning for a polygon mesh, so it is dropped.
+                                st.w_components_stripped += 1;
+                                let out = em.buf();
+                                out.push('v');
+                                for tok in rest.split_ascii_whitespace().take(3) {
+                                    out.push(' ');
+                                    out.push_str(tok);
+                                }
+                                out.push('\n');
+                                return Ok(());
+                            }
+                        }
+                        "vt" => {
+                            if n == 0 {
+                                return Err(syntax(
+                                    line_no,
+                                    "a texture coordinate needs 2 numbers, found 0".into(),
+                                ));
+                            }
+                            st.texcoords += 1;
+                            if n == 1 {
+                                st.short_vt_padded += 1;
+                                let out = em.buf();
+                                out.push_str(line);
+                                out.push_str(" 0\n");
+                                return Ok(());
+                            }
+                        }
+                        _ => {
+                            if n < 3 {
+                                return Err(syntax(
+                                    line_no,
+                                    format!("a normal needs 3 numbers, found {n}"),
+                                ));
+                            }
+                            st.normals += 1;
+                        }
+                    }
+                    em.line(span, raw, line);
+                }
+                "f" => {
+                    let counts = [st.positions, st.texcoords, st.normals];
+                    let quick = if fast {
+                        fast_face(rest.as_bytes(), counts, &mut corners)
+                    } else {
+                        None
+                    };
+                    if quick.is_none() {
+                        parse_face(rest, counts, line_no, path, &mut st, &mut corners)?;
+                    }
+                    if corners.is_empty() {
+                        st.empty_faces += 1;
+                        return Ok(());
+                    }
+                    let with_vt = corners.iter().filter(|c| c[1] != 0).count();
+                    let with_vn = corners.iter().filter(|c| c[2] != 0).count();
+                    let has_vt = with_vt == corners.len();
+                    let has_vn = with_vn == corners.len();
+                    if with_vt != 0 && !has_vt {
+                        st.mixed_vt_faces += 1;
+                    }
+                    if with_vn != 0 && !has_vn {
+                        st.mixed_vn_faces += 1;
+                    }
+                    // The canonical form is `f` and the corners, one space apart: a line already
+                    // in it goes through as it is.
+                    let canonical = quick.is_some_and(|q| q.shape.is_some())
+                        && line.len() == raw.len()
+                        && line.len() == rest.len() + 2
+                        && line.as_bytes()[1] == b' ';
+                    match span {
+                        Some(sp) if canonical => em.keep(sp),
+                        _ => {
+                            let out = em.buf();
+                            out.push('f');
+                            for c in &corners {
+                                out.push(' ');
+                                push_uint(out, c[0]);
+                                if has_vt {
+                                    out.push('/');
+                                    push_uint(out, c[1]);
+                                }
+                                if has_vn {
+                                    out.push_str(if has_vt { "/" } else { "//" });
+                                    push_uint(out, c[2]);
                                 }
                             }
+                            out.push('\n');
                         }
                     }
-                    if c[0] == 0 {
-                        return Err(syntax(
-                            line_no,
-                            format!("face corner '{tok}' has no position index"),
-                        ));
+                    faces.push(FaceInfo {
+                        smoothing,
+                        has_vt,
+                        has_vn,
+                    });
+                }
+                "l" => st.lines_stripped += 1,
+                "p" => st.points_stripped += 1,
+                "s" => {
+                    let arg = rest.split_ascii_whitespace().next().unwrap_or("off");
+                    smoothing = if arg.eq_ignore_ascii_case("off") {
+                        0
+                    } else {
+                        arg.parse::<u32>().unwrap_or(1)
+                    };
+                }
+                "usemtl" => {
+                    if rest.is_empty() {
+                        st.empty_usemtl += 1;
+                        st.warnings
+                            .push(format!("line {line_no}: empty 'usemtl' ignored"));
+                    } else {
+                        let canonical = line.len() == raw.len()
+                            && line.len() == rest.len() + 7
+                            && line.as_bytes()[6] == b' ';
+                        match span {
+                            Some(sp) if canonical => em.keep(sp),
+                            _ => {
+                                let out = em.buf();
+                                out.push_str("usemtl ");
+                                out.push_str(rest);
+                                out.push('\n');
+                            }
+                        }
                     }
-                    corners.push(c);
                 }
-                if corners.is_empty() {
-                    st.empty_faces += 1;
-                    return Ok(());
-                }
-                let with_vt = corners.iter().filter(|c| c[1] != 0).count();
-                let with_vn = corners.iter().filter(|c| c[2] != 0).count();
-                let has_vt = with_vt == corners.len();
-                let has_vn = with_vn == corners.len();
-                if with_vt != 0 && !has_vt {
-                    st.mixed_vt_faces += 1;
-                }
-                if with_vn != 0 && !has_vn {
-                    st.mixed_vn_faces += 1;
-                }
-                out.push('f');
-                for c in &corners {
-                    out.push(' ');
-                    push_uint(&mut out, c[0]);
-                    if has_vt {
-                        out.push('/');
-                        push_uint(&mut out, c[1]);
-                    }
-                    if has_vn {
-                        out.push_str(if has_vt { "/" } else { "//" });
-                        push_uint(&mut out, c[2]);
+                "mtllib" => {
+                    let names = split_mtllib(rest, base_dir);
+                    if let [name] = names.as_slice() {
+                        em.text(span, raw, &format!("mtllib {name}"));
+                    } else {
+                        let out = em.buf();
+                        for name in names {
+                            out.push_str("mtllib ");
+                            out.push_str(&name);
+                            out.push('\n');
+                        }
                     }
                 }
-                out.push('\n');
-                faces.push(FaceInfo {
-                    smoothing,
-                    has_vt,
-                    has_vn,
-                });
+                _ => em.line(span, raw, line),
             }
-            "l" => st.lines_stripped += 1,
-            "p" => st.points_stripped += 1,
-            "s" => {
-                let arg = rest.split_ascii_whitespace().next().unwrap_or("off");
-                smoothing = if arg.eq_ignore_ascii_case("off") {
-                    0
-                } else {
-                    arg.parse::<u32>().unwrap_or(1)
-                };
-            }
-            "usemtl" => {
-                if rest.is_empty() {
-                    st.empty_usemtl += 1;
-                    st.warnings
-                        .push(format!("line {line_no}: empty 'usemtl' ignored"));
-                } else {
-                    out.push_str("usemtl ");
-                    out.push_str(rest);
-                    out.push('\n');
-                }
-            }
-            "mtllib" => {
-                for name in split_mtllib(rest, base_dir) {
-                    out.push_str("mtllib ");
-                    out.push_str(&name);
-                    out.push('\n');
-                }
-            }
-            _ => {
-                out.push_str(line);
-                out.push('\n');
-            }
-        }
-        Ok(())
-    })?;
+            Ok(())
+        },
+    )?;
     st.text = fixes;
     Ok(PreObj {
-        text: out,
+        text: em.finish(),
         faces,
         stats: st,
     })
+}
+
+/// The general corner parser of an `f` line: validates every index and resolves relative
+/// ones, with a diagnostic for each kind of problem.
+fn parse_face(
+    rest: &str,
+    counts: [usize; 3],
+    line_no: usize,
+    path: &Path,
+    st: &mut PreStats,
+    corners: &mut Vec<[u64; 3]>,
+) -> Result<(), MeshError> {
+    let syntax = |message: String| MeshError::Syntax {
+        path: path.to_path_buf(),
+        line: line_no,
+        message,
+    };
+    corners.clear();
+    for tok in rest.split_ascii_whitespace() {
+        let mut c = [0u64; 3];
+        for (slot, part) in tok.split('/').enumerate() {
+            if part.is_empty() {
+                continue;
+            }
+            if slot > 2 {
+                return Err(syntax(format!("bad face corner '{tok}'")));
+            }
+            let idx: i64 = part.parse().map_err(|_| {
+                syntax(format!("bad face corner '{tok}': '{part}' is not an index"))
+            })?;
+            if idx == 0 {
+                return Err(syntax(format!(
+                    "face corner '{tok}' uses index 0 (OBJ indices start at 1)"
+                )));
+            }
+            let count = counts[slot];
+            match resolve(idx, count) {
+                Some(a) => c[slot] = a,
+                None if slot == 0 => {
+                    return Err(MeshError::IndexOutOfRange {
+                        path: path.to_path_buf(),
+                        line: line_no,
+                        index: idx,
+                        count,
+                    });
+                }
+                None => {
+                    let (what, counter) = if slot == 1 {
+                        ("texture coordinate", &mut st.bad_vt_refs)
+                    } else {
+                        ("normal", &mut st.bad_vn_refs)
+                    };
+                    *counter += 1;
+                    if *counter <= MAX_WARNINGS_PER_KIND {
+                        st.warnings.push(format!(
+                            "line {line_no}: {what} index {idx} out of range ({count} defined); ignored"
+                        ));
+                    }
+                }
+            }
+        }
+        if c[0] == 0 {
+            return Err(syntax(format!("face corner '{tok}' has no position index")));
+        }
+        corners.push(c);
+    }
+    Ok(())
 }
 
 /// Normalises MTL text (same line rules as OBJ, comments stripped, empty lines dropped).
@@ -518,5 +846,115 @@ mod tests {
         assert_eq!(pre.stats.bad_vt_refs, 1);
         assert!(!pre.faces[0].has_vt);
         assert_eq!(pre.stats.mixed_vt_faces, 1);
+    }
+
+    /// The fast paths must give exactly what the general code gives (the text may only lack
+    /// the final LF, which line readers cannot see).
+    fn same_as_general(bytes: &[u8]) {
+        let p = Path::new("/nonexistent/t.obj");
+        let d = Path::new("/nonexistent");
+        let show = |r: Result<PreObj<'_>, MeshError>| match r {
+            Ok(pre) => {
+                let mut text = pre.text.into_owned();
+                if !text.is_empty() && !text.ends_with('\n') {
+                    text.push('\n');
+                }
+                format!("{text}\n{:?}\n{:?}", pre.faces, pre.stats)
+            }
+            Err(e) => format!("error: {e}"),
+        };
+        let fast = show(preprocess(bytes, p, d, true));
+        let general = show(preprocess(bytes, p, d, false));
+        assert_eq!(fast, general, "input: {:?}", String::from_utf8_lossy(bytes));
+    }
+
+    #[test]
+    fn fast_paths_match_general_code_on_edge_cases() {
+        for text in [
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\r\n",
+            "# c\nv 0 0 0\nv 1 0 0\nv 0 1 0\n\nf 1 2 3\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1//1 2//1 3//1\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\nf 1/1/ 2/1/ 3/1/\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3\nf 1//1 2 3\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/2 2/1 3/1\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 01 2 3\nf 1  2 3\nf 1\t2 3\nf\t1 2 3\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 \nf  1 2 3\n f 1 2 3\nf 1 2 3 # c\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\nf +1 2 3\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/1/1 2 3\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/// 2 3\nf /1 2 3\nf 1 2 x\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 99999999999999999999 2 3\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1234567890123456789 2 3\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\\\n 1\nf\n",
+            "v 0 0 0 1\nv 1 0 0\nv 0 1 0\nvt 0\nvt 0 0 0\nl 1 2\np 1\ns 1\nf 1 2 3\n",
+            "v 1.#IND 0 0\n",
+            "v 1 2\n",
+            "vn 1 2\n",
+            "vt\n",
+            "v 0 0 0 # x#\nv  1 0 0\nv\t0 1 0\nf 1 2 3\n",
+            "mtllib a.mtl\nusemtl m\nusemtl  m\nusemtl\tm\nusemtl\nmtllib a b\nmtllib\n",
+            "o x\ng  y\no z \n",
+            "\u{feff}v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            "\n\n",
+            "",
+        ] {
+            same_as_general(text.as_bytes());
+        }
+        same_as_general(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\no \xff\n");
+    }
+
+    #[test]
+    fn fast_paths_match_general_code_on_test_data() {
+        fn walk(d: &Path, out: &mut Vec<std::path::PathBuf>) {
+            let Ok(rd) = std::fs::read_dir(d) else { return };
+            for e in rd.flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    walk(&p, out);
+                } else if p.extension().is_some_and(|x| x.eq_ignore_ascii_case("obj")) {
+                    out.push(p);
+                }
+            }
+        }
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/testdata");
+        let mut files = Vec::new();
+        walk(&root, &mut files);
+        for f in files {
+            if let Ok(bytes) = std::fs::read(&f) {
+                same_as_general(&bytes);
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 512, ..Default::default() })]
+        #[test]
+        fn fast_paths_match_general_code_on_random_lines(
+            lines in proptest::collection::vec(
+                proptest::sample::select(vec![
+                    "v 0 0 0", "v 1 0 0 1", "vt 0 0", "vt 1", "vn 0 0 1", "f 1 2 3",
+                    "f 1/1 2/2 3/3", "f 1/1/1 2/2/2 3/3/3", "f 1//1 2//2 3//3", "f 1/1/1 2 3",
+                    "f -1 -2 -3", "f 1/-1 2/1 3/1", "f 1  2 3", "f 1 2 3 # c", "# c", "",
+                    "s 1", "s off", "usemtl m", "l 1 2", "f 4 5 6", "f 1/1/ 2/2/ 3/3/",
+                    "o obj", "f 10 2 3", "f 1/9 2/1 3/1", "f 1//9 2//1 3//1", " v 0 1 0",
+                ]),
+                0..24,
+            ),
+            ends in proptest::collection::vec(proptest::sample::select(vec!["\n", "\r\n", "\r", " \\\n"]), 24),
+            last_end in proptest::prelude::any::<bool>(),
+        ) {
+            let mut text = String::new();
+            for (i, l) in lines.iter().enumerate() {
+                text.push_str(l);
+                if i + 1 < lines.len() || last_end {
+                    text.push_str(ends[i]);
+                }
+            }
+            same_as_general(text.as_bytes());
+        }
     }
 }
