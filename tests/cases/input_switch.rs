@@ -105,3 +105,45 @@ fn space_pauses_f1_hides_the_overlay_and_escape_quits() {
     app.update(0.016);
     assert!(app.settings.paused && !app.settings.overlay_visible && app.settings.quit_requested);
 }
+
+#[test]
+fn r_reloads_the_shader_and_a_broken_edit_keeps_the_old_one() {
+    let Some(mut app) = demo_app() else { return };
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("shader-reload");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("surface.wgsl");
+    let good = relief::render::shader::bundled_surface_shader().text;
+    std::fs::write(&path, good.replace("fn fs_flat(", "fn fs_flat_renamed(")).expect("write");
+    app.set_shader_path(path.clone());
+    app.set_method(ShadingMethod::NormalMapped);
+    let target = OffscreenTarget::new(&app.gpu, 48, 48);
+    app.update(0.0);
+    let before = render_to_pixels(&mut app, &target).expect("renders").0;
+
+    // A shader that parses but lacks an entry point the variant table names is rejected too,
+    // and the frame is drawn exactly as before.
+    key(&mut app, KeyCode::KeyR);
+    app.update(0.0);
+    let error = app
+        .settings
+        .shader_error
+        .clone()
+        .expect("the broken shader is reported");
+    assert!(
+        error.contains("surface.wgsl") && error.contains("fs_flat"),
+        "{error}"
+    );
+    let after = render_to_pixels(&mut app, &target)
+        .expect("still renders")
+        .0;
+    assert_eq!(before, after, "the previous pipelines stay in use");
+
+    std::fs::write(&path, good).expect("write");
+    key(&mut app, KeyCode::KeyR);
+    app.update(0.0);
+    assert_eq!(app.settings.shader_error, None, "a fixed shader reloads");
+    assert_eq!(
+        render_to_pixels(&mut app, &target).expect("renders").0,
+        before
+    );
+}

@@ -1,6 +1,6 @@
 //! The app: one ECS world, its systems, and the renderer, shared by the window and headless runs.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use hecs::World;
 use relief_input::{InputEvent, InputState, KeyMap};
@@ -41,6 +41,7 @@ pub struct App {
     input: InputState,
     materials: Vec<MaterialId>,
     last_report: FrameReport,
+    shader_path: PathBuf,
 }
 
 impl App {
@@ -59,6 +60,10 @@ impl App {
             input: InputState::new(keymap),
             materials: Vec::new(),
             last_report: FrameReport::default(),
+            shader_path: PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../shaders/surface.wgsl"
+            )),
         })
     }
 
@@ -151,6 +156,30 @@ impl App {
         self.input.end_frame();
         update_system(&mut self.world, &self.settings, dt);
         self.apply_parallax();
+        if std::mem::take(&mut self.settings.shader_reload_requested) {
+            self.reload_shader();
+        }
+    }
+
+    /// Where [`actions::SHADER_RELOAD`](crate::systems::actions::SHADER_RELOAD) reads the
+    /// surface shader from; by default this repository's `shaders/surface.wgsl`.
+    pub fn set_shader_path(&mut self, path: PathBuf) {
+        self.shader_path = path;
+    }
+
+    fn reload_shader(&mut self) {
+        let result = relief_render::shader::load_shader(&self.shader_path)
+            .and_then(|source| self.renderer.reload_shader(&self.gpu, &source));
+        self.settings.shader_error = match result {
+            Ok(()) => {
+                log::info!("reloaded {}", self.shader_path.display());
+                None
+            }
+            Err(error) => {
+                log::error!("{error}; keeping the previous shader");
+                Some(error.to_string())
+            }
+        };
     }
 
     fn apply_parallax(&mut self) {

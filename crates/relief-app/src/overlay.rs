@@ -34,6 +34,9 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
                     format!("{} needs tangents; drawn {}", requested.id(), used.id()),
                 );
             }
+            if let Some(error) = &settings.shader_error {
+                ui.colored_label(egui::Color32::LIGHT_RED, format!("shader kept; reload failed:\n{error}"));
+            }
             ui.separator();
             ui.label(format!("frame: {:.2} ms", stats.frame_ms));
             if stats.pass_timings.is_empty() {
@@ -67,7 +70,7 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
             );
             ui.add(egui::Slider::new(&mut settings.light_height, -4.0..=6.0).text("light height"));
             ui.checkbox(&mut settings.paused, "paused (Space)");
-            ui.small("1/2/3 or click: mode · drag: orbit · wheel: zoom · F1: hide · Esc: quit");
+            ui.small("1/2/3 or click: mode · drag: orbit · wheel: zoom · R: reload shader · F1: hide · Esc: quit");
         });
 }
 

@@ -13,6 +13,10 @@ pub struct Settings {
     pub overlay_visible: bool,
     /// Set once the user asked to quit.
     pub quit_requested: bool,
+    /// Set when the user asked to re-read the shader; the app clears it after trying.
+    pub shader_reload_requested: bool,
+    /// Why the last shader reload failed, if it did; the old shader stays in use.
+    pub shader_error: Option<String>,
     /// Parallax scale and bias of the scene's materials.
     pub parallax: ParallaxParams,
     /// Light position: angle around the scene's Y axis (radians) and height.
@@ -30,6 +34,8 @@ impl Default for Settings {
             paused: false,
             overlay_visible: true,
             quit_requested: false,
+            shader_reload_requested: false,
+            shader_error: None,
             parallax: ParallaxParams::default(),
             light_angle: 0.6,
             light_height: 2.0,

@@ -23,6 +23,8 @@ pub mod actions {
     pub const OVERLAY_TOGGLE: &str = "overlay.toggle";
     /// Leaves the app.
     pub const QUIT: &str = "quit";
+    /// Re-reads the surface shader from disk, keeping the old one if the new one is broken.
+    pub const SHADER_RELOAD: &str = "shader.reload";
 }
 
 /// Cursor travel (pixels) beyond which a press is a drag, not a click.
@@ -52,6 +54,9 @@ pub fn input_system(world: &mut World, input: &InputState, settings: &mut Settin
     }
     if input.just_pressed(actions::QUIT) {
         settings.quit_requested = true;
+    }
+    if input.just_pressed(actions::SHADER_RELOAD) {
+        settings.shader_reload_requested = true;
     }
     let wheel = input.wheel();
     for camera in world.query_mut::<&mut OrbitCamera>() {

@@ -36,6 +36,7 @@ fn default_file_binds_every_documented_action() {
         ("pause", Trigger::Key(KeyCode::Space)),
         ("overlay.toggle", Trigger::Key(KeyCode::F1)),
         ("quit", Trigger::Key(KeyCode::Escape)),
+        ("shader.reload", Trigger::Key(KeyCode::KeyR)),
     ];
     for (action, trigger) in expect {
         assert_eq!(map.triggers_for(action), [trigger], "{action}");

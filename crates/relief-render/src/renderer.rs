@@ -13,7 +13,7 @@ use crate::material::{GpuMaterial, Specular};
 use crate::mesh::GpuMesh;
 use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
 use crate::scene::{FrameScene, MaterialId, MeshId};
-use crate::shader::{ShaderSource, validate};
+use crate::shader::{ShaderSource, validate_surface};
 use crate::timing::{PassTimer, PassTiming};
 use crate::uniforms::{FrameUniform, OBJECT_UNIFORM_STRIDE, ObjectUniform};
 use crate::{RenderError, shader};
@@ -107,7 +107,7 @@ impl Renderer {
         color_format: wgpu::TextureFormat,
         source: &ShaderSource,
     ) -> Result<Self, RenderError> {
-        validate(source)?;
+        validate_surface(source)?;
         let device = &gpu.device;
         let layouts = BindLayouts::new(device);
         let pipelines = PipelineCache::new(
@@ -165,7 +165,7 @@ impl Renderer {
         gpu: &GpuContext,
         source: &ShaderSource,
     ) -> Result<(), RenderError> {
-        validate(source)?;
+        validate_surface(source)?;
         self.pipelines = PipelineCache::new(&gpu.device, source, self.pipelines.formats());
         Ok(())
     }

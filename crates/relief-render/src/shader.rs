@@ -55,3 +55,36 @@ pub fn validate(source: &ShaderSource) -> Result<naga::Module, RenderError> {
     })?;
     Ok(module)
 }
+
+/// Validates a surface shader and checks that it has every entry point the variant table
+/// names, so a pipeline can never be asked for a function the file lacks.
+pub fn validate_surface(source: &ShaderSource) -> Result<naga::Module, RenderError> {
+    let module = validate(source)?;
+    let keys = relief_material::ShadingMethod::ALL
+        .iter()
+        .flat_map(|&method| {
+            [true, false].map(|tangents| relief_material::VariantKey::new(method, tangents))
+        });
+    for key in keys {
+        let shader = crate::variant::variant_shader(key);
+        for (name, stage) in [
+            (shader.vertex_entry, naga::ShaderStage::Vertex),
+            (shader.fragment_entry, naga::ShaderStage::Fragment),
+        ] {
+            if !module
+                .entry_points
+                .iter()
+                .any(|entry| entry.name == name && entry.stage == stage)
+            {
+                return Err(RenderError::Shader {
+                    path: source.path.clone(),
+                    message: format!(
+                        "no {stage:?} entry point `{name}` (needed by {} shading)",
+                        key.method.id()
+                    ),
+                });
+            }
+        }
+    }
+    Ok(module)
+}

@@ -4,7 +4,7 @@
 use std::collections::BTreeSet;
 
 use relief_material::{ShadingMethod, TextureSlot, VariantKey};
-use relief_render::shader::{bundled_surface_shader, load_shader, validate};
+use relief_render::shader::{bundled_surface_shader, load_shader, validate_surface};
 use relief_render::variant::{texture_binding, variant_shader};
 
 const MATERIAL_GROUP: u32 = 2;
@@ -18,24 +18,19 @@ fn all_keys() -> Vec<VariantKey> {
 
 #[test]
 fn every_variant_names_entry_points_that_exist_with_the_right_stage() {
-    let source = bundled_surface_shader();
-    let module = validate(&source).expect("the bundled shader validates");
-    for key in all_keys() {
-        let shader = variant_shader(key);
-        for (name, stage) in [
-            (shader.vertex_entry, naga::ShaderStage::Vertex),
-            (shader.fragment_entry, naga::ShaderStage::Fragment),
-        ] {
-            assert!(
-                module
-                    .entry_points
-                    .iter()
-                    .any(|entry| entry.name == name && entry.stage == stage),
-                "{key:?}: entry point {name} ({stage:?}) is not in {}",
-                source.path.display()
-            );
-        }
-    }
+    validate_surface(&bundled_surface_shader())
+        .expect("the bundled shader has every variant's entry points");
+    let mut renamed = bundled_surface_shader();
+    renamed.text = renamed
+        .text
+        .replace("fn vs_position_normal_uv(", "fn vs_renamed(");
+    let error = validate_surface(&renamed)
+        .expect_err("a missing entry point is caught before wgpu")
+        .to_string();
+    assert!(
+        error.contains("vs_position_normal_uv") && error.contains("surface.wgsl"),
+        "{error}"
+    );
 }
 
 #[test]
