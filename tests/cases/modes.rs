@@ -256,3 +256,24 @@ fn the_gl_backend_matches_the_same_references() {
         );
     }
 }
+
+#[test]
+fn non_finite_parallax_parameters_are_neutralised_not_passed_to_the_shader() {
+    let Some(mut app) = demo_app() else { return };
+    let target = OffscreenTarget::new(&app.gpu, 64, 64);
+    app.settings.parallax = ParallaxParams {
+        scale: 0.0,
+        bias: 0.0,
+    };
+    let normal = render(&mut app, ShadingMethod::NormalMapped, &target);
+    app.settings.parallax = ParallaxParams {
+        scale: f32::NAN,
+        bias: f32::INFINITY,
+    };
+    let parallax = render(&mut app, ShadingMethod::ParallaxOffset, &target);
+    assert_eq!(
+        mean_abs_diff(&normal, &parallax),
+        0.0,
+        "NaN/∞ parameters must act as s = b = 0"
+    );
+}
