@@ -66,62 +66,101 @@ fn for_each_line<E>(
     fixes: &mut TextFixes,
     mut f: impl FnMut(usize, &str, Option<Range<usize>>) -> Result<(), E>,
 ) -> Result<(), E> {
-    let bytes = s.as_bytes();
-    let mut pos = 0usize;
-    let mut line_no = 0usize;
-    let mut joined = String::new();
-    let mut joined_start = 0usize;
-    // Without CRs, the end of a line is the next LF, which `find` locates with `memchr`.
-    let has_cr = bytes.contains(&b'\r');
-    while pos < bytes.len() {
-        line_no += 1;
-        let start = pos;
-        let end = if has_cr {
-            bytes[pos..]
-                .iter()
-                .position(|&b| b == b'\n' || b == b'\r')
-                .map_or(bytes.len(), |p| pos + p)
-        } else {
-            s[pos..].find('\n').map_or(bytes.len(), |p| pos + p)
-        };
-        let line = &s[pos..end];
-        // Advance past the line ending.
-        pos = end;
-        let mut plain_end = true;
-        if pos < bytes.len() {
-            if bytes[pos] == b'\r' {
-                fixes.cr_line_ends += 1;
-                plain_end = false;
-                pos += 1;
-                if pos < bytes.len() && bytes[pos] == b'\n' {
-                    pos += 1;
-                }
-            } else {
-                pos += 1;
-            }
-        }
-        let trimmed_end = line.trim_end();
-        if let Some(head) = trimmed_end.strip_suffix('\\') {
-            if joined.is_empty() {
-                joined_start = line_no;
-            }
-            fixes.continuations += 1;
-            joined.push_str(head);
-            joined.push(' ');
-            continue;
-        }
-        if joined.is_empty() {
-            f(line_no, line, plain_end.then_some(start..pos))?;
-        } else {
-            joined.push_str(line);
-            f(joined_start, &joined, None)?;
-            joined.clear();
-        }
-    }
-    if !joined.is_empty() {
-        f(joined_start, &joined, None)?;
+    let mut rd = LineReader::new(s);
+    while !rd.done() {
+        rd.next(fixes, &mut f)?;
     }
     Ok(())
+}
+
+/// Reads logical lines one at a time, so a caller can skip over simple lines itself (moving
+/// `pos` on and counting them in `line_no`) between calls.
+struct LineReader<'s> {
+    s: &'s str,
+    /// Start of the next physical line.
+    pos: usize,
+    /// Physical lines read so far.
+    line_no: usize,
+    // Without CRs, the end of a line is the next LF, which `find` locates with `memchr`.
+    has_cr: bool,
+    joined: String,
+}
+
+impl<'s> LineReader<'s> {
+    fn new(s: &'s str) -> Self {
+        LineReader {
+            s,
+            pos: 0,
+            line_no: 0,
+            has_cr: s.as_bytes().contains(&b'\r'),
+            joined: String::new(),
+        }
+    }
+
+    fn done(&self) -> bool {
+        self.pos >= self.s.len()
+    }
+
+    /// Reads the next logical line (joining continuations) and hands it to `f`.
+    fn next<E>(
+        &mut self,
+        fixes: &mut TextFixes,
+        f: impl FnOnce(usize, &str, Option<Range<usize>>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let s = self.s;
+        let bytes = s.as_bytes();
+        let mut joined_start = 0usize;
+        self.joined.clear();
+        while self.pos < bytes.len() {
+            self.line_no += 1;
+            let start = self.pos;
+            let pos = start;
+            let end = if self.has_cr {
+                bytes[pos..]
+                    .iter()
+                    .position(|&b| b == b'\n' || b == b'\r')
+                    .map_or(bytes.len(), |p| pos + p)
+            } else {
+                s[pos..].find('\n').map_or(bytes.len(), |p| pos + p)
+            };
+            let line = &s[pos..end];
+            // Advance past the line ending.
+            let mut pos = end;
+            let mut plain_end = true;
+            if pos < bytes.len() {
+                if bytes[pos] == b'\r' {
+                    fixes.cr_line_ends += 1;
+                    plain_end = false;
+                    pos += 1;
+                    if pos < bytes.len() && bytes[pos] == b'\n' {
+                        pos += 1;
+                    }
+                } else {
+                    pos += 1;
+                }
+            }
+            self.pos = pos;
+            let trimmed_end = line.trim_end();
+            if let Some(head) = trimmed_end.strip_suffix('\\') {
+                if self.joined.is_empty() {
+                    joined_start = self.line_no;
+                }
+                fixes.continuations += 1;
+                self.joined.push_str(head);
+                self.joined.push(' ');
+                continue;
+            }
+            if self.joined.is_empty() {
+                return f(self.line_no, line, plain_end.then_some(start..pos));
+            }
+            self.joined.push_str(line);
+            return f(joined_start, &self.joined, None);
+        }
+        if !self.joined.is_empty() {
+            return f(joined_start, &self.joined, None);
+        }
+        Ok(())
+    }
 }
 
 /// Cuts a `#` comment off a line. A `#` only starts a comment at the start of the line or
@@ -279,6 +318,28 @@ impl<'s> Emit<'s> {
         }
     }
 }
+
+const C_BAD: u8 = 0;
+const C_LF: u8 = 1;
+const C_BLANK: u8 = 2;
+const C_TOKEN: u8 = 3;
+
+/// Byte classes for [`Pre::fast_line`]: a byte that could need a diagnostic or a rewrite
+/// (`#`, `\`, CR, other controls, non-ASCII) is `C_BAD` and sends the line to the general code.
+static CLASS: [u8; 256] = {
+    let mut t = [C_BAD; 256];
+    let mut b = 0x21;
+    while b < 0x7f {
+        t[b] = C_TOKEN;
+        b += 1;
+    }
+    t[b'#' as usize] = C_BAD;
+    t[b'\\' as usize] = C_BAD;
+    t[b' ' as usize] = C_BLANK;
+    t[b'\t' as usize] = C_BLANK;
+    t[b'\n' as usize] = C_LF;
+    t
+};
 
 /// Number of whitespace-separated tokens (as `split_ascii_whitespace` counts them).
 fn count_tokens(s: &[u8]) -> usize {
@@ -469,230 +530,364 @@ fn preprocess_str<'s>(
     fast: bool,
 ) -> Result<PreObj<'s>, MeshError> {
     let src = strip_bom(text, &mut fixes);
-    let mut em = Emit::new(src);
-    let mut faces: Vec<FaceInfo> = Vec::new();
-    let mut st = PreStats::default();
-    let mut smoothing = 0u32;
-    // Scratch buffer for the corners of one face: (v, vt, vn), 0 = absent.
-    let mut corners: Vec<[u64; 3]> = Vec::with_capacity(8);
-
-    let syntax = |line: usize, message: String| MeshError::Syntax {
-        path: path.to_path_buf(),
-        line,
-        message,
+    let mut pre = Pre {
+        em: Emit::new(src),
+        faces: Vec::new(),
+        st: PreStats::default(),
+        smoothing: 0,
+        corners: Vec::with_capacity(8),
+        path,
+        base_dir,
+        fast,
     };
-
-    // Where the next `#` in `src` is, searched once per stretch instead of once per line.
-    let mut next_hash: Option<usize> = None;
-
-    for_each_line(
-        src,
-        &mut fixes,
-        |line_no, raw, span| -> Result<(), MeshError> {
-            let span = if fast { span } else { None };
-            let has_hash = match &span {
-                Some(sp) => {
-                    let at = match next_hash {
-                        Some(h) if h >= sp.start => h,
-                        _ => src
-                            .get(sp.start..)
-                            .and_then(|t| t.find('#'))
-                            .map_or(src.len(), |h| sp.start + h),
-                    };
-                    next_hash = Some(at);
-                    at < sp.end
-                }
-                None => raw.as_bytes().contains(&b'#'),
-            };
-            let line = if has_hash { strip_comment(raw) } else { raw }.trim();
-            if line.is_empty() {
-                return Ok(());
+    let mut rd = LineReader::new(src);
+    while !rd.done() {
+        if fast {
+            while let Some(next) = pre.fast_line(src.as_bytes(), rd.pos) {
+                rd.pos = next;
+                rd.line_no += 1;
             }
-            let (key, rest) = match line.bytes().position(|c| c.is_ascii_whitespace()) {
-                Some(i) => (&line[..i], line[i..].trim_start()),
-                None => (line, ""),
-            };
-            match key {
-                "v" | "vt" | "vn" => {
-                    let n = if fast && !has_hash {
-                        count_tokens(rest.as_bytes())
-                    } else {
-                        let mut n = 0usize;
-                        for tok in rest.split_ascii_whitespace() {
-                            if tok.contains('#') {
-                                return Err(syntax(
-                                    line_no,
-                                    format!(
-                                        "coordinate '{tok}' is not a number (MSVC-style NaN/infinity \
-                                     spellings like 1.#IND are not supported)"
-                                    ),
-                                ));
-                            }
-                            n += 1;
-                        }
-                        n
-                    };
-                    match key {
-                        "v" => {
-                            if n < 3 {
-                                return Err(syntax(
-                                    line_no,
-                                    format!("a position needs 3 numbers, found {n}"),
-                                ));
-                            }
-                            st.positions += 1;
-                            if n == 4 {
-                                // `v x y z w`: tobj would divide xyz by w; a rational weight has
-                                // no meaning for a polygon mesh, so it is dropped.
-                                st.w_components_stripped += 1;
-                                let out = em.buf();
-                                out.push('v');
-                                for tok in rest.split_ascii_whitespace().take(3) {
-                                    out.push(' ');
-                                    out.push_str(tok);
-                                }
-                                out.push('\n');
-                                return Ok(());
-                            }
-                        }
-                        "vt" => {
-                            if n == 0 {
-                                return Err(syntax(
-                                    line_no,
-                                    "a texture coordinate needs 2 numbers, found 0".into(),
-                                ));
-                            }
-                            st.texcoords += 1;
-                            if n == 1 {
-                                st.short_vt_padded += 1;
-                                let out = em.buf();
-                                out.push_str(line);
-                                out.push_str(" 0\n");
-                                return Ok(());
-                            }
-                        }
-                        _ => {
-                            if n < 3 {
-                                return Err(syntax(
-                                    line_no,
-                                    format!("a normal needs 3 numbers, found {n}"),
-                                ));
-                            }
-                            st.normals += 1;
-                        }
-                    }
-                    em.line(span, raw, line);
-                }
-                "f" => {
-                    let counts = [st.positions, st.texcoords, st.normals];
-                    let quick = if fast {
-                        fast_face(rest.as_bytes(), counts, &mut corners)
-                    } else {
-                        None
-                    };
-                    if quick.is_none() {
-                        parse_face(rest, counts, line_no, path, &mut st, &mut corners)?;
-                    }
-                    if corners.is_empty() {
-                        st.empty_faces += 1;
-                        return Ok(());
-                    }
-                    let with_vt = corners.iter().filter(|c| c[1] != 0).count();
-                    let with_vn = corners.iter().filter(|c| c[2] != 0).count();
-                    let has_vt = with_vt == corners.len();
-                    let has_vn = with_vn == corners.len();
-                    if with_vt != 0 && !has_vt {
-                        st.mixed_vt_faces += 1;
-                    }
-                    if with_vn != 0 && !has_vn {
-                        st.mixed_vn_faces += 1;
-                    }
-                    // The canonical form is `f` and the corners, one space apart: a line already
-                    // in it goes through as it is.
-                    let canonical = quick.is_some_and(|q| q.shape.is_some())
-                        && line.len() == raw.len()
-                        && line.len() == rest.len() + 2
-                        && line.as_bytes()[1] == b' ';
-                    match span {
-                        Some(sp) if canonical => em.keep(sp),
-                        _ => {
-                            let out = em.buf();
-                            out.push('f');
-                            for c in &corners {
-                                out.push(' ');
-                                push_uint(out, c[0]);
-                                if has_vt {
-                                    out.push('/');
-                                    push_uint(out, c[1]);
-                                }
-                                if has_vn {
-                                    out.push_str(if has_vt { "/" } else { "//" });
-                                    push_uint(out, c[2]);
-                                }
-                            }
-                            out.push('\n');
-                        }
-                    }
-                    faces.push(FaceInfo {
-                        smoothing,
-                        has_vt,
-                        has_vn,
-                    });
-                }
-                "l" => st.lines_stripped += 1,
-                "p" => st.points_stripped += 1,
-                "s" => {
-                    let arg = rest.split_ascii_whitespace().next().unwrap_or("off");
-                    smoothing = if arg.eq_ignore_ascii_case("off") {
-                        0
-                    } else {
-                        arg.parse::<u32>().unwrap_or(1)
-                    };
-                }
-                "usemtl" => {
-                    if rest.is_empty() {
-                        st.empty_usemtl += 1;
-                        st.warnings
-                            .push(format!("line {line_no}: empty 'usemtl' ignored"));
-                    } else {
-                        let canonical = line.len() == raw.len()
-                            && line.len() == rest.len() + 7
-                            && line.as_bytes()[6] == b' ';
-                        match span {
-                            Some(sp) if canonical => em.keep(sp),
-                            _ => {
-                                let out = em.buf();
-                                out.push_str("usemtl ");
-                                out.push_str(rest);
-                                out.push('\n');
-                            }
-                        }
-                    }
-                }
-                "mtllib" => {
-                    let names = split_mtllib(rest, base_dir);
-                    if let [name] = names.as_slice() {
-                        em.text(span, raw, &format!("mtllib {name}"));
-                    } else {
-                        let out = em.buf();
-                        for name in names {
-                            out.push_str("mtllib ");
-                            out.push_str(&name);
-                            out.push('\n');
-                        }
-                    }
-                }
-                _ => em.line(span, raw, line),
+            if rd.done() {
+                break;
             }
-            Ok(())
-        },
-    )?;
-    st.text = fixes;
+        }
+        rd.next(&mut fixes, |n, raw, span| pre.line(n, raw, span))?;
+    }
+    pre.st.text = fixes;
     Ok(PreObj {
-        text: em.finish(),
-        faces,
-        stats: st,
+        text: pre.em.finish(),
+        faces: pre.faces,
+        stats: pre.st,
     })
+}
+
+/// The state of the OBJ pre-pass.
+struct Pre<'s, 'p> {
+    em: Emit<'s>,
+    faces: Vec<FaceInfo>,
+    st: PreStats,
+    /// Current smoothing group.
+    smoothing: u32,
+    /// Scratch buffer for the corners of one face: (v, vt, vn), 0 = absent.
+    corners: Vec<[u64; 3]>,
+    path: &'p Path,
+    base_dir: &'p Path,
+    fast: bool,
+}
+
+impl Pre<'_, '_> {
+    /// Handles the physical line at `pos` when it is a `v`/`vt`/`vn`/`f` line that goes
+    /// through unchanged (LF-terminated, no comment, CR, continuation, tab-free faces, no
+    /// leading or trailing blanks, nothing to diagnose) and returns where the next line
+    /// starts. Anything else is left to [`Pre::line`]: `None`, with nothing changed.
+    fn fast_line(&mut self, bytes: &[u8], pos: usize) -> Option<usize> {
+        let rest = bytes.get(pos..)?;
+        match rest {
+            [b'v', b' ', ..] => self.fast_vertex(rest, 2, 0),
+            [b'v', b't', b' ', ..] => self.fast_vertex(rest, 3, 1),
+            [b'v', b'n', b' ', ..] => self.fast_vertex(rest, 3, 2),
+            [b'f', b' ', ..] => self.fast_face_line(rest),
+            _ => None,
+        }
+        .map(|n| {
+            self.em.keep(pos..pos + n);
+            pos + n
+        })
+    }
+
+    /// `kind`: 0 = `v`, 1 = `vt`, 2 = `vn`; `line` starts with the key and one space.
+    fn fast_vertex(&mut self, line: &[u8], key_len: usize, kind: u8) -> Option<usize> {
+        let mut n = 0usize;
+        let mut in_tok = false;
+        let mut len = line.len();
+        for (i, &b) in line.iter().enumerate().skip(key_len) {
+            match CLASS[usize::from(b)] {
+                C_LF => {
+                    len = i + 1;
+                    break;
+                }
+                C_BLANK => in_tok = false,
+                C_BAD => return None,
+                _ => {
+                    n += usize::from(!in_tok);
+                    in_tok = true;
+                }
+            }
+        }
+        // A trailing blank would be trimmed off, so the line would not go through as it is.
+        if !in_tok {
+            return None;
+        }
+        match kind {
+            0 if n >= 3 && n != 4 => self.st.positions += 1,
+            1 if n >= 2 => self.st.texcoords += 1,
+            2 if n >= 3 => self.st.normals += 1,
+            _ => return None,
+        }
+        Some(len)
+    }
+
+    /// A canonical face line (see [`fast_face`]) with single spaces; `line` starts with `f `.
+    fn fast_face_line(&mut self, line: &[u8]) -> Option<usize> {
+        let counts = [self.st.positions, self.st.texcoords, self.st.normals];
+        let mut i = 2;
+        let mut shape: Option<(u32, u8)> = None;
+        loop {
+            let mut slot = 0usize;
+            let mut slashes = 0u32;
+            let mut mask = 0u8;
+            loop {
+                let d0 = i;
+                let mut v = 0u64;
+                while let Some(&b) = line.get(i)
+                    && b.is_ascii_digit()
+                {
+                    v = v.wrapping_mul(10).wrapping_add(u64::from(b - b'0'));
+                    i += 1;
+                }
+                if i > d0 {
+                    // Up to 18 digits cannot have wrapped.
+                    if i - d0 > 18 || slot > 2 || line[d0] == b'0' || v > counts[slot] as u64 {
+                        return None;
+                    }
+                    mask |= 1 << slot;
+                }
+                if line.get(i) == Some(&b'/') {
+                    i += 1;
+                    slot += 1;
+                    slashes += 1;
+                    continue;
+                }
+                break;
+            }
+            if mask & 1 == 0 {
+                return None;
+            }
+            match shape {
+                None => shape = Some((slashes, mask)),
+                Some(sh) if sh != (slashes, mask) => return None,
+                Some(_) => {}
+            }
+            match line.get(i) {
+                Some(b' ') if line.get(i + 1).is_some_and(u8::is_ascii_digit) => i += 1,
+                Some(b'\n') => {
+                    i += 1;
+                    break;
+                }
+                None => break,
+                _ => return None,
+            }
+        }
+        let (slashes, mask) = shape?;
+        if slashes != slashes_for(mask) {
+            return None;
+        }
+        self.faces.push(FaceInfo {
+            smoothing: self.smoothing,
+            has_vt: mask & 2 != 0,
+            has_vn: mask & 4 != 0,
+        });
+        Some(i)
+    }
+
+    /// The general handling of one logical line.
+    fn line(
+        &mut self,
+        line_no: usize,
+        raw: &str,
+        span: Option<Range<usize>>,
+    ) -> Result<(), MeshError> {
+        let path = self.path;
+        let syntax = |line: usize, message: String| MeshError::Syntax {
+            path: path.to_path_buf(),
+            line,
+            message,
+        };
+        let span = if self.fast { span } else { None };
+        let has_hash = raw.as_bytes().contains(&b'#');
+        let line = if has_hash { strip_comment(raw) } else { raw }.trim();
+        if line.is_empty() {
+            return Ok(());
+        }
+        let (key, rest) = match line.bytes().position(|c| c.is_ascii_whitespace()) {
+            Some(i) => (&line[..i], line[i..].trim_start()),
+            None => (line, ""),
+        };
+        match key {
+            "v" | "vt" | "vn" => {
+                let n = if self.fast && !has_hash {
+                    count_tokens(rest.as_bytes())
+                } else {
+                    let mut n = 0usize;
+                    for tok in rest.split_ascii_whitespace() {
+                        if tok.contains('#') {
+                            return Err(syntax(
+                                line_no,
+                                format!(
+                                    "coordinate '{tok}' is not a number (MSVC-style NaN/infinity \
+                                 spellings like 1.#IND are not supported)"
+                                ),
+                            ));
+                        }
+                        n += 1;
+                    }
+                    n
+                };
+                match key {
+                    "v" => {
+                        if n < 3 {
+                            return Err(syntax(
+                                line_no,
+                                format!("a position needs 3 numbers, found {n}"),
+                            ));
+                        }
+                        self.st.positions += 1;
+                        if n == 4 {
+                            // `v x y z w`: tobj would divide xyz by w; a rational weight has
+                            // no meaning for a polygon mesh, so it is dropped.
+                            self.st.w_components_stripped += 1;
+                            let out = self.em.buf();
+                            out.push('v');
+                            for tok in rest.split_ascii_whitespace().take(3) {
+                                out.push(' ');
+                                out.push_str(tok);
+                            }
+                            out.push('\n');
+                            return Ok(());
+                        }
+                    }
+                    "vt" => {
+                        if n == 0 {
+                            return Err(syntax(
+                                line_no,
+                                "a texture coordinate needs 2 numbers, found 0".into(),
+                            ));
+                        }
+                        self.st.texcoords += 1;
+                        if n == 1 {
+                            self.st.short_vt_padded += 1;
+                            let out = self.em.buf();
+                            out.push_str(line);
+                            out.push_str(" 0\n");
+                            return Ok(());
+                        }
+                    }
+                    _ => {
+                        if n < 3 {
+                            return Err(syntax(
+                                line_no,
+                                format!("a normal needs 3 numbers, found {n}"),
+                            ));
+                        }
+                        self.st.normals += 1;
+                    }
+                }
+                self.em.line(span, raw, line);
+            }
+            "f" => {
+                let counts = [self.st.positions, self.st.texcoords, self.st.normals];
+                let quick = if self.fast {
+                    fast_face(rest.as_bytes(), counts, &mut self.corners)
+                } else {
+                    None
+                };
+                if quick.is_none() {
+                    parse_face(rest, counts, line_no, path, &mut self.st, &mut self.corners)?;
+                }
+                if self.corners.is_empty() {
+                    self.st.empty_faces += 1;
+                    return Ok(());
+                }
+                let with_vt = self.corners.iter().filter(|c| c[1] != 0).count();
+                let with_vn = self.corners.iter().filter(|c| c[2] != 0).count();
+                let has_vt = with_vt == self.corners.len();
+                let has_vn = with_vn == self.corners.len();
+                if with_vt != 0 && !has_vt {
+                    self.st.mixed_vt_faces += 1;
+                }
+                if with_vn != 0 && !has_vn {
+                    self.st.mixed_vn_faces += 1;
+                }
+                // The canonical form is `f` and the corners, one space apart: a line already
+                // in it goes through as it is.
+                let canonical = quick.is_some_and(|q| q.shape.is_some())
+                    && line.len() == raw.len()
+                    && line.len() == rest.len() + 2
+                    && line.as_bytes()[1] == b' ';
+                match span {
+                    Some(sp) if canonical => self.em.keep(sp),
+                    _ => {
+                        let out = self.em.buf();
+                        out.push('f');
+                        for c in &self.corners {
+                            out.push(' ');
+                            push_uint(out, c[0]);
+                            if has_vt {
+                                out.push('/');
+                                push_uint(out, c[1]);
+                            }
+                            if has_vn {
+                                out.push_str(if has_vt { "/" } else { "//" });
+                                push_uint(out, c[2]);
+                            }
+                        }
+                        out.push('\n');
+                    }
+                }
+                self.faces.push(FaceInfo {
+                    smoothing: self.smoothing,
+                    has_vt,
+                    has_vn,
+                });
+            }
+            "l" => self.st.lines_stripped += 1,
+            "p" => self.st.points_stripped += 1,
+            "s" => {
+                let arg = rest.split_ascii_whitespace().next().unwrap_or("off");
+                self.smoothing = if arg.eq_ignore_ascii_case("off") {
+                    0
+                } else {
+                    arg.parse::<u32>().unwrap_or(1)
+                };
+            }
+            "usemtl" => {
+                if rest.is_empty() {
+                    self.st.empty_usemtl += 1;
+                    self.st
+                        .warnings
+                        .push(format!("line {line_no}: empty 'usemtl' ignored"));
+                } else {
+                    let canonical = line.len() == raw.len()
+                        && line.len() == rest.len() + 7
+                        && line.as_bytes()[6] == b' ';
+                    match span {
+                        Some(sp) if canonical => self.em.keep(sp),
+                        _ => {
+                            let out = self.em.buf();
+                            out.push_str("usemtl ");
+                            out.push_str(rest);
+                            out.push('\n');
+                        }
+                    }
+                }
+            }
+            "mtllib" => {
+                let names = split_mtllib(rest, self.base_dir);
+                if let [name] = names.as_slice() {
+                    self.em.text(span, raw, &format!("mtllib {name}"));
+                } else {
+                    let out = self.em.buf();
+                    for name in names {
+                        out.push_str("mtllib ");
+                        out.push_str(&name);
+                        out.push('\n');
+                    }
+                }
+            }
+            _ => self.em.line(span, raw, line),
+        }
+        Ok(())
+    }
 }
 
 /// The general corner parser of an `f` line: validates every index and resolves relative
@@ -899,6 +1094,9 @@ mod tests {
             "mtllib a.mtl\nusemtl m\nusemtl  m\nusemtl\tm\nusemtl\nmtllib a b\nmtllib\n",
             "o x\ng  y\no z \n",
             "\u{feff}v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            "v 0 0 0\t\nv 1 0 0 \nv 0\t1 0\nv 1 1 0 0 0 1\nv 2 2\x0c0\nvt 1\nvn 0 0\nf 1 2 3 4\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\\\nf 1 2 3\n f 1 2 3\nf 3 2 1\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1 \nf 1/1 2/1 3/1/\nf 1/1 2/1  3/1\n",
             "\n\n",
             "",
         ] {
