@@ -89,10 +89,17 @@ struct TangentFrame {
     normal: vec3<f32>,
 };
 
-// Re-orthogonalises the interpolated frame (Gram-Schmidt): interpolation shortens and skews it.
-fn tangent_frame(input: VertexOutput) -> TangentFrame {
-    var frame_out: TangentFrame;
+// The interpolated normal, turned towards the viewer on back faces: surfaces are drawn
+// two-sided, so an open OBJ (a Cornell box seen from outside) shades its inner walls correctly.
+fn surface_normal(input: VertexOutput, front_facing: bool) -> vec3<f32> {
     let normal = safe_normalize(input.world_normal, vec3<f32>(0.0, 0.0, 1.0));
+    return select(-normal, normal, front_facing);
+}
+
+// Re-orthogonalises the interpolated frame (Gram-Schmidt): interpolation shortens and skews it.
+fn tangent_frame(input: VertexOutput, front_facing: bool) -> TangentFrame {
+    var frame_out: TangentFrame;
+    let normal = surface_normal(input, front_facing);
     let projected = input.world_tangent.xyz - normal * dot(normal, input.world_tangent.xyz);
     let helper = select(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), abs(normal.x) > 0.9);
     let tangent = safe_normalize(projected, normalize(cross(helper, normal)));
@@ -144,16 +151,16 @@ fn parallax_offset_uv(tbn: TangentFrame, view_dir: vec3<f32>, uv: vec2<f32>, ddx
 }
 
 @fragment
-fn fs_flat(input: VertexOutput) -> @location(0) vec4<f32> {
-    let normal = safe_normalize(input.world_normal, vec3<f32>(0.0, 0.0, 1.0));
+fn fs_flat(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
+    let normal = surface_normal(input, front_facing);
     let ddx = dpdx(input.uv);
     let ddy = dpdy(input.uv);
     return shade(albedo_at(input.uv, ddx, ddy), normal, input.world_position);
 }
 
 @fragment
-fn fs_normal_mapped(input: VertexOutput) -> @location(0) vec4<f32> {
-    let tbn = tangent_frame(input);
+fn fs_normal_mapped(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
+    let tbn = tangent_frame(input, front_facing);
     let ddx = dpdx(input.uv);
     let ddy = dpdy(input.uv);
     let normal = mapped_normal(tbn, input.uv, ddx, ddy);
@@ -161,8 +168,8 @@ fn fs_normal_mapped(input: VertexOutput) -> @location(0) vec4<f32> {
 }
 
 @fragment
-fn fs_parallax_offset(input: VertexOutput) -> @location(0) vec4<f32> {
-    let tbn = tangent_frame(input);
+fn fs_parallax_offset(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
+    let tbn = tangent_frame(input, front_facing);
     // Derivatives of the original UV: the offset UV is only piecewise smooth, and later methods
     // sample inside loops where implicit derivatives are undefined.
     let ddx = dpdx(input.uv);

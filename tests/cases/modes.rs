@@ -104,6 +104,7 @@ fn probe_app(elevation_degrees: f32) -> Option<App> {
     app.world.spawn((Light {
         color: glam::Vec3::ZERO,
         ambient: 1.0,
+        reach: 1.0,
     },));
     app.set_camera(OrbitCamera {
         target: glam::Vec3::ZERO,

@@ -136,6 +136,7 @@ impl App {
             self.world.spawn((Light {
                 color: glam::Vec3::ONE,
                 ambient: 0.08,
+                reach: 1.0,
             },));
         }
     }

@@ -92,4 +92,6 @@ pub struct Light {
     pub color: Vec3,
     /// Ambient strength.
     pub ambient: f32,
+    /// The scene's size: the overlay's light radius and height are multiples of it.
+    pub reach: f32,
 }

@@ -51,7 +51,8 @@ impl DemoAssets {
     }
 }
 
-fn spawn_camera_and_light(world: &mut World, target: Vec3, distance: f32) {
+/// `size` is the scene's radius: the light orbits at multiples of it.
+fn spawn_camera_and_light(world: &mut World, target: Vec3, distance: f32, size: f32) {
     world.spawn((OrbitCamera {
         target,
         distance,
@@ -62,6 +63,7 @@ fn spawn_camera_and_light(world: &mut World, target: Vec3, distance: f32) {
     world.spawn((Light {
         color: Vec3::splat(1.0),
         ambient: 0.08,
+        reach: size,
     },));
 }
 
@@ -91,7 +93,7 @@ pub fn spawn_demo_cube(
             radians_per_second: 0.35,
         },
     ));
-    spawn_camera_and_light(world, Vec3::ZERO, 2.7);
+    spawn_camera_and_light(world, Vec3::ZERO, 2.7, 1.0);
     Ok(vec![material_id])
 }
 
@@ -150,7 +152,7 @@ pub fn spawn_obj_scene(
     }
     let centre = (bounds_min + bounds_max) * 0.5;
     let radius = ((bounds_max - bounds_min).length() * 0.5).max(1e-3);
-    spawn_camera_and_light(world, centre, radius * 2.4);
+    spawn_camera_and_light(world, centre, radius * 2.4, radius);
     Ok((materials, scene.report))
 }
 

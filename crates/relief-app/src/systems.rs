@@ -97,8 +97,9 @@ pub fn extract_system(world: &World, settings: &Settings) -> FrameScene {
             eye: orbit.eye(),
             target: orbit.target,
             fov_y: orbit.fov_y,
-            near: 0.05,
-            far: 200.0,
+            // Clip planes follow the zoom so a 500-unit Cornell box and a unit cube both fit.
+            near: (orbit.distance * 0.01).max(1e-4),
+            far: orbit.distance * 20.0,
         })
         .unwrap_or(Camera {
             eye: Vec3::new(0.0, 0.0, 4.0),
@@ -108,26 +109,26 @@ pub fn extract_system(world: &World, settings: &Settings) -> FrameScene {
             far: 200.0,
         });
     let (sin, cos) = settings.light_angle.sin_cos();
-    let light_position = camera.target
-        + Vec3::new(
-            settings.light_radius * sin,
-            settings.light_height,
-            settings.light_radius * cos,
-        );
     let light = world
         .query::<&Light>()
         .iter()
         .next()
-        .map(|light| PointLight {
-            position: light_position,
-            color: light.color,
-            ambient: light.ambient,
-        })
-        .unwrap_or(PointLight {
-            position: light_position,
+        .copied()
+        .unwrap_or(Light {
             color: Vec3::ONE,
             ambient: 0.08,
+            reach: 1.0,
         });
+    let offset = Vec3::new(
+        settings.light_radius * sin,
+        settings.light_height,
+        settings.light_radius * cos,
+    );
+    let light = PointLight {
+        position: camera.target + light.reach * offset,
+        color: light.color,
+        ambient: light.ambient,
+    };
     let draws = world
         .query::<(&Transform, &Renderable, Option<&Shading>)>()
         .iter()

@@ -173,7 +173,9 @@ fn create_pipeline(
             buffers: &[Some(vertex_buffer_layout(key.layout))],
         },
         primitive: wgpu::PrimitiveState {
-            cull_mode: Some(wgpu::Face::Back),
+            // Two-sided: OBJ scenes are often open (walls seen from behind); the shader turns
+            // back-face normals towards the viewer.
+            cull_mode: None,
             ..Default::default()
         },
         depth_stencil: Some(wgpu::DepthStencilState {

@@ -1,0 +1,80 @@
+//! Custom scenes from OBJ files: a real model renders from the default camera, and a bad file
+//! is reported by name while the scene keeps what it had.
+
+use std::path::PathBuf;
+
+use relief::app::headless::render_to_pixels;
+use relief::render::OffscreenTarget;
+
+use super::support::{demo_app, in_ci};
+
+fn testdata(relative: &str) -> Option<PathBuf> {
+    let path =
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/testdata")).join(relative);
+    if path.exists() {
+        return Some(path);
+    }
+    assert!(
+        !in_ci(),
+        "{} is missing: CI must provide ../shared/testdata beside the checkout",
+        path.display()
+    );
+    eprintln!(
+        "SKIPPED: {} is missing (../shared/testdata beside the checkout)",
+        path.display()
+    );
+    None
+}
+
+fn covered_fraction(pixels: &relief::render::Pixels) -> f64 {
+    let background = &pixels.rgba[..4];
+    let covered = pixels
+        .rgba
+        .chunks_exact(4)
+        .filter(|pixel| *pixel != background)
+        .count();
+    covered as f64 / (pixels.width * pixels.height) as f64
+}
+
+#[test]
+fn a_cornell_box_of_hundreds_of_units_fills_the_default_view() {
+    let Some(path) = testdata("tinyobjloader/models/cornell_box.obj") else {
+        return;
+    };
+    let Some(mut app) = demo_app() else { return };
+    app.world.clear();
+    let report = app.load_obj(&path).expect("the Cornell box loads");
+    assert_eq!(report.triangle_count, 36);
+    app.update(0.0);
+    let target = OffscreenTarget::new(&app.gpu, 64, 64);
+    let pixels = render_to_pixels(&mut app, &target).expect("renders").0;
+    let covered = covered_fraction(&pixels);
+    assert!(
+        covered > 0.3,
+        "the box covers only {:.0}% of the view",
+        covered * 100.0
+    );
+}
+
+#[test]
+fn a_broken_obj_is_reported_by_name_and_the_scene_keeps_what_it_had() {
+    let Some(path) = testdata("tobj/obj/invalid_index.obj") else {
+        return;
+    };
+    let Some(mut app) = demo_app() else { return };
+    let target = OffscreenTarget::new(&app.gpu, 48, 48);
+    app.update(0.0);
+    let before = render_to_pixels(&mut app, &target).expect("renders").0;
+    let error = app
+        .load_obj(&path)
+        .expect_err("an out-of-range index is an error")
+        .to_string();
+    assert!(
+        error.contains("invalid_index.obj") && error.contains("out of range"),
+        "{error}"
+    );
+    let after = render_to_pixels(&mut app, &target)
+        .expect("still renders")
+        .0;
+    assert_eq!(before, after, "the failed load must not touch the scene");
+}
