@@ -1,3 +1,4 @@
+mod hard_cases;
 mod input_switch;
 mod modes;
 mod no_display;
