@@ -9,13 +9,6 @@ use relief_render::variant::{texture_binding, variant_shader};
 
 const MATERIAL_GROUP: u32 = 2;
 
-fn all_keys() -> Vec<VariantKey> {
-    ShadingMethod::ALL
-        .iter()
-        .flat_map(|&m| [VariantKey::new(m, true), VariantKey::new(m, false)])
-        .collect()
-}
-
 #[test]
 fn every_variant_names_entry_points_that_exist_with_the_right_stage() {
     validate_surface(&bundled_surface_shader())
