@@ -167,6 +167,25 @@ fn the_window_switches_modes_on_keys_and_quits_cleanly_on_escape() {
             j + 1
         );
     }
+    // A resize reconfigures the surface: the next frames fill the new size.
+    x(
+        &display,
+        "xdotool",
+        &["windowsize", "--sync", &window, "320", "240"],
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    let resized = screenshot(&display, &window, &dir.join("resized.png"));
+    assert_eq!(
+        (resized.width, resized.height),
+        (320, 240),
+        "the window did not take the new size"
+    );
+    let centre = ((resized.height / 2 * resized.width + resized.width / 2) * 4) as usize;
+    assert_ne!(
+        &resized.rgba[centre..centre + 4],
+        &resized.rgba[..4],
+        "nothing drawn after the resize"
+    );
     x(&display, "xdotool", &["key", "Escape"]);
     let deadline = Instant::now() + Duration::from_secs(20);
     let status = loop {
