@@ -147,3 +147,92 @@ pub fn extract_system(world: &World, settings: &Settings) -> FrameScene {
         clear_color: [0.02, 0.02, 0.025],
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use relief_input::{InputEvent, KeyMap};
+    use winit::keyboard::KeyCode;
+
+    use super::*;
+
+    fn input() -> InputState {
+        InputState::new(
+            KeyMap::from_toml_str(crate::DEFAULT_KEYMAP, "assets/keymap.toml")
+                .expect("default key map"),
+        )
+    }
+
+    fn camera(world: &World) -> OrbitCamera {
+        *world
+            .query::<&OrbitCamera>()
+            .iter()
+            .next()
+            .expect("a camera")
+    }
+
+    #[test]
+    fn the_wheel_zooms_within_limits_and_ignores_non_finite_input() {
+        let mut world = World::new();
+        world.spawn((OrbitCamera {
+            target: Vec3::ZERO,
+            distance: 3.0,
+            yaw: 0.0,
+            pitch: 0.0,
+            fov_y: 0.8,
+        },));
+        let mut settings = Settings::default();
+        let mut state = input();
+        state.handle(&InputEvent::Wheel { lines: 1.0 });
+        input_system(&mut world, &state, &mut settings);
+        assert!(
+            (camera(&world).distance - 2.7).abs() < 1e-5,
+            "one line in zooms by 10%"
+        );
+        state.end_frame();
+        state.handle(&InputEvent::Wheel { lines: f32::NAN });
+        input_system(&mut world, &state, &mut settings);
+        assert!(
+            (camera(&world).distance - 2.7).abs() < 1e-5,
+            "NaN scroll is ignored"
+        );
+        state.end_frame();
+        state.handle(&InputEvent::Wheel { lines: -1000.0 });
+        input_system(&mut world, &state, &mut settings);
+        assert_eq!(camera(&world).distance, OrbitCamera::MAX_DISTANCE);
+    }
+
+    #[test]
+    fn spinning_stops_while_paused_and_extraction_carries_the_method() {
+        let mut world = World::new();
+        let spin = Spin {
+            axis: Vec3::Y,
+            radians_per_second: 1.0,
+        };
+        let entity = world.spawn((Transform::default(), spin, Shading(ShadingMethod::Flat)));
+        let mut settings = Settings::default();
+        let mut state = input();
+        state.handle(&InputEvent::Key {
+            key: KeyCode::Digit2,
+            pressed: true,
+        });
+        input_system(&mut world, &state, &mut settings);
+        update_system(&mut world, &settings, 0.5);
+        let turned = world.get::<&Transform>(entity).expect("transform").rotation;
+        assert!(
+            (turned.angle_between(Quat::IDENTITY) - 0.5).abs() < 1e-4,
+            "half a second at 1 rad/s"
+        );
+        settings.paused = true;
+        update_system(&mut world, &settings, 0.5);
+        assert_eq!(
+            world.get::<&Transform>(entity).expect("transform").rotation,
+            turned
+        );
+        assert_eq!(
+            world.get::<&Shading>(entity).expect("shading").0,
+            ShadingMethod::NormalMapped
+        );
+        // Entities without a renderable are not drawn; the camera falls back to a default.
+        assert!(extract_system(&world, &settings).draws.is_empty());
+    }
+}
