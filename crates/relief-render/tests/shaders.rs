@@ -72,10 +72,9 @@ fn a_broken_shader_file_is_reported_with_its_name_and_line() {
     let dir = std::env::temp_dir().join(format!("relief-shader-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let path = dir.join("broken.wgsl");
-    let text = bundled_surface_shader().text.replace(
-        "fn fs_flat(input: VertexOutput)",
-        "fn fs_flat(input: VertexOutput",
-    );
+    let mut text = bundled_surface_shader().text;
+    let broken_line = text.lines().count() + 2;
+    text.push_str("\nfn half_written(input: VertexOutput {\n");
     std::fs::write(&path, text).expect("write shader");
     let error = load_shader(&path)
         .expect_err("a syntax error must be reported")
