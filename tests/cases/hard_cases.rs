@@ -1,12 +1,12 @@
 //! Hard cases through the whole pipeline: mirrored UV islands and grazing views.
 
 use relief::app::headless::render_to_pixels;
-use relief::app::{App, OrbitCamera, Transform, load_keymap};
-use relief::material::{MaterialTextures, ParallaxParams, ShadingMethod, TextureImage};
+use relief::app::{App, OrbitCamera, Transform};
+use relief::material::{ParallaxParams, ShadingMethod};
 use relief::mesh::{Mesh, Submesh, TangentMethod, Vertex, generate_tangents, shapes};
-use relief::render::{OFFSCREEN_FORMAT, OffscreenTarget, Pixels};
+use relief::render::{OffscreenTarget, Pixels};
 
-use super::support::gpu;
+use super::support::{empty_app, solid, textures};
 
 /// Two quads side by side in the XZ plane facing +Y; the right one's texture is mirrored in u,
 /// as when an artist mirrors half a model's UVs to save texture space.
@@ -45,24 +45,8 @@ fn mirrored_pair() -> Mesh {
 }
 
 fn app_with(mesh: &Mesh, normal_rgb: [u8; 3], albedo_grey: u8, camera: OrbitCamera) -> Option<App> {
-    let gpu = gpu()?;
-    let mut app =
-        App::new(gpu, OFFSCREEN_FORMAT, load_keymap(None).expect("key map")).expect("app");
-    let albedo = image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(
-        4,
-        4,
-        image::Rgb([albedo_grey; 3]),
-    ));
-    let normal =
-        image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(4, 4, image::Rgb(normal_rgb)));
-    let textures = MaterialTextures::from_images(
-        "hard case",
-        [
-            Some(TextureImage::albedo_from_image(&albedo)),
-            Some(TextureImage::normal_from_image(&normal).expect("normal map")),
-            None,
-        ],
-    );
+    let mut app = empty_app()?;
+    let textures = textures(&solid([albedo_grey; 3]), Some(&solid(normal_rgb)), None);
     app.spawn_surface(mesh, textures, Transform::default());
     app.set_camera(camera);
     Some(app)
@@ -146,25 +130,9 @@ fn parallax_at_a_grazing_view_never_shades_black() {
     // is at its largest; no pixel may come out black (what non-finite shading produces).
     let height = relief::material::procedural::rock_height(64, 3);
     let normal = relief::material::bake::normal_from_height(&height, 0.04, true);
-    let Some(gpu) = gpu() else { return };
-    let mut app =
-        App::new(gpu, OFFSCREEN_FORMAT, load_keymap(None).expect("key map")).expect("app");
-    let grey = image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(
-        4,
-        4,
-        image::Rgb([180, 180, 180]),
-    ));
-    let textures = MaterialTextures::from_images(
-        "grazing",
-        [
-            Some(TextureImage::albedo_from_image(&grey)),
-            Some(
-                TextureImage::normal_from_image(&image::DynamicImage::ImageRgb8(normal))
-                    .expect("normal map"),
-            ),
-            Some(TextureImage::from_height_field(&height)),
-        ],
-    );
+    let Some(mut app) = empty_app() else { return };
+    let normal = image::DynamicImage::ImageRgb8(normal);
+    let textures = textures(&solid([180; 3]), Some(&normal), Some(&height));
     app.spawn_surface(&shapes::grid(4.0, 8), textures, Transform::default());
     app.set_camera(OrbitCamera {
         target: glam::Vec3::ZERO,

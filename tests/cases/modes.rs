@@ -2,14 +2,15 @@
 //! tutorial says they should.
 
 use relief::app::headless::render_to_pixels;
-use relief::app::{App, Light, OrbitCamera, Transform, load_keymap};
-use relief::material::{
-    HeightField, MaterialTextures, ParallaxParams, ShadingMethod, TextureImage,
-};
+use relief::app::{App, Light, OrbitCamera, Transform};
+use relief::material::{HeightField, ParallaxParams, ShadingMethod};
 use relief::mesh::shapes;
-use relief::render::{OFFSCREEN_FORMAT, OffscreenTarget, Pixels};
+use relief::render::{OffscreenTarget, Pixels};
 
-use super::support::{assert_matches_reference, demo_app, flip_error, gpu, mean_abs_diff};
+use super::support::{
+    app_on, assert_matches_reference, demo_app, empty_app, flip_error, mean_abs_diff, solid,
+    textures,
+};
 
 const SIZE: u32 = 192;
 
@@ -77,9 +78,7 @@ fn parallax_with_zero_scale_and_bias_equals_normal_mapping() {
 /// A plane whose albedo is one bright square on a dark ground and whose height is 1 everywhere,
 /// so offset limiting shifts the whole texture by exactly `s·v.xy`.
 fn probe_app(elevation_degrees: f32) -> Option<App> {
-    let gpu = gpu()?;
-    let mut app =
-        App::new(gpu, OFFSCREEN_FORMAT, load_keymap(None).expect("key map")).expect("app");
+    let mut app = empty_app()?;
     let texels = 64;
     let albedo =
         image::DynamicImage::ImageRgb8(image::RgbImage::from_fn(texels, texels, |x, y| {
@@ -91,14 +90,7 @@ fn probe_app(elevation_degrees: f32) -> Option<App> {
             }
         }));
     let height = HeightField::from_fn(texels, texels, |_, _| 1.0);
-    let textures = MaterialTextures::from_images(
-        "probe",
-        [
-            Some(TextureImage::albedo_from_image(&albedo)),
-            None,
-            Some(TextureImage::from_height_field(&height)),
-        ],
-    );
+    let textures = textures(&albedo, None, Some(&height));
     app.spawn_surface(&shapes::plane(2.0), textures, Transform::default());
     // Unlit (ambient only): highlights would otherwise count as "bright square" pixels.
     app.world.spawn((Light {
@@ -175,24 +167,8 @@ fn parallax_shift_follows_s_times_view_vector_and_vanishes_at_zero() {
 /// Brightness at the centre of a plane whose normal map is the constant `encoded` colour, lit
 /// from a low light at `light_angle` around the plane (0 = +Z, π/2 = +X, π = −Z).
 fn centre_brightness(encoded: [u8; 3], light_angle: f32) -> Option<u8> {
-    let gpu = gpu()?;
-    let mut app =
-        App::new(gpu, OFFSCREEN_FORMAT, load_keymap(None).expect("key map")).expect("app");
-    let albedo = image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(
-        4,
-        4,
-        image::Rgb([200, 200, 200]),
-    ));
-    let normal =
-        image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(4, 4, image::Rgb(encoded)));
-    let textures = MaterialTextures::from_images(
-        "tilted",
-        [
-            Some(TextureImage::albedo_from_image(&albedo)),
-            Some(TextureImage::normal_from_image(&normal).expect("a colour normal map")),
-            None,
-        ],
-    );
+    let mut app = empty_app()?;
+    let textures = textures(&solid([200; 3]), Some(&solid(encoded)), None);
     app.spawn_surface(&shapes::plane(2.0), textures, Transform::default());
     app.set_camera(OrbitCamera {
         target: glam::Vec3::ZERO,
@@ -242,8 +218,7 @@ fn the_gl_backend_matches_the_same_references() {
             return;
         }
     };
-    let mut app =
-        App::new(gpu, OFFSCREEN_FORMAT, load_keymap(None).expect("key map")).expect("app");
+    let mut app = app_on(gpu);
     app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())
         .expect("assets");
     let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE);

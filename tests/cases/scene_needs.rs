@@ -1,12 +1,12 @@
 //! The renderer builds only what the scene calls for: pipelines, textures and passes.
 
 use relief::app::headless::render_to_pixels;
-use relief::app::{App, OrbitCamera, Transform, load_keymap};
+use relief::app::{App, OrbitCamera, Transform};
 use relief::material::{MaterialTextures, ShadingMethod, TextureSlot, VariantKey};
 use relief::mesh::shapes;
-use relief::render::{FrameTarget, OFFSCREEN_FORMAT, OffscreenTarget};
+use relief::render::{FrameTarget, OffscreenTarget};
 
-use super::support::{demo_app, gpu};
+use super::support::{demo_app, empty_app};
 
 #[test]
 fn a_flat_scene_uploads_only_the_albedo_and_compiles_one_pipeline() {
@@ -60,9 +60,7 @@ fn relief_material_of(app: &App) -> relief::render::MaterialId {
 
 #[test]
 fn a_mesh_without_tangents_is_drawn_flat_and_says_so() {
-    let Some(gpu) = gpu() else { return };
-    let mut app =
-        App::new(gpu, OFFSCREEN_FORMAT, load_keymap(None).expect("key map")).expect("app");
+    let Some(mut app) = empty_app() else { return };
     let mut mesh = shapes::plane(2.0);
     mesh.has_tangents = false;
     app.spawn_surface(

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use relief::app::scenes::DemoAssets;
 use relief::app::{App, load_keymap};
+use relief::material::{HeightField, MaterialTextures, TextureImage};
 use relief::render::{GpuContext, OFFSCREEN_FORMAT, Pixels};
 
 /// True when running under CI, where a missing tool is a failure rather than a skip.
@@ -31,14 +32,45 @@ pub fn gpu() -> Option<GpuContext> {
     }
 }
 
+/// An app with an empty world drawing offscreen on `gpu`.
+pub fn app_on(gpu: GpuContext) -> App {
+    let keymap = load_keymap(None).expect("the bundled key map parses");
+    App::new(gpu, OFFSCREEN_FORMAT, keymap).expect("app starts")
+}
+
+/// An app with an empty world, or `None` without a GPU.
+pub fn empty_app() -> Option<App> {
+    Some(app_on(gpu()?))
+}
+
 /// An app drawing the demo rock cube offscreen, or `None` without a GPU.
 pub fn demo_app() -> Option<App> {
-    let gpu = gpu()?;
-    let keymap = load_keymap(None).expect("the bundled key map parses");
-    let mut app = App::new(gpu, OFFSCREEN_FORMAT, keymap).expect("app starts");
+    let mut app = empty_app()?;
     app.load_demo_cube(&DemoAssets::bundled())
         .expect("bundled assets load");
     Some(app)
+}
+
+/// A small image of one colour.
+pub fn solid(rgb: [u8; 3]) -> image::DynamicImage {
+    image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(4, 4, image::Rgb(rgb)))
+}
+
+/// Material textures from in-memory images; absent normal or height maps stay absent.
+pub fn textures(
+    albedo: &image::DynamicImage,
+    normal: Option<&image::DynamicImage>,
+    height: Option<&HeightField>,
+) -> MaterialTextures {
+    MaterialTextures::from_images(
+        "test material",
+        [
+            Some(TextureImage::albedo_from_image(albedo)),
+            normal
+                .map(|image| TextureImage::normal_from_image(image).expect("a colour normal map")),
+            height.map(TextureImage::from_height_field),
+        ],
+    )
 }
 
 /// Mean absolute difference per channel (0–255) between two same-sized images.

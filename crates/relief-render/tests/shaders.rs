@@ -80,7 +80,7 @@ fn a_broken_shader_file_is_reported_with_its_name_and_line() {
         .expect_err("a syntax error must be reported")
         .to_string();
     assert!(
-        error.contains("broken.wgsl"),
+        error.contains(&format!("broken.wgsl:{broken_line}:")),
         "the message names the file: {error}"
     );
     assert!(
