@@ -147,3 +147,40 @@ fn r_reloads_the_shader_and_a_broken_edit_keeps_the_old_one() {
         before
     );
 }
+
+#[test]
+fn a_shader_edit_that_breaks_a_pipeline_layout_is_rejected_and_the_old_one_kept() {
+    let Some(mut app) = demo_app() else { return };
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("shader-layout");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("surface.wgsl");
+    // Valid WGSL, but flat shading now samples the normal map, which its layout does not bind.
+    let edited = relief::render::shader::bundled_surface_shader().text.replace(
+        "return shade(albedo_at(input.uv, ddx, ddy), normal, input.world_position);\n}\n\n@fragment\nfn fs_normal_mapped",
+        "return shade(albedo_at(input.uv, ddx, ddy) + textureSample(normal_map, material_sampler, input.uv).rgb, normal, input.world_position);\n}\n\n@fragment\nfn fs_normal_mapped",
+    );
+    assert!(
+        edited.contains("+ textureSample(normal_map"),
+        "the edit applies to the bundled shader"
+    );
+    std::fs::write(&path, edited).expect("write");
+    app.set_shader_path(path);
+    app.set_method(ShadingMethod::Flat);
+    let target = OffscreenTarget::new(&app.gpu, 48, 48);
+    app.update(0.0);
+    let before = render_to_pixels(&mut app, &target).expect("renders").0;
+    key(&mut app, KeyCode::KeyR);
+    app.update(0.0);
+    let error = app
+        .settings
+        .shader_error
+        .clone()
+        .expect("the layout mismatch is reported");
+    assert!(error.contains("surface.wgsl"), "{error}");
+    assert_eq!(
+        render_to_pixels(&mut app, &target)
+            .expect("still renders")
+            .0,
+        before
+    );
+}

@@ -42,6 +42,18 @@ impl VariantKey {
         }
     }
 
+    /// Every key [`VariantKey::new`] can produce, in key order: the pipelines a renderer may
+    /// ever be asked for.
+    pub fn all() -> Vec<Self> {
+        let mut keys: Vec<Self> = ShadingMethod::ALL
+            .iter()
+            .flat_map(|&method| [Self::new(method, true), Self::new(method, false)])
+            .collect();
+        keys.sort();
+        keys.dedup();
+        keys
+    }
+
     /// Returns the requested method when this key had to fall back to a simpler one.
     pub fn degraded_from(self, requested: ShadingMethod) -> Option<ShadingMethod> {
         (self.method != requested).then_some(requested)

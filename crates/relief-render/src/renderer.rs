@@ -166,7 +166,21 @@ impl Renderer {
         source: &ShaderSource,
     ) -> Result<(), RenderError> {
         validate_surface(source)?;
-        self.pipelines = PipelineCache::new(&gpu.device, source, self.pipelines.formats());
+        let mut candidate = PipelineCache::new(&gpu.device, source, self.pipelines.formats());
+        // naga accepts a shader that reads a binding a method's layout lacks; wgpu would raise
+        // that as a device error when the pipeline is first used. Compiling every variant now,
+        // inside an error scope, turns it into an error while the old pipelines still work.
+        let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        for key in VariantKey::all() {
+            candidate.get(&gpu.device, &self.layouts, key);
+        }
+        if let Some(error) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Shader {
+                path: source.path.clone(),
+                message: error.to_string(),
+            });
+        }
+        self.pipelines = candidate;
         Ok(())
     }
 

@@ -60,12 +60,7 @@ pub fn validate(source: &ShaderSource) -> Result<naga::Module, RenderError> {
 /// names, so a pipeline can never be asked for a function the file lacks.
 pub fn validate_surface(source: &ShaderSource) -> Result<naga::Module, RenderError> {
     let module = validate(source)?;
-    let keys = relief_material::ShadingMethod::ALL
-        .iter()
-        .flat_map(|&method| {
-            [true, false].map(|tangents| relief_material::VariantKey::new(method, tangents))
-        });
-    for key in keys {
+    for key in relief_material::VariantKey::all() {
         let shader = crate::variant::variant_shader(key);
         for (name, stage) in [
             (shader.vertex_entry, naga::ShaderStage::Vertex),
