@@ -80,7 +80,7 @@ fn render_halves(normal_rgb: [u8; 3], light_angle: f32) -> Option<(f64, f64)> {
     app.settings.light_radius = 4.0;
     app.set_method(ShadingMethod::NormalMapped);
     app.update(0.0);
-    let target = OffscreenTarget::new(&app.gpu, 96, 48);
+    let target = OffscreenTarget::new(&app.gpu, 96, 48).expect("offscreen target");
     Some(half_brightness(
         &render_to_pixels(&mut app, &target).expect("renders").0,
     ))
@@ -147,7 +147,7 @@ fn parallax_at_a_grazing_view_never_shades_black() {
     };
     app.set_method(ShadingMethod::ParallaxOffset);
     app.update(0.0);
-    let target = OffscreenTarget::new(&app.gpu, 64, 64);
+    let target = OffscreenTarget::new(&app.gpu, 64, 64).expect("offscreen target");
     let pixels = render_to_pixels(&mut app, &target).expect("renders").0;
     let background = pixels.rgba[..4].to_vec();
     let surface: Vec<&[u8]> = pixels

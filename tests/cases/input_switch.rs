@@ -11,7 +11,7 @@ use super::support::demo_app;
 
 fn frame_variants(app: &mut App) -> Vec<VariantKey> {
     app.update(0.0);
-    let target = OffscreenTarget::new(&app.gpu, 64, 64);
+    let target = OffscreenTarget::new(&app.gpu, 64, 64).expect("offscreen target");
     render_to_pixels(app, &target).expect("frame renders");
     app.last_report().variants.clone()
 }
@@ -116,7 +116,7 @@ fn r_reloads_the_shader_and_a_broken_edit_keeps_the_old_one() {
     std::fs::write(&path, good.replace("fn fs_flat(", "fn fs_flat_renamed(")).expect("write");
     app.set_shader_path(path.clone());
     app.set_method(ShadingMethod::NormalMapped);
-    let target = OffscreenTarget::new(&app.gpu, 48, 48);
+    let target = OffscreenTarget::new(&app.gpu, 48, 48).expect("offscreen target");
     app.update(0.0);
     let before = render_to_pixels(&mut app, &target).expect("renders").0;
 
@@ -166,7 +166,7 @@ fn a_shader_edit_that_breaks_a_pipeline_layout_is_rejected_and_the_old_one_kept(
     std::fs::write(&path, edited).expect("write");
     app.set_shader_path(path);
     app.set_method(ShadingMethod::Flat);
-    let target = OffscreenTarget::new(&app.gpu, 48, 48);
+    let target = OffscreenTarget::new(&app.gpu, 48, 48).expect("offscreen target");
     app.update(0.0);
     let before = render_to_pixels(&mut app, &target).expect("renders").0;
     key(&mut app, KeyCode::KeyR);

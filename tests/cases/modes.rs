@@ -30,7 +30,7 @@ const MAX_FLIP_P99: f32 = 0.3;
 #[test]
 fn each_mode_matches_its_reference_and_the_modes_differ() {
     let Some(mut app) = demo_app() else { return };
-    let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE);
+    let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE).expect("offscreen target");
     let flat = render(&mut app, ShadingMethod::Flat, &target);
     let normal = render(&mut app, ShadingMethod::NormalMapped, &target);
     let parallax = render(&mut app, ShadingMethod::ParallaxOffset, &target);
@@ -65,7 +65,7 @@ fn parallax_with_zero_scale_and_bias_equals_normal_mapping() {
         scale: 0.0,
         bias: 0.0,
     };
-    let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE);
+    let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE).expect("offscreen target");
     let normal = render(&mut app, ShadingMethod::NormalMapped, &target);
     let parallax = render(&mut app, ShadingMethod::ParallaxOffset, &target);
     assert_eq!(
@@ -137,7 +137,7 @@ fn bright_square(pixels: &Pixels) -> ((f64, f64), f64) {
 fn parallax_shift_uv(elevation_degrees: f32, scale: f32) -> Option<f64> {
     let mut app = probe_app(elevation_degrees)?;
     app.settings.parallax = ParallaxParams { scale, bias: 0.0 };
-    let target = OffscreenTarget::new(&app.gpu, PROBE_SIZE, PROBE_SIZE);
+    let target = OffscreenTarget::new(&app.gpu, PROBE_SIZE, PROBE_SIZE).expect("offscreen target");
     let (reference, height_px) =
         bright_square(&render(&mut app, ShadingMethod::NormalMapped, &target));
     let (shifted, _) = bright_square(&render(&mut app, ShadingMethod::ParallaxOffset, &target));
@@ -180,7 +180,7 @@ fn centre_brightness(encoded: [u8; 3], light_angle: f32) -> Option<u8> {
     app.settings.light_angle = light_angle;
     app.settings.light_radius = 3.0;
     app.settings.light_height = 1.0;
-    let target = OffscreenTarget::new(&app.gpu, 33, 33);
+    let target = OffscreenTarget::new(&app.gpu, 33, 33).expect("offscreen target");
     let pixels = render(&mut app, ShadingMethod::NormalMapped, &target);
     Some(pixels.rgba[((16 * 33 + 16) * 4) as usize])
 }
@@ -221,7 +221,7 @@ fn the_gl_backend_matches_the_same_references() {
     let mut app = app_on(gpu);
     app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())
         .expect("assets");
-    let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE);
+    let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE).expect("offscreen target");
     for method in ShadingMethod::ALL {
         let pixels = render(&mut app, *method, &target);
         assert_matches_reference(
@@ -236,7 +236,7 @@ fn the_gl_backend_matches_the_same_references() {
 #[test]
 fn non_finite_parallax_parameters_are_neutralised_not_passed_to_the_shader() {
     let Some(mut app) = demo_app() else { return };
-    let target = OffscreenTarget::new(&app.gpu, 64, 64);
+    let target = OffscreenTarget::new(&app.gpu, 64, 64).expect("offscreen target");
     app.settings.parallax = ParallaxParams {
         scale: 0.0,
         bias: 0.0,

@@ -46,7 +46,7 @@ fn a_cornell_box_of_hundreds_of_units_fills_the_default_view() {
     let report = app.load_obj(&path).expect("the Cornell box loads");
     assert_eq!(report.triangle_count, 36);
     app.update(0.0);
-    let target = OffscreenTarget::new(&app.gpu, 64, 64);
+    let target = OffscreenTarget::new(&app.gpu, 64, 64).expect("offscreen target");
     let pixels = render_to_pixels(&mut app, &target).expect("renders").0;
     let covered = covered_fraction(&pixels);
     assert!(
@@ -62,7 +62,7 @@ fn a_broken_obj_is_reported_by_name_and_the_scene_keeps_what_it_had() {
         return;
     };
     let Some(mut app) = demo_app() else { return };
-    let target = OffscreenTarget::new(&app.gpu, 48, 48);
+    let target = OffscreenTarget::new(&app.gpu, 48, 48).expect("offscreen target");
     app.update(0.0);
     let before = render_to_pixels(&mut app, &target).expect("renders").0;
     let error = app

@@ -13,7 +13,7 @@ fn a_flat_scene_uploads_only_the_albedo_and_compiles_one_pipeline() {
     let Some(mut app) = demo_app() else { return };
     app.set_method(ShadingMethod::Flat);
     app.update(0.0);
-    let target = OffscreenTarget::new(&app.gpu, 64, 64);
+    let target = OffscreenTarget::new(&app.gpu, 64, 64).expect("offscreen target");
     render_to_pixels(&mut app, &target).expect("renders");
     let material = relief_material_of(&app);
     assert_eq!(
@@ -77,7 +77,7 @@ fn a_mesh_without_tangents_is_drawn_flat_and_says_so() {
     });
     app.set_method(ShadingMethod::ParallaxOffset);
     app.update(0.0);
-    let target = OffscreenTarget::new(&app.gpu, 32, 32);
+    let target = OffscreenTarget::new(&app.gpu, 32, 32).expect("offscreen target");
     render_to_pixels(&mut app, &target).expect("renders");
     let report = app.last_report();
     assert_eq!(
@@ -93,7 +93,7 @@ fn a_mesh_without_tangents_is_drawn_flat_and_says_so() {
 #[test]
 fn a_zero_sized_target_renders_nothing_and_does_not_fail() {
     let Some(mut app) = demo_app() else { return };
-    let target = OffscreenTarget::new(&app.gpu, 8, 8);
+    let target = OffscreenTarget::new(&app.gpu, 8, 8).expect("offscreen target");
     app.update(0.0);
     let report = app
         .render(
@@ -105,4 +105,18 @@ fn a_zero_sized_target_renders_nothing_and_does_not_fail() {
         )
         .expect("a minimised window is fine");
     assert!(report.passes.is_empty() && report.variants.is_empty());
+}
+
+#[test]
+fn a_target_larger_than_the_device_allows_is_a_clear_error() {
+    let Some(app) = demo_app() else { return };
+    let max = app.gpu.device.limits().max_texture_dimension_2d;
+    let error = match OffscreenTarget::new(&app.gpu, max + 1, 16) {
+        Ok(_) => panic!("a {}-wide target must be refused", max + 1),
+        Err(error) => error.to_string(),
+    };
+    assert!(
+        error.contains(&format!("{}×16", max + 1)) && error.contains(&max.to_string()),
+        "{error}"
+    );
 }

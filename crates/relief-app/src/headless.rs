@@ -90,7 +90,7 @@ pub fn render_methods(
         path: out.to_owned(),
         source,
     })?;
-    let target = OffscreenTarget::new(&app.gpu, size.0, size.1);
+    let target = OffscreenTarget::new(&app.gpu, size.0, size.1)?;
     let mut shots = Vec::with_capacity(methods.len());
     for &method in methods {
         app.set_method(method);

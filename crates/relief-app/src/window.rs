@@ -175,8 +175,10 @@ impl Running {
         if width == 0 || height == 0 {
             return;
         }
-        self.config.width = width;
-        self.config.height = height;
+        // A window dragged larger than the device's textures can be is drawn at the largest size.
+        let max = self.app.gpu.device.limits().max_texture_dimension_2d;
+        self.config.width = width.min(max);
+        self.config.height = height.min(max);
         self.surface.configure(&self.app.gpu.device, &self.config);
     }
 

@@ -63,6 +63,16 @@ pub enum RenderError {
     /// A draw named a material that was never added.
     #[error("material {0} was never added to the renderer")]
     UnknownMaterial(usize),
+    /// A render target larger than the device supports was asked for.
+    #[error("{width}×{height} is larger than this device's textures can be ({max}×{max} at most)")]
+    TooLarge {
+        /// Requested width.
+        width: u32,
+        /// Requested height.
+        height: u32,
+        /// The device's largest 2D texture side.
+        max: u32,
+    },
     /// Reading pixels or timings back from the GPU failed.
     #[error("reading back from the GPU failed: {0}")]
     Readback(String),

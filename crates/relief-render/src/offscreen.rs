@@ -27,8 +27,13 @@ pub struct OffscreenTarget {
 pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 
 impl OffscreenTarget {
-    /// Creates a `width × height` target in [`OFFSCREEN_FORMAT`].
-    pub fn new(gpu: &GpuContext, width: u32, height: u32) -> Self {
+    /// Creates a `width × height` target in [`OFFSCREEN_FORMAT`]; zero is taken as one, and a
+    /// size beyond what the device can hold is an error rather than a device fault.
+    pub fn new(gpu: &GpuContext, width: u32, height: u32) -> Result<Self, RenderError> {
+        let max = gpu.device.limits().max_texture_dimension_2d;
+        if width > max || height > max {
+            return Err(RenderError::TooLarge { width, height, max });
+        }
         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("offscreen frame"),
             size: wgpu::Extent3d {
@@ -44,11 +49,11 @@ impl OffscreenTarget {
             view_formats: &[],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        Self {
+        Ok(Self {
             texture,
             view,
             size: (width.max(1), height.max(1)),
-        }
+        })
     }
 
     /// Copies the target back to the CPU, waiting for the GPU.
