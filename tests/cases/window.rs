@@ -138,11 +138,25 @@ fn the_window_switches_modes_on_keys_and_quits_cleanly_on_escape() {
     // Let a few frames through; egui windows are invisible on their first frame.
     std::thread::sleep(Duration::from_secs(3));
     x(&display, "xdotool", &["windowfocus", "--sync", &window]);
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("window-test");
+    std::fs::create_dir_all(&dir).expect("output dir");
+    let with_overlay = screenshot(&display, &window, &dir.join("overlay.png"));
     // Hide the overlay and stop the rotation so the screenshots differ only by mode.
     x(&display, "xdotool", &["key", "F1", "space"]);
     std::thread::sleep(Duration::from_secs(1));
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("window-test");
-    std::fs::create_dir_all(&dir).expect("output dir");
+    let without_overlay = screenshot(&display, &window, &dir.join("no-overlay.png"));
+    // The overlay sits in the top-left corner, away from the cube.
+    let corner = |pixels: &Pixels| -> Vec<u8> {
+        (20..60)
+            .flat_map(|y| (20..60).map(move |x| (y * pixels.width + x) as usize))
+            .flat_map(|i| pixels.rgba[i * 4..i * 4 + 3].to_vec())
+            .collect()
+    };
+    assert_ne!(
+        corner(&with_overlay),
+        corner(&without_overlay),
+        "F1 must hide the overlay drawn at the top left"
+    );
     let shots: Vec<Pixels> = ["1", "2", "3"]
         .iter()
         .map(|key| {
