@@ -23,7 +23,20 @@ pub const DEFAULT_KEYMAP: &str = include_str!("../../../assets/keymap.toml");
 pub fn load_keymap(user_file: Option<&Path>) -> Result<KeyMap, AppError> {
     let mut map = KeyMap::from_toml_str(DEFAULT_KEYMAP, "assets/keymap.toml")?;
     if let Some(path) = user_file {
-        map.merge(&KeyMap::load(path)?);
+        let user = KeyMap::load(path)?;
+        let known = crate::systems::actions::known();
+        // A misspelt action would otherwise bind a key to nothing, silently.
+        if let Some(unknown) = user
+            .actions()
+            .find(|action| !known.iter().any(|k| k == action))
+        {
+            return Err(AppError::UnknownAction {
+                path: path.to_owned(),
+                action: unknown.to_owned(),
+                known,
+            });
+        }
+        map.merge(&user);
     }
     Ok(map)
 }
@@ -209,5 +222,41 @@ impl App {
     /// What the last rendered frame did.
     pub fn last_report(&self) -> &FrameReport {
         &self.last_report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{AppError, load_keymap};
+
+    #[test]
+    fn a_user_key_map_overrides_defaults_and_a_misspelt_action_is_named() {
+        let dir = std::env::temp_dir().join(format!("relief-keymap-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let good = dir.join("good.toml");
+        std::fs::write(&good, "[bindings]\n\"pause\" = [\"P\"]\n").expect("write");
+        let map = load_keymap(Some(&good)).expect("a valid user map loads");
+        assert_eq!(map.triggers_for("pause").len(), 1);
+        assert_eq!(
+            map.triggers_for("pause")[0].to_string().to_lowercase(),
+            "keyp"
+        );
+        assert!(
+            !map.triggers_for("quit").is_empty(),
+            "unlisted actions keep their defaults"
+        );
+
+        let typo = dir.join("typo.toml");
+        std::fs::write(&typo, "[bindings]\n\"pasue\" = [\"P\"]\n").expect("write");
+        let error = load_keymap(Some(&typo)).expect_err("a misspelt action is an error");
+        assert!(matches!(error, AppError::UnknownAction { .. }));
+        let message = error.to_string();
+        assert!(
+            message.contains("typo.toml")
+                && message.contains("\"pasue\"")
+                && message.contains("pause"),
+            "{message}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

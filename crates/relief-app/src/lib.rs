@@ -38,6 +38,16 @@ pub enum AppError {
     /// The key map was invalid.
     #[error(transparent)]
     KeyMap(#[from] relief_input::KeyMapError),
+    /// A key map named an action the app does not have.
+    #[error("{}: unknown action \"{action}\" (known: {})", path.display(), known.join(", "))]
+    UnknownAction {
+        /// The key map file.
+        path: PathBuf,
+        /// The action it named.
+        action: String,
+        /// The actions the app knows.
+        known: Vec<String>,
+    },
     /// A file had nothing to draw.
     #[error("{}: the file has no triangles to draw", .0.display())]
     EmptyScene(PathBuf),

@@ -25,6 +25,26 @@ pub mod actions {
     pub const QUIT: &str = "quit";
     /// Re-reads the surface shader from disk, keeping the old one if the new one is broken.
     pub const SHADER_RELOAD: &str = "shader.reload";
+
+    /// Every action name the app reacts to, so a key map can be checked for typos.
+    pub fn known() -> Vec<String> {
+        let fixed = [
+            SHADING_CYCLE,
+            CAMERA_ORBIT,
+            PAUSE,
+            OVERLAY_TOGGLE,
+            QUIT,
+            SHADER_RELOAD,
+        ];
+        let methods = relief_material::ShadingMethod::ALL
+            .iter()
+            .map(|method| format!("{SHADING_PREFIX}{}", method.id()));
+        fixed
+            .iter()
+            .map(|name| (*name).to_owned())
+            .chain(methods)
+            .collect()
+    }
 }
 
 /// Cursor travel (pixels) beyond which a press is a drag, not a click.
