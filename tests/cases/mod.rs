@@ -1,3 +1,4 @@
+mod cli;
 mod hard_cases;
 mod input_switch;
 mod modes;

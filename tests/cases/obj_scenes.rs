@@ -8,7 +8,7 @@ use relief::render::OffscreenTarget;
 
 use super::support::{demo_app, in_ci};
 
-fn testdata(relative: &str) -> Option<PathBuf> {
+pub fn testdata(relative: &str) -> Option<PathBuf> {
     let path =
         PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/testdata")).join(relative);
     if path.exists() {

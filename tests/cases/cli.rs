@@ -1,0 +1,73 @@
+//! The `relief` command line: inspect and bake-normal, on real files and on bad input.
+
+use std::process::Command;
+
+use super::obj_scenes::testdata;
+
+fn relief(args: &[&str]) -> (bool, String, String) {
+    let output = Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args(args)
+        .output()
+        .expect("relief runs");
+    (
+        output.status.success(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn inspect_prints_the_cornell_box_report_as_json() {
+    let Some(path) = testdata("tinyobjloader/models/cornell_box.obj") else {
+        return;
+    };
+    let (ok, stdout, stderr) = relief(&["inspect", path.to_str().expect("utf-8 path"), "--json"]);
+    assert!(ok, "{stderr}");
+    let report: serde_json::Value = serde_json::from_str(&stdout).expect("the report is JSON");
+    assert_eq!(report["triangle_count"], 36);
+    assert_eq!(report["vertex_count"], 72);
+    assert_eq!(report["meshes"].as_array().map(Vec::len), Some(8));
+}
+
+#[test]
+fn inspect_names_a_missing_file() {
+    let (ok, _, stderr) = relief(&["inspect", "no/such/model.obj"]);
+    assert!(!ok);
+    assert!(stderr.contains("no/such/model.obj"), "{stderr}");
+}
+
+#[test]
+fn bake_normal_turns_a_16_bit_height_ramp_into_a_tilted_normal_map() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-bake");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let height_path = dir.join("ramp.png");
+    // Rising to the right by 1/64 per texel over 64 texels: one full height step across the
+    // texture's width, so with strength 1 the slope is 1 and n = (−1, 0, 1)/√2.
+    let ramp = image::ImageBuffer::from_fn(64, 32, |x, _| image::Luma([(x * 1024) as u16]));
+    image::DynamicImage::ImageLuma16(ramp)
+        .save(&height_path)
+        .expect("write height");
+    let normal_path = dir.join("ramp_normal.png");
+    let (ok, _, stderr) = relief(&[
+        "bake-normal",
+        height_path.to_str().expect("utf-8"),
+        "--out",
+        normal_path.to_str().expect("utf-8"),
+        "--no-wrap",
+        "--strength",
+        "1",
+    ]);
+    assert!(ok, "{stderr}");
+    let normal = image::open(&normal_path)
+        .expect("the normal map decodes")
+        .to_rgb8();
+    assert_eq!(normal.dimensions(), (64, 32));
+    let centre = normal.get_pixel(32, 16);
+    assert!(
+        centre[0] < 120 && (120..=136).contains(&centre[1]) && centre[2] > 128,
+        "{centre:?}"
+    );
+
+    let (ok, _, stderr) = relief(&["bake-normal", "missing-height.png", "--out", "x.png"]);
+    assert!(!ok && stderr.contains("missing-height.png"), "{stderr}");
+}
