@@ -120,3 +120,44 @@ fn a_target_larger_than_the_device_allows_is_a_clear_error() {
         "{error}"
     );
 }
+
+#[test]
+fn every_pass_is_timed_on_the_gpu_blocking_or_from_a_finished_frame() {
+    let Some(mut app) = demo_app() else { return };
+    assert!(
+        app.gpu.timestamps,
+        "lavapipe supports timestamp queries; {}",
+        app.gpu.adapter_description()
+    );
+    let target = OffscreenTarget::new(&app.gpu, 32, 32).expect("offscreen target");
+    app.update(0.0);
+    let frame = FrameTarget {
+        view: &target.view,
+        size: target.size,
+    };
+    let report = app.render(frame, None).expect("renders").clone();
+    assert_eq!(report.timings.len(), 1, "{:?}", report.timings);
+    assert_eq!(report.timings[0].pass, "surface");
+    assert!(report.timings[0].milliseconds > 0.0 && report.timings[0].milliseconds < 10_000.0);
+
+    app.renderer
+        .set_timing_readback(relief::render::TimingReadback::Latest);
+    let mut timed = 0;
+    for _ in 0..6 {
+        let frame = FrameTarget {
+            view: &target.view,
+            size: target.size,
+        };
+        let report = app.render(frame, None).expect("renders");
+        timed += usize::from(
+            report
+                .timings
+                .iter()
+                .any(|t| t.pass == "surface" && t.milliseconds > 0.0),
+        );
+    }
+    assert!(
+        timed >= 4,
+        "the non-blocking timer reported only {timed} of 6 frames"
+    );
+}

@@ -136,6 +136,9 @@ impl Running {
         surface.configure(&gpu.device, &config);
         let overlay = EguiOverlay::new(&gpu.device, &gpu.queue, format);
         let mut app = App::new(gpu, format, load_keymap(options.keymap.as_deref())?)?;
+        // The overlay shows the newest finished GPU times; waiting for each frame's would stall it.
+        app.renderer
+            .set_timing_readback(relief_render::TimingReadback::Latest);
         match &options.obj {
             Some(path) => {
                 let report = app.load_obj(path)?;

@@ -29,7 +29,7 @@ pub use offscreen::{OFFSCREEN_FORMAT, OffscreenTarget, Pixels};
 pub use pipeline::TargetFormats;
 pub use renderer::{DEPTH_FORMAT, FrameReport, FrameTarget, Renderer};
 pub use scene::{Camera, DrawItem, FrameScene, MaterialId, MeshId, PointLight};
-pub use timing::{PassTimer, PassTiming};
+pub use timing::{PassTimer, PassTiming, TimingReadback};
 
 /// Everything that can go wrong while setting up or drawing.
 #[derive(Debug, thiserror::Error)]

@@ -14,7 +14,7 @@ use crate::mesh::GpuMesh;
 use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
 use crate::scene::{FrameScene, MaterialId, MeshId};
 use crate::shader::{ShaderSource, validate_surface};
-use crate::timing::{PassTimer, PassTiming};
+use crate::timing::{PassTimer, PassTiming, TimingReadback};
 use crate::uniforms::{FrameUniform, OBJECT_UNIFORM_STRIDE, ObjectUniform};
 use crate::{RenderError, shader};
 
@@ -58,6 +58,7 @@ pub struct Renderer {
     materials: Vec<GpuMaterial>,
     transients: TransientPool,
     timer: PassTimer,
+    timing_readback: TimingReadback,
 }
 
 /// A uniform buffer holding one transform per draw at a dynamic offset, grown on demand.
@@ -154,6 +155,7 @@ impl Renderer {
             materials: Vec::new(),
             transients: TransientPool::new(),
             timer,
+            timing_readback: TimingReadback::default(),
         })
     }
 
@@ -182,6 +184,12 @@ impl Renderer {
         }
         self.pipelines = candidate;
         Ok(())
+    }
+
+    /// Chooses whether [`FrameReport::timings`] waits for this frame's GPU times (the default)
+    /// or reports the newest finished ones without stalling (for interactive windows).
+    pub fn set_timing_readback(&mut self, readback: TimingReadback) {
+        self.timing_readback = readback;
     }
 
     /// The colour format this renderer draws into.
@@ -337,7 +345,7 @@ impl Renderer {
         }
         self.timer.resolve(&mut encoder);
         gpu.queue.submit([encoder.finish()]);
-        report.timings = self.timer.read(&gpu.device);
+        report.timings = self.timer.finish_frame(&gpu.device, self.timing_readback);
         report.passes = plan.order;
         report.culled = plan.culled;
         Ok(report)

@@ -1,4 +1,5 @@
-use std::sync::mpsc;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// GPU time spent in one pass of one frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -9,22 +10,50 @@ pub struct PassTiming {
     pub milliseconds: f64,
 }
 
+/// When pass timings are read back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TimingReadback {
+    /// Wait for each frame's timestamps: exact per-frame numbers, but the CPU waits for the GPU
+    /// (headless measurement).
+    #[default]
+    Blocking,
+    /// Return the newest timings the GPU has finished, usually from a frame or two ago, without
+    /// waiting (an interactive window).
+    Latest,
+}
+
 /// Measures each pass of a frame with timestamp queries written at the pass's start and end.
 ///
-/// Timestamps are resolved into one buffer per frame and read back after submission. When the
-/// device lacks `TIMESTAMP_QUERY` every method is a no-op and [`PassTimer::read`] returns nothing,
-/// so callers never branch on support themselves.
+/// Timestamps are resolved into one of a few readback buffers per frame, so a window can keep
+/// drawing while earlier frames' numbers are mapped. When the device lacks `TIMESTAMP_QUERY`
+/// every method is a no-op and [`PassTimer::finish_frame`] returns nothing, so callers never
+/// branch on support themselves.
 pub struct PassTimer {
     queries: Option<TimerQueries>,
     passes: Vec<String>,
+    latest: Vec<PassTiming>,
 }
 
 struct TimerQueries {
     set: wgpu::QuerySet,
     resolve: wgpu::Buffer,
-    readback: wgpu::Buffer,
+    slots: Vec<ReadbackSlot>,
+    current: usize,
     period_ns: f64,
     capacity: u32,
+}
+
+const IDLE: u8 = 0;
+const PENDING: u8 = 1;
+const MAPPED: u8 = 2;
+const FAILED: u8 = 3;
+/// Frames that may be in flight before timing skips one rather than wait.
+const SLOTS: usize = 3;
+
+struct ReadbackSlot {
+    buffer: wgpu::Buffer,
+    passes: Vec<String>,
+    state: Arc<AtomicU8>,
 }
 
 impl PassTimer {
@@ -33,6 +62,18 @@ impl PassTimer {
         let queries = enabled.then(|| {
             let capacity = max_passes * 2;
             let bytes = u64::from(capacity) * std::mem::size_of::<u64>() as u64;
+            let slots = (0..SLOTS)
+                .map(|_| ReadbackSlot {
+                    buffer: device.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some("timestamp readback"),
+                        size: bytes,
+                        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                        mapped_at_creation: false,
+                    }),
+                    passes: Vec::new(),
+                    state: Arc::new(AtomicU8::new(IDLE)),
+                })
+                .collect();
             TimerQueries {
                 set: device.create_query_set(&wgpu::QuerySetDescriptor {
                     label: Some("pass timestamps"),
@@ -45,12 +86,8 @@ impl PassTimer {
                     usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
                     mapped_at_creation: false,
                 }),
-                readback: device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("timestamp readback"),
-                    size: bytes,
-                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                }),
+                slots,
+                current: 0,
                 period_ns: f64::from(queue.get_timestamp_period()),
                 capacity,
             }
@@ -58,6 +95,7 @@ impl PassTimer {
         Self {
             queries,
             passes: Vec::new(),
+            latest: Vec::new(),
         }
     }
 
@@ -99,6 +137,10 @@ impl PassTimer {
 
     fn reserve(&mut self, pass: &str) -> Option<(&wgpu::QuerySet, u32)> {
         let queries = self.queries.as_ref()?;
+        // While every readback buffer is still in flight this frame goes untimed.
+        if queries.slots[queries.current].state.load(Ordering::Acquire) != IDLE {
+            return None;
+        }
         let start = u32::try_from(self.passes.len()).ok()? * 2;
         if start + 2 > queries.capacity {
             log::warn!("pass timer is full; '{pass}' is not timed");
@@ -108,59 +150,92 @@ impl PassTimer {
         Some((&queries.set, start))
     }
 
-    /// Records the copy of this frame's timestamps into the readback buffer.
-    pub fn resolve(&self, encoder: &mut wgpu::CommandEncoder) {
-        let Some(queries) = &self.queries else { return };
+    /// Records the copy of this frame's timestamps into the current readback buffer.
+    pub fn resolve(&mut self, encoder: &mut wgpu::CommandEncoder) {
+        let Some(queries) = &mut self.queries else {
+            return;
+        };
         let used = self.passes.len() as u32 * 2;
         if used == 0 {
             return;
         }
         encoder.resolve_query_set(&queries.set, 0..used, &queries.resolve, 0);
         let bytes = u64::from(used) * std::mem::size_of::<u64>() as u64;
-        encoder.copy_buffer_to_buffer(&queries.resolve, 0, &queries.readback, 0, bytes);
+        let slot = &mut queries.slots[queries.current];
+        encoder.copy_buffer_to_buffer(&queries.resolve, 0, &slot.buffer, 0, bytes);
+        slot.passes = self.passes.clone();
     }
 
-    /// Waits for the submitted frame and returns each timed pass's duration.
-    pub fn read(&self, device: &wgpu::Device) -> Vec<PassTiming> {
-        let Some(queries) = &self.queries else {
+    /// After the frame was submitted: starts reading its timestamps back and returns the newest
+    /// timings available — this frame's when `readback` is [`TimingReadback::Blocking`].
+    pub fn finish_frame(
+        &mut self,
+        device: &wgpu::Device,
+        readback: TimingReadback,
+    ) -> Vec<PassTiming> {
+        let Some(queries) = &mut self.queries else {
             return Vec::new();
         };
-        if self.passes.is_empty() {
-            return Vec::new();
+        if !self.passes.is_empty() {
+            let slot = &queries.slots[queries.current];
+            let bytes = slot.passes.len() as u64 * 2 * std::mem::size_of::<u64>() as u64;
+            slot.state.store(PENDING, Ordering::Release);
+            let state = slot.state.clone();
+            slot.buffer
+                .slice(..bytes)
+                .map_async(wgpu::MapMode::Read, move |result| {
+                    state.store(
+                        if result.is_ok() { MAPPED } else { FAILED },
+                        Ordering::Release,
+                    );
+                });
+            queries.current = (queries.current + 1) % queries.slots.len();
         }
-        let bytes = self.passes.len() as u64 * 2 * std::mem::size_of::<u64>() as u64;
-        let slice = queries.readback.slice(..bytes);
-        let (sender, receiver) = mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |result| {
-            let _ = sender.send(result);
-        });
-        if let Err(error) = device.poll(wgpu::PollType::wait_indefinitely()) {
+        let poll = match readback {
+            TimingReadback::Blocking => wgpu::PollType::wait_indefinitely(),
+            TimingReadback::Latest => wgpu::PollType::Poll,
+        };
+        if let Err(error) = device.poll(poll) {
             log::warn!("waiting for timestamps failed: {error}");
         }
-        let mapped = matches!(receiver.recv(), Ok(Ok(())));
-        if !mapped {
-            log::warn!("timestamp readback could not be mapped");
-            return Vec::new();
+        // Slots finish in submission order, so the last mapped one in that order is the newest.
+        let count = queries.slots.len();
+        for offset in 0..count {
+            let index = (queries.current + offset) % count;
+            let slot = &queries.slots[index];
+            match slot.state.load(Ordering::Acquire) {
+                MAPPED => {
+                    self.latest = read_slot(slot, queries.period_ns);
+                    slot.buffer.unmap();
+                    slot.state.store(IDLE, Ordering::Release);
+                }
+                FAILED => {
+                    log::warn!("timestamp readback could not be mapped");
+                    slot.state.store(IDLE, Ordering::Release);
+                }
+                _ => {}
+            }
         }
-        let timings = {
-            let Ok(data) = slice.get_mapped_range() else {
-                log::warn!("timestamp readback range could not be read");
-                return Vec::new();
-            };
-            let ticks: &[u64] = bytemuck::cast_slice(&data);
-            self.passes
-                .iter()
-                .enumerate()
-                .map(|(index, pass)| {
-                    let elapsed = ticks[index * 2 + 1].saturating_sub(ticks[index * 2]);
-                    PassTiming {
-                        pass: pass.clone(),
-                        milliseconds: elapsed as f64 * queries.period_ns / 1.0e6,
-                    }
-                })
-                .collect()
-        };
-        queries.readback.unmap();
-        timings
+        self.latest.clone()
     }
+}
+
+fn read_slot(slot: &ReadbackSlot, period_ns: f64) -> Vec<PassTiming> {
+    let bytes = slot.passes.len() as u64 * 2 * std::mem::size_of::<u64>() as u64;
+    let Ok(data) = slot.buffer.slice(..bytes).get_mapped_range() else {
+        log::warn!("timestamp readback range could not be read");
+        return Vec::new();
+    };
+    let ticks: &[u64] = bytemuck::cast_slice(&data);
+    slot.passes
+        .iter()
+        .enumerate()
+        .map(|(index, pass)| {
+            let elapsed = ticks[index * 2 + 1].saturating_sub(ticks[index * 2]);
+            PassTiming {
+                pass: pass.clone(),
+                milliseconds: elapsed as f64 * period_ns / 1.0e6,
+            }
+        })
+        .collect()
 }
