@@ -78,3 +78,58 @@ fn a_broken_obj_is_reported_by_name_and_the_scene_keeps_what_it_had() {
         .0;
     assert_eq!(before, after, "the failed load must not touch the scene");
 }
+
+#[test]
+fn bevys_npot_depth_map_material_renders_in_every_mode() {
+    use relief::app::{Transform, headless::render_to_pixels as draw};
+    use relief::material::{
+        HeightConvention, Material, MaterialTextures, ShadingMethod, TextureSlot,
+    };
+
+    let Some(dir) = testdata("bevy/assets/textures/parallax_example") else {
+        return;
+    };
+    let Some(mut app) = super::support::empty_app() else {
+        return;
+    };
+    // 348×348 normal and depth maps (white = deep), a 640×640 albedo: sizes that are not powers
+    // of two and differ from each other.
+    let material = Material::new(dir.join("cube_color.png"))
+        .with_normal(dir.join("cube_normal.png"))
+        .with_height(dir.join("cube_depth.png"), HeightConvention::Depth);
+    let textures = MaterialTextures::load(&material, "bevy").expect("Bevy's textures load");
+    let height = textures.image(TextureSlot::Height).expect("height").width;
+    assert_eq!(height, 348);
+    app.spawn_surface(
+        &relief::mesh::shapes::cube(1.0),
+        textures,
+        Transform::default(),
+    );
+    app.set_camera(relief::app::OrbitCamera {
+        target: glam::Vec3::ZERO,
+        distance: 2.6,
+        yaw: 0.6,
+        pitch: 0.5,
+        fov_y: 0.8,
+    });
+    let target = OffscreenTarget::new(&app.gpu, 96, 96).expect("offscreen target");
+    let mut images = Vec::new();
+    for &method in ShadingMethod::ALL {
+        app.set_method(method);
+        app.update(0.0);
+        let pixels = draw(&mut app, &target).expect("renders").0;
+        let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join(format!("bevy_{}.png", method.id()));
+        relief::app::headless::save_png(&pixels, &out).expect("write for inspection");
+        images.push(pixels);
+    }
+    assert!(covered_fraction(&images[0]) > 0.2, "the cube is visible");
+    assert!(
+        super::support::mean_abs_diff(&images[0], &images[1]) > 1.0,
+        "normal mapping changes the lighting"
+    );
+    assert!(
+        super::support::mean_abs_diff(&images[1], &images[2]) > 0.5,
+        "parallax moves texels"
+    );
+}
