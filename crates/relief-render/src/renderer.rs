@@ -40,7 +40,8 @@ pub struct FrameReport {
     pub culled: Vec<String>,
     /// The pipeline variants the draws used, in draw order, without repeats.
     pub variants: Vec<VariantKey>,
-    /// Methods that could not run on a mesh (no tangent frame) and the method used instead.
+    /// Methods that could not run on some mesh (no tangent frame) and the method used instead,
+    /// each pair once.
     pub degraded: Vec<(ShadingMethod, ShadingMethod)>,
     /// GPU time of each pass, when the device supports timestamp queries.
     pub timings: Vec<PassTiming>,
@@ -378,7 +379,9 @@ impl Renderer {
                 .get_mut(item.material.0)
                 .ok_or(RenderError::UnknownMaterial(item.material.0))?;
             let key = VariantKey::new(item.method, mesh.has_tangents);
-            if let Some(requested) = key.degraded_from(item.method) {
+            if let Some(requested) = key.degraded_from(item.method)
+                && !report.degraded.contains(&(requested, key.method))
+            {
                 report.degraded.push((requested, key.method));
             }
             material.prepare(
