@@ -21,6 +21,9 @@ struct Object {
     model: mat4x4<f32>,
     // Inverse-transpose of the model matrix, so normals stay perpendicular under non-uniform scale.
     normal_matrix: mat4x4<f32>,
+    // x: +1, or -1 when the model matrix mirrors (negative determinant). A mirror flips the
+    // screen winding of every triangle and the sign of cross(N, T).
+    orientation: vec4<f32>,
 };
 
 struct MaterialParams {
@@ -93,7 +96,8 @@ struct TangentFrame {
 // two-sided, so an open OBJ (a Cornell box seen from outside) shades its inner walls correctly.
 fn surface_normal(input: VertexOutput, front_facing: bool) -> vec3<f32> {
     let normal = safe_normalize(input.world_normal, vec3<f32>(0.0, 0.0, 1.0));
-    return select(-normal, normal, front_facing);
+    let mirrored = object.orientation.x < 0.0;
+    return select(-normal, normal, front_facing != mirrored);
 }
 
 // Re-orthogonalises the interpolated frame (Gram-Schmidt): interpolation shortens and skews it.
@@ -103,7 +107,7 @@ fn tangent_frame(input: VertexOutput, front_facing: bool) -> TangentFrame {
     let projected = input.world_tangent.xyz - normal * dot(normal, input.world_tangent.xyz);
     let helper = select(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), abs(normal.x) > 0.9);
     let tangent = safe_normalize(projected, normalize(cross(helper, normal)));
-    let handedness = select(1.0, -1.0, input.world_tangent.w < 0.0);
+    let handedness = select(1.0, -1.0, input.world_tangent.w < 0.0) * select(1.0, -1.0, object.orientation.x < 0.0);
     frame_out.normal = normal;
     frame_out.tangent = tangent;
     frame_out.bitangent = handedness * cross(normal, tangent);

@@ -30,6 +30,7 @@ impl FrameUniform {
 pub(crate) struct ObjectUniform {
     model: [[f32; 4]; 4],
     normal_matrix: [[f32; 4]; 4],
+    orientation: [f32; 4],
 }
 
 impl ObjectUniform {
@@ -40,9 +41,11 @@ impl ObjectUniform {
         } else {
             model
         };
+        let mirrored = model.determinant() < 0.0;
         Self {
             model: model.to_cols_array_2d(),
             normal_matrix: normal_matrix.to_cols_array_2d(),
+            orientation: [if mirrored { -1.0 } else { 1.0 }, 0.0, 0.0, 0.0],
         }
     }
 }
