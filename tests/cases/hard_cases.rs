@@ -6,7 +6,7 @@ use relief::material::{ParallaxParams, ShadingMethod};
 use relief::mesh::{Mesh, Submesh, TangentMethod, Vertex, generate_tangents, shapes};
 use relief::render::{OffscreenTarget, Pixels};
 
-use super::support::{empty_app, solid, textures};
+use super::support::{empty_app, solid, textures, tilted_plane_centre};
 
 /// Two quads side by side in the XZ plane facing +Y; the right one's texture is mirrored in u,
 /// as when an artist mirrors half a model's UVs to save texture space.
@@ -173,56 +173,34 @@ fn parallax_at_a_grazing_view_never_shades_black() {
     );
 }
 
-/// Centre brightness of a plane mirrored in X by its transform, with a constant normal map,
-/// lit by a low light at `light_angle` (0 = +Z, π/2 = +X, π = −Z).
-fn mirrored_plane_brightness(normal_rgb: [u8; 3], light_angle: f32) -> Option<u8> {
-    let mut app = empty_app()?;
-    let mirror = Transform {
+/// A transform that mirrors in X: the texture's +u then runs along world −X.
+fn mirror_x() -> Transform {
+    Transform {
         scale: glam::Vec3::new(-1.0, 1.0, 1.0),
         ..Transform::default()
-    };
-    app.spawn_surface(
-        &shapes::plane(2.0),
-        textures(&solid([200; 3]), Some(&solid(normal_rgb)), None),
-        mirror,
-    );
-    app.set_camera(OrbitCamera {
-        target: glam::Vec3::ZERO,
-        distance: 3.0,
-        yaw: 0.0,
-        pitch: 1.5,
-        fov_y: 0.6,
-    });
-    app.settings.light_angle = light_angle;
-    app.settings.light_radius = 3.0;
-    app.settings.light_height = 1.0;
-    app.set_method(ShadingMethod::NormalMapped);
-    app.update(0.0);
-    let target = OffscreenTarget::new(&app.gpu, 33, 33).expect("offscreen target");
-    let pixels = render_to_pixels(&mut app, &target).expect("renders").0;
-    Some(pixels.rgba[((16 * 33 + 16) * 4) as usize])
+    }
 }
 
 #[test]
 fn a_mirroring_transform_keeps_normals_facing_out_and_the_frame_handed_right() {
     use std::f32::consts::{FRAC_PI_2, PI};
     // Mirrored in X, the texture's +u runs along world −X; image up stays −Z.
-    let Some(red_towards_u) = mirrored_plane_brightness([218, 128, 218], -FRAC_PI_2) else {
+    let Some(red_towards_u) = tilted_plane_centre([218, 128, 218], -FRAC_PI_2, mirror_x()) else {
         return;
     };
-    let red_away = mirrored_plane_brightness([218, 128, 218], FRAC_PI_2).expect("gpu");
+    let red_away = tilted_plane_centre([218, 128, 218], FRAC_PI_2, mirror_x()).expect("gpu");
     assert!(
         red_towards_u > red_away + 20,
         "+red must face +u (world −X here): {red_towards_u} vs {red_away}"
     );
-    let green_up = mirrored_plane_brightness([128, 218, 218], PI).expect("gpu");
-    let green_down = mirrored_plane_brightness([128, 218, 218], 0.0).expect("gpu");
+    let green_up = tilted_plane_centre([128, 218, 218], PI, mirror_x()).expect("gpu");
+    let green_down = tilted_plane_centre([128, 218, 218], 0.0, mirror_x()).expect("gpu");
     assert!(
         green_up > green_down + 20,
         "+green must still face image up (−Z): {green_up} vs {green_down}"
     );
     // A flat normal lit from straight above must be bright: the mirror must not turn it inwards.
-    let flat_from_above = mirrored_plane_brightness([128, 128, 255], 0.0).expect("gpu");
+    let flat_from_above = tilted_plane_centre([128, 128, 255], 0.0, mirror_x()).expect("gpu");
     assert!(
         flat_from_above > 100,
         "the mirrored plane's normal points away from the light ({flat_from_above})"

@@ -106,15 +106,25 @@ fn space_pauses_f1_hides_the_overlay_and_escape_quits() {
     assert!(app.settings.paused && !app.settings.overlay_visible && app.settings.quit_requested);
 }
 
+/// Writes `text` as the app's reloadable shader file (in its own folder) and returns the path.
+fn use_shader_file(app: &mut App, folder: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(folder);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("surface.wgsl");
+    std::fs::write(&path, text).expect("write the shader");
+    app.set_shader_path(path.clone());
+    path
+}
+
 #[test]
 fn r_reloads_the_shader_and_a_broken_edit_keeps_the_old_one() {
     let Some(mut app) = demo_app() else { return };
-    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("shader-reload");
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let path = dir.join("surface.wgsl");
     let good = relief::render::shader::bundled_surface_shader().text;
-    std::fs::write(&path, good.replace("fn fs_flat(", "fn fs_flat_renamed(")).expect("write");
-    app.set_shader_path(path.clone());
+    let path = use_shader_file(
+        &mut app,
+        "shader-reload",
+        &good.replace("fn fs_flat(", "fn fs_flat_renamed("),
+    );
     app.set_method(ShadingMethod::NormalMapped);
     let target = OffscreenTarget::new(&app.gpu, 48, 48).expect("offscreen target");
     app.update(0.0);
@@ -151,9 +161,6 @@ fn r_reloads_the_shader_and_a_broken_edit_keeps_the_old_one() {
 #[test]
 fn a_shader_edit_that_breaks_a_pipeline_layout_is_rejected_and_the_old_one_kept() {
     let Some(mut app) = demo_app() else { return };
-    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("shader-layout");
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let path = dir.join("surface.wgsl");
     // Valid WGSL, but flat shading now samples the normal map, which its layout does not bind.
     let edited = relief::render::shader::bundled_surface_shader().text.replace(
         "return shade(albedo_at(input.uv, ddx, ddy), normal, input.world_position);\n}\n\n@fragment\nfn fs_normal_mapped",
@@ -163,8 +170,7 @@ fn a_shader_edit_that_breaks_a_pipeline_layout_is_rejected_and_the_old_one_kept(
         edited.contains("+ textureSample(normal_map"),
         "the edit applies to the bundled shader"
     );
-    std::fs::write(&path, edited).expect("write");
-    app.set_shader_path(path);
+    use_shader_file(&mut app, "shader-layout", &edited);
     app.set_method(ShadingMethod::Flat);
     let target = OffscreenTarget::new(&app.gpu, 48, 48).expect("offscreen target");
     app.update(0.0);

@@ -8,8 +8,8 @@ use relief::mesh::shapes;
 use relief::render::{OffscreenTarget, Pixels};
 
 use super::support::{
-    app_on, assert_matches_reference, demo_app, empty_app, flip_error, mean_abs_diff, solid,
-    textures,
+    app_on, assert_matches_reference, demo_app, empty_app, flip_error, mean_abs_diff, textures,
+    tilted_plane_centre,
 };
 
 const SIZE: u32 = 192;
@@ -164,41 +164,23 @@ fn parallax_shift_follows_s_times_view_vector_and_vanishes_at_zero() {
     }
 }
 
-/// Brightness at the centre of a plane whose normal map is the constant `encoded` colour, lit
-/// from a low light at `light_angle` around the plane (0 = +Z, π/2 = +X, π = −Z).
-fn centre_brightness(encoded: [u8; 3], light_angle: f32) -> Option<u8> {
-    let mut app = empty_app()?;
-    let textures = textures(&solid([200; 3]), Some(&solid(encoded)), None);
-    app.spawn_surface(&shapes::plane(2.0), textures, Transform::default());
-    app.set_camera(OrbitCamera {
-        target: glam::Vec3::ZERO,
-        distance: 3.0,
-        yaw: 0.0,
-        pitch: 1.5,
-        fov_y: 0.6,
-    });
-    app.settings.light_angle = light_angle;
-    app.settings.light_radius = 3.0;
-    app.settings.light_height = 1.0;
-    let target = OffscreenTarget::new(&app.gpu, 33, 33).expect("offscreen target");
-    let pixels = render(&mut app, ShadingMethod::NormalMapped, &target);
-    Some(pixels.rgba[((16 * 33 + 16) * 4) as usize])
-}
-
 #[test]
 fn normal_map_red_tilts_along_u_and_green_toward_image_up() {
     use std::f32::consts::{FRAC_PI_2, PI};
     // The plane maps u to +X and image up (OBJ v, the bitangent) to −Z (relief_mesh::shapes::plane).
-    let Some(red_toward_x) = centre_brightness([218, 128, 218], FRAC_PI_2) else {
+    let Some(red_toward_x) = tilted_plane_centre([218, 128, 218], FRAC_PI_2, Transform::default())
+    else {
         return;
     };
-    let red_away = centre_brightness([218, 128, 218], -FRAC_PI_2).expect("gpu");
+    let red_away =
+        tilted_plane_centre([218, 128, 218], -FRAC_PI_2, Transform::default()).expect("gpu");
     assert!(
         red_toward_x > red_away + 20,
         "+red must face +u (+X): lit {red_toward_x} vs {red_away}"
     );
-    let green_toward_up = centre_brightness([128, 218, 218], PI).expect("gpu");
-    let green_away = centre_brightness([128, 218, 218], 0.0).expect("gpu");
+    let green_toward_up =
+        tilted_plane_centre([128, 218, 218], PI, Transform::default()).expect("gpu");
+    let green_away = tilted_plane_centre([128, 218, 218], 0.0, Transform::default()).expect("gpu");
     assert!(
         green_toward_up > green_away + 20,
         "+green must face image up (OpenGL convention, −Z here): lit {green_toward_up} vs {green_away}"

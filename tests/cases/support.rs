@@ -193,3 +193,33 @@ pub fn assert_matches_reference(name: &str, actual: &Pixels, max_mean: f32, max_
         );
     }
 }
+
+/// Brightness at the centre of a 2×2 plane with a constant normal map `encoded`, placed by
+/// `transform`, seen from above and lit by a low light at `light_angle` around it
+/// (0 = +Z, π/2 = +X, π = −Z).
+pub fn tilted_plane_centre(
+    encoded: [u8; 3],
+    light_angle: f32,
+    transform: relief::app::Transform,
+) -> Option<u8> {
+    let mut app = empty_app()?;
+    let textures = textures(&solid([200; 3]), Some(&solid(encoded)), None);
+    app.spawn_surface(&relief::mesh::shapes::plane(2.0), textures, transform);
+    app.set_camera(relief::app::OrbitCamera {
+        target: glam::Vec3::ZERO,
+        distance: 3.0,
+        yaw: 0.0,
+        pitch: 1.5,
+        fov_y: 0.6,
+    });
+    app.settings.light_angle = light_angle;
+    app.settings.light_radius = 3.0;
+    app.settings.light_height = 1.0;
+    app.set_method(relief::material::ShadingMethod::NormalMapped);
+    app.update(0.0);
+    let target = relief::render::OffscreenTarget::new(&app.gpu, 33, 33).expect("offscreen target");
+    let pixels = relief::app::headless::render_to_pixels(&mut app, &target)
+        .expect("renders")
+        .0;
+    Some(pixels.rgba[((16 * 33 + 16) * 4) as usize])
+}
