@@ -37,13 +37,14 @@ impl<'a> Resources<'a> {
 /// Records the GPU work of one pass.
 pub trait PassNode<C> {
     /// Records into `encoder`, looking up textures in `resources`; `context` carries whatever
-    /// else the app shares between passes (queue, pipelines, per-frame data).
+    /// else the app shares between passes (queue, pipelines, per-frame data). A resource the
+    /// pass needs but cannot find is an error the frame returns, not a black frame.
     fn record(
         &mut self,
         encoder: &mut wgpu::CommandEncoder,
         resources: &Resources<'_>,
         context: &mut C,
-    );
+    ) -> Result<(), GraphError>;
 }
 
 /// Records the scheduled passes of `plan` in order; culled passes need no node.
@@ -68,7 +69,7 @@ pub fn execute<C>(
         };
         // No push_debug_group around the node: lavapipe (the CI adapter) segfaults on debug
         // labels in command buffers; nodes label their own passes instead.
-        node.record(encoder, resources, context);
+        node.record(encoder, resources, context)?;
     }
     Ok(())
 }

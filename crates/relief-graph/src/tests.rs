@@ -306,8 +306,8 @@ impl PassNode<Vec<String>> for Clear {
         encoder: &mut wgpu::CommandEncoder,
         resources: &Resources<'_>,
         log: &mut Vec<String>,
-    ) {
-        let view = resources.view(self.target).unwrap();
+    ) -> Result<(), GraphError> {
+        let view = resources.view(self.target)?;
         let _pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some(self.target),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -325,6 +325,7 @@ impl PassNode<Vec<String>> for Clear {
             multiview_mask: None,
         });
         log.push(self.target.to_owned());
+        Ok(())
     }
 }
 
@@ -432,4 +433,17 @@ fn pool_reuses_textures_across_frames_and_execute_records_in_order() {
         resources.view("frame").unwrap_err().to_string(),
         "no texture view bound for resource \"frame\""
     );
+
+    // A pass whose resource was never bound makes the frame fail, naming the resource.
+    nodes.insert("overlay".into(), Box::new(Clear { target: "frame" }));
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+    log.clear();
+    let error = execute(&plan, &mut nodes, &mut encoder, &resources, &mut log).unwrap_err();
+    assert_eq!(
+        error,
+        GraphError::MissingView {
+            resource: "frame".into()
+        }
+    );
+    assert_eq!(log, ["tmp"], "passes before the failing one recorded; none after");
 }

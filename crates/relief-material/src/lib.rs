@@ -1,11 +1,12 @@
 //! Materials: what a surface is made of and how it is shaded.
 //!
-//! This crate owns the textures of a material (albedo in sRGB; normal and height maps always in
-//! linear formats), its parameters (parallax scale and bias), the [`ShadingMethod`], and the
-//! [`VariantKey`] that names the render-pipeline variant built from the method and the mesh's
-//! vertex layout. It loads images with `image`, builds mip chains and uploads them to wgpu once,
-//! lazily, only for the textures the chosen method reads. It must not know about meshes, passes,
-//! pipelines or shaders: the renderer maps a [`VariantKey`] to shader entry points.
+//! This crate owns what a surface is made of, as data: the textures of a material (albedo in
+//! sRGB; normal and height maps always in linear formats) decoded with `image` into CPU mip
+//! chains, its parameters ([`ParallaxParams`]: scale, bias, layer counts, refinement, grid
+//! density), and the [`ShadingMethod`] it is drawn with. It must never know about wgpu, GPUs,
+//! meshes, passes, pipelines or shaders (Bevy's `bevy_mesh` rule): uploading, bind groups and
+//! pipeline variants belong to `relief-render`, which also keeps the one table of what each
+//! method samples and runs.
 //!
 //! Modules: [`texture`] (CPU images, mip chains, loaders, upload), [`material`] (materials and
 //! their lazily uploaded textures), [`bake`] (normal maps from height fields), [`procedural`]
@@ -14,7 +15,6 @@
 pub mod bake;
 mod error;
 mod height;
-mod key;
 pub mod material;
 mod method;
 pub mod procedural;
@@ -22,10 +22,8 @@ pub mod texture;
 
 pub use error::MaterialError;
 pub use height::{HeightConvention, HeightField};
-pub use key::{VariantKey, VertexLayout};
 pub use material::{Material, MaterialTextures, ParallaxParams, TextureSource};
 pub use method::{ShadingMethod, TextureSlot};
 pub use texture::{
-    GpuTexture, TexelFormat, TextureImage, decode_image, load_albedo, load_height_map,
-    load_normal_map,
+    TexelFormat, TextureImage, decode_image, load_albedo, load_height_map, load_normal_map,
 };

@@ -5,21 +5,42 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::texture::{GpuTexture, TextureImage, load_albedo, load_height_map, load_normal_map};
+use crate::texture::{TextureImage, load_albedo, load_height_map, load_normal_map};
 use crate::{HeightConvention, MaterialError, ShadingMethod, TextureSlot};
 
-/// Parameters of parallax mapping with offset limiting: `t_n = t_0 + (h·scale + bias)·v.xy`.
+/// Parameters of the height-based methods, as data: what the user or a scene file sets. The
+/// renderer turns them into each method's uniform block (clamped there to what its loops allow).
+///
+/// The surface they describe is written once in ARCHITECTURE.md: the height map `h ∈ [0, 1]`
+/// puts the surface at `z = s·h + b` along the face normal, in UV units.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ParallaxParams {
-    /// `s`: how far, in UV units, the full height range shifts the texture coordinate.
+    /// `s`: the depth of the full height range, in UV units.
     pub scale: f32,
-    /// `b`: constant added to the scaled height before it shifts the coordinate.
-    pub bias: f32,
+    /// `b`: the height of `h = 0`, in UV units. `None` takes the method's own default: `−s/2`
+    /// for the tutorial's offset limiting, `−s` (the face is the top of the relief) for every
+    /// marching method and the reference.
+    pub bias: Option<f32>,
+    /// Layers marched at a frontal view (`v.z = 1`).
+    pub min_layers: u32,
+    /// Layers marched at the most grazing view; the count in between follows `mix(max, min, v.z)`.
+    pub max_layers: u32,
+    /// Binary-search steps after the linear search (relief mapping).
+    pub refine_steps: u32,
+    /// The reference's grid density: quads per height-map texel along each axis (1 puts at most
+    /// one texel under a quad edge).
+    pub grid_density: f32,
 }
 
 impl ParallaxParams {
     /// The default scale `s`: a relief 4% of the texture's width deep.
     pub const DEFAULT_SCALE: f32 = 0.04;
+    /// Default frontal layer count (LearnOpenGL's 8).
+    pub const DEFAULT_MIN_LAYERS: u32 = 8;
+    /// Default grazing layer count (LearnOpenGL's 32).
+    pub const DEFAULT_MAX_LAYERS: u32 = 32;
+    /// Default binary refinement steps (Policarpo et al.'s 6).
+    pub const DEFAULT_REFINE_STEPS: u32 = 6;
 
     /// Parameters with scale `s` and the centring bias `b = −s/2`.
     ///
@@ -29,16 +50,40 @@ impl ParallaxParams {
     pub fn centred(scale: f32) -> Self {
         Self {
             scale,
-            bias: -scale / 2.0,
+            bias: Some(-scale / 2.0),
+            ..Self::default()
         }
+    }
+
+    /// Parameters with scale `s` and an explicit bias `b`.
+    pub fn with_scale_bias(scale: f32, bias: f32) -> Self {
+        Self {
+            scale,
+            bias: Some(bias),
+            ..Self::default()
+        }
+    }
+
+    /// The same parameters with `steps` as the maximum layer count (and the minimum no higher).
+    #[must_use]
+    pub fn with_steps(mut self, steps: u32) -> Self {
+        self.max_layers = steps;
+        self.min_layers = self.min_layers.min(steps);
+        self
     }
 }
 
 impl Default for ParallaxParams {
-    /// `s = 0.04`, `b = −0.02`: a relief 4% of the texture's width deep, centred (see
-    /// [`ParallaxParams::centred`]).
+    /// `s = 0.04` with each method's own bias, 8–32 layers, 6 refinement steps, one quad per texel.
     fn default() -> Self {
-        Self::centred(Self::DEFAULT_SCALE)
+        Self {
+            scale: Self::DEFAULT_SCALE,
+            bias: None,
+            min_layers: Self::DEFAULT_MIN_LAYERS,
+            max_layers: Self::DEFAULT_MAX_LAYERS,
+            refine_steps: Self::DEFAULT_REFINE_STEPS,
+            grid_density: 1.0,
+        }
     }
 }
 
@@ -135,20 +180,6 @@ impl Material {
     }
 }
 
-const SLOTS: [TextureSlot; 3] = [
-    TextureSlot::Albedo,
-    TextureSlot::Normal,
-    TextureSlot::Height,
-];
-
-fn index(slot: TextureSlot) -> usize {
-    match slot {
-        TextureSlot::Albedo => 0,
-        TextureSlot::Normal => 1,
-        TextureSlot::Height => 2,
-    }
-}
-
 fn convert(
     slot: TextureSlot,
     source: &TextureSource,
@@ -171,25 +202,22 @@ fn convert(
     }
 }
 
-/// A material's textures: decoded CPU images, each uploaded to the GPU at most once, on the first
-/// request for its slot. Slots nobody asks for are never uploaded.
-#[derive(Debug)]
+/// A material's textures, decoded on the CPU once. Uploading them is the renderer's business: it
+/// uploads a slot the first time a method that samples it is drawn.
+#[derive(Debug, Clone)]
 pub struct MaterialTextures {
     label: String,
     cpu: [Option<TextureImage>; 3],
-    gpu: [Option<GpuTexture>; 3],
-    defaults: [Option<GpuTexture>; 3],
-    uploads: usize,
 }
 
 impl MaterialTextures {
     /// Decodes every texture the material names (all slots, so switching shading method later
-    /// never touches the disk). Nothing is uploaded yet.
+    /// never touches the disk).
     pub fn load(material: &Material, label: impl Into<String>) -> Result<Self, MaterialError> {
         let mut cpu = [None, None, None];
-        for slot in SLOTS {
+        for slot in TextureSlot::ALL {
             if let Some(source) = material.source(slot) {
-                cpu[index(slot)] = Some(convert(slot, source, material.height_convention)?);
+                cpu[slot.index()] = Some(convert(slot, source, material.height_convention)?);
             }
         }
         Ok(Self::from_images(label, cpu))
@@ -200,95 +228,22 @@ impl MaterialTextures {
         Self {
             label: label.into(),
             cpu: images,
-            gpu: [None, None, None],
-            defaults: [None, None, None],
-            uploads: 0,
         }
+    }
+
+    /// The label used in GPU object names and messages.
+    pub fn label(&self) -> &str {
+        &self.label
     }
 
     /// Whether the material has its own image for `slot`.
     pub fn has(&self, slot: TextureSlot) -> bool {
-        self.cpu[index(slot)].is_some()
+        self.cpu[slot.index()].is_some()
     }
 
     /// The CPU image of `slot`, if the material has one.
     pub fn image(&self, slot: TextureSlot) -> Option<&TextureImage> {
-        self.cpu[index(slot)].as_ref()
-    }
-
-    /// The GPU texture of `slot`, uploading it on the first request.
-    ///
-    /// Fails with [`MaterialError::MissingSlot`] when the material has no image for the slot; use
-    /// [`gpu_or_default`](Self::gpu_or_default) to get a neutral texture instead.
-    pub fn gpu(
-        &mut self,
-        slot: TextureSlot,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-    ) -> Result<&GpuTexture, MaterialError> {
-        let i = index(slot);
-        let image = self.cpu[i]
-            .as_ref()
-            .ok_or(MaterialError::MissingSlot { slot })?;
-        if self.gpu[i].is_none() {
-            self.uploads += 1;
-        }
-        Ok(self.gpu[i].get_or_insert_with(|| {
-            image.upload(device, queue, &format!("{} {slot:?}", self.label))
-        }))
-    }
-
-    /// The GPU texture of `slot`, or, when the material has no image for it, a 1×1 neutral
-    /// texture ([`TextureImage::neutral`]: white albedo, flat normal, height 0), uploaded once.
-    ///
-    /// A neutral height of 0 with a non-zero bias still shifts UVs by `b·v.xy`; methods that read
-    /// height are meant for materials that have one.
-    pub fn gpu_or_default(
-        &mut self,
-        slot: TextureSlot,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-    ) -> &GpuTexture {
-        let i = index(slot);
-        if let Some(image) = &self.cpu[i] {
-            if self.gpu[i].is_none() {
-                self.uploads += 1;
-            }
-            return self.gpu[i].get_or_insert_with(|| {
-                image.upload(device, queue, &format!("{} {slot:?}", self.label))
-            });
-        }
-        if self.defaults[i].is_none() {
-            self.uploads += 1;
-        }
-        self.defaults[i].get_or_insert_with(|| {
-            TextureImage::neutral(slot).upload(
-                device,
-                queue,
-                &format!("{} default {slot:?}", self.label),
-            )
-        })
-    }
-
-    /// Uploads (if not yet uploaded) every texture `method` samples, with neutral defaults for
-    /// slots the material lacks.
-    pub fn prepare(&mut self, method: ShadingMethod, device: &wgpu::Device, queue: &wgpu::Queue) {
-        for &slot in method.texture_slots() {
-            self.gpu_or_default(slot, device, queue);
-        }
-    }
-
-    /// The slots whose own image is on the GPU, in slot order (neutral defaults not included).
-    pub fn uploaded_slots(&self) -> Vec<TextureSlot> {
-        SLOTS
-            .into_iter()
-            .filter(|&slot| self.gpu[index(slot)].is_some())
-            .collect()
-    }
-
-    /// How many textures (own images and neutral defaults) have been uploaded in total.
-    pub fn upload_count(&self) -> usize {
-        self.uploads
+        self.cpu[slot.index()].as_ref()
     }
 }
 
@@ -298,10 +253,12 @@ mod tests {
 
     #[test]
     fn default_params_centre_the_offset_range() {
-        let p = ParallaxParams::default();
+        let p = ParallaxParams::centred(0.04);
+        let bias = p.bias.expect("centred sets the bias");
         assert_eq!(p.scale, 0.04);
-        assert_eq!(p.bias, -0.02);
-        assert_eq!(0.0 * p.scale + p.bias, -(1.0 * p.scale + p.bias));
+        assert_eq!(bias, -0.02);
+        assert_eq!(0.0 * p.scale + bias, -(1.0 * p.scale + bias));
+        assert_eq!(ParallaxParams::default().bias, None, "methods choose their own bias");
     }
 
     #[test]
@@ -319,8 +276,6 @@ mod tests {
         let textures = MaterialTextures::load(&material, "test").expect("in-memory sources");
         assert!(textures.has(TextureSlot::Albedo) && textures.has(TextureSlot::Height));
         assert!(!textures.has(TextureSlot::Normal));
-        assert!(textures.uploaded_slots().is_empty());
-        assert_eq!(textures.upload_count(), 0);
     }
 
     #[test]

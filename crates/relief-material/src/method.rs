@@ -1,22 +1,53 @@
 use serde::{Deserialize, Serialize};
 
-/// How a surface's detail is shaded.
-///
-/// The tutorial's three modes come first; later methods (steep, occlusion, relief and cone-step
-/// parallax, the true-geometry reference) are added as new variants and new rows in
-/// [`ShadingMethod::ALL`], without changing the variant key or the renderer's structure.
-///
-/// Deliberately not `#[non_exhaustive]`: the renderer matches on it exhaustively, so adding a
-/// method fails to compile until its shader entry point is named there.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ShadingMethod {
+/// Declares [`ShadingMethod`] from one list: each line is a variant and its stable id, and the
+/// list of all variants is generated from the same lines, so it can never go stale. Everything
+/// else a method needs (label, textures, parameters, shader function) is one row of the
+/// renderer's method table, whose exhaustive `match` makes a new variant fail to compile until
+/// its row exists.
+macro_rules! shading_methods {
+    ($($(#[$doc:meta])* $variant:ident = $id:literal,)+) => {
+        /// How a surface's detail is shaded: the tutorial's three modes, the parallax-occlusion
+        /// family, and the true-displacement reference they are measured against.
+        ///
+        /// Deliberately not `#[non_exhaustive]`: the renderer's method table matches on it
+        /// exhaustively, so adding a method fails to compile until its row is written.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+        pub enum ShadingMethod {
+            $($(#[$doc])* #[serde(rename = $id)] $variant,)+
+        }
+
+        impl ShadingMethod {
+            /// Every method, in the order the user cycles through them (the declaration order).
+            pub const ALL: &'static [ShadingMethod] = &[$(Self::$variant),+];
+
+            /// Stable identifier used in key maps, file names, reports and on the command line.
+            pub fn id(self) -> &'static str {
+                match self {
+                    $(Self::$variant => $id,)+
+                }
+            }
+        }
+    };
+}
+
+shading_methods! {
     /// (a) No bump, no parallax: per-pixel lighting with the interpolated vertex normal.
-    Flat,
+    Flat = "flat",
     /// (b) Normal mapping: the tangent-space normal from the normal map, through the TBN frame.
-    NormalMapped,
+    NormalMapped = "normal_mapped",
     /// (c) Normal mapping plus parallax with offset limiting: `t_n = t_0 + (h·s + b)·v.xy`.
-    ParallaxOffset,
+    ParallaxOffset = "parallax_offset",
+    /// Steep parallax (McGuire & McGuire 2005): march layers down the view ray; the first layer
+    /// below the surface wins.
+    Steep = "steep",
+    /// Parallax occlusion mapping (Tatarchuk 2006): steep plus a linear intersection between the
+    /// last two layers.
+    Occlusion = "occlusion",
+    /// Relief mapping (Policarpo, Oliveira & Comba 2005): linear search, then binary refinement.
+    Relief = "relief",
+    /// The true-displacement reference: each face replaced by a displaced grid of real geometry.
+    Reference = "reference",
 }
 
 /// A texture a shading method may read.
@@ -30,56 +61,36 @@ pub enum TextureSlot {
     Height,
 }
 
+impl TextureSlot {
+    /// Every slot, in binding order.
+    pub const ALL: [TextureSlot; 3] = [Self::Albedo, Self::Normal, Self::Height];
+
+    /// Position of the slot in [`ALL`](Self::ALL).
+    pub fn index(self) -> usize {
+        match self {
+            Self::Albedo => 0,
+            Self::Normal => 1,
+            Self::Height => 2,
+        }
+    }
+}
+
 impl ShadingMethod {
-    /// Every method, in the order the user cycles through them.
-    pub const ALL: &'static [ShadingMethod] =
-        &[Self::Flat, Self::NormalMapped, Self::ParallaxOffset];
-
-    /// Stable identifier used in key maps, file names and reports.
-    pub fn id(self) -> &'static str {
-        match self {
-            Self::Flat => "flat",
-            Self::NormalMapped => "normal_mapped",
-            Self::ParallaxOffset => "parallax_offset",
-        }
-    }
-
-    /// Human-readable name for overlays and docs.
-    pub fn label(self) -> &'static str {
-        match self {
-            Self::Flat => "(a) no bump, no parallax",
-            Self::NormalMapped => "(b) normal mapping",
-            Self::ParallaxOffset => "(c) normal + parallax (offset limiting)",
-        }
-    }
-
     /// Looks a method up by its [`id`](Self::id).
     pub fn from_id(id: &str) -> Option<Self> {
         Self::ALL.iter().copied().find(|m| m.id() == id)
-    }
-
-    /// The textures this method samples; nothing else is uploaded or bound for it.
-    pub fn texture_slots(self) -> &'static [TextureSlot] {
-        match self {
-            Self::Flat => &[TextureSlot::Albedo],
-            Self::NormalMapped => &[TextureSlot::Albedo, TextureSlot::Normal],
-            Self::ParallaxOffset => &[
-                TextureSlot::Albedo,
-                TextureSlot::Normal,
-                TextureSlot::Height,
-            ],
-        }
-    }
-
-    /// Whether the method needs a per-vertex tangent frame.
-    pub fn needs_tangents(self) -> bool {
-        self.texture_slots().contains(&TextureSlot::Normal)
     }
 
     /// The next method in [`ALL`](Self::ALL), wrapping around.
     pub fn next(self) -> Self {
         let index = Self::ALL.iter().position(|&m| m == self).unwrap_or(0);
         Self::ALL[(index + 1) % Self::ALL.len()]
+    }
+}
+
+impl std::fmt::Display for ShadingMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.id())
     }
 }
 
@@ -99,13 +110,15 @@ mod tests {
     }
 
     #[test]
-    fn ids_round_trip_and_flat_reads_only_albedo() {
+    fn ids_round_trip_through_from_id_and_serde() {
         for &method in ShadingMethod::ALL {
             assert_eq!(ShadingMethod::from_id(method.id()), Some(method));
+            let json = serde_json::to_string(&method).expect("serialises");
+            assert_eq!(json, format!("\"{}\"", method.id()));
         }
         assert_eq!(ShadingMethod::from_id("bumpy"), None);
-        assert_eq!(ShadingMethod::Flat.texture_slots(), &[TextureSlot::Albedo]);
-        assert!(!ShadingMethod::Flat.needs_tangents());
-        assert!(ShadingMethod::ParallaxOffset.needs_tangents());
+        let ids: std::collections::HashSet<_> =
+            ShadingMethod::ALL.iter().map(|m| m.id()).collect();
+        assert_eq!(ids.len(), ShadingMethod::ALL.len(), "ids are unique");
     }
 }

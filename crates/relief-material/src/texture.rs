@@ -1,4 +1,5 @@
-//! CPU-side texture images with their full mip chains, their loaders, and upload to wgpu.
+//! CPU-side texture images with their full mip chains and their loaders (uploading them is the
+//! renderer's business).
 //!
 //! Three kinds of image exist, one per [`TextureSlot`]:
 //!
@@ -16,7 +17,6 @@
 //! Mip chains use a box filter with fractional footprints, so non-power-of-two sizes (348 → 174 →
 //! 87 → 43 → …) are filtered without dropping the odd row or column.
 
-use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use half::f16;
@@ -24,9 +24,9 @@ use image::DynamicImage;
 
 use crate::{HeightConvention, HeightField, MaterialError, TextureSlot};
 
-/// The texel format of a [`TextureImage`], and of the wgpu texture it uploads to.
+/// The texel format of a [`TextureImage`] (the renderer maps it to a GPU format).
+// Not `#[non_exhaustive]`: the renderer maps every format to a GPU format exhaustively.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[non_exhaustive]
 pub enum TexelFormat {
     /// 8-bit RGBA, sRGB-encoded colour, linear alpha. Albedo.
     Rgba8UnormSrgb,
@@ -45,14 +45,6 @@ impl TexelFormat {
         }
     }
 
-    /// The matching wgpu format.
-    pub fn wgpu_format(self) -> wgpu::TextureFormat {
-        match self {
-            Self::Rgba8UnormSrgb => wgpu::TextureFormat::Rgba8UnormSrgb,
-            Self::Rgba8Unorm => wgpu::TextureFormat::Rgba8Unorm,
-            Self::R16Float => wgpu::TextureFormat::R16Float,
-        }
-    }
 }
 
 /// Number of mip levels of a full chain: `floor(log2(max(width, height))) + 1`.
@@ -64,39 +56,6 @@ pub fn mip_count(width: u32, height: u32) -> u32 {
 /// Size of mip `level` of a `width × height` image: each level halves, rounding down, never below 1.
 pub fn mip_size(width: u32, height: u32, level: u32) -> (u32, u32) {
     ((width >> level).max(1), (height >> level).max(1))
-}
-
-/// Rounds a row length in bytes up to [`wgpu::COPY_BYTES_PER_ROW_ALIGNMENT`] (256).
-pub fn padded_bytes_per_row(unpadded: u32) -> u32 {
-    let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    unpadded.div_ceil(align) * align
-}
-
-/// Copies `rows` rows of `unpadded` bytes each into rows of [`padded_bytes_per_row`] bytes.
-///
-/// Borrows `data` unchanged when the rows are already aligned.
-pub fn pad_rows(data: &[u8], unpadded: u32, rows: u32) -> Cow<'_, [u8]> {
-    let padded = padded_bytes_per_row(unpadded);
-    if padded == unpadded {
-        return Cow::Borrowed(data);
-    }
-    let mut out = vec![0u8; padded as usize * rows as usize];
-    for (src, dst) in data
-        .chunks_exact(unpadded as usize)
-        .zip(out.chunks_exact_mut(padded as usize))
-    {
-        dst[..src.len()].copy_from_slice(src);
-    }
-    Cow::Owned(out)
-}
-
-/// A texture uploaded to the GPU: the texture with every mip level, and a view of all of them.
-#[derive(Debug)]
-pub struct GpuTexture {
-    /// The texture.
-    pub texture: wgpu::Texture,
-    /// A view of the whole mip chain.
-    pub view: wgpu::TextureView,
 }
 
 /// A texture on the CPU with its full mip chain, ready to upload.
@@ -458,60 +417,6 @@ impl TextureImage {
         Some(HeightField::new(w, h, data))
     }
 
-    /// Uploads every mip level to a new texture (usage `TEXTURE_BINDING | COPY_DST | COPY_SRC`;
-    /// `COPY_SRC` lets tests and tools read the texture back).
-    ///
-    /// Rows are padded to [`wgpu::COPY_BYTES_PER_ROW_ALIGNMENT`]; `write_texture` would accept
-    /// tight rows, but the padded layout is the one buffer copies require, so a staging path can
-    /// reuse it.
-    pub fn upload(&self, device: &wgpu::Device, queue: &wgpu::Queue, label: &str) -> GpuTexture {
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d {
-                width: self.width,
-                height: self.height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: self.mip_level_count(),
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: self.format.wgpu_format(),
-            usage: wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_DST
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
-        for (level, data) in self.mips.iter().enumerate() {
-            let level = level as u32;
-            let (w, h) = self.level_size(level);
-            let unpadded = w * self.format.bytes_per_texel();
-            let bytes = pad_rows(data, unpadded, h);
-            queue.write_texture(
-                wgpu::TexelCopyTextureInfo {
-                    texture: &texture,
-                    mip_level: level,
-                    origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
-                },
-                &bytes,
-                wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded_bytes_per_row(unpadded)),
-                    rows_per_image: Some(h),
-                },
-                wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: 1,
-                },
-            );
-        }
-        let view = texture.create_view(&wgpu::TextureViewDescriptor {
-            label: Some(label),
-            ..Default::default()
-        });
-        GpuTexture { texture, view }
-    }
 }
 
 #[cfg(test)]
@@ -554,31 +459,6 @@ mod tests {
             "{} vs {mean}",
             top.data[0]
         );
-    }
-
-    #[test]
-    fn row_padding_for_a_348_wide_r16_image() {
-        let unpadded = 348 * TexelFormat::R16Float.bytes_per_texel();
-        assert_eq!(unpadded, 696);
-        assert_eq!(padded_bytes_per_row(unpadded), 768);
-        assert_eq!(padded_bytes_per_row(256), 256);
-        assert_eq!(padded_bytes_per_row(1), 256);
-        let data: Vec<u8> = (0..696 * 3).map(|i| (i % 251) as u8).collect();
-        let padded = pad_rows(&data, 696, 3);
-        assert_eq!(padded.len(), 768 * 3);
-        for row in 0..3 {
-            assert_eq!(
-                &padded[row * 768..row * 768 + 696],
-                &data[row * 696..(row + 1) * 696]
-            );
-            assert!(
-                padded[row * 768 + 696..(row + 1) * 768]
-                    .iter()
-                    .all(|&b| b == 0)
-            );
-        }
-        let aligned = vec![7u8; 512];
-        assert!(matches!(pad_rows(&aligned, 256, 2), Cow::Borrowed(_)));
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! tangent along +u, `w` = bitangent sign with the bitangent pointing along OBJ +v).
 
 mod build;
+pub mod displace;
 mod error;
 mod mtl;
 mod report;

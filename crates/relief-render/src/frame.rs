@@ -1,12 +1,14 @@
 //! The passes of one frame, as render-graph nodes.
 
-use relief_graph::{PassNode, Resources};
-use relief_material::VariantKey;
+use std::collections::HashMap;
+
+use relief_graph::{GraphError, PassNode, Resources};
 
 use crate::material::GpuMaterial;
-use crate::mesh::GpuMesh;
+use crate::mesh::{GpuMesh, GridPattern};
 use crate::pipeline::PipelineCache;
 use crate::timing::PassTimer;
+use crate::variant::{DrawPart, VariantKey};
 
 /// The graph resource every frame renders into (imported: a swapchain or offscreen view).
 pub const FRAME: &str = "frame";
@@ -35,6 +37,8 @@ pub(crate) struct PreparedDraw {
     pub(crate) material: usize,
     pub(crate) submesh: Option<usize>,
     pub(crate) object_offset: u32,
+    /// Steps per triangle side of the reference grid (only read by displaced variants).
+    pub(crate) grid_steps: u32,
 }
 
 /// What the frame's passes share while recording.
@@ -43,6 +47,7 @@ pub(crate) struct FrameContext<'a, 'o> {
     pub(crate) meshes: &'a [GpuMesh],
     pub(crate) materials: &'a [GpuMaterial],
     pub(crate) draws: &'a [PreparedDraw],
+    pub(crate) patterns: &'a HashMap<u32, GridPattern>,
     pub(crate) frame_bind_group: &'a wgpu::BindGroup,
     pub(crate) object_bind_group: &'a wgpu::BindGroup,
     pub(crate) timer: &'a mut PassTimer,
@@ -58,11 +63,9 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
         encoder: &mut wgpu::CommandEncoder,
         resources: &Resources<'_>,
         context: &mut FrameContext<'a, 'o>,
-    ) {
-        let (Ok(frame), Ok(depth)) = (resources.view(FRAME), resources.view(DEPTH)) else {
-            log::error!("surface pass: frame or depth view missing");
-            return;
-        };
+    ) -> Result<(), GraphError> {
+        let frame = resources.view(FRAME)?;
+        let depth = resources.view(DEPTH)?;
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some(SURFACE_PASS),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -88,31 +91,56 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
         });
         pass.set_bind_group(0, context.frame_bind_group, &[]);
         for draw in context.draws {
-            let (Some(pipeline), Some(material)) = (
-                context.pipelines.compiled_pipeline(draw.key),
-                context.materials[draw.material].bind_group(draw.key.method),
-            ) else {
+            let Some(material) = context.materials[draw.material].bind_group(draw.key.method) else {
                 continue;
             };
             let mesh = &context.meshes[draw.mesh];
-            pass.set_pipeline(pipeline);
+            let ranges: Vec<std::ops::Range<u32>> = match draw.submesh {
+                Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
+                None => mesh.submeshes.clone(),
+            };
             pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
             pass.set_bind_group(2, material, &[]);
-            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            match draw.submesh {
-                Some(index) => {
-                    if let Some(range) = mesh.submeshes.get(index) {
-                        pass.draw_indexed(range.clone(), 0, 0..1);
+            for &part in draw.key.parts() {
+                let Some(pipeline) = context.pipelines.compiled_pipeline(draw.key, part) else {
+                    continue;
+                };
+                pass.set_pipeline(pipeline);
+                match part {
+                    DrawPart::Surface => {
+                        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                        for range in &ranges {
+                            pass.draw_indexed(range.clone(), 0, 0..1);
+                        }
                     }
-                }
-                None => {
-                    for range in &mesh.submeshes {
-                        pass.draw_indexed(range.clone(), 0, 0..1);
+                    DrawPart::Grid | DrawPart::Seam => {
+                        let (Some(grid), Some(pattern)) =
+                            (mesh.grid.as_ref(), context.patterns.get(&draw.grid_steps))
+                        else {
+                            continue;
+                        };
+                        for range in &ranges {
+                            let triangles = range.start / 3..range.end / 3;
+                            if part == DrawPart::Grid {
+                                pass.set_vertex_buffer(0, grid.triangles.slice(..));
+                                pass.set_index_buffer(pattern.grid.slice(..), wgpu::IndexFormat::Uint32);
+                                pass.draw_indexed(0..pattern.grid_len, 0, triangles);
+                            } else if let Some(seams) = &grid.seams {
+                                let owned = grid.data.seams_of(triangles);
+                                if owned.is_empty() {
+                                    continue;
+                                }
+                                pass.set_vertex_buffer(0, seams.slice(..));
+                                pass.set_index_buffer(pattern.seam.slice(..), wgpu::IndexFormat::Uint32);
+                                pass.draw_indexed(0..pattern.seam_len, 0, owned);
+                            }
+                        }
                     }
                 }
             }
         }
+        Ok(())
     }
 }
 
@@ -124,10 +152,8 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for OverlayNode {
         encoder: &mut wgpu::CommandEncoder,
         resources: &Resources<'_>,
         context: &mut FrameContext<'a, 'o>,
-    ) {
-        let Ok(frame) = resources.view(FRAME) else {
-            return;
-        };
+    ) -> Result<(), GraphError> {
+        let frame = resources.view(FRAME)?;
         if let Some(overlay) = context.overlay.as_deref_mut() {
             overlay.record(
                 encoder,
@@ -135,5 +161,6 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for OverlayNode {
                 context.timer.render_pass_writes(OVERLAY_PASS),
             );
         }
+        Ok(())
     }
 }

@@ -1,23 +1,28 @@
 //! The renderer: turns an extracted [`FrameScene`] into pixels with wgpu.
 //!
-//! It owns GPU meshes and materials, the pipeline-variant cache (one pipeline per
-//! [`relief_material::VariantKey`], compiled on first use), the surface shader from `shaders/`,
-//! the frame's render graph (surface pass, optional overlay pass), GPU pass timing with timestamp
-//! queries, and offscreen targets for headless rendering. It must not know about windows, the
-//! ECS world, input or egui: the app extracts a [`FrameScene`] and may hand in an
-//! [`OverlayPass`] that records on top of the frame.
+//! It owns the method table ([`method`]: one row per shading method, from which bindings,
+//! pipelines, shader glue, overlay lists, key defaults and docs tables are generated), GPU
+//! meshes (and the reference's displaced-grid instances) and materials (textures uploaded per
+//! slot on first use), the pipeline-variant cache ([`variant::VariantKey`], compiled on first
+//! use), the shader library from `shaders/` composed per method ([`shader`]), the uniform blocks
+//! mirrored into WGSL ([`uniforms`]), the frame's render graph (surface pass, optional overlay
+//! pass), GPU pass timing with timestamp queries, and offscreen targets for headless rendering
+//! and probes. It must not know about windows, the ECS world, input or egui: the app extracts a
+//! [`FrameScene`] and may hand in an [`OverlayPass`] that records on top of the frame.
 
 mod frame;
 mod gpu;
 mod material;
 mod mesh;
+pub mod method;
 mod offscreen;
 mod pipeline;
 mod renderer;
 mod scene;
 pub mod shader;
+mod texture;
 mod timing;
-mod uniforms;
+pub mod uniforms;
 pub mod variant;
 
 use std::path::PathBuf;
@@ -27,7 +32,11 @@ pub use gpu::GpuContext;
 pub use material::Specular;
 pub use offscreen::{OFFSCREEN_FORMAT, OffscreenTarget, Pixels};
 pub use pipeline::TargetFormats;
-pub use renderer::{DEPTH_FORMAT, FrameReport, FrameTarget, Renderer};
+pub use renderer::{
+    DEPTH_FORMAT, FrameReport, FrameTarget, PROBE_FORMAT, REFERENCE_TRIANGLE_BUDGET, Renderer,
+};
+pub use texture::{GpuTexture, upload as upload_texture, wgpu_format};
+pub use variant::{VariantKey, VertexLayout};
 pub use scene::{Camera, DrawItem, FrameScene, MaterialId, MeshId, PointLight};
 pub use timing::{PassTimer, PassTiming, TimingReadback};
 

@@ -2,9 +2,11 @@ use std::collections::HashMap;
 
 use relief_material::{MaterialTextures, ParallaxParams, ShadingMethod};
 
+use crate::method::spec;
 use crate::pipeline::BindLayouts;
-use crate::uniforms::MaterialUniform;
-use crate::variant::texture_binding;
+use crate::texture::GpuTextures;
+use crate::uniforms::{MAX_LAYERS, MAX_REFINE_STEPS, MIN_VIEW_COS, MaterialUniform, MethodUniform};
+use crate::variant::{METHOD_PARAMS_BINDING, texture_binding};
 
 /// Specular look of a surface; an OBJ material's `Ns` exponent feeds `exponent`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -24,13 +26,51 @@ impl Default for Specular {
     }
 }
 
-/// A material's GPU side: its parameter buffer and one bind group per shading method used so far.
+/// A method's bind group and its parameter block.
+struct MethodBinding {
+    uniform: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+}
+
+/// A material's GPU side: its textures (uploaded per slot on first use), its colour uniform, and
+/// per shading method used so far a parameter block and a bind group.
 pub(crate) struct GpuMaterial {
     pub(crate) textures: MaterialTextures,
+    pub(crate) gpu_textures: GpuTextures,
     pub(crate) params: ParallaxParams,
-    specular: Specular,
     uniform: wgpu::Buffer,
-    bind_groups: HashMap<ShadingMethod, wgpu::BindGroup>,
+    methods: HashMap<ShadingMethod, MethodBinding>,
+}
+
+/// Non-finite values from sliders or files must not reach the shader, where they would blank the
+/// surface; counts are kept within the shader's loop bounds.
+pub(crate) fn sanitize(params: ParallaxParams) -> ParallaxParams {
+    let finite = |value: f32, fallback: f32| if value.is_finite() { value } else { fallback };
+    ParallaxParams {
+        scale: finite(params.scale, 0.0),
+        bias: params.bias.map(|bias| finite(bias, 0.0)),
+        min_layers: params.min_layers.clamp(1, MAX_LAYERS),
+        max_layers: params.max_layers.clamp(1, MAX_LAYERS),
+        refine_steps: params.refine_steps.min(MAX_REFINE_STEPS),
+        grid_density: if params.grid_density.is_finite() && params.grid_density > 0.0 {
+            params.grid_density.min(4.0)
+        } else {
+            1.0
+        },
+    }
+}
+
+fn method_uniform(method: ShadingMethod, params: &ParallaxParams) -> MethodUniform {
+    MethodUniform {
+        scale: params.scale,
+        bias: spec(method).bias(params),
+        min_layers: params.min_layers,
+        max_layers: params.max_layers,
+        refine_steps: params.refine_steps,
+        min_view_cos: MIN_VIEW_COS,
+        pad0: 0,
+        pad1: 0,
+    }
 }
 
 impl GpuMaterial {
@@ -47,38 +87,26 @@ impl GpuMaterial {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let material = Self {
-            textures,
-            params,
-            specular,
-            uniform,
-            bind_groups: HashMap::new(),
+        let colour = MaterialUniform {
+            base_color: [1.0, 1.0, 1.0, 1.0],
+            specular: [specular.exponent, specular.strength, 0.0, 0.0],
         };
-        material.write_params(queue);
-        material
+        queue.write_buffer(&uniform, 0, bytemuck::bytes_of(&colour));
+        Self {
+            textures,
+            gpu_textures: GpuTextures::default(),
+            params: sanitize(params),
+            uniform,
+            methods: HashMap::new(),
+        }
     }
 
     pub(crate) fn set_params(&mut self, queue: &wgpu::Queue, params: ParallaxParams) {
-        // Non-finite sliders or files must not reach the shader, where they would blank the surface.
-        let sanitize = |value: f32| if value.is_finite() { value } else { 0.0 };
-        self.params = ParallaxParams {
-            scale: sanitize(params.scale),
-            bias: sanitize(params.bias),
-        };
-        self.write_params(queue);
-    }
-
-    fn write_params(&self, queue: &wgpu::Queue) {
-        let uniform = MaterialUniform {
-            base_color: [1.0, 1.0, 1.0, 1.0],
-            parallax_and_specular: [
-                self.params.scale,
-                self.params.bias,
-                self.specular.exponent,
-                self.specular.strength,
-            ],
-        };
-        queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&uniform));
+        self.params = sanitize(params);
+        for (&method, binding) in &self.methods {
+            let block = method_uniform(method, &self.params);
+            queue.write_buffer(&binding.uniform, 0, bytemuck::bytes_of(&block));
+        }
     }
 
     /// Uploads the textures `method` samples (only those) and builds its bind group once.
@@ -90,22 +118,28 @@ impl GpuMaterial {
         sampler: &wgpu::Sampler,
         method: ShadingMethod,
     ) {
-        if self.bind_groups.contains_key(&method) {
+        if self.methods.contains_key(&method) {
             return;
         }
-        let slots = method.texture_slots();
-        let views: Vec<_> = slots
+        let views: Vec<_> = spec(method)
+            .textures
             .iter()
             .map(|&slot| {
-                (
-                    slot,
-                    self.textures
-                        .gpu_or_default(slot, device, queue)
-                        .view
-                        .clone(),
-                )
+                let view = self
+                    .gpu_textures
+                    .get(&self.textures, slot, device, queue)
+                    .view
+                    .clone();
+                (slot, view)
             })
             .collect();
+        let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&format!("method params ({})", method.id())),
+            size: std::mem::size_of::<MethodUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        queue.write_buffer(&uniform, 0, bytemuck::bytes_of(&method_uniform(method, &self.params)));
         let mut entries = vec![
             wgpu::BindGroupEntry {
                 binding: 0,
@@ -114,6 +148,10 @@ impl GpuMaterial {
             wgpu::BindGroupEntry {
                 binding: 1,
                 resource: wgpu::BindingResource::Sampler(sampler),
+            },
+            wgpu::BindGroupEntry {
+                binding: METHOD_PARAMS_BINDING,
+                resource: uniform.as_entire_binding(),
             },
         ];
         entries.extend(views.iter().map(|(slot, view)| wgpu::BindGroupEntry {
@@ -125,10 +163,17 @@ impl GpuMaterial {
             layout: layouts.material(method),
             entries: &entries,
         });
-        self.bind_groups.insert(method, bind_group);
+        self.methods.insert(method, MethodBinding { uniform, bind_group });
     }
 
     pub(crate) fn bind_group(&self, method: ShadingMethod) -> Option<&wgpu::BindGroup> {
-        self.bind_groups.get(&method)
+        self.methods.get(&method).map(|binding| &binding.bind_group)
+    }
+
+    /// The widest side of the height map, for the reference grid's density (1 without one).
+    pub(crate) fn height_texels(&self) -> u32 {
+        self.textures
+            .image(relief_material::TextureSlot::Height)
+            .map_or(1, |image| image.width.max(image.height))
     }
 }

@@ -1,14 +1,25 @@
 use std::ops::Range;
 
 use relief_mesh::Mesh;
+use relief_mesh::displace::{DisplacedGrid, displaced_grid};
 use wgpu::util::DeviceExt;
 
-/// A mesh's vertex and index buffers on the GPU.
+/// A mesh's vertex and index buffers on the GPU, and (built the first time the reference draws
+/// it) its displaced-grid instances.
 pub(crate) struct GpuMesh {
     pub(crate) vertices: wgpu::Buffer,
     pub(crate) indices: wgpu::Buffer,
     pub(crate) submeshes: Vec<Range<u32>>,
     pub(crate) has_tangents: bool,
+    source: Mesh,
+    pub(crate) grid: Option<GpuGrid>,
+}
+
+/// The reference's instance buffers of one mesh.
+pub(crate) struct GpuGrid {
+    pub(crate) data: DisplacedGrid,
+    pub(crate) triangles: wgpu::Buffer,
+    pub(crate) seams: Option<wgpu::Buffer>,
 }
 
 impl GpuMesh {
@@ -37,6 +48,62 @@ impl GpuMesh {
             indices,
             submeshes,
             has_tangents: mesh.has_tangents,
+            source: mesh.clone(),
+            grid: None,
+        }
+    }
+
+    /// The displaced-grid instances, built and uploaded on first use.
+    pub(crate) fn grid(&mut self, device: &wgpu::Device) -> &GpuGrid {
+        let source = &self.source;
+        self.grid.get_or_insert_with(|| {
+            let data = displaced_grid(source);
+            let triangles = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("{} reference triangles", source.name)),
+                contents: bytemuck::cast_slice(&data.triangles),
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+            let seams = (!data.seams.is_empty()).then(|| {
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&format!("{} reference seams", source.name)),
+                    contents: bytemuck::cast_slice(&data.seams),
+                    usage: wgpu::BufferUsages::VERTEX,
+                })
+            });
+            GpuGrid {
+                data,
+                triangles,
+                seams,
+            }
+        })
+    }
+}
+
+/// The shared index patterns of one grid step count.
+pub(crate) struct GridPattern {
+    pub(crate) grid: wgpu::Buffer,
+    pub(crate) grid_len: u32,
+    pub(crate) seam: wgpu::Buffer,
+    pub(crate) seam_len: u32,
+}
+
+impl GridPattern {
+    pub(crate) fn new(device: &wgpu::Device, steps: u32) -> Self {
+        let grid = relief_mesh::displace::grid_pattern(steps);
+        let seam = relief_mesh::displace::seam_pattern(steps);
+        Self {
+            grid: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("grid pattern {steps}")),
+                contents: bytemuck::cast_slice(&grid),
+                usage: wgpu::BufferUsages::INDEX,
+            }),
+            grid_len: grid.len() as u32,
+            seam: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("seam pattern {steps}")),
+                contents: bytemuck::cast_slice(&seam),
+                usage: wgpu::BufferUsages::INDEX,
+            }),
+            seam_len: seam.len() as u32,
         }
     }
 }

@@ -1,14 +1,21 @@
+//! Bind-group layouts and the lazily filled pipeline cache, both derived from the method table.
+
 use std::collections::{BTreeMap, HashMap};
 
-use relief_material::{ShadingMethod, VariantKey};
+use relief_material::ShadingMethod;
 
-use crate::shader::ShaderSource;
-use crate::variant::{texture_binding, variant_shader, vertex_buffer_layout};
+use crate::method::spec;
+use crate::shader::ShaderLibrary;
+use crate::variant::{
+    DrawPart, FragmentOutput, METHOD_PARAMS_BINDING, VariantKey, texture_binding, vertex_buffer_layout,
+    vertex_entry,
+};
 
 /// Colour and depth formats every surface pipeline renders into.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TargetFormats {
-    /// The colour attachment's format (an sRGB format, so shading happens in linear space).
+    /// The colour attachment's format (an sRGB format for shaded output, so shading happens in
+    /// linear space; `Rgba32Float` for probes).
     pub color: wgpu::TextureFormat,
     /// The depth attachment's format.
     pub depth: wgpu::TextureFormat,
@@ -38,7 +45,7 @@ fn uniform_entry(binding: u32, dynamic: bool) -> wgpu::BindGroupLayoutEntry {
 }
 
 impl BindLayouts {
-    /// Creates the layouts for every known method.
+    /// Creates the layouts for every method of the table.
     pub fn new(device: &wgpu::Device) -> Self {
         let frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("frame layout"),
@@ -51,26 +58,30 @@ impl BindLayouts {
         let materials = ShadingMethod::ALL
             .iter()
             .map(|&method| {
+                let row = spec(method);
                 let mut entries = vec![
                     uniform_entry(0, false),
                     wgpu::BindGroupLayoutEntry {
                         binding: 1,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                         ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
                         count: None,
                     },
+                    uniform_entry(METHOD_PARAMS_BINDING, false),
                 ];
-                entries.extend(method.texture_slots().iter().map(|&slot| {
-                    wgpu::BindGroupLayoutEntry {
-                        binding: texture_binding(slot),
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                            multisampled: false,
-                        },
-                        count: None,
-                    }
+                entries.extend(row.textures.iter().map(|&slot| wgpu::BindGroupLayoutEntry {
+                    binding: texture_binding(slot),
+                    visibility: if row.samples_in_vertex_stage(slot) {
+                        wgpu::ShaderStages::VERTEX_FRAGMENT
+                    } else {
+                        wgpu::ShaderStages::FRAGMENT
+                    },
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
                 }));
                 let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                     label: Some(&format!("material layout ({})", method.id())),
@@ -93,23 +104,25 @@ impl BindLayouts {
     }
 }
 
-/// Render pipelines compiled on first use and cached by [`VariantKey`].
+/// Render pipelines compiled on first use and cached by variant and draw part; one shader module
+/// per method, composed from the library on first use too.
 pub struct PipelineCache {
-    module: wgpu::ShaderModule,
+    library: ShaderLibrary,
+    modules: HashMap<ShadingMethod, wgpu::ShaderModule>,
     formats: TargetFormats,
-    pipelines: BTreeMap<VariantKey, wgpu::RenderPipeline>,
+    output: FragmentOutput,
+    pipelines: BTreeMap<(VariantKey, DrawPart), wgpu::RenderPipeline>,
 }
 
 impl PipelineCache {
-    /// Creates the shader module; `source` must already have passed [`crate::shader::validate`].
-    pub fn new(device: &wgpu::Device, source: &ShaderSource, formats: TargetFormats) -> Self {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(&source.path.display().to_string()),
-            source: wgpu::ShaderSource::Wgsl(source.text.as_str().into()),
-        });
+    /// A cache drawing with `library`, which must already have passed
+    /// [`ShaderLibrary::validate_all`].
+    pub fn new(library: ShaderLibrary, formats: TargetFormats, output: FragmentOutput) -> Self {
         Self {
-            module,
+            library,
+            modules: HashMap::new(),
             formats,
+            output,
             pipelines: BTreeMap::new(),
         }
     }
@@ -119,29 +132,41 @@ impl PipelineCache {
         self.formats
     }
 
-    /// Returns the pipeline for `key`, compiling it the first time it is asked for.
-    pub fn get(
-        &mut self,
-        device: &wgpu::Device,
-        layouts: &BindLayouts,
-        key: VariantKey,
-    ) -> &wgpu::RenderPipeline {
-        let module = &self.module;
-        let formats = self.formats;
-        self.pipelines.entry(key).or_insert_with(|| {
-            log::debug!("compiling pipeline variant {key:?}");
-            create_pipeline(device, module, layouts, formats, key)
-        })
+    /// What the fragment stage writes.
+    pub fn output(&self) -> FragmentOutput {
+        self.output
     }
 
-    /// The pipeline for `key` if [`get`](Self::get) compiled it already.
-    pub fn compiled_pipeline(&self, key: VariantKey) -> Option<&wgpu::RenderPipeline> {
-        self.pipelines.get(&key)
+    /// Compiles (once) every pipeline `key` draws with.
+    pub fn prepare(&mut self, device: &wgpu::Device, layouts: &BindLayouts, key: VariantKey) {
+        for &part in key.parts() {
+            if self.pipelines.contains_key(&(key, part)) {
+                continue;
+            }
+            let library = &self.library;
+            let module = self.modules.entry(key.method).or_insert_with(|| {
+                let composed = library.compose(key.method);
+                device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(&format!("shaders ({})", key.method.id())),
+                    source: wgpu::ShaderSource::Wgsl(composed.text.into()),
+                })
+            });
+            log::debug!("compiling pipeline variant {key:?} {part:?}");
+            let pipeline = create_pipeline(device, module, layouts, self.formats, self.output, key, part);
+            self.pipelines.insert((key, part), pipeline);
+        }
+    }
+
+    /// The pipeline for `key`'s `part` if [`prepare`](Self::prepare) compiled it.
+    pub fn compiled_pipeline(&self, key: VariantKey, part: DrawPart) -> Option<&wgpu::RenderPipeline> {
+        self.pipelines.get(&(key, part))
     }
 
     /// The variants compiled so far, in key order.
     pub fn compiled(&self) -> Vec<VariantKey> {
-        self.pipelines.keys().copied().collect()
+        let mut keys: Vec<VariantKey> = self.pipelines.keys().map(|(key, _)| *key).collect();
+        keys.dedup();
+        keys
     }
 }
 
@@ -150,10 +175,11 @@ fn create_pipeline(
     module: &wgpu::ShaderModule,
     layouts: &BindLayouts,
     formats: TargetFormats,
+    output: FragmentOutput,
     key: VariantKey,
+    part: DrawPart,
 ) -> wgpu::RenderPipeline {
-    let shader = variant_shader(key);
-    let label = format!("surface {} / {:?}", key.method.id(), key.layout);
+    let label = format!("{} / {:?} / {part:?}", key.method.id(), key.layout);
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(&label),
         bind_group_layouts: &[
@@ -168,9 +194,9 @@ fn create_pipeline(
         layout: Some(&layout),
         vertex: wgpu::VertexState {
             module,
-            entry_point: Some(shader.vertex_entry),
+            entry_point: Some(vertex_entry(key, part)),
             compilation_options: wgpu::PipelineCompilationOptions::default(),
-            buffers: &[Some(vertex_buffer_layout(key.layout))],
+            buffers: &[Some(vertex_buffer_layout(key, part))],
         },
         primitive: wgpu::PrimitiveState {
             // Two-sided: OBJ scenes are often open (walls seen from behind); the shader turns
@@ -188,7 +214,7 @@ fn create_pipeline(
         multisample: wgpu::MultisampleState::default(),
         fragment: Some(wgpu::FragmentState {
             module,
-            entry_point: Some(shader.fragment_entry),
+            entry_point: Some(output.entry()),
             compilation_options: wgpu::PipelineCompilationOptions::default(),
             targets: &[Some(wgpu::ColorTargetState {
                 format: formats.color,

@@ -1,8 +1,9 @@
 use std::collections::HashMap;
 
 use relief_graph::{PassKind, PassNode, RenderGraph, TextureInfo, TransientPool};
-use relief_material::{Material, MaterialTextures, ParallaxParams, ShadingMethod, VariantKey};
+use relief_material::{Material, MaterialTextures, ParallaxParams, ShadingMethod};
 use relief_mesh::Mesh;
+use relief_mesh::displace::GridSteps;
 
 use crate::frame::{
     DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SURFACE_PASS,
@@ -10,18 +11,27 @@ use crate::frame::{
 };
 use crate::gpu::GpuContext;
 use crate::material::{GpuMaterial, Specular};
-use crate::mesh::GpuMesh;
+use crate::RenderError;
+use crate::mesh::{GpuMesh, GridPattern};
+use crate::method::{VertexStage, spec};
 use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
 use crate::scene::{FrameScene, MaterialId, MeshId};
-use crate::shader::{ShaderSource, validate_surface};
+use crate::shader::ShaderLibrary;
 use crate::timing::{PassTimer, PassTiming, TimingReadback};
 use crate::uniforms::{FrameUniform, OBJECT_UNIFORM_STRIDE, ObjectUniform};
-use crate::{RenderError, shader};
+use crate::variant::{FragmentOutput, VariantKey};
 
 /// The depth format of every surface pass.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 const MAX_TIMED_PASSES: u32 = 8;
+
+/// The most sub-triangles one mesh's reference grid may have; denser grids are coarsened (and
+/// [`FrameReport::reference_grid`] says so). 16.7 M triangles take about 1 s a frame on lavapipe.
+pub const REFERENCE_TRIANGLE_BUDGET: u64 = 1 << 24;
+
+/// The colour format of probe renderers: what each method computed, as 32-bit floats.
+pub const PROBE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 
 /// Where a frame is drawn.
 pub struct FrameTarget<'a> {
@@ -45,6 +55,9 @@ pub struct FrameReport {
     pub degraded: Vec<(ShadingMethod, ShadingMethod)>,
     /// GPU time of each pass, when the device supports timestamp queries.
     pub timings: Vec<PassTiming>,
+    /// The reference grid's steps per triangle side, for each mesh drawn as the reference (the
+    /// density asked for and what the triangle budget allowed).
+    pub reference_grid: Vec<GridSteps>,
 }
 
 /// Draws [`FrameScene`]s: owns GPU meshes, materials, the pipeline cache and the frame graph.
@@ -57,6 +70,7 @@ pub struct Renderer {
     objects: ObjectUniforms,
     meshes: Vec<GpuMesh>,
     materials: Vec<GpuMaterial>,
+    patterns: HashMap<u32, GridPattern>,
     transients: TransientPool,
     timer: PassTimer,
     timing_readback: TimingReadback,
@@ -98,27 +112,34 @@ impl ObjectUniforms {
 }
 
 impl Renderer {
-    /// Creates a renderer drawing into `color_format` targets with the bundled surface shader.
+    /// Creates a renderer drawing into `color_format` targets with the bundled shader library.
     pub fn new(gpu: &GpuContext, color_format: wgpu::TextureFormat) -> Result<Self, RenderError> {
-        Self::with_shader(gpu, color_format, &shader::bundled_surface_shader())
+        Self::with_library(gpu, color_format, ShaderLibrary::bundled(), FragmentOutput::Shaded)
     }
 
-    /// Creates a renderer with the given surface shader source, validated first.
-    pub fn with_shader(
+    /// Creates a renderer whose fragments write what each method computed (UV, height estimate,
+    /// coverage) into [`PROBE_FORMAT`] targets instead of a colour.
+    pub fn new_probe(gpu: &GpuContext) -> Result<Self, RenderError> {
+        Self::with_library(gpu, PROBE_FORMAT, ShaderLibrary::bundled(), FragmentOutput::Probe)
+    }
+
+    /// Creates a renderer with the given shader library, validated first.
+    pub fn with_library(
         gpu: &GpuContext,
         color_format: wgpu::TextureFormat,
-        source: &ShaderSource,
+        library: ShaderLibrary,
+        output: FragmentOutput,
     ) -> Result<Self, RenderError> {
-        validate_surface(source)?;
+        library.validate_all()?;
         let device = &gpu.device;
         let layouts = BindLayouts::new(device);
         let pipelines = PipelineCache::new(
-            device,
-            source,
+            library,
             TargetFormats {
                 color: color_format,
                 depth: DEPTH_FORMAT,
             },
+            output,
         );
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("material sampler"),
@@ -154,32 +175,38 @@ impl Renderer {
             objects,
             meshes: Vec::new(),
             materials: Vec::new(),
+            patterns: HashMap::new(),
             transients: TransientPool::new(),
             timer,
             timing_readback: TimingReadback::default(),
         })
     }
 
-    /// Replaces the surface shader, keeping the current one if the new source does not validate.
+    /// Replaces the shader library, keeping the current one if the new one does not validate.
     ///
-    /// Compiled pipelines are dropped and rebuilt lazily from the new module.
-    pub fn reload_shader(
+    /// Compiled pipelines are dropped and rebuilt lazily from the new modules.
+    pub fn reload_shaders(
         &mut self,
         gpu: &GpuContext,
-        source: &ShaderSource,
+        library: ShaderLibrary,
     ) -> Result<(), RenderError> {
-        validate_surface(source)?;
-        let mut candidate = PipelineCache::new(&gpu.device, source, self.pipelines.formats());
+        library.validate_all()?;
+        let path = library
+            .files
+            .first()
+            .map(|file| file.path.clone())
+            .unwrap_or_default();
+        let mut candidate = PipelineCache::new(library, self.pipelines.formats(), self.pipelines.output());
         // naga accepts a shader that reads a binding a method's layout lacks; wgpu would raise
         // that as a device error when the pipeline is first used. Compiling every variant now,
         // inside an error scope, turns it into an error while the old pipelines still work.
         let scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
         for key in VariantKey::all() {
-            candidate.get(&gpu.device, &self.layouts, key);
+            candidate.prepare(&gpu.device, &self.layouts, key);
         }
         if let Some(error) = pollster::block_on(scope.pop()) {
             return Err(RenderError::Shader {
-                path: source.path.clone(),
+                path,
                 message: error.to_string(),
             });
         }
@@ -233,7 +260,8 @@ impl Renderer {
         MaterialId(self.materials.len() - 1)
     }
 
-    /// Changes a material's parallax scale and bias.
+    /// Changes a material's method parameters (non-finite values become 0, counts are clamped
+    /// to the shader's loop bounds).
     pub fn set_parallax(
         &mut self,
         gpu: &GpuContext,
@@ -262,8 +290,15 @@ impl Renderer {
     pub fn uploaded_textures(&self, material: MaterialId) -> Vec<relief_material::TextureSlot> {
         self.materials
             .get(material.0)
-            .map(|entry| entry.textures.uploaded_slots())
+            .map(|entry| entry.gpu_textures.uploaded_slots())
             .unwrap_or_default()
+    }
+
+    /// How many textures (own images and neutral defaults) `material` has uploaded so far.
+    pub fn texture_upload_count(&self, material: MaterialId) -> usize {
+        self.materials
+            .get(material.0)
+            .map_or(0, |entry| entry.gpu_textures.upload_count())
     }
 
     /// Transient textures the frame graph has allocated since the renderer was made.
@@ -331,16 +366,22 @@ impl Renderer {
             let mut resources = self.transients.resources(&plan);
             resources.insert(FRAME, target.view);
             let [r, g, b] = scene.clear_color;
+            // A probe's background is "no coverage": every channel 0.
+            let clear_color = match self.pipelines.output() {
+                FragmentOutput::Shaded => wgpu::Color { r, g, b, a: 1.0 },
+                FragmentOutput::Probe => wgpu::Color::TRANSPARENT,
+            };
             let mut context = FrameContext {
                 pipelines: &self.pipelines,
                 meshes: &self.meshes,
                 materials: &self.materials,
                 draws: &draws,
+                patterns: &self.patterns,
                 frame_bind_group: &self.frame_bind_group,
                 object_bind_group: &self.objects.bind_group,
                 timer: &mut self.timer,
                 overlay,
-                clear_color: wgpu::Color { r, g, b, a: 1.0 },
+                clear_color,
             };
             relief_graph::execute(&plan, &mut nodes, &mut encoder, &resources, &mut context)?;
         }
@@ -372,7 +413,7 @@ impl Renderer {
         for (index, item) in scene.draws.iter().enumerate() {
             let mesh = self
                 .meshes
-                .get(item.mesh.0)
+                .get_mut(item.mesh.0)
                 .ok_or(RenderError::UnknownMesh(item.mesh.0))?;
             let material = self
                 .materials
@@ -391,12 +432,29 @@ impl Renderer {
                 &self.sampler,
                 key.method,
             );
-            self.pipelines.get(&gpu.device, &self.layouts, key);
+            let (mut grid_steps, mut uv_length) = (0, 1.0);
+            if spec(key.method).vertex == VertexStage::DisplacedGrid {
+                let texels = material.height_texels();
+                let density = material.params.grid_density;
+                let grid = mesh.grid(&gpu.device);
+                let steps = grid
+                    .data
+                    .steps_for(texels, density, REFERENCE_TRIANGLE_BUDGET);
+                if !report.reference_grid.contains(&steps) {
+                    report.reference_grid.push(steps);
+                }
+                grid_steps = steps.used;
+                uv_length = grid.data.uv_length;
+                self.patterns
+                    .entry(steps.used)
+                    .or_insert_with(|| GridPattern::new(&gpu.device, steps.used));
+            }
+            self.pipelines.prepare(&gpu.device, &self.layouts, key);
             if !report.variants.contains(&key) {
                 report.variants.push(key);
             }
             let offset = index as u64 * OBJECT_UNIFORM_STRIDE;
-            let uniform = ObjectUniform::new(item.transform);
+            let uniform = ObjectUniform::new(item.transform, grid_steps, uv_length);
             let bytes = bytemuck::bytes_of(&uniform);
             transforms[offset as usize..offset as usize + bytes.len()].copy_from_slice(bytes);
             draws.push(PreparedDraw {
@@ -405,6 +463,7 @@ impl Renderer {
                 material: item.material.0,
                 submesh: item.submesh,
                 object_offset: offset as u32,
+                grid_steps,
             });
         }
         if !transforms.is_empty() {

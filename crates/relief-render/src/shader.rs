@@ -1,85 +1,283 @@
-//! Loading and validating WGSL from `shaders/`.
+//! The shader library: WGSL files under `shaders/`, composed into one module per shading method
+//! and validated with naga before wgpu sees them.
+//!
+//! A composed module is: the uniform structs generated from Rust (`uniforms.rs`), the prelude,
+//! every method family file, two glue functions from the method's row of the method table
+//! (`method_hit` calls the method's function, `method_normal` picks its normal source), then the
+//! vertex and fragment entry points. Errors are reported against the file and line the user
+//! edited, not the composed text.
 
 use std::path::{Path, PathBuf};
 
-use crate::RenderError;
+use relief_material::ShadingMethod;
 
-/// WGSL source text with the file it came from, so errors can name it.
-#[derive(Clone, Debug)]
-pub struct ShaderSource {
-    /// Where the text was read from (for messages; the bundled copy names its repository path).
+use crate::RenderError;
+use crate::method::{NormalSource, spec};
+
+/// One WGSL file with the path it came from, so errors can name it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ShaderFile {
+    /// Where the text was read from (the bundled copy names its repository path).
     pub path: PathBuf,
     /// The WGSL text.
     pub text: String,
 }
 
-/// The surface shader as bundled at build time from `shaders/surface.wgsl`.
-pub fn bundled_surface_shader() -> ShaderSource {
-    ShaderSource {
-        path: PathBuf::from("shaders/surface.wgsl"),
-        text: include_str!("../../../shaders/surface.wgsl").to_owned(),
-    }
+/// The files of the shader library, in composition order.
+pub const LIBRARY_FILES: [&str; 6] = [
+    "prelude.wgsl",
+    "flat.wgsl",
+    "march.wgsl",
+    "reference.wgsl",
+    "vertex.wgsl",
+    "fragment.wgsl",
+];
+
+/// The shader library: every file of [`LIBRARY_FILES`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ShaderLibrary {
+    /// The files, in [`LIBRARY_FILES`] order.
+    pub files: Vec<ShaderFile>,
 }
 
-/// Reads a WGSL file from disk and validates it, so a broken edit is reported with its file and
-/// line before wgpu sees it (wgpu would otherwise raise a device error).
-pub fn load_shader(path: &Path) -> Result<ShaderSource, RenderError> {
-    let text = std::fs::read_to_string(path).map_err(|error| RenderError::Shader {
-        path: path.to_owned(),
-        message: error.to_string(),
-    })?;
-    let source = ShaderSource {
-        path: path.to_owned(),
-        text,
+/// Entry points every composed module must have, with their stages.
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 6] = [
+    ("vs_surface", naga::ShaderStage::Vertex),
+    ("vs_surface_tangent", naga::ShaderStage::Vertex),
+    ("vs_grid", naga::ShaderStage::Vertex),
+    ("vs_seam", naga::ShaderStage::Vertex),
+    ("fs_shade", naga::ShaderStage::Fragment),
+    ("fs_probe", naga::ShaderStage::Fragment),
+];
+
+macro_rules! bundled {
+    ($($name:literal),+) => {
+        [$(($name, include_str!(concat!("../../../shaders/", $name)))),+]
     };
-    validate(&source)?;
-    Ok(source)
 }
 
-/// Parses and validates WGSL with naga, returning the module for reflection.
-pub fn validate(source: &ShaderSource) -> Result<naga::Module, RenderError> {
-    let module =
-        naga::front::wgsl::parse_str(&source.text).map_err(|error| RenderError::Shader {
-            path: source.path.clone(),
-            message: error
-                .emit_to_string_with_path(&source.text, &source.path.display().to_string()),
-        })?;
-    naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::all(),
-    )
-    .validate(&module)
-    .map_err(|error| RenderError::Shader {
-        path: source.path.clone(),
-        message: error.emit_to_string_with_path(&source.text, &source.path.display().to_string()),
-    })?;
-    Ok(module)
-}
-
-/// Validates a surface shader and checks that it has every entry point the variant table
-/// names, so a pipeline can never be asked for a function the file lacks.
-pub fn validate_surface(source: &ShaderSource) -> Result<naga::Module, RenderError> {
-    let module = validate(source)?;
-    for key in relief_material::VariantKey::all() {
-        let shader = crate::variant::variant_shader(key);
-        for (name, stage) in [
-            (shader.vertex_entry, naga::ShaderStage::Vertex),
-            (shader.fragment_entry, naga::ShaderStage::Fragment),
-        ] {
-            if !module
-                .entry_points
+impl ShaderLibrary {
+    /// The library as bundled at build time from `shaders/`.
+    pub fn bundled() -> Self {
+        let texts = bundled!(
+            "prelude.wgsl",
+            "flat.wgsl",
+            "march.wgsl",
+            "reference.wgsl",
+            "vertex.wgsl",
+            "fragment.wgsl"
+        );
+        Self {
+            files: texts
                 .iter()
-                .any(|entry| entry.name == name && entry.stage == stage)
-            {
-                return Err(RenderError::Shader {
-                    path: source.path.clone(),
-                    message: format!(
-                        "no {stage:?} entry point `{name}` (needed by {} shading)",
-                        key.method.id()
-                    ),
-                });
-            }
+                .map(|(name, text)| ShaderFile {
+                    path: Path::new("shaders").join(name),
+                    text: (*text).to_owned(),
+                })
+                .collect(),
         }
     }
-    Ok(module)
+
+    /// Reads every library file from `dir` and validates each method's composition, so a broken
+    /// edit is reported with its file and line before wgpu sees it.
+    pub fn load(dir: &Path) -> Result<Self, RenderError> {
+        let files = LIBRARY_FILES
+            .iter()
+            .map(|name| {
+                let path = dir.join(name);
+                std::fs::read_to_string(&path)
+                    .map(|text| ShaderFile {
+                        path: path.clone(),
+                        text,
+                    })
+                    .map_err(|error| RenderError::Shader {
+                        path,
+                        message: error.to_string(),
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let library = Self { files };
+        library.validate_all()?;
+        Ok(library)
+    }
+
+    /// The file called `name`, if the library has it.
+    pub fn file_mut(&mut self, name: &str) -> Option<&mut ShaderFile> {
+        self.files
+            .iter_mut()
+            .find(|file| file.path.file_name().is_some_and(|n| n == name))
+    }
+
+    /// The module for `method`: [`compose_functions`](Self::compose_functions) followed by the
+    /// vertex and fragment entry points.
+    pub fn compose(&self, method: ShadingMethod) -> Composed {
+        let mut composed = self.compose_functions(method);
+        for file in self.entry_files() {
+            composed.push(&file.path, &file.text);
+        }
+        composed
+    }
+
+    /// Everything but the entry points for `method`: the generated uniforms, the prelude, every
+    /// method family and the method's glue (`method_hit`, `method_normal`). A compute entry point
+    /// appended to this calls exactly the functions the fragment shaders call.
+    pub fn compose_functions(&self, method: ShadingMethod) -> Composed {
+        let row = spec(method);
+        let mut composed = Composed::default();
+        composed.push(
+            Path::new("crates/relief-render/src/uniforms.rs (generated)"),
+            &crate::uniforms::wgsl_declarations(),
+        );
+        for file in self.definition_files() {
+            composed.push(&file.path, &file.text);
+        }
+        let normal = match row.normal {
+            NormalSource::Vertex => "s.tbn.normal",
+            NormalSource::NormalMap => "mapped_normal(s.tbn, uv, s.ddx, s.ddy)",
+        };
+        composed.push(
+            Path::new("crates/relief-render/src/method.rs (generated glue)"),
+            &format!(
+                "// The `{id}` row of the method table.\n\
+                 fn method_hit(s: Surface) -> Hit {{\n    return {function}(s);\n}}\n\
+                 fn method_normal(s: Surface, uv: vec2<f32>) -> vec3<f32> {{\n    return {normal};\n}}\n",
+                id = method.id(),
+                function = row.function,
+            ),
+        );
+        composed
+    }
+
+    // The last two files of the library hold the entry points, the rest the shared functions.
+    fn definition_files(&self) -> &[ShaderFile] {
+        &self.files[..self.files.len().saturating_sub(2)]
+    }
+
+    fn entry_files(&self) -> &[ShaderFile] {
+        &self.files[self.files.len().saturating_sub(2)..]
+    }
+
+    /// Appends `extra` WGSL (named `path` in errors) to `composed`.
+    pub fn append(composed: &mut Composed, path: &Path, extra: &str) {
+        composed.push(path, extra);
+    }
+
+    /// Composes and validates every method's module, checking its entry points.
+    pub fn validate_all(&self) -> Result<(), RenderError> {
+        for &method in ShadingMethod::ALL {
+            let composed = self.compose(method);
+            let module = composed.validate()?;
+            for (name, stage) in ENTRY_POINTS {
+                if !module
+                    .entry_points
+                    .iter()
+                    .any(|entry| entry.name == name && entry.stage == stage)
+                {
+                    let path = self
+                        .files
+                        .iter()
+                        .rev()
+                        .find(|file| file.text.contains("@vertex") || file.text.contains("@fragment"))
+                        .map_or_else(PathBuf::new, |file| file.path.clone());
+                    return Err(RenderError::Shader {
+                        path,
+                        message: format!(
+                            "no {stage:?} entry point `{name}` (needed by {} shading)",
+                            method.id()
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One composed module: its text, and which file each stretch of lines came from.
+#[derive(Clone, Debug, Default)]
+pub struct Composed {
+    /// The WGSL text.
+    pub text: String,
+    segments: Vec<Segment>,
+}
+
+#[derive(Clone, Debug)]
+struct Segment {
+    path: PathBuf,
+    /// First line of the segment in the composed text (1-based).
+    first_line: usize,
+    lines: usize,
+}
+
+impl Composed {
+    fn push(&mut self, path: &Path, text: &str) {
+        let first_line = self.text.lines().count() + 1;
+        self.text.push_str(text);
+        if !self.text.ends_with('\n') {
+            self.text.push('\n');
+        }
+        self.segments.push(Segment {
+            path: path.to_owned(),
+            first_line,
+            lines: text.lines().count().max(1),
+        });
+    }
+
+    /// The file and its 1-based line for a 1-based line of the composed text.
+    pub fn locate(&self, line: usize) -> (PathBuf, usize) {
+        self.segments
+            .iter()
+            .find(|segment| line >= segment.first_line && line < segment.first_line + segment.lines)
+            .map_or_else(
+                || (PathBuf::from("<composed>"), line),
+                |segment| (segment.path.clone(), line - segment.first_line + 1),
+            )
+    }
+
+    fn error(&self, location: Option<naga::SourceLocation>, message: String) -> RenderError {
+        let Some(location) = location else {
+            let path = self.segments.last().map_or_else(PathBuf::new, |s| s.path.clone());
+            return RenderError::Shader { path, message };
+        };
+        let line = location.line_number as usize;
+        let (path, local) = self.locate(line);
+        let source_line = self.text.lines().nth(line.saturating_sub(1)).unwrap_or("");
+        RenderError::Shader {
+            path: path.clone(),
+            message: format!(
+                "{}:{local}:{}: {message}\n    {}",
+                path.display(),
+                location.line_position,
+                source_line.trim()
+            ),
+        }
+    }
+
+    /// Parses and validates the module with naga, returning it for reflection.
+    pub fn validate(&self) -> Result<naga::Module, RenderError> {
+        let module = naga::front::wgsl::parse_str(&self.text).map_err(|error| {
+            let labels: Vec<String> = error.labels().map(|(_, label)| label.to_owned()).collect();
+            let message = if labels.is_empty() {
+                error.message().to_owned()
+            } else {
+                format!("{} ({})", error.message(), labels.join("; "))
+            };
+            self.error(error.location(&self.text), message)
+        })?;
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::all(),
+        )
+        .validate(&module)
+        .map_err(|error| {
+            let mut message = error.as_inner().to_string();
+            let mut source: Option<&dyn std::error::Error> = std::error::Error::source(error.as_inner());
+            while let Some(inner) = source {
+                message.push_str(&format!(": {inner}"));
+                source = inner.source();
+            }
+            self.error(error.location(&self.text), message)
+        })?;
+        Ok(module)
+    }
 }

@@ -1,17 +1,162 @@
-//! CPU mirrors of the uniform structs in `shaders/surface.wgsl`; field order and padding match.
+//! The uniform blocks the shaders read, declared once in Rust. The WGSL structs are generated
+//! from these declarations and prepended to every composed shader, so the two cannot drift; a
+//! reflection test compares naga's layout of the generated text with Rust's `offset_of!`.
 
 use bytemuck::{Pod, Zeroable};
 use glam::Mat4;
 
 use crate::scene::{Camera, PointLight};
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-pub(crate) struct FrameUniform {
-    view_proj: [[f32; 4]; 4],
-    camera_position: [f32; 4],
-    light_position: [f32; 4],
-    light_color: [f32; 4],
+/// One field of a uniform struct: its name, WGSL type, and byte offset in the Rust struct.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UniformField {
+    /// Field name, the same in Rust and WGSL.
+    pub name: &'static str,
+    /// WGSL type.
+    pub wgsl: &'static str,
+    /// Byte offset in the `#[repr(C)]` Rust struct.
+    pub offset: usize,
+}
+
+/// A uniform struct's WGSL mirror.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UniformLayout {
+    /// WGSL struct name.
+    pub name: &'static str,
+    /// Fields in declaration order.
+    pub fields: &'static [UniformField],
+    /// `size_of` the Rust struct.
+    pub size: usize,
+}
+
+impl UniformLayout {
+    /// The WGSL declaration.
+    pub fn wgsl(&self) -> String {
+        let fields: String = self
+            .fields
+            .iter()
+            .map(|field| format!("    {}: {},\n", field.name, field.wgsl))
+            .collect();
+        format!("struct {} {{\n{fields}}};\n", self.name)
+    }
+}
+
+/// Declares a `#[repr(C)]` uniform struct and its [`UniformLayout`] from one list of fields.
+macro_rules! uniform_struct {
+    ($(#[$doc:meta])* $vis:vis struct $name:ident as $wgsl_name:literal {
+        $($(#[$fdoc:meta])* $field:ident: $ty:ty => $wgsl:literal,)+
+    }) => {
+        $(#[$doc])*
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+        $vis struct $name {
+            $($(#[$fdoc])* pub(crate) $field: $ty,)+
+        }
+
+        impl $name {
+            /// The WGSL mirror of this struct.
+            pub(crate) const LAYOUT: UniformLayout = UniformLayout {
+                name: $wgsl_name,
+                fields: &[$(UniformField {
+                    name: stringify!($field),
+                    wgsl: $wgsl,
+                    offset: std::mem::offset_of!($name, $field),
+                }),+],
+                size: std::mem::size_of::<$name>(),
+            };
+        }
+    };
+}
+
+uniform_struct! {
+    /// Per frame: camera and light.
+    pub(crate) struct FrameUniform as "Frame" {
+        view_proj: [[f32; 4]; 4] => "mat4x4<f32>",
+        camera_position: [f32; 4] => "vec4<f32>",
+        /// xyz: world position of the point light.
+        light_position: [f32; 4] => "vec4<f32>",
+        /// rgb: light colour; a: ambient strength.
+        light_color: [f32; 4] => "vec4<f32>",
+    }
+}
+
+uniform_struct! {
+    /// Per draw, at a dynamic offset.
+    pub(crate) struct ObjectUniform as "Object" {
+        model: [[f32; 4]; 4] => "mat4x4<f32>",
+        /// Inverse-transpose of the model matrix, so normals stay perpendicular under non-uniform scale.
+        normal_matrix: [[f32; 4]; 4] => "mat4x4<f32>",
+        /// x: +1, or −1 when the model matrix mirrors (negative determinant): a mirror flips the
+        /// screen winding of every triangle and the sign of cross(N, T).
+        orientation: [f32; 4] => "vec4<f32>",
+        /// The reference grid: x = steps per triangle side, y = object length of one UV unit.
+        grid: [f32; 4] => "vec4<f32>",
+    }
+}
+
+uniform_struct! {
+    /// Per material: colour and specular look.
+    pub(crate) struct MaterialUniform as "MaterialParams" {
+        base_color: [f32; 4] => "vec4<f32>",
+        /// x: Blinn–Phong exponent, y: specular strength.
+        specular: [f32; 4] => "vec4<f32>",
+    }
+}
+
+uniform_struct! {
+    /// Per material and method: the method's parameter block.
+    pub(crate) struct MethodUniform as "MethodParams" {
+        /// s, UV units.
+        scale: f32 => "f32",
+        /// b, UV units (the method's default already applied).
+        bias: f32 => "f32",
+        /// Layers at a frontal view.
+        min_layers: u32 => "u32",
+        /// Layers at the most grazing view.
+        max_layers: u32 => "u32",
+        /// Binary refinement steps.
+        refine_steps: u32 => "u32",
+        /// The grazing guard: v.z is never taken smaller than this.
+        min_view_cos: f32 => "f32",
+        /// Padding to 16 bytes.
+        pad0: u32 => "u32",
+        /// Padding to 16 bytes.
+        pad1: u32 => "u32",
+    }
+}
+
+/// The largest layer count any loop runs (a compile-time loop bound in WGSL).
+pub const MAX_LAYERS: u32 = 256;
+/// The largest refinement count any loop runs.
+pub const MAX_REFINE_STEPS: u32 = 16;
+/// The default grazing guard: views flatter than about 87° are marched as if at that angle.
+pub const MIN_VIEW_COS: f32 = 0.05;
+
+/// Every uniform block and shared constant, as WGSL: the head of every composed shader.
+pub fn wgsl_declarations() -> String {
+    let mut text = String::from("// Generated from crates/relief-render/src/uniforms.rs: edit the Rust.\n");
+    for layout in [
+        FrameUniform::LAYOUT,
+        ObjectUniform::LAYOUT,
+        MaterialUniform::LAYOUT,
+        MethodUniform::LAYOUT,
+    ] {
+        text.push_str(&layout.wgsl());
+    }
+    text.push_str(&format!(
+        "const MAX_LAYERS: u32 = {MAX_LAYERS}u;\nconst MAX_REFINE_STEPS: u32 = {MAX_REFINE_STEPS}u;\n"
+    ));
+    text
+}
+
+/// Every generated layout, for reflection tests.
+pub fn layouts() -> [UniformLayout; 4] {
+    [
+        FrameUniform::LAYOUT,
+        ObjectUniform::LAYOUT,
+        MaterialUniform::LAYOUT,
+        MethodUniform::LAYOUT,
+    ]
 }
 
 impl FrameUniform {
@@ -25,16 +170,8 @@ impl FrameUniform {
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-pub(crate) struct ObjectUniform {
-    model: [[f32; 4]; 4],
-    normal_matrix: [[f32; 4]; 4],
-    orientation: [f32; 4],
-}
-
 impl ObjectUniform {
-    pub(crate) fn new(model: Mat4) -> Self {
+    pub(crate) fn new(model: Mat4, grid_steps: u32, uv_length: f32) -> Self {
         // A singular transform has no inverse; its normals are meaningless, so keep the model matrix.
         let normal_matrix = if model.determinant().abs() > f32::EPSILON {
             model.inverse().transpose()
@@ -46,15 +183,9 @@ impl ObjectUniform {
             model: model.to_cols_array_2d(),
             normal_matrix: normal_matrix.to_cols_array_2d(),
             orientation: [if mirrored { -1.0 } else { 1.0 }, 0.0, 0.0, 0.0],
+            grid: [grid_steps as f32, uv_length, 0.0, 0.0],
         }
     }
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-pub(crate) struct MaterialUniform {
-    pub(crate) base_color: [f32; 4],
-    pub(crate) parallax_and_specular: [f32; 4],
 }
 
 /// Dynamic uniform offsets must be multiples of this on every backend we target.

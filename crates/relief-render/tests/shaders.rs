@@ -1,95 +1,205 @@
-//! Every shader variant parses and validates with naga, without a GPU, and each fragment entry
-//! point reads exactly the textures its shading method declares.
+//! The shader library, without a GPU: every method's composition parses and validates with
+//! naga, each entry point reads exactly the textures its method's row declares, the uniform
+//! structs' WGSL layout equals Rust's, every method function is callable from a compute entry
+//! point (which also proves no loop uses implicit-derivative sampling), and a broken file is
+//! reported with its name and line.
 
 use std::collections::BTreeSet;
+use std::path::Path;
 
-use relief_material::{ShadingMethod, TextureSlot, VariantKey};
-use relief_render::shader::{bundled_surface_shader, load_shader, validate_surface};
-use relief_render::variant::{texture_binding, variant_shader};
+use relief_material::{ShadingMethod, TextureSlot};
+use relief_render::method::{VertexStage, spec};
+use relief_render::shader::{ShaderLibrary, ENTRY_POINTS};
+use relief_render::variant::{DrawPart, VariantKey, texture_binding, vertex_entry};
 
 const MATERIAL_GROUP: u32 = 2;
 
-#[test]
-fn every_variant_names_entry_points_that_exist_with_the_right_stage() {
-    validate_surface(&bundled_surface_shader())
-        .expect("the bundled shader has every variant's entry points");
-    let mut renamed = bundled_surface_shader();
-    renamed.text = renamed
-        .text
-        .replace("fn vs_position_normal_uv(", "fn vs_renamed(");
-    let error = validate_surface(&renamed)
-        .expect_err("a missing entry point is caught before wgpu")
-        .to_string();
-    assert!(
-        error.contains("vs_position_normal_uv") && error.contains("surface.wgsl"),
-        "{error}"
-    );
-}
-
-#[test]
-fn each_fragment_entry_reads_exactly_its_methods_textures() {
-    let source = bundled_surface_shader();
-    let module = naga::front::wgsl::parse_str(&source.text).expect("parses");
+fn validated(method: ShadingMethod) -> (naga::Module, naga::valid::ModuleInfo) {
+    let composed = ShaderLibrary::bundled().compose(method);
+    let module = composed
+        .validate()
+        .unwrap_or_else(|error| panic!("{}: {error}", method.id()));
     let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::all(),
     )
     .validate(&module)
     .expect("validates");
+    (module, info)
+}
+
+fn textures_used(module: &naga::Module, info: &naga::valid::ModuleInfo, entry: &str) -> BTreeSet<u32> {
+    let index = module
+        .entry_points
+        .iter()
+        .position(|e| e.name == entry)
+        .unwrap_or_else(|| panic!("no entry point {entry}"));
+    let function_info = info.get_entry_point(index);
+    module
+        .global_variables
+        .iter()
+        .filter(|(handle, _)| !function_info[*handle].is_empty())
+        .filter_map(|(_, variable)| variable.binding.as_ref())
+        .filter(|binding| binding.group == MATERIAL_GROUP)
+        .map(|binding| binding.binding)
+        .filter(|&binding| (texture_binding(TextureSlot::Albedo)..=texture_binding(TextureSlot::Height)).contains(&binding))
+        .collect()
+}
+
+#[test]
+fn every_method_composes_validates_and_has_every_entry_point() {
+    ShaderLibrary::bundled()
+        .validate_all()
+        .expect("the bundled library composes for every method");
     for &method in ShadingMethod::ALL {
-        let entry = variant_shader(VariantKey::new(method, true)).fragment_entry;
-        let index = module
-            .entry_points
-            .iter()
-            .position(|e| e.name == entry)
-            .expect("entry exists");
-        let function_info = info.get_entry_point(index);
-        let used: BTreeSet<u32> = module
-            .global_variables
-            .iter()
-            .filter(|(handle, _)| !function_info[*handle].is_empty())
-            .filter_map(|(_, variable)| variable.binding.as_ref())
-            .filter(|binding| binding.group == MATERIAL_GROUP)
-            .map(|binding| binding.binding)
-            .filter(|&binding| binding >= texture_binding(TextureSlot::Albedo))
-            .collect();
-        let declared: BTreeSet<u32> = method
-            .texture_slots()
-            .iter()
-            .map(|&slot| texture_binding(slot))
-            .collect();
+        let (module, _) = validated(method);
+        for (name, stage) in ENTRY_POINTS {
+            assert!(
+                module.entry_points.iter().any(|e| e.name == name && e.stage == stage),
+                "{}: no {stage:?} entry {name}",
+                method.id()
+            );
+        }
+    }
+}
+
+#[test]
+fn each_method_reads_exactly_the_textures_its_row_declares() {
+    for &method in ShadingMethod::ALL {
+        let row = spec(method);
+        let (module, info) = validated(method);
+        let key = VariantKey::new(method, true);
+        let mut used = textures_used(&module, &info, "fs_shade");
+        for &part in key.parts() {
+            let vertex = textures_used(&module, &info, vertex_entry(key, part));
+            for &binding in &vertex {
+                let slot = TextureSlot::ALL
+                    .into_iter()
+                    .find(|&slot| texture_binding(slot) == binding)
+                    .expect("a texture binding");
+                assert!(
+                    row.samples_in_vertex_stage(slot),
+                    "{}: the vertex stage reads {slot:?}, but the row does not say so",
+                    method.id()
+                );
+            }
+            used.extend(vertex);
+        }
+        let declared: BTreeSet<u32> = row.textures.iter().map(|&slot| texture_binding(slot)).collect();
+        assert_eq!(used, declared, "{} reads {used:?} but declares {declared:?}", method.id());
         assert_eq!(
-            used,
-            declared,
-            "{entry} reads texture bindings {used:?}, but {} declares {declared:?}",
-            method.id()
+            key.parts().contains(&DrawPart::Grid),
+            row.vertex == VertexStage::DisplacedGrid
         );
     }
+}
+
+#[test]
+fn uniform_structs_in_wgsl_have_rusts_layout() {
+    let (module, _) = validated(ShadingMethod::Relief);
+    for layout in relief_render::uniforms::layouts() {
+        let (_, ty) = module
+            .types
+            .iter()
+            .find(|(_, ty)| ty.name.as_deref() == Some(layout.name))
+            .unwrap_or_else(|| panic!("struct {} is not in the composed module", layout.name));
+        let naga::TypeInner::Struct { members, span } = &ty.inner else {
+            panic!("{} is not a struct", layout.name);
+        };
+        let wgsl: Vec<(String, u32)> = members
+            .iter()
+            .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+            .collect();
+        let rust: Vec<(String, u32)> = layout
+            .fields
+            .iter()
+            .map(|f| (f.name.to_owned(), f.offset as u32))
+            .collect();
+        assert_eq!(wgsl, rust, "{}: member offsets differ", layout.name);
+        assert_eq!(*span as usize, layout.size, "{}: size differs", layout.name);
+    }
+}
+
+/// A compute entry point over the same functions: what the stability harness and the compute
+/// shading path will build on. naga refuses it if any method samples with implicit derivatives.
+const COMPUTE_ENTRY: &str = "
+@group(3) @binding(0) var<storage, read_write> results: array<vec4<f32>>;
+
+@compute @workgroup_size(8, 8)
+fn cs_march(@builtin(global_invocation_id) id: vec3<u32>) {
+    let uv = vec2<f32>(f32(id.x), f32(id.y)) / 64.0;
+    let tbn = TangentFrame(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
+    let s = Surface(uv, vec2<f32>(1.0 / 64.0, 0.0), vec2<f32>(0.0, 1.0 / 64.0), tbn, normalize(vec3<f32>(0.5, 0.2, 0.8)), vec3<f32>(0.0), 0.0);
+    let hit = method_hit(s);
+    results[id.y * 64u + id.x] = vec4<f32>(hit.uv, hit.z, f32(hit.steps));
+}
+";
+
+#[test]
+fn every_method_function_is_callable_from_a_compute_entry_point() {
+    let library = ShaderLibrary::bundled();
+    for &method in ShadingMethod::ALL {
+        let mut composed = library.compose_functions(method);
+        ShaderLibrary::append(&mut composed, Path::new("compute test entry"), COMPUTE_ENTRY);
+        composed
+            .validate()
+            .unwrap_or_else(|error| panic!("{}: not callable from compute: {error}", method.id()));
+    }
+    // The check has teeth: an implicit-derivative fetch in a method function is refused.
+    let mut broken = ShaderLibrary::bundled();
+    let march = broken.file_mut("march.wgsl").expect("march.wgsl");
+    march.text = march.text.replace(
+        "return ray_z(ray, t) - surface_z(ray_uv(ray, t), s);",
+        "return ray_z(ray, t) - textureSample(height_map, material_sampler, ray_uv(ray, t)).r;",
+    );
+    let mut composed = broken.compose_functions(ShadingMethod::Steep);
+    ShaderLibrary::append(&mut composed, Path::new("compute test entry"), COMPUTE_ENTRY);
+    assert!(composed.validate().is_err(), "textureSample in a loop must not pass");
+}
+
+#[test]
+fn a_missing_method_function_or_entry_point_is_caught_before_wgpu() {
+    let mut library = ShaderLibrary::bundled();
+    let march = library.file_mut("march.wgsl").expect("march.wgsl");
+    march.text = march.text.replace("fn occlusion_hit(", "fn occlusion_renamed(");
+    let error = library.validate_all().expect_err("glue calls a missing function").to_string();
+    assert!(error.contains("occlusion_hit"), "{error}");
+
+    let mut library = ShaderLibrary::bundled();
+    let vertex = library.file_mut("vertex.wgsl").expect("vertex.wgsl");
+    vertex.text = vertex.text.replace("fn vs_seam(", "fn vs_renamed(");
+    let error = library.validate_all().expect_err("a missing entry point").to_string();
+    assert!(error.contains("vs_seam"), "{error}");
 }
 
 #[test]
 fn a_broken_shader_file_is_reported_with_its_name_and_line() {
     let dir = std::env::temp_dir().join(format!("relief-shader-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
-    let path = dir.join("broken.wgsl");
-    let mut text = bundled_surface_shader().text;
-    let broken_line = text.lines().count() + 2;
-    text.push_str("\nfn half_written(input: VertexOutput {\n");
-    std::fs::write(&path, text).expect("write shader");
-    let error = load_shader(&path)
+    for file in ShaderLibrary::bundled().files {
+        let name = file.path.file_name().expect("a file name");
+        let mut text = file.text.clone();
+        if name == "march.wgsl" {
+            text.push_str("\nfn half_written(s: Surface {\n");
+        }
+        std::fs::write(dir.join(name), text).expect("write shader");
+    }
+    let broken_line = ShaderLibrary::bundled()
+        .file_mut("march.wgsl")
+        .map(|file| file.text.lines().count() + 2)
+        .expect("march.wgsl");
+    let error = ShaderLibrary::load(&dir)
         .expect_err("a syntax error must be reported")
         .to_string();
     assert!(
-        error.contains(&format!("broken.wgsl:{broken_line}:")),
-        "the message names the file: {error}"
+        error.contains(&format!("march.wgsl:{broken_line}:")),
+        "the message names the file and line: {error}"
     );
-    assert!(
-        error.contains("expected"),
-        "the message says what is wrong: {error}"
-    );
-    let missing = load_shader(&dir.join("absent.wgsl"))
+    assert!(error.contains("expected"), "the message says what is wrong: {error}");
+    std::fs::remove_file(dir.join("flat.wgsl")).expect("remove");
+    let missing = ShaderLibrary::load(&dir)
         .expect_err("a missing file must be reported")
         .to_string();
-    assert!(missing.contains("absent.wgsl"), "{missing}");
+    assert!(missing.contains("flat.wgsl"), "{missing}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,0 +1,330 @@
+//! The method table: one row per [`ShadingMethod`], from which pipelines, bind-group layouts,
+//! the shader glue, the overlay, key-map defaults, `--help` and the docs tables are generated.
+//!
+//! Adding a method is one enum line in `relief-material`, one row here (the exhaustive `match`
+//! in [`spec`] does not compile without it), one WGSL function in its family file, and its tests
+//! (golden image, probe checks); `tests/shaders.rs` fails when the function is missing.
+
+use relief_material::{ParallaxParams, ShadingMethod, TextureSlot};
+
+/// Which vertex stage draws a method's geometry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum VertexStage {
+    /// The mesh as it is: the face is flat, the method fakes the relief per pixel.
+    Surface,
+    /// Every triangle as a displaced grid (plus seam strips at split edges): real geometry.
+    DisplacedGrid,
+}
+
+/// Which shading path a method runs on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ShadingPath {
+    /// A fragment shader per pixel of the raster pass.
+    Forward,
+}
+
+/// Where a method's shading normal comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum NormalSource {
+    /// The interpolated vertex normal.
+    Vertex,
+    /// The normal map, read at the method's UV through the tangent frame.
+    NormalMap,
+}
+
+/// The default of the bias `b` when a material leaves it unset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum DefaultBias {
+    /// `b = −s/2`: the tutorial's centred offset limiting.
+    HalfScale,
+    /// `b = −s`: the face is the top of the relief, the deepest point `s` below it.
+    FullScale,
+}
+
+impl DefaultBias {
+    /// The bias for scale `s`.
+    pub fn bias(self, scale: f32) -> f32 {
+        match self {
+            Self::HalfScale => -scale / 2.0,
+            Self::FullScale => -scale,
+        }
+    }
+}
+
+/// A user-facing parameter of a method (an overlay slider, a scene key, a probe flag).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Param {
+    /// `s`, the relief depth in UV units.
+    Scale,
+    /// `b`, the height of `h = 0`.
+    Bias,
+    /// Layers at a frontal view.
+    MinLayers,
+    /// Layers at the most grazing view.
+    MaxLayers,
+    /// Binary refinement steps.
+    RefineSteps,
+    /// Reference grid quads per height texel.
+    GridDensity,
+}
+
+impl Param {
+    /// Short name as shown in the overlay and docs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Scale => "scale s",
+            Self::Bias => "bias b",
+            Self::MinLayers => "min layers",
+            Self::MaxLayers => "max layers",
+            Self::RefineSteps => "refine steps",
+            Self::GridDensity => "grid quads per texel",
+        }
+    }
+}
+
+/// One row of the method table.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MethodSpec {
+    /// The method this row describes.
+    pub method: ShadingMethod,
+    /// Name for overlays and docs.
+    pub label: &'static str,
+    /// What it does, what it costs and where it fails, in a sentence or two for students.
+    pub summary: &'static str,
+    /// The textures it samples; nothing else is uploaded or bound for it.
+    pub textures: &'static [TextureSlot],
+    /// The parameters it reads (its uniform block carries all of them; these are shown).
+    pub params: &'static [Param],
+    /// Its bias when the material leaves `b` unset.
+    pub default_bias: DefaultBias,
+    /// Which vertex stage draws its geometry.
+    pub vertex: VertexStage,
+    /// Where its shading normal comes from.
+    pub normal: NormalSource,
+    /// Its WGSL function `fn NAME(s: Surface) -> Hit`.
+    pub function: &'static str,
+    /// The WGSL family file that defines the function.
+    pub family: &'static str,
+    /// The shading paths it runs on.
+    pub paths: &'static [ShadingPath],
+    /// Its default key in the key map.
+    pub key: &'static str,
+}
+
+const ALBEDO: &[TextureSlot] = &[TextureSlot::Albedo];
+const ALBEDO_NORMAL: &[TextureSlot] = &[TextureSlot::Albedo, TextureSlot::Normal];
+const ALL_MAPS: &[TextureSlot] = &[TextureSlot::Albedo, TextureSlot::Normal, TextureSlot::Height];
+const MARCH_PARAMS: &[Param] = &[Param::Scale, Param::Bias, Param::MinLayers, Param::MaxLayers];
+const FORWARD: &[ShadingPath] = &[ShadingPath::Forward];
+
+/// The row of `method`.
+pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
+    match method {
+        ShadingMethod::Flat => &MethodSpec {
+            method: ShadingMethod::Flat,
+            label: "(a) no bump, no parallax",
+            summary: "The albedo at the pixel's UV, lit with the interpolated vertex normal: one fetch. \
+                      The stones are only painted on.",
+            textures: ALBEDO,
+            params: &[],
+            default_bias: DefaultBias::HalfScale,
+            vertex: VertexStage::Surface,
+            normal: NormalSource::Vertex,
+            function: "flat_hit",
+            family: "flat.wgsl",
+            paths: FORWARD,
+            key: "1",
+        },
+        ShadingMethod::NormalMapped => &MethodSpec {
+            method: ShadingMethod::NormalMapped,
+            label: "(b) normal mapping",
+            summary: "The normal map's normal through the tangent frame: light catches every stone's \
+                      edge, but nothing moves as the view turns (two fetches).",
+            textures: ALBEDO_NORMAL,
+            params: &[],
+            default_bias: DefaultBias::HalfScale,
+            vertex: VertexStage::Surface,
+            normal: NormalSource::NormalMap,
+            function: "flat_hit",
+            family: "flat.wgsl",
+            paths: FORWARD,
+            key: "2",
+        },
+        ShadingMethod::ParallaxOffset => &MethodSpec {
+            method: ShadingMethod::ParallaxOffset,
+            label: "(c) normal + parallax (offset limiting)",
+            summary: "One height fetch shifts the UV by (h·s + b)·v.xy, without dividing by v.z: \
+                      cheap and bounded, but it swims at grazing views and never occludes.",
+            textures: ALL_MAPS,
+            params: &[Param::Scale, Param::Bias],
+            default_bias: DefaultBias::HalfScale,
+            vertex: VertexStage::Surface,
+            normal: NormalSource::NormalMap,
+            function: "parallax_offset_hit",
+            family: "flat.wgsl",
+            paths: FORWARD,
+            key: "3",
+        },
+        ShadingMethod::Steep => &MethodSpec {
+            method: ShadingMethod::Steep,
+            label: "steep parallax",
+            summary: "Marches the view ray down through 8–32 layers of the relief and stops at the \
+                      first layer below the surface: occlusion appears, with staircase bands.",
+            textures: ALL_MAPS,
+            params: MARCH_PARAMS,
+            default_bias: DefaultBias::FullScale,
+            vertex: VertexStage::Surface,
+            normal: NormalSource::NormalMap,
+            function: "steep_hit",
+            family: "march.wgsl",
+            paths: FORWARD,
+            key: "4",
+        },
+        ShadingMethod::Occlusion => &MethodSpec {
+            method: ShadingMethod::Occlusion,
+            label: "parallax occlusion mapping",
+            summary: "Steep's march, then the straight line between the last two layers is \
+                      intersected with the surface: smooth at the same cost; thin features can \
+                      still fall between layers.",
+            textures: ALL_MAPS,
+            params: MARCH_PARAMS,
+            default_bias: DefaultBias::FullScale,
+            vertex: VertexStage::Surface,
+            normal: NormalSource::NormalMap,
+            function: "occlusion_hit",
+            family: "march.wgsl",
+            paths: FORWARD,
+            key: "5",
+        },
+        ShadingMethod::Relief => &MethodSpec {
+            method: ShadingMethod::Relief,
+            label: "relief mapping",
+            summary: "Steep's march, then a binary search between the last two layers (6 more \
+                      fetches): converges on the intersection the linear search bracketed.",
+            textures: ALL_MAPS,
+            params: &[
+                Param::Scale,
+                Param::Bias,
+                Param::MinLayers,
+                Param::MaxLayers,
+                Param::RefineSteps,
+            ],
+            default_bias: DefaultBias::FullScale,
+            vertex: VertexStage::Surface,
+            normal: NormalSource::NormalMap,
+            function: "relief_hit",
+            family: "march.wgsl",
+            paths: FORWARD,
+            key: "6",
+        },
+        ShadingMethod::Reference => &MethodSpec {
+            method: ShadingMethod::Reference,
+            label: "true displacement (reference)",
+            summary: "Every face becomes a grid with one quad per height texel, displaced along the \
+                      normal in the vertex stage: real geometry and real silhouettes, the truth \
+                      the others approximate, at millions of triangles.",
+            textures: ALL_MAPS,
+            params: &[Param::Scale, Param::Bias, Param::GridDensity],
+            default_bias: DefaultBias::FullScale,
+            vertex: VertexStage::DisplacedGrid,
+            normal: NormalSource::NormalMap,
+            function: "reference_hit",
+            family: "reference.wgsl",
+            paths: FORWARD,
+            key: "7",
+        },
+    }
+}
+
+/// Every row, in [`ShadingMethod::ALL`] order.
+pub fn all_specs() -> impl Iterator<Item = &'static MethodSpec> {
+    ShadingMethod::ALL.iter().map(|&method| spec(method))
+}
+
+impl MethodSpec {
+    /// Whether the method needs a per-vertex tangent frame.
+    pub fn needs_tangents(&self) -> bool {
+        self.textures.contains(&TextureSlot::Normal)
+    }
+
+    /// The bias this method uses with `params`.
+    pub fn bias(&self, params: &ParallaxParams) -> f32 {
+        params
+            .bias
+            .unwrap_or_else(|| self.default_bias.bias(params.scale))
+    }
+
+    /// Whether the method reads `slot` in the vertex stage (the reference reads heights there).
+    pub fn samples_in_vertex_stage(&self, slot: TextureSlot) -> bool {
+        self.vertex == VertexStage::DisplacedGrid && slot == TextureSlot::Height
+    }
+}
+
+/// The method table as a Markdown table (README and docs embed it; a test keeps them current).
+pub fn markdown_table() -> String {
+    let mut text = String::from(
+        "| key | id | method | samples | parameters | WGSL | what it does |\n|---|---|---|---|---|---|---|\n",
+    );
+    for row in all_specs() {
+        let textures: Vec<String> = row
+            .textures
+            .iter()
+            .map(|slot| format!("{slot:?}").to_lowercase())
+            .collect();
+        let params: Vec<&str> = row.params.iter().map(|param| param.name()).collect();
+        text.push_str(&format!(
+            "| `{}` | `{}` | {} | {} | {} | `{}` in `shaders/{}` | {} |\n",
+            row.key,
+            row.method.id(),
+            row.label,
+            textures.join(", "),
+            if params.is_empty() {
+                "—".to_owned()
+            } else {
+                params.join(", ")
+            },
+            row.function,
+            row.family,
+            row.summary.split_whitespace().collect::<Vec<_>>().join(" "),
+        ));
+    }
+    text
+}
+
+/// One line per method for `--help` texts: `id  label`.
+pub fn help_lines() -> String {
+    all_specs()
+        .map(|row| format!("{:<16} {}", row.method.id(), row.label))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_variant_has_its_own_row_and_key() {
+        let mut keys = std::collections::HashSet::new();
+        for &method in ShadingMethod::ALL {
+            let row = spec(method);
+            assert_eq!(row.method, method, "{method} points at another method's row");
+            assert!(keys.insert(row.key), "{method}: key {} is taken", row.key);
+            assert!(!row.label.is_empty() && !row.summary.is_empty());
+            assert!(row.textures.contains(&TextureSlot::Albedo));
+        }
+    }
+
+    #[test]
+    fn marching_methods_default_to_the_top_of_the_relief() {
+        let params = ParallaxParams::default();
+        assert_eq!(spec(ShadingMethod::Steep).bias(&params), -params.scale);
+        assert_eq!(
+            spec(ShadingMethod::ParallaxOffset).bias(&params),
+            -params.scale / 2.0
+        );
+        let set = ParallaxParams::with_scale_bias(0.1, 0.02);
+        assert_eq!(spec(ShadingMethod::Relief).bias(&set), 0.02);
+        assert!(markdown_table().contains("`occlusion_hit` in `shaders/march.wgsl`"));
+    }
+}

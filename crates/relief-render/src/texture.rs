@@ -1,0 +1,274 @@
+//! GPU textures: the formats material images upload to, and the upload itself. The images and
+//! their mip chains are built on the CPU by `relief-material`, which knows nothing of wgpu.
+
+use std::borrow::Cow;
+
+use relief_material::{MaterialTextures, TexelFormat, TextureImage, TextureSlot};
+
+/// The wgpu format a texel format uploads to. 16-bit heights are `R16Float`: filterable in core
+/// WebGPU, unlike the native-only `R16Unorm`; it keeps 11 significant bits.
+pub fn wgpu_format(format: TexelFormat) -> wgpu::TextureFormat {
+match format {
+        TexelFormat::Rgba8UnormSrgb => wgpu::TextureFormat::Rgba8UnormSrgb,
+        TexelFormat::Rgba8Unorm => wgpu::TextureFormat::Rgba8Unorm,
+        TexelFormat::R16Float => wgpu::TextureFormat::R16Float,
+    }
+}
+
+
+/// Rounds a row length in bytes up to [`wgpu::COPY_BYTES_PER_ROW_ALIGNMENT`] (256).
+pub fn padded_bytes_per_row(unpadded: u32) -> u32 {
+    let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    unpadded.div_ceil(align) * align
+}
+
+/// Copies `rows` rows of `unpadded` bytes each into rows of [`padded_bytes_per_row`] bytes.
+///
+/// Borrows `data` unchanged when the rows are already aligned.
+pub fn pad_rows(data: &[u8], unpadded: u32, rows: u32) -> Cow<'_, [u8]> {
+    let padded = padded_bytes_per_row(unpadded);
+    if padded == unpadded {
+        return Cow::Borrowed(data);
+    }
+    let mut out = vec![0u8; padded as usize * rows as usize];
+    for (src, dst) in data
+        .chunks_exact(unpadded as usize)
+        .zip(out.chunks_exact_mut(padded as usize))
+    {
+        dst[..src.len()].copy_from_slice(src);
+    }
+    Cow::Owned(out)
+}
+
+
+/// A texture uploaded to the GPU: the texture with every mip level, and a view of all of them.
+#[derive(Debug)]
+pub struct GpuTexture {
+    /// The texture.
+    pub texture: wgpu::Texture,
+    /// A view of the whole mip chain.
+    pub view: wgpu::TextureView,
+}
+
+
+/// Uploads every mip level to a new texture (usage `TEXTURE_BINDING | COPY_DST | COPY_SRC`;
+/// `COPY_SRC` lets tests and tools read the texture back).
+///
+/// Rows are padded to [`wgpu::COPY_BYTES_PER_ROW_ALIGNMENT`]; `write_texture` would accept
+/// tight rows, but the padded layout is the one buffer copies require, so a staging path can
+/// reuse it.
+pub fn upload(image: &TextureImage, device: &wgpu::Device, queue: &wgpu::Queue, label: &str) -> GpuTexture {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: image.width,
+            height: image.height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: image.mip_level_count(),
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu_format(image.format),
+        usage: wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_DST
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    for (level, data) in image.mips.iter().enumerate() {
+        let level = level as u32;
+        let (w, h) = image.level_size(level);
+        let unpadded = w * image.format.bytes_per_texel();
+        let bytes = pad_rows(data, unpadded, h);
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &texture,
+                mip_level: level,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            &bytes,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded_bytes_per_row(unpadded)),
+                rows_per_image: Some(h),
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+    let view = texture.create_view(&wgpu::TextureViewDescriptor {
+        label: Some(label),
+        ..Default::default()
+    });
+    GpuTexture { texture, view }
+}
+
+/// A material's textures on the GPU: each own image uploaded at most once, on the first request
+/// for its slot, and a 1×1 neutral texture ([`TextureImage::neutral`]) for slots the material
+/// lacks, also uploaded once. Slots nobody asks for are never uploaded.
+#[derive(Debug, Default)]
+pub(crate) struct GpuTextures {
+    own: [Option<GpuTexture>; 3],
+    defaults: [Option<GpuTexture>; 3],
+    uploads: usize,
+}
+
+impl GpuTextures {
+    /// The GPU texture of `slot`: the material's own image, or the neutral default (white albedo,
+    /// flat normal, height 0). A neutral height of 0 with a non-zero bias still shifts UVs by
+    /// `b·v.xy`; height methods are meant for materials that have a height map.
+    pub(crate) fn get(
+        &mut self,
+        textures: &MaterialTextures,
+        slot: TextureSlot,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> &GpuTexture {
+        let i = slot.index();
+        let label = textures.label();
+        if let Some(image) = textures.image(slot) {
+            if self.own[i].is_none() {
+                self.uploads += 1;
+            }
+            return self.own[i]
+                .get_or_insert_with(|| upload(image, device, queue, &format!("{label} {slot:?}")));
+        }
+        if self.defaults[i].is_none() {
+            self.uploads += 1;
+        }
+        self.defaults[i].get_or_insert_with(|| {
+            upload(
+                &TextureImage::neutral(slot),
+                device,
+                queue,
+                &format!("{label} default {slot:?}"),
+            )
+        })
+    }
+
+    /// The slots whose own image is on the GPU, in slot order (neutral defaults not included).
+    pub(crate) fn uploaded_slots(&self) -> Vec<TextureSlot> {
+        TextureSlot::ALL
+            .into_iter()
+            .filter(|slot| self.own[slot.index()].is_some())
+            .collect()
+    }
+
+    /// How many textures (own images and neutral defaults) have been uploaded in total.
+    pub(crate) fn upload_count(&self) -> usize {
+        self.uploads
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_padding_for_a_348_wide_r16_image() {
+        let unpadded = 348 * TexelFormat::R16Float.bytes_per_texel();
+        assert_eq!(unpadded, 696);
+        assert_eq!(padded_bytes_per_row(unpadded), 768);
+        assert_eq!(padded_bytes_per_row(256), 256);
+        assert_eq!(padded_bytes_per_row(1), 256);
+        let data: Vec<u8> = (0..696 * 3).map(|i| (i % 251) as u8).collect();
+        let padded = pad_rows(&data, 696, 3);
+        assert_eq!(padded.len(), 768 * 3);
+        for row in 0..3 {
+            assert_eq!(
+                &padded[row * 768..row * 768 + 696],
+                &data[row * 696..(row + 1) * 696]
+            );
+            assert!(
+                padded[row * 768 + 696..(row + 1) * 768]
+                    .iter()
+                    .all(|&b| b == 0)
+            );
+        }
+        let aligned = vec![7u8; 512];
+        assert!(matches!(pad_rows(&aligned, 256, 2), Cow::Borrowed(_)));
+    }
+
+    fn device() -> Option<(wgpu::Device, wgpu::Queue)> {
+        let instance = wgpu::Instance::default();
+        let adapter =
+            pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()));
+        let adapter = match adapter {
+            Ok(adapter) => adapter,
+            Err(error) => {
+                assert!(
+                    !std::env::var("CI").is_ok_and(|v| v == "true"),
+                    "no wgpu adapter ({error}): CI must install mesa-vulkan-drivers"
+                );
+                eprintln!("SKIPPED: no wgpu adapter ({error}); install mesa-vulkan-drivers");
+                return None;
+            }
+        };
+        pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor::default())).ok()
+    }
+
+    fn rock_textures() -> MaterialTextures {
+        use relief_material::procedural::{rock_albedo, rock_height};
+        let height = rock_height(348, 3);
+        let albedo = image::DynamicImage::ImageRgb8(rock_albedo(&height, 3));
+        let normal = image::DynamicImage::ImageRgb8(relief_material::bake::normal_from_height(
+            &height, 0.04, true,
+        ));
+        MaterialTextures::from_images(
+            "rock",
+            [
+                Some(TextureImage::albedo_from_image(&albedo)),
+                TextureImage::normal_from_image(&normal).ok(),
+                Some(TextureImage::from_height_field(&height)),
+            ],
+        )
+    }
+
+    #[test]
+    fn slots_upload_lazily_once_and_only_when_asked() {
+        let Some((device, queue)) = device() else {
+            return;
+        };
+        let textures = rock_textures();
+        let mut gpu = GpuTextures::default();
+        assert!(gpu.uploaded_slots().is_empty());
+        let albedo = gpu.get(&textures, TextureSlot::Albedo, &device, &queue);
+        assert_eq!(albedo.texture.format(), wgpu::TextureFormat::Rgba8UnormSrgb);
+        assert_eq!(albedo.texture.mip_level_count(), 9);
+        gpu.get(&textures, TextureSlot::Albedo, &device, &queue);
+        assert_eq!(gpu.uploaded_slots(), [TextureSlot::Albedo]);
+        assert_eq!(gpu.upload_count(), 1, "asking again does not upload again");
+        let height = gpu.get(&textures, TextureSlot::Height, &device, &queue);
+        assert_eq!(height.texture.format(), wgpu::TextureFormat::R16Float);
+        assert_eq!(gpu.upload_count(), 2);
+    }
+
+    #[test]
+    fn missing_slots_get_a_neutral_default_uploaded_once() {
+        let Some((device, queue)) = device() else {
+            return;
+        };
+        let albedo = image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(
+            3,
+            5,
+            image::Rgb([200, 10, 10]),
+        ));
+        let textures = MaterialTextures::from_images(
+            "plain",
+            [Some(TextureImage::albedo_from_image(&albedo)), None, None],
+        );
+        let mut gpu = GpuTextures::default();
+        let normal = gpu.get(&textures, TextureSlot::Normal, &device, &queue);
+        assert_eq!(normal.texture.width(), 1);
+        assert_eq!(normal.texture.format(), wgpu::TextureFormat::Rgba8Unorm);
+        gpu.get(&textures, TextureSlot::Normal, &device, &queue);
+        assert_eq!(gpu.upload_count(), 1, "the default is uploaded once");
+        assert!(
+            gpu.uploaded_slots().is_empty(),
+            "defaults are not the material's own slots"
+        );
+    }
+}

@@ -1,0 +1,148 @@
+// The shared prelude of every relief shader: bindings, the tangent frame, safe math, lighting,
+// and the two structs every shading method speaks (`Surface` in, `Hit` out).
+//
+// The renderer composes one module per shading method: the uniform structs generated from their
+// Rust mirrors, this file, every method family file (`flat.wgsl`, `march.wgsl`, ...), two glue
+// functions naming the method's row of the method table, then `vertex.wgsl` and `fragment.wgsl`.
+// A compute entry point can include the same files and call the same method functions.
+//
+// Conventions (ARCHITECTURE.md): UVs are in texture space (origin top-left, v down). The tangent
+// frame is MikkTSpace's: T points along increasing u, B = T.w * cross(N, T) along increasing OBJ v,
+// which is *decreasing* texture v. Normal maps are OpenGL style (+Y along B). Heights: white = high,
+// and the surface lies at z = s·h + b along the normal, in UV units.
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(1) @binding(0) var<uniform> object: Object;
+@group(2) @binding(0) var<uniform> material: MaterialParams;
+@group(2) @binding(1) var material_sampler: sampler;
+@group(2) @binding(2) var albedo_map: texture_2d<f32>;
+@group(2) @binding(3) var normal_map: texture_2d<f32>;
+@group(2) @binding(4) var height_map: texture_2d<f32>;
+@group(2) @binding(5) var<uniform> method: MethodParams;
+
+struct VertexOutput {
+    @builtin(position) clip_position: vec4<f32>,
+    @location(0) world_position: vec3<f32>,
+    @location(1) world_normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    // xyz: world tangent; w: handedness (zero when the layout has no tangents).
+    @location(3) world_tangent: vec4<f32>,
+    // The reference grid's displacement z = s·h + b at this point (UV units); 0 on flat surfaces.
+    @location(4) displaced_z: f32,
+};
+
+// A unit vector even from a zero or non-finite input, so one bad vertex cannot spread NaN.
+fn safe_normalize(v: vec3<f32>, fallback: vec3<f32>) -> vec3<f32> {
+    let length_squared = dot(v, v);
+    // NaN fails every comparison, so it lands in the fallback; the upper bound rejects infinities.
+    if !(length_squared > 1e-20 && length_squared < 1e30) {
+        return fallback;
+    }
+    return v * inverseSqrt(length_squared);
+}
+
+// `value` when it is a finite number, else `fallback` (NaN fails both comparisons).
+fn finite_or(value: f32, fallback: f32) -> f32 {
+    return select(fallback, value, abs(value) < 3.0e38);
+}
+
+struct TangentFrame {
+    tangent: vec3<f32>,
+    bitangent: vec3<f32>,
+    normal: vec3<f32>,
+};
+
+// The interpolated normal, turned towards the viewer on back faces: surfaces are drawn
+// two-sided, so an open OBJ (a Cornell box seen from outside) shades its inner walls correctly.
+fn surface_normal(input: VertexOutput, front_facing: bool) -> vec3<f32> {
+    let normal = safe_normalize(input.world_normal, vec3<f32>(0.0, 0.0, 1.0));
+    let mirrored = object.orientation.x < 0.0;
+    return select(-normal, normal, front_facing != mirrored);
+}
+
+// Re-orthogonalises the interpolated frame (Gram-Schmidt): interpolation shortens and skews it.
+fn tangent_frame(input: VertexOutput, front_facing: bool) -> TangentFrame {
+    var frame_out: TangentFrame;
+    let normal = surface_normal(input, front_facing);
+    let projected = input.world_tangent.xyz - normal * dot(normal, input.world_tangent.xyz);
+    let helper = select(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), abs(normal.x) > 0.9);
+    let tangent = safe_normalize(projected, normalize(cross(helper, normal)));
+    let handedness = select(1.0, -1.0, input.world_tangent.w < 0.0) * select(1.0, -1.0, object.orientation.x < 0.0);
+    frame_out.normal = normal;
+    frame_out.tangent = tangent;
+    frame_out.bitangent = handedness * cross(normal, tangent);
+    return frame_out;
+}
+
+fn view_direction(world_position: vec3<f32>) -> vec3<f32> {
+    return safe_normalize(frame.camera_position.xyz - world_position, vec3<f32>(0.0, 0.0, 1.0));
+}
+
+// Blinn-Phong with a point light and a little ambient; `albedo` is linear.
+fn shade(albedo: vec3<f32>, normal: vec3<f32>, world_position: vec3<f32>) -> vec4<f32> {
+    let to_light = frame.light_position.xyz - world_position;
+    let light_dir = safe_normalize(to_light, normal);
+    let view_dir = view_direction(world_position);
+    let half_dir = safe_normalize(light_dir + view_dir, normal);
+    let diffuse = max(dot(normal, light_dir), 0.0);
+    let exponent = max(material.specular.x, 1.0);
+    let specular = select(0.0, pow(max(dot(normal, half_dir), 0.0), exponent), diffuse > 0.0);
+    let ambient = frame.light_color.a;
+    let lit = albedo * (ambient + diffuse * frame.light_color.rgb)
+        + frame.light_color.rgb * specular * material.specular.y;
+    return vec4<f32>(lit, 1.0);
+}
+
+fn albedo_at(uv: vec2<f32>, ddx: vec2<f32>, ddy: vec2<f32>) -> vec3<f32> {
+    return textureSampleGrad(albedo_map, material_sampler, uv, ddx, ddy).rgb * material.base_color.rgb;
+}
+
+// The normal map's tangent-space normal, brought into world space through the TBN frame.
+fn mapped_normal(tbn: TangentFrame, uv: vec2<f32>, ddx: vec2<f32>, ddy: vec2<f32>) -> vec3<f32> {
+    let encoded = textureSampleGrad(normal_map, material_sampler, uv, ddx, ddy).xyz;
+    let n = encoded * 2.0 - 1.0;
+    return safe_normalize(tbn.tangent * n.x + tbn.bitangent * n.y + tbn.normal * n.z, tbn.normal);
+}
+
+// What a shading method is given: the rasterised point of the face, with the UV derivatives taken
+// once before any loop (fetches inside loops pass them explicitly: implicit derivatives are
+// undefined in non-uniform control flow, and naga does not check uniformity).
+struct Surface {
+    uv: vec2<f32>,
+    ddx: vec2<f32>,
+    ddy: vec2<f32>,
+    tbn: TangentFrame,
+    // The unit vector towards the eye in tangent space: x along T, y along B, z along N.
+    view_ts: vec3<f32>,
+    world_position: vec3<f32>,
+    displaced_z: f32,
+};
+
+// What a shading method found: the UV to shade with, its estimate of the surface height z there
+// (UV units), and how many loop iterations it took.
+struct Hit {
+    uv: vec2<f32>,
+    z: f32,
+    steps: u32,
+};
+
+// The method's scale and bias with non-finite values replaced by 0 (the CPU sanitises them too;
+// this keeps a shader fed by anything else finite).
+fn height_scale() -> f32 {
+    return finite_or(method.scale, 0.0);
+}
+
+fn height_bias() -> f32 {
+    return finite_or(method.bias, 0.0);
+}
+
+// The surface height z = s·h + b at `uv`, with the explicit gradients of the original UV.
+fn surface_z(uv: vec2<f32>, s: Surface) -> f32 {
+    let h = textureSampleGrad(height_map, material_sampler, uv, s.ddx, s.ddy).r;
+    return height_scale() * h + height_bias();
+}
+
+// Tangent-space directions → texture-space UV directions: B points to decreasing texture v.
+fn to_texture_space(v: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(v.x, -v.y);
+}
