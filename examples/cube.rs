@@ -40,6 +40,18 @@ struct Args {
     /// Frames rendered per mode in headless runs; GPU times are the median over them.
     #[arg(long, default_value_t = 5)]
     frames: usize,
+    /// Methods to render headless, comma-separated ids (default: every method).
+    #[arg(long, value_delimiter = ',', value_parser = parse_method)]
+    methods: Vec<ShadingMethod>,
+}
+
+fn parse_method(text: &str) -> Result<ShadingMethod, String> {
+    ShadingMethod::from_id(text).ok_or_else(|| {
+        format!(
+            "unknown method '{text}'; the methods are:\n{}",
+            relief::render::method::help_lines()
+        )
+    })
 }
 
 fn parse_size(text: &str) -> Result<(u32, u32), String> {
@@ -80,14 +92,12 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         None => app.load_demo_cube(&demo_assets(args))?,
     }
     let size = args.size.unwrap_or((512, 512));
-    let shots = render_methods(
-        &mut app,
-        ShadingMethod::ALL,
-        size,
-        args.frames,
-        &args.out,
-        "cube",
-    )?;
+    let methods = if args.methods.is_empty() {
+        ShadingMethod::ALL
+    } else {
+        &args.methods
+    };
+    let shots = render_methods(&mut app, methods, size, args.frames, &args.out, "cube")?;
     let mut summary = Vec::new();
     for shot in &shots {
         let surface = shot.median_ms(relief::render::SURFACE_PASS);
@@ -97,7 +107,7 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         );
         println!(
             "{:<40} {}  surface pass (median of {}): {time}",
-            shot.method.label(),
+            relief::render::method::spec(shot.method).label,
             shot.path.display(),
             shot.timings.len()
         );

@@ -10,6 +10,16 @@
 // |d| ≤ 1 / min_view_cos and the UV moves at most max(|b|, |s + b|) / min_view_cos from the
 // entry point. Back-facing and zero-length view vectors therefore march as the most grazing
 // allowed view; the result is finite and bounded, never NaN.
+//
+// Every loop has a uniform trip bound (the method's max_layers or refine_steps, themselves
+// capped by the constants MAX_LAYERS and MAX_REFINE_STEPS), and its fetch is written out in the
+// loop body with the gradients of the original UV. A pixel's own layer count saturates inside the
+// loop rather than ending it; with `early_exit` a pixel leaves the loop once it has its hit.
+// Why: lavapipe (Mesa 22.3, the CI adapter) smashes its stack on texture fetches in loops whose
+// lanes diverge (a data-dependent break or trip count, or a fetch inside a function called from
+// the loop), so the renderer sets `early_exit = false` there; GPUs keep it.
+
+override early_exit: bool = true;
 
 struct Ray {
     entry_uv: vec2<f32>,
@@ -53,11 +63,6 @@ fn layer_count(ray: Ray) -> u32 {
     return clamp(u32(round(n)), 1u, MAX_LAYERS);
 }
 
-// How far the ray at parameter t is above the surface (positive above, ≤ 0 at or below).
-fn ray_clearance(ray: Ray, t: f32, s: Surface) -> f32 {
-    return ray_z(ray, t) - surface_z(ray_uv(ray, t), s);
-}
-
 // The linear search shared by the family: the first layer at or below the surface, with the
 // parameters and clearances of it and the layer before.
 struct Bracket {
@@ -70,31 +75,51 @@ struct Bracket {
 
 fn linear_search(ray: Ray, s: Surface) -> Bracket {
     let n = layer_count(ray);
+    let bound = max(clamp(method.max_layers, 1u, MAX_LAYERS), clamp(method.min_layers, 1u, MAX_LAYERS));
     let dt = 1.0 / f32(n);
-    var bracket = Bracket(0.0, 0.0, 1.0, 0.0, n + 1u);
-    var previous_t = 0.0;
-    var previous_clearance = 0.0;
-    for (var i = 0u; i <= MAX_LAYERS; i = i + 1u) {
-        if i > n {
-            break;
-        }
-        let t = f32(i) * dt;
-        let clearance = ray_clearance(ray, t, s);
+    let entry_uv = ray.entry_uv;
+    let uv_per_z = ray.uv_per_z;
+    let z_top = ray.z_top;
+    let z_bottom = ray.z_bottom;
+    let ddx = s.ddx;
+    let ddy = s.ddy;
+    let scale = height_scale();
+    let bias = height_bias();
+    var t_above = 0.0;
+    var clearance_above = 0.0;
+    var t_below = 1.0;
+    var clearance_below = 0.0;
+    var steps = n + 1u;
+    var found = false;
+    for (var i = 0u; i <= bound; i = i + 1u) {
+        let k = min(i, n);
+        let t = f32(k) * dt;
+        let z = mix(z_top, z_bottom, t);
+        let h = textureSampleGrad(height_map, material_sampler, entry_uv + z * uv_per_z, ddx, ddy).r;
+        let clearance = z - (scale * h + bias);
         // The last layer is the slab's bottom, below every surface point; counting it as a hit
         // even when rounding leaves it a hair above keeps the bracket well defined.
-        if clearance <= 0.0 || i == n {
-            bracket = Bracket(previous_t, previous_clearance, t, clearance, i + 1u);
-            if i == 0u {
+        let below = clearance <= 0.0 || k == n;
+        if below && !found {
+            t_below = t;
+            clearance_below = clearance;
+            steps = k + 1u;
+            if k == 0u {
                 // The ray meets the surface at the top of the slab: nothing above to refine with.
-                bracket.t_above = t;
-                bracket.clearance_above = clearance;
+                t_above = t;
+                clearance_above = clearance;
             }
+        }
+        if !below && !found {
+            t_above = t;
+            clearance_above = clearance;
+        }
+        found = found || below;
+        if early_exit && found {
             break;
         }
-        previous_t = t;
-        previous_clearance = clearance;
     }
-    return bracket;
+    return Bracket(t_above, clearance_above, t_below, clearance_below, steps);
 }
 
 // Steep parallax: the first layer below the surface wins (staircase artefacts between layers).
@@ -122,16 +147,21 @@ fn relief_hit(s: Surface) -> Hit {
     var above = b.t_above;
     var below = b.t_below;
     let refine = min(method.refine_steps, MAX_REFINE_STEPS);
-    for (var i = 0u; i < MAX_REFINE_STEPS; i = i + 1u) {
-        if i >= refine {
-            break;
-        }
+    let scale = height_scale();
+    let bias = height_bias();
+    let entry_uv = ray.entry_uv;
+    let uv_per_z = ray.uv_per_z;
+    let z_top = ray.z_top;
+    let z_bottom = ray.z_bottom;
+    let ddx = s.ddx;
+    let ddy = s.ddy;
+    for (var i = 0u; i < refine; i = i + 1u) {
         let mid = 0.5 * (above + below);
-        if ray_clearance(ray, mid, s) <= 0.0 {
-            below = mid;
-        } else {
-            above = mid;
-        }
+        let z = mix(z_top, z_bottom, mid);
+        let h = textureSampleGrad(height_map, material_sampler, entry_uv + z * uv_per_z, ddx, ddy).r;
+        let is_below = z - (scale * h + bias) <= 0.0;
+        below = select(below, mid, is_below);
+        above = select(mid, above, is_below);
     }
     let t = 0.5 * (above + below);
     return Hit(ray_uv(ray, t), ray_z(ray, t), b.steps + refine);

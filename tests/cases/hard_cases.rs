@@ -141,10 +141,7 @@ fn parallax_at_a_grazing_view_never_shades_black() {
         pitch: 1.5_f32.to_radians(),
         fov_y: 0.9,
     });
-    app.settings.parallax = ParallaxParams {
-        scale: 0.1,
-        bias: -0.05,
-    };
+    app.settings.parallax = ParallaxParams::with_scale_bias(0.1, -0.05);
     app.set_method(ShadingMethod::ParallaxOffset);
     app.update(0.0);
     let target = OffscreenTarget::new(&app.gpu, 64, 64).expect("offscreen target");

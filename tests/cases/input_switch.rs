@@ -3,8 +3,10 @@
 use relief::app::headless::render_to_pixels;
 use relief::app::{App, OrbitCamera};
 use relief::input::{InputEvent, MouseButton};
-use relief::material::{ShadingMethod, VariantKey};
+use relief::material::ShadingMethod;
 use relief::render::OffscreenTarget;
+use relief::render::VariantKey;
+use relief::render::shader::ShaderLibrary;
 use winit::keyboard::KeyCode;
 
 use super::support::demo_app;
@@ -106,31 +108,44 @@ fn space_pauses_f1_hides_the_overlay_and_escape_quits() {
     assert!(app.settings.paused && !app.settings.overlay_visible && app.settings.quit_requested);
 }
 
-/// Writes `text` as the app's reloadable shader file (in its own folder) and returns the path.
-fn use_shader_file(app: &mut App, folder: &str, text: &str) -> std::path::PathBuf {
+/// Writes the shader library, with `file` replaced by `text`, into its own folder and makes it
+/// the app's reloadable library; returns the path of `file`.
+fn use_shader_dir(app: &mut App, folder: &str, file: &str, text: &str) -> std::path::PathBuf {
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(folder);
     std::fs::create_dir_all(&dir).expect("temp dir");
-    let path = dir.join("surface.wgsl");
+    for shader in ShaderLibrary::bundled().files {
+        let name = shader.path.file_name().expect("a file name");
+        std::fs::write(dir.join(name), &shader.text).expect("write the shader");
+    }
+    let path = dir.join(file);
     std::fs::write(&path, text).expect("write the shader");
-    app.set_shader_path(path.clone());
+    app.set_shader_path(dir);
     path
+}
+
+fn bundled(file: &str) -> String {
+    ShaderLibrary::bundled()
+        .file_mut(file)
+        .map(|file| file.text.clone())
+        .expect("a library file")
 }
 
 #[test]
 fn r_reloads_the_shader_and_a_broken_edit_keeps_the_old_one() {
     let Some(mut app) = demo_app() else { return };
-    let good = relief::render::shader::bundled_surface_shader().text;
-    let path = use_shader_file(
+    let good = bundled("fragment.wgsl");
+    let path = use_shader_dir(
         &mut app,
         "shader-reload",
-        &good.replace("fn fs_flat(", "fn fs_flat_renamed("),
+        "fragment.wgsl",
+        &good.replace("fn fs_shade(", "fn fs_shade_renamed("),
     );
     app.set_method(ShadingMethod::NormalMapped);
     let target = OffscreenTarget::new(&app.gpu, 48, 48).expect("offscreen target");
     app.update(0.0);
     let before = render_to_pixels(&mut app, &target).expect("renders").0;
 
-    // A shader that parses but lacks an entry point the variant table names is rejected too,
+    // A library that parses but lacks an entry point the pipelines use is rejected too,
     // and the frame is drawn exactly as before.
     key(&mut app, KeyCode::KeyR);
     app.update(0.0);
@@ -140,7 +155,7 @@ fn r_reloads_the_shader_and_a_broken_edit_keeps_the_old_one() {
         .clone()
         .expect("the broken shader is reported");
     assert!(
-        error.contains("surface.wgsl") && error.contains("fs_flat"),
+        error.contains("fragment.wgsl") && error.contains("fs_shade"),
         "{error}"
     );
     let after = render_to_pixels(&mut app, &target)
@@ -162,15 +177,15 @@ fn r_reloads_the_shader_and_a_broken_edit_keeps_the_old_one() {
 fn a_shader_edit_that_breaks_a_pipeline_layout_is_rejected_and_the_old_one_kept() {
     let Some(mut app) = demo_app() else { return };
     // Valid WGSL, but flat shading now samples the normal map, which its layout does not bind.
-    let edited = relief::render::shader::bundled_surface_shader().text.replace(
-        "return shade(albedo_at(input.uv, ddx, ddy), normal, input.world_position);\n}\n\n@fragment\nfn fs_normal_mapped",
-        "return shade(albedo_at(input.uv, ddx, ddy) + textureSample(normal_map, material_sampler, input.uv).rgb, normal, input.world_position);\n}\n\n@fragment\nfn fs_normal_mapped",
+    let edited = bundled("flat.wgsl").replace(
+        "return Hit(s.uv, 0.0, 0u);",
+        "return Hit(s.uv + 0.0 * textureSampleGrad(normal_map, material_sampler, s.uv, s.ddx, s.ddy).xy, 0.0, 0u);",
     );
     assert!(
-        edited.contains("+ textureSample(normal_map"),
+        edited.contains("0.0 * textureSampleGrad(normal_map"),
         "the edit applies to the bundled shader"
     );
-    use_shader_file(&mut app, "shader-layout", &edited);
+    use_shader_dir(&mut app, "shader-layout", "flat.wgsl", &edited);
     app.set_method(ShadingMethod::Flat);
     let target = OffscreenTarget::new(&app.gpu, 48, 48).expect("offscreen target");
     app.update(0.0);
@@ -182,7 +197,10 @@ fn a_shader_edit_that_breaks_a_pipeline_layout_is_rejected_and_the_old_one_kept(
         .shader_error
         .clone()
         .expect("the layout mismatch is reported");
-    assert!(error.contains("surface.wgsl"), "{error}");
+    assert!(
+        error.contains("shader-layout"),
+        "the message names the library: {error}"
+    );
     assert_eq!(
         render_to_pixels(&mut app, &target)
             .expect("still renders")

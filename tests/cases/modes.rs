@@ -61,10 +61,7 @@ fn each_mode_matches_its_reference_and_the_modes_differ() {
 #[test]
 fn parallax_with_zero_scale_and_bias_equals_normal_mapping() {
     let Some(mut app) = demo_app() else { return };
-    app.settings.parallax = ParallaxParams {
-        scale: 0.0,
-        bias: 0.0,
-    };
+    app.settings.parallax = ParallaxParams::with_scale_bias(0.0, 0.0);
     let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE).expect("offscreen target");
     let normal = render(&mut app, ShadingMethod::NormalMapped, &target);
     let parallax = render(&mut app, ShadingMethod::ParallaxOffset, &target);
@@ -136,7 +133,7 @@ fn bright_square(pixels: &Pixels) -> ((f64, f64), f64) {
 /// own on-screen height converts pixels to UV units despite foreshortening.
 fn parallax_shift_uv(elevation_degrees: f32, scale: f32) -> Option<f64> {
     let mut app = probe_app(elevation_degrees)?;
-    app.settings.parallax = ParallaxParams { scale, bias: 0.0 };
+    app.settings.parallax = ParallaxParams::with_scale_bias(scale, 0.0);
     let target = OffscreenTarget::new(&app.gpu, PROBE_SIZE, PROBE_SIZE).expect("offscreen target");
     let (reference, height_px) =
         bright_square(&render(&mut app, ShadingMethod::NormalMapped, &target));
@@ -219,15 +216,9 @@ fn the_gl_backend_matches_the_same_references() {
 fn non_finite_parallax_parameters_are_neutralised_not_passed_to_the_shader() {
     let Some(mut app) = demo_app() else { return };
     let target = OffscreenTarget::new(&app.gpu, 64, 64).expect("offscreen target");
-    app.settings.parallax = ParallaxParams {
-        scale: 0.0,
-        bias: 0.0,
-    };
+    app.settings.parallax = ParallaxParams::with_scale_bias(0.0, 0.0);
     let normal = render(&mut app, ShadingMethod::NormalMapped, &target);
-    app.settings.parallax = ParallaxParams {
-        scale: f32::NAN,
-        bias: f32::INFINITY,
-    };
+    app.settings.parallax = ParallaxParams::with_scale_bias(f32::NAN, f32::INFINITY);
     let parallax = render(&mut app, ShadingMethod::ParallaxOffset, &target);
     assert_eq!(
         mean_abs_diff(&normal, &parallax),

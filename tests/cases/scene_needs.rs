@@ -2,8 +2,9 @@
 
 use relief::app::headless::render_to_pixels;
 use relief::app::{App, OrbitCamera, Transform};
-use relief::material::{MaterialTextures, ShadingMethod, TextureSlot, VariantKey};
+use relief::material::{MaterialTextures, ShadingMethod, TextureSlot};
 use relief::mesh::shapes;
+use relief::render::VariantKey;
 use relief::render::{FrameTarget, OffscreenTarget};
 
 use super::support::{demo_app, empty_app};

@@ -14,14 +14,33 @@ use crate::AppError;
 use crate::components::{Light, OrbitCamera, Renderable, Shading, Transform};
 use crate::scenes::{DemoAssets, spawn_demo_cube, spawn_obj_scene};
 use crate::settings::Settings;
-use crate::systems::{extract_system, input_system, update_system};
+use crate::systems::{extract_system, input_system, method_system, update_system};
 
 /// The default key map, kept as data in `assets/keymap.toml`.
 pub const DEFAULT_KEYMAP: &str = include_str!("../../../assets/keymap.toml");
 
-/// Builds the default key map, with `user_file`'s bindings replacing those actions' defaults.
+/// The method keys of the default key map, generated from the method table's `key` column.
+pub fn method_key_defaults() -> String {
+    let mut text = String::from("[bindings]\n");
+    for row in relief_render::method::all_specs() {
+        text.push_str(&format!(
+            "\"{}{}\" = [\"{}\"]\n",
+            crate::systems::actions::SHADING_PREFIX,
+            row.method.id(),
+            row.key
+        ));
+    }
+    text
+}
+
+/// Builds the default key map (the method keys from the method table, the rest from
+/// `assets/keymap.toml`), with `user_file`'s bindings replacing those actions' defaults.
 pub fn load_keymap(user_file: Option<&Path>) -> Result<KeyMap, AppError> {
-    let mut map = KeyMap::from_toml_str(DEFAULT_KEYMAP, "assets/keymap.toml")?;
+    let mut map = KeyMap::from_toml_str(&method_key_defaults(), "the method table's keys")?;
+    map.merge(&KeyMap::from_toml_str(
+        DEFAULT_KEYMAP,
+        "assets/keymap.toml",
+    )?);
     if let Some(path) = user_file {
         let user = KeyMap::load(path)?;
         let known = crate::systems::actions::known();
@@ -73,10 +92,7 @@ impl App {
             input: InputState::new(keymap),
             materials: Vec::new(),
             last_report: FrameReport::default(),
-            shader_path: PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../../shaders/surface.wgsl"
-            )),
+            shader_path: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shaders")),
         })
     }
 
@@ -159,15 +175,19 @@ impl App {
         self.input.handle(event);
     }
 
-    /// Selects a shading method directly (the overlay's picker, scripted runs).
+    /// Sets the shading method of the selected entities (all when none is selected), as a
+    /// method key would.
     pub fn set_method(&mut self, method: ShadingMethod) {
-        self.settings.method = method;
+        self.settings.requested_method = Some(method);
+        crate::systems::method_system(&mut self.world, &mut self.settings);
     }
 
     /// Runs the input and update systems for a frame `dt` seconds long.
     pub fn update(&mut self, dt: f32) {
         input_system(&mut self.world, &self.input, &mut self.settings);
         self.input.end_frame();
+        // The overlay may have asked for a method since the input system ran.
+        method_system(&mut self.world, &mut self.settings);
         update_system(&mut self.world, &self.settings, dt);
         self.apply_parallax();
         if std::mem::take(&mut self.settings.shader_reload_requested) {
@@ -175,15 +195,15 @@ impl App {
         }
     }
 
-    /// Where [`actions::SHADER_RELOAD`](crate::systems::actions::SHADER_RELOAD) reads the
-    /// surface shader from; by default this repository's `shaders/surface.wgsl`.
+    /// The folder [`actions::SHADER_RELOAD`](crate::systems::actions::SHADER_RELOAD) reads the
+    /// shader library from; by default this repository's `shaders/`.
     pub fn set_shader_path(&mut self, path: PathBuf) {
         self.shader_path = path;
     }
 
     fn reload_shader(&mut self) {
-        let result = relief_render::shader::load_shader(&self.shader_path)
-            .and_then(|source| self.renderer.reload_shader(&self.gpu, &source));
+        let result = relief_render::shader::ShaderLibrary::load(&self.shader_path)
+            .and_then(|library| self.renderer.reload_shaders(&self.gpu, library));
         self.settings.shader_error = match result {
             Ok(()) => {
                 log::info!("reloaded {}", self.shader_path.display());

@@ -43,9 +43,13 @@ pub struct Renderable {
     pub submesh: Option<usize>,
 }
 
-/// How an entity's surface detail is shaded; the input system switches it.
+/// How an entity's surface detail is shaded; a method key sets it on the selected entities.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shading(pub ShadingMethod);
+
+/// Marks the entities a method key applies to; with none marked, keys apply to all.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Selected;
 
 /// Turns an entity steadily about an axis.
 #[derive(Clone, Copy, Debug, PartialEq)]

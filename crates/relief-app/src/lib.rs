@@ -19,7 +19,7 @@ pub mod window;
 use std::path::PathBuf;
 
 pub use app::{App, DEFAULT_KEYMAP, load_keymap};
-pub use components::{Light, OrbitCamera, Renderable, Shading, Spin, Transform};
+pub use components::{Light, OrbitCamera, Renderable, Selected, Shading, Spin, Transform};
 pub use settings::Settings;
 
 /// Everything that can stop the app from starting or drawing.

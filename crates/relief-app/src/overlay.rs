@@ -1,6 +1,7 @@
 //! The egui overlay: what is drawn on top of the frame, and the controls it offers.
 
-use relief_material::{ParallaxParams, ShadingMethod};
+use relief_material::ShadingMethod;
+use relief_render::method::{Param, all_specs, spec};
 use relief_render::{OverlayPass, PassTiming};
 
 use crate::settings::Settings;
@@ -24,9 +25,16 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
         .default_pos([12.0, 12.0])
         .resizable(false)
         .show(ctx, |ui| {
-            ui.label(egui::RichText::new(settings.method.label()).strong());
-            for &method in ShadingMethod::ALL {
-                ui.radio_value(&mut settings.method, method, method.label());
+            let current = spec(settings.method);
+            ui.label(egui::RichText::new(current.label).strong());
+            for row in all_specs() {
+                let mut chosen = settings.method;
+                if ui
+                    .radio_value(&mut chosen, row.method, format!("{}  {}", row.key, row.label))
+                    .changed()
+                {
+                    settings.requested_method = Some(chosen);
+                }
             }
             for (requested, used) in &stats.degraded {
                 ui.colored_label(
@@ -50,16 +58,7 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
             }
             ui.small(&stats.adapter);
             ui.separator();
-            let ParallaxParams {
-                mut scale,
-                mut bias,
-            } = settings.parallax;
-            ui.add(egui::Slider::new(&mut scale, 0.0..=0.1).text("scale s"));
-            ui.add(egui::Slider::new(&mut bias, -0.1..=0.1).text("bias b"));
-            if ui.button("b = −s/2").clicked() {
-                bias = -scale / 2.0;
-            }
-            settings.parallax = ParallaxParams { scale, bias };
+            parameter_sliders(ui, settings, current.params);
             ui.separator();
             ui.add(
                 egui::Slider::new(
@@ -70,8 +69,53 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
             );
             ui.add(egui::Slider::new(&mut settings.light_height, -4.0..=6.0).text("light height"));
             ui.checkbox(&mut settings.paused, "paused (Space)");
-            ui.small("1/2/3 or click: mode · drag: orbit · wheel: zoom · R: reload shader · F1: hide · Esc: quit");
+            let keys: Vec<&str> = all_specs().map(|row| row.key).collect();
+            ui.small(format!(
+                "{} or click: method · drag: orbit · wheel: zoom · R: reload shaders · F1: hide · Esc: quit",
+                keys.join("/")
+            ));
         });
+}
+
+/// Sliders for the parameters the current method's row lists (and only those).
+fn parameter_sliders(ui: &mut egui::Ui, settings: &mut crate::Settings, params: &[Param]) {
+    let current = spec(settings.method);
+    let p = &mut settings.parallax;
+    for &param in params {
+        match param {
+            Param::Scale => {
+                ui.add(egui::Slider::new(&mut p.scale, 0.0..=0.1).text(param.name()));
+            }
+            Param::Bias => {
+                let mut bias = current.bias(p);
+                if ui
+                    .add(egui::Slider::new(&mut bias, -0.1..=0.1).text(param.name()))
+                    .changed()
+                {
+                    p.bias = Some(bias);
+                }
+                if ui.button("method's default b").clicked() {
+                    p.bias = None;
+                }
+            }
+            Param::MinLayers => {
+                ui.add(egui::Slider::new(&mut p.min_layers, 1..=64).text(param.name()));
+            }
+            Param::MaxLayers => {
+                ui.add(egui::Slider::new(&mut p.max_layers, 1..=256).text(param.name()));
+            }
+            Param::RefineSteps => {
+                ui.add(egui::Slider::new(&mut p.refine_steps, 0..=16).text(param.name()));
+            }
+            Param::GridDensity => {
+                ui.add(
+                    egui::Slider::new(&mut p.grid_density, 0.125..=2.0)
+                        .logarithmic(true)
+                        .text(param.name()),
+                );
+            }
+        }
+    }
 }
 
 /// Draws egui's tessellated output into the frame as the graph's overlay pass.

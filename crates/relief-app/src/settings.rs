@@ -5,8 +5,11 @@ use relief_material::{ParallaxParams, ShadingMethod};
 /// What the user has chosen; the overlay edits it, systems read it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
-    /// The shading method applied to every entity with a [`crate::Shading`] component.
+    /// The method last chosen: new entities start with it and the overlay shows it.
     pub method: ShadingMethod,
+    /// A method the user just asked for (key, click, overlay); the method system applies it to
+    /// the selected entities (all when none is selected) and clears it.
+    pub requested_method: Option<ShadingMethod>,
     /// Whether spinning entities stand still.
     pub paused: bool,
     /// Whether the egui overlay is drawn.
@@ -17,7 +20,7 @@ pub struct Settings {
     pub shader_reload_requested: bool,
     /// Why the last shader reload failed, if it did; the old shader stays in use.
     pub shader_error: Option<String>,
-    /// Parallax scale and bias of the scene's materials.
+    /// Method parameters (scale, bias, layers, refinement, grid density) of the scene's materials.
     pub parallax: ParallaxParams,
     /// Light position: angle around the scene's Y axis (radians) and height.
     pub light_angle: f32,
@@ -31,6 +34,7 @@ impl Default for Settings {
     fn default() -> Self {
         Self {
             method: ShadingMethod::ParallaxOffset,
+            requested_method: None,
             paused: false,
             overlay_visible: true,
             quit_requested: false,

@@ -6,7 +6,7 @@ use relief_input::InputState;
 use relief_material::ShadingMethod;
 use relief_render::{Camera, DrawItem, FrameScene, PointLight};
 
-use crate::components::{Light, OrbitCamera, Renderable, Shading, Spin, Transform};
+use crate::components::{Light, OrbitCamera, Renderable, Selected, Shading, Spin, Transform};
 use crate::settings::Settings;
 
 /// Action names the app understands; the key map (`assets/keymap.toml`) binds them to keys.
@@ -58,13 +58,13 @@ const ZOOM_PER_LINE: f32 = 0.9;
 pub fn input_system(world: &mut World, input: &InputState, settings: &mut Settings) {
     for &method in ShadingMethod::ALL {
         if input.just_pressed(&format!("{}{}", actions::SHADING_PREFIX, method.id())) {
-            settings.method = method;
+            settings.requested_method = Some(method);
         }
     }
     let (dx, dy) = input.drag_delta(actions::CAMERA_ORBIT);
     let dragging = input.drag_distance(actions::CAMERA_ORBIT) >= CLICK_SLOP;
     if input.just_released(actions::SHADING_CYCLE) && !dragging {
-        settings.method = settings.method.next();
+        settings.requested_method = Some(settings.method.next());
     }
     if input.just_pressed(actions::PAUSE) {
         settings.paused = !settings.paused;
@@ -89,8 +89,26 @@ pub fn input_system(world: &mut World, input: &InputState, settings: &mut Settin
                 .clamp(OrbitCamera::MIN_DISTANCE, OrbitCamera::MAX_DISTANCE);
         }
     }
-    for shading in world.query_mut::<&mut Shading>() {
-        shading.0 = settings.method;
+    method_system(world, settings);
+}
+
+/// Applies a requested method (a key, a click, the overlay) to the entities the user is looking
+/// at: the selected ones, or every shaded entity when nothing is selected. Entities keep their
+/// method otherwise, so a scene can show several methods side by side.
+pub fn method_system(world: &mut World, settings: &mut Settings) {
+    let Some(method) = settings.requested_method.take() else {
+        return;
+    };
+    settings.method = method;
+    let any_selected = world
+        .query::<(&Shading, &Selected)>()
+        .iter()
+        .next()
+        .is_some();
+    for (shading, selected) in world.query_mut::<(&mut Shading, Option<&Selected>)>() {
+        if !any_selected || selected.is_some() {
+            shading.0 = method;
+        }
     }
 }
 
@@ -170,6 +188,35 @@ pub fn extract_system(world: &World, settings: &Settings) -> FrameScene {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_method_key_changes_only_the_selected_entities() {
+        let mut world = World::new();
+        let a = world.spawn((Shading(ShadingMethod::Flat), Selected));
+        let b = world.spawn((Shading(ShadingMethod::Steep),));
+        let mut settings = Settings::default();
+        let mut state = input();
+        state.handle(&InputEvent::Key {
+            key: KeyCode::Digit6,
+            pressed: true,
+        });
+        input_system(&mut world, &state, &mut settings);
+        let method = |e| world.get::<&Shading>(e).expect("shading").0;
+        assert_eq!(method(a), ShadingMethod::Relief, "key 6 is relief mapping");
+        assert_eq!(
+            method(b),
+            ShadingMethod::Steep,
+            "unselected keeps its method"
+        );
+        world.remove_one::<Selected>(a).expect("selected");
+        settings.requested_method = Some(ShadingMethod::Reference);
+        method_system(&mut world, &mut settings);
+        let method = |e| world.get::<&Shading>(e).expect("shading").0;
+        assert_eq!(
+            (method(a), method(b)),
+            (ShadingMethod::Reference, ShadingMethod::Reference)
+        );
+    }
+
     use relief_input::{InputEvent, KeyMap};
     use winit::keyboard::KeyCode;
 
@@ -251,6 +298,14 @@ mod tests {
         assert_eq!(
             world.get::<&Shading>(entity).expect("shading").0,
             ShadingMethod::NormalMapped
+        );
+        // Without a new request the entity keeps its own method, whatever the settings say.
+        world.get::<&mut Shading>(entity).expect("shading").0 = ShadingMethod::Relief;
+        state.end_frame();
+        input_system(&mut world, &state, &mut settings);
+        assert_eq!(
+            world.get::<&Shading>(entity).expect("shading").0,
+            ShadingMethod::Relief
         );
         // Entities without a renderable are not drawn; the camera falls back to a default.
         assert!(extract_system(&world, &settings).draws.is_empty());

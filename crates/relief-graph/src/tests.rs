@@ -445,5 +445,9 @@ fn pool_reuses_textures_across_frames_and_execute_records_in_order() {
             resource: "frame".into()
         }
     );
-    assert_eq!(log, ["tmp"], "passes before the failing one recorded; none after");
+    assert_eq!(
+        log,
+        ["tmp"],
+        "passes before the failing one recorded; none after"
+    );
 }

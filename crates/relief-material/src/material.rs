@@ -258,7 +258,11 @@ mod tests {
         assert_eq!(p.scale, 0.04);
         assert_eq!(bias, -0.02);
         assert_eq!(0.0 * p.scale + bias, -(1.0 * p.scale + bias));
-        assert_eq!(ParallaxParams::default().bias, None, "methods choose their own bias");
+        assert_eq!(
+            ParallaxParams::default().bias,
+            None,
+            "methods choose their own bias"
+        );
     }
 
     #[test]

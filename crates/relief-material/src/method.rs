@@ -117,8 +117,7 @@ mod tests {
             assert_eq!(json, format!("\"{}\"", method.id()));
         }
         assert_eq!(ShadingMethod::from_id("bumpy"), None);
-        let ids: std::collections::HashSet<_> =
-            ShadingMethod::ALL.iter().map(|m| m.id()).collect();
+        let ids: std::collections::HashSet<_> = ShadingMethod::ALL.iter().map(|m| m.id()).collect();
         assert_eq!(ids.len(), ShadingMethod::ALL.len(), "ids are unique");
     }
 }

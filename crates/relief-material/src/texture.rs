@@ -44,7 +44,6 @@ impl TexelFormat {
             Self::R16Float => 2,
         }
     }
-
 }
 
 /// Number of mip levels of a full chain: `floor(log2(max(width, height))) + 1`.
@@ -416,7 +415,6 @@ impl TextureImage {
             .collect();
         Some(HeightField::new(w, h, data))
     }
-
 }
 
 #[cfg(test)]

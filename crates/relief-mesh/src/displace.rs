@@ -120,7 +120,12 @@ pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
             }
             owned.push((
                 first.2.min(other.2),
-                [vertex(first.0), vertex(first.1), vertex(other.0), vertex(other.1)],
+                [
+                    vertex(first.0),
+                    vertex(first.1),
+                    vertex(other.0),
+                    vertex(other.1),
+                ],
             ));
         }
     }
@@ -161,9 +166,19 @@ fn bits(p: [f32; 3]) -> [u32; 3] {
 }
 
 fn triangle_area(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> f64 {
-    let d = |p: [f32; 3], q: [f32; 3]| [f64::from(q[0] - p[0]), f64::from(q[1] - p[1]), f64::from(q[2] - p[2])];
+    let d = |p: [f32; 3], q: [f32; 3]| {
+        [
+            f64::from(q[0] - p[0]),
+            f64::from(q[1] - p[1]),
+            f64::from(q[2] - p[2]),
+        ]
+    };
     let (u, v) = (d(a, b), d(a, c));
-    let cross = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+    let cross = [
+        u[1] * v[2] - u[2] * v[1],
+        u[2] * v[0] - u[0] * v[2],
+        u[0] * v[1] - u[1] * v[0],
+    ];
     0.5 * (cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]).sqrt()
 }
 
@@ -221,10 +236,16 @@ mod tests {
             // whole triangle's: no gaps, no overlaps, all counter-clockwise.
             let mut total = 0.0;
             for tri in pattern.chunks_exact(3) {
-                let p = [tri[0], tri[1], tri[2]].map(|id| ((id % (n + 1)) as f64, (id / (n + 1)) as f64));
-                let area = 0.5 * ((p[1].0 - p[0].0) * (p[2].1 - p[0].1) - (p[2].0 - p[0].0) * (p[1].1 - p[0].1));
+                let p = [tri[0], tri[1], tri[2]]
+                    .map(|id| ((id % (n + 1)) as f64, (id / (n + 1)) as f64));
+                let area = 0.5
+                    * ((p[1].0 - p[0].0) * (p[2].1 - p[0].1)
+                        - (p[2].0 - p[0].0) * (p[1].1 - p[0].1));
                 assert!(area > 0.0, "n = {n}: {tri:?} is not counter-clockwise");
-                assert!(p.iter().all(|&(c, r)| c + r <= n as f64), "outside the triangle");
+                assert!(
+                    p.iter().all(|&(c, r)| c + r <= n as f64),
+                    "outside the triangle"
+                );
                 total += area;
             }
             assert!((total - 0.5 * f64::from(n * n)).abs() < 1e-9);
@@ -241,7 +262,10 @@ mod tests {
         for seam in &cube.seams {
             assert_eq!(seam[0].position, seam[2].position);
             assert_eq!(seam[1].position, seam[3].position);
-            assert_ne!(seam[0].normal, seam[2].normal, "the two sides are different faces");
+            assert_ne!(
+                seam[0].normal, seam[2].normal,
+                "the two sides are different faces"
+            );
         }
         assert_eq!(cube.seams_of(0..12), 0..12);
         assert_eq!(cube.seams_of(12..12), 12..12);

@@ -91,7 +91,8 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
         });
         pass.set_bind_group(0, context.frame_bind_group, &[]);
         for draw in context.draws {
-            let Some(material) = context.materials[draw.material].bind_group(draw.key.method) else {
+            let Some(material) = context.materials[draw.material].bind_group(draw.key.method)
+            else {
                 continue;
             };
             let mesh = &context.meshes[draw.mesh];
@@ -124,7 +125,10 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
                             let triangles = range.start / 3..range.end / 3;
                             if part == DrawPart::Grid {
                                 pass.set_vertex_buffer(0, grid.triangles.slice(..));
-                                pass.set_index_buffer(pattern.grid.slice(..), wgpu::IndexFormat::Uint32);
+                                pass.set_index_buffer(
+                                    pattern.grid.slice(..),
+                                    wgpu::IndexFormat::Uint32,
+                                );
                                 pass.draw_indexed(0..pattern.grid_len, 0, triangles);
                             } else if let Some(seams) = &grid.seams {
                                 let owned = grid.data.seams_of(triangles);
@@ -132,7 +136,10 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
                                     continue;
                                 }
                                 pass.set_vertex_buffer(0, seams.slice(..));
-                                pass.set_index_buffer(pattern.seam.slice(..), wgpu::IndexFormat::Uint32);
+                                pass.set_index_buffer(
+                                    pattern.seam.slice(..),
+                                    wgpu::IndexFormat::Uint32,
+                                );
                                 pass.draw_indexed(0..pattern.seam_len, 0, owned);
                             }
                         }

@@ -35,10 +35,10 @@ pub use pipeline::TargetFormats;
 pub use renderer::{
     DEPTH_FORMAT, FrameReport, FrameTarget, PROBE_FORMAT, REFERENCE_TRIANGLE_BUDGET, Renderer,
 };
-pub use texture::{GpuTexture, upload as upload_texture, wgpu_format};
-pub use variant::{VariantKey, VertexLayout};
 pub use scene::{Camera, DrawItem, FrameScene, MaterialId, MeshId, PointLight};
+pub use texture::{GpuTexture, upload as upload_texture, wgpu_format};
 pub use timing::{PassTimer, PassTiming, TimingReadback};
+pub use variant::{VariantKey, VertexLayout};
 
 /// Everything that can go wrong while setting up or drawing.
 #[derive(Debug, thiserror::Error)]

@@ -139,7 +139,11 @@ impl GpuMaterial {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        queue.write_buffer(&uniform, 0, bytemuck::bytes_of(&method_uniform(method, &self.params)));
+        queue.write_buffer(
+            &uniform,
+            0,
+            bytemuck::bytes_of(&method_uniform(method, &self.params)),
+        );
         let mut entries = vec![
             wgpu::BindGroupEntry {
                 binding: 0,
@@ -163,7 +167,13 @@ impl GpuMaterial {
             layout: layouts.material(method),
             entries: &entries,
         });
-        self.methods.insert(method, MethodBinding { uniform, bind_group });
+        self.methods.insert(
+            method,
+            MethodBinding {
+                uniform,
+                bind_group,
+            },
+        );
     }
 
     pub(crate) fn bind_group(&self, method: ShadingMethod) -> Option<&wgpu::BindGroup> {

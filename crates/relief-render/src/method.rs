@@ -113,8 +113,17 @@ pub struct MethodSpec {
 
 const ALBEDO: &[TextureSlot] = &[TextureSlot::Albedo];
 const ALBEDO_NORMAL: &[TextureSlot] = &[TextureSlot::Albedo, TextureSlot::Normal];
-const ALL_MAPS: &[TextureSlot] = &[TextureSlot::Albedo, TextureSlot::Normal, TextureSlot::Height];
-const MARCH_PARAMS: &[Param] = &[Param::Scale, Param::Bias, Param::MinLayers, Param::MaxLayers];
+const ALL_MAPS: &[TextureSlot] = &[
+    TextureSlot::Albedo,
+    TextureSlot::Normal,
+    TextureSlot::Height,
+];
+const MARCH_PARAMS: &[Param] = &[
+    Param::Scale,
+    Param::Bias,
+    Param::MinLayers,
+    Param::MaxLayers,
+];
 const FORWARD: &[ShadingPath] = &[ShadingPath::Forward];
 
 /// The row of `method`.
@@ -308,7 +317,10 @@ mod tests {
         let mut keys = std::collections::HashSet::new();
         for &method in ShadingMethod::ALL {
             let row = spec(method);
-            assert_eq!(row.method, method, "{method} points at another method's row");
+            assert_eq!(
+                row.method, method,
+                "{method} points at another method's row"
+            );
             assert!(keys.insert(row.key), "{method}: key {} is taken", row.key);
             assert!(!row.label.is_empty() && !row.summary.is_empty());
             assert!(row.textures.contains(&TextureSlot::Albedo));

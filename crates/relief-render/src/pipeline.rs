@@ -7,8 +7,8 @@ use relief_material::ShadingMethod;
 use crate::method::spec;
 use crate::shader::ShaderLibrary;
 use crate::variant::{
-    DrawPart, FragmentOutput, METHOD_PARAMS_BINDING, VariantKey, texture_binding, vertex_buffer_layout,
-    vertex_entry,
+    DrawPart, FragmentOutput, METHOD_PARAMS_BINDING, VariantKey, texture_binding,
+    vertex_buffer_layout, vertex_entry,
 };
 
 /// Colour and depth formats every surface pipeline renders into.
@@ -111,18 +111,32 @@ pub struct PipelineCache {
     modules: HashMap<ShadingMethod, wgpu::ShaderModule>,
     formats: TargetFormats,
     output: FragmentOutput,
+    early_exit: bool,
     pipelines: BTreeMap<(VariantKey, DrawPart), wgpu::RenderPipeline>,
+}
+
+/// Whether marching loops may leave early on this adapter. lavapipe (Mesa's software Vulkan)
+/// smashes its stack on texture fetches in loops whose lanes diverge; there every pixel runs the
+/// loop to the uniform layer bound instead (same result, more fetches).
+pub fn early_exit_supported(adapter: &wgpu::AdapterInfo) -> bool {
+    !(adapter.name.contains("llvmpipe") || adapter.driver.contains("llvmpipe"))
 }
 
 impl PipelineCache {
     /// A cache drawing with `library`, which must already have passed
     /// [`ShaderLibrary::validate_all`].
-    pub fn new(library: ShaderLibrary, formats: TargetFormats, output: FragmentOutput) -> Self {
+    pub fn new(
+        library: ShaderLibrary,
+        formats: TargetFormats,
+        output: FragmentOutput,
+        early_exit: bool,
+    ) -> Self {
         Self {
             library,
             modules: HashMap::new(),
             formats,
             output,
+            early_exit,
             pipelines: BTreeMap::new(),
         }
     }
@@ -135,6 +149,11 @@ impl PipelineCache {
     /// What the fragment stage writes.
     pub fn output(&self) -> FragmentOutput {
         self.output
+    }
+
+    /// Whether marching loops leave as soon as a pixel has its hit.
+    pub fn early_exit(&self) -> bool {
+        self.early_exit
     }
 
     /// Compiles (once) every pipeline `key` draws with.
@@ -152,13 +171,25 @@ impl PipelineCache {
                 })
             });
             log::debug!("compiling pipeline variant {key:?} {part:?}");
-            let pipeline = create_pipeline(device, module, layouts, self.formats, self.output, key, part);
+            let constants = [("early_exit", if self.early_exit { 1.0 } else { 0.0 })];
+            let pipeline = create_pipeline(
+                device,
+                module,
+                layouts,
+                (self.formats, self.output, &constants),
+                key,
+                part,
+            );
             self.pipelines.insert((key, part), pipeline);
         }
     }
 
     /// The pipeline for `key`'s `part` if [`prepare`](Self::prepare) compiled it.
-    pub fn compiled_pipeline(&self, key: VariantKey, part: DrawPart) -> Option<&wgpu::RenderPipeline> {
+    pub fn compiled_pipeline(
+        &self,
+        key: VariantKey,
+        part: DrawPart,
+    ) -> Option<&wgpu::RenderPipeline> {
         self.pipelines.get(&(key, part))
     }
 
@@ -174,8 +205,7 @@ fn create_pipeline(
     device: &wgpu::Device,
     module: &wgpu::ShaderModule,
     layouts: &BindLayouts,
-    formats: TargetFormats,
-    output: FragmentOutput,
+    (formats, output, constants): (TargetFormats, FragmentOutput, &[(&str, f64)]),
     key: VariantKey,
     part: DrawPart,
 ) -> wgpu::RenderPipeline {
@@ -215,7 +245,10 @@ fn create_pipeline(
         fragment: Some(wgpu::FragmentState {
             module,
             entry_point: Some(output.entry()),
-            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
             targets: &[Some(wgpu::ColorTargetState {
                 format: formats.color,
                 blend: None,

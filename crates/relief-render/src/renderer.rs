@@ -5,13 +5,13 @@ use relief_material::{Material, MaterialTextures, ParallaxParams, ShadingMethod}
 use relief_mesh::Mesh;
 use relief_mesh::displace::GridSteps;
 
+use crate::RenderError;
 use crate::frame::{
     DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SURFACE_PASS,
     SurfacePass,
 };
 use crate::gpu::GpuContext;
 use crate::material::{GpuMaterial, Specular};
-use crate::RenderError;
 use crate::mesh::{GpuMesh, GridPattern};
 use crate::method::{VertexStage, spec};
 use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
@@ -114,13 +114,23 @@ impl ObjectUniforms {
 impl Renderer {
     /// Creates a renderer drawing into `color_format` targets with the bundled shader library.
     pub fn new(gpu: &GpuContext, color_format: wgpu::TextureFormat) -> Result<Self, RenderError> {
-        Self::with_library(gpu, color_format, ShaderLibrary::bundled(), FragmentOutput::Shaded)
+        Self::with_library(
+            gpu,
+            color_format,
+            ShaderLibrary::bundled(),
+            FragmentOutput::Shaded,
+        )
     }
 
     /// Creates a renderer whose fragments write what each method computed (UV, height estimate,
     /// coverage) into [`PROBE_FORMAT`] targets instead of a colour.
     pub fn new_probe(gpu: &GpuContext) -> Result<Self, RenderError> {
-        Self::with_library(gpu, PROBE_FORMAT, ShaderLibrary::bundled(), FragmentOutput::Probe)
+        Self::with_library(
+            gpu,
+            PROBE_FORMAT,
+            ShaderLibrary::bundled(),
+            FragmentOutput::Probe,
+        )
     }
 
     /// Creates a renderer with the given shader library, validated first.
@@ -140,6 +150,7 @@ impl Renderer {
                 depth: DEPTH_FORMAT,
             },
             output,
+            crate::pipeline::early_exit_supported(&gpu.adapter.get_info()),
         );
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("material sampler"),
@@ -191,12 +202,19 @@ impl Renderer {
         library: ShaderLibrary,
     ) -> Result<(), RenderError> {
         library.validate_all()?;
+        // A layout error belongs to no single file: name the library's folder.
         let path = library
             .files
             .first()
-            .map(|file| file.path.clone())
+            .and_then(|file| file.path.parent())
+            .map(std::path::Path::to_path_buf)
             .unwrap_or_default();
-        let mut candidate = PipelineCache::new(library, self.pipelines.formats(), self.pipelines.output());
+        let mut candidate = PipelineCache::new(
+            library,
+            self.pipelines.formats(),
+            self.pipelines.output(),
+            self.pipelines.early_exit(),
+        );
         // naga accepts a shader that reads a binding a method's layout lacks; wgpu would raise
         // that as a device error when the pipeline is first used. Compiling every variant now,
         // inside an error scope, turns it into an error while the old pipelines still work.

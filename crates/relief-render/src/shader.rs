@@ -177,7 +177,9 @@ impl ShaderLibrary {
                         .files
                         .iter()
                         .rev()
-                        .find(|file| file.text.contains("@vertex") || file.text.contains("@fragment"))
+                        .find(|file| {
+                            file.text.contains("@vertex") || file.text.contains("@fragment")
+                        })
                         .map_or_else(PathBuf::new, |file| file.path.clone());
                     return Err(RenderError::Shader {
                         path,
@@ -236,7 +238,10 @@ impl Composed {
 
     fn error(&self, location: Option<naga::SourceLocation>, message: String) -> RenderError {
         let Some(location) = location else {
-            let path = self.segments.last().map_or_else(PathBuf::new, |s| s.path.clone());
+            let path = self
+                .segments
+                .last()
+                .map_or_else(PathBuf::new, |s| s.path.clone());
             return RenderError::Shader { path, message };
         };
         let line = location.line_number as usize;
@@ -271,7 +276,8 @@ impl Composed {
         .validate(&module)
         .map_err(|error| {
             let mut message = error.as_inner().to_string();
-            let mut source: Option<&dyn std::error::Error> = std::error::Error::source(error.as_inner());
+            let mut source: Option<&dyn std::error::Error> =
+                std::error::Error::source(error.as_inner());
             while let Some(inner) = source {
                 message.push_str(&format!(": {inner}"));
                 source = inner.source();

@@ -8,13 +8,12 @@ use relief_material::{MaterialTextures, TexelFormat, TextureImage, TextureSlot};
 /// The wgpu format a texel format uploads to. 16-bit heights are `R16Float`: filterable in core
 /// WebGPU, unlike the native-only `R16Unorm`; it keeps 11 significant bits.
 pub fn wgpu_format(format: TexelFormat) -> wgpu::TextureFormat {
-match format {
+    match format {
         TexelFormat::Rgba8UnormSrgb => wgpu::TextureFormat::Rgba8UnormSrgb,
         TexelFormat::Rgba8Unorm => wgpu::TextureFormat::Rgba8Unorm,
         TexelFormat::R16Float => wgpu::TextureFormat::R16Float,
     }
 }
-
 
 /// Rounds a row length in bytes up to [`wgpu::COPY_BYTES_PER_ROW_ALIGNMENT`] (256).
 pub fn padded_bytes_per_row(unpadded: u32) -> u32 {
@@ -40,7 +39,6 @@ pub fn pad_rows(data: &[u8], unpadded: u32, rows: u32) -> Cow<'_, [u8]> {
     Cow::Owned(out)
 }
 
-
 /// A texture uploaded to the GPU: the texture with every mip level, and a view of all of them.
 #[derive(Debug)]
 pub struct GpuTexture {
@@ -50,14 +48,18 @@ pub struct GpuTexture {
     pub view: wgpu::TextureView,
 }
 
-
 /// Uploads every mip level to a new texture (usage `TEXTURE_BINDING | COPY_DST | COPY_SRC`;
 /// `COPY_SRC` lets tests and tools read the texture back).
 ///
 /// Rows are padded to [`wgpu::COPY_BYTES_PER_ROW_ALIGNMENT`]; `write_texture` would accept
 /// tight rows, but the padded layout is the one buffer copies require, so a staging path can
 /// reuse it.
-pub fn upload(image: &TextureImage, device: &wgpu::Device, queue: &wgpu::Queue, label: &str) -> GpuTexture {
+pub fn upload(
+    image: &TextureImage,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    label: &str,
+) -> GpuTexture {
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d {

@@ -134,7 +134,8 @@ pub const MIN_VIEW_COS: f32 = 0.05;
 
 /// Every uniform block and shared constant, as WGSL: the head of every composed shader.
 pub fn wgsl_declarations() -> String {
-    let mut text = String::from("// Generated from crates/relief-render/src/uniforms.rs: edit the Rust.\n");
+    let mut text =
+        String::from("// Generated from crates/relief-render/src/uniforms.rs: edit the Rust.\n");
     for layout in [
         FrameUniform::LAYOUT,
         ObjectUniform::LAYOUT,

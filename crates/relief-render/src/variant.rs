@@ -178,8 +178,16 @@ pub fn vertex_buffer_layout(key: VariantKey, part: DrawPart) -> wgpu::VertexBuff
                 VertexLayout::PositionNormalUvTangent => &POSITION_NORMAL_UV_TANGENT,
             },
         ),
-        DrawPart::Grid => (3 * VERTEX_SIZE, wgpu::VertexStepMode::Instance, &TRIANGLE_INSTANCE),
-        DrawPart::Seam => (4 * VERTEX_SIZE, wgpu::VertexStepMode::Instance, &SEAM_INSTANCE),
+        DrawPart::Grid => (
+            3 * VERTEX_SIZE,
+            wgpu::VertexStepMode::Instance,
+            &TRIANGLE_INSTANCE,
+        ),
+        DrawPart::Seam => (
+            4 * VERTEX_SIZE,
+            wgpu::VertexStepMode::Instance,
+            &SEAM_INSTANCE,
+        ),
     };
     wgpu::VertexBufferLayout {
         array_stride: stride,
@@ -212,10 +220,16 @@ mod tests {
         let key = VariantKey::new(ShadingMethod::Reference, true);
         let layout = vertex_buffer_layout(key, DrawPart::Surface);
         assert_eq!(layout.array_stride, 48);
-        assert_eq!(layout.attributes[3].offset, std::mem::offset_of!(Vertex, tangent) as u64);
+        assert_eq!(
+            layout.attributes[3].offset,
+            std::mem::offset_of!(Vertex, tangent) as u64
+        );
         let seam = vertex_buffer_layout(key, DrawPart::Seam);
         assert_eq!(seam.array_stride, 192);
-        assert_eq!(seam.attributes[14].offset, 3 * 48 + std::mem::offset_of!(Vertex, uv) as u64);
+        assert_eq!(
+            seam.attributes[14].offset,
+            3 * 48 + std::mem::offset_of!(Vertex, uv) as u64
+        );
         assert_eq!(seam.attributes[14].shader_location, 14);
         assert_eq!(key.parts(), [DrawPart::Grid, DrawPart::Seam]);
     }

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use relief_material::{ShadingMethod, TextureSlot};
 use relief_render::method::{VertexStage, spec};
-use relief_render::shader::{ShaderLibrary, ENTRY_POINTS};
+use relief_render::shader::{ENTRY_POINTS, ShaderLibrary};
 use relief_render::variant::{DrawPart, VariantKey, texture_binding, vertex_entry};
 
 const MATERIAL_GROUP: u32 = 2;
@@ -28,7 +28,11 @@ fn validated(method: ShadingMethod) -> (naga::Module, naga::valid::ModuleInfo) {
     (module, info)
 }
 
-fn textures_used(module: &naga::Module, info: &naga::valid::ModuleInfo, entry: &str) -> BTreeSet<u32> {
+fn textures_used(
+    module: &naga::Module,
+    info: &naga::valid::ModuleInfo,
+    entry: &str,
+) -> BTreeSet<u32> {
     let index = module
         .entry_points
         .iter()
@@ -42,7 +46,10 @@ fn textures_used(module: &naga::Module, info: &naga::valid::ModuleInfo, entry: &
         .filter_map(|(_, variable)| variable.binding.as_ref())
         .filter(|binding| binding.group == MATERIAL_GROUP)
         .map(|binding| binding.binding)
-        .filter(|&binding| (texture_binding(TextureSlot::Albedo)..=texture_binding(TextureSlot::Height)).contains(&binding))
+        .filter(|&binding| {
+            (texture_binding(TextureSlot::Albedo)..=texture_binding(TextureSlot::Height))
+                .contains(&binding)
+        })
         .collect()
 }
 
@@ -55,7 +62,10 @@ fn every_method_composes_validates_and_has_every_entry_point() {
         let (module, _) = validated(method);
         for (name, stage) in ENTRY_POINTS {
             assert!(
-                module.entry_points.iter().any(|e| e.name == name && e.stage == stage),
+                module
+                    .entry_points
+                    .iter()
+                    .any(|e| e.name == name && e.stage == stage),
                 "{}: no {stage:?} entry {name}",
                 method.id()
             );
@@ -85,8 +95,17 @@ fn each_method_reads_exactly_the_textures_its_row_declares() {
             }
             used.extend(vertex);
         }
-        let declared: BTreeSet<u32> = row.textures.iter().map(|&slot| texture_binding(slot)).collect();
-        assert_eq!(used, declared, "{} reads {used:?} but declares {declared:?}", method.id());
+        let declared: BTreeSet<u32> = row
+            .textures
+            .iter()
+            .map(|&slot| texture_binding(slot))
+            .collect();
+        assert_eq!(
+            used,
+            declared,
+            "{} reads {used:?} but declares {declared:?}",
+            method.id()
+        );
         assert_eq!(
             key.parts().contains(&DrawPart::Grid),
             row.vertex == VertexStage::DisplacedGrid
@@ -140,7 +159,11 @@ fn every_method_function_is_callable_from_a_compute_entry_point() {
     let library = ShaderLibrary::bundled();
     for &method in ShadingMethod::ALL {
         let mut composed = library.compose_functions(method);
-        ShaderLibrary::append(&mut composed, Path::new("compute test entry"), COMPUTE_ENTRY);
+        ShaderLibrary::append(
+            &mut composed,
+            Path::new("compute test entry"),
+            COMPUTE_ENTRY,
+        );
         composed
             .validate()
             .unwrap_or_else(|error| panic!("{}: not callable from compute: {error}", method.id()));
@@ -149,26 +172,41 @@ fn every_method_function_is_callable_from_a_compute_entry_point() {
     let mut broken = ShaderLibrary::bundled();
     let march = broken.file_mut("march.wgsl").expect("march.wgsl");
     march.text = march.text.replace(
-        "return ray_z(ray, t) - surface_z(ray_uv(ray, t), s);",
-        "return ray_z(ray, t) - textureSample(height_map, material_sampler, ray_uv(ray, t)).r;",
+        "let h = textureSampleGrad(height_map, material_sampler, entry_uv + z * uv_per_z, ddx, ddy).r;",
+        "let h = textureSample(height_map, material_sampler, entry_uv + z * uv_per_z).r;",
     );
     let mut composed = broken.compose_functions(ShadingMethod::Steep);
-    ShaderLibrary::append(&mut composed, Path::new("compute test entry"), COMPUTE_ENTRY);
-    assert!(composed.validate().is_err(), "textureSample in a loop must not pass");
+    ShaderLibrary::append(
+        &mut composed,
+        Path::new("compute test entry"),
+        COMPUTE_ENTRY,
+    );
+    assert!(
+        composed.validate().is_err(),
+        "textureSample in a loop must not pass"
+    );
 }
 
 #[test]
 fn a_missing_method_function_or_entry_point_is_caught_before_wgpu() {
     let mut library = ShaderLibrary::bundled();
     let march = library.file_mut("march.wgsl").expect("march.wgsl");
-    march.text = march.text.replace("fn occlusion_hit(", "fn occlusion_renamed(");
-    let error = library.validate_all().expect_err("glue calls a missing function").to_string();
+    march.text = march
+        .text
+        .replace("fn occlusion_hit(", "fn occlusion_renamed(");
+    let error = library
+        .validate_all()
+        .expect_err("glue calls a missing function")
+        .to_string();
     assert!(error.contains("occlusion_hit"), "{error}");
 
     let mut library = ShaderLibrary::bundled();
     let vertex = library.file_mut("vertex.wgsl").expect("vertex.wgsl");
     vertex.text = vertex.text.replace("fn vs_seam(", "fn vs_renamed(");
-    let error = library.validate_all().expect_err("a missing entry point").to_string();
+    let error = library
+        .validate_all()
+        .expect_err("a missing entry point")
+        .to_string();
     assert!(error.contains("vs_seam"), "{error}");
 }
 
@@ -195,7 +233,10 @@ fn a_broken_shader_file_is_reported_with_its_name_and_line() {
         error.contains(&format!("march.wgsl:{broken_line}:")),
         "the message names the file and line: {error}"
     );
-    assert!(error.contains("expected"), "the message says what is wrong: {error}");
+    assert!(
+        error.contains("expected"),
+        "the message says what is wrong: {error}"
+    );
     std::fs::remove_file(dir.join("flat.wgsl")).expect("remove");
     let missing = ShaderLibrary::load(&dir)
         .expect_err("a missing file must be reported")
