@@ -26,7 +26,7 @@ struct Args {
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Image size (default 512x512) or initial window size (default 1024x720), WIDTHxHEIGHT.
-    #[arg(long, value_parser = parse_size)]
+    #[arg(long, value_parser = relief::cli::parse_size)]
     size: Option<(u32, u32)>,
     /// Draw this OBJ file (with its MTL materials) instead of the rock cube.
     #[arg(long)]
@@ -52,24 +52,6 @@ fn parse_method(text: &str) -> Result<ShadingMethod, String> {
             relief::render::method::help_lines()
         )
     })
-}
-
-fn parse_size(text: &str) -> Result<(u32, u32), String> {
-    let (w, h) = text
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("'{text}' is not WIDTHxHEIGHT"))?;
-    let parse = |s: &str| {
-        s.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|&v| (1..=8192).contains(&v))
-    };
-    match (parse(w), parse(h)) {
-        (Some(w), Some(h)) => Ok((w, h)),
-        _ => Err(format!(
-            "'{text}': width and height must be whole numbers from 1 to 8192"
-        )),
-    }
 }
 
 fn demo_assets(args: &Args) -> DemoAssets {

@@ -4,6 +4,7 @@
 //! line. Each crate owns one concern; see `ARCHITECTURE.md` for what each may and may not know.
 
 pub mod cli;
+pub mod probe;
 
 pub use relief_app as app;
 pub use relief_graph as graph;

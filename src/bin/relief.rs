@@ -6,7 +6,7 @@ use clap::{Parser, Subcommand};
 #[command(
     name = "relief",
     version,
-    about = "Inspect meshes and bake surface-detail textures"
+    about = "Inspect meshes, bake surface-detail textures, probe and compare shading methods"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -21,6 +21,11 @@ enum Command {
     BakeNormal(relief::cli::bake::BakeNormalArgs),
     /// Regenerate the procedural assets under `assets/` (rock height, normal and albedo, cube OBJ).
     GenAssets(relief::cli::bake::GenAssetsArgs),
+    /// Render one square face with one method and write what it computed per pixel (UV, height
+    /// estimate, coverage) as OpenEXR, with the view's setup as JSON.
+    Probe(Box<relief::probe::ProbeArgs>),
+    /// List the shading methods (the method table).
+    Methods(relief::cli::methods::MethodsArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -29,5 +34,10 @@ fn main() -> anyhow::Result<()> {
         Command::Inspect(args) => relief::cli::inspect::run(&args),
         Command::BakeNormal(args) => relief::cli::bake::run_bake_normal(&args),
         Command::GenAssets(args) => relief::cli::bake::run_gen_assets(&args),
+        Command::Probe(args) => relief::probe::run(&args),
+        Command::Methods(args) => {
+            relief::cli::methods::run(&args);
+            Ok(())
+        }
     }
 }

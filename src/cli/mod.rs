@@ -2,3 +2,23 @@
 
 pub mod bake;
 pub mod inspect;
+pub mod methods;
+
+/// Parses `WIDTHxHEIGHT` (each from 1 to 8192).
+pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{text}' is not WIDTHxHEIGHT"))?;
+    let parse = |s: &str| {
+        s.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&v| (1..=8192).contains(&v))
+    };
+    match (parse(w), parse(h)) {
+        (Some(w), Some(h)) => Ok((w, h)),
+        _ => Err(format!(
+            "'{text}': width and height must be whole numbers from 1 to 8192"
+        )),
+    }
+}

@@ -4,6 +4,7 @@ mod input_switch;
 mod modes;
 mod no_display;
 mod obj_scenes;
+mod probe;
 mod scene_needs;
 mod support;
 mod window;

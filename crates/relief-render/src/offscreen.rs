@@ -30,6 +30,16 @@ impl OffscreenTarget {
     /// Creates a `width × height` target in [`OFFSCREEN_FORMAT`]; zero is taken as one, and a
     /// size beyond what the device can hold is an error rather than a device fault.
     pub fn new(gpu: &GpuContext, width: u32, height: u32) -> Result<Self, RenderError> {
+        Self::with_format(gpu, width, height, OFFSCREEN_FORMAT)
+    }
+
+    /// Creates a target in `format` (e.g. [`crate::PROBE_FORMAT`] for probes).
+    pub fn with_format(
+        gpu: &GpuContext,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+    ) -> Result<Self, RenderError> {
         let max = gpu.device.limits().max_texture_dimension_2d;
         if width > max || height > max {
             return Err(RenderError::TooLarge { width, height, max });
@@ -44,7 +54,7 @@ impl OffscreenTarget {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: OFFSCREEN_FORMAT,
+            format,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
@@ -56,10 +66,35 @@ impl OffscreenTarget {
         })
     }
 
-    /// Copies the target back to the CPU, waiting for the GPU.
+    /// Copies an 8-bit RGBA target back to the CPU, waiting for the GPU.
     pub fn read(&self, gpu: &GpuContext) -> Result<Pixels, RenderError> {
         let (width, height) = self.size;
-        let unpadded = width * 4;
+        let rgba = self.read_bytes(gpu, 4)?;
+        Ok(Pixels {
+            width,
+            height,
+            rgba,
+        })
+    }
+
+    /// Copies an `Rgba32Float` target back to the CPU: `width × height` texels, top row first.
+    pub fn read_rgba32f(&self, gpu: &GpuContext) -> Result<Vec<[f32; 4]>, RenderError> {
+        let bytes = self.read_bytes(gpu, 16)?;
+        Ok(bytes
+            .chunks_exact(16)
+            .map(|texel| {
+                let mut out = [0.0f32; 4];
+                for (value, chunk) in out.iter_mut().zip(texel.chunks_exact(4)) {
+                    *value = f32::from_le_bytes([chunk[0], chunk[1], chunk[2], chunk[3]]);
+                }
+                out
+            })
+            .collect())
+    }
+
+    fn read_bytes(&self, gpu: &GpuContext, bytes_per_texel: u32) -> Result<Vec<u8>, RenderError> {
+        let (width, height) = self.size;
+        let unpadded = width * bytes_per_texel;
         let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
@@ -112,10 +147,6 @@ impl OffscreenTarget {
             }
         }
         buffer.unmap();
-        Ok(Pixels {
-            width,
-            height,
-            rgba,
-        })
+        Ok(rgba)
     }
 }

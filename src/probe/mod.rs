@@ -1,0 +1,665 @@
+//! `relief probe`: one square face seen from a chosen direction, drawn by one method, writing
+//! what the method computed per pixel (the UV it shaded with, its height estimate, coverage) so
+//! accuracy can be measured in texels against the true-displacement reference, or against the
+//! independent CPU ray caster in [`raycast`].
+//!
+//! The face is `relief_mesh::shapes::plane(1.0)`: the XZ square of side 1 centred at the origin,
+//! facing +Y, with texture u along +X and texture v along +Z (UV 0,0 at (−½, 0, −½)), so one UV
+//! unit is one world unit. The camera sits at `distance · (cos e · sin a, sin e, cos e · cos a)`
+//! for elevation `e` and azimuth `a`, looking at the face centre.
+
+pub mod raycast;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use glam::Vec3;
+use relief_material::{
+    HeightConvention, HeightField, MaterialTextures, ParallaxParams, ShadingMethod, TextureImage,
+};
+use relief_render::{
+    Camera, DrawItem, FrameScene, FrameTarget, GpuContext, MaterialId, MeshId, OffscreenTarget,
+    PROBE_FORMAT, Pixels, PointLight, Renderer, SURFACE_PASS, Specular,
+};
+use serde::Serialize;
+
+/// How one probe is taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProbeView {
+    /// The method drawn.
+    pub method: ShadingMethod,
+    /// Scale, bias (set: the probe compares methods at one `s` and `b`), layers, refinement.
+    pub params: ParallaxParams,
+    /// Degrees above the face (90 = straight down).
+    pub elevation: f32,
+    /// Degrees around the face normal (0 = from +Z, the v = 1 edge).
+    pub azimuth: f32,
+    /// Image size in pixels.
+    pub size: (u32, u32),
+    /// Vertical field of view in degrees.
+    pub fov: f32,
+    /// Camera distance from the face centre; `None` frames the face: it fills the image height
+    /// when seen straight down.
+    pub distance: Option<f32>,
+}
+
+impl ProbeView {
+    /// A view of `method` with `s`, `b = −s`, 32 layers, 6 refinement steps, 128², 30° fov.
+    pub fn new(method: ShadingMethod, scale: f32, elevation: f32) -> Self {
+        Self {
+            method,
+            params: ParallaxParams::with_scale_bias(scale, -scale).with_steps(32),
+            elevation,
+            azimuth: 0.0,
+            size: (128, 128),
+            fov: 30.0,
+            distance: None,
+        }
+    }
+
+    /// The camera distance used.
+    pub fn camera_distance(&self) -> f32 {
+        self.distance
+            .filter(|d| d.is_finite() && *d > 0.0)
+            .unwrap_or_else(|| 0.5 / (self.fov.to_radians() * 0.5).tan())
+    }
+
+    /// The camera position.
+    pub fn eye(&self) -> Vec3 {
+        let (e, a) = (self.elevation.to_radians(), self.azimuth.to_radians());
+        self.camera_distance() * Vec3::new(e.cos() * a.sin(), e.sin(), e.cos() * a.cos())
+    }
+
+    fn camera(&self) -> Camera {
+        let distance = self.camera_distance();
+        Camera {
+            eye: self.eye(),
+            target: Vec3::ZERO,
+            fov_y: self.fov.to_radians(),
+            near: distance * 0.01,
+            far: distance * 10.0,
+        }
+    }
+}
+
+/// The height map a probe reads, as the GPU sees it and as the CPU ray caster does.
+pub struct ProbeMaterial {
+    /// The textures (albedo, normal, height).
+    pub textures: MaterialTextures,
+    /// The heights in `0..=1` as uploaded (the height texture's level 0).
+    pub heights: HeightField,
+    /// Where they came from.
+    pub path: PathBuf,
+    /// Bits per channel of the stored image.
+    pub bit_depth: u32,
+}
+
+impl ProbeMaterial {
+    /// Reads a height map (and optionally its normal map), naming the file in every error.
+    /// Without a normal map one is baked from the heights at `scale`; the albedo is a UV checker
+    /// (8 × 8 squares) so the shaded image shows where each method reads.
+    pub fn load(
+        height: &Path,
+        normal: Option<&Path>,
+        scale: f32,
+        convention: HeightConvention,
+    ) -> anyhow::Result<Self> {
+        let image = relief_material::decode_image(height)?;
+        let bit_depth =
+            u32::from(image.color().bits_per_pixel()) / u32::from(image.color().channel_count());
+        let field = HeightField::from_image(&image, convention);
+        let normal = match normal {
+            Some(path) => relief_material::load_normal_map(path)?,
+            None => TextureImage::normal_from_image(&image::DynamicImage::ImageRgb8(
+                relief_material::bake::normal_from_height(&field, scale, true),
+            ))?,
+        };
+        Ok(Self::assemble(
+            field,
+            Some(normal),
+            height.to_owned(),
+            bit_depth,
+        ))
+    }
+
+    /// A probe material from heights in memory (tests), with a normal map baked at `scale`.
+    pub fn from_field(field: HeightField, scale: f32) -> anyhow::Result<Self> {
+        let normal = TextureImage::normal_from_image(&image::DynamicImage::ImageRgb8(
+            relief_material::bake::normal_from_height(&field, scale, true),
+        ))?;
+        Ok(Self::assemble(
+            field,
+            Some(normal),
+            PathBuf::from("<in-memory>"),
+            32,
+        ))
+    }
+
+    fn assemble(
+        field: HeightField,
+        normal: Option<TextureImage>,
+        path: PathBuf,
+        bit_depth: u32,
+    ) -> Self {
+        let height = TextureImage::from_height_field(&field);
+        // The GPU reads what was uploaded (R16Float keeps 11 significant bits): the CPU side
+        // uses the same values so both sample one surface.
+        let heights = height.height_field(0).unwrap_or(field);
+        let checker = image::RgbImage::from_fn(256, 256, |x, y| {
+            if (x / 32 + y / 32) % 2 == 0 {
+                image::Rgb([205, 200, 190])
+            } else {
+                image::Rgb([70, 90, 120])
+            }
+        });
+        let albedo = TextureImage::albedo_from_image(&image::DynamicImage::ImageRgb8(checker));
+        Self {
+            textures: MaterialTextures::from_images("probe", [Some(albedo), normal, Some(height)]),
+            heights,
+            path,
+            bit_depth,
+        }
+    }
+}
+
+/// Renders probes of one material; the GPU objects are reused across views.
+pub struct Prober {
+    gpu: GpuContext,
+    probe: Renderer,
+    probe_ids: (MeshId, MaterialId),
+    shaded: Option<(Renderer, MeshId, MaterialId)>,
+    textures: MaterialTextures,
+    /// The height map's description, for the JSON.
+    pub height_map: HeightMapInfo,
+    /// The heights the GPU samples.
+    pub heights: HeightField,
+}
+
+/// The height map as the JSON describes it.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct HeightMapInfo {
+    /// The file.
+    pub path: PathBuf,
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// Bits per channel as stored.
+    pub bit_depth: u32,
+}
+
+/// What `PATH.json` holds: enough to cast every pixel's ray independently.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ProbeSetup {
+    /// Method id.
+    pub method: String,
+    /// Maximum layer count.
+    pub steps: u32,
+    /// Layer count at a frontal view.
+    pub min_steps: u32,
+    /// Binary refinement steps.
+    pub refine: u32,
+    /// `s`.
+    pub scale: f32,
+    /// `b`.
+    pub bias: f32,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Vertical field of view, degrees.
+    pub fov: f32,
+    /// Degrees above the face.
+    pub elevation: f32,
+    /// Degrees around the normal.
+    pub azimuth: f32,
+    /// Camera distance from the face centre.
+    pub distance: f32,
+    /// Camera position.
+    pub camera_position: [f32; 3],
+    /// World → clip, column-major, wgpu clip space (depth 0..1).
+    pub view_proj: [f32; 16],
+    /// World point of UV (0, 0).
+    pub face_origin: [f32; 3],
+    /// World vector from UV (0,0) to UV (1,0).
+    pub u_axis: [f32; 3],
+    /// World vector from UV (0,0) to UV (0,1).
+    pub v_axis: [f32; 3],
+    /// Face normal.
+    pub normal: [f32; 3],
+    /// The height map.
+    pub height_map: HeightMapInfo,
+    /// The grazing guard: marching treats `v.z` as at least this.
+    pub min_view_cos: f32,
+    /// The reference grid's steps per triangle side (0 for other methods).
+    pub grid_steps: u32,
+    /// The adapter that rendered it.
+    pub adapter: String,
+    /// GPU time of the shading pass, if timestamps are supported.
+    pub gpu_ms: Option<f64>,
+}
+
+/// One probe: per pixel R, G = UV, B = height estimate z, A = coverage (row 0 at the top).
+#[derive(Clone, Debug)]
+pub struct ProbeImage {
+    /// The setup, as written to JSON.
+    pub setup: ProbeSetup,
+    /// `width × height` texels.
+    pub texels: Vec<[f32; 4]>,
+}
+
+impl Prober {
+    /// A prober drawing `material` on `gpu`.
+    pub fn new(gpu: GpuContext, material: ProbeMaterial) -> anyhow::Result<Self> {
+        let mut probe = Renderer::new_probe(&gpu)?;
+        let probe_ids = add_face(&mut probe, &gpu, material.textures.clone());
+        let (width, height) = (material.heights.width, material.heights.height);
+        Ok(Self {
+            gpu,
+            probe,
+            probe_ids,
+            shaded: None,
+            textures: material.textures,
+            height_map: HeightMapInfo {
+                path: material.path,
+                width,
+                height,
+                bit_depth: material.bit_depth,
+            },
+            heights: material.heights,
+        })
+    }
+
+    /// The GPU in use.
+    pub fn gpu(&self) -> &GpuContext {
+        &self.gpu
+    }
+
+    /// Renders the probe of `view`.
+    pub fn probe(&mut self, view: &ProbeView) -> anyhow::Result<ProbeImage> {
+        let (mesh, material) = self.probe_ids;
+        self.probe.set_parallax(&self.gpu, material, view.params)?;
+        let target =
+            OffscreenTarget::with_format(&self.gpu, view.size.0, view.size.1, PROBE_FORMAT)?;
+        let report = self.probe.render(
+            &self.gpu,
+            &scene(view, mesh, material),
+            FrameTarget {
+                view: &target.view,
+                size: target.size,
+            },
+            None,
+        )?;
+        let mut texels = target.read_rgba32f(&self.gpu)?;
+        for texel in &mut texels {
+            // The contract: never NaN or Inf; uncovered pixels are all zero.
+            if texel.iter().any(|v| !v.is_finite()) || texel[3] <= 0.0 {
+                *texel = [0.0; 4];
+            }
+        }
+        let gpu_ms = report
+            .timings
+            .iter()
+            .find(|timing| timing.pass == SURFACE_PASS)
+            .map(|timing| timing.milliseconds);
+        let params = self.probe.parallax(material).unwrap_or(view.params);
+        let camera = view.camera();
+        let aspect = view.size.0 as f32 / view.size.1.max(1) as f32;
+        Ok(ProbeImage {
+            setup: ProbeSetup {
+                method: view.method.id().to_owned(),
+                steps: params.max_layers,
+                min_steps: params.min_layers,
+                refine: params.refine_steps,
+                scale: params.scale,
+                bias: relief_render::method::spec(view.method).bias(&params),
+                width: target.size.0,
+                height: target.size.1,
+                fov: view.fov,
+                elevation: view.elevation,
+                azimuth: view.azimuth,
+                distance: view.camera_distance(),
+                camera_position: camera.eye.to_array(),
+                view_proj: camera.view_projection(aspect).to_cols_array(),
+                face_origin: [-0.5, 0.0, -0.5],
+                u_axis: [1.0, 0.0, 0.0],
+                v_axis: [0.0, 0.0, 1.0],
+                normal: [0.0, 1.0, 0.0],
+                height_map: self.height_map.clone(),
+                min_view_cos: relief_render::uniforms::MIN_VIEW_COS,
+                grid_steps: report.reference_grid.first().map_or(0, |steps| steps.used),
+                adapter: self.gpu.adapter_description(),
+                gpu_ms,
+            },
+            texels,
+        })
+    }
+
+    /// The lit image of the same view (checker albedo, light above and behind the camera).
+    pub fn shaded(&mut self, view: &ProbeView) -> anyhow::Result<Pixels> {
+        if self.shaded.is_none() {
+            let mut renderer = Renderer::new(&self.gpu, relief_render::OFFSCREEN_FORMAT)?;
+            let (mesh, material) = add_face(&mut renderer, &self.gpu, self.textures.clone());
+            self.shaded = Some((renderer, mesh, material));
+        }
+        let Some((renderer, mesh, material)) = self.shaded.as_mut() else {
+            anyhow::bail!("the shaded renderer could not be created");
+        };
+        renderer.set_parallax(&self.gpu, *material, view.params)?;
+        let target = OffscreenTarget::new(&self.gpu, view.size.0, view.size.1)?;
+        renderer.render(
+            &self.gpu,
+            &scene(view, *mesh, *material),
+            FrameTarget {
+                view: &target.view,
+                size: target.size,
+            },
+            None,
+        )?;
+        Ok(target.read(&self.gpu)?)
+    }
+}
+
+fn add_face(
+    renderer: &mut Renderer,
+    gpu: &GpuContext,
+    textures: MaterialTextures,
+) -> (MeshId, MaterialId) {
+    let mut mesh = relief_mesh::shapes::plane(1.0);
+    mesh.name = "probe face".into();
+    let mesh = renderer.add_mesh(gpu, &mesh);
+    let material = renderer.add_material_textures(
+        gpu,
+        textures,
+        ParallaxParams::default(),
+        Specular::default(),
+    );
+    (mesh, material)
+}
+
+fn scene(view: &ProbeView, mesh: MeshId, material: MaterialId) -> FrameScene {
+    let camera = view.camera();
+    FrameScene {
+        camera,
+        light: PointLight {
+            position: camera.eye + Vec3::new(0.4, 1.5, 0.3) * camera.eye.length().max(1.0),
+            color: Vec3::ONE,
+            ambient: 0.15,
+        },
+        draws: vec![DrawItem {
+            mesh,
+            material,
+            submesh: None,
+            transform: glam::Mat4::IDENTITY,
+            method: view.method,
+        }],
+        clear_color: [0.02, 0.02, 0.025],
+    }
+}
+
+impl ProbeImage {
+    /// Writes the probe as an RGBA 32-bit float OpenEXR file.
+    pub fn write_exr(&self, path: &Path) -> anyhow::Result<()> {
+        let data: Vec<f32> = self.texels.iter().flatten().copied().collect();
+        let image = image::Rgba32FImage::from_raw(self.setup.width, self.setup.height, data)
+            .context("probe texels do not match the image size")?;
+        image::DynamicImage::ImageRgba32F(image)
+            .save_with_format(path, image::ImageFormat::OpenExr)
+            .with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// Writes the setup as JSON.
+    pub fn write_json(&self, path: &Path) -> anyhow::Result<()> {
+        std::fs::write(path, serde_json::to_string_pretty(&self.setup)?)
+            .with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// The texel at pixel `(x, y)`.
+    pub fn at(&self, x: u32, y: u32) -> [f32; 4] {
+        self.texels[(y * self.setup.width + x) as usize]
+    }
+
+    /// The setup as the CPU ray caster takes it.
+    pub fn raycast_setup(&self) -> raycast::ProbeSetup {
+        let d = |v: [f32; 3]| v.map(f64::from);
+        raycast::ProbeSetup {
+            width: self.setup.width,
+            height: self.setup.height,
+            view_proj: self.setup.view_proj,
+            camera_position: d(self.setup.camera_position),
+            face_origin: d(self.setup.face_origin),
+            u_axis: d(self.setup.u_axis),
+            v_axis: d(self.setup.v_axis),
+            normal: d(self.setup.normal),
+            scale: f64::from(self.setup.scale),
+            bias: f64::from(self.setup.bias),
+        }
+    }
+}
+
+/// Distribution of a per-pixel error.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ErrorStats {
+    /// Pixels compared.
+    pub count: usize,
+    /// Median.
+    pub median: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl ErrorStats {
+    /// The statistics of `values` (`None` when empty).
+    pub fn of(mut values: Vec<f64>) -> Option<Self> {
+        if values.is_empty() {
+            return None;
+        }
+        values.sort_by(f64::total_cmp);
+        let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
+        Some(Self {
+            count: values.len(),
+            median: at(0.5),
+            p95: at(0.95),
+            max: values[values.len() - 1],
+        })
+    }
+}
+
+/// UV error in texels of `test` against `truth` over pixels both cover, at least `margin`
+/// pixels inside the face's silhouette in both (parallax cannot move silhouettes, so the
+/// border is reported by [`coverage_mismatch`] instead).
+pub fn uv_error(
+    test: &ProbeImage,
+    truth: &ProbeImage,
+    texels: u32,
+    margin: u32,
+) -> Option<ErrorStats> {
+    let (w, h) = (test.setup.width, test.setup.height);
+    if (w, h) != (truth.setup.width, truth.setup.height) {
+        return None;
+    }
+    let interior = |image: &ProbeImage, x: u32, y: u32| {
+        let m = margin as i64;
+        (-m..=m).all(|dy| {
+            (-m..=m).all(|dx| {
+                let (px, py) = (x as i64 + dx, y as i64 + dy);
+                px >= 0
+                    && py >= 0
+                    && px < w as i64
+                    && py < h as i64
+                    && image.at(px as u32, py as u32)[3] > 0.0
+            })
+        })
+    };
+    let mut errors = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            if interior(test, x, y) && interior(truth, x, y) {
+                let (a, b) = (test.at(x, y), truth.at(x, y));
+                let du = f64::from(a[0] - b[0]);
+                let dv = f64::from(a[1] - b[1]);
+                errors.push((du * du + dv * dv).sqrt() * f64::from(texels));
+            }
+        }
+    }
+    ErrorStats::of(errors)
+}
+
+/// The fraction of pixels covered by exactly one of the two probes.
+pub fn coverage_mismatch(a: &ProbeImage, b: &ProbeImage) -> f64 {
+    let differ = a
+        .texels
+        .iter()
+        .zip(&b.texels)
+        .filter(|(x, y)| (x[3] > 0.0) != (y[3] > 0.0))
+        .count();
+    differ as f64 / a.texels.len().max(1) as f64
+}
+
+/// Arguments of `relief probe`.
+#[derive(clap::Args, Debug)]
+pub struct ProbeArgs {
+    /// The height map (white = high), 8- or 16-bit greyscale.
+    #[arg(long)]
+    pub height: PathBuf,
+    /// Its tangent-space normal map (OpenGL convention); baked from the heights when absent.
+    #[arg(long)]
+    pub normal: Option<PathBuf>,
+    /// The map is a depth map (white = deep, like Bevy's `cube_depth.png`): height = 1 − depth.
+    #[arg(long)]
+    pub depth: bool,
+    /// The method, by id (see `relief methods`).
+    #[arg(long, value_parser = parse_method)]
+    pub method: ShadingMethod,
+    /// The method's maximum layer count.
+    #[arg(long, default_value_t = 32)]
+    pub steps: u32,
+    /// Binary refinement steps (relief mapping).
+    #[arg(long, default_value_t = ParallaxParams::DEFAULT_REFINE_STEPS)]
+    pub refine: u32,
+    /// Relief depth s in UV units.
+    #[arg(long, allow_negative_numbers = true)]
+    pub scale: f32,
+    /// Height of h = 0 in UV units (default −s: the face is the top of the relief).
+    #[arg(long, allow_negative_numbers = true)]
+    pub bias: Option<f32>,
+    /// Degrees above the face (90 = straight down).
+    #[arg(long, allow_negative_numbers = true)]
+    pub elevation: f32,
+    /// Degrees around the face normal.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub azimuth: f32,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "512x512", value_parser = crate::cli::parse_size)]
+    pub size: (u32, u32),
+    /// Vertical field of view in degrees.
+    #[arg(long, default_value_t = 30.0)]
+    pub fov: f32,
+    /// Camera distance from the face centre (default: the face fills the frame from above).
+    #[arg(long)]
+    pub distance: Option<f32>,
+    /// Where to write the probe (RGBA 32-bit float OpenEXR); PATH.json is written beside it.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the lit image of the same view.
+    #[arg(long)]
+    pub shaded: Option<PathBuf>,
+}
+
+fn parse_method(text: &str) -> Result<ShadingMethod, String> {
+    ShadingMethod::from_id(text).ok_or_else(|| {
+        format!(
+            "unknown method '{text}'; the methods are:\n{}",
+            relief_render::method::help_lines()
+        )
+    })
+}
+
+/// Runs `relief probe`.
+pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
+    for (name, value) in [
+        ("--scale", args.scale),
+        ("--elevation", args.elevation),
+        ("--azimuth", args.azimuth),
+        ("--fov", args.fov),
+    ] {
+        anyhow::ensure!(
+            value.is_finite(),
+            "{name} must be a finite number, not {value}"
+        );
+    }
+    anyhow::ensure!(
+        args.fov > 0.0 && args.fov < 180.0,
+        "--fov must lie between 0 and 180 degrees, not {}",
+        args.fov
+    );
+    if let Some(bias) = args.bias {
+        anyhow::ensure!(
+            bias.is_finite(),
+            "--bias must be a finite number, not {bias}"
+        );
+    }
+    anyhow::ensure!(
+        (1..=relief_render::uniforms::MAX_LAYERS).contains(&args.steps),
+        "--steps must be from 1 to {} (the shader's loop bound), not {}",
+        relief_render::uniforms::MAX_LAYERS,
+        args.steps
+    );
+    anyhow::ensure!(
+        args.refine <= relief_render::uniforms::MAX_REFINE_STEPS,
+        "--refine must be at most {}, not {}",
+        relief_render::uniforms::MAX_REFINE_STEPS,
+        args.refine
+    );
+    let convention = if args.depth {
+        HeightConvention::Depth
+    } else {
+        HeightConvention::Height
+    };
+    let material =
+        ProbeMaterial::load(&args.height, args.normal.as_deref(), args.scale, convention)
+            .with_context(|| format!("reading {}", args.height.display()))?;
+    let gpu = GpuContext::headless()?;
+    let mut prober = Prober::new(gpu, material)?;
+    let mut params = ParallaxParams::with_scale_bias(args.scale, args.bias.unwrap_or(-args.scale))
+        .with_steps(args.steps);
+    params.refine_steps = args.refine;
+    let view = ProbeView {
+        method: args.method,
+        params,
+        elevation: args.elevation,
+        azimuth: args.azimuth,
+        size: args.size,
+        fov: args.fov,
+        distance: args.distance,
+    };
+    let probe = prober.probe(&view)?;
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+    }
+    probe.write_exr(&args.out)?;
+    let json = args.out.with_extension("json");
+    probe.write_json(&json)?;
+    let covered = probe.texels.iter().filter(|t| t[3] > 0.0).count();
+    println!(
+        "{} at {}° elevation: {covered} of {} pixels covered; {} and {}{}",
+        args.method.id(),
+        args.elevation,
+        probe.texels.len(),
+        args.out.display(),
+        json.display(),
+        probe.setup.gpu_ms.map_or_else(String::new, |ms| format!(
+            "; shading pass {ms:.3} ms on {}",
+            probe.setup.adapter
+        )),
+    );
+    if let Some(path) = &args.shaded {
+        let pixels = prober.shaded(&view)?;
+        relief_app::headless::save_png(&pixels, path)?;
+        println!("lit image: {}", path.display());
+    }
+    Ok(())
+}

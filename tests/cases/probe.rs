@@ -1,0 +1,366 @@
+//! `relief probe` and what it shows about the methods: no parallax straight down, exact hits on
+//! a constant height, steep ⊂ occlusion ⊂ relief in accuracy against the reference, the
+//! reference's own convergence, agreement with an independent CPU ray cast, and finite,
+//! bounded results at grazing and back-facing views.
+
+use std::path::{Path, PathBuf};
+
+use relief::material::{HeightConvention, HeightField, ShadingMethod};
+use relief::probe::{ProbeImage, ProbeMaterial, ProbeView, Prober, raycast, uv_error};
+use relief::render::method::{VertexStage, spec};
+use relief::render::uniforms::MIN_VIEW_COS;
+
+use super::support::gpu;
+
+const SCALE: f32 = 0.04;
+
+fn rock() -> Option<Prober> {
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    let material = ProbeMaterial::load(
+        &assets.join("rock_height.png"),
+        Some(&assets.join("rock_normal.png")),
+        SCALE,
+        HeightConvention::Height,
+    )
+    .expect("the bundled rock loads");
+    Some(Prober::new(gpu()?, material).expect("prober"))
+}
+
+fn constant(height: f32) -> Option<Prober> {
+    let field = HeightField::from_fn(64, 64, |_, _| height);
+    Some(
+        Prober::new(
+            gpu()?,
+            ProbeMaterial::from_field(field, SCALE).expect("material"),
+        )
+        .expect("prober"),
+    )
+}
+
+fn view(method: ShadingMethod, elevation: f32) -> ProbeView {
+    let mut view = ProbeView::new(method, SCALE, elevation);
+    view.azimuth = 20.0;
+    view
+}
+
+fn marching() -> impl Iterator<Item = ShadingMethod> {
+    [
+        ShadingMethod::Steep,
+        ShadingMethod::Occlusion,
+        ShadingMethod::Relief,
+    ]
+    .into_iter()
+}
+
+/// Pixels both probes cover, with both texels.
+fn pairs<'a>(
+    a: &'a ProbeImage,
+    b: &'a ProbeImage,
+) -> impl Iterator<Item = ([f32; 4], [f32; 4])> + 'a {
+    a.texels
+        .iter()
+        .zip(&b.texels)
+        .filter(|(x, y)| x[3] > 0.0 && y[3] > 0.0)
+        .map(|(x, y)| (*x, *y))
+}
+
+#[test]
+fn straight_down_no_method_moves_the_uv() {
+    let Some(mut prober) = rock() else { return };
+    // A long lens makes every pixel's view ray frontal (within 0.05°).
+    let frontal = |method| {
+        let mut v = ProbeView::new(method, SCALE, 90.0);
+        v.fov = 0.1;
+        v
+    };
+    let entry = prober.probe(&frontal(ShadingMethod::Flat)).expect("probe");
+    for &method in ShadingMethod::ALL {
+        let probe = prober.probe(&frontal(method)).expect("probe");
+        let worst = pairs(&probe, &entry)
+            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
+            .fold(0.0f32, f32::max);
+        let covered = pairs(&probe, &entry).count();
+        assert!(
+            covered > 100 * 100,
+            "{method}: only {covered} pixels covered"
+        );
+        assert!(
+            worst < 1e-4,
+            "{method}: the UV moved by {worst} straight down"
+        );
+    }
+}
+
+#[test]
+fn on_a_constant_height_every_marching_method_hits_the_plane_exactly() {
+    for height in [0.0, 0.6, 1.0] {
+        let Some(mut prober) = constant(height) else {
+            return;
+        };
+        let entry = prober
+            .probe(&view(ShadingMethod::Flat, 35.0))
+            .expect("probe");
+        let eye = glam::Vec3::from(entry.setup.camera_position);
+        let z = SCALE * height - SCALE;
+        for method in marching().chain([ShadingMethod::Reference]) {
+            let probe = prober.probe(&view(method, 35.0)).expect("probe");
+            let mut worst = 0.0f32;
+            let mut worst_layers = 0.0f32;
+            for (hit, start) in pairs(&probe, &entry) {
+                // Analytic: from the face point, along the view ray, to the plane z = s·h + b.
+                let point = glam::Vec3::new(start[0] - 0.5, 0.0, start[1] - 0.5);
+                let to_eye = (eye - point).normalize();
+                let lateral = glam::Vec2::new(to_eye.x, to_eye.z) / to_eye.y;
+                let expected = glam::Vec2::new(start[0], start[1]) + z * lateral;
+                let texels = (glam::Vec2::new(hit[0], hit[1]) - expected).length() * 64.0;
+                // Steep stops on a layer: its error is at most one layer's depth (the layer
+                // count follows mix(max, min, v.z) as in the shader), in z and along the ray.
+                let layers = (32.0 + (8.0 - 32.0) * to_eye.y).round();
+                let layer = SCALE / layers;
+                match method {
+                    ShadingMethod::Steep => {
+                        assert!(
+                            (hit[2] - z).abs() <= layer + 1e-5,
+                            "steep: z {} vs {z}",
+                            hit[2]
+                        );
+                        worst_layers =
+                            worst_layers.max(texels / (layer * lateral.length() * 64.0 + 1e-6));
+                    }
+                    ShadingMethod::Reference => {}
+                    _ => {
+                        assert!(
+                            (hit[2] - z).abs() < 1e-4,
+                            "{method}: z {} instead of {z}",
+                            hit[2]
+                        );
+                        worst = worst.max(texels);
+                    }
+                }
+            }
+            match method {
+                ShadingMethod::Steep => {
+                    println!("constant h = {height}: steep worst error {worst_layers:.3} layers");
+                    assert!(worst_layers <= 1.01, "steep is off by more than a layer");
+                }
+                // The reference's pixels sit on the displaced plane, so its entry UV differs;
+                // its agreement with the ray cast is checked below.
+                ShadingMethod::Reference => {}
+                _ => {
+                    println!("constant h = {height}: {method} worst UV error {worst:.4} texels");
+                    assert!(
+                        worst < 0.05,
+                        "{method} on h = {height}: {worst} texels off the plane"
+                    );
+                }
+            }
+        }
+    }
+}
+
+fn error_vs_reference(
+    prober: &mut Prober,
+    method: ShadingMethod,
+    elevation: f32,
+    reference: &ProbeImage,
+) -> f64 {
+    let probe = prober.probe(&view(method, elevation)).expect("probe");
+    uv_error(&probe, reference, 1024, 2)
+        .expect("overlap")
+        .median
+}
+
+#[test]
+fn steep_then_occlusion_then_relief_get_closer_to_the_reference() {
+    let Some(mut prober) = rock() else { return };
+    let reference = prober
+        .probe(&view(ShadingMethod::Reference, 45.0))
+        .expect("reference");
+    let errors: Vec<(ShadingMethod, f64)> = marching()
+        .map(|method| {
+            (
+                method,
+                error_vs_reference(&mut prober, method, 45.0, &reference),
+            )
+        })
+        .collect();
+    for (method, error) in &errors {
+        println!("rock map, 45°, 32 layers: {method} median UV error {error:.3} texels");
+    }
+    assert!(
+        errors[0].1 > errors[1].1 && errors[1].1 > errors[2].1,
+        "accuracy must improve steep → occlusion → relief: {errors:?}"
+    );
+    let offset = error_vs_reference(&mut prober, ShadingMethod::ParallaxOffset, 45.0, &reference);
+    println!("rock map, 45°: parallax_offset median UV error {offset:.3} texels");
+    assert!(
+        offset > errors[2].1,
+        "offset limiting beats relief mapping?"
+    );
+}
+
+#[test]
+fn the_reference_converges_and_agrees_with_an_independent_ray_cast() {
+    let Some(mut prober) = rock() else { return };
+    let mut coarse_view = view(ShadingMethod::Reference, 45.0);
+    let coarse = prober.probe(&coarse_view).expect("N");
+    coarse_view.params.grid_density = 2.0;
+    let fine = prober.probe(&coarse_view).expect("2N");
+    assert_eq!(fine.setup.grid_steps, 2 * coarse.setup.grid_steps);
+    let convergence = uv_error(&coarse, &fine, 1024, 2).expect("overlap");
+    println!(
+        "reference convergence, {} vs {} steps: median {:.4}, p95 {:.4} texels",
+        coarse.setup.grid_steps, fine.setup.grid_steps, convergence.median, convergence.p95
+    );
+    assert!(convergence.median < 0.1, "{convergence:?}");
+
+    let heights = raycast::Heights {
+        width: prober.heights.width,
+        height: prober.heights.height,
+        data: prober.heights.data.clone(),
+    };
+    let cast = raycast::cast_all(&coarse.raycast_setup(), &heights);
+    let mut errors = Vec::new();
+    for (texel, hit) in coarse.texels.iter().zip(&cast) {
+        if let (true, Some(hit)) = (texel[3] > 0.0, hit) {
+            let du = f64::from(texel[0]) - hit.u;
+            let dv = f64::from(texel[1]) - hit.v;
+            errors.push((du * du + dv * dv).sqrt() * 1024.0);
+        }
+    }
+    let agreement = relief::probe::ErrorStats::of(errors).expect("hits");
+    println!(
+        "reference vs CPU ray cast: median {:.4}, p95 {:.4} texels",
+        agreement.median, agreement.p95
+    );
+    assert!(
+        agreement.median < 0.25,
+        "the reference disagrees with the ray cast: {agreement:?}"
+    );
+}
+
+#[test]
+fn grazing_and_back_facing_views_stay_finite_and_bounded() {
+    let Some(mut prober) = rock() else { return };
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("probe-grazing");
+    std::fs::create_dir_all(&out).expect("folder");
+    for elevation in [1.0, 0.1, -30.0, -89.0] {
+        let entry = prober
+            .probe(&view(ShadingMethod::Flat, elevation))
+            .expect("probe");
+        for &method in ShadingMethod::ALL {
+            let probe = prober.probe(&view(method, elevation)).expect("probe");
+            let path = out.join(format!("{}_{elevation}.exr", method.id()));
+            probe.write_exr(&path).expect("exr");
+            let read = image::open(&path).expect("reads back").to_rgba32f();
+            assert!(
+                read.pixels().all(|p| p.0.iter().all(|v| v.is_finite())),
+                "{method} at {elevation}°: NaN or Inf in {}",
+                path.display()
+            );
+            if spec(method).vertex == VertexStage::DisplacedGrid {
+                continue;
+            }
+            let bound = SCALE / MIN_VIEW_COS + 1e-4;
+            for (hit, start) in pairs(&probe, &entry) {
+                let moved = glam::Vec2::new(hit[0] - start[0], hit[1] - start[1]).length();
+                assert!(
+                    moved <= bound,
+                    "{method} at {elevation}°: moved {moved} > {bound}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_probe_command_writes_exr_and_json_and_refuses_bad_numbers() {
+    if gpu().is_none() {
+        return;
+    }
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("probe-cli");
+    let _ = std::fs::remove_dir_all(&out);
+    let height = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rock_height.png");
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_relief"))
+            .arg("probe")
+            .arg("--height")
+            .arg(&height)
+            .args([
+                "--method",
+                "occlusion",
+                "--scale",
+                "0.04",
+                "--size",
+                "64x48",
+            ])
+            .args(extra)
+            .output()
+            .expect("relief runs")
+    };
+    let exr = out.join("occ.exr");
+    let output = run(&[
+        "--elevation",
+        "45",
+        "--out",
+        exr.to_str().expect("utf-8"),
+        "--shaded",
+        out.join("occ.png").to_str().expect("utf-8"),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let image = image::open(&exr).expect("an EXR").to_rgba32f();
+    assert_eq!(image.dimensions(), (64, 48));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("occ.json")).expect("json"))
+            .expect("valid json");
+    assert_eq!(json["method"], "occlusion");
+    assert_eq!(
+        json["bias"].as_f64().map(|b| (b * 1e4).round()),
+        Some(-400.0)
+    );
+    assert_eq!(json["view_proj"].as_array().map(Vec::len), Some(16));
+    assert_eq!(json["height_map"]["bit_depth"], 16);
+    assert!(image::open(out.join("occ.png")).is_ok(), "the lit image");
+
+    let bad = run(&["--elevation", "NaN", "--out", exr.to_str().expect("utf-8")]);
+    assert!(!bad.status.success());
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("--elevation"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
+    let bad = run(&[
+        "--elevation",
+        "45",
+        "--steps",
+        "100000",
+        "--out",
+        exr.to_str().expect("utf-8"),
+    ]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--steps must be from 1 to 256"));
+    let unknown = std::process::Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args([
+            "probe",
+            "--height",
+            "x.png",
+            "--method",
+            "bumpy",
+            "--scale",
+            "0.1",
+            "--elevation",
+            "4",
+            "--out",
+            "x.exr",
+        ])
+        .output()
+        .expect("relief runs");
+    let stderr = String::from_utf8_lossy(&unknown.stderr);
+    assert!(
+        stderr.contains("unknown method 'bumpy'") && stderr.contains("reference"),
+        "{stderr}"
+    );
+}
