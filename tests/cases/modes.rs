@@ -1,5 +1,5 @@
-//! The tutorial's three modes: each matches its reference image, and they differ as the
-//! tutorial says they should.
+//! The shading methods on the rock cube: each matches its reference image, and the tutorial's
+//! three modes differ as the tutorial says they should.
 
 use relief::app::headless::render_to_pixels;
 use relief::app::{App, Light, OrbitCamera, Transform};
@@ -42,6 +42,28 @@ fn each_mode_matches_its_reference_and_the_modes_differ() {
         MAX_FLIP_MEAN,
         MAX_FLIP_P99,
     );
+
+    // Every other method of the table has its golden image too; a missing one fails.
+    for &method in ShadingMethod::ALL {
+        if matches!(
+            method,
+            ShadingMethod::Flat | ShadingMethod::NormalMapped | ShadingMethod::ParallaxOffset
+        ) {
+            continue;
+        }
+        let pixels = render(&mut app, method, &target);
+        assert_matches_reference(
+            &format!("cube_{}", method.id()),
+            &pixels,
+            MAX_FLIP_MEAN,
+            MAX_FLIP_P99,
+        );
+        let (versus_parallax, _) = flip_error(&parallax, &pixels);
+        assert!(
+            versus_parallax > 0.005,
+            "{method} looks like offset limiting (FLIP mean {versus_parallax:.4})"
+        );
+    }
 
     // (a) → (b): the normal map changes the lighting across the whole cube.
     // The cube covers about a third of the frame; the rest is identical background.
