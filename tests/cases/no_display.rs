@@ -26,12 +26,16 @@ fn without_a_display_the_example_renders_every_mode_to_png() {
         stderr.contains("No display is available"),
         "it must say why it went headless: {stderr}"
     );
-    for method in ["flat", "normal_mapped", "parallax_offset"] {
+    // Every method of the table, not a hand-kept list.
+    for method in relief::material::ShadingMethod::ALL.iter().map(|m| m.id()) {
         let path = out.join(format!("cube_{method}.png"));
         let image =
             image::open(&path).unwrap_or_else(|error| panic!("{}: {error}", path.display()));
         assert_eq!((image.width(), image.height()), (48, 48));
     }
     let timings = std::fs::read_to_string(out.join("timings.json")).expect("timings.json");
-    assert!(timings.contains("parallax_offset"), "{timings}");
+    assert!(
+        timings.contains("parallax_offset") && timings.contains("reference"),
+        "{timings}"
+    );
 }

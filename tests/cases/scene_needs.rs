@@ -162,3 +162,65 @@ fn every_pass_is_timed_on_the_gpu_blocking_or_from_a_finished_frame() {
         "the non-blocking timer reported only {timed} of 6 frames"
     );
 }
+
+#[test]
+fn two_objects_with_different_methods_render_in_one_frame() {
+    let Some(mut app) = empty_app() else { return };
+    let assets = relief::app::scenes::DemoAssets::bundled();
+    let rock =
+        || MaterialTextures::load(&assets.rock_material(), "rock").expect("the bundled rock loads");
+    let place = |x: f32| Transform {
+        translation: glam::Vec3::new(x, 0.0, 0.0),
+        ..Transform::default()
+    };
+    let left = app.spawn_surface(&shapes::plane(1.0), rock(), place(-0.55));
+    let right = app.spawn_surface(&shapes::plane(1.0), rock(), place(0.55));
+    app.set_camera(OrbitCamera {
+        target: glam::Vec3::ZERO,
+        distance: 1.5,
+        yaw: 0.0,
+        pitch: 0.9,
+        fov_y: 0.8,
+    });
+    let target = OffscreenTarget::new(&app.gpu, 96, 48).expect("offscreen target");
+    let mut frame = |app: &mut App, methods: [ShadingMethod; 2]| {
+        for (entity, method) in [left, right].into_iter().zip(methods) {
+            app.world
+                .get::<&mut relief::app::Shading>(entity)
+                .expect("a shaded entity")
+                .0 = method;
+        }
+        app.update(0.0);
+        render_to_pixels(app, &target).expect("renders").0
+    };
+    let both_flat = frame(&mut app, [ShadingMethod::Flat, ShadingMethod::Flat]);
+    let mixed = frame(&mut app, [ShadingMethod::Flat, ShadingMethod::Relief]);
+    assert_eq!(
+        app.last_report().variants,
+        vec![
+            VariantKey::new(ShadingMethod::Flat, true),
+            VariantKey::new(ShadingMethod::Relief, true)
+        ],
+        "one frame, two pipelines"
+    );
+    // The left half is the same flat plane; the right half is relief-mapped.
+    let half = |pixels: &relief::render::Pixels, right: bool| -> Vec<u8> {
+        pixels
+            .rgba
+            .chunks_exact(4)
+            .enumerate()
+            .filter(|(i, _)| ((i % 96) >= 48) == right)
+            .flat_map(|(_, p)| p.to_vec())
+            .collect()
+    };
+    assert_eq!(half(&both_flat, false), half(&mixed, false));
+    let changed = half(&both_flat, true)
+        .iter()
+        .zip(half(&mixed, true))
+        .filter(|(a, b)| a.abs_diff(*b) > 8)
+        .count();
+    assert!(
+        changed > 500,
+        "relief mapping changed only {changed} channels"
+    );
+}
