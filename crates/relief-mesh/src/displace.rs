@@ -40,6 +40,9 @@ pub struct DisplacedGrid {
     pub uv_length: f32,
     /// The longest extent of any triangle edge along u or along v, in UV units.
     pub max_uv_extent: f32,
+    /// Whether every edge is shared by at least two triangles (a closed surface): then faces
+    /// turned away from the eye are hidden and may be skipped.
+    pub closed: bool,
 }
 
 impl DisplacedGrid {
@@ -108,6 +111,7 @@ pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
                 .push((edge.0, edge.1, triangle as u32));
         }
     }
+    let closed = !edges.is_empty() && edges.values().all(|list| list.len() >= 2);
     let mut owned: Vec<(u32, SeamInstance)> = Vec::new();
     for list in edges.values() {
         let [first, rest @ ..] = list.as_slice() else {
@@ -148,10 +152,54 @@ pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
         seams: owned.into_iter().map(|(_, seam)| seam).collect(),
         uv_length,
         max_uv_extent,
+        closed,
     }
 }
 
 impl DisplacedGrid {
+    /// The triangles of `range` worth drawing from `eye` (object space), as runs of instances:
+    /// all of them on an open surface; on a closed one, those whose plane the eye is not behind
+    /// by more than `margin` (the largest displacement), since the rest face away and are hidden.
+    pub fn visible_runs(
+        &self,
+        range: std::ops::Range<u32>,
+        eye: [f32; 3],
+        margin: f32,
+    ) -> Vec<std::ops::Range<u32>> {
+        if !self.closed {
+            return vec![range];
+        }
+        let mut runs: Vec<std::ops::Range<u32>> = Vec::new();
+        for index in range {
+            let Some([a, b, c]) = self.triangles.get(index as usize) else {
+                break;
+            };
+            let sub = |p: [f32; 3], q: [f32; 3]| [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+            let (u, v, w) = (
+                sub(b.position, a.position),
+                sub(c.position, a.position),
+                sub(eye, a.position),
+            );
+            let n = [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ];
+            let length = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            let facing = n[0] * w[0] + n[1] * w[1] + n[2] * w[2];
+            // NaN or degenerate: keep it (never lose geometry to a bad number).
+            let hidden = length > 0.0 && facing < -margin * length;
+            if hidden {
+                continue;
+            }
+            match runs.last_mut() {
+                Some(run) if run.end == index => run.end = index + 1,
+                _ => runs.push(index..index + 1),
+            }
+        }
+        runs
+    }
+
     /// The seams owned by triangles `first..end`, as a range of [`seams`](Self::seams).
     pub fn seams_of(&self, triangles: std::ops::Range<u32>) -> std::ops::Range<u32> {
         let start = self.seam_owners.partition_point(|&t| t < triangles.start);
@@ -270,7 +318,31 @@ mod tests {
         assert_eq!(cube.seams_of(0..12), 0..12);
         assert_eq!(cube.seams_of(12..12), 12..12);
         assert!(cube.seam_owners.windows(2).all(|w| w[0] <= w[1]));
+        assert!(cube.closed);
+        // From out on +X and up, the cube shows its +X and +Y faces; straight out on +X only one.
+        let shown = |eye| -> u32 {
+            cube.visible_runs(0..12, eye, 0.01)
+                .iter()
+                .map(|r| r.end - r.start)
+                .sum()
+        };
+        assert_eq!(shown([10.0, 5.0, 0.0]), 4);
+        assert_eq!(shown([10.0, 0.5, 0.0]), 2);
+        // Within the displacement margin of a face's plane, that face is kept.
+        assert_eq!(
+            cube.visible_runs(0..12, [10.0, 0.99, 0.0], 0.05)
+                .iter()
+                .map(|r| r.end - r.start)
+                .sum::<u32>(),
+            4
+        );
         let plane = displaced_grid(&shapes::plane(1.0));
+        assert!(!plane.closed);
+        assert_eq!(
+            plane.visible_runs(0..2, [0.0, -5.0, 0.0], 0.0),
+            vec![0..2],
+            "open: never culled"
+        );
         assert!(plane.seams.is_empty(), "open boundaries get no seam");
         assert!((plane.uv_length - 1.0).abs() < 1e-6, "{}", plane.uv_length);
         assert_eq!(plane.max_uv_extent, 1.0);

@@ -39,6 +39,8 @@ pub(crate) struct PreparedDraw {
     pub(crate) object_offset: u32,
     /// Steps per triangle side of the reference grid (only read by displaced variants).
     pub(crate) grid_steps: u32,
+    /// The reference grid's triangle instances to draw (hidden faces of closed meshes culled).
+    pub(crate) grid_runs: Vec<std::ops::Range<u32>>,
 }
 
 /// What the frame's passes share while recording.
@@ -121,26 +123,26 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
                         else {
                             continue;
                         };
-                        for range in &ranges {
-                            let triangles = range.start / 3..range.end / 3;
-                            if part == DrawPart::Grid {
-                                pass.set_vertex_buffer(0, grid.triangles.slice(..));
-                                pass.set_index_buffer(
-                                    pattern.grid.slice(..),
-                                    wgpu::IndexFormat::Uint32,
-                                );
-                                pass.draw_indexed(0..pattern.grid_len, 0, triangles);
-                            } else if let Some(seams) = &grid.seams {
-                                let owned = grid.data.seams_of(triangles);
-                                if owned.is_empty() {
-                                    continue;
+                        if part == DrawPart::Grid {
+                            pass.set_vertex_buffer(0, grid.triangles.slice(..));
+                            pass.set_index_buffer(
+                                pattern.grid.slice(..),
+                                wgpu::IndexFormat::Uint32,
+                            );
+                            for run in &draw.grid_runs {
+                                pass.draw_indexed(0..pattern.grid_len, 0, run.clone());
+                            }
+                        } else if let Some(seams) = &grid.seams {
+                            pass.set_vertex_buffer(0, seams.slice(..));
+                            pass.set_index_buffer(
+                                pattern.seam.slice(..),
+                                wgpu::IndexFormat::Uint32,
+                            );
+                            for range in &ranges {
+                                let owned = grid.data.seams_of(range.start / 3..range.end / 3);
+                                if !owned.is_empty() {
+                                    pass.draw_indexed(0..pattern.seam_len, 0, owned);
                                 }
-                                pass.set_vertex_buffer(0, seams.slice(..));
-                                pass.set_index_buffer(
-                                    pattern.seam.slice(..),
-                                    wgpu::IndexFormat::Uint32,
-                                );
-                                pass.draw_indexed(0..pattern.seam_len, 0, owned);
                             }
                         }
                     }

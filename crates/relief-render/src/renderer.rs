@@ -450,8 +450,12 @@ impl Renderer {
                 &self.sampler,
                 key.method,
             );
-            let (mut grid_steps, mut uv_length) = (0, 1.0);
+            let (mut grid_steps, mut uv_length, mut grid_runs) = (0, 1.0, Vec::new());
             if spec(key.method).vertex == VertexStage::DisplacedGrid {
+                let submeshes: Vec<std::ops::Range<u32>> = match item.submesh {
+                    Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
+                    None => mesh.submeshes.clone(),
+                };
                 let texels = material.height_texels();
                 let density = material.params.grid_density;
                 let grid = mesh.grid(&gpu.device);
@@ -463,6 +467,22 @@ impl Renderer {
                 }
                 grid_steps = steps.used;
                 uv_length = grid.data.uv_length;
+                let eye = item
+                    .transform
+                    .inverse()
+                    .transform_point3(scene.camera.eye)
+                    .to_array();
+                let row = spec(key.method);
+                let scale = material.params.scale;
+                let bias = row.bias(&material.params);
+                let margin = bias.abs().max((scale + bias).abs()) * uv_length;
+                for range in submeshes {
+                    grid_runs.extend(grid.data.visible_runs(
+                        range.start / 3..range.end / 3,
+                        eye,
+                        margin,
+                    ));
+                }
                 self.patterns
                     .entry(steps.used)
                     .or_insert_with(|| GridPattern::new(&gpu.device, steps.used));
@@ -482,6 +502,7 @@ impl Renderer {
                 submesh: item.submesh,
                 object_offset: offset as u32,
                 grid_steps,
+                grid_runs,
             });
         }
         if !transforms.is_empty() {
