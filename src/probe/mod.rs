@@ -104,6 +104,17 @@ impl ProbeMaterial {
         scale: f32,
         convention: HeightConvention,
     ) -> anyhow::Result<Self> {
+        Self::load_with_albedo(height, normal, None, scale, convention)
+    }
+
+    /// [`load`](Self::load) with an albedo image instead of the UV checker.
+    pub fn load_with_albedo(
+        height: &Path,
+        normal: Option<&Path>,
+        albedo: Option<&Path>,
+        scale: f32,
+        convention: HeightConvention,
+    ) -> anyhow::Result<Self> {
         let image = relief_material::decode_image(height)?;
         let bit_depth =
             u32::from(image.color().bits_per_pixel()) / u32::from(image.color().channel_count());
@@ -114,12 +125,21 @@ impl ProbeMaterial {
                 relief_material::bake::normal_from_height(&field, scale, true),
             ))?,
         };
-        Ok(Self::assemble(
-            field,
-            Some(normal),
-            height.to_owned(),
-            bit_depth,
-        ))
+        let mut material = Self::assemble(field, Some(normal), height.to_owned(), bit_depth);
+        if let Some(path) = albedo {
+            let albedo = relief_material::load_albedo(path)?;
+            let normal = material
+                .textures
+                .image(relief_material::TextureSlot::Normal)
+                .cloned();
+            let height = material
+                .textures
+                .image(relief_material::TextureSlot::Height)
+                .cloned();
+            material.textures =
+                MaterialTextures::from_images("probe", [Some(albedo), normal, height]);
+        }
+        Ok(material)
     }
 
     /// A probe material from heights in memory (tests), with a normal map baked at `scale`.
@@ -527,6 +547,9 @@ pub struct ProbeArgs {
     /// Its tangent-space normal map (OpenGL convention); baked from the heights when absent.
     #[arg(long)]
     pub normal: Option<PathBuf>,
+    /// An albedo for the lit image (default: a UV checker of 8 × 8 squares).
+    #[arg(long)]
+    pub albedo: Option<PathBuf>,
     /// The map is a depth map (white = deep, like Bevy's `cube_depth.png`): height = 1 − depth.
     #[arg(long)]
     pub depth: bool,
@@ -618,9 +641,14 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     } else {
         HeightConvention::Height
     };
-    let material =
-        ProbeMaterial::load(&args.height, args.normal.as_deref(), args.scale, convention)
-            .with_context(|| format!("reading {}", args.height.display()))?;
+    let material = ProbeMaterial::load_with_albedo(
+        &args.height,
+        args.normal.as_deref(),
+        args.albedo.as_deref(),
+        args.scale,
+        convention,
+    )
+    .with_context(|| format!("reading {}", args.height.display()))?;
     let gpu = GpuContext::headless()?;
     let mut prober = Prober::new(gpu, material)?;
     let mut params = ParallaxParams::with_scale_bias(args.scale, args.bias.unwrap_or(-args.scale))
