@@ -71,3 +71,27 @@ fn bake_normal_turns_a_16_bit_height_ramp_into_a_tilted_normal_map() {
     let (ok, _, stderr) = relief(&["bake-normal", "missing-height.png", "--out", "x.png"]);
     assert!(!ok && stderr.contains("missing-height.png"), "{stderr}");
 }
+
+/// The README and docs/methods.md embed the method table between markers; it must be the table
+/// the code generates, so a new row or a changed label cannot leave the docs behind.
+#[test]
+fn the_docs_embed_the_current_method_table() {
+    let table = relief::render::method::markdown_table();
+    for doc in ["README.md", "docs/methods.md"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(doc);
+        let text = std::fs::read_to_string(&path).expect("the doc exists");
+        let begin = "<!-- method-table:begin -->\n";
+        let start = text.find(begin).map(|i| i + begin.len()).expect("begin marker");
+        let end = text.find("<!-- method-table:end -->").expect("end marker");
+        assert_eq!(
+            &text[start..end],
+            table,
+            "{doc} is stale: paste the output of `relief methods --markdown` between its markers"
+        );
+    }
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args(["methods", "--markdown"])
+        .output()
+        .expect("relief runs");
+    assert_eq!(String::from_utf8_lossy(&output.stdout), table);
+}

@@ -183,7 +183,7 @@ fn two_objects_with_different_methods_render_in_one_frame() {
         fov_y: 0.8,
     });
     let target = OffscreenTarget::new(&app.gpu, 96, 48).expect("offscreen target");
-    let mut frame = |app: &mut App, methods: [ShadingMethod; 2]| {
+    let frame = |app: &mut App, methods: [ShadingMethod; 2]| {
         for (entity, method) in [left, right].into_iter().zip(methods) {
             app.world
                 .get::<&mut relief::app::Shading>(entity)

@@ -76,6 +76,11 @@ pub struct GridSteps {
     pub used: u32,
 }
 
+/// An edge by its end positions' bit patterns, smaller first.
+type EdgeKey = ([u32; 3], [u32; 3]);
+/// One triangle's use of an edge: its two vertex indices (in key order) and the triangle.
+type EdgeUse = (u32, u32, u32);
+
 /// Builds the reference grid data of `mesh`: its triangles as instances, its split edges as seams.
 pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
     let vertex = |i: u32| mesh.vertices.get(i as usize).copied().unwrap_or_default();
@@ -85,7 +90,7 @@ pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
     let mut max_uv_extent = 0.0f32;
     // Edges keyed by their end positions (bit patterns, smaller first): two triangles that list
     // the same positions with different vertex indices are split there and need a seam.
-    let mut edges: HashMap<([u32; 3], [u32; 3]), Vec<(u32, u32, u32)>> = HashMap::new();
+    let mut edges: HashMap<EdgeKey, Vec<EdgeUse>> = HashMap::new();
     for (triangle, tri) in mesh.indices.chunks_exact(3).enumerate() {
         // One instance per index triple keeps instance numbers equal to triangle numbers, so a
         // submesh's index range maps to an instance range.
