@@ -81,7 +81,10 @@ fn the_docs_embed_the_current_method_table() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(doc);
         let text = std::fs::read_to_string(&path).expect("the doc exists");
         let begin = "<!-- method-table:begin -->\n";
-        let start = text.find(begin).map(|i| i + begin.len()).expect("begin marker");
+        let start = text
+            .find(begin)
+            .map(|i| i + begin.len())
+            .expect("begin marker");
         let end = text.find("<!-- method-table:end -->").expect("end marker");
         assert_eq!(
             &text[start..end],

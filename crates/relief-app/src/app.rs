@@ -250,6 +250,25 @@ mod tests {
     use crate::{AppError, load_keymap};
 
     #[test]
+    fn every_method_has_its_table_key_in_the_default_map() {
+        let map = load_keymap(None).expect("defaults");
+        for row in relief_render::method::all_specs() {
+            let action = format!("shading.{}", row.method.id());
+            let triggers = map.triggers_for(&action);
+            assert_eq!(triggers.len(), 1, "{action}");
+            assert_eq!(
+                triggers[0],
+                relief_input::Trigger::parse(row.key).expect("a key name"),
+                "{action}"
+            );
+        }
+        assert!(
+            !map.triggers_for("pause").is_empty(),
+            "the file's bindings stay"
+        );
+    }
+
+    #[test]
     fn a_user_key_map_overrides_defaults_and_a_misspelt_action_is_named() {
         let dir = std::env::temp_dir().join(format!("relief-keymap-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");

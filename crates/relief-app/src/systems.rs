@@ -217,16 +217,13 @@ mod tests {
         );
     }
 
-    use relief_input::{InputEvent, KeyMap};
+    use relief_input::InputEvent;
     use winit::keyboard::KeyCode;
 
     use super::*;
 
     fn input() -> InputState {
-        InputState::new(
-            KeyMap::from_toml_str(crate::DEFAULT_KEYMAP, "assets/keymap.toml")
-                .expect("default key map"),
-        )
+        InputState::new(crate::load_keymap(None).expect("default key map"))
     }
 
     fn camera(world: &World) -> OrbitCamera {

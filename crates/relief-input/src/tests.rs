@@ -28,9 +28,7 @@ fn moved(x: f64, y: f64) -> InputEvent {
 fn default_file_binds_every_documented_action() {
     let map = defaults();
     let expect = [
-        ("shading.flat", Trigger::Key(KeyCode::Digit1)),
-        ("shading.normal_mapped", Trigger::Key(KeyCode::Digit2)),
-        ("shading.parallax_offset", Trigger::Key(KeyCode::Digit3)),
+        // The method keys are not in the file: the app generates them from the method table.
         ("shading.cycle", Trigger::Mouse(MouseButton::Left)),
         ("camera.orbit", Trigger::Mouse(MouseButton::Left)),
         ("pause", Trigger::Key(KeyCode::Space)),
