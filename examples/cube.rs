@@ -41,17 +41,8 @@ struct Args {
     #[arg(long, default_value_t = 5)]
     frames: usize,
     /// Methods to render headless, comma-separated ids (default: every method).
-    #[arg(long, value_delimiter = ',', value_parser = parse_method)]
+    #[arg(long, value_delimiter = ',', value_parser = relief::cli::method_parser())]
     methods: Vec<ShadingMethod>,
-}
-
-fn parse_method(text: &str) -> Result<ShadingMethod, String> {
-    ShadingMethod::from_id(text).ok_or_else(|| {
-        format!(
-            "unknown method '{text}'; the methods are:\n{}",
-            relief::render::method::help_lines()
-        )
-    })
 }
 
 fn demo_assets(args: &Args) -> DemoAssets {

@@ -4,6 +4,20 @@ pub mod bake;
 pub mod inspect;
 pub mod methods;
 
+/// The `--method` value parser: the ids of the method table, each with its label in `--help`, so
+/// the list a user sees is generated from the table.
+pub fn method_parser()
+-> impl clap::builder::TypedValueParser<Value = relief_material::ShadingMethod> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser as _};
+    use relief_material::ShadingMethod;
+    PossibleValuesParser::new(
+        relief_render::method::all_specs()
+            .map(|row| PossibleValue::new(row.method.id()).help(row.label)),
+    )
+    // Only the table's ids pass the parser above, so the lookup cannot miss.
+    .map(|id| ShadingMethod::from_id(&id).unwrap_or(ShadingMethod::Flat))
+}
+
 /// Parses `WIDTHxHEIGHT` (each from 1 to 8192).
 pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
     let (w, h) = text

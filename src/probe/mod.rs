@@ -553,8 +553,8 @@ pub struct ProbeArgs {
     /// The map is a depth map (white = deep, like Bevy's `cube_depth.png`): height = 1 − depth.
     #[arg(long)]
     pub depth: bool,
-    /// The method, by id (see `relief methods`).
-    #[arg(long, value_parser = parse_method)]
+    /// The method, by id (the method table; `relief methods` explains each).
+    #[arg(long, value_parser = crate::cli::method_parser())]
     pub method: ShadingMethod,
     /// The method's maximum layer count.
     #[arg(long, default_value_t = 32)]
@@ -589,15 +589,6 @@ pub struct ProbeArgs {
     /// Also write the lit image of the same view.
     #[arg(long)]
     pub shaded: Option<PathBuf>,
-}
-
-fn parse_method(text: &str) -> Result<ShadingMethod, String> {
-    ShadingMethod::from_id(text).ok_or_else(|| {
-        format!(
-            "unknown method '{text}'; the methods are:\n{}",
-            relief_render::method::help_lines()
-        )
-    })
 }
 
 /// Runs `relief probe`.

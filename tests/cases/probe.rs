@@ -360,7 +360,7 @@ fn the_probe_command_writes_exr_and_json_and_refuses_bad_numbers() {
         .expect("relief runs");
     let stderr = String::from_utf8_lossy(&unknown.stderr);
     assert!(
-        stderr.contains("unknown method 'bumpy'") && stderr.contains("reference"),
-        "{stderr}"
+        stderr.contains("'bumpy'") && stderr.contains("steep") && stderr.contains("reference"),
+        "the error lists the table's methods: {stderr}"
     );
 }
