@@ -1,5 +1,5 @@
-// Vertex stages: the plain surface (two vertex layouts), and the reference's displaced grid and
-// seam strips, which build their vertices from instance data and the vertex index (see
+// Vertex stages: the plain surface (two vertex layouts), and the reference's displaced grid, seam
+// strips and corner caps, which build their vertices from instance data and the vertex index (see
 // relief-mesh's `displace` module for the layout of the instances and index patterns).
 
 struct VertexInput {
@@ -163,4 +163,17 @@ fn vs_seam(@builtin(vertex_index) id: u32, seam: SeamInstance) -> VertexOutput {
         return displace(edge_vertex(GridVertex(seam.pa0, seam.na0, seam.uva0, seam.ta0), GridVertex(seam.pa1, seam.na1, seam.uva1, seam.ta1), step, n));
     }
     return displace(edge_vertex(GridVertex(seam.pb0, seam.nb0, seam.uvb0, seam.tb0), GridVertex(seam.pb1, seam.nb1, seam.uvb1, seam.tb1), step, n));
+}
+
+// One corner of a cap triangle (vertex index 0, 1 or 2 of the instance), displaced like the grid's
+// corners, so the cap meets the seam strips' ends exactly.
+@vertex
+fn vs_cap(@builtin(vertex_index) id: u32, tri: TriangleInstance) -> VertexOutput {
+    if id == 1u {
+        return displace(GridVertex(tri.p1, tri.n1, tri.uv1, tri.t1));
+    }
+    if id == 2u {
+        return displace(GridVertex(tri.p2, tri.n2, tri.uv2, tri.t2));
+    }
+    return displace(GridVertex(tri.p0, tri.n0, tri.uv0, tri.t0));
 }

@@ -24,6 +24,11 @@ pub type TriangleInstance = [Vertex; 3];
 /// `[a0, a1, b0, b1]` with `a0`/`b0` at the same position and `a1`/`b1` at the same position.
 pub type SeamInstance = [Vertex; 4];
 
+/// Where three or more split vertices meet (a cube's corner), the seam strips leave a small
+/// polygon open between the faces' displaced corners; a cap triangle closes it:
+/// `[a, b, c]`, drawn as one triangle (the grid instance layout, undivided).
+pub type CapInstance = [Vertex; 3];
+
 /// Everything the GPU needs to draw a mesh as its displaced reference grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DisplacedGrid {
@@ -34,6 +39,10 @@ pub struct DisplacedGrid {
     /// For each seam, the index of the triangle its `a` side belongs to (ascending), so a draw of
     /// a range of triangles (one submesh) can draw exactly their seams.
     pub seam_owners: Vec<u32>,
+    /// Corner caps, ordered by [`cap_owners`](Self::cap_owners).
+    pub caps: Vec<CapInstance>,
+    /// For each cap, the lowest-numbered triangle that meets at its corner (ascending).
+    pub cap_owners: Vec<u32>,
     /// Object-space length of one UV unit: `sqrt(Σ area / Σ UV area)` over the mesh's
     /// triangles. Displacement `z` (in UV units) moves a vertex `z · uv_length` along its normal.
     /// One value per mesh keeps shared edge vertices bit-identical on both triangles.
@@ -117,6 +126,7 @@ pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
         }
     }
     let closed = !edges.is_empty() && edges.values().all(|list| list.len() >= 2);
+    let (caps, cap_owners) = corner_caps(mesh);
     let mut owned: Vec<(u32, SeamInstance)> = Vec::new();
     for list in edges.values() {
         let [first, rest @ ..] = list.as_slice() else {
@@ -155,6 +165,8 @@ pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
         triangles,
         seam_owners: owned.iter().map(|(owner, _)| *owner).collect(),
         seams: owned.into_iter().map(|(_, seam)| seam).collect(),
+        caps,
+        cap_owners,
         uv_length,
         max_uv_extent,
         closed,
@@ -205,12 +217,80 @@ impl DisplacedGrid {
         runs
     }
 
+    /// The caps owned by triangles `first..end`, as a range of [`caps`](Self::caps).
+    pub fn caps_of(&self, triangles: std::ops::Range<u32>) -> std::ops::Range<u32> {
+        let start = self.cap_owners.partition_point(|&t| t < triangles.start);
+        let end = self.cap_owners.partition_point(|&t| t < triangles.end);
+        start as u32..end as u32
+    }
+
     /// The seams owned by triangles `first..end`, as a range of [`seams`](Self::seams).
     pub fn seams_of(&self, triangles: std::ops::Range<u32>) -> std::ops::Range<u32> {
         let start = self.seam_owners.partition_point(|&t| t < triangles.start);
         let end = self.seam_owners.partition_point(|&t| t < triangles.end);
         start as u32..end as u32
     }
+}
+
+/// Caps for every position where three or more distinct vertices (split normals) meet: a fan
+/// over them, ordered by angle around their mean normal so it does not fold over itself.
+fn corner_caps(mesh: &Mesh) -> (Vec<CapInstance>, Vec<u32>) {
+    let mut corners: HashMap<[u32; 3], (Vec<u32>, u32)> = HashMap::new();
+    for (triangle, tri) in mesh.indices.chunks_exact(3).enumerate() {
+        for &index in tri {
+            let Some(vertex) = mesh.vertices.get(index as usize) else {
+                continue;
+            };
+            let entry = corners
+                .entry(bits(vertex.position))
+                .or_insert_with(|| (Vec::new(), triangle as u32));
+            if !entry.0.contains(&index) {
+                entry.0.push(index);
+            }
+            entry.1 = entry.1.min(triangle as u32);
+        }
+    }
+    let mut caps: Vec<(u32, [u32; 3], CapInstance)> = Vec::new();
+    for (key, (indices, owner)) in corners {
+        if indices.len() < 3 {
+            continue;
+        }
+        let vertices: Vec<Vertex> = indices.iter().map(|&i| mesh.vertices[i as usize]).collect();
+        let mean = vertices.iter().fold([0.0f32; 3], |acc, v| {
+            [
+                acc[0] + v.normal[0],
+                acc[1] + v.normal[1],
+                acc[2] + v.normal[2],
+            ]
+        });
+        // Two axes perpendicular to the mean normal; sort the normals by angle in that plane.
+        let helper = if mean[0].abs() < 0.9 * (mean[0].abs() + mean[1].abs() + mean[2].abs()) {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let cross = |a: [f32; 3], b: [f32; 3]| {
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
+        };
+        let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let x = cross(mean, helper);
+        let y = cross(mean, x);
+        let mut ordered = vertices;
+        ordered.sort_by(|a, b| {
+            let angle = |v: &Vertex| dot(v.normal, y).atan2(dot(v.normal, x));
+            angle(a).total_cmp(&angle(b))
+        });
+        for k in 1..ordered.len() - 1 {
+            caps.push((owner, key, [ordered[0], ordered[k], ordered[k + 1]]));
+        }
+    }
+    caps.sort_by(|a, b| a.0.cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+    let owners = caps.iter().map(|(owner, _, _)| *owner).collect();
+    (caps.into_iter().map(|(_, _, cap)| cap).collect(), owners)
 }
 
 fn bits(p: [f32; 3]) -> [u32; 3] {
@@ -324,6 +404,9 @@ mod tests {
         assert_eq!(cube.seams_of(12..12), 12..12);
         assert!(cube.seam_owners.windows(2).all(|w| w[0] <= w[1]));
         assert!(cube.closed);
+        assert_eq!(cube.caps.len(), 8, "one cap per corner");
+        assert_eq!(cube.caps_of(0..12), 0..8);
+        assert!(displaced_grid(&shapes::plane(1.0)).caps.is_empty());
         // From out on +X and up, the cube shows its +X and +Y faces; straight out on +X only one.
         let shown = |eye| -> u32 {
             cube.visible_runs(0..12, eye, 0.01)

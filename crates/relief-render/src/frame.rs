@@ -117,6 +117,22 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
                             pass.draw_indexed(range.clone(), 0, 0..1);
                         }
                     }
+                    DrawPart::Cap => {
+                        let Some(caps) = mesh
+                            .grid
+                            .as_ref()
+                            .and_then(|grid| grid.caps.as_ref().map(|c| (grid, c)))
+                        else {
+                            continue;
+                        };
+                        pass.set_vertex_buffer(0, caps.1.slice(..));
+                        for range in &ranges {
+                            let owned = caps.0.data.caps_of(range.start / 3..range.end / 3);
+                            if !owned.is_empty() {
+                                pass.draw(0..3, owned);
+                            }
+                        }
+                    }
                     DrawPart::Grid | DrawPart::Seam => {
                         let (Some(grid), Some(pattern)) =
                             (mesh.grid.as_ref(), context.patterns.get(&draw.grid_steps))

@@ -20,6 +20,7 @@ pub(crate) struct GpuGrid {
     pub(crate) data: DisplacedGrid,
     pub(crate) triangles: wgpu::Buffer,
     pub(crate) seams: Option<wgpu::Buffer>,
+    pub(crate) caps: Option<wgpu::Buffer>,
 }
 
 impl GpuMesh {
@@ -70,10 +71,18 @@ impl GpuMesh {
                     usage: wgpu::BufferUsages::VERTEX,
                 })
             });
+            let caps = (!data.caps.is_empty()).then(|| {
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(&format!("{} reference caps", source.name)),
+                    contents: bytemuck::cast_slice(&data.caps),
+                    usage: wgpu::BufferUsages::VERTEX,
+                })
+            });
             GpuGrid {
                 data,
                 triangles,
                 seams,
+                caps,
             }
         })
     }

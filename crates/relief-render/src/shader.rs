@@ -41,11 +41,12 @@ pub struct ShaderLibrary {
 }
 
 /// Entry points every composed module must have, with their stages.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 6] = [
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 7] = [
     ("vs_surface", naga::ShaderStage::Vertex),
     ("vs_surface_tangent", naga::ShaderStage::Vertex),
     ("vs_grid", naga::ShaderStage::Vertex),
     ("vs_seam", naga::ShaderStage::Vertex),
+    ("vs_cap", naga::ShaderStage::Vertex),
     ("fs_shade", naga::ShaderStage::Fragment),
     ("fs_probe", naga::ShaderStage::Fragment),
 ];

@@ -69,7 +69,7 @@ impl VariantKey {
     pub fn parts(self) -> &'static [DrawPart] {
         match spec(self.method).vertex {
             VertexStage::Surface => &[DrawPart::Surface],
-            VertexStage::DisplacedGrid => &[DrawPart::Grid, DrawPart::Seam],
+            VertexStage::DisplacedGrid => &[DrawPart::Grid, DrawPart::Seam, DrawPart::Cap],
         }
     }
 }
@@ -83,6 +83,8 @@ pub enum DrawPart {
     Grid,
     /// The seam strips, one instance per split edge.
     Seam,
+    /// The corner caps, one triangle per instance where three or more split vertices meet.
+    Cap,
 }
 
 /// What a renderer's fragment stage writes.
@@ -111,6 +113,7 @@ pub fn vertex_entry(key: VariantKey, part: DrawPart) -> &'static str {
         (DrawPart::Surface, VertexLayout::PositionNormalUvTangent) => "vs_surface_tangent",
         (DrawPart::Grid, _) => "vs_grid",
         (DrawPart::Seam, _) => "vs_seam",
+        (DrawPart::Cap, _) => "vs_cap",
     }
 }
 
@@ -167,7 +170,7 @@ const fn instance_attributes<const N: usize>() -> [wgpu::VertexAttribute; N] {
 
 /// The vertex buffer layout `part` of `key` reads: the mesh's interleaved [`Vertex`] buffer for
 /// surfaces (the layout without tangents simply does not fetch them), instance buffers of whole
-/// vertices for the reference's grid and seams.
+/// vertices for the reference's grid, seams and caps.
 pub fn vertex_buffer_layout(key: VariantKey, part: DrawPart) -> wgpu::VertexBufferLayout<'static> {
     let (stride, step_mode, attributes): (u64, _, &'static [wgpu::VertexAttribute]) = match part {
         DrawPart::Surface => (
@@ -178,7 +181,7 @@ pub fn vertex_buffer_layout(key: VariantKey, part: DrawPart) -> wgpu::VertexBuff
                 VertexLayout::PositionNormalUvTangent => &POSITION_NORMAL_UV_TANGENT,
             },
         ),
-        DrawPart::Grid => (
+        DrawPart::Grid | DrawPart::Cap => (
             3 * VERTEX_SIZE,
             wgpu::VertexStepMode::Instance,
             &TRIANGLE_INSTANCE,
@@ -231,6 +234,6 @@ mod tests {
             3 * 48 + std::mem::offset_of!(Vertex, uv) as u64
         );
         assert_eq!(seam.attributes[14].shader_location, 14);
-        assert_eq!(key.parts(), [DrawPart::Grid, DrawPart::Seam]);
+        assert_eq!(key.parts(), [DrawPart::Grid, DrawPart::Seam, DrawPart::Cap]);
     }
 }
