@@ -28,9 +28,23 @@ enum Command {
     Methods(relief::cli::methods::MethodsArgs),
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
-    match Cli::parse().command {
+    match run(Cli::parse().command) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        // The reader of our output went away (`relief inspect big.obj | head -1`): stop quietly.
+        Err(error) if relief::cli::output::is_broken_pipe(&error) => {
+            std::process::ExitCode::SUCCESS
+        }
+        Err(error) => {
+            eprintln!("Error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(command: Command) -> anyhow::Result<()> {
+    match command {
         Command::Inspect(args) => relief::cli::inspect::run(&args),
         Command::BakeNormal(args) => relief::cli::bake::run_bake_normal(&args),
         Command::GenAssets(args) => relief::cli::bake::run_gen_assets(&args),

@@ -17,7 +17,7 @@ pub struct BakeNormalArgs {
     pub out: std::path::PathBuf,
     /// Relief depth of a full black-to-white step, in units of the texture's width (the same
     /// quantity as the parallax scale s when the texture covers the UV square once).
-    #[arg(long, default_value_t = DEFAULT_STRENGTH)]
+    #[arg(long, default_value_t = DEFAULT_STRENGTH, allow_negative_numbers = true)]
     pub strength: f32,
     /// The input is a depth map (white = deep): it is inverted before baking.
     #[arg(long)]
@@ -41,7 +41,7 @@ pub struct GenAssetsArgs {
     #[arg(long, default_value_t = 7)]
     pub seed: u32,
     /// Strength of the baked normal map (see `bake-normal --strength`).
-    #[arg(long, default_value_t = DEFAULT_STRENGTH)]
+    #[arg(long, default_value_t = DEFAULT_STRENGTH, allow_negative_numbers = true)]
     pub strength: f32,
 }
 
@@ -50,14 +50,18 @@ pub struct GenAssetsArgs {
 const DEFAULT_STRENGTH: f32 = ParallaxParams::DEFAULT_SCALE;
 
 fn save(image: impl Into<image::DynamicImage>, path: &Path) -> anyhow::Result<()> {
-    image
-        .into()
-        .save_with_format(path, image::ImageFormat::Png)
-        .with_context(|| format!("writing {}", path.display()))
+    super::output::save_image(&image.into(), path, image::ImageFormat::Png)
 }
+
+/// The largest `--strength`: a relief 100 texture widths deep is already a wall of normals.
+const MAX_STRENGTH: f32 = 100.0;
+/// The largest `gen-assets --size`: 16384² 16-bit heights are half a gigabyte of texels.
+const MAX_SIZE: u32 = 16_384;
 
 /// Runs `relief bake-normal`.
 pub fn run_bake_normal(args: &BakeNormalArgs) -> anyhow::Result<()> {
+    super::output::checked("--strength", args.strength, 0.0..=MAX_STRENGTH)?;
+    super::output::ensure_not_an_input(&args.out, &[&args.height])?;
     let image = decode_image(&args.height)
         .with_context(|| format!("reading height map {}", args.height.display()))?;
     if image.color().has_color() {
@@ -66,10 +70,6 @@ pub fn run_bake_normal(args: &BakeNormalArgs) -> anyhow::Result<()> {
             args.height.display()
         );
     }
-    anyhow::ensure!(
-        args.strength.is_finite() && args.strength >= 0.0,
-        "--strength must be a non-negative number"
-    );
     let convention = if args.depth {
         HeightConvention::Depth
     } else {
@@ -78,21 +78,26 @@ pub fn run_bake_normal(args: &BakeNormalArgs) -> anyhow::Result<()> {
     let height = HeightField::from_image(&image, convention);
     let normal = normal_from_height(&height, args.strength, !args.no_wrap);
     save(normal, &args.out)?;
-    println!(
-        "{} ({}x{}) -> {} (strength {}{})",
+    super::output::print(&format!(
+        "{} ({}x{}) -> {} (strength {}{})\n",
         args.height.display(),
         height.width,
         height.height,
         args.out.display(),
         args.strength,
         if args.depth { ", depth inverted" } else { "" }
-    );
+    ))?;
     Ok(())
 }
 
 /// Runs `relief gen-assets`.
 pub fn run_gen_assets(args: &GenAssetsArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(args.size > 0, "--size must be positive");
+    anyhow::ensure!(
+        (1..=MAX_SIZE).contains(&args.size),
+        "--size must be from 1 to {MAX_SIZE} texels, not {}",
+        args.size
+    );
+    super::output::checked("--strength", args.strength, 0.0..=MAX_STRENGTH)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let height = rock_height(args.size, args.seed);
@@ -110,10 +115,13 @@ pub fn run_gen_assets(args: &GenAssetsArgs) -> anyhow::Result<()> {
     save(rock_albedo(&height, args.seed), &albedo_path)?;
     // The tutorial's cube, each face mapped to the whole texture, as an OBJ a user can edit.
     let cube_path = args.out.join("cube.obj");
-    std::fs::write(&cube_path, relief_mesh::shapes::cube(1.0).to_obj_string())
-        .with_context(|| format!("writing {}", cube_path.display()))?;
+    let obj = relief_mesh::shapes::cube(1.0).to_obj_string();
+    super::output::write_atomic(&cube_path, |writer| {
+        std::io::Write::write_all(writer, obj.as_bytes())?;
+        Ok(())
+    })?;
     for path in [&height_path, &normal_path, &albedo_path, &cube_path] {
-        println!("wrote {}", path.display());
+        super::output::print(&format!("wrote {}\n", path.display()))?;
     }
     Ok(())
 }

@@ -19,9 +19,9 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
     if args.json {
         let text = serde_json::to_string_pretty(&scene.report)
             .with_context(|| format!("writing the report of {} as JSON", args.file.display()))?;
-        println!("{text}");
+        super::output::print(&format!("{text}\n"))?;
     } else {
-        print!("{}", scene.report);
+        super::output::print(&scene.report.to_string())?;
     }
     Ok(())
 }

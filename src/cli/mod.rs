@@ -3,6 +3,7 @@
 pub mod bake;
 pub mod inspect;
 pub mod methods;
+pub mod output;
 
 /// The `--method` value parser: the ids of the method table, each with its label in `--help`, so
 /// the list a user sees is generated from the table.

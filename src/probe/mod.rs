@@ -423,15 +423,20 @@ impl ProbeImage {
         let data: Vec<f32> = self.texels.iter().flatten().copied().collect();
         let image = image::Rgba32FImage::from_raw(self.setup.width, self.setup.height, data)
             .context("probe texels do not match the image size")?;
-        image::DynamicImage::ImageRgba32F(image)
-            .save_with_format(path, image::ImageFormat::OpenExr)
-            .with_context(|| format!("writing {}", path.display()))
+        crate::cli::output::save_image(
+            &image::DynamicImage::ImageRgba32F(image),
+            path,
+            image::ImageFormat::OpenExr,
+        )
     }
 
     /// Writes the setup as JSON.
     pub fn write_json(&self, path: &Path) -> anyhow::Result<()> {
-        std::fs::write(path, serde_json::to_string_pretty(&self.setup)?)
-            .with_context(|| format!("writing {}", path.display()))
+        let text = serde_json::to_string_pretty(&self.setup)?;
+        crate::cli::output::write_atomic(path, |writer| {
+            std::io::Write::write_all(writer, text.as_bytes())?;
+            Ok(())
+        })
     }
 
     /// The texel at pixel `(x, y)`.
@@ -627,6 +632,23 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
         relief_render::uniforms::MAX_REFINE_STEPS,
         args.refine
     );
+    if let Some(distance) = args.distance {
+        crate::cli::output::checked("--distance", distance, 1e-3..=1e6)?;
+    }
+    let json = args.out.with_extension("json");
+    let mut inputs: Vec<&Path> = vec![&args.height];
+    inputs.extend(args.normal.as_deref());
+    inputs.extend(args.albedo.as_deref());
+    for output in [
+        Some(args.out.as_path()),
+        Some(json.as_path()),
+        args.shaded.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        crate::cli::output::ensure_not_an_input(output, &inputs)?;
+    }
     let convention = if args.depth {
         HeightConvention::Depth
     } else {
@@ -660,11 +682,10 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
             .with_context(|| format!("creating {}", parent.display()))?;
     }
     probe.write_exr(&args.out)?;
-    let json = args.out.with_extension("json");
     probe.write_json(&json)?;
     let covered = probe.texels.iter().filter(|t| t[3] > 0.0).count();
-    println!(
-        "{} at {}° elevation: {covered} of {} pixels covered; {} and {}{}",
+    crate::cli::output::print(&format!(
+        "{} at {}° elevation: {covered} of {} pixels covered; {} and {}{}\n",
         args.method.id(),
         args.elevation,
         probe.texels.len(),
@@ -674,11 +695,13 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
             "; shading pass {ms:.3} ms on {}",
             probe.setup.adapter
         )),
-    );
+    ))?;
     if let Some(path) = &args.shaded {
         let pixels = prober.shaded(&view)?;
-        relief_app::headless::save_png(&pixels, path)?;
-        println!("lit image: {}", path.display());
+        let image = image::RgbaImage::from_raw(pixels.width, pixels.height, pixels.rgba)
+            .context("the lit image does not match its size")?;
+        crate::cli::output::save_image(&image.into(), path, image::ImageFormat::Png)?;
+        crate::cli::output::print(&format!("lit image: {}\n", path.display()))?;
     }
     Ok(())
 }

@@ -98,3 +98,136 @@ fn the_docs_embed_the_current_method_table() {
         .expect("relief runs");
     assert_eq!(String::from_utf8_lossy(&output.stdout), table);
 }
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    dir
+}
+
+/// `bake-normal in.png --out in.png` used to overwrite the height map with its normal map.
+#[test]
+fn an_output_that_is_the_input_is_refused_and_the_input_kept() {
+    let dir = scratch("cli-same-file");
+    let height = dir.join("height.png");
+    let field = relief::material::procedural::rock_height(32, 3);
+    image::DynamicImage::ImageLuma16(field.to_luma16())
+        .save(&height)
+        .expect("write height");
+    let before = std::fs::read(&height).expect("read");
+    let link = dir.join("link.png");
+    std::os::unix::fs::symlink(&height, &link).expect("symlink");
+    let hard = dir.join("hard.png");
+    std::fs::hard_link(&height, &hard).expect("hard link");
+    for out in [&height, &link, &hard] {
+        let (ok, _, stderr) = relief(&[
+            "bake-normal",
+            height.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ]);
+        assert!(!ok, "writing over the input must fail ({})", out.display());
+        assert!(stderr.contains("is the input"), "{stderr}");
+        assert_eq!(
+            std::fs::read(&height).expect("read"),
+            before,
+            "the input is unchanged"
+        );
+    }
+    let out = dir.join("normal.png");
+    let (ok, _, stderr) = relief(&[
+        "bake-normal",
+        height.to_str().expect("utf-8"),
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "{stderr}");
+    assert_eq!(image::open(&out).expect("a PNG").width(), 32);
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .expect("list")
+        .filter_map(Result::ok)
+        .filter(|entry| entry.file_name().to_string_lossy().ends_with(".partial"))
+        .collect();
+    assert!(leftovers.is_empty(), "the atomic write left {leftovers:?}");
+    let (ok, _, stderr) = relief(&[
+        "bake-normal",
+        height.to_str().expect("utf-8"),
+        "--out",
+        dir.to_str().expect("utf-8"),
+    ]);
+    assert!(!ok && stderr.contains("is a directory"), "{stderr}");
+}
+
+/// These used to write all-zero or degenerate normal maps with exit 0.
+#[test]
+fn numeric_flags_outside_their_range_are_refused_with_the_range() {
+    let dir = scratch("cli-numbers");
+    let height = dir.join("height.png");
+    image::DynamicImage::ImageLuma16(relief::material::procedural::rock_height(16, 1).to_luma16())
+        .save(&height)
+        .expect("write height");
+    let out = dir.join("n.png");
+    for strength in ["nan", "inf", "-1", "1e18"] {
+        let (ok, _, stderr) = relief(&[
+            "bake-normal",
+            height.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+            "--strength",
+            strength,
+        ]);
+        assert!(!ok, "--strength {strength} must be refused");
+        assert!(
+            stderr.contains("--strength must be a number from 0 to 100"),
+            "{stderr}"
+        );
+        let (ok, _, stderr) = relief(&[
+            "gen-assets",
+            "--out",
+            dir.to_str().expect("utf-8"),
+            "--strength",
+            strength,
+        ]);
+        assert!(
+            !ok && stderr.contains("--strength"),
+            "gen-assets --strength {strength}: {stderr}"
+        );
+    }
+    assert!(!out.exists(), "nothing was written");
+    let (ok, _, stderr) = relief(&[
+        "gen-assets",
+        "--out",
+        dir.to_str().expect("utf-8"),
+        "--size",
+        "70000",
+    ]);
+    assert!(
+        !ok && stderr.contains("--size must be from 1 to 16384"),
+        "{stderr}"
+    );
+}
+
+/// `relief inspect big.obj | head -1` used to panic with "failed printing to stdout".
+#[test]
+fn a_closed_pipe_on_stdout_ends_quietly() {
+    let Some(path) = testdata("tinyobjloader/models/cornell_box.obj") else {
+        return;
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args(["inspect", path.to_str().expect("utf-8")])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("relief runs");
+    // Close the reading end before relief has written anything.
+    drop(child.stdout.take());
+    let output = child.wait_with_output().expect("relief ends");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success(),
+        "exit {:?}: {stderr}",
+        output.status
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
