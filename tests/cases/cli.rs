@@ -231,3 +231,74 @@ fn a_closed_pipe_on_stdout_ends_quietly() {
     );
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+/// A FIFO used to block `relief inspect` forever and `/dev/zero` to read until memory ran out:
+/// both are refused before reading, naming what the path is. So are a directory and a file over
+/// its limit, for meshes, key maps and images alike.
+#[test]
+fn special_and_oversized_files_are_refused_before_reading() {
+    let dir = scratch("cli-special-files");
+    let fifo = dir.join("scene.obj");
+    let made = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(made, "mkfifo is part of coreutils");
+    for (path, kind) in [
+        (fifo.as_path(), "a FIFO"),
+        (std::path::Path::new("/dev/zero"), "a device"),
+        (dir.as_path(), "a directory"),
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_relief"))
+            .args(["inspect", path.to_str().expect("utf-8")])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("relief runs");
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        let status = loop {
+            if let Some(status) = child.try_wait().expect("waits") {
+                break status;
+            }
+            if std::time::Instant::now() > deadline {
+                let _ = child.kill();
+                panic!("relief inspect {} hangs", path.display());
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let mut stderr = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().expect("stderr"), &mut stderr)
+            .expect("stderr");
+        assert!(!status.success(), "{}", path.display());
+        assert!(
+            stderr.contains(&format!("not a regular file (it is {kind})")),
+            "{stderr}"
+        );
+    }
+    let error = relief::app::load_keymap(Some(&fifo)).expect_err("a FIFO key map");
+    assert!(error.to_string().contains("it is a FIFO"), "{error}");
+    let error = relief::material::load_albedo(&fifo).expect_err("a FIFO image");
+    assert!(error.to_string().contains("it is a FIFO"), "{error}");
+
+    let big = dir.join("big.toml");
+    std::fs::write(&big, vec![b'#'; (2 << 20) + 1]).expect("write");
+    let error = relief::app::load_keymap(Some(&big)).expect_err("over the key-map limit");
+    assert!(
+        error
+            .to_string()
+            .contains("larger than the 1048576-byte limit"),
+        "{error}"
+    );
+    let obj = dir.join("small.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("write");
+    let output = Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args(["inspect", obj.to_str().expect("utf-8")])
+        .env("RELIEF_MAX_FILE_BYTES", "16")
+        .output()
+        .expect("relief runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success() && stderr.contains("larger than the 16-byte limit"),
+        "{stderr}"
+    );
+}

@@ -45,6 +45,9 @@ pub enum KeyMapError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// The file is missing, not a regular file, or larger than its limit.
+    #[error(transparent)]
+    Read(#[from] relief_fs::ReadError),
     /// The text is not valid TOML or not shaped like a key map.
     #[error("{source_name}: invalid key map: {message}")]
     Parse {
@@ -114,10 +117,7 @@ impl KeyMap {
 
     /// Reads and parses a key map file; errors name the file.
     pub fn load(path: &Path) -> Result<Self, KeyMapError> {
-        let text = std::fs::read_to_string(path).map_err(|source| KeyMapError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text = relief_fs::read_text(path, relief_fs::Limit::Config)?;
         Self::from_toml_str(&text, &path.display().to_string())
     }
 

@@ -23,6 +23,9 @@ pub enum MaterialError {
         #[source]
         source: std::io::Error,
     },
+    /// The file is not a regular file, or larger than its limit (see `docs/limits.md`).
+    #[error(transparent)]
+    Read(relief_fs::ReadError),
     /// The file is not an image the decoder understands (corrupt, truncated, unknown format).
     #[error("could not decode image {}: {source}", path.display())]
     Decode {

@@ -91,6 +91,16 @@ pub fn decode_image(path: impl AsRef<Path>) -> Result<DynamicImage, MaterialErro
             }
         }
     };
+    // Bounded: a FIFO, a device or a huge file is refused before the decoder opens it.
+    relief_fs::check(path, relief_fs::Limit::Image).map_err(|error| {
+        if error.is_not_found() {
+            MaterialError::NotFound {
+                path: path.to_owned(),
+            }
+        } else {
+            MaterialError::Read(error)
+        }
+    })?;
     let reader = image::ImageReader::open(path)
         .map_err(io_error)?
         .with_guessed_format()

@@ -15,6 +15,9 @@ pub enum MeshError {
         #[source]
         source: std::io::Error,
     },
+    /// The file is not a regular file, or larger than its limit (see `docs/limits.md`).
+    #[error(transparent)]
+    Read(#[from] relief_fs::ReadError),
     /// A line of the file is malformed.
     #[error("{}: line {line}: {message}", path.display())]
     Syntax {

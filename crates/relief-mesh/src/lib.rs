@@ -148,10 +148,8 @@ pub struct ObjScene {
 
 /// Loads an OBJ file and its MTL libraries.
 pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<ObjScene, MeshError> {
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    // Bounded: a FIFO, a device or a huge file is refused before anything is read.
+    let bytes = relief_fs::read(path, relief_fs::Limit::Mesh)?;
     load_obj_from_bytes(&bytes, path, options)
 }
 

@@ -130,7 +130,7 @@ pub(crate) struct MtlLog {
 /// The material loader handed to `tobj::load_obj_buf`: reads and normalises the MTL text.
 pub(crate) fn load_mtl(base_dir: &Path, name: &Path, log: &RefCell<MtlLog>) -> tobj::MTLLoadResult {
     let path = base_dir.join(name);
-    let bytes = match std::fs::read(&path) {
+    let bytes = match relief_fs::read(&path, relief_fs::Limit::MaterialLibrary) {
         Ok(b) => b,
         Err(e) => {
             log.borrow_mut().warnings.push(format!(

@@ -579,7 +579,7 @@ fn bad_input_gives_clear_errors() {
     let e = load_obj(Path::new("/nonexistent/file.obj"), &LoadOptions::default()).unwrap_err();
     assert!(
         e.to_string()
-            .starts_with("/nonexistent/file.obj: cannot read file"),
+            .starts_with("/nonexistent/file.obj: no such file"),
         "{e}"
     );
 }

@@ -86,7 +86,7 @@ impl ShaderLibrary {
             .iter()
             .map(|name| {
                 let path = dir.join(name);
-                std::fs::read_to_string(&path)
+                relief_fs::read_text(&path, relief_fs::Limit::Shader)
                     .map(|text| ShaderFile {
                         path: path.clone(),
                         text,
