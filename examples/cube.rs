@@ -38,8 +38,8 @@ struct Args {
     #[arg(long)]
     keymap: Option<PathBuf>,
     /// Frames rendered per mode in headless runs; GPU times are the median over them.
-    #[arg(long, default_value_t = 5)]
-    frames: usize,
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=relief::app::headless::MAX_FRAMES as i64))]
+    frames: u32,
     /// Methods to render headless, comma-separated ids (default: every method).
     #[arg(long, value_delimiter = ',', value_parser = relief::cli::method_parser())]
     methods: Vec<ShadingMethod>,
@@ -70,7 +70,14 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     } else {
         &args.methods
     };
-    let shots = render_methods(&mut app, methods, size, args.frames, &args.out, "cube")?;
+    let shots = render_methods(
+        &mut app,
+        methods,
+        size,
+        args.frames as usize,
+        &args.out,
+        "cube",
+    )?;
     let mut summary = Vec::new();
     for shot in &shots {
         let surface = shot.median_ms(relief::render::SURFACE_PASS);

@@ -133,3 +133,40 @@ fn bevys_npot_depth_map_material_renders_in_every_mode() {
         "parallax moves texels"
     );
 }
+
+/// An undecodable normal map used to throw away the material's good `map_Kd` too, so the model
+/// rendered in its flat `Kd` colour. Now only the broken map is lost (and its methods degrade).
+#[test]
+fn a_corrupt_normal_map_keeps_the_albedo() {
+    let Some(mut app) = super::support::empty_app() else {
+        return;
+    };
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("corrupt-normal");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("folder");
+    image::RgbImage::from_pixel(8, 8, image::Rgb([230, 20, 20]))
+        .save(dir.join("red.png"))
+        .expect("albedo");
+    std::fs::write(dir.join("bad_normal.png"), b"\x89PNG\r\n\x1a\nnot really").expect("corrupt");
+    std::fs::write(
+        dir.join("quad.mtl"),
+        "newmtl m\nKd 0 0 1\nmap_Kd red.png\nnorm bad_normal.png\n",
+    )
+    .expect("mtl");
+    std::fs::write(
+        dir.join("quad.obj"),
+        "mtllib quad.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\nusemtl m\nf 1/1/1 2/2/1 3/3/1 4/4/1\n",
+    )
+    .expect("obj");
+    app.load_obj(&dir.join("quad.obj"))
+        .expect("the scene loads");
+    app.set_method(relief::material::ShadingMethod::Flat);
+    app.update(0.0);
+    let target = OffscreenTarget::new(&app.gpu, 32, 32).expect("target");
+    let pixels = render_to_pixels(&mut app, &target).expect("renders").0;
+    let centre = &pixels.rgba[((16 * 32 + 16) * 4) as usize..][..3];
+    assert!(
+        u16::from(centre[0]) > u16::from(centre[2]) + 40,
+        "the albedo (red) must survive a corrupt normal map, got {centre:?}"
+    );
+}

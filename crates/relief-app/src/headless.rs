@@ -76,6 +76,10 @@ fn size_mismatch() -> image::ImageError {
     ))
 }
 
+/// The most frames [`render_methods`] renders per method (a command line's `--frames` is
+/// checked against it before anything is allocated).
+pub const MAX_FRAMES: u32 = 100_000;
+
 /// Renders every method in `methods` at `size`, `frames` times each (the last frame is saved as
 /// `<out>/<prefix>_<method>.png`), without advancing animation, so the images differ only by method.
 pub fn render_methods(
@@ -95,9 +99,10 @@ pub fn render_methods(
     for &method in methods {
         app.set_method(method);
         app.update(0.0);
-        let mut timings = Vec::with_capacity(frames);
+        let frames = frames.clamp(1, MAX_FRAMES as usize);
+        let mut timings = Vec::with_capacity(frames.min(1024));
         let mut last = None;
-        for _ in 0..frames.max(1) {
+        for _ in 0..frames {
             let (pixels, frame_timings) = render_to_pixels(app, &target)?;
             timings.push(frame_timings);
             last = Some(pixels);

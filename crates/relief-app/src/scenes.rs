@@ -176,32 +176,39 @@ fn register_obj_material(
             }
         })
     };
-    let albedo =
-        existing(&desc.albedo_map).map_or_else(|| solid_colour(desc.diffuse), TextureSource::File);
-    let mut material = Material::new(albedo);
-    if let Some(path) = existing(&desc.normal_map) {
-        material = material.with_normal(path);
-    }
-    if let Some(path) = existing(&desc.height_map) {
-        material = material.with_height(path, HeightConvention::Height);
-    }
-    material.params = parallax;
+    // Each map is loaded on its own: a corrupt normal or height map costs that map (its methods
+    // degrade, with a warning), never the albedo; a corrupt albedo costs only the albedo.
+    let warn = |what: &str, error: &dyn std::fmt::Display| {
+        log::warn!("material '{}': {what} not used: {error}", desc.name);
+    };
+    let albedo = existing(&desc.albedo_map)
+        .and_then(|path| {
+            relief_material::load_albedo(&path)
+                .map_err(|e| warn("albedo", &e))
+                .ok()
+        })
+        .unwrap_or_else(|| match solid_colour(desc.diffuse) {
+            TextureSource::Image(image) => relief_material::TextureImage::albedo_from_image(&image),
+            _ => relief_material::TextureImage::neutral(relief_material::TextureSlot::Albedo),
+        });
+    let normal = existing(&desc.normal_map).and_then(|path| {
+        relief_material::load_normal_map(&path)
+            .map_err(|e| warn("normal map", &e))
+            .ok()
+    });
+    let height = existing(&desc.height_map).and_then(|path| {
+        relief_material::load_height_map(&path, HeightConvention::Height)
+            .map_err(|e| warn("height map", &e))
+            .ok()
+    });
     let specular = Specular {
         exponent: desc.shininess.max(1.0),
         ..Specular::default()
     };
-    let textures = match relief_material::MaterialTextures::load(&material, desc.name.as_str()) {
-        Ok(textures) => textures,
-        Err(error) => {
-            // A corrupt texture should cost that texture, not the whole scene.
-            log::warn!(
-                "material '{}': {error}; using its base colour only",
-                desc.name
-            );
-            let fallback = Material::new(solid_colour(desc.diffuse));
-            relief_material::MaterialTextures::load(&fallback, desc.name.as_str())?
-        }
-    };
+    let textures = relief_material::MaterialTextures::from_images(
+        desc.name.as_str(),
+        [Some(albedo), normal, height],
+    );
     Ok(renderer.add_material_textures(gpu, textures, parallax, specular))
 }
 

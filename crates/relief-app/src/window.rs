@@ -47,13 +47,28 @@ pub enum WindowError {
     App(#[from] AppError),
 }
 
+/// winit's OS errors start with the source file and line of the winit build ("os error at
+/// /root/.cargo/registry/…/mod.rs:788: …"): a path of the build machine, meaningless to a user.
+fn without_source_location(message: &str) -> String {
+    let Some(rest) = message.strip_prefix("os error at ") else {
+        return message.to_owned();
+    };
+    // Skip "FILE:LINE: " (the file may itself contain ':' only before ".rs").
+    rest.find(".rs:")
+        .and_then(|at| rest[at + 4..].find(": ").map(|colon| at + 4 + colon + 2))
+        .map_or_else(|| message.to_owned(), |start| rest[start..].to_owned())
+}
+
 /// Opens the window and runs until the user quits.
 pub fn run(options: WindowOptions) -> Result<(), WindowError> {
     let event_loop = EventLoop::new().map_err(|error| {
-        let message = error.to_string();
-        // winit says which variables it looked for when there is no display at all.
-        if message.contains("DISPLAY") || message.contains("WAYLAND") || message.contains("display")
-        {
+        let message = without_source_location(&error.to_string());
+        // winit says which variables it looked for when there is no display at all, and that it
+        // could not connect when DISPLAY names a server that is not there: both mean "no display".
+        let no_display = ["DISPLAY", "WAYLAND", "display", "X server", "connect"]
+            .iter()
+            .any(|needle| message.contains(needle));
+        if no_display {
             WindowError::NoDisplay(message)
         } else {
             WindowError::Window(message)
@@ -289,5 +304,18 @@ impl ApplicationHandler for Handler {
         if let Some(running) = &self.running {
             running.window.request_redraw();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn winit_source_paths_are_cut_from_messages() {
+        let raw = "os error at /root/.cargo/registry/src/index.crates.io-x/winit-0.30.13/src/platform_impl/linux/mod.rs:788: Failed to open connection to X server";
+        assert_eq!(
+            super::without_source_location(raw),
+            "Failed to open connection to X server"
+        );
+        assert_eq!(super::without_source_location("plain"), "plain");
     }
 }
