@@ -99,19 +99,24 @@ impl KeyMap {
             source_name: source_name.to_owned(),
             message: error.to_string().trim_end().to_owned(),
         })?;
+        // Validate every name first, then build the map and its index once: linear in the file.
         let mut map = Self::new();
         for (action, names) in file.bindings {
             let mut triggers = Vec::with_capacity(names.len());
+            let mut seen = std::collections::HashSet::with_capacity(names.len());
             for name in names {
                 let trigger = Trigger::parse(&name).ok_or_else(|| KeyMapError::UnknownKey {
                     source_name: source_name.to_owned(),
                     action: action.clone(),
                     key: name.clone(),
                 })?;
-                triggers.push(trigger);
+                if seen.insert(trigger) {
+                    triggers.push(trigger);
+                }
             }
-            map.set(&action, triggers);
+            map.bindings.insert(action, triggers);
         }
+        map.reindex();
         Ok(map)
     }
 
@@ -130,12 +135,8 @@ impl KeyMap {
 
     /// Replaces an action's triggers; an empty list leaves the action bound to nothing.
     pub fn set(&mut self, action: &str, triggers: impl IntoIterator<Item = Trigger>) -> &mut Self {
-        let mut unique = Vec::new();
-        for trigger in triggers {
-            if !unique.contains(&trigger) {
-                unique.push(trigger);
-            }
-        }
+        let mut seen = std::collections::HashSet::new();
+        let unique: Vec<Trigger> = triggers.into_iter().filter(|t| seen.insert(*t)).collect();
         self.bindings.insert(action.to_owned(), unique);
         self.reindex();
         self

@@ -332,3 +332,30 @@ fn from_window_event_translates_mouse_cursor_wheel_and_focus() {
         None
     );
 }
+
+/// A hang guard, not a benchmark: 20,000 actions once took 87 s to build (each one re-indexed
+/// the whole map). Building is linear now; the limit only catches a return of the quadratic.
+#[test]
+fn a_huge_key_map_builds_in_linear_time() {
+    let mut text = String::from("[bindings]\n");
+    for i in 0..20_000 {
+        text.push_str(&format!("\"action.{i}\" = [\"A\", \"B\", \"a\"]\n"));
+    }
+    let started = std::time::Instant::now();
+    let map = KeyMap::from_toml_str(&text, "huge.toml").expect("parses");
+    assert!(
+        started.elapsed() < std::time::Duration::from_secs(10),
+        "took {:?}",
+        started.elapsed()
+    );
+    assert_eq!(map.actions().count(), 20_000);
+    assert_eq!(
+        map.triggers_for("action.7").len(),
+        2,
+        "duplicates are dropped"
+    );
+    assert_eq!(map.actions_for(Trigger::Key(KeyCode::KeyA)).len(), 20_000);
+    text.push_str("\"action.last\" = [\"NoSuchKey\"]\n");
+    let error = KeyMap::from_toml_str(&text, "huge.toml").expect_err("a bad name");
+    assert!(error.to_string().contains("NoSuchKey"), "{error}");
+}

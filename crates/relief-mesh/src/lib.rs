@@ -381,6 +381,12 @@ pub fn load_obj_from_bytes(
         ));
     }
     warnings.extend(bst.warnings);
+    if log.repeats > 0 {
+        warnings.push(format!(
+            "{} repeated mtllib line(s): each material library is read once",
+            log.repeats
+        ));
+    }
     warnings.extend(log.warnings);
     for m in &materials {
         for (slot, t) in [

@@ -125,11 +125,23 @@ pub(crate) struct MtlLog {
     /// (MTL path, number of materials it contributed), in load order.
     pub loaded: Vec<(PathBuf, usize)>,
     pub warnings: Vec<String>,
+    /// Libraries already read: a repeated `mtllib` line adds nothing (each library is read,
+    /// and each of its textures later decoded, once per file however often it is named).
+    pub seen: std::collections::HashSet<PathBuf>,
+    /// How many `mtllib` lines named a library already read.
+    pub repeats: usize,
 }
 
 /// The material loader handed to `tobj::load_obj_buf`: reads and normalises the MTL text.
 pub(crate) fn load_mtl(base_dir: &Path, name: &Path, log: &RefCell<MtlLog>) -> tobj::MTLLoadResult {
     let path = base_dir.join(name);
+    let identity = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
+    if !log.borrow_mut().seen.insert(identity) {
+        let mut log = log.borrow_mut();
+        log.repeats += 1;
+        log.loaded.push((path, 0));
+        return Ok((Vec::new(), Default::default()));
+    }
     let bytes = match relief_fs::read(&path, relief_fs::Limit::MaterialLibrary) {
         Ok(b) => b,
         Err(e) => {

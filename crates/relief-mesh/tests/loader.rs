@@ -951,3 +951,38 @@ proptest! {
         }
     }
 }
+
+/// 200 repeats of one `mtllib` line used to read the library 200 times and give 200 copies of
+/// every material (and so 200 decodes of every texture: 51 s and 3.2 GB). Each library is read once.
+#[test]
+fn a_repeated_mtllib_line_reads_the_library_once() {
+    let dir = std::env::temp_dir().join(format!("relief-mtllib-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("a.mtl"),
+        "newmtl stone\nKd 1 0 0\nnewmtl moss\nKd 0 1 0\n",
+    )
+    .unwrap();
+    let mut obj = "mtllib a.mtl\n".repeat(200);
+    obj.push_str("mtllib ./a.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl moss\nf 1 2 3\n");
+    std::fs::write(dir.join("scene.obj"), obj).unwrap();
+    let scene = load_obj(&dir.join("scene.obj"), &LoadOptions::default()).unwrap();
+    assert_eq!(
+        scene.materials.len(),
+        2,
+        "{:?}",
+        scene.materials.iter().map(|m| &m.name).collect::<Vec<_>>()
+    );
+    let used = scene.meshes[0].submeshes[0].material.expect("a material");
+    assert_eq!(scene.materials[used].name, "moss");
+    assert!(
+        scene
+            .report
+            .warnings
+            .iter()
+            .any(|w| w.contains("200 repeated mtllib")),
+        "{:?}",
+        scene.report.warnings
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
