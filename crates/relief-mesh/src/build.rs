@@ -18,6 +18,7 @@ pub(crate) struct BuildStats {
     pub dropped_too_few: usize,
     pub dropped_non_finite: usize,
     pub fan_fallbacks: usize,
+    pub capped_polygons: usize,
     pub degenerate_polygons: usize,
     pub zero_area_triangles: usize,
     pub normal_fixups: usize,
@@ -135,6 +136,7 @@ pub(crate) fn build_part(
             TriOutcome::Ok => {}
             TriOutcome::FanFallback => st.fan_fallbacks += 1,
             TriOutcome::Degenerate => st.degenerate_polygons += 1,
+            TriOutcome::Capped => st.capped_polygons += 1,
         }
         for t in &local {
             tris.push(t.map(|k| s0 as u32 + k));

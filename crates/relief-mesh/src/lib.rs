@@ -289,6 +289,7 @@ pub fn load_obj_from_bytes(
         .reduce(|a, b| a.union(&b))
         .unwrap_or_default();
     report.triangulation_fallbacks = bst.fan_fallbacks;
+    report.capped_polygons = bst.capped_polygons;
     report.degenerate_polygons = bst.degenerate_polygons;
     report.zero_area_triangles = bst.zero_area_triangles;
     report.normal_fixups = bst.normal_fixups;

@@ -62,6 +62,8 @@ pub struct MeshReport {
     pub triangulation_fallbacks: usize,
     /// Polygons with zero area.
     pub degenerate_polygons: usize,
+    /// Polygons with more corners than ear clipping takes (fan used, so loading stays linear).
+    pub capped_polygons: usize,
     /// Triangles with zero area (kept; they render as nothing).
     pub zero_area_triangles: usize,
     /// Triangles whose UVs span zero area.
@@ -167,8 +169,12 @@ impl fmt::Display for MeshReport {
         map_line(f, "text repairs", &self.text_fixes)?;
         writeln!(
             f,
-            "polygons: {} triangulation fallback(s), {} degenerate; {} zero-area triangle(s)",
-            self.triangulation_fallbacks, self.degenerate_polygons, self.zero_area_triangles
+            "polygons: {} triangulation fallback(s), {} degenerate, {} over {} corners (fanned); {} zero-area triangle(s)",
+            self.triangulation_fallbacks,
+            self.degenerate_polygons,
+            self.capped_polygons,
+            crate::triangulate::MAX_EAR_CLIP_CORNERS,
+            self.zero_area_triangles
         )?;
         match self.tangent_method {
             Some(m) => writeln!(

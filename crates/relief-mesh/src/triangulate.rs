@@ -4,6 +4,11 @@
 //! onto the plane of its Newell normal and ear-clips it with `earcutr`, then checks the result
 //! by area (the triangles' projected areas must add up to the polygon's); on a mismatch
 //! (self-intersecting or otherwise broken polygon) it falls back to a fan and says so.
+//!
+//! Work stays bounded by the polygon's size: repeated consecutive corners are dropped before ear
+//! clipping (they made `earcutr` crawl: 1,000 repeats took 9 s), and a polygon of more than
+//! [`MAX_EAR_CLIP_CORNERS`] distinct corners is fan-triangulated and counted in the mesh report
+//! (`capped_polygons`) instead of ear-clipped (10⁵ concave corners took 6 s, 10⁶ never ended).
 
 use glam::DVec3;
 
@@ -16,7 +21,16 @@ pub(crate) enum TriOutcome {
     FanFallback,
     /// The polygon has (numerically) zero area; a fan was used.
     Degenerate,
+    /// The polygon has more than [`MAX_EAR_CLIP_CORNERS`] corners; a fan was used.
+    Capped,
 }
+
+/// The most distinct corners a polygon may have to be ear-clipped; larger ones are fanned.
+pub const MAX_EAR_CLIP_CORNERS: usize = 1024;
+
+/// The most corners that revisit an earlier point before a polygon counts as self-touching and
+/// is fanned without trying ear clipping.
+const MAX_REVISITS: usize = 8;
 
 /// Newell normal of a polygon (length = twice the area for planar polygons).
 pub(crate) fn newell(poly: &[DVec3]) -> DVec3 {
@@ -84,13 +98,50 @@ pub(crate) fn triangulate(
             return TriOutcome::Ok;
         }
     }
+    // Distinct corners only: a corner equal to the one before it adds nothing but work.
+    let mut kept: Vec<usize> = Vec::with_capacity(n);
+    for (i, p) in poly.iter().enumerate() {
+        if kept.last().is_none_or(|&last| poly[last] != *p) {
+            kept.push(i);
+        }
+    }
+    while kept.len() > 1 && poly[kept[0]] == poly[kept[kept.len() - 1]] {
+        kept.pop();
+    }
+    if kept.len() < 3 {
+        fan(n, out);
+        return TriOutcome::Degenerate;
+    }
+    // Fans over the distinct corners, so repeats add no zero-area triangles.
+    let fan_kept = |out: &mut Vec<[u32; 3]>| {
+        for i in 1..kept.len() - 1 {
+            out.push([kept[0] as u32, kept[i] as u32, kept[i + 1] as u32]);
+        }
+    };
+    if kept.len() > MAX_EAR_CLIP_CORNERS {
+        fan_kept(out);
+        return TriOutcome::Capped;
+    }
+    // A polygon that keeps revisiting the same points (`f 1 2 3 1 2 3 …`) is self-touching:
+    // no ear clipping can cover it, and earcutr spends seconds failing (1,000 corners: 3 s).
+    let mut distinct = std::collections::HashSet::with_capacity(kept.len());
+    let revisits = kept
+        .iter()
+        .filter(|&&i| !distinct.insert(poly[i].to_array().map(f64::to_bits)))
+        .count();
+    if revisits > MAX_REVISITS {
+        fan_kept(out);
+        return TriOutcome::FanFallback;
+    }
+    let original = |local: usize| kept[local] as u32;
+    let n = kept.len();
     // Project onto the plane.
     let u = nz.any_orthonormal_vector();
     let v = nz.cross(u);
-    let origin = poly[0];
+    let origin = poly[kept[0]];
     scratch.clear();
-    for p in poly {
-        let d = *p - origin;
+    for &i in &kept {
+        let d = poly[i] - origin;
         scratch.push(d.dot(u));
         scratch.push(d.dot(v));
     }
@@ -115,9 +166,9 @@ pub(crate) fn triangulate(
             // (u, v, n) is right-handed, so positive 2D area = counter-clockwise about n,
             // which is the polygon's winding.
             if cross >= 0.0 {
-                out.push([a as u32, b as u32, c as u32]);
+                out.push([original(a), original(b), original(c)]);
             } else {
-                out.push([a as u32, c as u32, b as u32]);
+                out.push([original(a), original(c), original(b)]);
             }
         }
         if (area - poly_area).abs() <= 1e-4 * poly_area.max(f64::MIN_POSITIVE) {
@@ -125,7 +176,7 @@ pub(crate) fn triangulate(
         }
     }
     out.truncate(start);
-    fan(n, out);
+    fan_kept(out);
     TriOutcome::FanFallback
 }
 

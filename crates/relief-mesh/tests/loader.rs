@@ -119,8 +119,10 @@ const EXPECTED: &[(&str, Expect)] = &[
         O(1, 374, 366, 0),
     ),
     (
+        // Repeated corners are dropped before triangulating: 3 fewer zero-area triangles than a
+        // fan over the repeats gave.
         "bevy_mikktspace/data/rancid_geometry.obj",
-        O(1, 4545, 4103, 0),
+        O(1, 4549, 4100, 0),
     ),
     (
         "tinyobjloader/models/catmark_torus_creases0.obj",
@@ -985,4 +987,45 @@ fn a_repeated_mtllib_line_reads_the_library_once() {
         scene.report.warnings
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A face of 3,000 corners repeating three points once took over a minute, and a concave
+/// 10⁵-corner face 6 s (ear clipping is quadratic or worse there). Repeats are dropped first and
+/// faces over the corner limit are fanned and counted, so loading stays linear in file size.
+/// The timeout is a hang guard (`with_timeout`); the times are in docs/benchmarks.md.
+#[test]
+fn huge_and_repetitive_faces_load_in_bounded_time_and_are_reported() {
+    let mut repeats = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\nf");
+    for i in 0..3000 {
+        repeats.push_str(&format!(" {}", 1 + (i / 1000) % 3));
+    }
+    repeats.push('\n');
+    let scene = with_timeout(move || load_str(&repeats)).unwrap();
+    assert_eq!(
+        scene.report.triangle_count, 1,
+        "the repeats collapse to one triangle"
+    );
+
+    // A concave comb of 20,000 corners (over the limit): fanned, counted, and finished.
+    let n = 20_000;
+    let mut comb = String::new();
+    for i in 0..n {
+        let x = i as f64 / n as f64;
+        let y = if i % 2 == 0 { 0.0 } else { 1.0 };
+        comb.push_str(&format!("v {x} {y} 0\n"));
+    }
+    comb.push_str(&format!("v 1 -1 0\nv 0 -1 0\nf"));
+    for i in 1..=n + 2 {
+        comb.push_str(&format!(" {i}"));
+    }
+    comb.push('\n');
+    let scene = with_timeout(move || load_str(&comb)).unwrap();
+    assert_eq!(scene.report.capped_polygons, 1);
+    assert_eq!(scene.report.triangle_count, n);
+    assert!(
+        scene
+            .report
+            .to_string()
+            .contains("1 over 1024 corners (fanned)")
+    );
 }
