@@ -1014,7 +1014,7 @@ fn huge_and_repetitive_faces_load_in_bounded_time_and_are_reported() {
         let y = if i % 2 == 0 { 0.0 } else { 1.0 };
         comb.push_str(&format!("v {x} {y} 0\n"));
     }
-    comb.push_str(&format!("v 1 -1 0\nv 0 -1 0\nf"));
+    comb.push_str("v 1 -1 0\nv 0 -1 0\nf");
     for i in 1..=n + 2 {
         comb.push_str(&format!(" {i}"));
     }
