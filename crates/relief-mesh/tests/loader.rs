@@ -1029,3 +1029,36 @@ fn huge_and_repetitive_faces_load_in_bounded_time_and_are_reported() {
             .contains("1 over 1024 corners (fanned)")
     );
 }
+
+/// A UTF-16 OBJ used to load as "the file has no faces", and a NUL byte gave a bad-index message;
+/// both now say what the file is, and where.
+#[test]
+fn utf16_and_binary_files_say_what_they_are() {
+    let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    let mut le: Vec<u8> = vec![0xFF, 0xFE];
+    le.extend(text.encode_utf16().flat_map(u16::to_le_bytes));
+    let mut be: Vec<u8> = vec![0xFE, 0xFF];
+    be.extend(text.encode_utf16().flat_map(u16::to_be_bytes));
+    let bare: Vec<u8> = text.encode_utf16().flat_map(u16::to_le_bytes).collect();
+    for bytes in [le, be, bare] {
+        let error = load_obj_from_bytes(&bytes, Path::new("wide.obj"), &LoadOptions::default())
+            .expect_err("UTF-16 is refused");
+        let message = error.to_string();
+        assert!(
+            message.contains("wide.obj: line 1: the file is UTF-16 text; convert it to UTF-8"),
+            "{message}"
+        );
+    }
+    let error = load_obj_from_bytes(
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\0 3\n",
+        Path::new("bin.obj"),
+        &LoadOptions::default(),
+    )
+    .expect_err("a NUL byte");
+    assert!(
+        error
+            .to_string()
+            .contains("bin.obj: line 4: a NUL byte at column 6"),
+        "{error}"
+    );
+}

@@ -214,6 +214,7 @@ pub(super) fn preprocess<'a>(
     base_dir: &Path,
     fast: bool,
 ) -> Result<PreObj<'a>, MeshError> {
+    check_encoding(bytes, path)?;
     let mut fixes = TextFixes::default();
     match decode(bytes, &mut fixes) {
         Cow::Borrowed(s) => preprocess_str(s, fixes, path, base_dir, fast),
@@ -226,6 +227,43 @@ pub(super) fn preprocess<'a>(
             })
         }
     }
+}
+
+/// Refuses what is not 8-bit text, saying what it is: UTF-16 (by its byte-order mark, or by
+/// NUL bytes in every other position), or binary data (a NUL byte, reported at its own line and
+/// column). Lossy decoding would otherwise turn these into "no faces" or a bad-index message.
+fn check_encoding(bytes: &[u8], path: &Path) -> Result<(), MeshError> {
+    let utf16_hint =
+        "the file is UTF-16 text; convert it to UTF-8 (for example `iconv -f UTF-16 -t UTF-8`)";
+    let head = &bytes[..bytes.len().min(512)];
+    let bom16 = head.starts_with(&[0xFF, 0xFE]) || head.starts_with(&[0xFE, 0xFF]);
+    let pairs = head.len() / 2;
+    let odd_nuls = head.iter().skip(1).step_by(2).filter(|&&b| b == 0).count();
+    let even_nuls = head.iter().step_by(2).filter(|&&b| b == 0).count();
+    if bom16 || (pairs >= 4 && (odd_nuls * 10 >= pairs * 9 || even_nuls * 10 >= pairs * 9)) {
+        return Err(MeshError::Syntax {
+            path: path.to_owned(),
+            line: 1,
+            message: utf16_hint.to_owned(),
+        });
+    }
+    if let Some(at) = bytes.iter().position(|&b| b == 0) {
+        let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        let column = at
+            - bytes[..at]
+                .iter()
+                .rposition(|&b| b == b'\n')
+                .map_or(0, |p| p + 1)
+            + 1;
+        return Err(MeshError::Syntax {
+            path: path.to_owned(),
+            line,
+            message: format!(
+                "a NUL byte at column {column}: the file holds binary data, not OBJ text"
+            ),
+        });
+    }
+    Ok(())
 }
 
 fn preprocess_str<'s>(
