@@ -45,10 +45,11 @@ struct Args {
     methods: Vec<ShadingMethod>,
 }
 
-fn demo_assets(args: &Args) -> DemoAssets {
-    args.assets
-        .clone()
-        .map_or_else(DemoAssets::bundled, |dir| DemoAssets { dir })
+fn demo_assets(args: &Args) -> anyhow::Result<DemoAssets> {
+    Ok(match args.assets.clone() {
+        Some(dir) => DemoAssets { dir },
+        None => DemoAssets::locate()?,
+    })
 }
 
 fn run_headless(args: &Args) -> anyhow::Result<()> {
@@ -62,7 +63,7 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
                 .with_context(|| format!("loading {}", path.display()))?;
             println!("{report}");
         }
-        None => app.load_demo_cube(&demo_assets(args))?,
+        None => app.load_demo_cube(&demo_assets(args)?)?,
     }
     let size = args.size.unwrap_or((512, 512));
     let methods = if args.methods.is_empty() {

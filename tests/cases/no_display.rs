@@ -89,3 +89,78 @@ fn an_absurd_frame_count_is_refused_before_allocating() {
         "{stderr}"
     );
 }
+
+/// An installed binary used to look for its assets at this checkout's absolute path. It looks
+/// next to itself first (then one or two folders up, then the working directory), so a copy with
+/// an `assets/` folder beside it draws those assets; `--out` naming a file says so.
+#[test]
+fn an_installed_copy_finds_its_assets_beside_it() {
+    if gpu().is_none() {
+        return;
+    }
+    let root = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("installed");
+    let _ = std::fs::remove_dir_all(&root);
+    let assets = root.join("bin/assets");
+    std::fs::create_dir_all(&assets).expect("folders");
+    let exe = root.join("bin/cube");
+    std::fs::copy(example_binary(), &exe).expect("copy the example");
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    for file in ["rock_normal.png", "rock_height.png", "cube.obj"] {
+        std::fs::copy(repo.join(file), assets.join(file)).expect("copy an asset");
+    }
+    image::RgbImage::from_pixel(8, 8, image::Rgb([20, 220, 20]))
+        .save(assets.join("rock_albedo.png"))
+        .expect("a green albedo");
+    let out = root.join("out");
+    let output = Command::new(&exe)
+        .args([
+            "--headless",
+            "--size",
+            "32x32",
+            "--frames",
+            "1",
+            "--methods",
+            "flat",
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(&root)
+        .output()
+        .expect("the copy runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let image = image::open(out.join("cube_flat.png"))
+        .expect("a PNG")
+        .to_rgb8();
+    let centre = image.get_pixel(16, 16).0;
+    assert!(
+        centre[1] > centre[0] + 30 && centre[1] > centre[2] + 30,
+        "the assets beside the binary were used: {centre:?}"
+    );
+
+    let file = root.join("not-a-folder");
+    std::fs::write(&file, b"x").expect("a file");
+    let output = Command::new(&exe)
+        .args([
+            "--headless",
+            "--size",
+            "16x16",
+            "--frames",
+            "1",
+            "--methods",
+            "flat",
+            "--out",
+        ])
+        .arg(&file)
+        .current_dir(&root)
+        .output()
+        .expect("the copy runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success() && stderr.contains("it is a file; --out takes a folder"),
+        "{stderr}"
+    );
+}

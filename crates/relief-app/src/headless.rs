@@ -90,6 +90,12 @@ pub fn render_methods(
     out: &Path,
     prefix: &str,
 ) -> Result<Vec<MethodShot>, AppError> {
+    if out.exists() && !out.is_dir() {
+        return Err(AppError::Io {
+            path: out.to_owned(),
+            source: std::io::Error::other("it is a file; --out takes a folder for the images"),
+        });
+    }
     std::fs::create_dir_all(out).map_err(|source| AppError::Io {
         path: out.to_owned(),
         source,

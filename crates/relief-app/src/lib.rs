@@ -48,6 +48,15 @@ pub enum AppError {
         /// The actions the app knows.
         known: Vec<String>,
     },
+    /// The demo's textures were not found.
+    #[error(
+        "the demo's assets (rock_albedo.png, …) are not in {}; pass --assets DIR, or make them with `relief gen-assets --out DIR`",
+        looked_in.join(", ")
+    )]
+    AssetsNotFound {
+        /// The folders searched (relative to the executable and the working directory).
+        looked_in: Vec<String>,
+    },
     /// A file had nothing to draw.
     #[error("{}: the file has no triangles to draw", .0.display())]
     EmptyScene(PathBuf),

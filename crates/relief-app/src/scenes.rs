@@ -26,6 +26,35 @@ impl DemoAssets {
         }
     }
 
+    /// Finds the demo's assets for an installed program: `assets/` next to the executable (or
+    /// one folder up, as in `target/release/../assets`), then `assets/` in the working directory,
+    /// then this checkout's `assets/` as compiled in. The error names only the places a user can
+    /// act on, and the flag that overrides them.
+    pub fn locate() -> Result<Self, AppError> {
+        let marker = "rock_albedo.png";
+        let exe_dir = std::env::current_exe()
+            .ok()
+            .and_then(|exe| exe.parent().map(Path::to_path_buf));
+        let mut candidates: Vec<PathBuf> = Vec::new();
+        if let Some(dir) = &exe_dir {
+            candidates.push(dir.join("assets"));
+            if let Some(up) = dir.parent() {
+                candidates.push(up.join("assets"));
+                if let Some(up2) = up.parent() {
+                    candidates.push(up2.join("assets"));
+                }
+            }
+        }
+        candidates.push(PathBuf::from("assets"));
+        let shown: Vec<String> = candidates.iter().map(|p| p.display().to_string()).collect();
+        candidates.push(Self::bundled().dir);
+        candidates
+            .into_iter()
+            .find(|dir| dir.join(marker).is_file())
+            .map(|dir| Self { dir })
+            .ok_or(AppError::AssetsNotFound { looked_in: shown })
+    }
+
     fn file(&self, name: &str) -> PathBuf {
         self.dir.join(name)
     }
@@ -226,4 +255,20 @@ fn solid_colour(diffuse: [f32; 3]) -> TextureSource {
         1,
         image::Rgb([r, g, b]),
     )))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn missing_assets_name_the_flag_and_no_build_path() {
+        let error = crate::AppError::AssetsNotFound {
+            looked_in: vec!["/opt/relief/assets".into(), "assets".into()],
+        };
+        let message = error.to_string();
+        assert!(
+            message.contains("--assets DIR") && message.contains("gen-assets"),
+            "{message}"
+        );
+        assert!(!message.contains(env!("CARGO_MANIFEST_DIR")), "{message}");
+    }
 }

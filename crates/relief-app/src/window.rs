@@ -160,10 +160,10 @@ impl Running {
                 log::info!("{report}");
             }
             None => {
-                let assets = options
-                    .assets
-                    .clone()
-                    .map_or_else(DemoAssets::bundled, |dir| DemoAssets { dir });
+                let assets = match options.assets.clone() {
+                    Some(dir) => DemoAssets { dir },
+                    None => DemoAssets::locate()?,
+                };
                 app.load_demo_cube(&assets)?;
             }
         }
