@@ -170,3 +170,48 @@ fn a_corrupt_normal_map_keeps_the_albedo() {
         "the albedo (red) must survive a corrupt normal map, got {centre:?}"
     );
 }
+
+/// A quad at ±1e19, a triangle at 1e30 and one 1e-45 across used to render blank images with
+/// success; they are refused with their bounds.
+#[test]
+fn geometry_out_of_float_range_is_refused_with_its_numbers() {
+    let Some(mut app) = super::support::empty_app() else {
+        return;
+    };
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("float-range");
+    std::fs::create_dir_all(&dir).expect("folder");
+    for (name, text, number) in [
+        (
+            "huge.obj",
+            "v -1e19 -1e19 0\nv 1e19 -1e19 0\nv 1e19 1e19 0\nv -1e19 1e19 0\nf 1 2 3 4\n",
+            "1e19",
+        ),
+        (
+            "far.obj",
+            "v 1e30 0 0\nv 1e30 1 0\nv 1e30 0 1\nf 1 2 3\n",
+            "1e30",
+        ),
+        (
+            "tiny.obj",
+            "v 0 0 0\nv 1e-45 0 0\nv 0 1e-45 0\nf 1 2 3\n",
+            "1e-45",
+        ),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).expect("obj");
+        let error = app.load_obj(&path).expect_err("out of range");
+        let message = error.to_string();
+        assert!(
+            message.contains(name) && message.contains("the geometry spans"),
+            "{message}"
+        );
+        assert!(
+            message.contains(number),
+            "the message gives the numbers: {message}"
+        );
+    }
+    // An ordinary model still loads.
+    let ok = dir.join("unit.obj");
+    std::fs::write(&ok, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("obj");
+    app.load_obj(&ok).expect("a unit triangle loads");
+}

@@ -57,6 +57,19 @@ pub enum AppError {
         /// The folders searched (relative to the executable and the working directory).
         looked_in: Vec<String>,
     },
+    /// The geometry is too small, too large or too far out for 32-bit rendering.
+    #[error(
+        "{}: the geometry spans {min:?} to {max:?}; relief draws scenes between 1e-6 and 1e12 units across, within 1e12 of the origin (scale the model, or move it nearer the origin)",
+        path.display()
+    )]
+    OutOfRange {
+        /// The file.
+        path: PathBuf,
+        /// Smallest corner of the bounds.
+        min: [f32; 3],
+        /// Largest corner of the bounds.
+        max: [f32; 3],
+    },
     /// A file had nothing to draw.
     #[error("{}: the file has no triangles to draw", .0.display())]
     EmptyScene(PathBuf),

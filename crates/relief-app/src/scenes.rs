@@ -126,6 +126,11 @@ pub fn spawn_demo_cube(
     Ok(vec![material_id])
 }
 
+/// The smallest scene extent drawn (below it triangles are smaller than `f32` resolves).
+const MIN_EXTENT: f32 = 1e-6;
+/// The largest coordinate or extent drawn (beyond it a view matrix loses the scene's detail).
+const MAX_REACH: f32 = 1e12;
+
 /// Fills `world` from an OBJ file: one entity per submesh, each with its MTL material.
 ///
 /// Texture files the MTL names but that are missing or unreadable are reported as warnings and
@@ -178,6 +183,18 @@ pub fn spawn_obj_scene(
     }
     if !bounds_min.is_finite() {
         return Err(AppError::EmptyScene(path.to_owned()));
+    }
+    // 32-bit rendering resolves a scene only within a range of sizes: beyond it every triangle
+    // collapses (too small) or loses all precision (too large or too far out) and the image is
+    // blank. Refuse with the numbers rather than draw nothing with success.
+    let extent = (bounds_max - bounds_min).max_element();
+    let reach = bounds_min.abs().max(bounds_max.abs()).max_element();
+    if !(extent.is_finite() && (MIN_EXTENT..=MAX_REACH).contains(&extent) && reach <= MAX_REACH) {
+        return Err(AppError::OutOfRange {
+            path: path.to_owned(),
+            min: bounds_min.to_array(),
+            max: bounds_max.to_array(),
+        });
     }
     let centre = (bounds_min + bounds_max) * 0.5;
     let radius = ((bounds_max - bounds_min).length() * 0.5).max(1e-3);
