@@ -1062,3 +1062,26 @@ fn utf16_and_binary_files_say_what_they_are() {
         "{error}"
     );
 }
+
+/// An over-long `v` line used to be a "color parse error" without a line number.
+#[test]
+fn an_over_long_position_line_says_so_with_its_line() {
+    for (line, n) in [
+        ("v 0 0 0 1 1", 5),
+        ("v 0 0 0 1 1 1 1", 7),
+        ("v 0 0 0 1 1 1 9 9 9 9", 10),
+    ] {
+        let text = format!("v 1 0 0\n{line}\nv 0 1 0\nf 1 2 3\n");
+        let error = load_str(&text).expect_err("refused");
+        let message = error.to_string();
+        assert!(
+            message.contains("line 2:") && message.contains(&format!("found {n}")),
+            "{message}"
+        );
+        assert!(!message.contains("color parse error"), "{message}");
+    }
+    assert!(
+        load_str("v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\nf 1 2 3\n").is_ok(),
+        "v x y z r g b stays valid"
+    );
+}

@@ -175,7 +175,8 @@ impl Pre<'_, '_> {
             return None;
         }
         match kind {
-            0 if n >= 3 && n != 4 => self.st.positions += 1,
+            // 3 or 6 numbers go through as written; 4 (w) and malformed counts take the general path.
+            0 if n == 3 || n == 6 => self.st.positions += 1,
             1 if n >= 2 => self.st.texcoords += 1,
             2 if n >= 3 => self.st.normals += 1,
             _ => return None,

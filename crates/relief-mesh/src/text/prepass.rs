@@ -371,6 +371,15 @@ impl Pre<'_, '_> {
                                 format!("a position needs 3 numbers, found {n}"),
                             ));
                         }
+                        if n == 5 || n > 6 {
+                            // tobj would call this a "color parse error", naming no line.
+                            return Err(syntax(
+                                line_no,
+                                format!(
+                                    "a position takes 3 numbers (x y z), 4 (x y z w) or 6 (x y z r g b), found {n}"
+                                ),
+                            ));
+                        }
                         self.st.positions += 1;
                         if n == 4 {
                             // `v x y z w`: tobj would divide xyz by w; a rational weight has
