@@ -49,9 +49,6 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::BakeNormal(args) => relief::cli::bake::run_bake_normal(&args),
         Command::GenAssets(args) => relief::cli::bake::run_gen_assets(&args),
         Command::Probe(args) => relief::probe::run(&args),
-        Command::Methods(args) => {
-            relief::cli::methods::run(&args);
-            Ok(())
-        }
+        Command::Methods(args) => relief::cli::methods::run(&args),
     }
 }

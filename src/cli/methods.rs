@@ -11,10 +11,10 @@ pub struct MethodsArgs {
 }
 
 /// Runs `relief methods`.
-pub fn run(args: &MethodsArgs) {
+pub fn run(args: &MethodsArgs) -> anyhow::Result<()> {
     if args.markdown {
-        print!("{}", relief_render::method::markdown_table());
+        super::output::print(&relief_render::method::markdown_table())
     } else {
-        println!("{}", relief_render::method::help_lines());
+        super::output::print(&format!("{}\n", relief_render::method::help_lines()))
     }
 }

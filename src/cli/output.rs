@@ -104,7 +104,7 @@ pub fn print(text: &str) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes())
         .and_then(|()| out.flush())
-        .map_err(anyhow::Error::from)
+        .context("writing to standard output")
 }
 
 /// Whether `error` is, at its root, a closed pipe on standard output.

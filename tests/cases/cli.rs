@@ -302,3 +302,24 @@ fn special_and_oversized_files_are_refused_before_reading() {
         "{stderr}"
     );
 }
+
+/// A full disk behind standard output is an error with a message, not a panic.
+#[test]
+fn a_full_disk_on_stdout_is_an_error_not_a_panic() {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("/dev/full exists on Linux");
+    let output = Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args(["methods", "--markdown"])
+        .stdout(full)
+        .output()
+        .expect("relief runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("writing to standard output") && stderr.contains("No space left"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
