@@ -323,3 +323,112 @@ fn a_full_disk_on_stdout_is_an_error_not_a_panic() {
     );
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+/// Hostile inputs, generated here: each must end within the time limit and under a 4 GB
+/// address-space limit with success or a clear error, never a panic, an abort or a signal.
+#[test]
+fn a_corpus_of_hostile_files_ends_in_a_clear_error_or_a_documented_success() {
+    let dir = scratch("hostile");
+    let mut cases: Vec<(&str, Vec<u8>)> = vec![
+        ("empty.obj", Vec::new()),
+        ("only_comments.obj", b"# nothing\n# here\n".to_vec()),
+        (
+            "binary.obj",
+            (0..4096u32)
+                .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as u8)
+                .collect(),
+        ),
+        (
+            "nan.obj",
+            b"v nan 0 0\nv 0 inf 0\nv 0 0 -inf\nf 1 2 3\n".to_vec(),
+        ),
+        (
+            "msvc_nan.obj",
+            b"v 1.#IND 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n".to_vec(),
+        ),
+        (
+            "huge_index.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n".to_vec(),
+        ),
+        ("negative_index.obj", b"v 0 0 0\nf -1 -2 -3\n".to_vec()),
+        (
+            "zero_index.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n".to_vec(),
+        ),
+        (
+            "long_line.obj",
+            format!("v 0 0 {}\n", "9".repeat(200_000)).into_bytes(),
+        ),
+        (
+            "many_mtllib.obj",
+            "mtllib nothing.mtl\n".repeat(5_000).into_bytes(),
+        ),
+        (
+            "deep_continuation.obj",
+            "v 0 \\\n".repeat(20_000).into_bytes(),
+        ),
+        (
+            "utf16.obj",
+            "v 0 0 0\n"
+                .encode_utf16()
+                .flat_map(u16::to_le_bytes)
+                .collect(),
+        ),
+        (
+            "cr_only.obj",
+            b"v 0 0 0\rv 1 0 0\rv 0 1 0\rf 1 2 3\r".to_vec(),
+        ),
+        (
+            "bom.obj",
+            b"\xEF\xBB\xBFv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_vec(),
+        ),
+        (
+            "far.obj",
+            b"v 1e38 1e38 1e38\nv -1e38 1e38 1e38\nv 1e38 -1e38 1e38\nf 1 2 3\n".to_vec(),
+        ),
+    ];
+    let mut face = String::from("v 0 0 0\nv 1 0 0\nv 0 1 0\nf");
+    for i in 0..50_000 {
+        face.push_str(&format!(" {}", 1 + (i * 7) % 3));
+    }
+    face.push('\n');
+    cases.push(("self_touching.obj", face.into_bytes()));
+    for (name, bytes) in &cases {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).expect("write a case");
+        let mut child = Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "ulimit -v 4000000; exec \"{}\" inspect \"{}\"",
+                env!("CARGO_BIN_EXE_relief"),
+                path.display()
+            ))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("sh runs");
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+        let status = loop {
+            if let Some(status) = child.try_wait().expect("waits") {
+                break status;
+            }
+            if std::time::Instant::now() > deadline {
+                let _ = child.kill();
+                panic!("{name}: still running after 30 s");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let mut stderr = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().expect("stderr"), &mut stderr)
+            .expect("stderr");
+        assert!(!stderr.contains("panicked"), "{name} panicked: {stderr}");
+        match status.code() {
+            Some(0) => {}
+            Some(1) => assert!(
+                stderr.contains("Error:") && stderr.contains(name),
+                "{name}: an error must name the file: {stderr}"
+            ),
+            other => panic!("{name}: ended with {other:?} (signal or abort): {stderr}"),
+        }
+    }
+}
