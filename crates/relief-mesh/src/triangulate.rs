@@ -230,4 +230,78 @@ mod tests {
         );
         assert_eq!(out.len(), 3);
     }
+
+    mod properties {
+        use proptest::prelude::*;
+
+        use super::*;
+
+        /// A star-shaped (hence simple) polygon: corner k at angle 2πk/n, radius r_k, with
+        /// `repeats[k]` extra copies of corner k right after it.
+        fn star(radii: &[f64], repeats: &[u8]) -> (Vec<DVec3>, usize) {
+            let n = radii.len();
+            let mut poly = Vec::new();
+            for (k, r) in radii.iter().enumerate() {
+                let angle = std::f64::consts::TAU * k as f64 / n as f64;
+                let p = DVec3::new(r * angle.cos(), r * angle.sin(), 0.0);
+                for _ in 0..=repeats.get(k).copied().unwrap_or(0) {
+                    poly.push(p);
+                }
+            }
+            (poly, n)
+        }
+
+        fn shoelace(poly: &[DVec3]) -> f64 {
+            0.5 * newell(poly).length()
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(200))]
+
+            /// Simple polygons, with or without repeated corners: n − 2 triangles over the
+            /// distinct corners, covering exactly the polygon's area, wound like it.
+            #[test]
+            fn simple_polygons_are_covered_exactly(
+                radii in prop::collection::vec(0.3f64..2.0, 3..60),
+                repeats in prop::collection::vec(0u8..3, 0..60),
+            ) {
+                let (poly, distinct) = star(&radii, &repeats);
+                let mut out = Vec::new();
+                let mut scratch = Vec::new();
+                let outcome = triangulate(&poly, &mut out, &mut scratch);
+                prop_assert_eq!(outcome, TriOutcome::Ok);
+                prop_assert_eq!(out.len(), distinct - 2);
+                let expected = shoelace(&poly);
+                prop_assert!((area(&poly, &out) - expected).abs() <= 1e-9 * expected.max(1.0));
+                let normal = newell(&poly);
+                for t in &out {
+                    prop_assert!(t.iter().all(|&i| (i as usize) < poly.len()));
+                    let (a, b, c) = (poly[t[0] as usize], poly[t[1] as usize], poly[t[2] as usize]);
+                    prop_assert!((b - a).cross(c - a).dot(normal) >= 0.0, "wound like the polygon");
+                }
+            }
+
+            /// Self-touching corner sequences (revisits anywhere): never a panic, every index
+            /// valid, never more than n − 2 triangles, and bounded work (the test harness's
+            /// time limit would catch a quadratic crawl on the 3,000-corner cases).
+            #[test]
+            fn self_touching_polygons_end_with_valid_triangles(
+                points in prop::collection::vec((0i8..4, 0i8..4), 3..12),
+                order in prop::collection::vec(0usize..12, 3..3000),
+            ) {
+                let poly: Vec<DVec3> = order
+                    .iter()
+                    .map(|&i| {
+                        let (x, y) = points[i % points.len()];
+                        DVec3::new(f64::from(x), f64::from(y), 0.0)
+                    })
+                    .collect();
+                let mut out = Vec::new();
+                let mut scratch = Vec::new();
+                let _ = triangulate(&poly, &mut out, &mut scratch);
+                prop_assert!(out.len() <= poly.len().saturating_sub(2));
+                prop_assert!(out.iter().flatten().all(|&i| (i as usize) < poly.len()));
+            }
+        }
+    }
 }
