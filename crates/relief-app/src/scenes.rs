@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use hecs::World;
-use relief_material::{HeightConvention, Material, ParallaxParams, TextureSource};
+use relief_material::{HeightConvention, Material, ParallaxParams, TextureSlot, TextureSource};
 use relief_mesh::{LoadOptions, MaterialDesc, Mesh, MeshReport, shapes};
 use relief_render::{GpuContext, MaterialId, Renderer, Specular};
 
@@ -144,8 +144,10 @@ pub fn spawn_obj_scene(
 ) -> Result<(Vec<MaterialId>, MeshReport), AppError> {
     let scene = relief_mesh::load_obj(path, &LoadOptions::default())?;
     let mut materials = Vec::with_capacity(scene.materials.len());
+    // One decode per texture file for the whole scene, however many materials name it.
+    let mut cache = relief_material::TextureCache::new();
     for desc in &scene.materials {
-        let id = register_obj_material(renderer, gpu, desc, settings.parallax)?;
+        let id = register_obj_material(renderer, gpu, desc, settings.parallax, &mut cache)?;
         materials.push(id);
     }
     let fallback = renderer.add_material_textures(
@@ -207,6 +209,7 @@ fn register_obj_material(
     gpu: &GpuContext,
     desc: &MaterialDesc,
     parallax: ParallaxParams,
+    cache: &mut relief_material::TextureCache,
 ) -> Result<MaterialId, AppError> {
     let existing = |texture: &Option<relief_mesh::TextureRef>| {
         texture.as_ref().and_then(|texture| {
@@ -229,21 +232,24 @@ fn register_obj_material(
     };
     let albedo = existing(&desc.albedo_map)
         .and_then(|path| {
-            relief_material::load_albedo(&path)
+            cache
+                .load(TextureSlot::Albedo, &path, HeightConvention::Height)
                 .map_err(|e| warn("albedo", &e))
                 .ok()
         })
         .unwrap_or_else(|| match solid_colour(desc.diffuse) {
             TextureSource::Image(image) => relief_material::TextureImage::albedo_from_image(&image),
-            _ => relief_material::TextureImage::neutral(relief_material::TextureSlot::Albedo),
+            _ => relief_material::TextureImage::neutral(TextureSlot::Albedo),
         });
     let normal = existing(&desc.normal_map).and_then(|path| {
-        relief_material::load_normal_map(&path)
+        cache
+            .load(TextureSlot::Normal, &path, HeightConvention::Height)
             .map_err(|e| warn("normal map", &e))
             .ok()
     });
     let height = existing(&desc.height_map).and_then(|path| {
-        relief_material::load_height_map(&path, HeightConvention::Height)
+        cache
+            .load(TextureSlot::Height, &path, HeightConvention::Height)
             .map_err(|e| warn("height map", &e))
             .ok()
     });

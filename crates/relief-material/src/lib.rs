@@ -13,6 +13,7 @@
 //! (tileable rock height and albedo), and [`HeightField`] with its [`HeightConvention`].
 
 pub mod bake;
+mod cache;
 mod error;
 mod height;
 pub mod material;
@@ -20,6 +21,7 @@ mod method;
 pub mod procedural;
 pub mod texture;
 
+pub use cache::TextureCache;
 pub use error::MaterialError;
 pub use height::{HeightConvention, HeightField};
 pub use material::{Material, MaterialTextures, ParallaxParams, TextureSource};
