@@ -1085,3 +1085,25 @@ fn an_over_long_position_line_says_so_with_its_line() {
         "v x y z r g b stays valid"
     );
 }
+
+/// A coordinate that is not a number used to reach tobj and come back as "position parse
+/// error" without a line; it is now reported at its line, naming the token.
+#[test]
+fn a_non_numeric_coordinate_is_reported_at_its_line() {
+    for (line, token) in [
+        ("v a b c", "a"),
+        ("vt x 0.5", "x"),
+        ("v 0x10 0 0", "0x10"),
+        ("vn 0 1 up", "up"),
+    ] {
+        let text = format!("v 0 0 0\nv 1 0 0\nv 0 1 0\n{line}\nf 1 2 3\n");
+        let message = load_str(&text).expect_err("refused").to_string();
+        assert!(
+            message.contains("line 4:")
+                && message.contains(&format!("coordinate '{token}' is not a number")),
+            "{message}"
+        );
+    }
+    // What Rust and tobj read as numbers still loads (non-finite positions are dropped later).
+    assert!(load_str("v 0 0 0\nv 1e0 0 0\nv 0 +1 -0\nf 1 2 3\n").is_ok());
+}

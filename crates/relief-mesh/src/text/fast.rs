@@ -25,18 +25,6 @@ static CLASS: [u8; 256] = {
     t
 };
 
-/// Number of whitespace-separated tokens (as `split_ascii_whitespace` counts them).
-pub(super) fn count_tokens(s: &[u8]) -> usize {
-    let mut n = 0;
-    let mut in_tok = false;
-    for &b in s {
-        let ws = b.is_ascii_whitespace();
-        n += usize::from(!ws && !in_tok);
-        in_tok = !ws;
-    }
-    n
-}
-
 /// What [`fast_face`] learnt beyond the corners.
 pub(super) struct FastFace {
     /// The line could be the canonical form: single spaces between corners, and every corner
@@ -164,6 +152,11 @@ impl Pre<'_, '_> {
                 }
                 C_BLANK => in_tok = false,
                 C_BAD => return None,
+                // Only plain decimal numbers go through as written; anything else (nan, inf,
+                // a letter) takes the general path, which checks each coordinate.
+                _ if !(b.is_ascii_digit() || matches!(b, b'.' | b'-' | b'+' | b'e' | b'E')) => {
+                    return None;
+                }
                 _ => {
                     n += usize::from(!in_tok);
                     in_tok = true;

@@ -5,7 +5,7 @@ use std::borrow::Cow;
 use std::ops::Range;
 use std::path::Path;
 
-use super::fast::{count_tokens, fast_face};
+use super::fast::fast_face;
 use super::lines::{LineReader, TextFixes, decode, logical_lines, strip_bom, strip_comment};
 use crate::error::MeshError;
 
@@ -345,11 +345,16 @@ impl Pre<'_, '_> {
         };
         match key {
             "v" | "vt" | "vn" => {
-                let n = if self.fast && !has_hash {
-                    count_tokens(rest.as_bytes())
-                } else {
+                let n = {
                     let mut n = 0usize;
                     for tok in rest.split_ascii_whitespace() {
+                        if !tok.contains('#') && tok.parse::<f32>().is_err() {
+                            // tobj would say "position parse error", naming no line.
+                            return Err(syntax(
+                                line_no,
+                                format!("coordinate '{tok}' is not a number"),
+                            ));
+                        }
                         if tok.contains('#') {
                             return Err(syntax(
                                 line_no,
