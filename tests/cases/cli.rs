@@ -3,6 +3,7 @@
 use std::process::Command;
 
 use super::obj_scenes::testdata;
+use super::support::{finish_within, scratch};
 
 fn relief(args: &[&str]) -> (bool, String, String) {
     let output = Command::new(env!("CARGO_BIN_EXE_relief"))
@@ -97,13 +98,6 @@ fn the_docs_embed_the_current_method_table() {
         .output()
         .expect("relief runs");
     assert_eq!(String::from_utf8_lossy(&output.stdout), table);
-}
-
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch folder");
-    dir
 }
 
 /// `bake-normal in.png --out in.png` used to overwrite the height map with its normal map.
@@ -249,26 +243,9 @@ fn special_and_oversized_files_are_refused_before_reading() {
         (std::path::Path::new("/dev/zero"), "a device"),
         (dir.as_path(), "a directory"),
     ] {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_relief"))
-            .args(["inspect", path.to_str().expect("utf-8")])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .expect("relief runs");
-        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
-        let status = loop {
-            if let Some(status) = child.try_wait().expect("waits") {
-                break status;
-            }
-            if std::time::Instant::now() > deadline {
-                let _ = child.kill();
-                panic!("relief inspect {} hangs", path.display());
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        };
-        let mut stderr = String::new();
-        std::io::Read::read_to_string(&mut child.stderr.take().expect("stderr"), &mut stderr)
-            .expect("stderr");
+        let mut command = Command::new(env!("CARGO_BIN_EXE_relief"));
+        command.args(["inspect", path.to_str().expect("utf-8")]);
+        let (status, stderr) = finish_within(command, 20, &path.display().to_string());
         assert!(!status.success(), "{}", path.display());
         assert!(
             stderr.contains(&format!("not a regular file (it is {kind})")),
@@ -396,31 +373,13 @@ fn a_corpus_of_hostile_files_ends_in_a_clear_error_or_a_documented_success() {
     for (name, bytes) in &cases {
         let path = dir.join(name);
         std::fs::write(&path, bytes).expect("write a case");
-        let mut child = Command::new("sh")
-            .arg("-c")
-            .arg(format!(
-                "ulimit -v 4000000; exec \"{}\" inspect \"{}\"",
-                env!("CARGO_BIN_EXE_relief"),
-                path.display()
-            ))
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .expect("sh runs");
-        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
-        let status = loop {
-            if let Some(status) = child.try_wait().expect("waits") {
-                break status;
-            }
-            if std::time::Instant::now() > deadline {
-                let _ = child.kill();
-                panic!("{name}: still running after 30 s");
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        };
-        let mut stderr = String::new();
-        std::io::Read::read_to_string(&mut child.stderr.take().expect("stderr"), &mut stderr)
-            .expect("stderr");
+        let mut command = Command::new("sh");
+        command.arg("-c").arg(format!(
+            "ulimit -v 4000000; exec \"{}\" inspect \"{}\"",
+            env!("CARGO_BIN_EXE_relief"),
+            path.display()
+        ));
+        let (status, stderr) = finish_within(command, 30, name);
         assert!(!stderr.contains("panicked"), "{name} panicked: {stderr}");
         match status.code() {
             Some(0) => {}

@@ -47,8 +47,7 @@ fn an_unusable_display_falls_back_to_headless_without_build_paths() {
     if gpu().is_none() {
         return;
     }
-    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("dead-display");
-    let _ = std::fs::remove_dir_all(&out);
+    let out = super::support::scratch("dead-display");
     let output = Command::new(example_binary())
         .args([
             "--size",
@@ -98,8 +97,7 @@ fn an_installed_copy_finds_its_assets_beside_it() {
     if gpu().is_none() {
         return;
     }
-    let root = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("installed");
-    let _ = std::fs::remove_dir_all(&root);
+    let root = super::support::scratch("installed");
     let assets = root.join("bin/assets");
     std::fs::create_dir_all(&assets).expect("folders");
     let exe = root.join("bin/cube");

@@ -223,3 +223,40 @@ pub fn tilted_plane_centre(
         .0;
     Some(pixels.rgba[((16 * 33 + 16) * 4) as usize])
 }
+
+/// A fresh, empty folder for one test under the target's temp dir.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    dir
+}
+
+/// Runs `command` (stdout discarded) and returns its status and stderr, failing the test if it
+/// is still running after `seconds`: a hang guard for inputs that once blocked forever.
+pub fn finish_within(
+    mut command: std::process::Command,
+    seconds: u64,
+    what: &str,
+) -> (std::process::ExitStatus, String) {
+    let mut child = command
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the command starts");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(seconds);
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("waits") {
+            break status;
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("{what}: still running after {seconds} s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().expect("stderr"), &mut stderr)
+        .expect("stderr");
+    (status, stderr)
+}
