@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 
 use clap::Parser;
 use relief::material::{HeightConvention, ShadingMethod};
-use relief::probe::{ProbeMaterial, ProbeView, Prober, uv_error};
+use relief::probe::{
+    ProbeMaterial, ProbeView, Prober, StepStats, coverage_mismatch, shadow_agreement, uv_error,
+};
 use relief::render::GpuContext;
 
 #[derive(Parser)]
@@ -68,8 +70,8 @@ fn main() -> anyhow::Result<()> {
             header.push_str(&format!(" {e}° median / p95 |"));
             rule.push_str("---|");
         }
-        header.push_str(" GPU ms at 45° |");
-        rule.push_str("---|");
+        header.push_str(" steps at 45° mean / p95 | GPU ms at 45° |");
+        rule.push_str("---|---|");
         println!("{header}\n{rule}");
         let view = |method, elevation| {
             let mut v = ProbeView::new(method, args.scale, elevation);
@@ -94,17 +96,64 @@ fn main() -> anyhow::Result<()> {
                     None => row.push_str(" — |"),
                 }
             }
-            // Time the shading pass over a few frames at 45°, the median.
-            let mut times: Vec<f64> = (0..5)
-                .filter_map(|_| prober.probe(&view(method, 45.0)).ok()?.setup.gpu_ms)
-                .collect();
-            times.sort_by(f64::total_cmp);
-            row.push_str(
-                &times
-                    .get(times.len() / 2)
-                    .map_or(" — |".to_owned(), |ms| format!(" {ms:.1} |")),
-            );
+            let steps = StepStats::of(&prober.steps(&view(method, 45.0))?);
+            row.push_str(&steps.map_or(" — |".to_owned(), |s| {
+                format!(" {:.1} / {} |", s.mean, s.p95)
+            }));
+            row.push_str(&median_ms(&mut prober, &view(method, 45.0)));
             println!("{row}");
+        }
+        println!("\nEffects at 45° (light at 45° elevation, 110° azimuth for shadows):\n");
+        println!("| method + effect | against the reference | GPU ms | without the effect |");
+        println!("|---|---|---|---|");
+        let lit = |method| {
+            let mut v = view(method, 45.0);
+            v.light = Some((45.0, 110.0));
+            v
+        };
+        let shadowed = |method| {
+            let mut v = lit(method);
+            v.effects.self_shadow = true;
+            v
+        };
+        let truth = prober.probe(&shadowed(ShadingMethod::Reference))?;
+        println!(
+            "| `reference` + self_shadow (shadow map) | — | {} | {} |",
+            median_ms(&mut prober, &shadowed(ShadingMethod::Reference)).trim_matches(['|', ' ']),
+            median_ms(&mut prober, &lit(ShadingMethod::Reference)).trim_matches(['|', ' ']),
+        );
+        for method in [
+            ShadingMethod::Occlusion,
+            ShadingMethod::Relief,
+            ShadingMethod::Cone,
+            ShadingMethod::ConeRelief,
+        ] {
+            let probe = prober.probe(&shadowed(method))?;
+            let agreement = shadow_agreement(&probe, &truth).map_or("—".to_owned(), |(a, s)| {
+                format!("shadow masks agree on {:.1} % ({:.1} % shadowed)", a * 100.0, s * 100.0)
+            });
+            println!(
+                "| `{}` + self_shadow | {agreement} | {} | {} |",
+                method.id(),
+                median_ms(&mut prober, &shadowed(method)).trim_matches(['|', ' ']),
+                median_ms(&mut prober, &lit(method)).trim_matches(['|', ' ']),
+            );
+        }
+        let reference = prober.probe(&view(ShadingMethod::Reference, 45.0))?;
+        for method in [ShadingMethod::Relief, ShadingMethod::ConeRelief] {
+            let plain = view(method, 45.0);
+            let mut cut = plain;
+            cut.effects.silhouette = true;
+            let before = coverage_mismatch(&prober.probe(&plain)?, &reference);
+            let after = coverage_mismatch(&prober.probe(&cut)?, &reference);
+            println!(
+                "| `{}` + silhouette | coverage differs on {:.2} % of pixels ({:.2} % without) | {} | {} |",
+                method.id(),
+                after * 100.0,
+                before * 100.0,
+                median_ms(&mut prober, &cut).trim_matches(['|', ' ']),
+                median_ms(&mut prober, &plain).trim_matches(['|', ' ']),
+            );
         }
         let mut fine = view(ShadingMethod::Reference, 45.0);
         fine.params.grid_density = 2.0;
@@ -118,4 +167,15 @@ fn main() -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The median shading-pass time of five probes of `view`, as a table cell.
+fn median_ms(prober: &mut Prober, view: &ProbeView) -> String {
+    let mut times: Vec<f64> = (0..5)
+        .filter_map(|_| prober.probe(view).ok()?.setup.gpu_ms)
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times
+        .get(times.len() / 2)
+        .map_or(" — |".to_owned(), |ms| format!(" {ms:.1} |"))
 }

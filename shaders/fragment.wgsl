@@ -10,20 +10,63 @@ fn surface_at(input: VertexOutput, front_facing: bool) -> Surface {
     return Surface(input.uv, dpdx(input.uv), dpdy(input.uv), tbn, view_ts, input.world_position, input.displaced_z);
 }
 
-// The lit colour.
+// The lit colour. `method_keep` (silhouettes) and `method_light` (self-shadowing) come from the
+// variant's glue: constants when the material has no such effect.
+fn shaded(s: Surface, hit: Hit) -> vec4<f32> {
+    let normal = method_normal(s, hit.uv);
+    return shade(albedo_at(hit.uv, s.ddx, s.ddy), normal, s.world_position, method_light(s, hit));
+}
+
 @fragment
 fn fs_shade(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
     let s = surface_at(input, front_facing);
     let hit = method_hit(s);
-    let normal = method_normal(s, hit.uv);
-    return shade(albedo_at(hit.uv, s.ddx, s.ddy), normal, input.world_position);
+    if !method_keep(s, hit) {
+        discard;
+    }
+    return shaded(s, hit);
+}
+
+struct DepthFragment {
+    @location(0) color: vec4<f32>,
+    @builtin(frag_depth) depth: f32,
+};
+
+// fs_shade with the pixel depth offset: the depth of the marched point (variants with the
+// `depth_offset` effect only, since writing depth turns off early depth testing).
+@fragment
+fn fs_shade_depth(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> DepthFragment {
+    let s = surface_at(input, front_facing);
+    let hit = method_hit(s);
+    if !method_keep(s, hit) {
+        discard;
+    }
+    return DepthFragment(shaded(s, hit), marched_depth(s, hit, input.clip_position.z));
 }
 
 // What the method computed, for `relief probe`: R, G = the UV it shaded with, B = its surface
-// height z there, A = 1 (coverage; the clear colour is 0). Non-finite values are written as 0.
+// height z there, A = coverage and light: 0.5 + 0.5·visibility of the light (1 without
+// self-shadowing; the clear colour 0 means no coverage). Non-finite values are written as 0.
 @fragment
 fn fs_probe(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
     let s = surface_at(input, front_facing);
     let hit = method_hit(s);
-    return vec4<f32>(finite_or(hit.uv.x, 0.0), finite_or(hit.uv.y, 0.0), finite_or(hit.z, 0.0), 1.0);
+    if !method_keep(s, hit) {
+        discard;
+    }
+    let light = clamp(finite_or(method_light(s, hit), 1.0), 0.0, 1.0);
+    return vec4<f32>(finite_or(hit.uv.x, 0.0), finite_or(hit.uv.y, 0.0), finite_or(hit.z, 0.0), 0.5 + 0.5 * light);
+}
+
+// How hard the method worked, for `relief probe` and the accuracy report: R = the loop iterations
+// of its hit (layers, cone steps and refinements; 0 for methods without a loop), G = the light's
+// visibility, A = 1 (coverage; the clear colour is 0).
+@fragment
+fn fs_steps(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
+    let s = surface_at(input, front_facing);
+    let hit = method_hit(s);
+    if !method_keep(s, hit) {
+        discard;
+    }
+    return vec4<f32>(f32(hit.steps), clamp(finite_or(method_light(s, hit), 1.0), 0.0, 1.0), 0.0, 1.0);
 }

@@ -19,6 +19,8 @@
 @group(2) @binding(3) var normal_map: texture_2d<f32>;
 @group(2) @binding(4) var height_map: texture_2d<f32>;
 @group(2) @binding(5) var<uniform> method: MethodParams;
+// Relaxed cone ratios (cone.wgsl), read with textureLoad only: R32Float is not filterable.
+@group(2) @binding(6) var cone_map: texture_2d<f32>;
 
 struct VertexOutput {
     @builtin(position) clip_position: vec4<f32>,
@@ -78,15 +80,16 @@ fn view_direction(world_position: vec3<f32>) -> vec3<f32> {
     return safe_normalize(frame.camera_position.xyz - world_position, vec3<f32>(0.0, 0.0, 1.0));
 }
 
-// Blinn-Phong with a point light and a little ambient; `albedo` is linear.
-fn shade(albedo: vec3<f32>, normal: vec3<f32>, world_position: vec3<f32>) -> vec4<f32> {
+// Blinn-Phong with a point light and a little ambient; `albedo` is linear. `visibility` scales the
+// light's direct part (1 = lit, 0 = in shadow; ambient stays).
+fn shade(albedo: vec3<f32>, normal: vec3<f32>, world_position: vec3<f32>, visibility: f32) -> vec4<f32> {
     let to_light = frame.light_position.xyz - world_position;
     let light_dir = safe_normalize(to_light, normal);
     let view_dir = view_direction(world_position);
     let half_dir = safe_normalize(light_dir + view_dir, normal);
-    let diffuse = max(dot(normal, light_dir), 0.0);
+    let diffuse = max(dot(normal, light_dir), 0.0) * clamp(visibility, 0.0, 1.0);
     let exponent = max(material.specular.x, 1.0);
-    let specular = select(0.0, pow(max(dot(normal, half_dir), 0.0), exponent), diffuse > 0.0);
+    let specular = select(0.0, pow(max(dot(normal, half_dir), 0.0), exponent), diffuse > 0.0) * clamp(visibility, 0.0, 1.0);
     let ambient = frame.light_color.a;
     let lit = albedo * (ambient + diffuse * frame.light_color.rgb)
         + frame.light_color.rgb * specular * material.specular.y;

@@ -19,6 +19,8 @@ enum Command {
     Inspect(relief::cli::inspect::InspectArgs),
     /// Derive a tangent-space normal map (OpenGL convention, +Y up) from a height map.
     BakeNormal(relief::cli::bake::BakeNormalArgs),
+    /// Bake the relaxed cone map (cone-step mapping) of a height map into a 16-bit PNG.
+    BakeCone(relief::cli::cone::BakeConeArgs),
     /// Regenerate the procedural assets under `assets/` (rock height, normal and albedo, cube OBJ).
     GenAssets(relief::cli::bake::GenAssetsArgs),
     /// Render one square face with one method and write what it computed per pixel (UV, height
@@ -47,6 +49,7 @@ fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Inspect(args) => relief::cli::inspect::run(&args),
         Command::BakeNormal(args) => relief::cli::bake::run_bake_normal(&args),
+        Command::BakeCone(args) => relief::cli::cone::run(&args),
         Command::GenAssets(args) => relief::cli::bake::run_gen_assets(&args),
         Command::Probe(args) => relief::probe::run(&args),
         Command::Methods(args) => relief::cli::methods::run(&args),

@@ -120,7 +120,42 @@ pub fn run_gen_assets(args: &GenAssetsArgs) -> anyhow::Result<()> {
         std::io::Write::write_all(writer, obj.as_bytes())?;
         Ok(())
     })?;
-    for path in [&height_path, &normal_path, &albedo_path, &cube_path] {
+    // The cone map goes into the cache next to the height map, under the name the renderer
+    // looks for, so the demo never bakes one at start-up. It is derived from the written file
+    // (16-bit heights), as the renderer will derive it.
+    let (_, cone_source) =
+        relief_material::cone_map_for(&height_path, HeightConvention::Height, true)
+            .with_context(|| format!("baking the cone map of {}", height_path.display()))?;
+    let cone_path = match cone_source {
+        relief_material::ConeSource::Baked(path) | relief_material::ConeSource::Cached(path) => {
+            path
+        }
+        relief_material::ConeSource::BakedNotCached(reason) => anyhow::bail!(
+            "could not write the cone map of {}: {reason}",
+            height_path.display()
+        ),
+    };
+    // Cone maps of earlier rocks (another seed, size or format version) are stale: remove them
+    // so the regenerated folder holds only the one in use. Only our own naming is touched:
+    // `rock_height.cone-<16 hex digits>.png`.
+    for entry in std::fs::read_dir(&args.out).into_iter().flatten().flatten() {
+        let name = entry.file_name();
+        let stale = name.to_str().is_some_and(|name| {
+            name.strip_prefix("rock_height.cone-")
+                .and_then(|rest| rest.strip_suffix(".png"))
+                .is_some_and(|hash| hash.len() == 16 && hash.bytes().all(|b| b.is_ascii_hexdigit()))
+        }) && Some(name.as_os_str()) != cone_path.file_name();
+        if stale && let Err(error) = std::fs::remove_file(entry.path()) {
+            log::warn!("could not remove stale {}: {error}", entry.path().display());
+        }
+    }
+    for path in [
+        &height_path,
+        &normal_path,
+        &albedo_path,
+        &cube_path,
+        &cone_path,
+    ] {
         super::output::print(&format!("wrote {}\n", path.display()))?;
     }
     Ok(())

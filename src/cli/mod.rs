@@ -1,6 +1,7 @@
 //! Subcommands of the `relief` binary, each in its own module so the binary stays a thin shell.
 
 pub mod bake;
+pub mod cone;
 pub mod inspect;
 pub mod methods;
 pub mod output;

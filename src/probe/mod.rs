@@ -15,7 +15,8 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 use glam::Vec3;
 use relief_material::{
-    HeightConvention, HeightField, MaterialTextures, ParallaxParams, ShadingMethod, TextureImage,
+    Effects, HeightConvention, HeightField, MaterialTextures, ParallaxParams, ShadingMethod,
+    TextureImage,
 };
 use relief_render::{
     Camera, DrawItem, FrameScene, FrameTarget, GpuContext, MaterialId, MeshId, OffscreenTarget,
@@ -41,7 +42,16 @@ pub struct ProbeView {
     /// Camera distance from the face centre; `None` frames the face: it fills the image height
     /// when seen straight down.
     pub distance: Option<f32>,
+    /// Effects drawn on top of the method (self-shadowing, silhouettes, depth offset).
+    pub effects: Effects,
+    /// The light's direction from the face centre as (elevation, azimuth) in degrees, placed
+    /// [`LIGHT_DISTANCE`] away (nearly parallel light); `None`: above and behind the camera.
+    pub light: Option<(f32, f32)>,
 }
+
+/// How far a light given by direction sits from the face centre: 100 face widths, so its rays
+/// over the face are parallel within 0.6°.
+pub const LIGHT_DISTANCE: f32 = 100.0;
 
 impl ProbeView {
     /// A view of `method` with `s`, `b = −s`, 32 layers, 6 refinement steps, 128², 30° fov.
@@ -54,6 +64,22 @@ impl ProbeView {
             size: (128, 128),
             fov: 30.0,
             distance: None,
+            effects: Effects::NONE,
+            light: None,
+        }
+    }
+
+    /// The light's position.
+    pub fn light_position(&self) -> Vec3 {
+        match self.light {
+            Some((elevation, azimuth)) => {
+                let (e, a) = (elevation.to_radians(), azimuth.to_radians());
+                LIGHT_DISTANCE * Vec3::new(e.cos() * a.sin(), e.sin(), e.cos() * a.cos())
+            }
+            None => {
+                let eye = self.eye();
+                eye + Vec3::new(0.4, 1.5, 0.3) * eye.length().max(1.0)
+            }
         }
     }
 
@@ -139,6 +165,10 @@ impl ProbeMaterial {
             material.textures =
                 MaterialTextures::from_images("probe", [Some(albedo), normal, height]);
         }
+        // Cone maps are cached beside the height file instead of baked on every probe.
+        material.textures = material
+            .textures
+            .with_height_file(height.to_owned(), convention);
         Ok(material)
     }
 
@@ -188,6 +218,7 @@ pub struct Prober {
     probe: Renderer,
     probe_ids: (MeshId, MaterialId),
     shaded: Option<(Renderer, MeshId, MaterialId)>,
+    steps: Option<(Renderer, MeshId, MaterialId)>,
     textures: MaterialTextures,
     /// The height map's description, for the JSON.
     pub height_map: HeightMapInfo,
@@ -253,6 +284,14 @@ pub struct ProbeSetup {
     pub min_view_cos: f32,
     /// The reference grid's steps per triangle side (0 for other methods).
     pub grid_steps: u32,
+    /// Cone steps (cone methods).
+    pub cone_steps: u32,
+    /// Self-shadow samples (with the `self_shadow` effect).
+    pub shadow_steps: u32,
+    /// The effects drawn (of those the method supports).
+    pub effects: Vec<String>,
+    /// The light's world position.
+    pub light_position: [f32; 3],
     /// The adapter that rendered it.
     pub adapter: String,
     /// GPU time of the shading pass, if timestamps are supported.
@@ -279,6 +318,7 @@ impl Prober {
             probe,
             probe_ids,
             shaded: None,
+            steps: None,
             textures: material.textures,
             height_map: HeightMapInfo {
                 path: material.path,
@@ -299,6 +339,7 @@ impl Prober {
     pub fn probe(&mut self, view: &ProbeView) -> anyhow::Result<ProbeImage> {
         let (mesh, material) = self.probe_ids;
         self.probe.set_parallax(&self.gpu, material, view.params)?;
+        self.probe.set_effects(material, view.effects)?;
         let target =
             OffscreenTarget::with_format(&self.gpu, view.size.0, view.size.1, PROBE_FORMAT)?;
         let report = self.probe.render(
@@ -348,11 +389,62 @@ impl Prober {
                 height_map: self.height_map.clone(),
                 min_view_cos: relief_render::uniforms::MIN_VIEW_COS,
                 grid_steps: report.reference_grid.first().map_or(0, |steps| steps.used),
+                cone_steps: params.cone_steps,
+                shadow_steps: params.shadow_steps,
+                effects: report
+                    .variants
+                    .first()
+                    .map(|key| {
+                        key.effects
+                            .ids()
+                            .iter()
+                            .map(|id| (*id).to_owned())
+                            .collect()
+                    })
+                    .unwrap_or_default(),
+                light_position: view.light_position().to_array(),
                 adapter: self.gpu.adapter_description(),
                 gpu_ms,
             },
             texels,
         })
+    }
+
+    /// The loop iterations each covered pixel's method took in the same view (layers, cone steps
+    /// and refinements as the shader counted them), row-major; `None` where nothing is covered.
+    pub fn steps(&mut self, view: &ProbeView) -> anyhow::Result<Vec<Option<u32>>> {
+        if self.steps.is_none() {
+            let renderer = Renderer::with_library(
+                &self.gpu,
+                PROBE_FORMAT,
+                relief_render::shader::ShaderLibrary::bundled(),
+                relief_render::variant::FragmentOutput::Steps,
+            )?;
+            let mut renderer = renderer;
+            let (mesh, material) = add_face(&mut renderer, &self.gpu, self.textures.clone());
+            self.steps = Some((renderer, mesh, material));
+        }
+        let Some((renderer, mesh, material)) = self.steps.as_mut() else {
+            anyhow::bail!("the step-counting renderer could not be created");
+        };
+        renderer.set_parallax(&self.gpu, *material, view.params)?;
+        renderer.set_effects(*material, view.effects)?;
+        let target =
+            OffscreenTarget::with_format(&self.gpu, view.size.0, view.size.1, PROBE_FORMAT)?;
+        renderer.render(
+            &self.gpu,
+            &scene(view, *mesh, *material),
+            FrameTarget {
+                view: &target.view,
+                size: target.size,
+            },
+            None,
+        )?;
+        Ok(target
+            .read_rgba32f(&self.gpu)?
+            .into_iter()
+            .map(|t| (t[3] > 0.0 && t[0].is_finite()).then(|| t[0].max(0.0).round() as u32))
+            .collect())
     }
 
     /// The lit image of the same view (checker albedo, light above and behind the camera).
@@ -366,6 +458,7 @@ impl Prober {
             anyhow::bail!("the shaded renderer could not be created");
         };
         renderer.set_parallax(&self.gpu, *material, view.params)?;
+        renderer.set_effects(*material, view.effects)?;
         let target = OffscreenTarget::new(&self.gpu, view.size.0, view.size.1)?;
         renderer.render(
             &self.gpu,
@@ -402,7 +495,7 @@ fn scene(view: &ProbeView, mesh: MeshId, material: MaterialId) -> FrameScene {
     FrameScene {
         camera,
         light: PointLight {
-            position: camera.eye + Vec3::new(0.4, 1.5, 0.3) * camera.eye.length().max(1.0),
+            position: view.light_position(),
             color: Vec3::ONE,
             ambient: 0.15,
         },
@@ -475,6 +568,37 @@ pub struct ErrorStats {
     pub max: f64,
 }
 
+/// Mean and 95th percentile of per-pixel loop iterations.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct StepStats {
+    /// Pixels counted.
+    pub count: usize,
+    /// Mean iterations.
+    pub mean: f64,
+    /// 95th percentile.
+    pub p95: u32,
+    /// Most iterations of any pixel.
+    pub max: u32,
+}
+
+impl StepStats {
+    /// The statistics of the covered pixels of `steps` (`None` when nothing is covered).
+    pub fn of(steps: &[Option<u32>]) -> Option<Self> {
+        let mut values: Vec<u32> = steps.iter().flatten().copied().collect();
+        if values.is_empty() {
+            return None;
+        }
+        values.sort_unstable();
+        let mean = values.iter().map(|&v| f64::from(v)).sum::<f64>() / values.len() as f64;
+        Some(Self {
+            count: values.len(),
+            mean,
+            p95: values[((values.len() - 1) as f64 * 0.95).round() as usize],
+            max: values[values.len() - 1],
+        })
+    }
+}
+
 impl ErrorStats {
     /// The statistics of `values` (`None` when empty).
     pub fn of(mut values: Vec<f64>) -> Option<Self> {
@@ -543,6 +667,27 @@ pub fn coverage_mismatch(a: &ProbeImage, b: &ProbeImage) -> f64 {
     differ as f64 / a.texels.len().max(1) as f64
 }
 
+/// Whether a probe pixel is in shadow: its light visibility (alpha = 0.5 + 0.5·visibility) is
+/// below one half.
+pub fn in_shadow(texel: [f32; 4]) -> bool {
+    texel[3] > 0.0 && texel[3] < 0.75
+}
+
+/// Self-shadowing against the reference: of the pixels both probes cover, the share on which they
+/// agree about being in shadow, and the share the reference has in shadow (`None` without
+/// overlap).
+pub fn shadow_agreement(test: &ProbeImage, truth: &ProbeImage) -> Option<(f64, f64)> {
+    let (mut both, mut agree, mut shadowed) = (0usize, 0usize, 0usize);
+    for (x, y) in test.texels.iter().zip(&truth.texels) {
+        if x[3] > 0.0 && y[3] > 0.0 {
+            both += 1;
+            agree += usize::from(in_shadow(*x) == in_shadow(*y));
+            shadowed += usize::from(in_shadow(*y));
+        }
+    }
+    (both > 0).then(|| (agree as f64 / both as f64, shadowed as f64 / both as f64))
+}
+
 /// Arguments of `relief probe`.
 #[derive(clap::Args, Debug)]
 pub struct ProbeArgs {
@@ -594,6 +739,36 @@ pub struct ProbeArgs {
     /// Also write the lit image of the same view.
     #[arg(long)]
     pub shaded: Option<PathBuf>,
+    /// Cone steps of the cone methods.
+    #[arg(long, default_value_t = ParallaxParams::DEFAULT_CONE_STEPS)]
+    pub cone_steps: u32,
+    /// Self-shadowing: the probe's alpha becomes 0.5 + 0.5 · light visibility.
+    #[arg(long)]
+    pub shadow: bool,
+    /// Self-shadow samples.
+    #[arg(long, default_value_t = ParallaxParams::DEFAULT_SHADOW_STEPS)]
+    pub shadow_steps: u32,
+    /// Silhouettes: pixels whose marched UV leaves the face are not covered.
+    #[arg(long)]
+    pub silhouette: bool,
+    /// The light's direction as ELEVATION,AZIMUTH in degrees (a distant light); default: above
+    /// and behind the camera.
+    #[arg(long, value_parser = parse_direction, allow_negative_numbers = true)]
+    pub light: Option<(f32, f32)>,
+}
+
+fn parse_direction(text: &str) -> Result<(f32, f32), String> {
+    let (e, a) = text
+        .split_once(',')
+        .ok_or_else(|| format!("expected ELEVATION,AZIMUTH in degrees, not `{text}`"))?;
+    let parse = |part: &str| -> Result<f32, String> {
+        part.trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("`{part}` is not a finite number of degrees"))
+    };
+    Ok((parse(e)?, parse(a)?))
 }
 
 /// Runs `relief probe`.
@@ -635,6 +810,23 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     if let Some(distance) = args.distance {
         crate::cli::output::checked("--distance", distance, 1e-3..=1e6)?;
     }
+    for (name, value, max) in [
+        (
+            "--cone-steps",
+            args.cone_steps,
+            relief_render::uniforms::MAX_CONE_STEPS,
+        ),
+        (
+            "--shadow-steps",
+            args.shadow_steps,
+            relief_render::uniforms::MAX_SHADOW_STEPS,
+        ),
+    ] {
+        anyhow::ensure!(
+            (1..=max).contains(&value),
+            "{name} must be from 1 to {max} (the shader's loop bound), not {value}"
+        );
+    }
     let json = args.out.with_extension("json");
     let mut inputs: Vec<&Path> = vec![&args.height];
     inputs.extend(args.normal.as_deref());
@@ -667,6 +859,8 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     let mut params = ParallaxParams::with_scale_bias(args.scale, args.bias.unwrap_or(-args.scale))
         .with_steps(args.steps);
     params.refine_steps = args.refine;
+    params.cone_steps = args.cone_steps;
+    params.shadow_steps = args.shadow_steps;
     let view = ProbeView {
         method: args.method,
         params,
@@ -675,6 +869,12 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
         size: args.size,
         fov: args.fov,
         distance: args.distance,
+        effects: Effects {
+            self_shadow: args.shadow,
+            silhouette: args.silhouette,
+            depth_offset: false,
+        },
+        light: args.light,
     };
     let probe = prober.probe(&view)?;
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {

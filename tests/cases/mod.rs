@@ -1,4 +1,5 @@
 mod cli;
+mod effects;
 mod hard_cases;
 mod input_switch;
 mod modes;

@@ -370,60 +370,17 @@ fn the_probe_command_writes_exr_and_json_and_refuses_bad_numbers() {
 /// reference too (coverage from the probe output, so shading cannot hide a hole).
 #[test]
 fn the_reference_cube_is_watertight_at_its_edges() {
-    use relief::render::{
-        Camera, DrawItem, FrameScene, FrameTarget, OffscreenTarget, PROBE_FORMAT, PointLight,
-        Renderer, Specular,
-    };
-    let Some(gpu) = gpu() else { return };
-    let mut renderer = Renderer::new_probe(&gpu).expect("probe renderer");
-    let assets = relief::app::scenes::DemoAssets::bundled();
-    let mesh = renderer.add_mesh(&gpu, &assets.cube_mesh().expect("cube"));
-    let textures =
-        relief::material::MaterialTextures::load(&assets.rock_material(), "rock").expect("rock");
+    use relief::material::Effects;
     // b = 0 lifts every face outwards (z ∈ [0, s]): at a convex edge the two faces part, where
     // an inward displacement would make them overlap instead.
     let mut params = relief::material::ParallaxParams::with_scale_bias(0.06, 0.0);
     params.grid_density = 0.25;
-    let material = renderer.add_material_textures(&gpu, textures, params, Specular::default());
-    let size = 160;
-    let target = OffscreenTarget::with_format(&gpu, size, size, PROBE_FORMAT).expect("target");
-    let mut coverage = |method| {
-        let scene = FrameScene {
-            camera: Camera {
-                eye: glam::Vec3::new(1.4, 1.1, 1.7),
-                target: glam::Vec3::ZERO,
-                fov_y: 0.9,
-                near: 0.05,
-                far: 20.0,
-            },
-            light: PointLight {
-                position: glam::Vec3::splat(3.0),
-                color: glam::Vec3::ONE,
-                ambient: 0.1,
-            },
-            draws: vec![DrawItem {
-                mesh,
-                material,
-                submesh: None,
-                transform: glam::Mat4::IDENTITY,
-                method,
-            }],
-            clear_color: [0.0; 3],
-        };
-        renderer
-            .render(
-                &gpu,
-                &scene,
-                FrameTarget {
-                    view: &target.view,
-                    size: target.size,
-                },
-                None,
-            )
-            .expect("renders");
-        let texels = target.read_rgba32f(&gpu).expect("reads back");
-        texels.iter().map(|t| t[3] > 0.0).collect::<Vec<bool>>()
+    let Some(mut cube) = super::support::CubeProbe::new(params, 160) else {
+        return;
     };
+    let size = cube.size;
+    let mut coverage =
+        |method| super::support::CubeProbe::coverage(&cube.render(method, Effects::NONE));
     let flat = coverage(ShadingMethod::Flat);
     let reference = coverage(ShadingMethod::Reference);
     // Pixels whose whole 9×9 neighbourhood is on the flat cube: deeper than the relief reaches.

@@ -260,3 +260,106 @@ pub fn finish_within(
         .expect("stderr");
     (status, stderr)
 }
+
+/// The bundled rock cube drawn by a probe renderer (what each pixel's method computed: UV,
+/// height estimate, coverage and light), for tests of outlines and coverage.
+pub struct CubeProbe {
+    gpu: GpuContext,
+    renderer: relief::render::Renderer,
+    mesh: relief::render::MeshId,
+    material: relief::render::MaterialId,
+    target: relief::render::OffscreenTarget,
+    /// Image side in pixels.
+    pub size: u32,
+    /// Where the camera sits (looking at the cube's centre).
+    pub eye: glam::Vec3,
+    /// What the last [`render`](Self::render) ran.
+    pub report: relief::render::FrameReport,
+}
+
+impl CubeProbe {
+    /// A `size²` probe of the rock cube with `params`; `None` without a GPU.
+    pub fn new(params: relief::material::ParallaxParams, size: u32) -> Option<Self> {
+        use relief::render::{OffscreenTarget, PROBE_FORMAT, Renderer};
+        let gpu = gpu()?;
+        let mut renderer = Renderer::new_probe(&gpu).expect("probe renderer");
+        let assets = relief::app::scenes::DemoAssets::bundled();
+        let mesh = renderer.add_mesh(&gpu, &assets.cube_mesh().expect("cube"));
+        let textures = relief::material::MaterialTextures::load(&assets.rock_material(), "rock")
+            .expect("rock");
+        let material = renderer.add_material_textures(
+            &gpu,
+            textures,
+            params,
+            relief::render::Specular::default(),
+        );
+        let target = OffscreenTarget::with_format(&gpu, size, size, PROBE_FORMAT).expect("target");
+        Some(Self {
+            gpu,
+            renderer,
+            mesh,
+            material,
+            target,
+            size,
+            eye: glam::Vec3::new(1.4, 1.1, 1.7),
+            report: relief::render::FrameReport::default(),
+        })
+    }
+
+    /// The probe texels of the cube drawn with `method` and `effects`.
+    pub fn render(
+        &mut self,
+        method: relief::material::ShadingMethod,
+        effects: relief::material::Effects,
+    ) -> Vec<[f32; 4]> {
+        use relief::render::{Camera, DrawItem, FrameScene, FrameTarget, PointLight};
+        self.renderer
+            .set_effects(self.material, effects)
+            .expect("material exists");
+        let scene = FrameScene {
+            camera: Camera {
+                eye: self.eye,
+                target: glam::Vec3::ZERO,
+                fov_y: 0.9,
+                near: 0.05,
+                far: 20.0,
+            },
+            light: PointLight {
+                position: glam::Vec3::splat(3.0),
+                color: glam::Vec3::ONE,
+                ambient: 0.1,
+            },
+            draws: vec![DrawItem {
+                mesh: self.mesh,
+                material: self.material,
+                submesh: None,
+                transform: glam::Mat4::IDENTITY,
+                method,
+            }],
+            clear_color: [0.0; 3],
+        };
+        self.report = self
+            .renderer
+            .render(
+                &self.gpu,
+                &scene,
+                FrameTarget {
+                    view: &self.target.view,
+                    size: self.target.size,
+                },
+                None,
+            )
+            .expect("renders");
+        self.target.read_rgba32f(&self.gpu).expect("reads back")
+    }
+
+    /// The pipeline variants compiled so far.
+    pub fn compiled(&self) -> Vec<relief::render::VariantKey> {
+        self.renderer.compiled_variants()
+    }
+
+    /// Which pixels `texels` cover.
+    pub fn coverage(texels: &[[f32; 4]]) -> Vec<bool> {
+        texels.iter().map(|t| t[3] > 0.0).collect()
+    }
+}

@@ -218,6 +218,11 @@ impl App {
 
     fn apply_parallax(&mut self) {
         for &material in &self.materials {
+            if self.renderer.effects(material) != Some(self.settings.effects)
+                && let Err(error) = self.renderer.set_effects(material, self.settings.effects)
+            {
+                log::warn!("{error}");
+            }
             if self.renderer.parallax(material) != Some(self.settings.parallax)
                 && let Err(error) =
                     self.renderer

@@ -1,6 +1,6 @@
 //! The egui overlay: what is drawn on top of the frame, and the controls it offers.
 
-use relief_material::ShadingMethod;
+use relief_material::{Effects, ShadingMethod};
 use relief_render::method::{Param, all_specs, spec};
 use relief_render::{OverlayPass, PassTiming};
 
@@ -59,6 +59,7 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
             ui.small(&stats.adapter);
             ui.separator();
             parameter_sliders(ui, settings, current.params);
+            effect_toggles(ui, settings, current.effects);
             ui.separator();
             ui.add(
                 egui::Slider::new(
@@ -104,6 +105,9 @@ fn parameter_sliders(ui: &mut egui::Ui, settings: &mut crate::Settings, params: 
             Param::MaxLayers => {
                 ui.add(egui::Slider::new(&mut p.max_layers, 1..=256).text(param.name()));
             }
+            Param::ConeSteps => {
+                ui.add(egui::Slider::new(&mut p.cone_steps, 1..=64).text(param.name()));
+            }
             Param::RefineSteps => {
                 ui.add(egui::Slider::new(&mut p.refine_steps, 0..=16).text(param.name()));
             }
@@ -115,6 +119,26 @@ fn parameter_sliders(ui: &mut egui::Ui, settings: &mut crate::Settings, params: 
                 );
             }
         }
+    }
+}
+
+/// Toggles for the effects the current method supports (only those), and the shadow's samples.
+fn effect_toggles(ui: &mut egui::Ui, settings: &mut crate::Settings, allowed: Effects) {
+    let effects = &mut settings.effects;
+    if allowed.self_shadow {
+        ui.checkbox(&mut effects.self_shadow, "self-shadowing");
+        if effects.self_shadow {
+            ui.add(
+                egui::Slider::new(&mut settings.parallax.shadow_steps, 1..=64)
+                    .text("shadow samples"),
+            );
+        }
+    }
+    if allowed.silhouette {
+        ui.checkbox(&mut effects.silhouette, "silhouettes");
+    }
+    if allowed.depth_offset {
+        ui.checkbox(&mut effects.depth_offset, "pixel depth offset");
     }
 }
 

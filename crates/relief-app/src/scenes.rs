@@ -257,10 +257,15 @@ fn register_obj_material(
         exponent: desc.shininess.max(1.0),
         ..Specular::default()
     };
-    let textures = relief_material::MaterialTextures::from_images(
+    let height_file = height.as_ref().and(existing(&desc.height_map));
+    let mut textures = relief_material::MaterialTextures::from_images(
         desc.name.as_str(),
         [Some(albedo), normal, height],
     );
+    if let Some(path) = height_file {
+        // Cone maps derive from the height file and are cached beside it.
+        textures = textures.with_height_file(path, HeightConvention::Height);
+    }
     Ok(renderer.add_material_textures(gpu, textures, parallax, specular))
 }
 

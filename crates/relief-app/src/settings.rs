@@ -1,6 +1,6 @@
 //! App-wide state that is not attached to an entity.
 
-use relief_material::{ParallaxParams, ShadingMethod};
+use relief_material::{Effects, ParallaxParams, ShadingMethod};
 
 /// What the user has chosen; the overlay edits it, systems read it.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,6 +22,9 @@ pub struct Settings {
     pub shader_error: Option<String>,
     /// Method parameters (scale, bias, layers, refinement, grid density) of the scene's materials.
     pub parallax: ParallaxParams,
+    /// Effects of the scene's materials (self-shadowing, silhouettes, depth offset); each method
+    /// runs those its row supports.
+    pub effects: Effects,
     /// Light position: angle around the scene's Y axis (radians) and height.
     pub light_angle: f32,
     /// Light height above the target.
@@ -41,6 +44,7 @@ impl Default for Settings {
             shader_reload_requested: false,
             shader_error: None,
             parallax: ParallaxParams::default(),
+            effects: Effects::NONE,
             light_angle: 0.6,
             light_height: 2.0,
             light_radius: 3.0,

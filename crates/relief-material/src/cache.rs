@@ -36,6 +36,11 @@ impl TextureCache {
             TextureSlot::Albedo => load_albedo(path)?,
             TextureSlot::Normal => load_normal_map(path)?,
             TextureSlot::Height => load_height_map(path, convention)?,
+            // `path` is the height map the cones are derived from (cached beside it).
+            TextureSlot::Cone => {
+                let (map, _) = crate::cone::cone_map_for(path, convention, true)?;
+                TextureImage::from_cone_ratios(map.width, map.height, &map.ratio)
+            }
         };
         self.decoded += 1;
         self.images.insert(key, image.clone());

@@ -45,6 +45,34 @@ pub enum MaterialError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A cone map file is not 16-bit single-channel (cone maps are written as 16-bit grey PNGs).
+    #[error(
+        "cone map {} must be a 16-bit greyscale image, but it is {found}",
+        path.display()
+    )]
+    ConeMapFormat {
+        /// The cone map file.
+        path: PathBuf,
+        /// What it is instead (the decoder's colour type).
+        found: String,
+    },
+    /// A cone map's size differs from its height map's.
+    #[error(
+        "cone map {} is {}x{} texels but its height map is {}x{}",
+        path.display(),
+        found.0,
+        found.1,
+        expected.0,
+        expected.1
+    )]
+    ConeMapSize {
+        /// The cone map file.
+        path: PathBuf,
+        /// Its size.
+        found: (u32, u32),
+        /// The height map's size.
+        expected: (u32, u32),
+    },
     /// The material has no image for a slot that was requested without a default.
     #[error("the material has no {slot:?} texture")]
     MissingSlot {

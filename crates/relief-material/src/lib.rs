@@ -14,6 +14,8 @@
 
 pub mod bake;
 mod cache;
+pub mod cone;
+mod effects;
 mod error;
 mod height;
 pub mod material;
@@ -22,6 +24,8 @@ pub mod procedural;
 pub mod texture;
 
 pub use cache::TextureCache;
+pub use cone::{ConeMap, ConeSource, cone_map_for};
+pub use effects::Effects;
 pub use error::MaterialError;
 pub use height::{HeightConvention, HeightField};
 pub use material::{Material, MaterialTextures, ParallaxParams, TextureSource};

@@ -2,11 +2,13 @@
 //! to the GPU lazily, slot by slot, only when a shading method asks for it.
 
 use std::path::PathBuf;
+use std::sync::OnceLock;
 
 use serde::{Deserialize, Serialize};
 
+use crate::cone;
 use crate::texture::{TextureImage, load_albedo, load_height_map, load_normal_map};
-use crate::{HeightConvention, MaterialError, ShadingMethod, TextureSlot};
+use crate::{Effects, HeightConvention, MaterialError, ShadingMethod, TextureSlot};
 
 /// Parameters of the height-based methods, as data: what the user or a scene file sets. The
 /// renderer turns them into each method's uniform block (clamped there to what its loops allow).
@@ -30,6 +32,10 @@ pub struct ParallaxParams {
     /// The reference's grid density: quads per height-map texel along each axis (1 puts at most
     /// one texel under a quad edge).
     pub grid_density: f32,
+    /// Cone steps of the cone-stepping methods (each one fetch of height and cone ratio).
+    pub cone_steps: u32,
+    /// Samples of the self-shadow march towards the light.
+    pub shadow_steps: u32,
 }
 
 impl ParallaxParams {
@@ -41,6 +47,10 @@ impl ParallaxParams {
     pub const DEFAULT_MAX_LAYERS: u32 = 32;
     /// Default binary refinement steps (Policarpo et al.'s 6).
     pub const DEFAULT_REFINE_STEPS: u32 = 6;
+    /// Default cone steps (GPU Gems 3 ch. 18 uses 15 relaxed cone steps before its binary search).
+    pub const DEFAULT_CONE_STEPS: u32 = 16;
+    /// Default self-shadow samples.
+    pub const DEFAULT_SHADOW_STEPS: u32 = 16;
 
     /// Parameters with scale `s` and the centring bias `b = −s/2`.
     ///
@@ -74,7 +84,8 @@ impl ParallaxParams {
 }
 
 impl Default for ParallaxParams {
-    /// `s = 0.04` with each method's own bias, 8–32 layers, 6 refinement steps, one quad per texel.
+    /// `s = 0.04` with each method's own bias, 8–32 layers, 6 refinement steps, one quad per texel,
+    /// 16 cone steps, 16 shadow samples.
     fn default() -> Self {
         Self {
             scale: Self::DEFAULT_SCALE,
@@ -83,6 +94,8 @@ impl Default for ParallaxParams {
             max_layers: Self::DEFAULT_MAX_LAYERS,
             refine_steps: Self::DEFAULT_REFINE_STEPS,
             grid_density: 1.0,
+            cone_steps: Self::DEFAULT_CONE_STEPS,
+            shadow_steps: Self::DEFAULT_SHADOW_STEPS,
         }
     }
 }
@@ -132,6 +145,8 @@ pub struct Material {
     pub params: ParallaxParams,
     /// The shading method.
     pub method: ShadingMethod,
+    /// Effects on top of the method (self-shadowing, silhouettes, depth offset).
+    pub effects: Effects,
 }
 
 impl Material {
@@ -144,6 +159,7 @@ impl Material {
             height_convention: HeightConvention::Height,
             params: ParallaxParams::default(),
             method: ShadingMethod::Flat,
+            effects: Effects::NONE,
         }
     }
 
@@ -176,6 +192,8 @@ impl Material {
             TextureSlot::Albedo => Some(&self.albedo),
             TextureSlot::Normal => self.normal.as_ref(),
             TextureSlot::Height => self.height.as_ref(),
+            // Derived from the height map, never given directly.
+            TextureSlot::Cone => None,
         }
     }
 }
@@ -199,28 +217,44 @@ fn convert(
         (TextureSlot::Height, TextureSource::Image(image)) => {
             Ok(TextureImage::height_from_image(image, convention))
         }
+        // Never reached: `Material::source` has no cone source; cone maps are derived.
+        (TextureSlot::Cone, _) => Ok(TextureImage::neutral(TextureSlot::Cone)),
     }
 }
 
 /// A material's textures, decoded on the CPU once. Uploading them is the renderer's business: it
 /// uploads a slot the first time a method that samples it is drawn.
+///
+/// The cone map is derived from the height map the first time a cone method asks for it: loaded
+/// from the cache next to a height file (`cone::cone_map_for`), baked otherwise. Materials never
+/// drawn with a cone method never bake one.
 #[derive(Debug, Clone)]
 pub struct MaterialTextures {
     label: String,
     cpu: [Option<TextureImage>; 3],
+    height_file: Option<(PathBuf, HeightConvention)>,
+    cone: OnceLock<Option<TextureImage>>,
 }
 
 impl MaterialTextures {
     /// Decodes every texture the material names (all slots, so switching shading method later
-    /// never touches the disk).
+    /// never touches the disk, except for a cone map's first use).
     pub fn load(material: &Material, label: impl Into<String>) -> Result<Self, MaterialError> {
         let mut cpu = [None, None, None];
-        for slot in TextureSlot::ALL {
+        for slot in [
+            TextureSlot::Albedo,
+            TextureSlot::Normal,
+            TextureSlot::Height,
+        ] {
             if let Some(source) = material.source(slot) {
                 cpu[slot.index()] = Some(convert(slot, source, material.height_convention)?);
             }
         }
-        Ok(Self::from_images(label, cpu))
+        let mut textures = Self::from_images(label, cpu);
+        if let Some(TextureSource::File(path)) = &material.height {
+            textures.height_file = Some((path.clone(), material.height_convention));
+        }
+        Ok(textures)
     }
 
     /// Wraps already converted images, indexed albedo, normal, height.
@@ -228,7 +262,17 @@ impl MaterialTextures {
         Self {
             label: label.into(),
             cpu: images,
+            height_file: None,
+            cone: OnceLock::new(),
         }
+    }
+
+    /// Names the file the height image came from, so a cone map derived later is taken from (and
+    /// stored in) the cache beside it instead of being baked on every run.
+    #[must_use]
+    pub fn with_height_file(mut self, path: PathBuf, convention: HeightConvention) -> Self {
+        self.height_file = Some((path, convention));
+        self
     }
 
     /// The label used in GPU object names and messages.
@@ -236,14 +280,48 @@ impl MaterialTextures {
         &self.label
     }
 
-    /// Whether the material has its own image for `slot`.
+    /// Whether the material has its own image for `slot` (a cone map whenever it has heights).
     pub fn has(&self, slot: TextureSlot) -> bool {
-        self.cpu[slot.index()].is_some()
+        match slot {
+            TextureSlot::Cone => self.cpu[TextureSlot::Height.index()].is_some(),
+            _ => self.cpu[slot.index()].is_some(),
+        }
     }
 
-    /// The CPU image of `slot`, if the material has one.
+    /// The CPU image of `slot`, if the material has one; the cone map is derived on first call.
     pub fn image(&self, slot: TextureSlot) -> Option<&TextureImage> {
-        self.cpu[slot.index()].as_ref()
+        match slot {
+            TextureSlot::Cone => self.cone.get_or_init(|| self.derive_cone()).as_ref(),
+            _ => self.cpu[slot.index()].as_ref(),
+        }
+    }
+
+    /// Whether the cone map has been derived already (tests: only cone methods derive it).
+    pub fn cone_derived(&self) -> bool {
+        self.cone.get().is_some()
+    }
+
+    fn derive_cone(&self) -> Option<TextureImage> {
+        let heights = self.cpu[TextureSlot::Height.index()].as_ref()?;
+        if let Some((path, convention)) = &self.height_file {
+            match cone::cone_map_for(path, *convention, true) {
+                Ok((map, source)) => {
+                    log::info!("{}: cone map {source:?}", self.label);
+                    return Some(TextureImage::from_cone_ratios(
+                        map.width, map.height, &map.ratio,
+                    ));
+                }
+                Err(error) => log::warn!(
+                    "{}: {error}; baking the cone map from the loaded heights instead",
+                    self.label
+                ),
+            }
+        }
+        let field = heights.height_field(0)?;
+        let map = cone::bake(&field, true);
+        Some(TextureImage::from_cone_ratios(
+            map.width, map.height, &map.ratio,
+        ))
     }
 }
 

@@ -46,6 +46,11 @@ shading_methods! {
     Occlusion = "occlusion",
     /// Relief mapping (Policarpo, Oliveira & Comba 2005): linear search, then binary refinement.
     Relief = "relief",
+    /// Cone-step mapping (Policarpo & Oliveira, GPU Gems 3 ch. 18): steps as far as the relaxed
+    /// cone of empty space above each texel allows, then the secant between the last two points.
+    Cone = "cone",
+    /// Relaxed cone stepping followed by a short binary search between the last two points.
+    ConeRelief = "cone_relief",
     /// The true-displacement reference: each face replaced by a displaced grid of real geometry.
     Reference = "reference",
 }
@@ -59,11 +64,14 @@ pub enum TextureSlot {
     Normal,
     /// Height map (white = high), linear, single channel.
     Height,
+    /// Relaxed cone ratios derived from the height map (`relief_material::cone`), one float per
+    /// texel, read without filtering.
+    Cone,
 }
 
 impl TextureSlot {
     /// Every slot, in binding order.
-    pub const ALL: [TextureSlot; 3] = [Self::Albedo, Self::Normal, Self::Height];
+    pub const ALL: [TextureSlot; 4] = [Self::Albedo, Self::Normal, Self::Height, Self::Cone];
 
     /// Position of the slot in [`ALL`](Self::ALL).
     pub fn index(self) -> usize {
@@ -71,6 +79,7 @@ impl TextureSlot {
             Self::Albedo => 0,
             Self::Normal => 1,
             Self::Height => 2,
+            Self::Cone => 3,
         }
     }
 }

@@ -8,6 +8,7 @@
 //! | albedo | [`TexelFormat::Rgba8UnormSrgb`] | linear light (decoded sRGB) |
 //! | normal | [`TexelFormat::Rgba8Unorm`]     | vector space, renormalised  |
 //! | height | [`TexelFormat::R16Float`]       | height                      |
+//! | cone   | [`TexelFormat::R32Float`]       | none: level 0 only          |
 //!
 //! Normal and height maps are never stored in an sRGB format: sampling a flat normal `(0.5, 0.5,
 //! 1)` through sRGB decoding would return `(0.21, 0.21, 1)` and tilt it by about 39°. Heights are
@@ -34,6 +35,8 @@ pub enum TexelFormat {
     Rgba8Unorm,
     /// One 16-bit float channel. Height maps.
     R16Float,
+    /// One 32-bit float channel, read without filtering. Cone maps.
+    R32Float,
 }
 
 impl TexelFormat {
@@ -42,6 +45,7 @@ impl TexelFormat {
         match self {
             Self::Rgba8UnormSrgb | Self::Rgba8Unorm => 4,
             Self::R16Float => 2,
+            Self::R32Float => 4,
         }
     }
 }
@@ -372,13 +376,35 @@ impl TextureImage {
         }
     }
 
+    /// A cone texture from `width × height` cone ratios (row-major, UV units per unit height):
+    /// one level only, since the cone methods read it with `textureLoad` at level 0 (a filtered
+    /// or averaged cone could be wider than the cones it blends, and step past the surface).
+    /// Non-finite ratios become 0 (no step), the safe side.
+    pub fn from_cone_ratios(width: u32, height: u32, ratios: &[f32]) -> Self {
+        let level0 = ratios
+            .iter()
+            .flat_map(|&c| (if c.is_finite() { c.max(0.0) } else { 0.0 }).to_le_bytes())
+            .collect();
+        Self {
+            width,
+            height,
+            format: TexelFormat::R32Float,
+            mips: vec![level0],
+        }
+    }
+
     /// The 1×1 texture that leaves a surface unchanged for `slot`: white albedo, flat normal
-    /// `(0.5, 0.5, 1)`, height 0.
+    /// `(0.5, 0.5, 1)`, height 0, the widest cone.
     pub fn neutral(slot: TextureSlot) -> Self {
         let (format, texel) = match slot {
             TextureSlot::Albedo => (TexelFormat::Rgba8UnormSrgb, vec![255, 255, 255, 255]),
             TextureSlot::Normal => (TexelFormat::Rgba8Unorm, vec![128, 128, 255, 255]),
             TextureSlot::Height => (TexelFormat::R16Float, f16::ZERO.to_le_bytes().to_vec()),
+            // A flat height field has nothing above it: the widest cone.
+            TextureSlot::Cone => (
+                TexelFormat::R32Float,
+                crate::cone::C_MAX.to_le_bytes().to_vec(),
+            ),
         };
         Self {
             width: 1,

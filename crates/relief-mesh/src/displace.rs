@@ -90,12 +90,55 @@ type EdgeKey = ([u32; 3], [u32; 3]);
 /// One triangle's use of an edge: its two vertex indices (in key order) and the triangle.
 type EdgeUse = (u32, u32, u32);
 
+/// How a mesh's UVs sit on it: what the parallax methods need to turn UV-unit heights into object
+/// units, and where a silhouette ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvExtent {
+    /// Object-space length of one UV unit: `sqrt(area / UV area)` (1 for a mesh without UV area).
+    pub uv_length: f32,
+    /// The smallest u and v of any vertex.
+    pub min: [f32; 2],
+    /// The largest u and v of any vertex.
+    pub max: [f32; 2],
+}
+
+/// The [`UvExtent`] of `mesh`'s indexed triangles; non-finite UVs are skipped.
+pub fn uv_extent(mesh: &Mesh) -> UvExtent {
+    let vertex = |i: u32| mesh.vertices.get(i as usize).copied().unwrap_or_default();
+    let (mut area, mut uv_area) = (0.0f64, 0.0f64);
+    let (mut min, mut max) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for tri in mesh.indices.chunks_exact(3) {
+        let [a, b, c] = [vertex(tri[0]), vertex(tri[1]), vertex(tri[2])];
+        area += triangle_area(a.position, b.position, c.position);
+        uv_area += uv_triangle_area(a.uv, b.uv, c.uv);
+        for v in [a, b, c] {
+            for axis in 0..2 {
+                if v.uv[axis].is_finite() {
+                    min[axis] = min[axis].min(v.uv[axis]);
+                    max[axis] = max[axis].max(v.uv[axis]);
+                }
+            }
+        }
+    }
+    if min[0] > max[0] || min[1] > max[1] {
+        (min, max) = ([0.0; 2], [1.0; 2]);
+    }
+    let uv_length = if uv_area > 1e-20 && area > 0.0 && area.is_finite() {
+        (area / uv_area).sqrt() as f32
+    } else {
+        1.0
+    };
+    UvExtent {
+        uv_length,
+        min,
+        max,
+    }
+}
+
 /// Builds the reference grid data of `mesh`: its triangles as instances, its split edges as seams.
 pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
     let vertex = |i: u32| mesh.vertices.get(i as usize).copied().unwrap_or_default();
     let mut triangles = Vec::with_capacity(mesh.indices.len() / 3);
-    let mut area = 0.0f64;
-    let mut uv_area = 0.0f64;
     let mut max_uv_extent = 0.0f32;
     // Edges keyed by their end positions (bit patterns, smaller first): two triangles that list
     // the same positions with different vertex indices are split there and need a seam.
@@ -105,8 +148,6 @@ pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
         // submesh's index range maps to an instance range.
         let [a, b, c] = [vertex(tri[0]), vertex(tri[1]), vertex(tri[2])];
         triangles.push([a, b, c]);
-        area += triangle_area(a.position, b.position, c.position);
-        uv_area += uv_triangle_area(a.uv, b.uv, c.uv);
         for (p, q) in [(a, b), (b, c), (c, a)] {
             max_uv_extent = max_uv_extent
                 .max((p.uv[0] - q.uv[0]).abs())
@@ -156,11 +197,7 @@ pub fn displaced_grid(mesh: &Mesh) -> DisplacedGrid {
                 .then_with(|| bits(x.1[1].position).cmp(&bits(y.1[1].position)))
         })
     });
-    let uv_length = if uv_area > 1e-20 && area > 0.0 {
-        (area / uv_area).sqrt() as f32
-    } else {
-        1.0
-    };
+    let uv_length = uv_extent(mesh).uv_length;
     DisplacedGrid {
         triangles,
         seam_owners: owned.iter().map(|(owner, _)| *owner).collect(),

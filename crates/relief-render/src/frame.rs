@@ -51,6 +51,10 @@ pub(crate) struct FrameContext<'a, 'o> {
     pub(crate) draws: &'a [PreparedDraw],
     pub(crate) patterns: &'a HashMap<u32, GridPattern>,
     pub(crate) frame_bind_group: &'a wgpu::BindGroup,
+    /// The light's view, bound as group 0 in the shadow pass.
+    pub(crate) shadow_frame_bind_group: &'a wgpu::BindGroup,
+    /// Group 3 of variants that read the shadow map (present when the shadow pass runs).
+    pub(crate) shadow_bind_group: Option<&'a wgpu::BindGroup>,
     pub(crate) object_bind_group: &'a wgpu::BindGroup,
     pub(crate) timer: &'a mut PassTimer,
     pub(crate) overlay: Option<&'a mut (dyn OverlayPass + 'o)>,
@@ -93,79 +97,146 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
         });
         pass.set_bind_group(0, context.frame_bind_group, &[]);
         for draw in context.draws {
-            let Some(material) = context.materials[draw.material].bind_group(draw.key.method)
-            else {
-                continue;
-            };
-            let mesh = &context.meshes[draw.mesh];
-            let ranges: Vec<std::ops::Range<u32>> = match draw.submesh {
-                Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
-                None => mesh.submeshes.clone(),
-            };
-            pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
-            pass.set_bind_group(2, material, &[]);
-            for &part in draw.key.parts() {
-                let Some(pipeline) = context.pipelines.compiled_pipeline(draw.key, part) else {
+            if draw.key.uses_shadow_map() {
+                let Some(shadow) = context.shadow_bind_group else {
                     continue;
                 };
-                pass.set_pipeline(pipeline);
-                match part {
-                    DrawPart::Surface => {
-                        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-                        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                        for range in &ranges {
-                            pass.draw_indexed(range.clone(), 0, 0..1);
-                        }
+                pass.set_bind_group(3, shadow, &[]);
+            }
+            record_draw(&mut pass, context, draw, &draw.grid_runs, |key, part| {
+                context.pipelines.compiled_pipeline(key, part)
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The shadow map, a transient the shadow pass creates and the surface pass reads.
+pub const SHADOW_MAP: &str = "shadow map";
+/// The depth pass from the light, planned only when a draw reads the shadow map.
+pub const SHADOW_PASS: &str = "shadow";
+
+pub(crate) struct ShadowPass;
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadowPass {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let depth = resources.view(SHADOW_MAP)?;
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(SHADOW_PASS),
+            color_attachments: &[],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: context.timer.render_pass_writes(SHADOW_PASS),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, context.shadow_frame_bind_group, &[]);
+        for draw in context
+            .draws
+            .iter()
+            .filter(|draw| draw.key.uses_shadow_map())
+        {
+            // Faces hidden from the eye can still cast shadows: every grid instance of the
+            // draw's triangles is drawn (one instance per triangle).
+            let mesh = &context.meshes[draw.mesh];
+            let runs: Vec<std::ops::Range<u32>> = match draw.submesh {
+                Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
+                None => mesh.submeshes.clone(),
+            }
+            .into_iter()
+            .map(|range| range.start / 3..range.end / 3)
+            .collect();
+            record_draw(&mut pass, context, draw, &runs, |key, part| {
+                context.pipelines.shadow_pipeline(key, part)
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Records one draw's parts with the pipelines `pipeline_of` gives (the surface pass's or the
+/// shadow pass's), the reference grid restricted to `grid_runs`.
+fn record_draw<'p>(
+    pass: &mut wgpu::RenderPass<'_>,
+    context: &FrameContext<'p, '_>,
+    draw: &PreparedDraw,
+    grid_runs: &[std::ops::Range<u32>],
+    pipeline_of: impl Fn(VariantKey, DrawPart) -> Option<&'p wgpu::RenderPipeline>,
+) {
+    let Some(material) = context.materials[draw.material].bind_group(draw.key.method) else {
+        return;
+    };
+    let mesh = &context.meshes[draw.mesh];
+    let ranges: Vec<std::ops::Range<u32>> = match draw.submesh {
+        Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
+        None => mesh.submeshes.clone(),
+    };
+    pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
+    pass.set_bind_group(2, material, &[]);
+    for &part in draw.key.parts() {
+        let Some(pipeline) = pipeline_of(draw.key, part) else {
+            continue;
+        };
+        pass.set_pipeline(pipeline);
+        match part {
+            DrawPart::Surface => {
+                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                for range in &ranges {
+                    pass.draw_indexed(range.clone(), 0, 0..1);
+                }
+            }
+            DrawPart::Cap => {
+                let Some(caps) = mesh
+                    .grid
+                    .as_ref()
+                    .and_then(|grid| grid.caps.as_ref().map(|c| (grid, c)))
+                else {
+                    continue;
+                };
+                pass.set_vertex_buffer(0, caps.1.slice(..));
+                for range in &ranges {
+                    let owned = caps.0.data.caps_of(range.start / 3..range.end / 3);
+                    if !owned.is_empty() {
+                        pass.draw(0..3, owned);
                     }
-                    DrawPart::Cap => {
-                        let Some(caps) = mesh
-                            .grid
-                            .as_ref()
-                            .and_then(|grid| grid.caps.as_ref().map(|c| (grid, c)))
-                        else {
-                            continue;
-                        };
-                        pass.set_vertex_buffer(0, caps.1.slice(..));
-                        for range in &ranges {
-                            let owned = caps.0.data.caps_of(range.start / 3..range.end / 3);
-                            if !owned.is_empty() {
-                                pass.draw(0..3, owned);
-                            }
-                        }
+                }
+            }
+            DrawPart::Grid | DrawPart::Seam => {
+                let (Some(grid), Some(pattern)) =
+                    (mesh.grid.as_ref(), context.patterns.get(&draw.grid_steps))
+                else {
+                    continue;
+                };
+                if part == DrawPart::Grid {
+                    pass.set_vertex_buffer(0, grid.triangles.slice(..));
+                    pass.set_index_buffer(pattern.grid.slice(..), wgpu::IndexFormat::Uint32);
+                    for run in grid_runs {
+                        pass.draw_indexed(0..pattern.grid_len, 0, run.clone());
                     }
-                    DrawPart::Grid | DrawPart::Seam => {
-                        let (Some(grid), Some(pattern)) =
-                            (mesh.grid.as_ref(), context.patterns.get(&draw.grid_steps))
-                        else {
-                            continue;
-                        };
-                        if part == DrawPart::Grid {
-                            pass.set_vertex_buffer(0, grid.triangles.slice(..));
-                            pass.set_index_buffer(
-                                pattern.grid.slice(..),
-                                wgpu::IndexFormat::Uint32,
-                            );
-                            for run in &draw.grid_runs {
-                                pass.draw_indexed(0..pattern.grid_len, 0, run.clone());
-                            }
-                        } else if let Some(seams) = &grid.seams {
-                            pass.set_vertex_buffer(0, seams.slice(..));
-                            pass.set_index_buffer(
-                                pattern.seam.slice(..),
-                                wgpu::IndexFormat::Uint32,
-                            );
-                            for range in &ranges {
-                                let owned = grid.data.seams_of(range.start / 3..range.end / 3);
-                                if !owned.is_empty() {
-                                    pass.draw_indexed(0..pattern.seam_len, 0, owned);
-                                }
-                            }
+                } else if let Some(seams) = &grid.seams {
+                    pass.set_vertex_buffer(0, seams.slice(..));
+                    pass.set_index_buffer(pattern.seam.slice(..), wgpu::IndexFormat::Uint32);
+                    for range in &ranges {
+                        let owned = grid.data.seams_of(range.start / 3..range.end / 3);
+                        if !owned.is_empty() {
+                            pass.draw_indexed(0..pattern.seam_len, 0, owned);
                         }
                     }
                 }
             }
         }
-        Ok(())
     }
 }
 

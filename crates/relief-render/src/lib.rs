@@ -20,6 +20,7 @@ mod pipeline;
 mod renderer;
 mod scene;
 pub mod shader;
+pub mod shadow;
 mod texture;
 mod timing;
 pub mod uniforms;

@@ -1,11 +1,14 @@
 use std::collections::HashMap;
 
-use relief_material::{MaterialTextures, ParallaxParams, ShadingMethod};
+use relief_material::{Effects, MaterialTextures, ParallaxParams, ShadingMethod};
 
 use crate::method::spec;
 use crate::pipeline::BindLayouts;
 use crate::texture::GpuTextures;
-use crate::uniforms::{MAX_LAYERS, MAX_REFINE_STEPS, MIN_VIEW_COS, MaterialUniform, MethodUniform};
+use crate::uniforms::{
+    MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SHADOW_STEPS, MIN_VIEW_COS, MaterialUniform,
+    MethodUniform,
+};
 use crate::variant::{METHOD_PARAMS_BINDING, texture_binding};
 
 /// Specular look of a surface; an OBJ material's `Ns` exponent feeds `exponent`.
@@ -38,6 +41,7 @@ pub(crate) struct GpuMaterial {
     pub(crate) textures: MaterialTextures,
     pub(crate) gpu_textures: GpuTextures,
     pub(crate) params: ParallaxParams,
+    pub(crate) effects: Effects,
     uniform: wgpu::Buffer,
     methods: HashMap<ShadingMethod, MethodBinding>,
 }
@@ -52,6 +56,8 @@ pub(crate) fn sanitize(params: ParallaxParams) -> ParallaxParams {
         min_layers: params.min_layers.clamp(1, MAX_LAYERS),
         max_layers: params.max_layers.clamp(1, MAX_LAYERS),
         refine_steps: params.refine_steps.min(MAX_REFINE_STEPS),
+        cone_steps: params.cone_steps.clamp(1, MAX_CONE_STEPS),
+        shadow_steps: params.shadow_steps.clamp(1, MAX_SHADOW_STEPS),
         grid_density: if params.grid_density.is_finite() && params.grid_density > 0.0 {
             params.grid_density.min(4.0)
         } else {
@@ -68,8 +74,8 @@ fn method_uniform(method: ShadingMethod, params: &ParallaxParams) -> MethodUnifo
         max_layers: params.max_layers,
         refine_steps: params.refine_steps,
         min_view_cos: MIN_VIEW_COS,
-        pad0: 0,
-        pad1: 0,
+        cone_steps: params.cone_steps,
+        shadow_steps: params.shadow_steps,
     }
 }
 
@@ -96,6 +102,7 @@ impl GpuMaterial {
             textures,
             gpu_textures: GpuTextures::default(),
             params: sanitize(params),
+            effects: Effects::NONE,
             uniform,
             methods: HashMap::new(),
         }

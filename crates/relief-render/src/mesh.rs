@@ -1,7 +1,7 @@
 use std::ops::Range;
 
 use relief_mesh::Mesh;
-use relief_mesh::displace::{DisplacedGrid, displaced_grid};
+use relief_mesh::displace::{DisplacedGrid, UvExtent, displaced_grid, uv_extent};
 use wgpu::util::DeviceExt;
 
 /// A mesh's vertex and index buffers on the GPU, and (built the first time the reference draws
@@ -11,6 +11,10 @@ pub(crate) struct GpuMesh {
     pub(crate) indices: wgpu::Buffer,
     pub(crate) submeshes: Vec<Range<u32>>,
     pub(crate) has_tangents: bool,
+    /// UV length and bounds, for depth offsets and silhouettes of every method.
+    pub(crate) uv: UvExtent,
+    /// Object-space bounds of the vertex positions (finite ones), for the light's frustum.
+    pub(crate) bounds: (glam::Vec3, glam::Vec3),
     source: Mesh,
     pub(crate) grid: Option<GpuGrid>,
 }
@@ -49,6 +53,8 @@ impl GpuMesh {
             indices,
             submeshes,
             has_tangents: mesh.has_tangents,
+            uv: uv_extent(mesh),
+            bounds: position_bounds(mesh),
             source: mesh.clone(),
             grid: None,
         }
@@ -85,6 +91,26 @@ impl GpuMesh {
                 caps,
             }
         })
+    }
+}
+
+fn position_bounds(mesh: &Mesh) -> (glam::Vec3, glam::Vec3) {
+    let finite = mesh
+        .vertices
+        .iter()
+        .map(|v| glam::Vec3::from_array(v.position))
+        .filter(|p| p.is_finite());
+    let (min, max) = finite.fold(
+        (
+            glam::Vec3::splat(f32::INFINITY),
+            glam::Vec3::splat(f32::NEG_INFINITY),
+        ),
+        |(min, max), p| (min.min(p), max.max(p)),
+    );
+    if min.cmple(max).all() {
+        (min, max)
+    } else {
+        (glam::Vec3::ZERO, glam::Vec3::ZERO)
     }
 }
 

@@ -5,7 +5,7 @@
 //! in [`spec`] does not compile without it), one WGSL function in its family file, and its tests
 //! (golden image, probe checks); `tests/shaders.rs` fails when the function is missing.
 
-use relief_material::{ParallaxParams, ShadingMethod, TextureSlot};
+use relief_material::{Effects, ParallaxParams, ShadingMethod, TextureSlot};
 
 /// Which vertex stage draws a method's geometry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -66,6 +66,8 @@ pub enum Param {
     RefineSteps,
     /// Reference grid quads per height texel.
     GridDensity,
+    /// Cone steps.
+    ConeSteps,
 }
 
 impl Param {
@@ -78,6 +80,7 @@ impl Param {
             Self::MaxLayers => "max layers",
             Self::RefineSteps => "refine steps",
             Self::GridDensity => "grid quads per texel",
+            Self::ConeSteps => "cone steps",
         }
     }
 }
@@ -109,6 +112,8 @@ pub struct MethodSpec {
     pub paths: &'static [ShadingPath],
     /// Its default key in the key map.
     pub key: &'static str,
+    /// The per-material effects it can run; others a material asks for are ignored (and said).
+    pub effects: Effects,
 }
 
 const ALBEDO: &[TextureSlot] = &[TextureSlot::Albedo];
@@ -124,7 +129,20 @@ const MARCH_PARAMS: &[Param] = &[
     Param::MinLayers,
     Param::MaxLayers,
 ];
+const CONE_MAPS: &[TextureSlot] = &[
+    TextureSlot::Albedo,
+    TextureSlot::Normal,
+    TextureSlot::Height,
+    TextureSlot::Cone,
+];
 const FORWARD: &[ShadingPath] = &[ShadingPath::Forward];
+/// Methods that find a hit point below the face: every effect applies.
+const HEIGHT_EFFECTS: Effects = Effects::ALL;
+/// The reference has real silhouettes and depth; only its shadows need a pass of their own.
+const REFERENCE_EFFECTS: Effects = Effects {
+    self_shadow: true,
+    ..Effects::NONE
+};
 
 /// The row of `method`.
 pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
@@ -143,6 +161,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             family: "flat.wgsl",
             paths: FORWARD,
             key: "1",
+            effects: Effects::NONE,
         },
         ShadingMethod::NormalMapped => &MethodSpec {
             method: ShadingMethod::NormalMapped,
@@ -158,6 +177,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             family: "flat.wgsl",
             paths: FORWARD,
             key: "2",
+            effects: Effects::NONE,
         },
         ShadingMethod::ParallaxOffset => &MethodSpec {
             method: ShadingMethod::ParallaxOffset,
@@ -173,6 +193,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             family: "flat.wgsl",
             paths: FORWARD,
             key: "3",
+            effects: HEIGHT_EFFECTS,
         },
         ShadingMethod::Steep => &MethodSpec {
             method: ShadingMethod::Steep,
@@ -188,6 +209,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             family: "march.wgsl",
             paths: FORWARD,
             key: "4",
+            effects: HEIGHT_EFFECTS,
         },
         ShadingMethod::Occlusion => &MethodSpec {
             method: ShadingMethod::Occlusion,
@@ -204,6 +226,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             family: "march.wgsl",
             paths: FORWARD,
             key: "5",
+            effects: HEIGHT_EFFECTS,
         },
         ShadingMethod::Relief => &MethodSpec {
             method: ShadingMethod::Relief,
@@ -225,6 +248,46 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             family: "march.wgsl",
             paths: FORWARD,
             key: "6",
+            effects: HEIGHT_EFFECTS,
+        },
+        ShadingMethod::Cone => &MethodSpec {
+            method: ShadingMethod::Cone,
+            label: "cone-step mapping",
+            summary: "Relaxed cone stepping: each step goes as far as the cone of space above the \
+                      texel allows (baked from the height map), then the secant between the last \
+                      two points: few steps far from the surface, many at steep walls.",
+            textures: CONE_MAPS,
+            params: &[Param::Scale, Param::Bias, Param::ConeSteps],
+            default_bias: DefaultBias::FullScale,
+            vertex: VertexStage::Surface,
+            normal: NormalSource::NormalMap,
+            function: "cone_hit",
+            family: "cone.wgsl",
+            paths: FORWARD,
+            key: "8",
+            effects: HEIGHT_EFFECTS,
+        },
+        ShadingMethod::ConeRelief => &MethodSpec {
+            method: ShadingMethod::ConeRelief,
+            label: "cone stepping + binary search",
+            summary: "Relaxed cone steps until the ray is inside the relief (a relaxed cone never \
+                      lets it pass through a wall), then relief mapping's binary search between \
+                      the last two points.",
+            textures: CONE_MAPS,
+            params: &[
+                Param::Scale,
+                Param::Bias,
+                Param::ConeSteps,
+                Param::RefineSteps,
+            ],
+            default_bias: DefaultBias::FullScale,
+            vertex: VertexStage::Surface,
+            normal: NormalSource::NormalMap,
+            function: "cone_relief_hit",
+            family: "cone.wgsl",
+            paths: FORWARD,
+            key: "9",
+            effects: HEIGHT_EFFECTS,
         },
         ShadingMethod::Reference => &MethodSpec {
             method: ShadingMethod::Reference,
@@ -241,6 +304,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             family: "reference.wgsl",
             paths: FORWARD,
             key: "7",
+            effects: REFERENCE_EFFECTS,
         },
     }
 }

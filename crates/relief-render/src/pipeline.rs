@@ -2,7 +2,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 
-use relief_material::ShadingMethod;
+use relief_material::{Effects, ShadingMethod, TextureSlot};
 
 use crate::method::spec;
 use crate::shader::ShaderLibrary;
@@ -28,6 +28,9 @@ pub struct BindLayouts {
     pub frame: wgpu::BindGroupLayout,
     /// Group 1: per-object transform, addressed with a dynamic offset.
     pub object: wgpu::BindGroupLayout,
+    /// Group 3 of variants that read the shadow map: the depth texture, its comparison sampler
+    /// and the light's view.
+    pub shadow: wgpu::BindGroupLayout,
     materials: HashMap<ShadingMethod, wgpu::BindGroupLayout>,
 }
 
@@ -55,6 +58,28 @@ impl BindLayouts {
             label: Some("object layout"),
             entries: &[uniform_entry(0, true)],
         });
+        let shadow = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow map layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
+                uniform_entry(2, false),
+            ],
+        });
         let materials = ShadingMethod::ALL
             .iter()
             .map(|&method| {
@@ -77,7 +102,10 @@ impl BindLayouts {
                         wgpu::ShaderStages::FRAGMENT
                     },
                     ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        // Cone ratios are read with `textureLoad`, never filtered (R32Float).
+                        sample_type: wgpu::TextureSampleType::Float {
+                            filterable: slot != TextureSlot::Cone,
+                        },
                         view_dimension: wgpu::TextureViewDimension::D2,
                         multisampled: false,
                     },
@@ -93,6 +121,7 @@ impl BindLayouts {
         Self {
             frame,
             object,
+            shadow,
             materials,
         }
     }
@@ -105,14 +134,15 @@ impl BindLayouts {
 }
 
 /// Render pipelines compiled on first use and cached by variant and draw part; one shader module
-/// per method, composed from the library on first use too.
+/// per method and effect set, composed from the library on first use too.
 pub struct PipelineCache {
     library: ShaderLibrary,
-    modules: HashMap<ShadingMethod, wgpu::ShaderModule>,
+    modules: HashMap<(ShadingMethod, Effects), wgpu::ShaderModule>,
     formats: TargetFormats,
     output: FragmentOutput,
     early_exit: bool,
     pipelines: BTreeMap<(VariantKey, DrawPart), wgpu::RenderPipeline>,
+    shadow_pipelines: BTreeMap<(VariantKey, DrawPart), wgpu::RenderPipeline>,
 }
 
 /// Whether marching loops may leave early on this adapter. lavapipe (Mesa's software Vulkan)
@@ -138,6 +168,7 @@ impl PipelineCache {
             output,
             early_exit,
             pipelines: BTreeMap::new(),
+            shadow_pipelines: BTreeMap::new(),
         }
     }
 
@@ -156,27 +187,67 @@ impl PipelineCache {
         self.early_exit
     }
 
+    fn module(&mut self, device: &wgpu::Device, key: VariantKey) -> &wgpu::ShaderModule {
+        let library = &self.library;
+        self.modules
+            .entry((key.method, key.effects))
+            .or_insert_with(|| {
+                let composed = library.compose_with(key.method, key.effects);
+                device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(&format!(
+                        "shaders ({} {})",
+                        key.method.id(),
+                        key.effects.ids().join("+")
+                    )),
+                    source: wgpu::ShaderSource::Wgsl(composed.text.into()),
+                })
+            })
+    }
+
+    /// Compiles (once) the depth-only pipelines that draw `key`'s geometry into the shadow map.
+    pub fn prepare_shadow(
+        &mut self,
+        device: &wgpu::Device,
+        layouts: &BindLayouts,
+        key: VariantKey,
+    ) {
+        for &part in key.parts() {
+            if self.shadow_pipelines.contains_key(&(key, part)) {
+                continue;
+            }
+            let depth = self.formats.depth;
+            let module = self.module(device, key);
+            log::debug!("compiling shadow pipeline {key:?} {part:?}");
+            let pipeline = create_shadow_pipeline(device, module, layouts, depth, key, part);
+            self.shadow_pipelines.insert((key, part), pipeline);
+        }
+    }
+
+    /// The shadow-pass pipeline for `key`'s `part` if [`prepare_shadow`](Self::prepare_shadow)
+    /// compiled it.
+    pub fn shadow_pipeline(
+        &self,
+        key: VariantKey,
+        part: DrawPart,
+    ) -> Option<&wgpu::RenderPipeline> {
+        self.shadow_pipelines.get(&(key, part))
+    }
+
     /// Compiles (once) every pipeline `key` draws with.
     pub fn prepare(&mut self, device: &wgpu::Device, layouts: &BindLayouts, key: VariantKey) {
         for &part in key.parts() {
             if self.pipelines.contains_key(&(key, part)) {
                 continue;
             }
-            let library = &self.library;
-            let module = self.modules.entry(key.method).or_insert_with(|| {
-                let composed = library.compose(key.method);
-                device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                    label: Some(&format!("shaders ({})", key.method.id())),
-                    source: wgpu::ShaderSource::Wgsl(composed.text.into()),
-                })
-            });
+            let (formats, output, early_exit) = (self.formats, self.output, self.early_exit);
+            let module = self.module(device, key);
             log::debug!("compiling pipeline variant {key:?} {part:?}");
-            let constants = [("early_exit", if self.early_exit { 1.0 } else { 0.0 })];
+            let constants = [("early_exit", if early_exit { 1.0 } else { 0.0 })];
             let pipeline = create_pipeline(
                 device,
                 module,
                 layouts,
-                (self.formats, self.output, &constants),
+                (formats, output, &constants),
                 key,
                 part,
             );
@@ -209,13 +280,19 @@ fn create_pipeline(
     key: VariantKey,
     part: DrawPart,
 ) -> wgpu::RenderPipeline {
-    let label = format!("{} / {:?} / {part:?}", key.method.id(), key.layout);
+    let label = format!(
+        "{} {} / {:?} / {part:?}",
+        key.method.id(),
+        key.effects.ids().join("+"),
+        key.layout
+    );
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(&label),
         bind_group_layouts: &[
             Some(&layouts.frame),
             Some(&layouts.object),
             Some(layouts.material(key.method)),
+            key.uses_shadow_map().then_some(&layouts.shadow),
         ],
         immediate_size: 0,
     });
@@ -244,7 +321,7 @@ fn create_pipeline(
         multisample: wgpu::MultisampleState::default(),
         fragment: Some(wgpu::FragmentState {
             module,
-            entry_point: Some(output.entry()),
+            entry_point: Some(output.entry(key)),
             compilation_options: wgpu::PipelineCompilationOptions {
                 constants,
                 ..Default::default()
@@ -255,6 +332,60 @@ fn create_pipeline(
                 write_mask: wgpu::ColorWrites::ALL,
             })],
         }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// Slope-scaled bias of the shadow pass: the displaced surface is steep in places, and a constant
+/// bias alone would either leave acne on the slopes or detach shadows on the flats.
+const SHADOW_DEPTH_BIAS: wgpu::DepthBiasState = wgpu::DepthBiasState {
+    constant: 2,
+    slope_scale: 2.0,
+    clamp: 0.0,
+};
+
+fn create_shadow_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layouts: &BindLayouts,
+    depth: wgpu::TextureFormat,
+    key: VariantKey,
+    part: DrawPart,
+) -> wgpu::RenderPipeline {
+    let label = format!("shadow {} / {part:?}", key.method.id());
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(&label),
+        bind_group_layouts: &[
+            Some(&layouts.frame),
+            Some(&layouts.object),
+            Some(layouts.material(key.method)),
+        ],
+        immediate_size: 0,
+    });
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(&label),
+        layout: Some(&layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(vertex_entry(key, part)),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            buffers: &[Some(vertex_buffer_layout(key, part))],
+        },
+        primitive: wgpu::PrimitiveState {
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: depth,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: wgpu::StencilState::default(),
+            bias: SHADOW_DEPTH_BIAS,
+        }),
+        multisample: wgpu::MultisampleState::default(),
+        // Depth only: nothing but the rasteriser runs per pixel.
+        fragment: None,
         multiview_mask: None,
         cache: None,
     })

@@ -7,8 +7,8 @@ use relief_mesh::displace::GridSteps;
 
 use crate::RenderError;
 use crate::frame::{
-    DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SURFACE_PASS,
-    SurfacePass,
+    DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SHADOW_MAP,
+    SHADOW_PASS, SURFACE_PASS, ShadowPass, SurfacePass,
 };
 use crate::gpu::GpuContext;
 use crate::material::{GpuMaterial, Specular};
@@ -17,6 +17,7 @@ use crate::method::{VertexStage, spec};
 use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
 use crate::scene::{FrameScene, MaterialId, MeshId};
 use crate::shader::ShaderLibrary;
+use crate::shadow::{SHADOW_MAP_SIZE, ShadowResources};
 use crate::timing::{PassTimer, PassTiming, TimingReadback};
 use crate::uniforms::{FrameUniform, OBJECT_UNIFORM_STRIDE, ObjectUniform};
 use crate::variant::{FragmentOutput, VariantKey};
@@ -67,6 +68,7 @@ pub struct Renderer {
     sampler: wgpu::Sampler,
     frame_uniform: wgpu::Buffer,
     frame_bind_group: wgpu::BindGroup,
+    shadow: ShadowResources,
     objects: ObjectUniforms,
     meshes: Vec<GpuMesh>,
     materials: Vec<GpuMaterial>,
@@ -176,6 +178,7 @@ impl Renderer {
             }],
         });
         let objects = ObjectUniforms::new(device, &layouts.object, 16);
+        let shadow = ShadowResources::new(device, &layouts);
         let timer = PassTimer::new(device, &gpu.queue, gpu.timestamps, MAX_TIMED_PASSES);
         Ok(Self {
             layouts,
@@ -183,6 +186,7 @@ impl Renderer {
             sampler,
             frame_uniform,
             frame_bind_group,
+            shadow,
             objects,
             meshes: Vec::new(),
             materials: Vec::new(),
@@ -257,7 +261,9 @@ impl Renderer {
         label: &str,
     ) -> Result<MaterialId, RenderError> {
         let textures = MaterialTextures::load(material, label)?;
-        Ok(self.add_material_textures(gpu, textures, material.params, Specular::default()))
+        let id = self.add_material_textures(gpu, textures, material.params, Specular::default());
+        self.set_effects(id, material.effects)?;
+        Ok(id)
     }
 
     /// Registers already decoded textures with their parameters.
@@ -292,6 +298,26 @@ impl Renderer {
             .ok_or(RenderError::UnknownMaterial(material.0))?;
         entry.set_params(&gpu.queue, params);
         Ok(())
+    }
+
+    /// Turns a material's effects on or off (self-shadowing, silhouettes, depth offset). Methods
+    /// ignore the effects their row does not support; the variant key says which ran.
+    pub fn set_effects(
+        &mut self,
+        material: MaterialId,
+        effects: relief_material::Effects,
+    ) -> Result<(), RenderError> {
+        let entry = self
+            .materials
+            .get_mut(material.0)
+            .ok_or(RenderError::UnknownMaterial(material.0))?;
+        entry.effects = effects;
+        Ok(())
+    }
+
+    /// A material's effects.
+    pub fn effects(&self, material: MaterialId) -> Option<relief_material::Effects> {
+        self.materials.get(material.0).map(|entry| entry.effects)
     }
 
     /// A material's current parallax parameters.
@@ -346,10 +372,31 @@ impl Renderer {
             bytemuck::bytes_of(&FrameUniform::new(&scene.camera, &scene.light, aspect)),
         );
 
+        // Self-shadowing on real geometry needs a depth pass from the light; nothing else does.
+        let shadowed = draws.iter().any(|draw| draw.key.uses_shadow_map());
+        if shadowed {
+            let bounds = self.shadow_bounds(scene, &draws);
+            self.shadow.update(&gpu.queue, &scene.light, bounds);
+        }
+
         let mut graph = RenderGraph::new();
         graph.import(FRAME);
-        graph
-            .add_pass(SURFACE_PASS, PassKind::Render)
+        if shadowed {
+            graph.add_pass(SHADOW_PASS, PassKind::Render).creates(
+                SHADOW_MAP,
+                TextureInfo::new(
+                    (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE),
+                    DEPTH_FORMAT,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                )
+                .with_label("shadow map"),
+            );
+        }
+        let mut surface = graph.add_pass(SURFACE_PASS, PassKind::Render);
+        if shadowed {
+            surface = surface.reads(SHADOW_MAP);
+        }
+        surface
             .creates(
                 DEPTH,
                 TextureInfo::new(
@@ -377,19 +424,32 @@ impl Renderer {
             });
         self.timer.begin_frame();
         {
+            let mut resources = self.transients.resources(&plan);
+            resources.insert(FRAME, target.view);
+            let shadow_bind_group = match shadowed {
+                true => Some(self.shadow.bind_group(
+                    &gpu.device,
+                    &self.layouts,
+                    resources.view(SHADOW_MAP)?,
+                )),
+                false => None,
+            };
             let mut nodes: HashMap<String, Box<dyn PassNode<FrameContext<'_, '_>>>> =
                 HashMap::new();
             nodes.insert(SURFACE_PASS.to_owned(), Box::new(SurfacePass));
+            if shadowed {
+                nodes.insert(SHADOW_PASS.to_owned(), Box::new(ShadowPass));
+            }
             nodes.insert(OVERLAY_PASS.to_owned(), Box::new(OverlayNode));
-            let mut resources = self.transients.resources(&plan);
-            resources.insert(FRAME, target.view);
             let [r, g, b] = scene.clear_color;
             // A probe's background is "no coverage": every channel 0.
             let clear_color = match self.pipelines.output() {
                 FragmentOutput::Shaded => wgpu::Color { r, g, b, a: 1.0 },
-                FragmentOutput::Probe => wgpu::Color::TRANSPARENT,
+                FragmentOutput::Probe | FragmentOutput::Steps => wgpu::Color::TRANSPARENT,
             };
             let mut context = FrameContext {
+                shadow_frame_bind_group: &self.shadow.frame_bind_group,
+                shadow_bind_group: shadow_bind_group.as_ref(),
                 pipelines: &self.pipelines,
                 meshes: &self.meshes,
                 materials: &self.materials,
@@ -409,6 +469,44 @@ impl Renderer {
         report.passes = plan.order;
         report.culled = plan.culled;
         Ok(report)
+    }
+
+    /// World bounds of the draws that cast into the shadow map, grown by their relief's depth.
+    fn shadow_bounds(
+        &self,
+        scene: &FrameScene,
+        draws: &[PreparedDraw],
+    ) -> (glam::Vec3, glam::Vec3) {
+        let mut min = glam::Vec3::splat(f32::INFINITY);
+        let mut max = glam::Vec3::splat(f32::NEG_INFINITY);
+        for (draw, item) in draws.iter().zip(&scene.draws) {
+            if !draw.key.uses_shadow_map() {
+                continue;
+            }
+            let mesh = &self.meshes[draw.mesh];
+            let material = &self.materials[draw.material];
+            let params = &material.params;
+            let bias = spec(draw.key.method).bias(params);
+            let depth = bias.abs().max((params.scale + bias).abs()) * mesh.uv.uv_length;
+            let (lo, hi) = (mesh.bounds.0 - depth, mesh.bounds.1 + depth);
+            for corner in 0..8 {
+                let p = glam::Vec3::new(
+                    if corner & 1 == 0 { lo.x } else { hi.x },
+                    if corner & 2 == 0 { lo.y } else { hi.y },
+                    if corner & 4 == 0 { lo.z } else { hi.z },
+                );
+                let world = item.transform.transform_point3(p);
+                if world.is_finite() {
+                    min = min.min(world);
+                    max = max.max(world);
+                }
+            }
+        }
+        if min.cmple(max).all() {
+            (min, max)
+        } else {
+            (glam::Vec3::ZERO, glam::Vec3::ZERO)
+        }
     }
 
     /// Compiles the pipelines, uploads the textures and writes the transforms the draws need.
@@ -437,7 +535,8 @@ impl Renderer {
                 .materials
                 .get_mut(item.material.0)
                 .ok_or(RenderError::UnknownMaterial(item.material.0))?;
-            let key = VariantKey::new(item.method, mesh.has_tangents);
+            let key =
+                VariantKey::new(item.method, mesh.has_tangents).with_effects(material.effects);
             if let Some(requested) = key.degraded_from(item.method)
                 && !report.degraded.contains(&(requested, key.method))
             {
@@ -450,7 +549,7 @@ impl Renderer {
                 &self.sampler,
                 key.method,
             );
-            let (mut grid_steps, mut uv_length, mut grid_runs) = (0, 1.0, Vec::new());
+            let (mut grid_steps, mut uv_length, mut grid_runs) = (0, mesh.uv.uv_length, Vec::new());
             if spec(key.method).vertex == VertexStage::DisplacedGrid {
                 let submeshes: Vec<std::ops::Range<u32>> = match item.submesh {
                     Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
@@ -488,11 +587,21 @@ impl Renderer {
                     .or_insert_with(|| GridPattern::new(&gpu.device, steps.used));
             }
             self.pipelines.prepare(&gpu.device, &self.layouts, key);
+            if key.uses_shadow_map() {
+                self.pipelines
+                    .prepare_shadow(&gpu.device, &self.layouts, key);
+            }
             if !report.variants.contains(&key) {
                 report.variants.push(key);
             }
             let offset = index as u64 * OBJECT_UNIFORM_STRIDE;
-            let uniform = ObjectUniform::new(item.transform, grid_steps, uv_length);
+            let bounds = [
+                mesh.uv.min[0],
+                mesh.uv.min[1],
+                mesh.uv.max[0],
+                mesh.uv.max[1],
+            ];
+            let uniform = ObjectUniform::new(item.transform, grid_steps, uv_length, bounds);
             let bytes = bytemuck::bytes_of(&uniform);
             transforms[offset as usize..offset as usize + bytes.len()].copy_from_slice(bytes);
             draws.push(PreparedDraw {

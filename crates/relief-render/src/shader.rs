@@ -9,10 +9,10 @@
 
 use std::path::{Path, PathBuf};
 
-use relief_material::ShadingMethod;
+use relief_material::{Effects, ShadingMethod};
 
 use crate::RenderError;
-use crate::method::{NormalSource, spec};
+use crate::method::{NormalSource, VertexStage, spec};
 
 /// One WGSL file with the path it came from, so errors can name it.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -24,10 +24,13 @@ pub struct ShaderFile {
 }
 
 /// The files of the shader library, in composition order.
-pub const LIBRARY_FILES: [&str; 6] = [
+pub const LIBRARY_FILES: [&str; 9] = [
     "prelude.wgsl",
     "flat.wgsl",
     "march.wgsl",
+    "cone.wgsl",
+    "effects.wgsl",
+    "shadow_map.wgsl",
     "reference.wgsl",
     "vertex.wgsl",
     "fragment.wgsl",
@@ -41,14 +44,16 @@ pub struct ShaderLibrary {
 }
 
 /// Entry points every composed module must have, with their stages.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 7] = [
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 9] = [
     ("vs_surface", naga::ShaderStage::Vertex),
     ("vs_surface_tangent", naga::ShaderStage::Vertex),
     ("vs_grid", naga::ShaderStage::Vertex),
     ("vs_seam", naga::ShaderStage::Vertex),
     ("vs_cap", naga::ShaderStage::Vertex),
     ("fs_shade", naga::ShaderStage::Fragment),
+    ("fs_shade_depth", naga::ShaderStage::Fragment),
     ("fs_probe", naga::ShaderStage::Fragment),
+    ("fs_steps", naga::ShaderStage::Fragment),
 ];
 
 macro_rules! bundled {
@@ -64,6 +69,9 @@ impl ShaderLibrary {
             "prelude.wgsl",
             "flat.wgsl",
             "march.wgsl",
+            "cone.wgsl",
+            "effects.wgsl",
+            "shadow_map.wgsl",
             "reference.wgsl",
             "vertex.wgsl",
             "fragment.wgsl"
@@ -112,7 +120,12 @@ impl ShaderLibrary {
     /// The module for `method`: [`compose_functions`](Self::compose_functions) followed by the
     /// vertex and fragment entry points.
     pub fn compose(&self, method: ShadingMethod) -> Composed {
-        let mut composed = self.compose_functions(method);
+        self.compose_with(method, Effects::NONE)
+    }
+
+    /// The module for `method` with `effects` (already masked to what the method supports).
+    pub fn compose_with(&self, method: ShadingMethod, effects: Effects) -> Composed {
+        let mut composed = self.compose_functions_with(method, effects);
         for file in self.entry_files() {
             composed.push(&file.path, &file.text);
         }
@@ -123,6 +136,13 @@ impl ShaderLibrary {
     /// method family and the method's glue (`method_hit`, `method_normal`). A compute entry point
     /// appended to this calls exactly the functions the fragment shaders call.
     pub fn compose_functions(&self, method: ShadingMethod) -> Composed {
+        self.compose_functions_with(method, Effects::NONE)
+    }
+
+    /// [`compose_functions`](Self::compose_functions) with `effects`: the glue's `method_light`
+    /// and `method_keep` call the effects' functions only when they are on, so a variant
+    /// without an effect never runs (or fetches for) it.
+    pub fn compose_functions_with(&self, method: ShadingMethod, effects: Effects) -> Composed {
         let row = spec(method);
         let mut composed = Composed::default();
         composed.push(
@@ -136,14 +156,27 @@ impl ShaderLibrary {
             NormalSource::Vertex => "s.tbn.normal",
             NormalSource::NormalMap => "mapped_normal(s.tbn, uv, s.ddx, s.ddy)",
         };
+        let light = match (effects.self_shadow, row.vertex) {
+            (false, _) => "1.0",
+            (true, VertexStage::Surface) => "soft_shadow(s, hit)",
+            (true, VertexStage::DisplacedGrid) => "shadow_map_visibility(s.world_position)",
+        };
+        let keep = if effects.silhouette {
+            "inside_silhouette(s, hit)"
+        } else {
+            "true"
+        };
         composed.push(
             Path::new("crates/relief-render/src/method.rs (generated glue)"),
             &format!(
-                "// The `{id}` row of the method table.\n\
+                "// The `{id}` row of the method table, effects: [{effects}].\n\
                  fn method_hit(s: Surface) -> Hit {{\n    return {function}(s);\n}}\n\
-                 fn method_normal(s: Surface, uv: vec2<f32>) -> vec3<f32> {{\n    return {normal};\n}}\n",
+                 fn method_normal(s: Surface, uv: vec2<f32>) -> vec3<f32> {{\n    return {normal};\n}}\n\
+                 fn method_light(s: Surface, hit: Hit) -> f32 {{\n    return {light};\n}}\n\
+                 fn method_keep(s: Surface, hit: Hit) -> bool {{\n    return {keep};\n}}\n",
                 id = method.id(),
                 function = row.function,
+                effects = effects.ids().join(", "),
             ),
         );
         composed
@@ -165,8 +198,12 @@ impl ShaderLibrary {
 
     /// Composes and validates every method's module, checking its entry points.
     pub fn validate_all(&self) -> Result<(), RenderError> {
-        for &method in ShadingMethod::ALL {
-            let composed = self.compose(method);
+        let variants = ShadingMethod::ALL.iter().flat_map(|&method| {
+            [Effects::NONE, Effects::ALL.masked(spec(method).effects)]
+                .map(|effects| (method, effects))
+        });
+        for (method, effects) in variants {
+            let composed = self.compose_with(method, effects);
             let module = composed.validate()?;
             for (name, stage) in ENTRY_POINTS {
                 if !module

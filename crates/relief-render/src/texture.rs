@@ -12,6 +12,7 @@ pub fn wgpu_format(format: TexelFormat) -> wgpu::TextureFormat {
         TexelFormat::Rgba8UnormSrgb => wgpu::TextureFormat::Rgba8UnormSrgb,
         TexelFormat::Rgba8Unorm => wgpu::TextureFormat::Rgba8Unorm,
         TexelFormat::R16Float => wgpu::TextureFormat::R16Float,
+        TexelFormat::R32Float => wgpu::TextureFormat::R32Float,
     }
 }
 
@@ -113,8 +114,8 @@ pub fn upload(
 /// lacks, also uploaded once. Slots nobody asks for are never uploaded.
 #[derive(Debug, Default)]
 pub(crate) struct GpuTextures {
-    own: [Option<GpuTexture>; 3],
-    defaults: [Option<GpuTexture>; 3],
+    own: [Option<GpuTexture>; 4],
+    defaults: [Option<GpuTexture>; 4],
     uploads: usize,
 }
 

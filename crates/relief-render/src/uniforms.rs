@@ -89,8 +89,12 @@ uniform_struct! {
         /// x: +1, or −1 when the model matrix mirrors (negative determinant): a mirror flips the
         /// screen winding of every triangle and the sign of cross(N, T).
         orientation: [f32; 4] => "vec4<f32>",
-        /// The reference grid: x = steps per triangle side, y = object length of one UV unit.
+        /// The reference grid: x = steps per triangle side, y = object length of one UV unit;
+        /// z = world length of one UV unit.
         grid: [f32; 4] => "vec4<f32>",
+        /// The mesh's UV bounds (min u, min v, max u, max v): silhouettes discard marched UVs
+        /// outside them.
+        uv_bounds: [f32; 4] => "vec4<f32>",
     }
 }
 
@@ -118,10 +122,21 @@ uniform_struct! {
         refine_steps: u32 => "u32",
         /// The grazing guard: v.z is never taken smaller than this.
         min_view_cos: f32 => "f32",
-        /// Padding to 16 bytes.
-        pad0: u32 => "u32",
-        /// Padding to 16 bytes.
-        pad1: u32 => "u32",
+        /// Cone steps of the cone-stepping methods.
+        cone_steps: u32 => "u32",
+        /// Samples of the self-shadow march.
+        shadow_steps: u32 => "u32",
+    }
+}
+
+uniform_struct! {
+    /// The shadow map's view from the light, for variants that read it (the reference with
+    /// self-shadowing).
+    pub(crate) struct ShadowUniform as "ShadowParams" {
+        /// World → the light's clip space (the shadow pass's `view_proj`).
+        light_view_proj: [[f32; 4]; 4] => "mat4x4<f32>",
+        /// x: depth bias subtracted before the comparison; yzw: unused.
+        params: [f32; 4] => "vec4<f32>",
     }
 }
 
@@ -129,6 +144,10 @@ uniform_struct! {
 pub const MAX_LAYERS: u32 = 256;
 /// The largest refinement count any loop runs.
 pub const MAX_REFINE_STEPS: u32 = 16;
+/// The largest cone-step count any loop runs.
+pub const MAX_CONE_STEPS: u32 = 64;
+/// The largest self-shadow sample count any loop runs.
+pub const MAX_SHADOW_STEPS: u32 = 64;
 /// The default grazing guard: views flatter than about 87° are marched as if at that angle.
 pub const MIN_VIEW_COS: f32 = 0.05;
 
@@ -141,22 +160,25 @@ pub fn wgsl_declarations() -> String {
         ObjectUniform::LAYOUT,
         MaterialUniform::LAYOUT,
         MethodUniform::LAYOUT,
+        ShadowUniform::LAYOUT,
     ] {
         text.push_str(&layout.wgsl());
     }
     text.push_str(&format!(
-        "const MAX_LAYERS: u32 = {MAX_LAYERS}u;\nconst MAX_REFINE_STEPS: u32 = {MAX_REFINE_STEPS}u;\n"
+        "const MAX_LAYERS: u32 = {MAX_LAYERS}u;\nconst MAX_REFINE_STEPS: u32 = {MAX_REFINE_STEPS}u;\n\
+         const MAX_CONE_STEPS: u32 = {MAX_CONE_STEPS}u;\nconst MAX_SHADOW_STEPS: u32 = {MAX_SHADOW_STEPS}u;\n"
     ));
     text
 }
 
 /// Every generated layout, for reflection tests.
-pub fn layouts() -> [UniformLayout; 4] {
+pub fn layouts() -> [UniformLayout; 5] {
     [
         FrameUniform::LAYOUT,
         ObjectUniform::LAYOUT,
         MaterialUniform::LAYOUT,
         MethodUniform::LAYOUT,
+        ShadowUniform::LAYOUT,
     ]
 }
 
@@ -172,7 +194,7 @@ impl FrameUniform {
 }
 
 impl ObjectUniform {
-    pub(crate) fn new(model: Mat4, grid_steps: u32, uv_length: f32) -> Self {
+    pub(crate) fn new(model: Mat4, grid_steps: u32, uv_length: f32, uv_bounds: [f32; 4]) -> Self {
         // A singular transform has no inverse; its normals are meaningless, so keep the model matrix.
         let normal_matrix = if model.determinant().abs() > f32::EPSILON {
             model.inverse().transpose()
@@ -184,7 +206,14 @@ impl ObjectUniform {
             model: model.to_cols_array_2d(),
             normal_matrix: normal_matrix.to_cols_array_2d(),
             orientation: [if mirrored { -1.0 } else { 1.0 }, 0.0, 0.0, 0.0],
-            grid: [grid_steps as f32, uv_length, 0.0, 0.0],
+            // z: the world length of one UV unit (the model's mean scale), for depth offsets.
+            grid: [
+                grid_steps as f32,
+                uv_length,
+                uv_length * model.determinant().abs().cbrt(),
+                0.0,
+            ],
+            uv_bounds,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Pipeline variants: the key that names one, and what a key means to the shader (entry points,
 //! vertex buffers, bindings). Everything here follows from the method table (`method.rs`).
 
-use relief_material::{ShadingMethod, TextureSlot};
+use relief_material::{Effects, ShadingMethod, TextureSlot};
 use relief_mesh::Vertex;
 
 use crate::method::{VertexStage, spec};
@@ -22,6 +22,8 @@ pub struct VariantKey {
     pub method: ShadingMethod,
     /// The vertex layout the pipeline consumes.
     pub layout: VertexLayout,
+    /// The material's effects the method supports (always masked by its row).
+    pub effects: Effects,
 }
 
 impl VariantKey {
@@ -34,30 +36,51 @@ impl VariantKey {
             Self {
                 method,
                 layout: VertexLayout::PositionNormalUvTangent,
+                effects: Effects::NONE,
             }
         } else if spec(method).needs_tangents() {
             Self {
                 method: ShadingMethod::Flat,
                 layout: VertexLayout::PositionNormalUv,
+                effects: Effects::NONE,
             }
         } else {
             Self {
                 method,
                 layout: VertexLayout::PositionNormalUv,
+                effects: Effects::NONE,
             }
         }
     }
 
-    /// Every key [`VariantKey::new`] can produce, in key order: the pipelines a renderer may
-    /// ever be asked for.
+    /// The same key with a material's `effects`, keeping only those the method's row supports.
+    #[must_use]
+    pub fn with_effects(mut self, effects: Effects) -> Self {
+        self.effects = effects.masked(spec(self.method).effects);
+        self
+    }
+
+    /// Every key [`VariantKey::new`] can produce without effects, and each with all the effects
+    /// its method supports, in key order: enough to compile every shader path once.
     pub fn all() -> Vec<Self> {
         let mut keys: Vec<Self> = ShadingMethod::ALL
             .iter()
-            .flat_map(|&method| [Self::new(method, true), Self::new(method, false)])
+            .flat_map(|&method| {
+                [
+                    Self::new(method, true),
+                    Self::new(method, false),
+                    Self::new(method, true).with_effects(Effects::ALL),
+                ]
+            })
             .collect();
         keys.sort();
         keys.dedup();
         keys
+    }
+
+    /// Whether the variant reads the shadow map (group 3): real geometry with self-shadowing.
+    pub fn uses_shadow_map(self) -> bool {
+        self.effects.self_shadow && spec(self.method).vertex == VertexStage::DisplacedGrid
     }
 
     /// Returns the requested method when this key had to fall back to a simpler one.
@@ -94,14 +117,19 @@ pub enum FragmentOutput {
     Shaded,
     /// The probe record: UV, height estimate, coverage (a float target).
     Probe,
+    /// The method's loop iterations per pixel (a float target): R = steps, G = light
+    /// visibility, A = coverage.
+    Steps,
 }
 
 impl FragmentOutput {
-    /// The fragment entry point.
-    pub fn entry(self) -> &'static str {
+    /// The fragment entry point for `key`: shaded variants with a depth offset write depth.
+    pub fn entry(self, key: VariantKey) -> &'static str {
         match self {
+            Self::Shaded if key.effects.depth_offset => "fs_shade_depth",
             Self::Shaded => "fs_shade",
             Self::Probe => "fs_probe",
+            Self::Steps => "fs_steps",
         }
     }
 }
@@ -123,6 +151,7 @@ pub fn texture_binding(slot: TextureSlot) -> u32 {
         TextureSlot::Albedo => 2,
         TextureSlot::Normal => 3,
         TextureSlot::Height => 4,
+        TextureSlot::Cone => 6,
     }
 }
 

@@ -7,7 +7,7 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 
-use relief_material::{ShadingMethod, TextureSlot};
+use relief_material::{Effects, ShadingMethod, TextureSlot};
 use relief_render::method::{VertexStage, spec};
 use relief_render::shader::{ENTRY_POINTS, ShaderLibrary};
 use relief_render::variant::{DrawPart, VariantKey, texture_binding, vertex_entry};
@@ -46,10 +46,7 @@ fn textures_used(
         .filter_map(|(_, variable)| variable.binding.as_ref())
         .filter(|binding| binding.group == MATERIAL_GROUP)
         .map(|binding| binding.binding)
-        .filter(|&binding| {
-            (texture_binding(TextureSlot::Albedo)..=texture_binding(TextureSlot::Height))
-                .contains(&binding)
-        })
+        .filter(|&binding| TextureSlot::ALL.map(texture_binding).contains(&binding))
         .collect()
 }
 
@@ -142,7 +139,7 @@ fn uniform_structs_in_wgsl_have_rusts_layout() {
 /// A compute entry point over the same functions: what the stability harness and the compute
 /// shading path will build on. naga refuses it if any method samples with implicit derivatives.
 const COMPUTE_ENTRY: &str = "
-@group(3) @binding(0) var<storage, read_write> results: array<vec4<f32>>;
+@group(3) @binding(7) var<storage, read_write> results: array<vec4<f32>>;
 
 @compute @workgroup_size(8, 8)
 fn cs_march(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -150,15 +147,19 @@ fn cs_march(@builtin(global_invocation_id) id: vec3<u32>) {
     let tbn = TangentFrame(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
     let s = Surface(uv, vec2<f32>(1.0 / 64.0, 0.0), vec2<f32>(0.0, 1.0 / 64.0), tbn, normalize(vec3<f32>(0.5, 0.2, 0.8)), vec3<f32>(0.0), 0.0);
     let hit = method_hit(s);
-    results[id.y * 64u + id.x] = vec4<f32>(hit.uv, hit.z, f32(hit.steps));
+    let light = method_light(s, hit);
+    results[id.y * 64u + id.x] = vec4<f32>(hit.uv, hit.z + light, select(0.0, f32(hit.steps), method_keep(s, hit)));
 }
 ";
 
 #[test]
 fn every_method_function_is_callable_from_a_compute_entry_point() {
     let library = ShaderLibrary::bundled();
-    for &method in ShadingMethod::ALL {
-        let mut composed = library.compose_functions(method);
+    let variants = ShadingMethod::ALL.iter().flat_map(|&method| {
+        [Effects::NONE, Effects::ALL.masked(spec(method).effects)].map(|effects| (method, effects))
+    });
+    for (method, effects) in variants {
+        let mut composed = library.compose_functions_with(method, effects);
         ShaderLibrary::append(
             &mut composed,
             Path::new("compute test entry"),
@@ -243,4 +244,83 @@ fn a_broken_shader_file_is_reported_with_its_name_and_line() {
         .to_string();
     assert!(missing.contains("flat.wgsl"), "{missing}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The functions `name`'s body calls directly.
+fn callees(module: &naga::Module, name: &str) -> Vec<String> {
+    let (_, function) = module
+        .functions
+        .iter()
+        .find(|(_, f)| f.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no function {name}"));
+    fn walk(block: &naga::Block, module: &naga::Module, out: &mut Vec<String>) {
+        for statement in block.iter() {
+            match statement {
+                naga::Statement::Call { function, .. } => {
+                    out.push(module.functions[*function].name.clone().unwrap_or_default());
+                }
+                naga::Statement::Block(inner) => walk(inner, module, out),
+                naga::Statement::If { accept, reject, .. } => {
+                    walk(accept, module, out);
+                    walk(reject, module, out);
+                }
+                naga::Statement::Loop {
+                    body, continuing, ..
+                } => {
+                    walk(body, module, out);
+                    walk(continuing, module, out);
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(&function.body, module, &mut out);
+    out
+}
+
+#[test]
+fn an_effect_runs_only_in_variants_whose_material_turned_it_on() {
+    let library = ShaderLibrary::bundled();
+    for &method in ShadingMethod::ALL {
+        let allowed = spec(method).effects;
+        let plain = library
+            .compose_with(method, Effects::NONE)
+            .validate()
+            .expect("validates");
+        assert!(
+            callees(&plain, "method_light").is_empty(),
+            "{method}: light runs code without shadows"
+        );
+        assert!(
+            callees(&plain, "method_keep").is_empty(),
+            "{method}: keep runs code without silhouettes"
+        );
+        let all = library
+            .compose_with(method, Effects::ALL.masked(allowed))
+            .validate()
+            .expect("validates");
+        if allowed.self_shadow {
+            let expected = match spec(method).vertex {
+                VertexStage::Surface => "soft_shadow",
+                VertexStage::DisplacedGrid => "shadow_map_visibility",
+            };
+            assert_eq!(callees(&all, "method_light"), [expected], "{method}");
+        }
+        if allowed.silhouette {
+            assert_eq!(
+                callees(&all, "method_keep"),
+                ["inside_silhouette"],
+                "{method}"
+            );
+        }
+    }
+    // Methods without a hit below the face have no effects to run.
+    assert!(spec(ShadingMethod::Flat).effects.is_none());
+    assert_eq!(
+        VariantKey::new(ShadingMethod::Flat, true)
+            .with_effects(Effects::ALL)
+            .effects,
+        Effects::NONE
+    );
 }
