@@ -130,7 +130,11 @@ fn main() -> anyhow::Result<()> {
         ] {
             let probe = prober.probe(&shadowed(method))?;
             let agreement = shadow_agreement(&probe, &truth).map_or("—".to_owned(), |(a, s)| {
-                format!("shadow masks agree on {:.1} % ({:.1} % shadowed)", a * 100.0, s * 100.0)
+                format!(
+                    "shadow masks agree on {:.1} % ({:.1} % shadowed)",
+                    a * 100.0,
+                    s * 100.0
+                )
             });
             println!(
                 "| `{}` + self_shadow | {agreement} | {} | {} |",

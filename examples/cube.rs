@@ -43,6 +43,10 @@ struct Args {
     /// Methods to render headless, comma-separated ids (default: every method).
     #[arg(long, value_delimiter = ',', value_parser = relief::cli::method_parser())]
     methods: Vec<ShadingMethod>,
+    /// Effects of the cube's material, comma-separated: self_shadow, silhouette, depth_offset
+    /// (each method runs those it supports; headless images are named cube_EFFECTS_METHOD.png).
+    #[arg(long, default_value = "")]
+    effects: relief::material::Effects,
 }
 
 fn demo_assets(args: &Args) -> anyhow::Result<DemoAssets> {
@@ -65,6 +69,7 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         }
         None => app.load_demo_cube(&demo_assets(args)?)?,
     }
+    app.settings.effects = args.effects;
     let size = args.size.unwrap_or((512, 512));
     let methods = if args.methods.is_empty() {
         ShadingMethod::ALL
@@ -77,7 +82,11 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         size,
         args.frames as usize,
         &args.out,
-        "cube",
+        &if args.effects.is_none() {
+            "cube".to_owned()
+        } else {
+            format!("cube_{}", args.effects.ids().join("+"))
+        },
     )?;
     let mut summary = Vec::new();
     for shot in &shots {

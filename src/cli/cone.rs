@@ -23,7 +23,8 @@ pub struct BakeConeArgs {
     /// The input is a depth map (white = deep): it is inverted before baking.
     #[arg(long)]
     pub depth: bool,
-    /// Treat the height map as not tileable: only texels inside the map constrain a cone.
+    /// Treat the height map as not tileable: its surface is clamped at the edges, and only the
+    /// map itself constrains a cone.
     #[arg(long)]
     pub no_wrap: bool,
 }

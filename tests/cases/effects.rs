@@ -12,7 +12,7 @@ use super::support::gpu;
 
 const SCALE: f32 = 0.04;
 
-fn rock(size: u32) -> Option<Prober> {
+fn rock() -> Option<Prober> {
     let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
     let material = ProbeMaterial::load(
         &assets.join("rock_height.png"),
@@ -21,7 +21,6 @@ fn rock(size: u32) -> Option<Prober> {
         HeightConvention::Height,
     )
     .expect("the bundled rock loads");
-    let _ = size;
     Some(Prober::new(gpu()?, material).expect("prober"))
 }
 
@@ -34,7 +33,7 @@ fn view(method: ShadingMethod, elevation: f32, size: u32) -> ProbeView {
 
 #[test]
 fn cone_methods_are_as_accurate_as_relief_mapping() {
-    let Some(mut prober) = rock(192) else { return };
+    let Some(mut prober) = rock() else { return };
     let reference = prober
         .probe(&view(ShadingMethod::Reference, 45.0, 192))
         .expect("reference");
@@ -60,7 +59,7 @@ fn cone_methods_are_as_accurate_as_relief_mapping() {
 
 #[test]
 fn soft_self_shadows_fall_where_the_references_shadow_map_puts_them() {
-    let Some(mut prober) = rock(192) else { return };
+    let Some(mut prober) = rock() else { return };
     let shadowed = |method| {
         let mut view = view(method, 60.0, 192);
         view.effects = Effects {
@@ -333,4 +332,49 @@ fn a_scene_without_an_effect_plans_and_compiles_nothing_for_it() {
     cube.render(ShadingMethod::Reference, shadow);
     assert_eq!(cube.report.passes, ["shadow", "surface"]);
     assert!(cube.report.variants.iter().all(|key| key.effects == shadow));
+}
+
+#[test]
+fn cone_methods_and_effects_stay_finite_and_bounded_on_bad_parameters() {
+    let Some(mut prober) = rock() else { return };
+    let bound =
+        relief::render::uniforms::MAX_CONE_STEPS + relief::render::uniforms::MAX_REFINE_STEPS;
+    for scale in [f32::NAN, -0.04, 0.0, 1e-7, 100.0, f32::INFINITY] {
+        for elevation in [45.0, 1.0, -30.0] {
+            for method in [
+                ShadingMethod::Cone,
+                ShadingMethod::ConeRelief,
+                ShadingMethod::Occlusion,
+            ] {
+                let mut v = view(method, elevation, 48);
+                v.params.scale = scale;
+                v.params.bias = Some(-0.04);
+                v.params.cone_steps = 1000;
+                v.params.shadow_steps = 1000;
+                v.effects = Effects {
+                    self_shadow: true,
+                    silhouette: true,
+                    ..Effects::NONE
+                };
+                v.light = Some((30.0, 45.0));
+                let probe = prober.probe(&v).expect("probe");
+                assert!(
+                    probe.texels.iter().flatten().all(|x| x.is_finite()),
+                    "{method}, s = {scale}, {elevation}°: non-finite output"
+                );
+                let steps = prober.steps(&v).expect("steps");
+                let most = steps.iter().flatten().copied().max().unwrap_or(0);
+                assert!(
+                    most <= bound.max(relief::render::uniforms::MAX_LAYERS + 1),
+                    "{method}, s = {scale}: {most} iterations"
+                );
+                if method != ShadingMethod::Occlusion {
+                    assert!(
+                        most <= bound,
+                        "{method}, s = {scale}: {most} iterations > {bound}"
+                    );
+                }
+            }
+        }
+    }
 }

@@ -43,11 +43,15 @@ fn view(method: ShadingMethod, elevation: f32) -> ProbeView {
     view
 }
 
+/// Every method that marches the height field, in order of refinement (steep, occlusion and
+/// relief first: a test compares them in that order).
 fn marching() -> impl Iterator<Item = ShadingMethod> {
     [
         ShadingMethod::Steep,
         ShadingMethod::Occlusion,
         ShadingMethod::Relief,
+        ShadingMethod::Cone,
+        ShadingMethod::ConeRelief,
     ]
     .into_iter()
 }

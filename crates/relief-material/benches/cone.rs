@@ -24,6 +24,10 @@ fn main() {
     group.bench_function("bake rock 64", |b| {
         b.iter(|| bake(black_box(&rock64), true))
     });
+    group.finish();
+    // About a second per bake: a longer window keeps 10 samples.
+    let mut group = c.benchmark_group("cone");
+    group.measurement_time(Duration::from_secs(15));
     group.bench_function("brute force rock 64", |b| {
         b.iter(|| bake_brute_force(black_box(&rock64), true))
     });

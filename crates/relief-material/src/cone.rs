@@ -1,7 +1,80 @@
 //! Relaxed cone maps for cone-step mapping (Policarpo & Oliveira, GPU Gems 3 ch. 18): per texel,
-//! how wide a cone of "no exit" stands on the surface there, so a ray can step that far at once.
+//! the widest upward cone standing on the surface there that holds no point where a descending
+//! ray could leave the solid, so a ray can step to the cone's side in one go.
 //!
-//! DEFINITION_PLACEHOLDER
+//! # The definition (what the cone shaders rely on)
+//!
+//! Distances are in texels, heights `h` in `[0, 1]` (1 = high); NaN heights count as 0 and
+//! heights outside `[0, 1]` are clamped. A map is W × H. The surface `S` is what the sampler
+//! reads from mip 0: bilinear between texel centres, with repeat addressing when the map is
+//! tileable (`wrap`, the default: the field is periodic, as the renderer's sampler repeats) and
+//! clamped to the edge when it is not. A **cell** is the square between four neighbouring texel
+//! centres; `S` is bilinear on it and never higher than its highest corner `H_C`. The march
+//! fetches the cone of the texel `p` containing the ray's UV (`textureLoad`), and measures its
+//! clearance from `S` there, so its apex `x0` can be any point of `p`'s square (centre ± 0.5
+//! texel), at height `S(x0)`. For an apex texel `p`:
+//!
+//! - `L_p` is the lowest point of `S` over `p`'s square (the minimum over its centre, 4 edge
+//!   midpoints and 4 corners, since `S` is bilinear on each quarter). Every apex in `p` is at
+//!   least this high.
+//! - **Far field.** Every cell other than the 4 that hold `p`'s square (with wrap: every
+//!   periodic image `+ (kW, lH)` of every cell, those 4 included once shifted) *counts* when
+//!   `H_C > L_p` and `S` can fall away over it for a ray from `p`'s square: along x, a ray can
+//!   move +x when the cell reaches right of the square's left edge (and −x when it reaches left of
+//!   its right edge), and `S` decreases along +x somewhere in the cell when one of its two
+//!   x-edges descends in +x; likewise along y; the cell counts when, on some axis, a possible
+//!   direction has a descending edge. Its constraint is `k(p, C) = D(p, C) / (H_C − L_p)`, `D` the
+//!   exact distance between `p`'s square and the cell. Without wrap, the cells are those of the
+//!   clamped surface over the map (its half-texel border included).
+//! - **Near field.** Over the 4 cells around `p` (its 3 × 3 texels), `G` bounds the slope of `S`
+//!   (the hypotenuse of the largest |x difference| and the largest |y difference| between
+//!   neighbouring texels) and `Δ` bounds how much a directional slope varies (the hypotenuse of
+//!   the ranges of the x and of the y differences): `k_near(p) = 1 / min(G, Δ)`, infinite when
+//!   the 3 × 3 texels are level.
+//! - `c_texels(p) = min(C_MAX · max(W, H), k_near(p), min over counted cells of k(p, C))`, with
+//!   [`C_MAX`] = 1.
+//! - The stored ratio is in UV units per unit height: `c(p) = c_texels(p) / max(W, H)`, in
+//!   `[0, C_MAX]` (for non-square maps a circle of `r` texels is an ellipse in UV; its inscribed
+//!   circle has radius `r / max(W, H)`).
+//! - Search radius: every far constraint is at least `D / (1 − L_p)`, so cells farther than
+//!   `C_MAX · max(W, H) · (1 − L_p)` cannot win, and with wrap an image shifted by `k` periods
+//!   is at least `(|k| − 1)·W − 0.5` texels away: `⌊(R + 0.5) / W⌋ + 1` periods each way are
+//!   searched (2 for a square map and a low apex).
+//!
+//! Why this is enough: a ray that leaves the solid at `y` does so where `S` falls along the
+//! ray's direction at least as fast as the ray descends, at a height above its apex. If `y` is in
+//! a far cell, `|y − x0| ≥ D` and `S(y) − S(x0) ≤ H_C − L_p`, and the cell passes the fall test.
+//! If `y` is in the near field, so is the segment from `x0` (the 4 cells form a convex square
+//! around `p`'s); along it `S` rose from `x0` to `y` at a rate of at most `G`, and, as the slope
+//! along the ray is negative at `y` and varies by at most `Δ`, at most `Δ`. Either way
+//! `|y − x0| ≥ c_texels · (S(y) − S(x0))`: every exit point lies outside (at worst on) the cone.
+//! A cone step ends on the cone's side, so it never crosses an exit: the ray may enter the solid
+//! within a step but never enters and leaves again, and once the march lands below the surface
+//! the first intersection lies within its last step. Excluding only exit points, where
+//! conservative cones exclude every surface point, is what makes the cones *relaxed*. The
+//! guarantee is for the exact bilinear surface of the baked heights; GPU filtering (`R16Float`
+//! heights, fixed-point filter weights) differs from it by a small fraction of a texel. Without
+//! wrap it holds while the ray is over the map.
+//!
+//! Why not texel centres alone, as in GPU Gems: the first version of this definition counted a
+//! texel `q ≠ p` when `h_q > h_p` and some 8-neighbour beyond it was lower, with
+//! `k = max(|q − p| − 0.5, 0) / (h_q − h_p)`. The CPU march in this module's tests (exactly the
+//! shader's) found it stepping through the surface: on an 8-texel checkerboard from apexes in a
+//! white texel whose bilinear surface is lower than its centre (so `L_p`, not `h_p`), on a 1-texel
+//! checkerboard over the apex texel's own peak, and on the rock over bumps between texel
+//! centres (hence the near field and the cells).
+//!
+//! The map does not depend on the relief depth `s`: in `(u, v, h)` space a cone of ratio `c` is,
+//! at depth `s`, a cone of ratio `c / s` (half-angle `atan(c / s)`).
+//!
+//! # Baking, encoding, caching
+//!
+//! [`bake`] is exact and fast (a max-mip pyramid searched nearest-first, apexes in parallel);
+//! [`bake_brute_force`] is the O(texels²) reference it is tested against bit for bit (both
+//! compute constraints in f64 and round the ratio down to f32). Files are 16-bit greyscale PNGs
+//! holding `floor(sqrt(c / C_MAX) · 65535)` (the square root spends precision on narrow cones,
+//! as GPU Gems 3 does; rounding down means decoding never widens a cone). [`cone_map_for`]
+//! caches a height map's cone map next to it, named by the hash of its heights.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -18,7 +91,8 @@ pub const C_MAX: f32 = 1.0;
 
 /// Bumped whenever the definition or the encoding changes, so cached files of an older
 /// definition are never mistaken for current ones (it is part of the cache file's hash).
-const FORMAT_VERSION: u32 = 1;
+/// 1: texel-centre constraints (unsafe, see the module documentation); 2: cells and near field.
+const FORMAT_VERSION: u32 = 2;
 
 /// A relaxed cone map: one cone ratio per texel of its height map.
 #[derive(Clone, Debug, PartialEq)]
@@ -385,15 +459,19 @@ fn is_near(dx: i64, dy: i64) -> bool {
     (-1..=0).contains(&dx) && (-1..=0).contains(&dy)
 }
 
-/// The far constraint of a counted cell at offset `(dx, dy)` whose highest corner is `top`.
-fn constraint(apex: f64, dx: i64, dy: i64, top: f32) -> f64 {
-    gap(dx).hypot(gap(dy)) / (f64::from(top) - apex)
+/// The far constraint of a cell at axis distances `(gx, gy)` whose highest corner is `top`.
+///
+/// The distances are multiples of 0.5, so the sum of squares is exact and the correctly rounded
+/// square root and division are monotonic: a bound computed from smaller distances and a higher
+/// top is never above the constraint of any cell it bounds (`hypot` promises no such thing), and
+/// both bakers agree bit for bit.
+fn constraint(gx: f64, gy: f64, apex: f64, top: f32) -> f64 {
+    (gx * gx + gy * gy).sqrt() / (f64::from(top) - apex)
 }
 
 /// Bakes the cone map by comparing every apex with every cell (and, with wrap, its periodic
 /// images): O(texels²). The reference [`bake`] is tested against, and the benchmark's baseline;
 /// use [`bake`] for anything else.
-#[doc(hidden)]
 pub fn bake_brute_force(field: &HeightField, wrap: bool) -> ConeMap {
     let prepared = Prepared::new(field, wrap);
     let (w, h) = (prepared.width, prepared.height);
@@ -421,7 +499,7 @@ pub fn bake_brute_force(field: &HeightField, wrap: bool) -> ConeMap {
                                 {
                                     continue;
                                 }
-                                best = best.min(constraint(apex, dx, dy, top));
+                                best = best.min(constraint(gap(dx), gap(dy), apex, top));
                             }
                         }
                     }
@@ -539,9 +617,13 @@ impl Baker {
         if f64::from(top) <= apex {
             return None;
         }
-        // The same expression as `constraint`, from distances and a height that bound every
-        // cell's, so it is never above any of them (rounding is monotonic).
-        Some(range_gap(dx0, dx1).hypot(range_gap(dy0, dy1)) / (f64::from(top) - apex))
+        // Distances and a height that bound every cell's, so never above any cell's constraint.
+        Some(constraint(
+            range_gap(dx0, dx1),
+            range_gap(dy0, dy1),
+            apex,
+            top,
+        ))
     }
 
     /// The smallest constraint on apex `(px, py)`, in texels per unit height, capped.
@@ -590,7 +672,7 @@ impl Baker {
                         if f64::from(top) <= apex || is_near(dx, dy) {
                             continue;
                         }
-                        let k = constraint(apex, dx, dy, top);
+                        let k = constraint(gap(dx), gap(dy), apex, top);
                         if k < best
                             && p.cell_falls[b * p.cells_w + a] & allowed(dx, dx, dy, dy) != 0
                         {

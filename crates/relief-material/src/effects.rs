@@ -65,6 +65,29 @@ impl Effects {
     }
 }
 
+/// An effect name that is not one of [`Effects::ids`]'s.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown effect `{0}`; the effects are self_shadow, silhouette and depth_offset")]
+pub struct UnknownEffect(pub String);
+
+impl std::str::FromStr for Effects {
+    type Err = UnknownEffect;
+
+    /// Parses a comma-separated list of effect ids (`self_shadow,silhouette`); empty is none.
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        let mut effects = Effects::NONE;
+        for id in text.split(',').map(str::trim).filter(|id| !id.is_empty()) {
+            match id {
+                "self_shadow" => effects.self_shadow = true,
+                "silhouette" => effects.silhouette = true,
+                "depth_offset" => effects.depth_offset = true,
+                other => return Err(UnknownEffect(other.to_owned())),
+            }
+        }
+        Ok(effects)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,5 +106,16 @@ mod tests {
         assert_eq!(asked.masked(allowed).ids(), ["self_shadow"]);
         assert!(asked.masked(Effects::NONE).is_none());
         assert_eq!(Effects::ALL.ids().len(), 3);
+    }
+
+    #[test]
+    fn effect_lists_parse_and_name_what_is_unknown() {
+        let parsed: Effects = "self_shadow, silhouette".parse().expect("parses");
+        assert_eq!(parsed.ids(), ["self_shadow", "silhouette"]);
+        assert_eq!("".parse::<Effects>(), Ok(Effects::NONE));
+        let all = Effects::ALL.ids().join(",");
+        assert_eq!(all.parse::<Effects>(), Ok(Effects::ALL));
+        let error = "shadows".parse::<Effects>().expect_err("unknown");
+        assert!(error.to_string().contains("`shadows`"), "{error}");
     }
 }

@@ -25,7 +25,7 @@ pub mod texture;
 
 pub use cache::TextureCache;
 pub use cone::{ConeMap, ConeSource, cone_map_for};
-pub use effects::Effects;
+pub use effects::{Effects, UnknownEffect};
 pub use error::MaterialError;
 pub use height::{HeightConvention, HeightField};
 pub use material::{Material, MaterialTextures, ParallaxParams, TextureSource};

@@ -47,8 +47,10 @@ impl ParallaxParams {
     pub const DEFAULT_MAX_LAYERS: u32 = 32;
     /// Default binary refinement steps (Policarpo et al.'s 6).
     pub const DEFAULT_REFINE_STEPS: u32 = 6;
-    /// Default cone steps (GPU Gems 3 ch. 18 uses 15 relaxed cone steps before its binary search).
-    pub const DEFAULT_CONE_STEPS: u32 = 16;
+    /// Default cone steps. GPU Gems 3 ch. 18 uses 15 relaxed steps; these cones are narrower
+    /// near steep walls (they may never let a ray leave the relief again, from any point of a
+    /// texel's column), and at 20–30° views 16 steps leave rays short of the walls.
+    pub const DEFAULT_CONE_STEPS: u32 = 32;
     /// Default self-shadow samples.
     pub const DEFAULT_SHADOW_STEPS: u32 = 16;
 
@@ -85,7 +87,7 @@ impl ParallaxParams {
 
 impl Default for ParallaxParams {
     /// `s = 0.04` with each method's own bias, 8–32 layers, 6 refinement steps, one quad per texel,
-    /// 16 cone steps, 16 shadow samples.
+    /// 32 cone steps, 16 shadow samples.
     fn default() -> Self {
         Self {
             scale: Self::DEFAULT_SCALE,

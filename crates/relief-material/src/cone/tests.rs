@@ -294,7 +294,7 @@ fn march(scene: &Scene, ray: &Ray) -> Result<Outcome, String> {
     let t_star = first_hit(scene, ray, n);
     let mut t = 0.0;
     let mut error_at_budget = None;
-    let mut outcome = |steps: usize, finished: bool, t: f64, at_budget: Option<f64>| Outcome {
+    let outcome = |steps: usize, finished: bool, t: f64, at_budget: Option<f64>| Outcome {
         ray: *ray,
         steps,
         finished,
