@@ -40,6 +40,19 @@ fn rock_asset_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/rock_height.png")
 }
 
+/// Independent random heights per texel (saddles and spikes everywhere); `levels` = 2 gives 0/1.
+fn noise(width: u32, height: u32, seed: u64, levels: u32) -> HeightField {
+    let mut rng = Rng(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
+    HeightField::from_fn(width, height, |_, _| {
+        let v = rng.next();
+        if levels == 0 {
+            v as f32
+        } else {
+            (v * f64::from(levels)).floor() as f32 / (levels - 1) as f32
+        }
+    })
+}
+
 fn bits(map: &ConeMap) -> Vec<u32> {
     map.ratio.iter().map(|c| c.to_bits()).collect()
 }
@@ -89,6 +102,8 @@ fn fast_baker_matches_brute_force_on_discontinuities() {
     assert_bakers_agree("checker 3 (48x32)", &checkerboard(48, 32, 3));
     assert_bakers_agree("spike 32", &spike(32));
     assert_bakers_agree("spike 64", &spike(64));
+    assert_bakers_agree("noise 32", &noise(32, 32, 1, 0));
+    assert_bakers_agree("binary noise 40x24", &noise(40, 24, 2, 2));
 }
 
 #[test]
@@ -465,6 +480,18 @@ fn no_overshoot_on_checkerboards() {
         let scene = Scene::new(&format!("checker {square}"), &field, true, false);
         assert_no_overshoot(&scene, &rays(4 + u64::from(square), 32, &WIDTHS, true));
     }
+}
+
+#[test]
+fn no_overshoot_on_noise_and_non_square_maps() {
+    let scene = Scene::new("noise 64", &noise(64, 64, 3, 0), true, false);
+    assert_no_overshoot(&scene, &rays(7, 16, &WIDTHS, true));
+    let scene = Scene::new("binary noise 64", &noise(64, 64, 4, 2), true, false);
+    assert_no_overshoot(&scene, &rays(8, 16, &WIDTHS, true));
+    let scene = Scene::new("bumps 96x64", &bumps(96, 64), true, false);
+    assert_no_overshoot(&scene, &rays(9, 16, &WIDTHS, true));
+    let scene = Scene::new("bumps 96x64, no wrap", &bumps(96, 64), false, false);
+    assert_no_overshoot(&scene, &rays(10, 16, &WIDTHS, false));
 }
 
 #[test]
