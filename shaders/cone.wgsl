@@ -47,7 +47,14 @@ fn cone_march(ray: Ray, s: Surface) -> ConeMarch {
     let ddy = s.ddy;
     // UV distance moved per unit of t.
     let w = length(uv_per_z) * max(scale, 0.0);
-    let n = min(method.cone_steps, MAX_CONE_STEPS);
+    let n = clamp(method.cone_steps, 1u, MAX_CONE_STEPS);
+    // The floor: no step shorter than one layer of the marching family at this view
+    // (layer_count: min_layers frontal to max_layers grazing), so the march brackets the surface
+    // at least as fast as parallax occlusion mapping's linear search and strides further where
+    // the cones are wide. A cone step never passes through the relief; a floor step, taken only
+    // where the cone is narrower than a layer, can step over a feature thinner than a layer, as
+    // the linear search can.
+    let min_dt = 1.0 / f32(layer_count(ray));
     var march = ConeMarch(0.0, 1.0, 1.0, 0.0, 0.0, false, 0u);
     var t = 0.0;
     for (var i = 0u; i < n; i = i + 1u) {
@@ -66,7 +73,7 @@ fn cone_march(ray: Ray, s: Surface) -> ConeMarch {
                 march.clearance_above = clearance;
                 let reach = w + c;
                 let dt = select(clearance, c * clearance / reach, reach > 1e-12);
-                t = min(t + dt, 1.0);
+                t = min(t + max(dt, min_dt), 1.0);
             }
         }
         if early_exit && march.found {

@@ -254,10 +254,16 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             method: ShadingMethod::Cone,
             label: "cone-step mapping",
             summary: "Relaxed cone stepping: each step goes as far as the cone of space above the \
-                      texel allows (baked from the height map), then the secant between the last \
-                      two points: few steps far from the surface, many at steep walls.",
+                      texel allows (baked from the height map), never less than one layer, then \
+                      the secant between the last two points: strides over open ground.",
             textures: CONE_MAPS,
-            params: &[Param::Scale, Param::Bias, Param::ConeSteps],
+            params: &[
+                Param::Scale,
+                Param::Bias,
+                Param::MinLayers,
+                Param::MaxLayers,
+                Param::ConeSteps,
+            ],
             default_bias: DefaultBias::FullScale,
             vertex: VertexStage::Surface,
             normal: NormalSource::NormalMap,
@@ -277,6 +283,8 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             params: &[
                 Param::Scale,
                 Param::Bias,
+                Param::MinLayers,
+                Param::MaxLayers,
                 Param::ConeSteps,
                 Param::RefineSteps,
             ],
