@@ -2,12 +2,9 @@
 // `method_normal` (generated from the method's row of the method table) do the method's work.
 
 fn surface_at(input: VertexOutput, front_facing: bool) -> Surface {
-    let tbn = tangent_frame(input, front_facing);
-    let view_dir = view_direction(input.world_position);
-    let view_ts = vec3<f32>(dot(view_dir, tbn.tangent), dot(view_dir, tbn.bitangent), dot(view_dir, tbn.normal));
     // Derivatives of the original UV, taken here in uniform control flow: the methods' UVs are
     // only piecewise smooth, and their loops cannot take implicit derivatives.
-    return Surface(input.uv, dpdx(input.uv), dpdy(input.uv), tbn, view_ts, input.world_position, input.displaced_z);
+    return surface_from(input, front_facing, dpdx(input.uv), dpdy(input.uv));
 }
 
 // The lit colour. `method_keep` (silhouettes) and `method_light` (self-shadowing) come from the

@@ -121,6 +121,15 @@ struct Surface {
     displaced_z: f32,
 };
 
+// The Surface of an interpolated point with the UV derivatives given (the fragment stage takes
+// them with dpdx/dpdy; compute entry points pass their own).
+fn surface_from(input: VertexOutput, front_facing: bool, ddx: vec2<f32>, ddy: vec2<f32>) -> Surface {
+    let tbn = tangent_frame(input, front_facing);
+    let view_dir = view_direction(input.world_position);
+    let view_ts = vec3<f32>(dot(view_dir, tbn.tangent), dot(view_dir, tbn.bitangent), dot(view_dir, tbn.normal));
+    return Surface(input.uv, ddx, ddy, tbn, view_ts, input.world_position, input.displaced_z);
+}
+
 // What a shading method found: the UV to shade with, its estimate of the surface height z there
 // (UV units), and how many loop iterations it took.
 struct Hit {

@@ -5,6 +5,7 @@
 
 pub mod cli;
 pub mod probe;
+pub mod stability;
 
 pub use relief_app as app;
 pub use relief_graph as graph;

@@ -7,5 +7,6 @@ mod no_display;
 mod obj_scenes;
 mod probe;
 mod scene_needs;
+mod stability;
 mod support;
 mod window;

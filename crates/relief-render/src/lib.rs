@@ -12,6 +12,7 @@
 
 mod frame;
 mod gpu;
+pub mod harness;
 mod material;
 mod mesh;
 pub mod method;

@@ -193,6 +193,19 @@ impl FrameUniform {
     }
 }
 
+impl FrameUniform {
+    /// The stability harness's frame: camera at the origin (its view-projection unused), a
+    /// white point light at `light` with ambient 0.1.
+    pub(crate) fn harness(light: [f32; 3]) -> Self {
+        Self {
+            view_proj: Mat4::IDENTITY.to_cols_array_2d(),
+            camera_position: [0.0, 0.0, 0.0, 1.0],
+            light_position: [light[0], light[1], light[2], 1.0],
+            light_color: [1.0, 1.0, 1.0, 0.1],
+        }
+    }
+}
+
 impl ObjectUniform {
     pub(crate) fn new(model: Mat4, grid_steps: u32, uv_length: f32, uv_bounds: [f32; 4]) -> Self {
         // A singular transform has no inverse; its normals are meaningless, so keep the model matrix.

@@ -1,0 +1,171 @@
+//! What every harness result must satisfy, and the statistics `docs/stability.md` reports.
+//!
+//! For every record: no output is NaN or infinite; the loop count stays within the method's
+//! compile-time bound ([`loop_bound`]); the UV offset stays within the bound the method
+//! documents ([`offset_bound`], plus the f32 spacing of the UV itself: at a UV of 1e7 a float
+//! moves in whole units); the light visibility lies in [0, 1]. Where the case is well
+//! conditioned, the GPU agrees with the f64 reference: the frame and view vector within
+//! [`FRAME_TOLERANCE`], the hit within [`UV_TOLERANCE_TEXELS`] — skipped where the reference's
+//! march came within [`MARGIN`] of a different decision (an f32 rounding can then pick the
+//! other layer; both answers are right to the method's own accuracy).
+
+use relief_material::ShadingMethod;
+use relief_render::harness::{HarnessOutput, HarnessParams, HarnessRecord};
+
+use super::cases::{loop_bound, offset_bound};
+use super::reference::Expected;
+
+/// Largest difference allowed in the unit frame, view vector and visibility (f32 against f64
+/// after a normalisation and a few dot products: a few ulps, times the 8-bit bilinear weights
+/// for visibility).
+pub const FRAME_TOLERANCE: f64 = 1e-4;
+/// Largest hit difference allowed, in height-map texels, where the case is well conditioned.
+/// What it covers: the GPU's bilinear filter weights have 8 fractional bits (a height error up
+/// to the slope times 1/512 texel), the march's f32 arithmetic over up to 270 steps, and f16
+/// heights read the same on both sides.
+pub const UV_TOLERANCE_TEXELS: f64 = 0.05;
+/// Decisions closer than this (height units of the relief, `s` = 1) are ill-conditioned.
+pub const MARGIN: f64 = 1e-3;
+/// Largest difference allowed in the lit colour where the case is well conditioned. What it
+/// covers: the GPU filters the 8-bit normal map with bilinear weights of 8 fractional bits, so
+/// between neighbouring texels whose normals differ by Δn the filtered normal can differ by up to
+/// Δn/256 (≈ 0.008 on the rock's steepest edges), which the Blinn–Phong terms pass on.
+pub const COLOR_TOLERANCE: f64 = 0.015;
+
+/// Running statistics of a set of results (one row of the report).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    /// Records checked.
+    pub records: usize,
+    /// Outputs that were NaN or infinite.
+    pub non_finite: usize,
+    /// The most loop iterations any record reported.
+    pub max_steps: u32,
+    /// Records compared with the reference.
+    pub compared: usize,
+    /// The largest hit difference against the reference, in texels.
+    pub max_error_texels: f64,
+    /// The largest colour difference against the reference.
+    pub max_color_error: f64,
+    /// The largest UV offset seen relative to the method's bound (≤ 1 passes).
+    pub max_offset_ratio: f64,
+}
+
+impl Stats {
+    /// Adds `other`'s records.
+    pub fn merge(&mut self, other: &Stats) {
+        self.records += other.records;
+        self.non_finite += other.non_finite;
+        self.max_steps = self.max_steps.max(other.max_steps);
+        self.compared += other.compared;
+        self.max_error_texels = self.max_error_texels.max(other.max_error_texels);
+        self.max_color_error = self.max_color_error.max(other.max_color_error);
+        self.max_offset_ratio = self.max_offset_ratio.max(other.max_offset_ratio);
+    }
+}
+
+/// Everything about one result that is wrong, as sentences naming the input (empty: passed),
+/// and its contribution to `stats`.
+#[allow(clippy::too_many_arguments)]
+pub fn check(
+    method: ShadingMethod,
+    params: &HarnessParams,
+    record: &HarnessRecord,
+    texels: f64,
+    conditioned: bool,
+    gpu: &HarnessOutput,
+    expected: &Expected,
+    stats: &mut Stats,
+) -> Vec<String> {
+    let mut failures = Vec::new();
+    stats.records += 1;
+    let values: Vec<f32> =
+        bytemuck::cast_slice::<HarnessOutput, f32>(std::slice::from_ref(gpu)).to_vec();
+    if values.iter().any(|v| !v.is_finite()) {
+        stats.non_finite += 1;
+        failures.push(format!("{method}: non-finite output {gpu:?}"));
+        return failures;
+    }
+    let steps = gpu.hit[3].max(0.0) as u32;
+    stats.max_steps = stats.max_steps.max(steps);
+    if steps > loop_bound(method) {
+        failures.push(format!(
+            "{method}: {steps} loop iterations, more than the bound {}",
+            loop_bound(method)
+        ));
+    }
+    let moved = (f64::from(gpu.hit[0]) - f64::from(record.uv[0]))
+        .hypot(f64::from(gpu.hit[1]) - f64::from(record.uv[1]));
+    // The hit is an f32 UV: near a UV of magnitude m it can only land on multiples of ulp(m).
+    let spacing = 4.0
+        * f64::from(f32::EPSILON)
+        * f64::from(record.uv[0].abs().max(record.uv[1].abs()).max(1.0));
+    let bound = offset_bound(method, params);
+    stats.max_offset_ratio = stats.max_offset_ratio.max(if bound + spacing > 0.0 {
+        moved / (bound + spacing)
+    } else {
+        0.0
+    });
+    if moved > bound * (1.0 + 1e-4) + spacing + 1e-6 {
+        failures.push(format!(
+            "{method}: the UV moved {moved:.6}, beyond the bound {bound:.6}"
+        ));
+    }
+    if !(0.0..=1.0).contains(&gpu.light[0]) {
+        failures.push(format!(
+            "{method}: light visibility {} outside [0, 1]",
+            gpu.light[0]
+        ));
+    }
+    if !conditioned {
+        return failures;
+    }
+    let frame_error = [
+        (gpu.tangent, expected.tangent),
+        (gpu.bitangent, expected.bitangent),
+        (gpu.normal, expected.normal),
+        (gpu.view_ts, expected.view_ts),
+    ]
+    .iter()
+    .flat_map(|(g, e)| (0..3).map(move |i| (f64::from(g[i]) - e[i]).abs()))
+    .fold(0.0, f64::max);
+    if frame_error > FRAME_TOLERANCE {
+        failures.push(format!(
+            "{method}: frame or view vector off the reference by {frame_error:.2e}"
+        ));
+    }
+    if expected.margin < MARGIN {
+        return failures;
+    }
+    stats.compared += 1;
+    let error = (f64::from(gpu.hit[0]) - expected.uv[0])
+        .hypot(f64::from(gpu.hit[1]) - expected.uv[1])
+        * texels;
+    stats.max_error_texels = stats.max_error_texels.max(error);
+    if error > UV_TOLERANCE_TEXELS {
+        failures.push(format!(
+            "{method}: hit {:?} is {error:.3} texels from the reference's {:?}",
+            &gpu.hit[..2],
+            expected.uv
+        ));
+    }
+    let color_error = (0..3)
+        .map(|i| (f64::from(gpu.color[i]) - expected.color[i]).abs())
+        .fold(0.0, f64::max);
+    stats.max_color_error = stats.max_color_error.max(color_error);
+    if color_error > COLOR_TOLERANCE {
+        failures.push(format!(
+            "{method}: colour {:?} is {color_error:.4} from the reference's {:?}",
+            &gpu.color[..3],
+            &expected.color[..3]
+        ));
+    }
+    let light_error = (f64::from(gpu.light[0]) - expected.light).abs();
+    if light_error > 0.02 {
+        failures.push(format!(
+            "{method}: light visibility {} against the reference's {:.4}",
+            gpu.light[0], expected.light
+        ));
+    }
+    failures
+}

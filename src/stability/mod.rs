@@ -1,0 +1,8 @@
+//! Numerical stability of the shading functions: the harness's inputs and bounds ([`cases`]),
+//! the independent f64 reference they are compared with ([`reference`]), the checks
+//! ([`check`]) and the runs over maps and methods ([`run`]).
+
+pub mod cases;
+pub mod check;
+pub mod reference;
+pub mod run;

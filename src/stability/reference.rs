@@ -1,0 +1,1466 @@
+//! The f64 reference of the stability harness ([`relief_render::harness`]): for one
+//! [`HarnessRecord`] and its batch's [`HarnessParams`], what every output of the harness's
+//! compute entry point should be.
+//!
+//! It is written from the formulas of `docs/methods.md` ("The formulas", "Effects", "Loop
+//! bounds, mip levels and the grazing guard") and ARCHITECTURE.md ("The surface every method
+//! describes": `z = s·h + b` in UV units along the normal, u along T, texture v against B), not
+//! from the WGSL: what it takes from the shaders is only their documented conventions and guards
+//! (the fallbacks of `safe_normalize` and `finite_or`, the grazing floor and its clamp, the loop
+//! bounds, which layer counts as a hit, how steps are counted), so a shader that drifts from its
+//! documentation disagrees with this module.
+//!
+//! Everything is computed in f64 from the f32 inputs, except where the GPU's data is itself
+//! quantised: heights are the `R16Float` values as uploaded, cone ratios the `R32Float` ones,
+//! normals the `RGBA8` ones, and parameters are read as the uniform block holds them (f32, the
+//! method's default bias computed as the harness computes it). GPU rounding is *not* reproduced;
+//! instead [`Expected`] says how close each discrete decision came to going the other way, so a
+//! caller comparing with tolerances knows where an exact comparison is meaningless:
+//!
+//! - [`Expected::margin`]: clearances at the march's decisions (see its documentation for what
+//!   counts, per method);
+//! - [`Expected::layer_margin`]: how close the layer count came to rounding the other way;
+//! - [`Expected::texel_margin`]: how close a cone step's UV came to a texel with another cone;
+//! - [`Expected::frame_margin`]: how well conditioned Gram–Schmidt was;
+//! - [`Expected::shadow_margin`]: how well conditioned the self-shadow ratio was.
+//!
+//! Harness conventions assumed (the module documentation of [`relief_render::harness`]): the
+//! camera at the origin, zero UV derivatives (every fetch reads mip 0 with the linear filter and
+//! repeat addressing), white albedo, a white point light with ambient 0.1, Blinn–Phong exponent
+//! 32 and strength 0.25, and no displaced geometry (`displaced_z = 0`).
+
+use glam::{DVec2, DVec3};
+use relief_material::cone::C_MAX;
+use relief_material::{
+    HeightField, MaterialTextures, ShadingMethod, TexelFormat, TextureImage, TextureSlot,
+};
+use relief_render::harness::{HarnessParams, HarnessRecord};
+use relief_render::method::{NormalSource, VertexStage, spec};
+use relief_render::uniforms::{MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SHADOW_STEPS};
+
+/// `finite_or`'s bound: a parameter at or above it (or NaN) is not a number the shader uses.
+const FINITE_BOUND: f32 = 3.0e38;
+/// `safe_normalize` accepts squared lengths strictly between these.
+const MIN_LENGTH_SQUARED: f64 = 1e-20;
+const MAX_LENGTH_SQUARED: f64 = 1e30;
+/// The grazing guard when the block's own is not a number, and the range it is clamped to.
+const DEFAULT_MIN_VIEW_COS: f32 = 0.05;
+const MIN_VIEW_COS_RANGE: (f32, f32) = (1e-3, 1.0);
+/// Below this, a secant's clearance span (and a cone step's reach) counts as zero.
+const SPAN_EPSILON: f64 = 1e-12;
+/// The self-shadow march: the light must be this far above the face's plane (l.z), and the
+/// distance travelled is never taken shorter than this (UV units).
+const LIGHT_Z_GATE: f64 = 1e-4;
+const MIN_TRAVEL: f64 = 1e-6;
+/// A blocker rising 1/16 of the distance travelled above the shadow ray shadows fully.
+const SHADOW_SOFTNESS: f64 = 16.0;
+/// The harness's lighting (module documentation of `relief_render::harness`).
+const AMBIENT: f64 = 0.1;
+const SPECULAR_EXPONENT: f64 = 32.0;
+const SPECULAR_STRENGTH: f64 = 0.25;
+/// The renderer's neutral normal texture `(128, 128, 255)` decoded as the GPU decodes `RGBA8`
+/// (`c / 255 · 2 − 1`): not exactly `(0, 0, 1)`, and the GPU samples exactly this.
+const NEUTRAL_NORMAL: [f32; 3] = [1.0 / 255.0, 1.0 / 255.0, 1.0];
+
+/// The textures as the GPU samples them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceMaterial {
+    /// Heights in 0..=1 as uploaded (the R16Float level 0 decoded back:
+    /// [`TextureImage::height_field`]`(0)` on the material's height image), row-major, top row
+    /// first.
+    pub heights: HeightField,
+    /// Cone ratios (UV units per unit height), row-major, same size as the heights; `None` →
+    /// every cone is [`C_MAX`] (the renderer's neutral cone texture). A ratio missing from a
+    /// short vector reads as 0 (no cone step), the safe side.
+    pub cones: Option<Vec<f32>>,
+    /// Tangent-space normals decoded from the normal map's level 0 (RGBA8: `n = rgb/255·2−1`),
+    /// row-major, with its width and height; `None` → the renderer's neutral normal texture,
+    /// `(128, 128, 255)`, which decodes to `(1/255, 1/255, 1)` rather than exactly `(0, 0, 1)`.
+    pub normals: Option<(u32, u32, Vec<[f32; 3]>)>,
+}
+
+impl ReferenceMaterial {
+    /// A material of `heights` only: neutral cones and normals.
+    pub fn from_heights(heights: HeightField) -> Self {
+        Self {
+            heights,
+            cones: None,
+            normals: None,
+        }
+    }
+
+    /// The level-0 data of `textures` as the harness uploads it: its height image (or the
+    /// neutral height 0), its cone map (derived from the heights on first use, as the harness
+    /// derives it) and its normal map. `None` when an image has an unexpected format or the cone
+    /// map's size differs from the heights'.
+    pub fn from_textures(textures: &MaterialTextures) -> Option<Self> {
+        let heights = match textures.image(TextureSlot::Height) {
+            Some(image) => image.height_field(0)?,
+            None => TextureImage::neutral(TextureSlot::Height).height_field(0)?,
+        };
+        let cones = match textures.image(TextureSlot::Cone) {
+            Some(image) => {
+                if image.format != TexelFormat::R32Float
+                    || (image.width, image.height) != (heights.width, heights.height)
+                {
+                    return None;
+                }
+                let ratios = image
+                    .mips
+                    .first()?
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .collect();
+                Some(ratios)
+            }
+            None => None,
+        };
+        let normals = match textures.image(TextureSlot::Normal) {
+            Some(image) => {
+                if image.format != TexelFormat::Rgba8Unorm {
+                    return None;
+                }
+                let decode = |c: u8| f32::from(c) / 255.0 * 2.0 - 1.0;
+                let texels = image
+                    .mips
+                    .first()?
+                    .chunks_exact(4)
+                    .map(|t| [decode(t[0]), decode(t[1]), decode(t[2])])
+                    .collect();
+                Some((image.width, image.height, texels))
+            }
+            None => None,
+        };
+        Some(Self {
+            heights,
+            cones,
+            normals,
+        })
+    }
+
+    fn height(&self, uv: DVec2) -> f64 {
+        bilinear(&self.heights, [uv.x, uv.y])
+    }
+
+    /// The cone ratio of the texel under `uv` (nearest texel, repeat addressing, never negative)
+    /// and how far, in texels, `uv` is from a texel whose ratio differs.
+    fn cone(&self, uv: DVec2) -> (f64, f64) {
+        let Some(cones) = &self.cones else {
+            return (f64::from(C_MAX), f64::INFINITY);
+        };
+        let (width, height) = (self.heights.width, self.heights.height);
+        if width == 0 || height == 0 {
+            return (0.0, f64::INFINITY);
+        }
+        let ratio = |x: u32, y: u32| {
+            let c = cones
+                .get(y as usize * width as usize + x as usize)
+                .copied()
+                .unwrap_or(0.0);
+            // The cone texture holds non-finite ratios as 0 and negative ones are read as 0.
+            if c.is_finite() { c.max(0.0) } else { 0.0 }
+        };
+        let axis = |coordinate: f64, size: u32| {
+            // Non-finite coordinates read texel 0, as the shader's guard replaces them by 0.
+            let coordinate = if coordinate.abs() < f64::from(FINITE_BOUND) {
+                coordinate
+            } else {
+                0.0
+            };
+            let position = (coordinate - coordinate.floor()) * f64::from(size);
+            let texel = (position.floor() as u32).min(size - 1);
+            let within = position - f64::from(texel);
+            // The nearer edge and the texel across it.
+            if within < 0.5 {
+                (texel, (texel + size - 1) % size, within)
+            } else {
+                (texel, (texel + 1) % size, 1.0 - within)
+            }
+        };
+        let (x, next_x, edge_x) = axis(uv.x, width);
+        let (y, next_y, edge_y) = axis(uv.y, height);
+        let c = ratio(x, y);
+        let mut margin = f64::INFINITY;
+        if ratio(next_x, y) != c {
+            margin = margin.min(edge_x);
+        }
+        if ratio(x, next_y) != c {
+            margin = margin.min(edge_y);
+        }
+        if ratio(next_x, next_y) != c {
+            margin = margin.min(edge_x.max(edge_y));
+        }
+        (f64::from(c), margin)
+    }
+
+    fn normal(&self, uv: DVec2) -> DVec3 {
+        let Some((width, height, texels)) = &self.normals else {
+            return DVec3::from(NEUTRAL_NORMAL.map(f64::from));
+        };
+        let mut sum = DVec3::ZERO;
+        for (index, weight) in taps(*width, *height, [uv.x, uv.y]) {
+            let n = texels.get(index).copied().unwrap_or([0.0, 0.0, 1.0]);
+            sum += weight * DVec3::from(n.map(f64::from));
+        }
+        sum
+    }
+}
+
+/// What the harness should output for one record, with how well conditioned each discrete
+/// decision on the way was.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Expected {
+    /// The re-orthogonalised tangent (unit, perpendicular to the normal).
+    pub tangent: [f64; 3],
+    /// The bitangent: handedness · cross(normal, tangent), the handedness flipped by `w < 0` and
+    /// by a mirrored transform.
+    pub bitangent: [f64; 3],
+    /// The frame's normal, turned towards the viewer on back faces.
+    pub normal: [f64; 3],
+    /// The unit view vector in tangent space (x along T, y along B, z along N).
+    pub view_ts: [f64; 3],
+    /// The method's hit UV (texture space).
+    pub uv: [f64; 2],
+    /// The method's height of the hit, `z` in UV units.
+    pub z: f64,
+    /// The method's loop iterations, counted as the shaders count them.
+    pub steps: u32,
+    /// Light visibility in `[0, 1]` (1 when self-shadowing is off).
+    pub light: f64,
+    /// Silhouettes: false when the hit UV left the UV bounds (true when the effect is off).
+    pub keep: bool,
+    /// `safe_normalize(world_position, (0, 0, 1))`.
+    pub safe_unit: [f64; 3],
+    /// `shade()`: white albedo × (ambient + diffuse · light) + specular, alpha 1.
+    pub color: [f64; 4],
+    /// The shading normal (vertex normal or normal map at the hit UV, through the frame).
+    pub shading_normal: [f64; 3],
+    /// How close the march came to a different decision: the smallest |clearance| at any
+    /// comparison whose outcome shaped the hit — every layer of the linear search up to and
+    /// including the hit (UV units; the slab's bottom layer, a hit by definition, excepted),
+    /// every binary-search midpoint (UV units for `relief`, height units for `cone_relief`),
+    /// every cone step up to and including the one that reached the surface (height units), and
+    /// for the secants of `occlusion` and `cone` the distance of their clearance span from the
+    /// 1e-12 below which it counts as zero (and for cone steps that of the step's reach `w + c`).
+    /// `+∞` when the method makes no such decision (flat, normal mapping, offset limiting, the
+    /// reference, cone methods with `s ≤ 0`).
+    pub margin: f64,
+    /// How close the layer count `mix(max, min, v.z)` came to rounding to another count: its
+    /// distance from the nearest half-integer, in layers (`+∞` for methods without layers, or
+    /// when both counts are equal).
+    pub layer_margin: f64,
+    /// Cone methods: the smallest distance, in texels, from the UV of a cone step that moved the
+    /// ray to a texel edge (or corner) beyond which the cone ratio differs; `+∞` otherwise.
+    pub texel_margin: f64,
+    /// The sine of the angle between the record's tangent and the frame's normal: near 0,
+    /// Gram–Schmidt divides rounding error by it. `+∞` for a zero or non-finite tangent, whose
+    /// fallback is certain.
+    pub frame_margin: f64,
+    /// Self-shadowing: the smaller of |l.z − 1e-4| (the gate below which the face blocks the
+    /// light) and the shortest distance travelled along the shadow ray at a sample (UV units),
+    /// which divides the error of a clearance (visibility's error ≈ 16 · clearance error / it).
+    /// `+∞` when the effect is off.
+    pub shadow_margin: f64,
+}
+
+/// Bilinear sample at texture-space `uv` with repeat addressing, texel centres at
+/// `(i + 0.5) / W`, as a GPU's linear filter on mip 0 (f64). A non-finite `uv` reads as 0 (a GPU
+/// is free to return anything there; nothing should be compared at such a UV), and an empty
+/// field reads 0.
+pub fn bilinear(field: &HeightField, uv: [f64; 2]) -> f64 {
+    taps(field.width, field.height, uv)
+        .into_iter()
+        .map(|(index, weight)| weight * field.data.get(index).copied().map_or(0.0, f64::from))
+        .sum()
+}
+
+/// The four texels a linear filter reads at `uv` and their weights (row-major indices).
+fn taps(width: u32, height: u32, uv: [f64; 2]) -> [(usize, f64); 4] {
+    if width == 0 || height == 0 {
+        return [(0, 0.0); 4];
+    }
+    let axis = |coordinate: f64, size: u32| {
+        let coordinate = if coordinate.is_finite() {
+            coordinate
+        } else {
+            0.0
+        };
+        let size = f64::from(size);
+        let position = coordinate * size - 0.5;
+        let lower = position.floor();
+        let weight = position - lower;
+        // Repeat addressing, in f64 so that huge UVs (a far-away tiled floor) cannot overflow.
+        let first = lower.rem_euclid(size) as usize;
+        let second = (lower + 1.0).rem_euclid(size) as usize;
+        (first, second, weight)
+    };
+    let (x0, x1, fx) = axis(uv[0], width);
+    let (y0, y1, fy) = axis(uv[1], height);
+    let row = width as usize;
+    [
+        (y0 * row + x0, (1.0 - fx) * (1.0 - fy)),
+        (y0 * row + x1, fx * (1.0 - fy)),
+        (y1 * row + x0, (1.0 - fx) * fy),
+        (y1 * row + x1, fx * fy),
+    ]
+}
+
+/// `value` when it is a number the shaders use (finite and below `finite_or`'s bound).
+fn finite_or(value: f32, fallback: f32) -> f32 {
+    if value.abs() < FINITE_BOUND {
+        value
+    } else {
+        fallback
+    }
+}
+
+/// A unit vector, or `fallback` when `v` is zero, tiny, huge or not a number.
+fn safe_normalize(v: DVec3, fallback: DVec3) -> DVec3 {
+    let length_squared = v.dot(v);
+    if length_squared > MIN_LENGTH_SQUARED && length_squared < MAX_LENGTH_SQUARED {
+        v / length_squared.sqrt()
+    } else {
+        fallback
+    }
+}
+
+fn xyz(v: [f32; 4]) -> DVec3 {
+    DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
+}
+
+struct Frame {
+    tangent: DVec3,
+    bitangent: DVec3,
+    normal: DVec3,
+}
+
+impl Frame {
+    fn to_tangent_space(&self, v: DVec3) -> DVec3 {
+        DVec3::new(
+            v.dot(self.tangent),
+            v.dot(self.bitangent),
+            v.dot(self.normal),
+        )
+    }
+}
+
+/// The re-orthogonalised frame (ARCHITECTURE.md: MikkTSpace's, bitangent = w · cross(N, T)) and
+/// its conditioning.
+fn tangent_frame(record: &HarnessRecord, mirrored: bool) -> (Frame, f64) {
+    let front_facing = record.flags[0] != 0;
+    let interpolated = safe_normalize(xyz(record.normal), DVec3::Z);
+    // Faces are two-sided: a back face shades with its normal turned to the viewer. A mirror
+    // flips every triangle's winding, so the rasteriser's front-facing flag means the opposite.
+    let normal = if front_facing != mirrored {
+        interpolated
+    } else {
+        -interpolated
+    };
+    let tangent_in = xyz(record.tangent);
+    let projected = tangent_in - normal * normal.dot(tangent_in);
+    // Any unit vector perpendicular to the normal will do; pick an axis far from it.
+    let helper = if normal.x.abs() > 0.9 {
+        DVec3::Y
+    } else {
+        DVec3::X
+    };
+    let tangent = safe_normalize(projected, helper.cross(normal).normalize());
+    let handedness = if record.tangent[3] < 0.0 { -1.0 } else { 1.0 };
+    let orientation = if mirrored { -1.0 } else { 1.0 };
+    let bitangent = handedness * orientation * normal.cross(tangent);
+    let length = tangent_in.length();
+    let margin = if tangent_in.is_finite() && length > 0.0 {
+        projected.length() / length
+    } else {
+        f64::INFINITY
+    };
+    (
+        Frame {
+            tangent,
+            bitangent,
+            normal,
+        },
+        margin,
+    )
+}
+
+/// The method's uniform block as the shader reads it, its guards applied.
+struct Block {
+    scale: f64,
+    bias: f64,
+    floor_cos: f64,
+    min_layers: u32,
+    max_layers: u32,
+    refine_steps: u32,
+    cone_steps: u32,
+    shadow_steps: u32,
+}
+
+impl Block {
+    fn new(params: &HarnessParams) -> Self {
+        let p = &params.params;
+        // The block holds the bias the harness writes: the material's, or the method's default
+        // computed in f32 from the unsanitised scale.
+        let bias = spec(params.method).bias(p);
+        let floor_cos = finite_or(params.min_view_cos, DEFAULT_MIN_VIEW_COS)
+            .clamp(MIN_VIEW_COS_RANGE.0, MIN_VIEW_COS_RANGE.1);
+        Self {
+            scale: f64::from(finite_or(p.scale, 0.0)),
+            bias: f64::from(finite_or(bias, 0.0)),
+            floor_cos: f64::from(floor_cos),
+            min_layers: p.min_layers.clamp(1, MAX_LAYERS),
+            max_layers: p.max_layers.clamp(1, MAX_LAYERS),
+            refine_steps: p.refine_steps.min(MAX_REFINE_STEPS),
+            cone_steps: p.cone_steps.clamp(1, MAX_CONE_STEPS),
+            shadow_steps: p.shadow_steps.clamp(1, MAX_SHADOW_STEPS),
+        }
+    }
+
+    fn surface_z(&self, h: f64) -> f64 {
+        self.scale * h + self.bias
+    }
+
+    /// The relief slab's top and bottom.
+    fn z_top(&self) -> f64 {
+        self.bias.max(self.scale + self.bias)
+    }
+
+    fn z_bottom(&self) -> f64 {
+        self.bias.min(self.scale + self.bias)
+    }
+
+    /// `n = round(mix(max_layers, min_layers, v.z))` with the grazing count never below the
+    /// frontal one (WGSL's `round` breaks ties to even), and how far `mix` was from a tie.
+    fn layer_count(&self, view_cos: f64) -> (u32, f64) {
+        let frontal = f64::from(self.min_layers);
+        let grazing = f64::from(self.max_layers).max(frontal);
+        let c = view_cos.clamp(0.0, 1.0);
+        let layers = grazing * (1.0 - c) + frontal * c;
+        let n = (layers.round_ties_even() as u32).clamp(1, MAX_LAYERS);
+        let margin = if grazing == frontal {
+            f64::INFINITY
+        } else {
+            (layers - layers.floor() - 0.5).abs()
+        };
+        (n, margin)
+    }
+}
+
+/// The view ray through the slab: at height `z` it lies at `uv0 + z·d`, `d = (v.x, −v.y)/v.z`
+/// with `v.z` floored by the grazing guard.
+struct Ray {
+    uv0: DVec2,
+    d: DVec2,
+    z_top: f64,
+    z_bottom: f64,
+    view_cos: f64,
+}
+
+impl Ray {
+    fn new(uv0: DVec2, view_ts: DVec3, block: &Block) -> Self {
+        // Smaller, negative and NaN cosines all march as the most grazing view allowed.
+        let view_cos = if view_ts.z > block.floor_cos {
+            view_ts.z.min(1.0)
+        } else {
+            block.floor_cos
+        };
+        Self {
+            uv0,
+            d: DVec2::new(view_ts.x, -view_ts.y) / view_cos,
+            z_top: block.z_top(),
+            z_bottom: block.z_bottom(),
+            view_cos,
+        }
+    }
+
+    /// The height at parameter `t` (0 = the slab's top, 1 = its bottom).
+    fn z(&self, t: f64) -> f64 {
+        self.z_top * (1.0 - t) + self.z_bottom * t
+    }
+
+    fn uv(&self, t: f64) -> DVec2 {
+        self.uv0 + self.z(t) * self.d
+    }
+
+    fn hit(&self, t: f64, steps: u32) -> Hit {
+        Hit {
+            uv: self.uv(t),
+            z: self.z(t),
+            steps,
+        }
+    }
+}
+
+struct Hit {
+    uv: DVec2,
+    z: f64,
+    steps: u32,
+}
+
+/// The conditioning of the march's decisions (see [`Expected`]).
+struct Margins {
+    clearance: f64,
+    layers: f64,
+    texels: f64,
+}
+
+impl Margins {
+    fn clearance(&mut self, value: f64) {
+        self.clearance = self.clearance.min(value.abs());
+    }
+}
+
+/// The linear search's bracket: the last layer above the surface and the first at or below it.
+struct Bracket {
+    t_above: f64,
+    clearance_above: f64,
+    t_below: f64,
+    clearance_below: f64,
+    steps: u32,
+}
+
+/// Steep parallax's march: layers `t_i = i/n`, the first with `z_i ≤ s·h(uv_i) + b` wins; the
+/// bottom layer lies below every surface point, so it is a hit whatever rounding says.
+fn linear_search(
+    ray: &Ray,
+    block: &Block,
+    material: &ReferenceMaterial,
+    m: &mut Margins,
+) -> Bracket {
+    let (n, layer_margin) = block.layer_count(ray.view_cos);
+    m.layers = m.layers.min(layer_margin);
+    let mut t_above = 0.0;
+    let mut clearance_above = 0.0;
+    let mut k = 0;
+    loop {
+        let t = f64::from(k) / f64::from(n);
+        let z = ray.z(t);
+        let clearance = z - block.surface_z(material.height(ray.uv0 + z * ray.d));
+        if k == n {
+            // A hit by definition: its clearance decides nothing.
+            return Bracket {
+                t_above,
+                clearance_above,
+                t_below: t,
+                clearance_below: clearance,
+                steps: k + 1,
+            };
+        }
+        m.clearance(clearance);
+        if clearance <= 0.0 {
+            if k == 0 {
+                // The ray meets the surface at the slab's top: the bracket is that one point.
+                t_above = t;
+                clearance_above = clearance;
+            }
+            return Bracket {
+                t_above,
+                clearance_above,
+                t_below: t,
+                clearance_below: clearance,
+                steps: k + 1,
+            };
+        }
+        t_above = t;
+        clearance_above = clearance;
+        k += 1;
+    }
+}
+
+/// The secant between a point above the surface and one at or below it: where the straight line
+/// through their clearances crosses zero, as a weight from `above` (0) to `below` (1). A span
+/// that is (nearly) zero gives 0.
+fn secant_weight(clearance_above: f64, clearance_below: f64, m: &mut Margins) -> f64 {
+    let span = clearance_above - clearance_below;
+    m.clearance(span - SPAN_EPSILON);
+    if span > SPAN_EPSILON {
+        (clearance_above / span).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// `refine_steps` halvings of `[above, below]`, keeping the half whose ends straddle the surface;
+/// `clearance(t)` is the ray's clearance at `t`. Returns the final midpoint.
+fn bisect(
+    mut above: f64,
+    mut below: f64,
+    steps: u32,
+    m: &mut Margins,
+    mut clearance: impl FnMut(f64) -> f64,
+) -> f64 {
+    for _ in 0..steps {
+        let mid = 0.5 * (above + below);
+        let c = clearance(mid);
+        m.clearance(c);
+        if c <= 0.0 {
+            below = mid;
+        } else {
+            above = mid;
+        }
+    }
+    0.5 * (above + below)
+}
+
+/// Relaxed cone stepping in height units: `t` from the slab's top, the ray at height `1 − t`.
+struct ConeMarch {
+    t_above: f64,
+    clearance_above: f64,
+    t_below: f64,
+    clearance_below: f64,
+    /// Where the march ended: the first point at or below the surface, or the last point reached.
+    t_end: f64,
+    found: bool,
+    steps: u32,
+}
+
+fn cone_march(
+    ray: &Ray,
+    block: &Block,
+    material: &ReferenceMaterial,
+    m: &mut Margins,
+) -> ConeMarch {
+    let (layers, layer_margin) = block.layer_count(ray.view_cos);
+    m.layers = m.layers.min(layer_margin);
+    // UV moved per unit of t.
+    let w = ray.d.length() * block.scale.max(0.0);
+    // No step shorter than one layer of the linear search at this view.
+    let min_dt = 1.0 / f64::from(layers);
+    let mut march = ConeMarch {
+        // Before any step there is no point above: a hit at t = 0 gives t = 0 whatever these are.
+        t_above: 0.0,
+        clearance_above: 1.0,
+        t_below: 1.0,
+        clearance_below: 0.0,
+        t_end: 0.0,
+        found: false,
+        steps: 0,
+    };
+    let mut t: f64 = 0.0;
+    for i in 0..block.cone_steps {
+        let uv = ray.uv0 + (ray.z_top - t * block.scale) * ray.d;
+        let h = material.height(uv);
+        let clearance = (1.0 - t) - h;
+        march.steps = i + 1;
+        m.clearance(clearance);
+        if clearance <= 0.0 {
+            march.found = true;
+            march.t_below = t;
+            march.clearance_below = clearance;
+            break;
+        }
+        march.t_above = t;
+        march.clearance_above = clearance;
+        let (c, texel_margin) = material.cone(uv);
+        m.texels = m.texels.min(texel_margin);
+        // The step to the cone's side: w·dt = c·(clearance − dt).
+        let reach = w + c;
+        m.clearance(reach - SPAN_EPSILON);
+        let dt = if reach > SPAN_EPSILON {
+            c * clearance / reach
+        } else {
+            clearance
+        };
+        t = (t + dt.max(min_dt)).min(1.0);
+    }
+    march.t_end = if march.found { march.t_below } else { t };
+    march
+}
+
+/// The hit of every method, by an exhaustive match: a new method does not compile until its
+/// reference is written here.
+fn method_hit(
+    method: ShadingMethod,
+    uv0: DVec2,
+    view_ts: DVec3,
+    block: &Block,
+    material: &ReferenceMaterial,
+    m: &mut Margins,
+) -> Hit {
+    let flat = Hit {
+        uv: uv0,
+        z: 0.0,
+        steps: 0,
+    };
+    match method {
+        ShadingMethod::Flat | ShadingMethod::NormalMapped => flat,
+        ShadingMethod::ParallaxOffset => {
+            // One fetch, the shift not divided by v.z: bounded by |s·h + b| at any angle.
+            let z = block.surface_z(material.height(uv0));
+            Hit {
+                uv: uv0 + z * DVec2::new(view_ts.x, -view_ts.y),
+                z,
+                steps: 1,
+            }
+        }
+        ShadingMethod::Steep => {
+            let ray = Ray::new(uv0, view_ts, block);
+            let b = linear_search(&ray, block, material, m);
+            ray.hit(b.t_below, b.steps)
+        }
+        ShadingMethod::Occlusion => {
+            let ray = Ray::new(uv0, view_ts, block);
+            let b = linear_search(&ray, block, material, m);
+            let t = if b.steps > 1 {
+                let w = secant_weight(b.clearance_above, b.clearance_below, m);
+                b.t_above + (b.t_below - b.t_above) * w
+            } else {
+                b.t_below
+            };
+            ray.hit(t, b.steps)
+        }
+        ShadingMethod::Relief => {
+            let ray = Ray::new(uv0, view_ts, block);
+            let b = linear_search(&ray, block, material, m);
+            let t = bisect(b.t_above, b.t_below, block.refine_steps, m, |t| {
+                let z = ray.z(t);
+                z - block.surface_z(material.height(ray.uv0 + z * ray.d))
+            });
+            ray.hit(t, b.steps + block.refine_steps)
+        }
+        ShadingMethod::Cone | ShadingMethod::ConeRelief => {
+            let ray = Ray::new(uv0, view_ts, block);
+            if block.scale <= 0.0 {
+                // An upside-down (or flat) relief is not what the cone map describes: the plane
+                // at the slab's top.
+                return ray.hit(0.0, 0);
+            }
+            let march = cone_march(&ray, block, material, m);
+            if !march.found {
+                // Short of the surface after every step: the point reached.
+                return ray.hit(march.t_end, march.steps);
+            }
+            if method == ShadingMethod::Cone {
+                let t = if march.steps > 1 {
+                    let w = secant_weight(march.clearance_above, march.clearance_below, m);
+                    march.t_above + (march.t_below - march.t_above) * w
+                } else {
+                    march.t_below
+                };
+                ray.hit(t, march.steps)
+            } else {
+                let t = bisect(march.t_above, march.t_below, block.refine_steps, m, |t| {
+                    (1.0 - t) - material.height(ray.uv0 + (ray.z_top - t * block.scale) * ray.d)
+                });
+                ray.hit(t, march.steps + block.refine_steps)
+            }
+        }
+        // In the harness the reference's geometry is not displaced (displaced_z = 0): the
+        // rasterised point is the hit.
+        ShadingMethod::Reference => flat,
+    }
+}
+
+/// Soft self-shadowing through the height field (docs/methods.md, "Effects"), and its
+/// conditioning.
+fn soft_shadow(
+    frame: &Frame,
+    position: DVec3,
+    light_position: DVec3,
+    hit_uv: DVec2,
+    block: &Block,
+    material: &ReferenceMaterial,
+) -> (f64, f64) {
+    let l = frame.to_tangent_space(safe_normalize(light_position - position, frame.normal));
+    let gate_margin = (l.z - LIGHT_Z_GATE).abs();
+    if l.z.is_nan() || l.z <= LIGHT_Z_GATE {
+        // A light at or below the face's plane is blocked by the face.
+        return (0.0, gate_margin);
+    }
+    let z_top = block.z_top();
+    // From the surface at the hit's UV: a steep layer below the surface must not shadow itself.
+    let z0 = block.surface_z(material.height(hit_uv)).min(z_top);
+    // The grazing guard applies to the light's direction as to the view's.
+    let light_cos = l.z.max(block.floor_cos);
+    let uv_per_z = DVec2::new(l.x, -l.y) / light_cos;
+    let n = block.shadow_steps;
+    let dz = (z_top - z0) / f64::from(n);
+    let mut blocked: f64 = 0.0;
+    let mut shortest = f64::INFINITY;
+    for i in 1..=n {
+        let rise = dz * f64::from(i);
+        let above = block.surface_z(material.height(hit_uv + rise * uv_per_z)) - (z0 + rise);
+        let travelled = (rise / light_cos).max(MIN_TRAVEL);
+        shortest = shortest.min(travelled);
+        blocked = blocked.max(above / travelled);
+    }
+    let visibility = 1.0 - (blocked * SHADOW_SOFTNESS).clamp(0.0, 1.0);
+    (visibility, gate_margin.min(shortest))
+}
+
+/// The normal map's normal at `uv` through the frame (the frame's normal when it degenerates).
+fn mapped_normal(frame: &Frame, material: &ReferenceMaterial, uv: DVec2) -> DVec3 {
+    let n = material.normal(uv);
+    safe_normalize(
+        frame.tangent * n.x + frame.bitangent * n.y + frame.normal * n.z,
+        frame.normal,
+    )
+}
+
+/// Blinn–Phong with the harness's white point light, white albedo and ambient 0.1; `visibility`
+/// scales the direct part.
+fn shade(normal: DVec3, position: DVec3, light_position: DVec3, visibility: f64) -> [f64; 4] {
+    let light_dir = safe_normalize(light_position - position, normal);
+    let view_dir = safe_normalize(-position, DVec3::Z);
+    let half_dir = safe_normalize(light_dir + view_dir, normal);
+    let visibility = visibility.clamp(0.0, 1.0);
+    let diffuse = normal.dot(light_dir).max(0.0) * visibility;
+    // No highlight where the light does not reach the surface.
+    let specular = if diffuse > 0.0 {
+        normal.dot(half_dir).max(0.0).powf(SPECULAR_EXPONENT) * visibility
+    } else {
+        0.0
+    };
+    let lit = AMBIENT + diffuse + specular * SPECULAR_STRENGTH;
+    [lit, lit, lit, 1.0]
+}
+
+/// What the harness should output for `record` under `params` with `material`'s textures.
+pub fn expected(
+    record: &HarnessRecord,
+    params: &HarnessParams,
+    material: &ReferenceMaterial,
+) -> Expected {
+    let row = spec(params.method);
+    let effects = params.effects.masked(row.effects);
+    let position = xyz(record.world_position);
+    let light_position = DVec3::from(params.light_position.map(f64::from));
+    let uv0 = DVec2::new(f64::from(record.uv[0]), f64::from(record.uv[1]));
+    let (frame, frame_margin) = tangent_frame(record, params.mirrored);
+    // The camera is at the origin; a zero or non-finite view vector falls back to world +Z.
+    let view_ts = frame.to_tangent_space(safe_normalize(-position, DVec3::Z));
+    let block = Block::new(params);
+    let mut margins = Margins {
+        clearance: f64::INFINITY,
+        layers: f64::INFINITY,
+        texels: f64::INFINITY,
+    };
+    let hit = method_hit(params.method, uv0, view_ts, &block, material, &mut margins);
+    let keep = !effects.silhouette || {
+        let [min_u, min_v, max_u, max_v] = params.uv_bounds.map(f64::from);
+        hit.uv.x >= min_u && hit.uv.y >= min_v && hit.uv.x <= max_u && hit.uv.y <= max_v
+    };
+    let (light, shadow_margin) = match (effects.self_shadow, row.vertex) {
+        (false, _) => (1.0, f64::INFINITY),
+        (true, VertexStage::Surface) => {
+            soft_shadow(&frame, position, light_position, hit.uv, &block, material)
+        }
+        // The reference's shadows are a shadow map the harness does not have: nothing of the
+        // height field to compare with.
+        (true, VertexStage::DisplacedGrid) => (1.0, f64::INFINITY),
+    };
+    let shading_normal = match row.normal {
+        NormalSource::Vertex => frame.normal,
+        NormalSource::NormalMap => mapped_normal(&frame, material, hit.uv),
+    };
+    let color = shade(shading_normal, position, light_position, light);
+    Expected {
+        tangent: frame.tangent.to_array(),
+        bitangent: frame.bitangent.to_array(),
+        normal: frame.normal.to_array(),
+        view_ts: view_ts.to_array(),
+        uv: hit.uv.to_array(),
+        z: hit.z,
+        steps: hit.steps,
+        light,
+        keep,
+        safe_unit: safe_normalize(position, DVec3::Z).to_array(),
+        color,
+        shading_normal: shading_normal.to_array(),
+        margin: margins.clearance,
+        layer_margin: margins.layers,
+        texel_margin: margins.texels,
+        frame_margin,
+        shadow_margin,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use relief_material::{Effects, ParallaxParams};
+
+    use super::*;
+
+    /// A constant field of `h` as the GPU holds it (rounded to f16).
+    fn constant(h: f32) -> ReferenceMaterial {
+        let field = HeightField::from_fn(4, 4, |_, _| h);
+        let uploaded = TextureImage::from_height_field(&field)
+            .height_field(0)
+            .expect("a height texture decodes");
+        ReferenceMaterial::from_heights(uploaded)
+    }
+
+    /// The uploaded (f16) value of `h`.
+    fn quantised(h: f32) -> f64 {
+        f64::from(constant(h).heights.data[0])
+    }
+
+    fn record(
+        uv: [f32; 2],
+        position: [f32; 3],
+        normal: [f32; 3],
+        tangent: [f32; 4],
+    ) -> HarnessRecord {
+        HarnessRecord {
+            uv,
+            world_position: [position[0], position[1], position[2], 1.0],
+            normal: [normal[0], normal[1], normal[2], 0.0],
+            tangent,
+            flags: [1, 0, 0, 0],
+            ..Default::default()
+        }
+    }
+
+    /// A face in the plane z = −1 seen straight on from the camera at the origin.
+    fn frontal(uv: [f32; 2]) -> HarnessRecord {
+        record(uv, [0.0, 0.0, -1.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0, 1.0])
+    }
+
+    fn params(method: ShadingMethod) -> HarnessParams {
+        HarnessParams::new(method)
+    }
+
+    fn assert_close(actual: f64, expected: f64, tolerance: f64, what: &str) {
+        assert!(
+            (actual - expected).abs() <= tolerance,
+            "{what}: {actual} is not within {tolerance} of {expected}"
+        );
+    }
+
+    fn length(v: [f64; 3]) -> f64 {
+        DVec3::from(v).length()
+    }
+
+    fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+        DVec3::from(a).dot(DVec3::from(b))
+    }
+
+    fn all_finite(e: &Expected) -> bool {
+        let vectors = [
+            e.tangent,
+            e.bitangent,
+            e.normal,
+            e.view_ts,
+            e.safe_unit,
+            e.shading_normal,
+        ];
+        vectors.iter().flatten().all(|c| c.is_finite())
+            && e.uv.iter().all(|c| c.is_finite())
+            && e.color.iter().all(|c| c.is_finite())
+            && e.z.is_finite()
+            && e.light.is_finite()
+    }
+
+    #[test]
+    fn frontal_view_on_a_constant_height_hits_exactly() {
+        let material = constant(0.3);
+        let h = quantised(0.3);
+        let uv = [0.25, 0.75];
+        for method in [
+            ShadingMethod::ParallaxOffset,
+            ShadingMethod::Occlusion,
+            ShadingMethod::Relief,
+            ShadingMethod::Cone,
+            ShadingMethod::ConeRelief,
+        ] {
+            let p = params(method);
+            let s = f64::from(p.params.scale);
+            let b = f64::from(spec(method).bias(&p.params));
+            let e = expected(&frontal(uv), &p, &material);
+            assert_eq!(e.view_ts, [0.0, 0.0, 1.0], "{method}: the view is frontal");
+            // A frontal ray does not move across the texture, whatever its depth.
+            assert_eq!(e.uv, [0.25, 0.75], "{method}: the UV stays");
+            // Relief and cone_relief end at the midpoint of their last bracket, halved 6 times:
+            // within half of that of its lower end. Relief's bracket is one layer of 8;
+            // cone_relief's is its one cone step, which landed exactly on the surface (t = 1 − h)
+            // and the bisection moves off it again.
+            let tolerance = match method {
+                ShadingMethod::Relief => s / 8.0 / 128.0,
+                ShadingMethod::ConeRelief => s * (1.0 - h) / 128.0 + 1e-12,
+                _ => 1e-12,
+            };
+            assert_close(e.z, s * h + b, tolerance, method.id());
+        }
+        // The cone map's widest cones take a frontal ray onto the surface in one step, then the
+        // secant of a linear clearance is exact.
+        let e = expected(&frontal(uv), &params(ShadingMethod::Cone), &material);
+        assert!(e.steps <= 3, "cone steps: {}", e.steps);
+    }
+
+    #[test]
+    fn offset_limiting_shifts_by_the_surface_height_along_the_view() {
+        // The eye sees the point along (0.3, −0.4, 1)/√1.25; T = x, B = N × T = y.
+        let r = record(
+            [0.5, 0.5],
+            [-0.3, 0.4, -1.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 1.0],
+        );
+        let material = constant(0.75);
+        let e = expected(&r, &params(ShadingMethod::ParallaxOffset), &material);
+        let root = 1.25f64.sqrt();
+        for (actual, hand) in e.view_ts.iter().zip([0.3 / root, -0.4 / root, 1.0 / root]) {
+            assert_close(*actual, hand, 1e-7, "view_ts");
+        }
+        // z = s·h + b with the tutorial's b = −s/2: 0.04·0.75 − 0.02 = 0.01 (0.75 is exact in
+        // f16), and the shift is z·(v.x, −v.y) = 0.01·(0.3, 0.4)/√1.25.
+        assert_close(e.z, 0.01, 1e-9, "z");
+        assert_close(e.uv[0] - 0.5, 0.002_683_281_6, 1e-9, "u shift");
+        assert_close(e.uv[1] - 0.5, 0.003_577_708_8, 1e-9, "v shift");
+        assert_eq!(e.steps, 1);
+        assert_eq!(e.margin, f64::INFINITY, "no decision to make");
+    }
+
+    #[test]
+    fn steep_on_a_constant_field_stops_at_the_first_layer_below() {
+        let p = params(ShadingMethod::Steep);
+        // Frontal: 8 layers at z_k = −0.005·k; the surface 0.04·0.3 − 0.04 ≈ −0.028 lies between
+        // layers 5 and 6, so layer 6 (the 7th sampled) wins.
+        let e = expected(&frontal([0.5, 0.5]), &p, &constant(0.3));
+        assert_eq!(e.steps, 7);
+        assert_close(e.z, -0.03, 1e-9, "layer 6");
+        assert_eq!(e.uv, [0.5, 0.5]);
+        assert_eq!(e.layer_margin, 0.5, "8 layers exactly at a frontal view");
+        // A surface at the slab's top is met by the first layer, at its bottom by the last.
+        let top = expected(&frontal([0.5, 0.5]), &p, &constant(1.0));
+        assert_eq!((top.steps, top.z), (1, 0.0));
+        let bottom = expected(&frontal([0.5, 0.5]), &p, &constant(0.0));
+        assert_eq!(bottom.steps, 9);
+        assert_close(bottom.z, -0.04, 1e-9, "the slab's bottom");
+        // A layer exactly on the surface is a decision the GPU's rounding can flip.
+        let tie = expected(&frontal([0.5, 0.5]), &p, &constant(0.5));
+        assert_eq!((tie.steps, tie.margin), (5, 0.0));
+
+        // 60° from the normal: v = (sin 60°, 0, 1/2), round(32·(1 − ½) + 8·½) = 20 layers at
+        // z_k = −0.002·k; the surface 0.04·h − 0.04 for h = f16(0.31) ≈ −0.0276 is first
+        // passed at layer 14.
+        let (sin, cos) = (60f32.to_radians().sin(), 60f32.to_radians().cos());
+        let r = record(
+            [0.5, 0.5],
+            [-sin, 0.0, -cos],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 1.0],
+        );
+        let e = expected(&r, &p, &constant(0.31));
+        assert_eq!(e.steps, 15);
+        assert_close(e.z, -0.028, 1e-9, "layer 14");
+        // uv = uv₀ + z·(v.x, −v.y)/v.z.
+        assert_close(e.uv[0], 0.5 - 0.028 * 3f64.sqrt(), 1e-6, "u");
+        assert_close(e.uv[1], 0.5, 1e-9, "v");
+        assert!(e.margin > 1e-4, "well away from a tie: {}", e.margin);
+    }
+
+    #[test]
+    fn tangent_frame_fallbacks_are_orthonormal_and_finite() {
+        let normals = [
+            [0.0, 0.0, 1.0],
+            [1.0, 1.0, 1.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+        ];
+        let material = constant(0.5);
+        for normal in normals {
+            let tangents = [
+                [0.0, 0.0, 0.0, 1.0],
+                // Parallel to the normal (and, for the zero normal, to its fallback +z).
+                [
+                    normal[0] * 2.0,
+                    normal[1] * 2.0,
+                    normal[2] * 2.0 + 1e-30,
+                    1.0,
+                ],
+                [0.0, 0.0, 3.0, -1.0],
+                [f32::NAN, 0.0, 0.0, 1.0],
+                [f32::INFINITY, 1.0, 0.0, 1.0],
+                [1.0, 0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0, f32::NAN],
+                [1e-30, 0.0, 0.0, 1.0],
+                [1e20, 0.0, 0.0, 1.0],
+            ];
+            for tangent in tangents {
+                let r = record([0.5, 0.5], [0.1, 0.2, -1.0], normal, tangent);
+                let e = expected(&r, &params(ShadingMethod::NormalMapped), &material);
+                let what = format!("normal {normal:?}, tangent {tangent:?}");
+                assert!(all_finite(&e), "{what}: {e:?}");
+                for v in [e.tangent, e.bitangent, e.normal] {
+                    assert_close(length(v), 1.0, 1e-12, &what);
+                }
+                assert_close(dot(e.tangent, e.normal), 0.0, 1e-12, &what);
+                assert_close(dot(e.bitangent, e.normal), 0.0, 1e-12, &what);
+                assert_close(dot(e.tangent, e.bitangent), 0.0, 1e-12, &what);
+                assert_close(length(e.view_ts), 1.0, 1e-12, &what);
+            }
+        }
+        // w = 0 and w = NaN count as right-handed: B = N × T.
+        for w in [0.0, f32::NAN] {
+            let r = record(
+                [0.5, 0.5],
+                [0.0, 0.0, -1.0],
+                [0.0, 0.0, 1.0],
+                [1.0, 0.0, 0.0, w],
+            );
+            let e = expected(&r, &params(ShadingMethod::NormalMapped), &material);
+            assert_eq!(e.bitangent, [0.0, 1.0, 0.0], "w = {w}");
+        }
+        // The degenerate cases are flagged: a tangent along the normal has no direction left.
+        let r = record(
+            [0.5, 0.5],
+            [0.0, 0.0, -1.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, 2.0, 1.0],
+        );
+        let e = expected(&r, &params(ShadingMethod::NormalMapped), &material);
+        assert_eq!(e.frame_margin, 0.0);
+        assert_eq!(
+            e.tangent,
+            [0.0, -1.0, 0.0],
+            "x × N, the helper axis's fallback"
+        );
+    }
+
+    #[test]
+    fn mirrored_transforms_flip_the_bitangent() {
+        let material = constant(0.5);
+        let plain = frontal([0.5, 0.5]);
+        let unmirrored = expected(&plain, &params(ShadingMethod::NormalMapped), &material);
+        // A mirror flips the winding, so the rasteriser calls the face that looks at the camera
+        // a back face: flags.x = 0.
+        let mut mirrored_record = plain;
+        mirrored_record.flags[0] = 0;
+        let mirrored_params = HarnessParams {
+            mirrored: true,
+            ..params(ShadingMethod::NormalMapped)
+        };
+        let mirrored = expected(&mirrored_record, &mirrored_params, &material);
+        assert_eq!(mirrored.normal, unmirrored.normal);
+        assert_eq!(mirrored.tangent, unmirrored.tangent);
+        assert_eq!(
+            mirrored.bitangent,
+            unmirrored.bitangent.map(|c| -c),
+            "cross(N, T) changes sign"
+        );
+        // The view's y in tangent space flips with B.
+        let r = record(
+            [0.5, 0.5],
+            [0.0, 0.3, -1.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 1.0],
+        );
+        let mut mirrored_r = r;
+        mirrored_r.flags[0] = 0;
+        let a = expected(&r, &params(ShadingMethod::NormalMapped), &material);
+        let b = expected(&mirrored_r, &mirrored_params, &material);
+        assert_eq!(a.view_ts[1], -b.view_ts[1]);
+        // A front-facing flag under a mirror is the far side of the face: the normal turns.
+        let back = expected(&plain, &mirrored_params, &material);
+        assert_eq!(back.normal, [0.0, 0.0, -1.0]);
+    }
+
+    #[test]
+    fn non_finite_and_zero_view_vectors_give_finite_results() {
+        let material = constant(0.4);
+        let effects = Effects::ALL;
+        for position in [
+            [f32::NAN, 0.0, -1.0],
+            [f32::INFINITY, 0.0, -1.0],
+            [0.0, 0.0, 0.0],
+            [1e-30, 0.0, 0.0],
+            [f32::MAX, f32::MAX, f32::MAX],
+        ] {
+            for &method in ShadingMethod::ALL {
+                let r = record([0.5, 0.5], position, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0, 1.0]);
+                let p = HarnessParams {
+                    effects,
+                    ..params(method)
+                };
+                let e = expected(&r, &p, &material);
+                assert!(all_finite(&e), "{method} at {position:?}: {e:?}");
+                // The view falls back to world +z, here the face's normal.
+                assert_eq!(e.view_ts, [0.0, 0.0, 1.0], "{method} at {position:?}");
+                assert_eq!(e.safe_unit, [0.0, 0.0, 1.0]);
+            }
+        }
+        // On a face whose normal is +x the same fallback lies in the face's plane: the most
+        // grazing view, marched at the guard's floor.
+        let r = record(
+            [0.5, 0.5],
+            [f32::NAN, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 1.0],
+        );
+        let e = expected(&r, &params(ShadingMethod::Relief), &material);
+        assert!(all_finite(&e));
+        assert_eq!(e.view_ts[2], 0.0);
+    }
+
+    #[test]
+    fn hard_parameters_stay_finite_within_the_documented_bounds() {
+        let checker = HeightField::from_fn(8, 8, |x, y| ((x + y) % 2) as f32);
+        let cones: Vec<f32> = (0..64).map(|i| (i % 3) as f32 * 0.01).collect();
+        let material = ReferenceMaterial {
+            cones: Some(cones),
+            ..ReferenceMaterial::from_heights(checker)
+        };
+        let uv0: [f32; 2] = [0.3, -2.7];
+        let scales = [
+            0.0,
+            1e-7,
+            0.04,
+            1.0,
+            100.0,
+            -0.04,
+            f32::NAN,
+            f32::INFINITY,
+            3.1e38,
+        ];
+        let biases = [None, Some(0.5), Some(-7.0), Some(f32::NAN)];
+        let layers = [(0, 0), (1, 1), (2, 1), (8, 32), (32, 8), (1000, 5000)];
+        let floors = [0.05, 0.0, -1.0, 2.0, f32::NAN];
+        let positions = [
+            [0.0, 0.0, -1.0],
+            [-0.7, 0.2, -0.7],
+            [-1.0, 0.0, 0.0],
+            [-1.0, 0.0, 1e-6],
+            [0.3, 0.1, 1.0],
+        ];
+        for &method in ShadingMethod::ALL {
+            for scale in scales {
+                for bias in biases {
+                    for (min_layers, max_layers) in layers {
+                        for floor in floors {
+                            let p = HarnessParams {
+                                effects: Effects::ALL,
+                                params: ParallaxParams {
+                                    scale,
+                                    bias,
+                                    min_layers,
+                                    max_layers,
+                                    refine_steps: max_layers,
+                                    cone_steps: max_layers,
+                                    shadow_steps: min_layers,
+                                    ..ParallaxParams::default()
+                                },
+                                min_view_cos: floor,
+                                ..params(method)
+                            };
+                            let block = Block::new(&p);
+                            let reach =
+                                block.z_top().abs().max(block.z_bottom().abs()) / block.floor_cos;
+                            for position in positions {
+                                let r =
+                                    record(uv0, position, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0, 1.0]);
+                                let e = expected(&r, &p, &material);
+                                let what = format!("{method}, {p:?}, {position:?}");
+                                assert!(all_finite(&e), "{what}: {e:?}");
+                                assert!((0.0..=1.0).contains(&e.light), "{what}");
+                                let bound = MAX_LAYERS + 1 + MAX_REFINE_STEPS;
+                                assert!(e.steps <= bound, "{what}: {} steps", e.steps);
+                                let moved = (DVec2::from(e.uv)
+                                    - DVec2::new(f64::from(uv0[0]), f64::from(uv0[1])))
+                                .length();
+                                assert!(
+                                    moved <= reach * (1.0 + 1e-12),
+                                    "{what}: moved {moved} > {reach}"
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn self_shadow_sees_the_light_above_and_not_below() {
+        let material = constant(0.5);
+        let p = |light: [f32; 3]| HarnessParams {
+            effects: Effects::ALL,
+            light_position: light,
+            ..params(ShadingMethod::Occlusion)
+        };
+        let e = expected(&frontal([0.5, 0.5]), &p([0.0, 0.0, 5.0]), &material);
+        assert_eq!(e.light, 1.0, "a flat surface does not shadow itself");
+        let e = expected(&frontal([0.5, 0.5]), &p([0.0, 0.0, -5.0]), &material);
+        assert_eq!(e.light, 0.0, "a light behind the face");
+        assert_eq!(e.color, [AMBIENT, AMBIENT, AMBIENT, 1.0], "ambient only");
+        // A wall next to the point, between it and a low light: fully shadowed.
+        let wall = HeightField::from_fn(16, 16, |x, _| if x >= 9 { 1.0 } else { 0.0 });
+        let material = ReferenceMaterial::from_heights(wall);
+        let r = frontal([0.5, 0.5]);
+        let e = expected(&r, &p([2.0, 0.0, -0.5]), &material);
+        assert_eq!(e.light, 0.0);
+        // Nothing to compare where the effect is not in the method's row.
+        let flat = HarnessParams {
+            effects: Effects::ALL,
+            ..params(ShadingMethod::Flat)
+        };
+        let e = expected(&r, &flat, &material);
+        assert_eq!(
+            (e.light, e.keep, e.shadow_margin),
+            (1.0, true, f64::INFINITY)
+        );
+    }
+
+    #[test]
+    fn silhouettes_drop_hits_outside_the_uv_bounds() {
+        // The eye on the −u side at a grazing angle, the point at the face's u = 0 edge: the ray
+        // goes on under the face away from the eye, towards −u, and leaves [0, 1]².
+        let r = record(
+            [0.001, 0.5],
+            [-0.9, 0.0, -0.3],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 1.0],
+        );
+        let p = HarnessParams {
+            effects: Effects::ALL,
+            ..params(ShadingMethod::Relief)
+        };
+        let e = expected(&r, &p, &constant(0.0));
+        assert!(e.uv[0] < 0.0 && !e.keep, "{e:?}");
+        let e = expected(&r, &params(ShadingMethod::Relief), &constant(0.0));
+        assert!(e.keep, "no silhouettes without the effect");
+    }
+
+    #[test]
+    fn shading_normals_follow_the_method_row() {
+        let material = constant(0.5);
+        let r = frontal([0.5, 0.5]);
+        let flat = expected(&r, &params(ShadingMethod::Flat), &material);
+        assert_eq!(flat.shading_normal, [0.0, 0.0, 1.0]);
+        // The neutral normal texture is (128, 128, 255): 1/255 off (0, 0, 1) in x and y.
+        let mapped = expected(&r, &params(ShadingMethod::NormalMapped), &material);
+        let expected_normal = DVec3::new(1.0 / 255.0, 1.0 / 255.0, 1.0).normalize();
+        for (a, b) in mapped.shading_normal.iter().zip(expected_normal.to_array()) {
+            assert_close(*a, b, 1e-7, "neutral normal");
+        }
+        // A normal map tilted towards +u, through the frame.
+        let tilted = ReferenceMaterial {
+            normals: Some((1, 1, vec![[0.6, 0.0, 0.8]])),
+            ..constant(0.5)
+        };
+        let e = expected(&r, &params(ShadingMethod::NormalMapped), &tilted);
+        for (a, b) in e.shading_normal.iter().zip([0.6, 0.0, 0.8]) {
+            assert_close(*a, b, 1e-7, "tilted normal");
+        }
+    }
+
+    #[test]
+    fn cone_steps_land_on_the_surface_and_stop_at_their_bound() {
+        let material = constant(0.25);
+        let h = quantised(0.25);
+        // Oblique, with the widest cones: the first step goes to the cone's side at
+        // Δt = c·(1 − h)/(w + c).
+        let r = record(
+            [0.5, 0.5],
+            [-0.5, 0.0, -1.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 1.0],
+        );
+        let e = expected(&r, &params(ShadingMethod::Cone), &material);
+        let s = f64::from(ParallaxParams::DEFAULT_SCALE);
+        assert_close(
+            e.z,
+            s * h - s,
+            1e-9,
+            "the secant of a constant field is exact",
+        );
+        // One cone step and no floor: then the march never reaches the surface.
+        let p = HarnessParams {
+            params: ParallaxParams {
+                cone_steps: 1,
+                ..ParallaxParams::default()
+            },
+            ..params(ShadingMethod::ConeRelief)
+        };
+        let e = expected(&r, &p, &material);
+        assert_eq!(e.steps, 1, "no refinement when the surface was not reached");
+        assert!(e.z > s * h - s, "short of the surface");
+        // s ≤ 0: the plane at the slab's top.
+        let p = HarnessParams {
+            params: ParallaxParams::with_scale_bias(-0.04, 0.01),
+            ..params(ShadingMethod::Cone)
+        };
+        let e = expected(&r, &p, &material);
+        assert_eq!(e.steps, 0);
+        assert_close(e.z, 0.01, 1e-9, "z = max(b, s + b)");
+    }
+
+    #[test]
+    fn cone_margins_flag_texel_edges_between_different_cones() {
+        let material = ReferenceMaterial {
+            cones: Some(vec![0.1, 0.2, 0.2, 0.1]),
+            ..ReferenceMaterial::from_heights(HeightField::from_fn(2, 2, |_, _| 0.25))
+        };
+        let (c, margin) = material.cone(DVec2::new(0.49, 0.25));
+        assert_eq!(c, 0.1f32 as f64);
+        assert_close(margin, 0.02, 1e-12, "0.01 UV from the edge is 0.02 texels");
+        let (c, margin) = material.cone(DVec2::new(-0.25, 1.25));
+        assert_eq!((c, margin), (0.2f32 as f64, 0.5), "wraps to texel (1, 0)");
+    }
+
+    #[test]
+    fn bilinear_matches_hand_values_on_a_two_by_two_field() {
+        // a b
+        // c d   texel centres at 1/4 and 3/4.
+        let (a, b, c, d) = (0.0, 1.0, 0.25, 0.5);
+        let field = HeightField::new(2, 2, vec![a, b, c, d]);
+        let at = |u: f64, v: f64| bilinear(&field, [u, v]);
+        let cases = [
+            ((0.25, 0.25), 0.0),
+            ((0.75, 0.25), 1.0),
+            ((0.25, 0.75), 0.25),
+            ((0.75, 0.75), 0.5),
+            // Half way between centres.
+            ((0.5, 0.25), 0.5),
+            ((0.25, 0.5), 0.125),
+            ((0.5, 0.5), 0.4375),
+            // A quarter of the way from a to b.
+            ((0.375, 0.25), 0.25),
+            // Wrap-around: u = 0 sits between b (wrapped) and a; the corner between all four.
+            ((0.0, 0.25), 0.5),
+            ((1.0, 0.25), 0.5),
+            ((0.0, 0.0), 0.4375),
+            ((0.25, 1.0), 0.125),
+            // Whole periods away, either side.
+            ((-0.75, 0.25), 0.0),
+            ((3.75, -1.25), 0.5),
+            ((1e7 + 0.25, 0.25), 0.0),
+            // Non-finite coordinates read as 0 (and do not panic).
+            ((f64::NAN, 0.25), 0.5),
+        ];
+        for ((u, v), hand) in cases {
+            assert_close(at(u, v), hand, 1e-9, &format!("({u}, {v})"));
+        }
+        let one = HeightField::new(1, 1, vec![0.7]);
+        assert_close(
+            bilinear(&one, [12.3, -4.5]),
+            f64::from(0.7f32),
+            1e-12,
+            "1×1",
+        );
+    }
+
+    #[test]
+    fn materials_read_back_their_uploaded_textures() {
+        let field = HeightField::from_fn(4, 2, |x, y| (x + 4 * y) as f32 / 7.0);
+        let textures = MaterialTextures::from_images(
+            "ramp",
+            [None, None, Some(TextureImage::from_height_field(&field))],
+        );
+        let material = ReferenceMaterial::from_textures(&textures).expect("formats match");
+        assert_eq!((material.heights.width, material.heights.height), (4, 2));
+        for (uploaded, original) in material.heights.data.iter().zip(&field.data) {
+            assert!((uploaded - original).abs() < 1e-3, "f16 of {original}");
+        }
+        assert_eq!(
+            material.cones.as_ref().map(Vec::len),
+            Some(8),
+            "derived cones"
+        );
+        assert!(material.normals.is_none());
+        let empty = MaterialTextures::from_images("empty", [None, None, None]);
+        let material = ReferenceMaterial::from_textures(&empty).expect("neutral");
+        assert_eq!(material.heights.data, [0.0]);
+        assert!(material.cones.is_none());
+    }
+}

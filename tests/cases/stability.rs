@@ -1,0 +1,166 @@
+//! The stability harness: the shading functions themselves, run on the GPU from a compute entry
+//! point over the same WGSL the fragment shaders are built from, on inputs chosen to break them,
+//! against an independent f64 reference (`relief::stability`). Every named hard case and at
+//! least 10,000 property-generated records, on every height map, with every method of the
+//! method table and every effect its row supports.
+
+use proptest::prelude::*;
+use proptest::test_runner::{Config, TestRunner};
+use relief::render::harness::HarnessRecord;
+use relief::stability::cases::{Map, base_params, maps, named_cases, random_records, record};
+use relief::stability::check::Stats;
+use relief::stability::run::{run_all, run_records};
+
+use super::support::gpu;
+
+#[test]
+fn every_hard_case_stays_finite_bounded_and_agrees_with_the_reference() {
+    let Some(gpu) = gpu() else { return };
+    let maps = maps();
+    let cases = named_cases();
+    let random = random_records(7, 64);
+    let findings = run_all(&gpu, &maps, &cases, &random).expect("the harness runs");
+    for row in &findings.cases {
+        println!(
+            "{:<11} {:<40} records {:>4}  non-finite {}  max steps {:>3}  compared {:>4}  max error {:.4} texels  offset/bound {:.3}",
+            row.group,
+            row.name,
+            row.stats.records,
+            row.stats.non_finite,
+            row.stats.max_steps,
+            row.stats.compared,
+            row.stats.max_error_texels,
+            row.stats.max_offset_ratio,
+        );
+    }
+    println!(
+        "{} named cases × {} maps × {} methods + {} random records each: {:?}",
+        cases.len(),
+        maps.len(),
+        relief::material::ShadingMethod::ALL.len(),
+        random.len(),
+        findings.total
+    );
+    assert!(
+        findings.failures.is_empty(),
+        "{} failures, e.g.:\n{}",
+        findings.failures.len(),
+        findings
+            .failures
+            .iter()
+            .take(12)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    // The cases are meant to bite: grazing views and degenerate parameters reach the bounds.
+    assert!(findings.total.max_steps > relief::render::uniforms::MAX_LAYERS);
+    assert!(findings.total.compared > 1000, "{:?}", findings.total);
+}
+
+fn unit(v: [f64; 3]) -> [f32; 3] {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    [(v[0] / n) as f32, (v[1] / n) as f32, (v[2] / n) as f32]
+}
+
+/// Any well-conditioned record: views 5°–90° at any azimuth, UVs in [−4, 4]².
+fn any_record() -> impl Strategy<Value = HarnessRecord> {
+    (5.0f64..90.0, 0.0f64..360.0, -4.0f32..4.0, -4.0f32..4.0).prop_map(|(e, a, u, v)| {
+        let (e, a) = (e.to_radians(), a.to_radians());
+        record(
+            [u, v],
+            unit([e.cos() * a.cos(), e.cos() * a.sin(), e.sin()]),
+        )
+    })
+}
+
+fn run_batch(
+    harness: &mut relief::render::harness::Harness<'_>,
+    map: &Map,
+    records: &[HarnessRecord],
+    stats: &mut Stats,
+) -> Result<(), TestCaseError> {
+    let failures = run_records(harness, map, &base_params(), records, true, stats)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    prop_assert!(failures.is_empty(), "{}", failures.join("\n"));
+    Ok(())
+}
+
+/// 10,240 generated records (batches of 128, 80 batches), each batch on one of the maps in turn
+/// with every method; a failing batch is shrunk to the records that fail, printed as
+/// `HarnessRecord { .. }` values that can be pasted into `named_cases`.
+#[test]
+fn generated_records_stay_finite_bounded_and_agree_with_the_reference() {
+    let Some(gpu) = gpu() else { return };
+    let maps = maps();
+    // The runner takes an `Fn`: the harnesses, the batch counter and the statistics live in cells.
+    let harnesses: std::cell::RefCell<Vec<_>> = std::cell::RefCell::new(
+        maps.iter()
+            .map(|map| relief::render::harness::Harness::new(&gpu, map.textures.clone()))
+            .collect(),
+    );
+    let mut runner = TestRunner::new(Config {
+        cases: 80,
+        failure_persistence: None,
+        ..Config::default()
+    });
+    let stats = std::cell::RefCell::new(Stats::default());
+    let batch = std::cell::Cell::new(0usize);
+    let result = runner.run(&(proptest::collection::vec(any_record(), 128)), |records| {
+        let index = batch.get() % maps.len();
+        batch.set(batch.get() + 1);
+        run_batch(
+            &mut harnesses.borrow_mut()[index],
+            &maps[index],
+            &records,
+            &mut stats.borrow_mut(),
+        )
+    });
+    let stats = stats.into_inner();
+    println!("generated records: {stats:?}");
+    if let Err(error) = result {
+        panic!("{error}");
+    }
+    assert!(
+        stats.records >= 10_000 * relief::material::ShadingMethod::ALL.len(),
+        "{stats:?}"
+    );
+}
+
+/// The harness has teeth: the same cases on a library whose march lost its grazing guard fail.
+#[test]
+fn a_march_without_its_grazing_guard_is_caught() {
+    let Some(gpu) = gpu() else { return };
+    let mut library = relief::render::shader::ShaderLibrary::bundled();
+    let march = library.file_mut("march.wgsl").expect("march.wgsl");
+    let guarded = "let view_cos = select(floor_cos, min(raw, 1.0), raw > floor_cos);";
+    assert!(
+        march.text.contains(guarded),
+        "the guard moved; update this test"
+    );
+    march.text = march.text.replace(guarded, "let view_cos = raw;");
+    let maps = maps();
+    let map = &maps[2];
+    let mut harness =
+        relief::render::harness::Harness::with_library(&gpu, map.textures.clone(), library);
+    let tangent = named_cases()
+        .into_iter()
+        .find(|case| case.name.starts_with("exactly tangent"))
+        .expect("the tangent-view case");
+    let mut stats = Stats::default();
+    let failures = run_records(
+        &mut harness,
+        map,
+        &tangent.params,
+        &[tangent.record],
+        false,
+        &mut stats,
+    )
+    .expect("runs");
+    println!(
+        "{} failures without the guard, e.g. {:?}",
+        failures.len(),
+        failures.first()
+    );
+    assert!(stats.non_finite > 0 || !failures.is_empty(), "{stats:?}");
+}
