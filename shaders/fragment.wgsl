@@ -7,12 +7,8 @@ fn surface_at(input: VertexOutput, front_facing: bool) -> Surface {
     return surface_from(input, front_facing, dpdx(input.uv), dpdy(input.uv));
 }
 
-// The lit colour. `method_keep` (silhouettes) and `method_light` (self-shadowing) come from the
-// variant's glue: constants when the material has no such effect.
-fn shaded(s: Surface, hit: Hit) -> vec4<f32> {
-    let normal = method_normal(s, hit.uv);
-    return shade(albedo_at(hit.uv, s.ddx, s.ddy), normal, s.world_position, method_light(s, hit));
-}
+// The lit colour, the probe record and the steps record come from the prelude (`shaded`,
+// `probe_record`, `steps_record`): the compute path stores the same values.
 
 @fragment
 fn fs_shade(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
@@ -51,8 +47,7 @@ fn fs_probe(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @
     if !method_keep(s, hit) {
         discard;
     }
-    let light = clamp(finite_or(method_light(s, hit), 1.0), 0.0, 1.0);
-    return vec4<f32>(finite_or(hit.uv.x, 0.0), finite_or(hit.uv.y, 0.0), finite_or(hit.z, 0.0), 0.5 + 0.5 * light);
+    return probe_record(s, hit);
 }
 
 // How hard the method worked, for `relief probe` and the accuracy report: R = the loop iterations
@@ -65,5 +60,5 @@ fn fs_steps(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @
     if !method_keep(s, hit) {
         discard;
     }
-    return vec4<f32>(f32(hit.steps), clamp(finite_or(method_light(s, hit), 1.0), 0.0, 1.0), 0.0, 1.0);
+    return steps_record(s, hit);
 }

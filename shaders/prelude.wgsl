@@ -66,9 +66,15 @@ fn surface_normal(input: VertexOutput, front_facing: bool) -> vec3<f32> {
 fn tangent_frame(input: VertexOutput, front_facing: bool) -> TangentFrame {
     var frame_out: TangentFrame;
     let normal = surface_normal(input, front_facing);
-    let projected = input.world_tangent.xyz - normal * dot(normal, input.world_tangent.xyz);
+    let t = input.world_tangent.xyz;
+    let projected = t - normal * dot(normal, t);
     let helper = select(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), abs(normal.x) > 0.9);
-    let tangent = safe_normalize(projected, normalize(cross(helper, normal)));
+    let fallback = normalize(cross(helper, normal));
+    // A tangent (nearly) parallel to the normal leaves only rounding residue after the
+    // projection (about 1e-8 of its length in f32): that residue is no direction, so below
+    // 1e-4 of the tangent's length (0.006°) the fallback is taken.
+    let usable = dot(projected, projected) > 1e-8 * dot(t, t);
+    let tangent = select(fallback, safe_normalize(projected, fallback), usable);
     let handedness = select(1.0, -1.0, input.world_tangent.w < 0.0) * select(1.0, -1.0, object.orientation.x < 0.0);
     frame_out.normal = normal;
     frame_out.tangent = tangent;
@@ -138,14 +144,18 @@ struct Hit {
     steps: u32,
 };
 
-// The method's scale and bias with non-finite values replaced by 0 (the CPU sanitises them too;
-// this keeps a shader fed by anything else finite).
+// The largest |s| and |b| the shaders take, in UV units: a relief a thousand texture widths deep.
+// Beyond it the march's z·d overflows f32 at grazing views (s ≈ 1.7e37 did).
+const MAX_RELIEF: f32 = 1000.0;
+
+// The method's scale and bias with non-finite values replaced by 0 and magnitudes clamped to
+// MAX_RELIEF (the CPU sanitises them too; this keeps a shader fed by anything else finite).
 fn height_scale() -> f32 {
-    return finite_or(method.scale, 0.0);
+    return clamp(finite_or(method.scale, 0.0), -MAX_RELIEF, MAX_RELIEF);
 }
 
 fn height_bias() -> f32 {
-    return finite_or(method.bias, 0.0);
+    return clamp(finite_or(method.bias, 0.0), -MAX_RELIEF, MAX_RELIEF);
 }
 
 // The surface height z = s·h + b at `uv`, with the explicit gradients of the original UV.
@@ -157,4 +167,26 @@ fn surface_z(uv: vec2<f32>, s: Surface) -> f32 {
 // Tangent-space directions → texture-space UV directions: B points to decreasing texture v.
 fn to_texture_space(v: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(v.x, -v.y);
+}
+
+// What the entry points store, shared by the fragment and compute paths. `method_light`,
+// `method_keep` and `method_normal` are the variant's glue: constants where an effect is off.
+
+// The lit colour (linear).
+fn shaded(s: Surface, hit: Hit) -> vec4<f32> {
+    let normal = method_normal(s, hit.uv);
+    return shade(albedo_at(hit.uv, s.ddx, s.ddy), normal, s.world_position, method_light(s, hit));
+}
+
+// The probe record: R, G = the UV the method shaded with, B = its height z there, A = coverage
+// and light, 0.5 + 0.5·visibility (1 without self-shadowing; 0 is no coverage). Non-finite
+// values are written as 0.
+fn probe_record(s: Surface, hit: Hit) -> vec4<f32> {
+    let light = clamp(finite_or(method_light(s, hit), 1.0), 0.0, 1.0);
+    return vec4<f32>(finite_or(hit.uv.x, 0.0), finite_or(hit.uv.y, 0.0), finite_or(hit.z, 0.0), 0.5 + 0.5 * light);
+}
+
+// The loop iterations of the hit (R), the light's visibility (G), coverage (A = 1).
+fn steps_record(s: Surface, hit: Hit) -> vec4<f32> {
+    return vec4<f32>(f32(hit.steps), clamp(finite_or(method_light(s, hit), 1.0), 0.0, 1.0), 0.0, 1.0);
 }

@@ -38,3 +38,21 @@ pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
         )),
     }
 }
+
+/// The `--path` value parser: the shading paths by id (`forward`, `compute`).
+pub fn path_parser()
+-> impl clap::builder::TypedValueParser<Value = relief_render::method::ShadingPath> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser as _};
+    use relief_render::method::ShadingPath;
+    PossibleValuesParser::new([
+        PossibleValue::new("forward").help("a fragment shader per pixel"),
+        PossibleValue::new("compute").help("a G-buffer raster pass, then the methods in compute"),
+    ])
+    .map(|id| {
+        if id == ShadingPath::Compute.id() {
+            ShadingPath::Compute
+        } else {
+            ShadingPath::Forward
+        }
+    })
+}

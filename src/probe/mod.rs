@@ -20,7 +20,7 @@ use relief_material::{
 };
 use relief_render::{
     Camera, DrawItem, FrameScene, FrameTarget, GpuContext, MaterialId, MeshId, OffscreenTarget,
-    PROBE_FORMAT, Pixels, PointLight, Renderer, SURFACE_PASS, Specular,
+    PROBE_FORMAT, Pixels, PointLight, Renderer, Specular,
 };
 use serde::Serialize;
 
@@ -47,6 +47,8 @@ pub struct ProbeView {
     /// The light's direction from the face centre as (elevation, azimuth) in degrees, placed
     /// [`LIGHT_DISTANCE`] away (nearly parallel light); `None`: above and behind the camera.
     pub light: Option<(f32, f32)>,
+    /// The shading path: forward, or the G-buffer and compute pass.
+    pub path: relief_render::method::ShadingPath,
 }
 
 /// How far a light given by direction sits from the face centre: 100 face widths, so its rays
@@ -66,6 +68,7 @@ impl ProbeView {
             distance: None,
             effects: Effects::NONE,
             light: None,
+            path: relief_render::method::ShadingPath::Forward,
         }
     }
 
@@ -292,10 +295,14 @@ pub struct ProbeSetup {
     pub effects: Vec<String>,
     /// The light's world position.
     pub light_position: [f32; 3],
+    /// The shading path that drew it (`forward` or `compute`).
+    pub path: String,
     /// The adapter that rendered it.
     pub adapter: String,
-    /// GPU time of the shading pass, if timestamps are supported.
+    /// GPU time of the frame's passes together, if timestamps are supported.
     pub gpu_ms: Option<f64>,
+    /// GPU time of each pass (`surface`; or `gbuffer`, `shade`, `blit`).
+    pub gpu_passes: Vec<(String, f64)>,
 }
 
 /// One probe: per pixel R, G = UV, B = height estimate z, A = coverage (row 0 at the top).
@@ -340,6 +347,7 @@ impl Prober {
         let (mesh, material) = self.probe_ids;
         self.probe.set_parallax(&self.gpu, material, view.params)?;
         self.probe.set_effects(material, view.effects)?;
+        self.probe.set_shading_path(view.path);
         let target =
             OffscreenTarget::with_format(&self.gpu, view.size.0, view.size.1, PROBE_FORMAT)?;
         let report = self.probe.render(
@@ -358,11 +366,20 @@ impl Prober {
                 *texel = [0.0; 4];
             }
         }
-        let gpu_ms = report
+        // The frame's GPU time: the surface pass, or on the compute path its G-buffer, shading and
+        // blit passes together (each is in `gpu_passes`).
+        let gpu_ms = (!report.timings.is_empty()).then(|| {
+            report
+                .timings
+                .iter()
+                .map(|timing| timing.milliseconds)
+                .sum::<f64>()
+        });
+        let gpu_passes = report
             .timings
             .iter()
-            .find(|timing| timing.pass == SURFACE_PASS)
-            .map(|timing| timing.milliseconds);
+            .map(|timing| (timing.pass.clone(), timing.milliseconds))
+            .collect();
         let params = self.probe.parallax(material).unwrap_or(view.params);
         let camera = view.camera();
         let aspect = view.size.0 as f32 / view.size.1.max(1) as f32;
@@ -403,8 +420,10 @@ impl Prober {
                     })
                     .unwrap_or_default(),
                 light_position: view.light_position().to_array(),
+                path: view.path.id().to_owned(),
                 adapter: self.gpu.adapter_description(),
                 gpu_ms,
+                gpu_passes,
             },
             texels,
         })
@@ -429,6 +448,7 @@ impl Prober {
         };
         renderer.set_parallax(&self.gpu, *material, view.params)?;
         renderer.set_effects(*material, view.effects)?;
+        renderer.set_shading_path(view.path);
         let target =
             OffscreenTarget::with_format(&self.gpu, view.size.0, view.size.1, PROBE_FORMAT)?;
         renderer.render(
@@ -459,6 +479,7 @@ impl Prober {
         };
         renderer.set_parallax(&self.gpu, *material, view.params)?;
         renderer.set_effects(*material, view.effects)?;
+        renderer.set_shading_path(view.path);
         let target = OffscreenTarget::new(&self.gpu, view.size.0, view.size.1)?;
         renderer.render(
             &self.gpu,
@@ -755,6 +776,9 @@ pub struct ProbeArgs {
     /// and behind the camera.
     #[arg(long, value_parser = parse_direction, allow_negative_numbers = true)]
     pub light: Option<(f32, f32)>,
+    /// The shading path.
+    #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
+    pub path: relief_render::method::ShadingPath,
 }
 
 fn parse_direction(text: &str) -> Result<(f32, f32), String> {
@@ -875,6 +899,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
             depth_offset: false,
         },
         light: args.light,
+        path: args.path,
     };
     let probe = prober.probe(&view)?;
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {

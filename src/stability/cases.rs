@@ -188,7 +188,7 @@ pub fn named_cases() -> Vec<Case> {
         );
     }
     // Tangent frames.
-    let frames: [(&str, [f32; 4], [f32; 4], bool); 8] = [
+    let frames: [(&str, [f32; 4], [f32; 4], bool); 9] = [
         (
             "zero tangent",
             [0.0, 0.0, 1.0, 0.0],
@@ -237,6 +237,12 @@ pub fn named_cases() -> Vec<Case> {
             [1.0, 0.0, 0.0, 1.0],
             false,
         ),
+        (
+            "tangent parallel to a tilted normal",
+            [1.0, 1.0, 1.0, 0.0],
+            [2.0, 2.0, 2.0, 1.0],
+            false,
+        ),
     ];
     for (name, normal, tangent, conditioned) in frames {
         let mut r = record(base_uv, view_at(45.0));
@@ -257,7 +263,7 @@ pub fn named_cases() -> Vec<Case> {
     back.flags[0] = 0;
     push("frame", "back face".to_owned(), base_params(), back, false);
     // Parameters.
-    let scales: [(&str, f32, bool); 8] = [
+    let scales: [(&str, f32, bool); 9] = [
         ("s = 0", 0.0, true),
         ("s = 1e-7", 1e-7, true),
         ("s = 1", 1.0, true),
@@ -266,6 +272,7 @@ pub fn named_cases() -> Vec<Case> {
         ("s = Inf", f32::INFINITY, true),
         ("s = −0.04", -0.04, true),
         ("s = −Inf", f32::NEG_INFINITY, true),
+        ("s = 1e38 (finite, beyond any relief)", 1e38, false),
     ];
     for (name, scale, conditioned) in scales {
         push(
@@ -283,6 +290,7 @@ pub fn named_cases() -> Vec<Case> {
         ("b = +0.02 (above [−s, 0])", 0.02),
         ("b = −2s", -0.08),
         ("b = NaN", f32::NAN),
+        ("b = −1e38", -1e38),
     ] {
         push(
             "parameters",
@@ -421,7 +429,14 @@ pub fn loop_bound(method: relief_material::ShadingMethod) -> u32 {
 /// the shader does.
 pub fn offset_bound(method: relief_material::ShadingMethod, params: &HarnessParams) -> f64 {
     use relief_material::ShadingMethod as M;
-    let finite = |v: f32| if v.is_finite() { f64::from(v) } else { 0.0 };
+    // The shader reads non-finite s and b as 0 and clamps them to ±1000 UV units.
+    let finite = |v: f32| {
+        if v.is_finite() {
+            f64::from(v).clamp(-1000.0, 1000.0)
+        } else {
+            0.0
+        }
+    };
     let scale = finite(params.params.scale);
     let bias = finite(relief_render::method::spec(method).bias(&params.params));
     let reach = bias.abs().max((scale + bias).abs());

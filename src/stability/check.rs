@@ -111,6 +111,28 @@ pub fn check(
             "{method}: the UV moved {moved:.6}, beyond the bound {bound:.6}"
         ));
     }
+    // Whatever the input, the shading frame is orthonormal: a degenerate frame (a bitangent of
+    // zero, a tangent along the normal) shades as if the normal map were not there.
+    let dot = |a: [f32; 4], b: [f32; 4]| {
+        (0..3)
+            .map(|i| f64::from(a[i]) * f64::from(b[i]))
+            .sum::<f64>()
+    };
+    let orthonormal = [
+        (dot(gpu.tangent, gpu.tangent) - 1.0).abs(),
+        (dot(gpu.bitangent, gpu.bitangent) - 1.0).abs(),
+        (dot(gpu.normal, gpu.normal) - 1.0).abs(),
+        dot(gpu.tangent, gpu.normal).abs(),
+        dot(gpu.bitangent, gpu.normal).abs(),
+        dot(gpu.tangent, gpu.bitangent).abs(),
+    ]
+    .into_iter()
+    .fold(0.0, f64::max);
+    if orthonormal > 1e-3 {
+        failures.push(format!(
+            "{method}: the shading frame is not orthonormal (off by {orthonormal:.2e}): {gpu:?}"
+        ));
+    }
     if !(0.0..=1.0).contains(&gpu.light[0]) {
         failures.push(format!(
             "{method}: light visibility {} outside [0, 1]",

@@ -40,6 +40,8 @@ use relief_render::uniforms::{MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_
 
 /// `finite_or`'s bound: a parameter at or above it (or NaN) is not a number the shader uses.
 const FINITE_BOUND: f32 = 3.0e38;
+/// The largest |s| and |b| the shaders take (docs/methods.md, "Loop bounds").
+const MAX_RELIEF: f64 = 1000.0;
 /// `safe_normalize` accepts squared lengths strictly between these.
 const MIN_LENGTH_SQUARED: f64 = 1e-20;
 const MAX_LENGTH_SQUARED: f64 = 1e30;
@@ -245,6 +247,12 @@ pub struct Expected {
     /// `+∞` when the method makes no such decision (flat, normal mapping, offset limiting, the
     /// reference, cone methods with `s ≤ 0`).
     pub margin: f64,
+    /// [`margin`](Self::margin) without the binary-search midpoints: the decisions that choose
+    /// the bracket (a layer or a cone step). A flipped halving only moves the hit within the
+    /// bracket at that halving, so where this is above a tolerance and `margin` is not, the hit
+    /// is still within one bracket (a layer of the linear search, the last cone step) of the
+    /// reference's.
+    pub bracket_margin: f64,
     /// How close the layer count `mix(max, min, v.z)` came to rounding to another count: its
     /// distance from the nearest half-integer, in layers (`+∞` for methods without layers, or
     /// when both counts are equal).
@@ -253,8 +261,10 @@ pub struct Expected {
     /// ray to a texel edge (or corner) beyond which the cone ratio differs; `+∞` otherwise.
     pub texel_margin: f64,
     /// The sine of the angle between the record's tangent and the frame's normal: near 0,
-    /// Gram–Schmidt divides rounding error by it. `+∞` for a zero or non-finite tangent, whose
-    /// fallback is certain.
+    /// Gram–Schmidt divides rounding error by it (in f32 the projection of a tangent along a
+    /// normal that is not an axis leaves a residue of about 1e-8, above `safe_normalize`'s
+    /// threshold, so the GPU's tangent is that residue's direction, not the fallback). `+∞` for a
+    /// zero or non-finite tangent, whose fallback is certain.
     pub frame_margin: f64,
     /// Self-shadowing: the smaller of |l.z − 1e-4| (the gate below which the face blocks the
     /// light) and the shortest distance travelled along the shadow ray at a sample (UV units),
@@ -364,7 +374,15 @@ fn tangent_frame(record: &HarnessRecord, mirrored: bool) -> (Frame, f64) {
     } else {
         DVec3::X
     };
-    let tangent = safe_normalize(projected, helper.cross(normal).normalize());
+    let fallback = helper.cross(normal).normalize();
+    // docs/methods.md: a tangent within 1e-4 (relative) of the normal's direction is no
+    // direction; the fallback is taken.
+    let usable = projected.length_squared() > 1e-8 * tangent_in.length_squared();
+    let tangent = if usable {
+        safe_normalize(projected, fallback)
+    } else {
+        fallback
+    };
     let handedness = if record.tangent[3] < 0.0 { -1.0 } else { 1.0 };
     let orientation = if mirrored { -1.0 } else { 1.0 };
     let bitangent = handedness * orientation * normal.cross(tangent);
@@ -405,8 +423,9 @@ impl Block {
         let floor_cos = finite_or(params.min_view_cos, DEFAULT_MIN_VIEW_COS)
             .clamp(MIN_VIEW_COS_RANGE.0, MIN_VIEW_COS_RANGE.1);
         Self {
-            scale: f64::from(finite_or(p.scale, 0.0)),
-            bias: f64::from(finite_or(bias, 0.0)),
+            // docs/methods.md: |s|, |b| ≤ MAX_RELIEF = 1000 UV units.
+            scale: f64::from(finite_or(p.scale, 0.0)).clamp(-MAX_RELIEF, MAX_RELIEF),
+            bias: f64::from(finite_or(bias, 0.0)).clamp(-MAX_RELIEF, MAX_RELIEF),
             floor_cos: f64::from(floor_cos),
             min_layers: p.min_layers.clamp(1, MAX_LAYERS),
             max_layers: p.max_layers.clamp(1, MAX_LAYERS),
@@ -500,12 +519,20 @@ struct Hit {
 /// The conditioning of the march's decisions (see [`Expected`]).
 struct Margins {
     clearance: f64,
+    bracket: f64,
     layers: f64,
     texels: f64,
 }
 
 impl Margins {
+    /// A decision of the linear search or of a cone step: it can change the bracket.
     fn clearance(&mut self, value: f64) {
+        self.clearance = self.clearance.min(value.abs());
+        self.bracket = self.bracket.min(value.abs());
+    }
+
+    /// A binary-search decision: it moves the hit within the bracket only.
+    fn refinement(&mut self, value: f64) {
         self.clearance = self.clearance.min(value.abs());
     }
 }
@@ -592,7 +619,7 @@ fn bisect(
     for _ in 0..steps {
         let mid = 0.5 * (above + below);
         let c = clearance(mid);
-        m.clearance(c);
+        m.refinement(c);
         if c <= 0.0 {
             below = mid;
         } else {
@@ -832,6 +859,7 @@ pub fn expected(
     let block = Block::new(params);
     let mut margins = Margins {
         clearance: f64::INFINITY,
+        bracket: f64::INFINITY,
         layers: f64::INFINITY,
         texels: f64::INFINITY,
     };
@@ -868,6 +896,7 @@ pub fn expected(
         color,
         shading_normal: shading_normal.to_array(),
         margin: margins.clearance,
+        bracket_margin: margins.bracket,
         layer_margin: margins.layers,
         texel_margin: margins.texels,
         frame_margin,
@@ -1027,6 +1056,15 @@ mod tests {
         let bottom = expected(&frontal([0.5, 0.5]), &p, &constant(0.0));
         assert_eq!(bottom.steps, 9);
         assert_close(bottom.z, -0.04, 1e-9, "the slab's bottom");
+        // Relief's halvings come closer to the surface than any layer did: its bracket margin is
+        // that of the layers (layer 6 lies 0.002 below the surface), its margin smaller.
+        let relief = expected(
+            &frontal([0.5, 0.5]),
+            &params(ShadingMethod::Relief),
+            &constant(0.3),
+        );
+        assert_close(relief.bracket_margin, 0.002, 1e-5, "layer 6's clearance");
+        assert!(relief.margin < relief.bracket_margin);
         // A layer exactly on the surface is a decision the GPU's rounding can flip.
         let tie = expected(&frontal([0.5, 0.5]), &p, &constant(0.5));
         assert_eq!((tie.steps, tie.margin), (5, 0.0));
@@ -1464,488 +1502,3 @@ mod tests {
         assert!(material.cones.is_none());
     }
 }
-
-// TEMP-GPU-CHECK-BEGIN
-#[cfg(test)]
-mod temp_gpu_check {
-    use super::*;
-    use relief_material::{Effects, ParallaxParams};
-    use relief_render::harness::Harness;
-
-    struct Lcg(u64);
-    impl Lcg {
-        fn next(&mut self) -> f32 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((self.0 >> 40) as f32) / ((1u64 << 24) as f32)
-        }
-    }
-
-    #[test]
-    #[ignore]
-    fn temp_compare_with_gpu() {
-        let gpu = relief_render::GpuContext::headless().expect("gpu");
-        println!("adapter: {}", gpu.adapter_description());
-        let field = HeightField::from_fn(32, 32, |x, y| {
-            let (u, v) = (x as f32 / 32.0, y as f32 / 32.0);
-            0.5 + 0.25 * (u * 6.283 * 2.0).sin() * (v * 6.283).cos()
-                + 0.2 * ((u + v) * 6.283 * 3.0).sin()
-        });
-        let normal_image =
-            image::DynamicImage::ImageRgb8(image::RgbImage::from_fn(8, 8, |x, y| {
-                let nx = (x as f32 / 7.0) * 1.2 - 0.6;
-                let ny = (y as f32 / 7.0) * 0.8 - 0.5;
-                let nz = (1.0 - nx * nx - ny * ny).max(0.0).sqrt();
-                image::Rgb([
-                    ((nx * 0.5 + 0.5) * 255.0) as u8,
-                    ((ny * 0.5 + 0.5) * 255.0) as u8,
-                    ((nz * 0.5 + 0.5) * 255.0) as u8,
-                ])
-            }));
-        let textures = MaterialTextures::from_images(
-            "wave",
-            [
-                None,
-                Some(TextureImage::normal_from_image(&normal_image).expect("normal")),
-                Some(TextureImage::from_height_field(&field)),
-            ],
-        );
-        let material = ReferenceMaterial::from_textures(&textures).expect("material");
-        let mut harness = Harness::new(&gpu, textures);
-        let mut rng = Lcg(7);
-        let mut records = Vec::new();
-        for _ in 0..2000 {
-            let elevation = 0.05 + rng.next() * 1.5;
-            let azimuth = rng.next() * 6.283;
-            let (ce, se) = (elevation.cos(), elevation.sin());
-            let p = [
-                -ce * azimuth.cos() * 2.0,
-                -ce * azimuth.sin() * 2.0,
-                -se * 2.0,
-            ];
-            let flip = rng.next() < 0.5;
-            records.push(HarnessRecord {
-                uv: if std::env::var("CENTRES").is_ok() {
-                    [
-                        ((rng.next() * 8.0).floor() + 0.5) / 8.0,
-                        ((rng.next() * 8.0).floor() + 0.5) / 8.0,
-                    ]
-                } else {
-                    [rng.next() * 3.0 - 1.0, rng.next() * 3.0 - 1.0]
-                },
-                world_position: [p[0], p[1], p[2], 1.0],
-                normal: [0.0, 0.0, 1.0, 0.0],
-                tangent: [1.0, 0.0, 0.0, if flip { -1.0 } else { 1.0 }],
-                flags: [u32::from(rng.next() < 0.8), 0, 0, 0],
-                ..Default::default()
-            });
-        }
-        for &method in ShadingMethod::ALL {
-            for effects in [Effects::NONE, Effects::ALL] {
-                if method == ShadingMethod::Reference && effects.self_shadow {
-                    continue;
-                }
-                let params = HarnessParams {
-                    effects,
-                    params: ParallaxParams {
-                        scale: 0.08,
-                        ..ParallaxParams::default()
-                    },
-                    light_position: [1.0, 2.0, 0.5],
-                    mirrored: effects.self_shadow,
-                    ..HarnessParams::new(method)
-                };
-                let out = harness.run(&params, &records).expect("runs");
-                let mut worst_uv = 0.0f64;
-                let mut worst_uv_conditioned = 0.0f64;
-                let mut steps_diff = 0;
-                let mut worst_light = 0.0f64;
-                let mut worst_color = 0.0f64;
-                let mut worst_frame = 0.0f64;
-                let mut skipped = 0;
-                let mut shown = 0;
-                for (r, o) in records.iter().zip(&out) {
-                    let e = expected(r, &params, &material);
-                    let du = (f64::from(o.hit[0]) - e.uv[0])
-                        .abs()
-                        .max((f64::from(o.hit[1]) - e.uv[1]).abs())
-                        * 32.0;
-                    worst_uv = worst_uv.max(du);
-                    let conditioned =
-                        e.margin > 1e-5 && e.layer_margin > 1e-3 && e.texel_margin > 1e-3;
-                    if conditioned {
-                        worst_uv_conditioned = worst_uv_conditioned.max(du);
-                        if o.hit[3] as u32 != e.steps {
-                            steps_diff += 1;
-                        }
-                        if du > 0.05 && shown < 3 {
-                            shown += 1;
-                            println!(
-                                "  {method} big diff {du}: rec {r:?}\n   gpu {:?}\n   ref uv {:?} z {} steps {} margin {}",
-                                o.hit, e.uv, e.z, e.steps, e.margin
-                            );
-                        }
-                    } else {
-                        skipped += 1;
-                    }
-                    worst_light = worst_light.max((f64::from(o.light[0]) - e.light).abs());
-                    worst_color = worst_color.max((f64::from(o.color[0]) - e.color[0]).abs());
-                    for k in 0..3 {
-                        worst_frame = worst_frame
-                            .max((f64::from(o.tangent[k]) - e.tangent[k]).abs())
-                            .max((f64::from(o.bitangent[k]) - e.bitangent[k]).abs())
-                            .max((f64::from(o.view_ts[k]) - e.view_ts[k]).abs())
-                            .max((f64::from(o.shading_normal[k]) - e.shading_normal[k]).abs());
-                    }
-                    if (o.light[1] != 0.0) != e.keep && conditioned && shown < 3 {
-                        shown += 1;
-                        println!("  keep differs {r:?} {:?} {:?}", o.hit, e.uv);
-                    }
-                }
-                let shadowed = out.iter().filter(|o| o.light[0] < 0.99).count();
-                let dropped = out.iter().filter(|o| o.light[1] == 0.0).count();
-                println!(
-                    "{method} {:?}: uv texels max {worst_uv:.2e} (conditioned {worst_uv_conditioned:.2e}, skipped {skipped}), steps differ {steps_diff}, light {worst_light:.2e}, colour {worst_color:.2e}, frame {worst_frame:.2e}, shadowed {shadowed} dropped {dropped}",
-                    effects.ids()
-                );
-            }
-        }
-    }
-
-    #[test]
-    #[ignore]
-    fn temp_hard_cases_on_gpu() {
-        let gpu = relief_render::GpuContext::headless().expect("gpu");
-        let checker = HeightField::from_fn(8, 8, |x, y| ((x + y) % 2) as f32);
-        let textures = MaterialTextures::from_images(
-            "checker",
-            [None, None, Some(TextureImage::from_height_field(&checker))],
-        );
-        let material = ReferenceMaterial::from_textures(&textures).expect("material");
-        println!(
-            "cones {:?}",
-            &material.cones.as_ref().map(|c| c[..8].to_vec())
-        );
-        let mut harness = Harness::new(&gpu, textures);
-        let n3 = 1.0f32 / 3f32.sqrt();
-        let rec = |uv: [f32; 2], p: [f32; 3], n: [f32; 3], t: [f32; 4], front: u32| HarnessRecord {
-            uv,
-            world_position: [p[0], p[1], p[2], 1.0],
-            normal: [n[0], n[1], n[2], 0.0],
-            tangent: t,
-            flags: [front, 0, 0, 0],
-            ..Default::default()
-        };
-        let z = [0.0, 0.0, 1.0];
-        let x = [1.0, 0.0, 0.0, 1.0];
-        let records = vec![
-            ("frontal", rec([0.3, 0.3], [0.0, 0.0, -1.0], z, x, 1)),
-            ("45", rec([0.3, 0.3], [-0.7, 0.0, -0.7], z, x, 1)),
-            ("80", rec([0.3, 0.3], [-0.98, 0.0, -0.17], z, x, 1)),
-            ("89.9", rec([0.3, 0.3], [-1.0, 0.0, -0.0017], z, x, 1)),
-            ("tangent view", rec([0.3, 0.3], [-1.0, 0.0, 0.0], z, x, 1)),
-            ("slightly back", rec([0.3, 0.3], [-1.0, 0.0, 1e-6], z, x, 1)),
-            ("back", rec([0.3, 0.3], [0.0, 0.0, 1.0], z, x, 1)),
-            ("zero view", rec([0.3, 0.3], [0.0, 0.0, 0.0], z, x, 1)),
-            ("nan view", rec([0.3, 0.3], [f32::NAN, 0.0, -1.0], z, x, 1)),
-            (
-                "inf view",
-                rec([0.3, 0.3], [f32::INFINITY, 0.0, -1.0], z, x, 1),
-            ),
-            (
-                "denormal view",
-                rec([0.3, 0.3], [1e-40, 1e-40, -1e-40], z, x, 1),
-            ),
-            (
-                "zero tangent",
-                rec([0.3, 0.3], [-0.5, 0.2, -1.0], z, [0.0; 4], 1),
-            ),
-            (
-                "parallel axis",
-                rec([0.3, 0.3], [-0.5, 0.2, -1.0], z, [0.0, 0.0, 2.0, 1.0], 1),
-            ),
-            (
-                "parallel diag",
-                rec(
-                    [0.3, 0.3],
-                    [-0.5, 0.2, -1.0],
-                    [n3, n3, n3],
-                    [n3, n3, n3, 1.0],
-                    1,
-                ),
-            ),
-            (
-                "parallel diag2",
-                rec(
-                    [0.3, 0.3],
-                    [-0.5, 0.2, -1.0],
-                    [1.0, 1.0, 1.0],
-                    [2.0, 2.0, 2.0, 1.0],
-                    1,
-                ),
-            ),
-            (
-                "nan tangent",
-                rec(
-                    [0.3, 0.3],
-                    [-0.5, 0.2, -1.0],
-                    z,
-                    [f32::NAN, 0.0, 0.0, 1.0],
-                    1,
-                ),
-            ),
-            (
-                "w nan",
-                rec(
-                    [0.3, 0.3],
-                    [-0.5, 0.2, -1.0],
-                    z,
-                    [1.0, 0.0, 0.0, f32::NAN],
-                    1,
-                ),
-            ),
-            ("huge uv", rec([1e7, 1e7], [-0.5, 0.2, -1.0], z, x, 1)),
-            ("negative uv", rec([-3.3, -0.7], [-0.5, 0.2, -1.0], z, x, 1)),
-            ("texel edge", rec([0.25, 0.5], [-0.5, 0.2, -1.0], z, x, 1)),
-            (
-                "texel centre",
-                rec([0.0625, 0.1875], [-0.5, 0.2, -1.0], z, x, 1),
-            ),
-            (
-                "back face",
-                rec([0.3, 0.3], [-0.5, 0.2, -1.0], [0.0, 0.0, -1.0], x, 0),
-            ),
-        ];
-        let only: Vec<HarnessRecord> = records.iter().map(|(_, r)| *r).collect();
-        let param_sets: Vec<(&str, ParallaxParams, f32, bool)> = vec![
-            ("default", ParallaxParams::default(), 0.05, false),
-            ("mirrored", ParallaxParams::default(), 0.05, true),
-            ("s0", ParallaxParams::with_scale_bias(0.0, 0.0), 0.05, false),
-            (
-                "s1e-7",
-                ParallaxParams {
-                    scale: 1e-7,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "s100",
-                ParallaxParams {
-                    scale: 100.0,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "snan",
-                ParallaxParams {
-                    scale: f32::NAN,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "sinf",
-                ParallaxParams {
-                    scale: f32::INFINITY,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "sneg",
-                ParallaxParams {
-                    scale: -0.04,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "b out",
-                ParallaxParams::with_scale_bias(0.04, 0.3),
-                0.05,
-                false,
-            ),
-            (
-                "s1e37",
-                ParallaxParams {
-                    scale: 1e37,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "s1e38",
-                ParallaxParams {
-                    scale: 1e38,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "layers0",
-                ParallaxParams {
-                    min_layers: 0,
-                    max_layers: 0,
-                    refine_steps: 0,
-                    cone_steps: 0,
-                    shadow_steps: 0,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "layers1",
-                ParallaxParams {
-                    min_layers: 1,
-                    max_layers: 1,
-                    refine_steps: 1,
-                    cone_steps: 1,
-                    shadow_steps: 1,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "layersmax",
-                ParallaxParams {
-                    min_layers: 256,
-                    max_layers: 256,
-                    refine_steps: 16,
-                    cone_steps: 64,
-                    shadow_steps: 64,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "layersover",
-                ParallaxParams {
-                    min_layers: 9999,
-                    max_layers: 100000,
-                    refine_steps: 99,
-                    cone_steps: 999,
-                    shadow_steps: 999,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            (
-                "min>max",
-                ParallaxParams {
-                    min_layers: 40,
-                    max_layers: 4,
-                    ..Default::default()
-                },
-                0.05,
-                false,
-            ),
-            ("floor nan", ParallaxParams::default(), f32::NAN, false),
-            ("floor 0", ParallaxParams::default(), 0.0, false),
-            ("floor 2", ParallaxParams::default(), 2.0, false),
-        ];
-        for &method in ShadingMethod::ALL {
-            for (name, pp, floor, mirrored) in &param_sets {
-                let effects = if method == ShadingMethod::Reference {
-                    Effects::NONE
-                } else {
-                    Effects::ALL
-                };
-                let params = HarnessParams {
-                    effects,
-                    params: *pp,
-                    min_view_cos: *floor,
-                    mirrored: *mirrored,
-                    light_position: [1.0, 2.0, 0.5],
-                    ..HarnessParams::new(method)
-                };
-                let out = harness.run(&params, &only).expect("runs");
-                for ((label, r), o) in records.iter().zip(&out) {
-                    let e = expected(r, &params, &material);
-                    let gpu_vals: Vec<f32> = [
-                        o.tangent,
-                        o.bitangent,
-                        o.normal,
-                        o.view_ts,
-                        o.hit,
-                        o.light,
-                        o.color,
-                        o.shading_normal,
-                    ]
-                    .iter()
-                    .flatten()
-                    .copied()
-                    .collect();
-                    let finite = gpu_vals.iter().all(|v| v.is_finite());
-                    let du = (f64::from(o.hit[0]) - e.uv[0])
-                        .abs()
-                        .max((f64::from(o.hit[1]) - e.uv[1]).abs())
-                        * 8.0;
-                    let dz = (f64::from(o.hit[2]) - e.z).abs();
-                    let dl = (f64::from(o.light[0]) - e.light).abs();
-                    let dc = (f64::from(o.color[0]) - e.color[0]).abs();
-                    let mut df = 0.0f64;
-                    for k in 0..3 {
-                        df = df
-                            .max((f64::from(o.tangent[k]) - e.tangent[k]).abs())
-                            .max((f64::from(o.bitangent[k]) - e.bitangent[k]).abs())
-                            .max((f64::from(o.normal[k]) - e.normal[k]).abs())
-                            .max((f64::from(o.view_ts[k]) - e.view_ts[k]).abs())
-                            .max((f64::from(o.shading_normal[k]) - e.shading_normal[k]).abs());
-                    }
-                    let steps_ok = o.hit[3] as u32 == e.steps;
-                    let keep_ok = (o.light[1] != 0.0) == e.keep;
-                    let rel_uv = du / (1.0 + e.uv[0].abs().max(e.uv[1].abs()) * 8.0);
-                    if !finite
-                        || rel_uv > 1e-4
-                        || dz > 1e-5 * (1.0 + e.z.abs())
-                        || dl > 1e-3
-                        || dc > 1e-3
-                        || df > 1e-5
-                        || !steps_ok
-                        || !keep_ok
-                    {
-                        println!(
-                            "{method} {name} {label}: finite {finite} du {du:.3e} dz {dz:.3e} dl {dl:.3e} dc {dc:.3e} df {df:.3e} steps {} vs {} keep {} vs {} | margins {:.1e} {:.1e} {:.1e} {:.1e} {:.1e}\n    gpu hit {:?} t {:?} b {:?} v {:?} l {:?}\n    ref uv {:?} z {} t {:?} b {:?} v {:?} l {}",
-                            o.hit[3],
-                            e.steps,
-                            o.light[1],
-                            e.keep,
-                            e.margin,
-                            e.layer_margin,
-                            e.texel_margin,
-                            e.frame_margin,
-                            e.shadow_margin,
-                            o.hit,
-                            o.tangent,
-                            o.bitangent,
-                            o.view_ts,
-                            o.light,
-                            e.uv,
-                            e.z,
-                            e.tangent,
-                            e.bitangent,
-                            e.view_ts,
-                            e.light
-                        );
-                    }
-                }
-            }
-        }
-    }
-}
-// TEMP-GPU-CHECK-END

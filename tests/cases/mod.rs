@@ -1,5 +1,7 @@
 mod cli;
+mod compute_path;
 mod effects;
+mod grazing_frames;
 mod hard_cases;
 mod input_switch;
 mod modes;
@@ -9,4 +11,5 @@ mod probe;
 mod scene_needs;
 mod stability;
 mod support;
+mod uniform_guards;
 mod window;

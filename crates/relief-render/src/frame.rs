@@ -59,9 +59,16 @@ pub(crate) struct FrameContext<'a, 'o> {
     pub(crate) timer: &'a mut PassTimer,
     pub(crate) overlay: Option<&'a mut (dyn OverlayPass + 'o)>,
     pub(crate) clear_color: wgpu::Color,
+    /// The compute path's per-frame bindings, when the frame takes that path.
+    pub(crate) compute: Option<crate::compute_path::ComputeFrame<'a>>,
 }
 
-pub(crate) struct SurfacePass;
+/// The forward pass. On the compute path it draws only the draws the compute pass does not
+/// shade, on top of the blit, against the G-buffer pass's depth.
+pub(crate) struct SurfacePass {
+    /// Whether the frame already holds the compute path's picture and depth.
+    pub(crate) after_compute: bool,
+}
 
 impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
     fn record(
@@ -72,6 +79,14 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
     ) -> Result<(), GraphError> {
         let frame = resources.view(FRAME)?;
         let depth = resources.view(DEPTH)?;
+        let (color_load, depth_load) = if self.after_compute {
+            (wgpu::LoadOp::Load, wgpu::LoadOp::Load)
+        } else {
+            (
+                wgpu::LoadOp::Clear(context.clear_color),
+                wgpu::LoadOp::Clear(1.0),
+            )
+        };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some(SURFACE_PASS),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -79,14 +94,14 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(context.clear_color),
+                    load: color_load,
                     store: wgpu::StoreOp::Store,
                 },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: depth,
                 depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
+                    load: depth_load,
                     store: wgpu::StoreOp::Discard,
                 }),
                 stencil_ops: None,
@@ -97,6 +112,9 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
         });
         pass.set_bind_group(0, context.frame_bind_group, &[]);
         for draw in context.draws {
+            if self.after_compute && crate::compute_path::computed(draw) {
+                continue;
+            }
             if draw.key.uses_shadow_map() {
                 let Some(shadow) = context.shadow_bind_group else {
                     continue;

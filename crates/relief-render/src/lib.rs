@@ -10,6 +10,7 @@
 //! and probes. It must not know about windows, the ECS world, input or egui: the app extracts a
 //! [`FrameScene`] and may hand in an [`OverlayPass`] that records on top of the frame.
 
+pub mod compute_path;
 mod frame;
 mod gpu;
 pub mod harness;

@@ -6,12 +6,14 @@ use crate::method::spec;
 use crate::pipeline::BindLayouts;
 use crate::texture::GpuTextures;
 use crate::uniforms::{
-    MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SHADOW_STEPS, MIN_VIEW_COS, MaterialUniform,
-    MethodUniform,
+    MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SCALE, MAX_SHADOW_STEPS, MaterialUniform,
+    MethodUniform, clamp_finite,
 };
 use crate::variant::{METHOD_PARAMS_BINDING, texture_binding};
 
-/// Specular look of a surface; an OBJ material's `Ns` exponent feeds `exponent`.
+/// Specular look of a surface; an OBJ material's `Ns` exponent feeds `exponent`. Uploads clamp
+/// the exponent to `[1, 1e4]` and the strength to `[0, 1e3]` (`uniforms::MAX_SPECULAR_EXPONENT`,
+/// `uniforms::MAX_INTENSITY`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Specular {
     /// Blinn-Phong exponent.
@@ -46,36 +48,40 @@ pub(crate) struct GpuMaterial {
     methods: HashMap<ShadingMethod, MethodBinding>,
 }
 
-/// Non-finite values from sliders or files must not reach the shader, where they would blank the
-/// surface; counts are kept within the shader's loop bounds.
+/// The material parameters every GPU block and CPU decision (grid density, shadow bounds) uses.
+///
+/// Non-finite values come from broken sliders, files or divisions upstream, not from anyone
+/// asking for an infinitely deep relief, so they are replaced by the neutral value (`s = 0`,
+/// `b = 0`: a flat face, as [`crate::Renderer::set_parallax`] documents); finite values out of
+/// range are requests, clamped to the nearest allowed value:
+///
+/// - `scale`, `bias`: NaN or ±∞ → 0 (an unset bias stays unset: the method's default follows
+///   from the sanitised scale), subnormal → 0, clamped to ±[`MAX_SCALE`].
+/// - `min_layers`, `max_layers`: clamped to `[1, MAX_LAYERS]`.
+/// - `refine_steps`: at most [`MAX_REFINE_STEPS`].
+/// - `cone_steps`: `[1, MAX_CONE_STEPS]`; `shadow_steps`: `[1, MAX_SHADOW_STEPS]`.
+/// - `grid_density`: NaN, ±∞, ≤ 0 or subnormal → 1 (one quad per texel), above 4 → 4.
 pub(crate) fn sanitize(params: ParallaxParams) -> ParallaxParams {
-    let finite = |value: f32, fallback: f32| if value.is_finite() { value } else { fallback };
+    let depth = |value: f32| {
+        if value.is_finite() {
+            clamp_finite(value, 0.0, -MAX_SCALE, MAX_SCALE)
+        } else {
+            0.0
+        }
+    };
     ParallaxParams {
-        scale: finite(params.scale, 0.0),
-        bias: params.bias.map(|bias| finite(bias, 0.0)),
+        scale: depth(params.scale),
+        bias: params.bias.map(depth),
         min_layers: params.min_layers.clamp(1, MAX_LAYERS),
         max_layers: params.max_layers.clamp(1, MAX_LAYERS),
         refine_steps: params.refine_steps.min(MAX_REFINE_STEPS),
         cone_steps: params.cone_steps.clamp(1, MAX_CONE_STEPS),
         shadow_steps: params.shadow_steps.clamp(1, MAX_SHADOW_STEPS),
-        grid_density: if params.grid_density.is_finite() && params.grid_density > 0.0 {
+        grid_density: if params.grid_density.is_normal() && params.grid_density > 0.0 {
             params.grid_density.min(4.0)
         } else {
             1.0
         },
-    }
-}
-
-fn method_uniform(method: ShadingMethod, params: &ParallaxParams) -> MethodUniform {
-    MethodUniform {
-        scale: params.scale,
-        bias: spec(method).bias(params),
-        min_layers: params.min_layers,
-        max_layers: params.max_layers,
-        refine_steps: params.refine_steps,
-        min_view_cos: MIN_VIEW_COS,
-        cone_steps: params.cone_steps,
-        shadow_steps: params.shadow_steps,
     }
 }
 
@@ -93,10 +99,7 @@ impl GpuMaterial {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let colour = MaterialUniform {
-            base_color: [1.0, 1.0, 1.0, 1.0],
-            specular: [specular.exponent, specular.strength, 0.0, 0.0],
-        };
+        let colour = MaterialUniform::new([1.0; 4], specular);
         queue.write_buffer(&uniform, 0, bytemuck::bytes_of(&colour));
         Self {
             textures,
@@ -111,7 +114,7 @@ impl GpuMaterial {
     pub(crate) fn set_params(&mut self, queue: &wgpu::Queue, params: ParallaxParams) {
         self.params = sanitize(params);
         for (&method, binding) in &self.methods {
-            let block = method_uniform(method, &self.params);
+            let block = MethodUniform::new(method, &self.params);
             queue.write_buffer(&binding.uniform, 0, bytemuck::bytes_of(&block));
         }
     }
@@ -149,7 +152,7 @@ impl GpuMaterial {
         queue.write_buffer(
             &uniform,
             0,
-            bytemuck::bytes_of(&method_uniform(method, &self.params)),
+            bytemuck::bytes_of(&MethodUniform::new(method, &self.params)),
         );
         let mut entries = vec![
             wgpu::BindGroupEntry {

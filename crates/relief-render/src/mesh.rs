@@ -10,6 +10,10 @@ pub(crate) struct GpuMesh {
     pub(crate) vertices: wgpu::Buffer,
     pub(crate) indices: wgpu::Buffer,
     pub(crate) submeshes: Vec<Range<u32>>,
+    /// Whether the mesh has a tangent frame the shaders can use: it says it has tangents and at
+    /// least one of them is usable ([`usable_tangent`]). A mesh whose tangents are all unusable is
+    /// treated as having none, so methods that need a frame degrade to flat and the frame report
+    /// says so, instead of shading with the shader's arbitrary per-pixel fallback frame.
     pub(crate) has_tangents: bool,
     /// UV length and bounds, for depth offsets and silhouettes of every method.
     pub(crate) uv: UvExtent,
@@ -52,7 +56,7 @@ impl GpuMesh {
             vertices,
             indices,
             submeshes,
-            has_tangents: mesh.has_tangents,
+            has_tangents: has_usable_tangents(mesh),
             uv: uv_extent(mesh),
             bounds: position_bounds(mesh),
             source: mesh.clone(),
@@ -92,6 +96,31 @@ impl GpuMesh {
             }
         })
     }
+}
+
+/// Whether a vertex tangent can span a frame: finite (handedness included), with a squared
+/// length in `(1e-20, 1e30)`: the shader's `safe_normalize` bounds, outside which it substitutes
+/// its fallback tangent anyway.
+pub(crate) fn usable_tangent(tangent: [f32; 4]) -> bool {
+    let [x, y, z, _] = tangent;
+    let length_squared = x * x + y * y + z * z;
+    tangent.iter().all(|c| c.is_finite()) && length_squared > 1e-20 && length_squared < 1e30
+}
+
+/// Whether `mesh` claims tangents and any vertex has a usable one. Meshes with some bad tangents
+/// keep the frame: the shader's per-pixel fallback covers those vertices' neighbourhoods.
+fn has_usable_tangents(mesh: &Mesh) -> bool {
+    if !mesh.has_tangents {
+        return false;
+    }
+    let usable = mesh.vertices.iter().any(|v| usable_tangent(v.tangent));
+    if !usable && !mesh.vertices.is_empty() {
+        log::warn!(
+            "mesh {:?}: every tangent is zero or non-finite; methods that need a tangent frame draw it flat",
+            mesh.name
+        );
+    }
+    usable || mesh.vertices.is_empty()
 }
 
 fn position_bounds(mesh: &Mesh) -> (glam::Vec3, glam::Vec3) {
@@ -140,5 +169,52 @@ impl GridPattern {
             }),
             seam_len: seam.len() as u32,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zero_and_non_finite_tangents_are_unusable() {
+        assert!(usable_tangent([1.0, 0.0, 0.0, 1.0]));
+        assert!(usable_tangent([1.0, 0.0, 0.0, -1.0]));
+        assert!(usable_tangent([1e-9, 0.0, 0.0, 1.0]));
+        for bad in [
+            [0.0; 4],
+            [0.0, 0.0, 0.0, 1.0],
+            [f32::NAN; 4],
+            [1.0, f32::NAN, 0.0, 1.0],
+            [f32::INFINITY, 0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, f32::NAN],
+            [1e-30, 0.0, 0.0, 1.0],
+            [3e19, 3e19, 0.0, 1.0],
+        ] {
+            assert!(!usable_tangent(bad), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn a_mesh_is_without_tangents_only_when_all_of_them_are_unusable() {
+        let mut mesh = relief_mesh::shapes::plane(1.0);
+        assert!(mesh.has_tangents && has_usable_tangents(&mesh));
+        mesh.vertices[0].tangent = [f32::NAN; 4];
+        assert!(
+            has_usable_tangents(&mesh),
+            "one bad tangent keeps the frame"
+        );
+        for tangent in [[0.0; 4], [f32::NAN; 4]] {
+            for vertex in &mut mesh.vertices {
+                vertex.tangent = tangent;
+            }
+            assert!(!has_usable_tangents(&mesh), "{tangent:?}");
+        }
+        mesh.has_tangents = false;
+        mesh.vertices[0].tangent = [1.0, 0.0, 0.0, 1.0];
+        assert!(
+            !has_usable_tangents(&mesh),
+            "the mesh's own flag is respected"
+        );
     }
 }

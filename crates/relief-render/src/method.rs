@@ -17,10 +17,23 @@ pub enum VertexStage {
 }
 
 /// Which shading path a method runs on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ShadingPath {
     /// A fragment shader per pixel of the raster pass.
     Forward,
+    /// A thin raster pass writes a G-buffer; a compute pass runs the method per pixel
+    /// (`relief_render::compute_path`).
+    Compute,
+}
+
+impl ShadingPath {
+    /// Stable id for flags and reports.
+    pub fn id(self) -> &'static str {
+        match self {
+            Self::Forward => "forward",
+            Self::Compute => "compute",
+        }
+    }
 }
 
 /// Where a method's shading normal comes from.
@@ -136,6 +149,8 @@ const CONE_MAPS: &[TextureSlot] = &[
     TextureSlot::Cone,
 ];
 const FORWARD: &[ShadingPath] = &[ShadingPath::Forward];
+/// Per-pixel methods run on either path.
+const BOTH_PATHS: &[ShadingPath] = &[ShadingPath::Forward, ShadingPath::Compute];
 /// Methods that find a hit point below the face: every effect applies.
 const HEIGHT_EFFECTS: Effects = Effects::ALL;
 /// The reference has real silhouettes and depth; only its shadows need a pass of their own.
@@ -159,7 +174,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             normal: NormalSource::Vertex,
             function: "flat_hit",
             family: "flat.wgsl",
-            paths: FORWARD,
+            paths: BOTH_PATHS,
             key: "1",
             effects: Effects::NONE,
         },
@@ -175,7 +190,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             normal: NormalSource::NormalMap,
             function: "flat_hit",
             family: "flat.wgsl",
-            paths: FORWARD,
+            paths: BOTH_PATHS,
             key: "2",
             effects: Effects::NONE,
         },
@@ -191,7 +206,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             normal: NormalSource::NormalMap,
             function: "parallax_offset_hit",
             family: "flat.wgsl",
-            paths: FORWARD,
+            paths: BOTH_PATHS,
             key: "3",
             effects: HEIGHT_EFFECTS,
         },
@@ -207,7 +222,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             normal: NormalSource::NormalMap,
             function: "steep_hit",
             family: "march.wgsl",
-            paths: FORWARD,
+            paths: BOTH_PATHS,
             key: "4",
             effects: HEIGHT_EFFECTS,
         },
@@ -224,7 +239,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             normal: NormalSource::NormalMap,
             function: "occlusion_hit",
             family: "march.wgsl",
-            paths: FORWARD,
+            paths: BOTH_PATHS,
             key: "5",
             effects: HEIGHT_EFFECTS,
         },
@@ -246,7 +261,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             normal: NormalSource::NormalMap,
             function: "relief_hit",
             family: "march.wgsl",
-            paths: FORWARD,
+            paths: BOTH_PATHS,
             key: "6",
             effects: HEIGHT_EFFECTS,
         },
@@ -269,7 +284,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             normal: NormalSource::NormalMap,
             function: "cone_hit",
             family: "cone.wgsl",
-            paths: FORWARD,
+            paths: BOTH_PATHS,
             key: "8",
             effects: HEIGHT_EFFECTS,
         },
@@ -293,7 +308,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             normal: NormalSource::NormalMap,
             function: "cone_relief_hit",
             family: "cone.wgsl",
-            paths: FORWARD,
+            paths: BOTH_PATHS,
             key: "9",
             effects: HEIGHT_EFFECTS,
         },

@@ -31,13 +31,19 @@ pub struct BindLayouts {
     /// Group 3 of variants that read the shadow map: the depth texture, its comparison sampler
     /// and the light's view.
     pub shadow: wgpu::BindGroupLayout,
+    /// Group 3 of the compute shading pass: the G-buffer, depth, the output and its parameters.
+    pub compute: wgpu::BindGroupLayout,
     materials: HashMap<ShadingMethod, wgpu::BindGroupLayout>,
 }
+
+/// Every stage a shared binding may be read from: the raster stages and the compute shading path.
+const ALL_STAGES: wgpu::ShaderStages =
+    wgpu::ShaderStages::VERTEX_FRAGMENT.union(wgpu::ShaderStages::COMPUTE);
 
 fn uniform_entry(binding: u32, dynamic: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
-        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+        visibility: ALL_STAGES,
         ty: wgpu::BindingType::Buffer {
             ty: wgpu::BufferBindingType::Uniform,
             has_dynamic_offset: dynamic,
@@ -80,6 +86,7 @@ impl BindLayouts {
                 uniform_entry(2, false),
             ],
         });
+        let compute = crate::compute_path::compute_layout(device);
         let materials = ShadingMethod::ALL
             .iter()
             .map(|&method| {
@@ -88,7 +95,7 @@ impl BindLayouts {
                     uniform_entry(0, false),
                     wgpu::BindGroupLayoutEntry {
                         binding: 1,
-                        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                        visibility: ALL_STAGES,
                         ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
                         count: None,
                     },
@@ -97,9 +104,9 @@ impl BindLayouts {
                 entries.extend(row.textures.iter().map(|&slot| wgpu::BindGroupLayoutEntry {
                     binding: texture_binding(slot),
                     visibility: if row.samples_in_vertex_stage(slot) {
-                        wgpu::ShaderStages::VERTEX_FRAGMENT
+                        ALL_STAGES
                     } else {
-                        wgpu::ShaderStages::FRAGMENT
+                        wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE
                     },
                     ty: wgpu::BindingType::Texture {
                         // Cone ratios are read with `textureLoad`, never filtered (R32Float).
@@ -122,6 +129,7 @@ impl BindLayouts {
             frame,
             object,
             shadow,
+            compute,
             materials,
         }
     }
@@ -143,6 +151,9 @@ pub struct PipelineCache {
     early_exit: bool,
     pipelines: BTreeMap<(VariantKey, DrawPart), wgpu::RenderPipeline>,
     shadow_pipelines: BTreeMap<(VariantKey, DrawPart), wgpu::RenderPipeline>,
+    /// The compute shading path's pipelines: its G-buffer raster per vertex layout, its shading
+    /// per method and effects, and the blit per target.
+    pub(crate) compute: crate::compute_path::ComputePipelines,
 }
 
 /// Whether marching loops may leave early on this adapter. lavapipe (Mesa's software Vulkan)
@@ -169,6 +180,7 @@ impl PipelineCache {
             early_exit,
             pipelines: BTreeMap::new(),
             shadow_pipelines: BTreeMap::new(),
+            compute: crate::compute_path::ComputePipelines::default(),
         }
     }
 
@@ -185,6 +197,30 @@ impl PipelineCache {
     /// Whether marching loops leave as soon as a pixel has its hit.
     pub fn early_exit(&self) -> bool {
         self.early_exit
+    }
+
+    /// Compiles (once) the compute path's pipelines for `key`: its G-buffer raster and its
+    /// shading dispatch.
+    pub fn prepare_compute(
+        &mut self,
+        device: &wgpu::Device,
+        layouts: &BindLayouts,
+        key: VariantKey,
+    ) {
+        let early_exit = self.early_exit;
+        let depth = self.formats.depth;
+        let gbuffer_key = VariantKey::new(
+            ShadingMethod::Flat,
+            key.layout == crate::variant::VertexLayout::PositionNormalUvTangent,
+        );
+        let gbuffer_module = self.module(device, gbuffer_key).clone();
+        self.compute.prepare(
+            device,
+            layouts,
+            &self.library,
+            (&gbuffer_module, depth, early_exit),
+            key,
+        );
     }
 
     fn module(&mut self, device: &wgpu::Device, key: VariantKey) -> &wgpu::ShaderModule {

@@ -6,6 +6,10 @@ use relief_mesh::Mesh;
 use relief_mesh::displace::GridSteps;
 
 use crate::RenderError;
+use crate::compute_path::{
+    BLIT_PASS, BlitPass, ComputeFrame, ComputeShadeUniform, GBUFFER_A, GBUFFER_B, GBUFFER_PASS,
+    GBufferPass, SHADE_PASS, SHADED, ShadePass, computed,
+};
 use crate::frame::{
     DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SHADOW_MAP,
     SHADOW_PASS, SURFACE_PASS, ShadowPass, SurfacePass,
@@ -13,6 +17,7 @@ use crate::frame::{
 use crate::gpu::GpuContext;
 use crate::material::{GpuMaterial, Specular};
 use crate::mesh::{GpuMesh, GridPattern};
+use crate::method::ShadingPath;
 use crate::method::{VertexStage, spec};
 use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
 use crate::scene::{FrameScene, MaterialId, MeshId};
@@ -76,6 +81,8 @@ pub struct Renderer {
     transients: TransientPool,
     timer: PassTimer,
     timing_readback: TimingReadback,
+    path: ShadingPath,
+    compute_uniform: wgpu::Buffer,
 }
 
 /// A uniform buffer holding one transform per draw at a dynamic offset, grown on demand.
@@ -194,6 +201,13 @@ impl Renderer {
             transients: TransientPool::new(),
             timer,
             timing_readback: TimingReadback::default(),
+            path: ShadingPath::Forward,
+            compute_uniform: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("compute shading params"),
+                size: std::mem::size_of::<ComputeShadeUniform>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
         })
     }
 
@@ -234,6 +248,18 @@ impl Renderer {
         }
         self.pipelines = candidate;
         Ok(())
+    }
+
+    /// Chooses the shading path: forward (a fragment shader per pixel) or compute (a G-buffer
+    /// raster pass, then the methods in a compute pass). Draws whose method's row has no compute
+    /// path are drawn forward on either.
+    pub fn set_shading_path(&mut self, path: ShadingPath) {
+        self.path = path;
+    }
+
+    /// The shading path in use.
+    pub fn shading_path(&self) -> ShadingPath {
+        self.path
     }
 
     /// Chooses whether [`FrameReport::timings`] waits for this frame's GPU times (the default)
@@ -379,8 +405,77 @@ impl Renderer {
             self.shadow.update(&gpu.queue, &scene.light, bounds);
         }
 
+        // The compute path runs when chosen and some draw's method can take it.
+        let compute = self.path == ShadingPath::Compute && draws.iter().any(computed);
+        let forward_draws = !compute || draws.iter().any(|draw| !computed(draw));
+        if compute {
+            self.pipelines
+                .compute
+                .prepare_blit(&gpu.device, self.pipelines.formats().color);
+            let background = match self.pipelines.output() {
+                FragmentOutput::Shaded => {
+                    let [r, g, b] = scene.clear_color.map(|c| c as f32);
+                    [r, g, b, 1.0]
+                }
+                FragmentOutput::Probe | FragmentOutput::Steps => [0.0; 4],
+            };
+            let mode = match self.pipelines.output() {
+                FragmentOutput::Shaded => 0,
+                FragmentOutput::Probe => 1,
+                FragmentOutput::Steps => 2,
+            };
+            let view_proj = scene.camera.view_projection(aspect);
+            let uniform = ComputeShadeUniform {
+                inverse_view_proj: view_proj.inverse().to_cols_array_2d(),
+                background,
+                control: [0, 0, mode, 0],
+            };
+            gpu.queue
+                .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
+        }
+
         let mut graph = RenderGraph::new();
         graph.import(FRAME);
+        let depth_usage = if compute {
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING
+        } else {
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+        };
+        let depth_info =
+            TextureInfo::new(target.size, DEPTH_FORMAT, depth_usage).with_label("depth");
+        if compute {
+            let gbuffer = |label: &str| {
+                TextureInfo::new(
+                    target.size,
+                    crate::compute_path::GBUFFER_FORMAT,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                )
+                .with_label(label)
+            };
+            graph
+                .add_pass(GBUFFER_PASS, PassKind::Render)
+                .creates(GBUFFER_A, gbuffer("gbuffer a"))
+                .creates(GBUFFER_B, gbuffer("gbuffer b"))
+                .creates(DEPTH, depth_info.clone());
+            graph
+                .add_pass(SHADE_PASS, PassKind::Compute)
+                .reads(GBUFFER_A)
+                .reads(GBUFFER_B)
+                .reads(DEPTH)
+                .creates(
+                    SHADED,
+                    TextureInfo::new(
+                        target.size,
+                        crate::compute_path::SHADED_FORMAT,
+                        wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+                    )
+                    .with_label("shaded"),
+                );
+            graph
+                .add_pass(BLIT_PASS, PassKind::Render)
+                .reads(SHADED)
+                .writes(FRAME);
+        }
         if shadowed {
             graph.add_pass(SHADOW_PASS, PassKind::Render).creates(
                 SHADOW_MAP,
@@ -392,21 +487,19 @@ impl Renderer {
                 .with_label("shadow map"),
             );
         }
-        let mut surface = graph.add_pass(SURFACE_PASS, PassKind::Render);
-        if shadowed {
-            surface = surface.reads(SHADOW_MAP);
+        if forward_draws {
+            let mut surface = graph.add_pass(SURFACE_PASS, PassKind::Render);
+            if shadowed {
+                surface = surface.reads(SHADOW_MAP);
+            }
+            surface = if compute {
+                // On top of the blit, against the G-buffer pass's depth.
+                surface.reads(DEPTH).reads(FRAME)
+            } else {
+                surface.creates(DEPTH, depth_info)
+            };
+            surface.writes(FRAME);
         }
-        surface
-            .creates(
-                DEPTH,
-                TextureInfo::new(
-                    target.size,
-                    DEPTH_FORMAT,
-                    wgpu::TextureUsages::RENDER_ATTACHMENT,
-                )
-                .with_label("depth"),
-            )
-            .writes(FRAME);
         if overlay.is_some() {
             graph
                 .add_pass(OVERLAY_PASS, PassKind::Render)
@@ -434,9 +527,25 @@ impl Renderer {
                 )),
                 false => None,
             };
+            let compute_groups = if compute {
+                let shaded = resources.view(SHADED)?;
+                Some(self.compute_bind_groups(gpu, &resources, shaded)?)
+            } else {
+                None
+            };
             let mut nodes: HashMap<String, Box<dyn PassNode<FrameContext<'_, '_>>>> =
                 HashMap::new();
-            nodes.insert(SURFACE_PASS.to_owned(), Box::new(SurfacePass));
+            nodes.insert(
+                SURFACE_PASS.to_owned(),
+                Box::new(SurfacePass {
+                    after_compute: compute,
+                }),
+            );
+            if compute {
+                nodes.insert(GBUFFER_PASS.to_owned(), Box::new(GBufferPass));
+                nodes.insert(SHADE_PASS.to_owned(), Box::new(ShadePass));
+                nodes.insert(BLIT_PASS.to_owned(), Box::new(BlitPass));
+            }
             if shadowed {
                 nodes.insert(SHADOW_PASS.to_owned(), Box::new(ShadowPass));
             }
@@ -460,6 +569,14 @@ impl Renderer {
                 timer: &mut self.timer,
                 overlay,
                 clear_color,
+                compute: compute_groups
+                    .as_ref()
+                    .map(|(bind_group, blit)| ComputeFrame {
+                        bind_group,
+                        blit_bind_group: blit,
+                        target_format: self.pipelines.formats().color,
+                        size: target.size,
+                    }),
             };
             relief_graph::execute(&plan, &mut nodes, &mut encoder, &resources, &mut context)?;
         }
@@ -469,6 +586,44 @@ impl Renderer {
         report.passes = plan.order;
         report.culled = plan.culled;
         Ok(report)
+    }
+
+    /// The compute pass's group 3 and the blit's source binding for this frame's transients.
+    fn compute_bind_groups(
+        &self,
+        gpu: &GpuContext,
+        resources: &relief_graph::Resources<'_>,
+        shaded: &wgpu::TextureView,
+    ) -> Result<(wgpu::BindGroup, wgpu::BindGroup), RenderError> {
+        let view = |binding, view| wgpu::BindGroupEntry {
+            binding,
+            resource: wgpu::BindingResource::TextureView(view),
+        };
+        let shade = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("compute shading"),
+            layout: &self.layouts.compute,
+            entries: &[
+                view(3, resources.view(GBUFFER_A)?),
+                view(4, resources.view(GBUFFER_B)?),
+                view(5, resources.view(DEPTH)?),
+                view(6, shaded),
+                wgpu::BindGroupEntry {
+                    binding: 9,
+                    resource: self.compute_uniform.as_entire_binding(),
+                },
+            ],
+        });
+        let (_, blit_layout) = self
+            .pipelines
+            .compute
+            .blit(self.pipelines.formats().color)
+            .ok_or_else(|| RenderError::Readback("the blit pipeline was not prepared".into()))?;
+        let blit = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("blit source"),
+            layout: blit_layout,
+            entries: &[view(0, shaded)],
+        });
+        Ok((shade, blit))
     }
 
     /// World bounds of the draws that cast into the shadow map, grown by their relief's depth.
@@ -586,7 +741,14 @@ impl Renderer {
                     .entry(steps.used)
                     .or_insert_with(|| GridPattern::new(&gpu.device, steps.used));
             }
-            self.pipelines.prepare(&gpu.device, &self.layouts, key);
+            if self.path == ShadingPath::Compute
+                && spec(key.method).paths.contains(&ShadingPath::Compute)
+            {
+                self.pipelines
+                    .prepare_compute(&gpu.device, &self.layouts, key);
+            } else {
+                self.pipelines.prepare(&gpu.device, &self.layouts, key);
+            }
             if key.uses_shadow_map() {
                 self.pipelines
                     .prepare_shadow(&gpu.device, &self.layouts, key);
@@ -601,7 +763,9 @@ impl Renderer {
                 mesh.uv.max[0],
                 mesh.uv.max[1],
             ];
-            let uniform = ObjectUniform::new(item.transform, grid_steps, uv_length, bounds);
+            let mut uniform = ObjectUniform::new(item.transform, grid_steps, uv_length, bounds);
+            // The draw's index, for the compute path's G-buffer (exact in f32 below 2²⁴ draws).
+            uniform.grid[3] = index as f32;
             let bytes = bytemuck::bytes_of(&uniform);
             transforms[offset as usize..offset as usize + bytes.len()].copy_from_slice(bytes);
             draws.push(PreparedDraw {

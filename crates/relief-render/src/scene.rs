@@ -17,9 +17,50 @@ pub struct Camera {
 }
 
 impl Camera {
-    /// The world → clip matrix for a viewport of `aspect` = width / height (wgpu depth 0..1).
+    /// The vertical field of view a NaN one is replaced by (the app's default, about 46°).
+    pub const DEFAULT_FOV_Y: f32 = 0.8;
+    /// The near plane a NaN one is replaced by.
+    pub const DEFAULT_NEAR: f32 = 0.1;
+
+    /// The camera with every value in the range the projection is finite on:
+    ///
+    /// - `eye`, `target`: per component NaN → 0, subnormal → 0, clamped to
+    ///   ±[`MAX_COORDINATE`](crate::uniforms::MAX_COORDINATE) (so ±∞ → ±10⁶).
+    /// - `fov_y`: NaN → [`Self::DEFAULT_FOV_Y`], clamped to `[MIN_FOV_Y, π − MIN_FOV_Y]`
+    ///   ([`MIN_FOV_Y`](crate::uniforms::MIN_FOV_Y) = 10⁻³ rad).
+    /// - `near`: NaN → [`Self::DEFAULT_NEAR`], clamped to `[MIN_NEAR, MAX_COORDINATE]`
+    ///   (zero and negative near planes → [`MIN_NEAR`](crate::uniforms::MIN_NEAR) = 10⁻⁶).
+    /// - `far`: NaN → [`MAX_FAR`](crate::uniforms::MAX_FAR), clamped to
+    ///   `[near · (1 + 10⁻³), MAX_FAR]`: never at or before the near plane, which would divide by
+    ///   zero.
+    ///
+    /// `eye == target` is left alone: [`Self::view_projection`] then looks along −Z.
+    #[must_use]
+    pub fn sanitized(&self) -> Self {
+        use crate::uniforms::{MAX_COORDINATE, MAX_FAR, MIN_FOV_Y, MIN_NEAR, clamp_finite};
+        let position = |p: Vec3| p.map(|x| clamp_finite(x, 0.0, -MAX_COORDINATE, MAX_COORDINATE));
+        let near = clamp_finite(self.near, Self::DEFAULT_NEAR, MIN_NEAR, MAX_COORDINATE);
+        Self {
+            eye: position(self.eye),
+            target: position(self.target),
+            fov_y: clamp_finite(
+                self.fov_y,
+                Self::DEFAULT_FOV_Y,
+                MIN_FOV_Y,
+                std::f32::consts::PI - MIN_FOV_Y,
+            ),
+            near,
+            far: clamp_finite(self.far, MAX_FAR, near * (1.0 + 1e-3), MAX_FAR),
+        }
+    }
+
+    /// The world → clip matrix for a viewport of `aspect` = width / height (wgpu depth 0..1),
+    /// always finite: it is built from [`Self::sanitized`], looks along −Z when the eye sits on
+    /// the target, and takes `aspect` as 1 when it is not a positive number, else clamps it to
+    /// `[1e-4, 1e4]`.
     pub fn view_projection(&self, aspect: f32) -> Mat4 {
-        let forward = (self.target - self.eye).normalize_or(Vec3::NEG_Z);
+        let camera = self.sanitized();
+        let forward = (camera.target - camera.eye).normalize_or(Vec3::NEG_Z);
         // Looking straight up or down makes Y a degenerate up vector; Z is then as good as any.
         let up = if forward.cross(Vec3::Y).length_squared() < 1e-8 {
             Vec3::Z
@@ -27,12 +68,14 @@ impl Camera {
             Vec3::Y
         };
         let aspect = if aspect.is_finite() && aspect > 0.0 {
-            aspect
+            aspect.clamp(1e-4, 1e4)
         } else {
             1.0
         };
-        Mat4::perspective_rh(self.fov_y, aspect, self.near, self.far)
-            * Mat4::look_at_rh(self.eye, self.target, up)
+        // look_to with the guarded direction: look_at would normalise target − eye itself, and
+        // that is NaN when the two coincide.
+        Mat4::perspective_rh(camera.fov_y, aspect, camera.near, camera.far)
+            * Mat4::look_to_rh(camera.eye, forward, up)
     }
 }
 
@@ -45,6 +88,29 @@ pub struct PointLight {
     pub color: Vec3,
     /// Ambient strength added to every lit surface.
     pub ambient: f32,
+}
+
+impl PointLight {
+    /// The light with every value finite:
+    ///
+    /// - `position`: per component NaN → 0, subnormal → 0, clamped to
+    ///   ±[`MAX_COORDINATE`](crate::uniforms::MAX_COORDINATE).
+    /// - `color` (per channel) and `ambient`: NaN → 0 (a broken light adds nothing rather than
+    ///   washing the scene out), subnormal → 0, clamped to
+    ///   `[0, MAX_INTENSITY]` ([`MAX_INTENSITY`](crate::uniforms::MAX_INTENSITY) = 10³):
+    ///   negative light does not exist.
+    #[must_use]
+    pub fn sanitized(&self) -> Self {
+        use crate::uniforms::{MAX_COORDINATE, MAX_INTENSITY, clamp_finite};
+        let intensity = |x: f32| clamp_finite(x, 0.0, 0.0, MAX_INTENSITY);
+        Self {
+            position: self
+                .position
+                .map(|x| clamp_finite(x, 0.0, -MAX_COORDINATE, MAX_COORDINATE)),
+            color: self.color.map(intensity),
+            ambient: intensity(self.ambient),
+        }
+    }
 }
 
 /// Handle of a mesh uploaded to a [`crate::Renderer`].

@@ -24,17 +24,27 @@ pub struct ShaderFile {
 }
 
 /// The files of the shader library, in composition order.
-pub const LIBRARY_FILES: [&str; 9] = [
+pub const LIBRARY_FILES: [&str; 12] = [
     "prelude.wgsl",
     "flat.wgsl",
     "march.wgsl",
     "cone.wgsl",
     "effects.wgsl",
     "shadow_map.wgsl",
+    "visibility.wgsl",
     "reference.wgsl",
     "vertex.wgsl",
     "fragment.wgsl",
+    "gbuffer.wgsl",
+    "compute.wgsl",
 ];
+
+/// The files with the raster pipelines' entry points (the rest, but [`COMPUTE_FILES`], define
+/// the shared functions).
+pub const ENTRY_FILES: [&str; 3] = ["vertex.wgsl", "fragment.wgsl", "gbuffer.wgsl"];
+
+/// The files with the compute shading path's entry point.
+pub const COMPUTE_FILES: [&str; 1] = ["compute.wgsl"];
 
 /// The shader library: every file of [`LIBRARY_FILES`].
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -44,7 +54,7 @@ pub struct ShaderLibrary {
 }
 
 /// Entry points every composed module must have, with their stages.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 9] = [
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 10] = [
     ("vs_surface", naga::ShaderStage::Vertex),
     ("vs_surface_tangent", naga::ShaderStage::Vertex),
     ("vs_grid", naga::ShaderStage::Vertex),
@@ -54,6 +64,7 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 9] = [
     ("fs_shade_depth", naga::ShaderStage::Fragment),
     ("fs_probe", naga::ShaderStage::Fragment),
     ("fs_steps", naga::ShaderStage::Fragment),
+    ("fs_gbuffer", naga::ShaderStage::Fragment),
 ];
 
 macro_rules! bundled {
@@ -72,9 +83,12 @@ impl ShaderLibrary {
             "cone.wgsl",
             "effects.wgsl",
             "shadow_map.wgsl",
+            "visibility.wgsl",
             "reference.wgsl",
             "vertex.wgsl",
-            "fragment.wgsl"
+            "fragment.wgsl",
+            "gbuffer.wgsl",
+            "compute.wgsl"
         );
         Self {
             files: texts
@@ -182,13 +196,37 @@ impl ShaderLibrary {
         composed
     }
 
-    // The last two files of the library hold the entry points, the rest the shared functions.
-    fn definition_files(&self) -> &[ShaderFile] {
-        &self.files[..self.files.len().saturating_sub(2)]
+    fn named(&self, names: &[&str]) -> impl Iterator<Item = &ShaderFile> {
+        self.files.iter().filter(move |file| {
+            file.path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| names.contains(&n))
+        })
     }
 
-    fn entry_files(&self) -> &[ShaderFile] {
-        &self.files[self.files.len().saturating_sub(2)..]
+    // Every file but the entry points' defines the shared functions.
+    fn definition_files(&self) -> impl Iterator<Item = &ShaderFile> {
+        self.files.iter().filter(|file| {
+            file.path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .is_none_or(|n| !ENTRY_FILES.contains(&n) && !COMPUTE_FILES.contains(&n))
+        })
+    }
+
+    fn entry_files(&self) -> impl Iterator<Item = &ShaderFile> {
+        self.named(&ENTRY_FILES)
+    }
+
+    /// The compute shading path's module for `method` with `effects`:
+    /// [`compose_functions_with`](Self::compose_functions_with) and `compute.wgsl`'s `cs_shade`.
+    pub fn compose_compute(&self, method: ShadingMethod, effects: Effects) -> Composed {
+        let mut composed = self.compose_functions_with(method, effects);
+        for file in self.named(&COMPUTE_FILES) {
+            composed.push(&file.path, &file.text);
+        }
+        composed
     }
 
     /// Appends `extra` WGSL (named `path` in errors) to `composed`.
@@ -203,6 +241,16 @@ impl ShaderLibrary {
                 .map(|effects| (method, effects))
         });
         for (method, effects) in variants {
+            if spec(method)
+                .paths
+                .contains(&crate::method::ShadingPath::Compute)
+            {
+                let compute = Effects {
+                    depth_offset: false,
+                    ..effects
+                };
+                self.compose_compute(method, compute).validate()?;
+            }
             let composed = self.compose_with(method, effects);
             let module = composed.validate()?;
             for (name, stage) in ENTRY_POINTS {

@@ -324,3 +324,44 @@ fn an_effect_runs_only_in_variants_whose_material_turned_it_on() {
         Effects::NONE
     );
 }
+
+#[test]
+fn the_compute_paths_module_validates_and_its_parameters_have_rusts_layout() {
+    let library = ShaderLibrary::bundled();
+    for &method in ShadingMethod::ALL {
+        if !spec(method)
+            .paths
+            .contains(&relief_render::method::ShadingPath::Compute)
+        {
+            continue;
+        }
+        let module = library
+            .compose_compute(method, Effects::NONE)
+            .validate()
+            .unwrap_or_else(|error| panic!("{method}: {error}"));
+        assert!(
+            module
+                .entry_points
+                .iter()
+                .any(|e| e.name == "cs_shade" && e.stage == naga::ShaderStage::Compute),
+            "{method}: no cs_shade"
+        );
+        let (_, ty) = module
+            .types
+            .iter()
+            .find(|(_, ty)| ty.name.as_deref() == Some("ComputeShade"))
+            .expect("ComputeShade");
+        let naga::TypeInner::Struct { members, .. } = &ty.inner else {
+            panic!("ComputeShade is not a struct");
+        };
+        let wgsl: Vec<(String, usize)> = members
+            .iter()
+            .map(|m| (m.name.clone().unwrap_or_default(), m.offset as usize))
+            .collect();
+        let rust: Vec<(String, usize)> = relief_render::compute_path::COMPUTE_SHADE_FIELDS
+            .iter()
+            .map(|(name, offset)| ((*name).to_owned(), *offset))
+            .collect();
+        assert_eq!(wgsl, rust, "ComputeShade's layout differs from Rust's");
+    }
+}

@@ -1,0 +1,462 @@
+//! The compute shading path: a thin raster pass writes a G-buffer (`shaders/visibility.wgsl`,
+//! `gbuffer.wgsl`) and depth, a compute pass runs every draw's method per pixel
+//! (`compute.wgsl`: the same method, effect and lighting functions as the fragment stage), and a
+//! blit brings the result into the frame's own format.
+//!
+//! Why: on the data-centre GPUs relief is measured on, fragment work runs on a few of the chip's
+//! SMs while compute runs on all of them; the marching methods are loops of dependent fetches,
+//! which is exactly the work to move. Why a G-buffer and not a visibility buffer (triangle and
+//! instance ids, attributes re-interpolated in compute): it needs no vertex data in storage
+//! buffers and no re-interpolation code beside the vertex stage's own, at 32 bytes a pixel; the
+//! visibility buffer's smaller raster output is left for a later measurement.
+//!
+//! What this path does differently (and reports): a pixel keeps one surface, so a silhouette's
+//! hole shows the background instead of the surface behind; the pixel depth offset is not
+//! written (the depth test ran in the raster pass); draws whose method has no compute entry in
+//! its row (the reference, whose work is geometry) are drawn by the forward pass on top, against
+//! the G-buffer's depth.
+
+use std::collections::HashMap;
+
+use bytemuck::{Pod, Zeroable};
+use relief_graph::{GraphError, PassNode, Resources};
+use relief_material::{Effects, ShadingMethod};
+
+use crate::frame::{FRAME, FrameContext, PreparedDraw};
+use crate::pipeline::BindLayouts;
+use crate::shader::ShaderLibrary;
+use crate::variant::{DrawPart, VariantKey, VertexLayout, vertex_buffer_layout, vertex_entry};
+
+/// The G-buffer's first target (UV and its derivatives).
+pub const GBUFFER_A: &str = "gbuffer a";
+/// The G-buffer's second target (normal, tangent, flags, draw index).
+pub const GBUFFER_B: &str = "gbuffer b";
+/// What the compute pass stores per pixel before the blit.
+pub const SHADED: &str = "shaded";
+/// The thin raster pass.
+pub const GBUFFER_PASS: &str = "gbuffer";
+/// The compute shading pass.
+pub const SHADE_PASS: &str = "shade";
+/// The copy into the frame's format.
+pub const BLIT_PASS: &str = "blit";
+
+/// The G-buffer targets' format: 4 × 32-bit words each.
+pub const GBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
+/// The compute pass's output: storable everywhere, exact for probe records.
+pub const SHADED_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+
+/// The compute pass's parameters (`ComputeShade` in `shaders/compute.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub(crate) struct ComputeShadeUniform {
+    pub(crate) inverse_view_proj: [[f32; 4]; 4],
+    pub(crate) background: [f32; 4],
+    pub(crate) control: [u32; 4],
+}
+
+/// The WGSL mirror of [`ComputeShadeUniform`], checked by a test against `compute.wgsl`.
+pub const COMPUTE_SHADE_FIELDS: [(&str, usize); 3] = [
+    (
+        "inverse_view_proj",
+        std::mem::offset_of!(ComputeShadeUniform, inverse_view_proj),
+    ),
+    (
+        "background",
+        std::mem::offset_of!(ComputeShadeUniform, background),
+    ),
+    (
+        "control",
+        std::mem::offset_of!(ComputeShadeUniform, control),
+    ),
+];
+
+fn compute_entry(binding: u32, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty,
+        count: None,
+    }
+}
+
+/// Group 3 of `cs_shade`.
+pub(crate) fn compute_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let uint = wgpu::BindingType::Texture {
+        sample_type: wgpu::TextureSampleType::Uint,
+        view_dimension: wgpu::TextureViewDimension::D2,
+        multisampled: false,
+    };
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("compute shading layout"),
+        entries: &[
+            compute_entry(3, uint),
+            compute_entry(4, uint),
+            compute_entry(
+                5,
+                wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+            ),
+            compute_entry(
+                6,
+                wgpu::BindingType::StorageTexture {
+                    access: wgpu::StorageTextureAccess::WriteOnly,
+                    format: SHADED_FORMAT,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+            ),
+            compute_entry(
+                9,
+                wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+            ),
+        ],
+    })
+}
+
+const BLIT_SHADER: &str = include_str!("../../../shaders/blit.wgsl");
+
+/// The compute path's pipelines, compiled on first use.
+#[derive(Default)]
+pub(crate) struct ComputePipelines {
+    gbuffer: HashMap<VertexLayout, wgpu::RenderPipeline>,
+    shade: HashMap<(ShadingMethod, Effects), wgpu::ComputePipeline>,
+    blit: HashMap<wgpu::TextureFormat, wgpu::RenderPipeline>,
+    blit_layout: Option<wgpu::BindGroupLayout>,
+}
+
+/// The effects the compute path runs for `key` (the depth offset is a raster-stage effect).
+pub(crate) fn compute_effects(key: VariantKey) -> Effects {
+    Effects {
+        depth_offset: false,
+        ..key.effects
+    }
+}
+
+impl ComputePipelines {
+    pub(crate) fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        layouts: &BindLayouts,
+        library: &ShaderLibrary,
+        (gbuffer_module, depth, early_exit): (&wgpu::ShaderModule, wgpu::TextureFormat, bool),
+        key: VariantKey,
+    ) {
+        self.gbuffer.entry(key.layout).or_insert_with(|| {
+            gbuffer_pipeline(device, layouts, gbuffer_module, depth, key.layout)
+        });
+        let effects = compute_effects(key);
+        self.shade.entry((key.method, effects)).or_insert_with(|| {
+            let composed = library.compose_compute(key.method, effects);
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(&format!("compute shading ({})", key.method.id())),
+                source: wgpu::ShaderSource::Wgsl(composed.text.into()),
+            });
+            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("compute shading"),
+                bind_group_layouts: &[
+                    Some(&layouts.frame),
+                    Some(&layouts.object),
+                    Some(layouts.material(key.method)),
+                    Some(&layouts.compute),
+                ],
+                immediate_size: 0,
+            });
+            let constants = [("early_exit", if early_exit { 1.0 } else { 0.0 })];
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(&format!("compute shading ({})", key.method.id())),
+                layout: Some(&layout),
+                module: &module,
+                entry_point: Some("cs_shade"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    ..Default::default()
+                },
+                cache: None,
+            })
+        });
+    }
+
+    pub(crate) fn gbuffer(&self, layout: VertexLayout) -> Option<&wgpu::RenderPipeline> {
+        self.gbuffer.get(&layout)
+    }
+
+    pub(crate) fn shade(&self, key: VariantKey) -> Option<&wgpu::ComputePipeline> {
+        self.shade.get(&(key.method, compute_effects(key)))
+    }
+
+    /// The blit into `format` targets and its layout, compiled on first use.
+    pub(crate) fn prepare_blit(&mut self, device: &wgpu::Device, format: wgpu::TextureFormat) {
+        let layout = self
+            .blit_layout
+            .get_or_insert_with(|| {
+                device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("blit layout"),
+                    entries: &[wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                        count: None,
+                    }],
+                })
+            })
+            .clone();
+        self.blit.entry(format).or_insert_with(|| {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("blit"),
+                source: wgpu::ShaderSource::Wgsl(BLIT_SHADER.into()),
+            });
+            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("blit"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("blit"),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_blit"),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    buffers: &[],
+                },
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: None,
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_blit"),
+                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        });
+    }
+
+    pub(crate) fn blit(
+        &self,
+        format: wgpu::TextureFormat,
+    ) -> Option<(&wgpu::RenderPipeline, &wgpu::BindGroupLayout)> {
+        Some((self.blit.get(&format)?, self.blit_layout.as_ref()?))
+    }
+}
+
+fn gbuffer_pipeline(
+    device: &wgpu::Device,
+    layouts: &BindLayouts,
+    module: &wgpu::ShaderModule,
+    depth: wgpu::TextureFormat,
+    layout: VertexLayout,
+) -> wgpu::RenderPipeline {
+    let key = VariantKey::new(
+        ShadingMethod::Flat,
+        layout == VertexLayout::PositionNormalUvTangent,
+    );
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("gbuffer"),
+        bind_group_layouts: &[Some(&layouts.frame), Some(&layouts.object)],
+        immediate_size: 0,
+    });
+    let target = Some(wgpu::ColorTargetState {
+        format: GBUFFER_FORMAT,
+        blend: None,
+        write_mask: wgpu::ColorWrites::ALL,
+    });
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(&format!("gbuffer / {layout:?}")),
+        layout: Some(&pipeline_layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(vertex_entry(key, DrawPart::Surface)),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            buffers: &[Some(vertex_buffer_layout(key, DrawPart::Surface))],
+        },
+        primitive: wgpu::PrimitiveState {
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: depth,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: wgpu::StencilState::default(),
+            bias: wgpu::DepthBiasState::default(),
+        }),
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some("fs_gbuffer"),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            targets: &[target.clone(), target],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// Whether `draw` is shaded by the compute pass (its row lists the compute path).
+pub(crate) fn computed(draw: &PreparedDraw) -> bool {
+    crate::method::spec(draw.key.method)
+        .paths
+        .contains(&crate::method::ShadingPath::Compute)
+}
+
+/// What the compute path's passes share, beside the frame context.
+pub(crate) struct ComputeFrame<'a> {
+    /// Group 3 of `cs_shade` for this frame's transients.
+    pub(crate) bind_group: &'a wgpu::BindGroup,
+    /// The blit's source binding.
+    pub(crate) blit_bind_group: &'a wgpu::BindGroup,
+    /// The frame's colour format (which blit pipeline).
+    pub(crate) target_format: wgpu::TextureFormat,
+    /// The frame's size in pixels.
+    pub(crate) size: (u32, u32),
+}
+
+pub(crate) struct GBufferPass;
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for GBufferPass {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let attachment = |view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    // Zero: draw index 0, no geometry.
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(GBUFFER_PASS),
+            color_attachments: &[
+                attachment(resources.view(GBUFFER_A)?),
+                attachment(resources.view(GBUFFER_B)?),
+            ],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: resources.view(crate::frame::DEPTH)?,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: context.timer.render_pass_writes(GBUFFER_PASS),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, context.frame_bind_group, &[]);
+        for draw in context.draws.iter().filter(|draw| computed(draw)) {
+            let Some(pipeline) = context.pipelines.compute.gbuffer(draw.key.layout) else {
+                continue;
+            };
+            let mesh = &context.meshes[draw.mesh];
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            let ranges: Vec<std::ops::Range<u32>> = match draw.submesh {
+                Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
+                None => mesh.submeshes.clone(),
+            };
+            for range in ranges {
+                pass.draw_indexed(range, 0, 0..1);
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(crate) struct ShadePass;
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        _resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let Some(frame) = &context.compute else {
+            return Ok(());
+        };
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(SHADE_PASS),
+            timestamp_writes: context.timer.compute_pass_writes(SHADE_PASS),
+        });
+        pass.set_bind_group(0, context.frame_bind_group, &[]);
+        pass.set_bind_group(3, frame.bind_group, &[]);
+        let (width, height) = frame.size;
+        for draw in context.draws.iter().filter(|draw| computed(draw)) {
+            let (Some(pipeline), Some(material)) = (
+                context.pipelines.compute.shade(draw.key),
+                context.materials[draw.material].bind_group(draw.key.method),
+            ) else {
+                continue;
+            };
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
+            pass.set_bind_group(2, material, &[]);
+            pass.dispatch_workgroups(width.div_ceil(8), height.div_ceil(8), 1);
+        }
+        Ok(())
+    }
+}
+
+pub(crate) struct BlitPass;
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for BlitPass {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let Some(frame) = &context.compute else {
+            return Ok(());
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(BLIT_PASS),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: resources.view(FRAME)?,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(context.clear_color),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: context.timer.render_pass_writes(BLIT_PASS),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if let Some((pipeline, _)) = context.pipelines.compute.blit(frame.target_format) {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, frame.blit_bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        Ok(())
+    }
+}
