@@ -106,10 +106,18 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
             shot.path.display(),
             shot.timings.len()
         );
+        // Every pass's median: the compute path's G-buffer, shading and blit passes too.
+        let mut passes = serde_json::Map::new();
+        for timing in shot.timings.first().into_iter().flatten() {
+            if let Some(ms) = shot.median_ms(&timing.pass) {
+                passes.insert(timing.pass.clone(), serde_json::json!(ms));
+            }
+        }
         summary.push(serde_json::json!({
             "method": shot.method.id(),
             "image": shot.path,
             "surface_pass_median_ms": surface,
+            "pass_median_ms": passes,
             "frames": shot.timings.len(),
         }));
     }

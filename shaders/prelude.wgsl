@@ -93,9 +93,12 @@ fn shade(albedo: vec3<f32>, normal: vec3<f32>, world_position: vec3<f32>, visibi
     let light_dir = safe_normalize(to_light, normal);
     let view_dir = view_direction(world_position);
     let half_dir = safe_normalize(light_dir + view_dir, normal);
-    let diffuse = max(dot(normal, light_dir), 0.0) * clamp(visibility, 0.0, 1.0);
-    let exponent = max(material.specular.x, 1.0);
-    let specular = select(0.0, pow(max(dot(normal, half_dir), 0.0), exponent), diffuse > 0.0) * clamp(visibility, 0.0, 1.0);
+    // clamp() of a NaN is implementation-defined in WGSL: read a non-finite visibility as lit.
+    let lit_share = clamp(finite_or(visibility, 1.0), 0.0, 1.0);
+    let diffuse = max(dot(normal, light_dir), 0.0) * lit_share;
+    // pow is exp2(y·log2 x) on GPUs: an infinite exponent at the highlight's peak is 0·∞.
+    let exponent = clamp(finite_or(material.specular.x, 32.0), 1.0, 1e4);
+    let specular = select(0.0, pow(max(dot(normal, half_dir), 0.0), exponent), diffuse > 0.0) * lit_share;
     let ambient = frame.light_color.a;
     let lit = albedo * (ambient + diffuse * frame.light_color.rgb)
         + frame.light_color.rgb * specular * material.specular.y;

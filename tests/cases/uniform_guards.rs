@@ -146,7 +146,8 @@ fn same(a: &[[f32; 4]], b: &[[f32; 4]]) -> bool {
         .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
-/// Positions: NaN → 0, subnormal → 0, clamped to ±10⁶ (`Camera::sanitized`, `PointLight::sanitized`).
+/// Positions: NaN → 0, subnormal → 0, clamped to ±10⁶ (`Camera::sanitized`,
+/// `PointLight::sanitized`).
 fn coordinate(v: f32) -> f32 {
     if v.is_nan() || v.is_subnormal() {
         0.0

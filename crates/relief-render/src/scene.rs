@@ -56,8 +56,8 @@ impl Camera {
 
     /// The world → clip matrix for a viewport of `aspect` = width / height (wgpu depth 0..1),
     /// always finite: it is built from [`Self::sanitized`], looks along −Z when the eye sits on
-    /// the target, and takes `aspect` as 1 when it is not a positive number, else clamps it to
-    /// `[1e-4, 1e4]`.
+    /// the target, and takes `aspect` as 1 when it is not a finite positive number, else clamps
+    /// it to `[1e-4, 1e4]`.
     pub fn view_projection(&self, aspect: f32) -> Mat4 {
         let camera = self.sanitized();
         let forward = (camera.target - camera.eye).normalize_or(Vec3::NEG_Z);

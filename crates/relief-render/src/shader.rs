@@ -53,18 +53,27 @@ pub struct ShaderLibrary {
     pub files: Vec<ShaderFile>,
 }
 
-/// Entry points every composed module must have, with their stages.
-pub const ENTRY_POINTS: [(&str, naga::ShaderStage); 10] = [
-    ("vs_surface", naga::ShaderStage::Vertex),
-    ("vs_surface_tangent", naga::ShaderStage::Vertex),
-    ("vs_grid", naga::ShaderStage::Vertex),
-    ("vs_seam", naga::ShaderStage::Vertex),
-    ("vs_cap", naga::ShaderStage::Vertex),
-    ("fs_shade", naga::ShaderStage::Fragment),
-    ("fs_shade_depth", naga::ShaderStage::Fragment),
-    ("fs_probe", naga::ShaderStage::Fragment),
-    ("fs_steps", naga::ShaderStage::Fragment),
-    ("fs_gbuffer", naga::ShaderStage::Fragment),
+/// Entry points every composed module must have, with their stages and the file that defines
+/// them (named in the error when one is missing).
+pub const ENTRY_POINTS: [(&str, naga::ShaderStage, &str); 10] = [
+    ("vs_surface", naga::ShaderStage::Vertex, "vertex.wgsl"),
+    (
+        "vs_surface_tangent",
+        naga::ShaderStage::Vertex,
+        "vertex.wgsl",
+    ),
+    ("vs_grid", naga::ShaderStage::Vertex, "vertex.wgsl"),
+    ("vs_seam", naga::ShaderStage::Vertex, "vertex.wgsl"),
+    ("vs_cap", naga::ShaderStage::Vertex, "vertex.wgsl"),
+    ("fs_shade", naga::ShaderStage::Fragment, "fragment.wgsl"),
+    (
+        "fs_shade_depth",
+        naga::ShaderStage::Fragment,
+        "fragment.wgsl",
+    ),
+    ("fs_probe", naga::ShaderStage::Fragment, "fragment.wgsl"),
+    ("fs_steps", naga::ShaderStage::Fragment, "fragment.wgsl"),
+    ("fs_gbuffer", naga::ShaderStage::Fragment, "gbuffer.wgsl"),
 ];
 
 macro_rules! bundled {
@@ -253,20 +262,16 @@ impl ShaderLibrary {
             }
             let composed = self.compose_with(method, effects);
             let module = composed.validate()?;
-            for (name, stage) in ENTRY_POINTS {
+            for (name, stage, home) in ENTRY_POINTS {
                 if !module
                     .entry_points
                     .iter()
                     .any(|entry| entry.name == name && entry.stage == stage)
                 {
                     let path = self
-                        .files
-                        .iter()
-                        .rev()
-                        .find(|file| {
-                            file.text.contains("@vertex") || file.text.contains("@fragment")
-                        })
-                        .map_or_else(PathBuf::new, |file| file.path.clone());
+                        .named(&[home])
+                        .next()
+                        .map_or_else(|| PathBuf::from(home), |file| file.path.clone());
                     return Err(RenderError::Shader {
                         path,
                         message: format!(

@@ -87,7 +87,8 @@ uniform_struct! {
     /// Per draw, at a dynamic offset.
     pub(crate) struct ObjectUniform as "Object" {
         model: [[f32; 4]; 4] => "mat4x4<f32>",
-        /// Inverse-transpose of the model matrix, so normals stay perpendicular under non-uniform scale.
+        /// Inverse-transpose of the model matrix, so normals stay perpendicular under non-uniform
+        /// scale (up to a positive factor, which the shader normalises away: `ObjectUniform::new`).
         normal_matrix: [[f32; 4]; 4] => "mat4x4<f32>",
         /// x: +1, or −1 when the model matrix mirrors (negative determinant): a mirror flips the
         /// screen winding of every triangle and the sign of cross(N, T).
@@ -230,8 +231,9 @@ impl FrameUniform {
     /// (their docs list each clamp: positions NaN → 0 and clamped to ±[`MAX_COORDINATE`], light
     /// colour and ambient NaN → 0 and clamped to `[0, MAX_INTENSITY]`, field of view, near and far
     /// planes kept in the ranges `Mat4::perspective_rh` is finite on), and `aspect` is taken as 1
-    /// when it is not a positive number, else clamped to `[1e-4, 1e4]` ([`Camera::view_projection`]).
-    /// With those bounds every element of `view_proj` is finite (below 10¹⁴ in magnitude).
+    /// when it is not a finite positive number, else clamped to `[1e-4, 1e4]`
+    /// ([`Camera::view_projection`]). With those bounds every element of `view_proj` is finite
+    /// (below 10¹⁴ in magnitude).
     pub(crate) fn new(camera: &Camera, light: &PointLight, aspect: f32) -> Self {
         let camera = camera.sanitized();
         let light = light.sanitized();

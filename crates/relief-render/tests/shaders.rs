@@ -57,7 +57,7 @@ fn every_method_composes_validates_and_has_every_entry_point() {
         .expect("the bundled library composes for every method");
     for &method in ShadingMethod::ALL {
         let (module, _) = validated(method);
-        for (name, stage) in ENTRY_POINTS {
+        for (name, stage, _) in ENTRY_POINTS {
             assert!(
                 module
                     .entry_points
