@@ -47,10 +47,10 @@ struct Args {
     /// (each method runs those it supports; headless images are named cube_EFFECTS_METHOD.png).
     #[arg(long, default_value = "")]
     effects: relief::material::Effects,
-    /// Shading path of headless runs: forward (a fragment shader per pixel) or compute (a
-    /// G-buffer raster pass, then the methods in a compute pass).
+    /// Shading path of headless runs: forward (a fragment shader per pixel), compute (a
+    /// G-buffer raster pass, then the methods in a compute pass) or auto (measure both here).
     #[arg(long, default_value = "forward", value_parser = relief::cli::path_parser())]
-    path: relief::render::method::ShadingPath,
+    path: relief::render::path_choice::PathRequest,
 }
 
 fn demo_assets(args: &Args) -> anyhow::Result<DemoAssets> {
@@ -74,7 +74,9 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         None => app.load_demo_cube(&demo_assets(args)?)?,
     }
     app.settings.effects = args.effects;
-    app.renderer.set_shading_path(args.path);
+    let path = args.path.resolve(&app.gpu)?;
+    println!("path: {}", path.reason);
+    app.renderer.set_shading_path(path.path);
     let size = args.size.unwrap_or((512, 512));
     let methods = if args.methods.is_empty() {
         ShadingMethod::ALL
@@ -123,7 +125,8 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     }
     let report = serde_json::json!({
         "adapter": app.gpu.adapter_description(),
-        "path": args.path.id(),
+        "path": path.path.id(),
+        "path_reason": path.reason,
         "size": [size.0, size.1],
         "methods": summary,
     });

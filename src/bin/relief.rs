@@ -28,6 +28,9 @@ enum Command {
     Probe(Box<relief::probe::ProbeArgs>),
     /// List the shading methods (the method table).
     Methods(relief::cli::methods::MethodsArgs),
+    /// Show what the renderer builds and runs for a scene: the shading path and why, passes,
+    /// pipeline variants, textures and transient targets with their GPU memory.
+    Plan(relief::cli::plan::PlanArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -53,5 +56,6 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::GenAssets(args) => relief::cli::bake::run_gen_assets(&args),
         Command::Probe(args) => relief::probe::run(&args),
         Command::Methods(args) => relief::cli::methods::run(&args),
+        Command::Plan(args) => relief::cli::plan::run(&args),
     }
 }

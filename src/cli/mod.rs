@@ -5,6 +5,7 @@ pub mod cone;
 pub mod inspect;
 pub mod methods;
 pub mod output;
+pub mod plan;
 
 /// The `--method` value parser: the ids of the method table, each with its label in `--help`, so
 /// the list a user sees is generated from the table.
@@ -39,20 +40,21 @@ pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
     }
 }
 
-/// The `--path` value parser: the shading paths by id (`forward`, `compute`).
+/// The `--path` value parser: `forward`, `compute` or `auto` (measure both once on this adapter
+/// and take the faster).
 pub fn path_parser()
--> impl clap::builder::TypedValueParser<Value = relief_render::method::ShadingPath> {
+-> impl clap::builder::TypedValueParser<Value = relief_render::path_choice::PathRequest> {
     use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser as _};
     use relief_render::method::ShadingPath;
+    use relief_render::path_choice::PathRequest;
     PossibleValuesParser::new([
         PossibleValue::new("forward").help("a fragment shader per pixel"),
         PossibleValue::new("compute").help("a G-buffer raster pass, then the methods in compute"),
+        PossibleValue::new("auto").help("measure both once on this adapter, take the faster"),
     ])
-    .map(|id| {
-        if id == ShadingPath::Compute.id() {
-            ShadingPath::Compute
-        } else {
-            ShadingPath::Forward
-        }
+    .map(|id| match id.as_str() {
+        "compute" => PathRequest::Fixed(ShadingPath::Compute),
+        "auto" => PathRequest::Auto,
+        _ => PathRequest::Fixed(ShadingPath::Forward),
     })
 }

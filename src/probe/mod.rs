@@ -776,9 +776,9 @@ pub struct ProbeArgs {
     /// and behind the camera.
     #[arg(long, value_parser = parse_direction, allow_negative_numbers = true)]
     pub light: Option<(f32, f32)>,
-    /// The shading path.
+    /// The shading path (`auto` measures both once on this adapter).
     #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
-    pub path: relief_render::method::ShadingPath,
+    pub path: relief_render::path_choice::PathRequest,
 }
 
 fn parse_direction(text: &str) -> Result<(f32, f32), String> {
@@ -879,6 +879,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     )
     .with_context(|| format!("reading {}", args.height.display()))?;
     let gpu = GpuContext::headless()?;
+    let path = args.path.resolve(&gpu)?;
     let mut prober = Prober::new(gpu, material)?;
     let mut params = ParallaxParams::with_scale_bias(args.scale, args.bias.unwrap_or(-args.scale))
         .with_steps(args.steps);
@@ -899,7 +900,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
             depth_offset: false,
         },
         light: args.light,
-        path: args.path,
+        path: path.path,
     };
     let probe = prober.probe(&view)?;
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {

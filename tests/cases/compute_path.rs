@@ -32,3 +32,61 @@ fn every_method_draws_the_same_cube_on_both_paths() {
     }
     app.renderer.set_shading_path(ShadingPath::Forward);
 }
+
+fn relief(args: &[&str]) -> (bool, String, String) {
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args(args)
+        .output()
+        .expect("relief runs");
+    (
+        output.status.success(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+/// `relief plan` says which path runs and why, and lists only what that path builds.
+#[test]
+fn the_plan_shows_the_path_its_passes_and_their_memory() {
+    if super::support::gpu().is_none() {
+        return;
+    }
+    let (ok, compute, stderr) = relief(&[
+        "plan",
+        "--method",
+        "occlusion",
+        "--path",
+        "compute",
+        "--size",
+        "64x64",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(
+        compute.contains("path: compute: asked for with --path"),
+        "{compute}"
+    );
+    assert!(
+        compute.contains("passes: gbuffer → shade → blit"),
+        "{compute}"
+    );
+    assert!(compute.contains("gbuffer a: 0.06 MB"), "{compute}");
+    assert!(!compute.contains("shadow map"), "{compute}");
+    let (ok, forward, stderr) = relief(&[
+        "plan", "--method", "flat", "--path", "forward", "--size", "64x64",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(forward.contains("passes: surface\n"), "{forward}");
+    // Flat shading samples only the albedo: nothing else is uploaded.
+    assert!(
+        forward.contains("Albedo") && !forward.contains("Height"),
+        "{forward}"
+    );
+    let (ok, auto, stderr) = relief(&["plan", "--path", "auto", "--size", "64x64"]);
+    assert!(ok, "{stderr}");
+    assert!(
+        auto.contains("the occlusion probe took") || auto.contains("no timestamp queries"),
+        "auto must say what it measured: {auto}"
+    );
+    let (ok, _, stderr) = relief(&["plan", "--path", "sideways"]);
+    assert!(!ok && stderr.contains("sideways"), "{stderr}");
+}

@@ -18,6 +18,7 @@ mod material;
 mod mesh;
 pub mod method;
 mod offscreen;
+pub mod path_choice;
 mod pipeline;
 mod renderer;
 mod scene;

@@ -364,6 +364,30 @@ impl Renderer {
             .unwrap_or_default()
     }
 
+    /// The GPU memory of `material`'s own uploaded textures, per slot (bytes, all mip levels).
+    pub fn texture_memory(&self, material: MaterialId) -> Vec<(relief_material::TextureSlot, u64)> {
+        let Some(entry) = self.materials.get(material.0) else {
+            return Vec::new();
+        };
+        entry
+            .gpu_textures
+            .uploaded_slots()
+            .into_iter()
+            .filter_map(|slot| {
+                let image = entry.textures.image(slot)?;
+                Some((
+                    slot,
+                    image.mips.iter().map(|level| level.len() as u64).sum(),
+                ))
+            })
+            .collect()
+    }
+
+    /// The materials registered so far.
+    pub fn material_ids(&self) -> Vec<MaterialId> {
+        (0..self.materials.len()).map(MaterialId).collect()
+    }
+
     /// How many textures (own images and neutral defaults) `material` has uploaded so far.
     pub fn texture_upload_count(&self, material: MaterialId) -> usize {
         self.materials
