@@ -113,6 +113,23 @@ pub fn run_gen_assets(args: &GenAssetsArgs) -> anyhow::Result<()> {
     )?;
     let albedo_path = args.out.join("rock_albedo.png");
     save(rock_albedo(&height, args.seed), &albedo_path)?;
+    // Two synthetic height maps that stress the methods (docs/accuracy.md): thin pillars with
+    // vertical walls, and a smooth sine field. 512² whatever --size: they are test patterns.
+    for (name, field) in [
+        (
+            "pillars_height.png",
+            relief_material::procedural::pillars(512, 32, args.seed),
+        ),
+        (
+            "sine_height.png",
+            relief_material::procedural::sine_field(512, 4),
+        ),
+    ] {
+        save(
+            image::DynamicImage::ImageLuma16(field.to_luma16()),
+            &args.out.join(name),
+        )?;
+    }
     // The tutorial's cube, each face mapped to the whole texture, as an OBJ a user can edit.
     let cube_path = args.out.join("cube.obj");
     let obj = relief_mesh::shapes::cube(1.0).to_obj_string();

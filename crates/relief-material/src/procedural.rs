@@ -133,6 +133,48 @@ pub fn rock_height(size: u32, seed: u32) -> HeightField {
     field
 }
 
+/// A tileable field of thin pillars: square pillars 2–4 texels wide, of random heights, on a
+/// regular lattice of `cells × cells` over a floor at 0 — vertical walls at every pillar's side,
+/// the discontinuities that make marching methods step over thin features. White = high.
+pub fn pillars(size: u32, cells: u32, seed: u32) -> HeightField {
+    let size = size.max(1);
+    let cells = cells.clamp(1, size);
+    let pitch = size as f32 / cells as f32;
+    HeightField::from_fn(size, size, |x, y| {
+        let (cx, cy) = (
+            (x as f32 / pitch).floor() as u32,
+            (y as f32 / pitch).floor() as u32,
+        );
+        let id = cx.wrapping_mul(73_856_093) ^ cy.wrapping_mul(19_349_663) ^ seed;
+        // Each pillar's width (2–4 texels) and height (0.3–1) from its cell's hash.
+        let width = 2.0 + 2.0 * unit(hash(id ^ 0x1f));
+        let height = 0.3 + 0.7 * unit(hash(id ^ 0x2e));
+        let (lx, ly) = (
+            x as f32 - cx as f32 * pitch - pitch * 0.5,
+            y as f32 - cy as f32 * pitch - pitch * 0.5,
+        );
+        if lx.abs() < width * 0.5 && ly.abs() < width * 0.5 {
+            height
+        } else {
+            0.0
+        }
+    })
+}
+
+/// A smooth, tileable sine field: `h = ½ + ¼·(sin 2πku + sin 2πkv)` with `k` periods across the
+/// tile, in `[0, 1]`; no discontinuity anywhere, the easy case every method should get right.
+pub fn sine_field(size: u32, periods: u32) -> HeightField {
+    let size = size.max(1);
+    let k = periods.max(1) as f32 * std::f32::consts::TAU;
+    HeightField::from_fn(size, size, |x, y| {
+        let (u, v) = (
+            (x as f32 + 0.5) / size as f32,
+            (y as f32 + 0.5) / size as f32,
+        );
+        0.5 + 0.25 * ((k * u).sin() + (k * v).sin())
+    })
+}
+
 /// Separable box blur with wrapping edges, `radius` texels each way.
 fn blur(field: &HeightField, radius: i64) -> HeightField {
     let (w, h) = (field.width, field.height);
@@ -246,5 +288,30 @@ mod tests {
         }
         assert!(low.1 > 0 && high.1 > 0);
         assert!(low.0 / (low.1 as f32) < 0.7 * high.0 / (high.1 as f32));
+    }
+}
+
+#[cfg(test)]
+mod stress_map_tests {
+    use super::*;
+
+    #[test]
+    fn pillars_have_walls_and_a_floor_and_the_sine_field_is_smooth() {
+        let field = pillars(128, 16, 3);
+        let (lo, hi) = field.range();
+        assert_eq!(lo, 0.0);
+        assert!(hi > 0.3 && hi <= 1.0);
+        let jumps = (1..128)
+            .filter(|&x| (field.get(x, 4) - field.get(x - 1, 4)).abs() > 0.25)
+            .count();
+        assert!(jumps >= 8, "pillar walls along a row: {jumps}");
+        let sine = sine_field(128, 4);
+        let steepest = (1..128)
+            .map(|x| (sine.get(x, 9) - sine.get(x - 1, 9)).abs())
+            .fold(0.0f32, f32::max);
+        // ¼·2πk/128 per texel at most: smooth.
+        assert!(steepest < 0.06, "{steepest}");
+        let (lo, hi) = sine.range();
+        assert!(lo >= 0.0 && hi <= 1.0);
     }
 }
