@@ -776,6 +776,10 @@ pub struct ProbeArgs {
     /// and behind the camera.
     #[arg(long, value_parser = parse_direction, allow_negative_numbers = true)]
     pub light: Option<(f32, f32)>,
+    /// Also write a heat map of each pixel's loop iterations (PNG; the legend along the bottom runs
+    /// from 0 to the method's loop budget).
+    #[arg(long)]
+    pub heat: Option<PathBuf>,
     /// The shading path (`auto` measures both once on this adapter).
     #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
     pub path: relief_render::path_choice::PathRequest,
@@ -859,6 +863,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
         Some(args.out.as_path()),
         Some(json.as_path()),
         args.shaded.as_deref(),
+        args.heat.as_deref(),
     ]
     .into_iter()
     .flatten()
@@ -929,5 +934,87 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
         crate::cli::output::save_image(&image.into(), path, image::ImageFormat::Png)?;
         crate::cli::output::print(&format!("lit image: {}\n", path.display()))?;
     }
+    if let Some(path) = &args.heat {
+        let steps = prober.steps(&view)?;
+        let stats = StepStats::of(&steps);
+        let image = heat_map(&steps, view.size, loop_scale(view.method, &view.params));
+        crate::cli::output::save_image(&image.into(), path, image::ImageFormat::Png)?;
+        crate::cli::output::print(&format!(
+            "heat map of loop iterations: {}{}\n",
+            path.display(),
+            stats.map_or_else(String::new, |s| format!(
+                " (mean {:.1}, p95 {}, max {} of {} pixels)",
+                s.mean, s.p95, s.max, s.count
+            ))
+        ))?;
+    }
     Ok(())
+}
+
+/// The iteration count a heat map's hottest colour stands for: the method's loop budget with
+/// these parameters (so maps of one method compare across views), at least 1.
+pub fn loop_scale(method: ShadingMethod, params: &ParallaxParams) -> u32 {
+    use ShadingMethod as M;
+    let layers = params.max_layers.max(params.min_layers) + 1;
+    match method {
+        M::Flat | M::NormalMapped | M::Reference | M::ParallaxOffset => 1,
+        M::Steep | M::Occlusion => layers,
+        M::Relief => layers + params.refine_steps,
+        M::Cone => params.cone_steps,
+        M::ConeRelief => params.cone_steps + params.refine_steps,
+    }
+    .max(1)
+}
+
+/// Loop iterations per pixel as a colour ramp (black → blue → green → yellow → white at
+/// `scale` and above); uncovered pixels are a dark grey, and an 8-pixel legend runs along the
+/// bottom from 0 to `scale`.
+pub fn heat_map(steps: &[Option<u32>], size: (u32, u32), scale: u32) -> image::RgbImage {
+    const RAMP: [[f32; 3]; 5] = [
+        [0.0, 0.0, 0.0],
+        [0.1, 0.2, 0.9],
+        [0.1, 0.8, 0.3],
+        [0.95, 0.9, 0.1],
+        [1.0, 1.0, 1.0],
+    ];
+    let colour = |t: f32| {
+        let x = t.clamp(0.0, 1.0) * (RAMP.len() - 1) as f32;
+        let i = (x.floor() as usize).min(RAMP.len() - 2);
+        let f = x - i as f32;
+        let c: [u8; 3] =
+            std::array::from_fn(|k| ((RAMP[i][k] * (1.0 - f) + RAMP[i + 1][k] * f) * 255.0) as u8);
+        image::Rgb(c)
+    };
+    let (width, height) = size;
+    image::RgbImage::from_fn(width, height, |x, y| {
+        if y + 8 >= height {
+            return colour(x as f32 / width.max(1) as f32);
+        }
+        match steps.get((y * width + x) as usize).copied().flatten() {
+            Some(n) => colour(n as f32 / scale as f32),
+            None => image::Rgb([40, 40, 44]),
+        }
+    })
+}
+
+#[cfg(test)]
+mod heat_tests {
+    use super::*;
+
+    #[test]
+    fn the_heat_map_runs_from_black_to_white_over_the_loop_budget() {
+        let steps = [Some(0), Some(16), Some(99), None];
+        let image = heat_map(&steps, (4, 9), 16);
+        assert_eq!(image.get_pixel(0, 0).0, [0, 0, 0]);
+        assert_eq!(image.get_pixel(1, 0).0, [255, 255, 255]);
+        // Above the budget saturates; uncovered pixels are grey.
+        assert_eq!(image.get_pixel(2, 0).0, [255, 255, 255]);
+        assert_eq!(image.get_pixel(3, 0).0, [40, 40, 44]);
+        // The legend's left end is the coolest colour.
+        assert_eq!(image.get_pixel(0, 8).0, [0, 0, 0]);
+        let params = ParallaxParams::default();
+        assert_eq!(loop_scale(ShadingMethod::Occlusion, &params), 33);
+        assert_eq!(loop_scale(ShadingMethod::ConeRelief, &params), 38);
+        assert_eq!(loop_scale(ShadingMethod::Flat, &params), 1);
+    }
 }
