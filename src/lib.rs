@@ -3,6 +3,7 @@
 //! This facade re-exports the crates a user builds scenes with and hosts the `relief` command
 //! line. Each crate owns one concern; see `ARCHITECTURE.md` for what each may and may not know.
 
+pub mod bench;
 pub mod cli;
 pub mod probe;
 pub mod stability;

@@ -26,6 +26,9 @@ enum Command {
     /// Render one square face with one method and write what it computed per pixel (UV, height
     /// estimate, coverage) as OpenEXR, with the view's setup as JSON.
     Probe(Box<relief::probe::ProbeArgs>),
+    /// Sweep methods × steps × elevations × height maps: GPU time beside the error against the
+    /// reference; writes results.csv, results.json, report.md and Pareto plots.
+    Bench(Box<relief::bench::BenchArgs>),
     /// List the shading methods (the method table).
     Methods(relief::cli::methods::MethodsArgs),
     /// Show what the renderer builds and runs for a scene: the shading path and why, passes,
@@ -55,6 +58,7 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::BakeCone(args) => relief::cli::cone::run(&args),
         Command::GenAssets(args) => relief::cli::bake::run_gen_assets(&args),
         Command::Probe(args) => relief::probe::run(&args),
+        Command::Bench(args) => relief::bench::run(&args),
         Command::Methods(args) => relief::cli::methods::run(&args),
         Command::Plan(args) => relief::cli::plan::run(&args),
     }

@@ -1,0 +1,637 @@
+//! `relief bench`: what accuracy costs in time. Every method × step setting × elevation × height
+//! map is drawn by the probe machinery ([`crate::probe`]) and measured twice: its GPU time (all
+//! passes of the frame, over several frames) and its error against the true-displacement
+//! reference at the same view (UV error in texels, the lit image's FLIP and PSNR, loop steps).
+//!
+//! The results go to `results.csv`, `results.json`, `report.md` (the cheapest setting under each
+//! error threshold, in sentences) and one Pareto plot per elevation ([`plot`]).
+
+pub mod plot;
+pub mod report;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use relief_material::{HeightConvention, ParallaxParams, ShadingMethod};
+use relief_render::GpuContext;
+use relief_render::method::{Param, ShadingPath};
+use serde::Serialize;
+
+use crate::probe::{ErrorStats, ProbeImage, ProbeMaterial, ProbeView, Prober, StepStats, uv_error};
+
+/// The azimuth every view is taken from: off the face's edges (as `examples/accuracy.rs` does), so
+/// no method is favoured by rays running along texel rows.
+pub const AZIMUTH: f32 = 20.0;
+
+/// Pixels inside the silhouette skipped by the UV error: parallax cannot move silhouettes, so
+/// the border would measure coverage rather than the method.
+pub const MARGIN: u32 = 2;
+
+/// The PSNR reported for identical images, where the true value is infinite.
+pub const PSNR_CAP: f64 = 100.0;
+
+/// The median UV errors (texels) the report finds the cheapest setting under.
+pub const THRESHOLDS: [f64; 3] = [1.0, 0.5, 0.25];
+
+/// Arguments of `relief bench`.
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// Methods by id, comma-separated, or `all`. The reference (the truth every error is measured
+    /// against) and `normal_mapped` (the cost baseline of the report) are always added.
+    #[arg(long, default_value = "all")]
+    pub methods: String,
+    /// Step settings: max layers of steep/occlusion/relief, cone steps of the cone methods;
+    /// methods without a step count get one row [default: 4,8,16,32,64; --quick: 8,32].
+    #[arg(long, value_delimiter = ',')]
+    pub steps: Option<Vec<u32>>,
+    /// Elevations in degrees above the face [default: 90,60,45,30,15,5; --quick: 90,45].
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub elevations: Option<Vec<f32>>,
+    /// Height maps, comma-separated; append `:depth` for depth maps (white = deep).
+    /// Default: the bundled rock height map.
+    #[arg(long, value_delimiter = ',')]
+    pub heights: Vec<String>,
+    /// Relief depth s in UV units (b = −s: the face is the top of the relief).
+    #[arg(long, default_value_t = ParallaxParams::DEFAULT_SCALE, allow_negative_numbers = true)]
+    pub scale: f32,
+    /// Image size, WIDTHxHEIGHT [default: 256x256; --quick: 128x128].
+    #[arg(long, value_parser = crate::cli::parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Timed frames per case [default: 20; --quick: 3].
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// Untimed frames before them [default: 3; --quick: 1].
+    #[arg(long)]
+    pub warmup: Option<u32>,
+    /// The shading path (`auto` measures both once on this adapter).
+    #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
+    pub path: relief_render::path_choice::PathRequest,
+    /// A short sweep (steps 8,32; elevations 90,45; 128²; 3 frames after 1 warm-up); flags given
+    /// explicitly still win.
+    #[arg(long)]
+    pub quick: bool,
+    /// The folder the results are written to (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// One height map of the sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeightSpec {
+    /// The file.
+    pub path: PathBuf,
+    /// Height or depth map.
+    pub convention: HeightConvention,
+}
+
+/// The sweep, validated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sweep {
+    /// Methods measured (the reference first).
+    pub methods: Vec<ShadingMethod>,
+    /// Step settings.
+    pub steps: Vec<u32>,
+    /// Elevations, degrees.
+    pub elevations: Vec<f32>,
+    /// Height maps.
+    pub heights: Vec<HeightSpec>,
+    /// `s`.
+    pub scale: f32,
+    /// Image size.
+    pub size: (u32, u32),
+    /// Timed frames.
+    pub frames: u32,
+    /// Warm-up frames.
+    pub warmup: u32,
+}
+
+/// How a method takes the sweep's step settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepKind {
+    /// Max layers of the linear search.
+    Layers,
+    /// Cone steps (the layer floor stays at its default).
+    ConeSteps,
+    /// No step count: one row.
+    None,
+}
+
+impl StepKind {
+    /// How `method` takes steps, read from the method table's parameters.
+    pub fn of(method: ShadingMethod) -> Self {
+        let params = relief_render::method::spec(method).params;
+        if params.contains(&Param::ConeSteps) {
+            Self::ConeSteps
+        } else if params.contains(&Param::MaxLayers) {
+            Self::Layers
+        } else {
+            Self::None
+        }
+    }
+}
+
+/// Parses `--methods`: `all` or comma-separated ids; the reference and `normal_mapped` are added
+/// first when missing, duplicates dropped.
+pub fn parse_methods(text: &str) -> anyhow::Result<Vec<ShadingMethod>> {
+    let mut methods = vec![ShadingMethod::Reference, ShadingMethod::NormalMapped];
+    if text.trim() == "all" {
+        methods.extend(ShadingMethod::ALL.iter().copied());
+    } else {
+        for id in text.split(',').map(str::trim) {
+            let method = ShadingMethod::from_id(id).with_context(|| {
+                let known: Vec<&str> = ShadingMethod::ALL.iter().map(|m| m.id()).collect();
+                format!(
+                    "--methods: unknown method `{id}` (known: all, {})",
+                    known.join(", ")
+                )
+            })?;
+            methods.push(method);
+        }
+    }
+    let mut unique = Vec::new();
+    for method in methods {
+        if !unique.contains(&method) {
+            unique.push(method);
+        }
+    }
+    Ok(unique)
+}
+
+/// Parses one `--heights` entry, `FILE` or `FILE:depth`.
+pub fn parse_height(text: &str) -> HeightSpec {
+    match text.strip_suffix(":depth") {
+        Some(path) => HeightSpec {
+            path: PathBuf::from(path),
+            convention: HeightConvention::Depth,
+        },
+        None => HeightSpec {
+            path: PathBuf::from(text),
+            convention: HeightConvention::Height,
+        },
+    }
+}
+
+impl Sweep {
+    /// The sweep `args` ask for, or an error naming the bad flag.
+    pub fn from_args(args: &BenchArgs) -> anyhow::Result<Self> {
+        let quick = args.quick;
+        let methods = parse_methods(&args.methods)?;
+        let mut steps = args.steps.clone().unwrap_or_else(|| {
+            if quick {
+                vec![8, 32]
+            } else {
+                vec![4, 8, 16, 32, 64]
+            }
+        });
+        // Ascending and once each: the plot's lines and the report's rows follow the step order.
+        steps.sort_unstable();
+        steps.dedup();
+        anyhow::ensure!(!steps.is_empty(), "--steps: the list is empty");
+        let cones = methods
+            .iter()
+            .any(|&m| StepKind::of(m) == StepKind::ConeSteps);
+        for &n in &steps {
+            let max = if cones {
+                relief_render::uniforms::MAX_CONE_STEPS
+            } else {
+                relief_render::uniforms::MAX_LAYERS
+            };
+            anyhow::ensure!(
+                (1..=max).contains(&n),
+                "--steps: {n} is outside 1 to {max} (the shaders' loop bound{})",
+                if cones { " for cone steps" } else { "" }
+            );
+        }
+        let elevations = args.elevations.clone().unwrap_or_else(|| {
+            if quick {
+                vec![90.0, 45.0]
+            } else {
+                vec![90.0, 60.0, 45.0, 30.0, 15.0, 5.0]
+            }
+        });
+        anyhow::ensure!(!elevations.is_empty(), "--elevations: the list is empty");
+        for &e in &elevations {
+            anyhow::ensure!(
+                e.is_finite() && e > 0.0 && e <= 90.0,
+                "--elevations: {e} is not a number of degrees above 0 and at most 90"
+            );
+        }
+        let heights: Vec<HeightSpec> = if args.heights.is_empty() {
+            vec![HeightSpec {
+                path: PathBuf::from(concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/assets/rock_height.png"
+                )),
+                convention: HeightConvention::Height,
+            }]
+        } else {
+            args.heights.iter().map(|h| parse_height(h)).collect()
+        };
+        for height in &heights {
+            anyhow::ensure!(
+                height.path.is_file(),
+                "--heights: {} does not exist or is not a file",
+                height.path.display()
+            );
+        }
+        anyhow::ensure!(
+            args.scale.is_finite() && args.scale > 0.0,
+            "--scale must be a finite number above 0, not {}",
+            args.scale
+        );
+        let frames = args.frames.unwrap_or(if quick { 3 } else { 20 });
+        anyhow::ensure!(frames >= 1, "--frames must be at least 1, not {frames}");
+        let warmup = args.warmup.unwrap_or(if quick { 1 } else { 3 });
+        Ok(Self {
+            methods,
+            steps,
+            elevations,
+            heights,
+            scale: args.scale,
+            size: args
+                .size
+                .unwrap_or(if quick { (128, 128) } else { (256, 256) }),
+            frames,
+            warmup,
+        })
+    }
+
+    /// The step settings `method` is measured at (`None`: one row without a count).
+    pub fn settings(&self, method: ShadingMethod) -> Vec<Option<u32>> {
+        match StepKind::of(method) {
+            StepKind::None => vec![None],
+            _ => self.steps.iter().map(|&n| Some(n)).collect(),
+        }
+    }
+
+    /// Cases in the whole sweep.
+    pub fn case_count(&self) -> usize {
+        let per_view: usize = self.methods.iter().map(|&m| self.settings(m).len()).sum();
+        per_view * self.elevations.len() * self.heights.len()
+    }
+}
+
+/// One measured case: one row of `results.csv`.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Case {
+    /// Method id.
+    pub method: String,
+    /// The step setting (max layers or cone steps); `None` for methods without one.
+    pub steps: Option<u32>,
+    /// Degrees above the face.
+    pub elevation: f32,
+    /// Degrees around the normal.
+    pub azimuth: f32,
+    /// The height map's file name.
+    pub height_map: String,
+    /// Median GPU time of the frame's passes, ms (`None` without timestamp queries).
+    pub gpu_ms_median: Option<f64>,
+    /// 5th percentile.
+    pub gpu_ms_p5: Option<f64>,
+    /// 95th percentile.
+    pub gpu_ms_p95: Option<f64>,
+    /// Median UV error against the reference, texels (`None` when no interior pixel overlaps).
+    pub uv_err_median: Option<f64>,
+    /// 95th percentile.
+    pub uv_err_p95: Option<f64>,
+    /// Largest.
+    pub uv_err_max: Option<f64>,
+    /// Pixels the UV error was taken over.
+    pub uv_err_pixels: usize,
+    /// Mean FLIP error of the lit image against the reference's.
+    pub flip_mean: f64,
+    /// 95th percentile of the FLIP error.
+    pub flip_p95: f64,
+    /// PSNR of the lit image (RGB, 8-bit) in dB, capped at [`PSNR_CAP`] for identical images.
+    pub psnr: f64,
+    /// Mean loop iterations per covered pixel.
+    pub steps_mean: Option<f64>,
+    /// 95th percentile of them.
+    pub steps_p95: Option<u32>,
+}
+
+/// The reference against itself at twice the grid density: how converged the truth is.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Convergence {
+    /// The height map's file name.
+    pub height_map: String,
+    /// Degrees above the face.
+    pub elevation: f32,
+    /// Grid steps per triangle side at density 1.
+    pub grid_steps: u32,
+    /// Grid steps at density 2.
+    pub fine_grid_steps: u32,
+    /// UV error of density 1 against density 2, texels.
+    pub uv_err: Option<ErrorStats>,
+}
+
+/// The machine the sweep ran on.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Machine {
+    /// Adapter description.
+    pub adapter: String,
+    /// Driver and its version.
+    pub driver: String,
+    /// Graphics API backend.
+    pub backend: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// The day of the sweep, `YYYY-MM-DD` (UTC).
+    pub date: String,
+    /// The shading path.
+    pub path: String,
+    /// Timed frames per case.
+    pub frames: u32,
+    /// Warm-up frames per case.
+    pub warmup: u32,
+    /// `s` (b = −s).
+    pub scale: f32,
+}
+
+/// Everything `results.json` holds.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Results {
+    /// Where it ran.
+    pub machine: Machine,
+    /// The reference's convergence per elevation and map.
+    pub reference_convergence: Vec<Convergence>,
+    /// Every case.
+    pub cases: Vec<Case>,
+}
+
+/// The probe view of `method` at `steps` and `elevation`.
+pub fn view(
+    sweep: &Sweep,
+    method: ShadingMethod,
+    steps: Option<u32>,
+    elevation: f32,
+    path: ShadingPath,
+) -> ProbeView {
+    let mut view = ProbeView::new(method, sweep.scale, elevation);
+    view.params = ParallaxParams::with_scale_bias(sweep.scale, -sweep.scale);
+    match (StepKind::of(method), steps) {
+        (StepKind::Layers, Some(n)) => view.params = view.params.with_steps(n),
+        (StepKind::ConeSteps, Some(n)) => view.params.cone_steps = n,
+        _ => {}
+    }
+    view.azimuth = AZIMUTH;
+    view.size = sweep.size;
+    view.path = path;
+    view
+}
+
+/// The value at quantile `q` of sorted `values` (nearest rank, as [`ErrorStats`] does).
+fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
+    (!sorted.is_empty()).then(|| sorted[((sorted.len() - 1) as f64 * q).round() as usize])
+}
+
+/// FLIP mean and 95th percentile, and PSNR (dB, capped), of `test` against `truth`.
+pub fn image_error(truth: &relief_render::Pixels, test: &relief_render::Pixels) -> (f64, f64, f64) {
+    let rgb = |p: &relief_render::Pixels| -> Vec<u8> {
+        p.rgba
+            .chunks_exact(4)
+            .flat_map(|c| [c[0], c[1], c[2]])
+            .collect()
+    };
+    let (a, b) = (rgb(truth), rgb(test));
+    let error = nv_flip::flip(
+        nv_flip::FlipImageRgb8::with_data(truth.width, truth.height, &a),
+        nv_flip::FlipImageRgb8::with_data(test.width, test.height, &b),
+        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+    );
+    let mut pool = nv_flip::FlipPool::from_image(&error);
+    let squared: f64 = a
+        .iter()
+        .zip(&b)
+        .map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2))
+        .sum();
+    let mse = squared / a.len().max(1) as f64;
+    let psnr = if mse > 0.0 {
+        (10.0 * (255.0f64 * 255.0 / mse).log10()).min(PSNR_CAP)
+    } else {
+        PSNR_CAP
+    };
+    (
+        f64::from(pool.mean()),
+        f64::from(pool.get_percentile(0.95, false)),
+        psnr,
+    )
+}
+
+/// Draws `view` `warmup + frames` times; the timed frames' GPU ms sorted, and the last probe.
+fn timed(
+    prober: &mut Prober,
+    view: &ProbeView,
+    sweep: &Sweep,
+) -> anyhow::Result<(Vec<f64>, ProbeImage)> {
+    for _ in 0..sweep.warmup {
+        prober.probe(view)?;
+    }
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..sweep.frames {
+        let probe = prober.probe(view)?;
+        times.extend(probe.setup.gpu_ms);
+        last = Some(probe);
+    }
+    times.sort_by(f64::total_cmp);
+    // `frames` is at least 1 (checked in `Sweep::from_args`).
+    let last = last.context("no frame was drawn")?;
+    Ok((times, last))
+}
+
+/// Runs the sweep on `gpu` (and fresh contexts for further maps), printing a line per case to
+/// stderr.
+pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Result<Results> {
+    let info = gpu.adapter.get_info();
+    let machine = Machine {
+        adapter: gpu.adapter_description(),
+        driver: format!("{} {}", info.driver, info.driver_info)
+            .trim()
+            .to_owned(),
+        backend: format!("{:?}", info.backend),
+        width: sweep.size.0,
+        height: sweep.size.1,
+        date: report::today(),
+        path: path.id().to_owned(),
+        frames: sweep.frames,
+        warmup: sweep.warmup,
+        scale: sweep.scale,
+    };
+    let total = sweep.case_count();
+    // A bar on a terminal; hidden when stderr is a file or pipe, where the per-case lines below
+    // are the progress.
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} cases, {elapsed} elapsed, ~{eta} left",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut done = 0;
+    let mut cases = Vec::new();
+    let mut convergence = Vec::new();
+    let mut gpu = Some(gpu);
+    for height in &sweep.heights {
+        let material = ProbeMaterial::load(&height.path, None, sweep.scale, height.convention)
+            .with_context(|| format!("reading {}", height.path.display()))?;
+        let texels = material.heights.width.max(material.heights.height);
+        let name = height.path.file_name().map_or_else(
+            || height.path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        let context = match gpu.take() {
+            Some(gpu) => gpu,
+            None => GpuContext::headless()?,
+        };
+        let mut prober = Prober::new(context, material)?;
+        for &elevation in &sweep.elevations {
+            let truth_view = view(sweep, ShadingMethod::Reference, None, elevation, path);
+            let (truth_times, truth) = timed(&mut prober, &truth_view, sweep)?;
+            let truth_shaded = prober.shaded(&truth_view)?;
+            let mut fine_view = truth_view;
+            fine_view.params.grid_density = 2.0;
+            let fine = prober.probe(&fine_view)?;
+            convergence.push(Convergence {
+                height_map: name.clone(),
+                elevation,
+                grid_steps: truth.setup.grid_steps,
+                fine_grid_steps: fine.setup.grid_steps,
+                uv_err: uv_error(&truth, &fine, texels, MARGIN),
+            });
+            for &method in &sweep.methods {
+                for steps in sweep.settings(method) {
+                    done += 1;
+                    let case_view = view(sweep, method, steps, elevation, path);
+                    // The reference row is the truth compared with itself: a check that the
+                    // error pipeline reads zero where nothing differs.
+                    let (times, probe, shaded) = if method == ShadingMethod::Reference {
+                        (truth_times.clone(), truth.clone(), truth_shaded.clone())
+                    } else {
+                        let (times, probe) = timed(&mut prober, &case_view, sweep)?;
+                        let shaded = prober.shaded(&case_view)?;
+                        (times, probe, shaded)
+                    };
+                    let uv = uv_error(&probe, &truth, texels, MARGIN);
+                    let (flip_mean, flip_p95, psnr) = image_error(&truth_shaded, &shaded);
+                    let loops = StepStats::of(&prober.steps(&case_view)?);
+                    let case = Case {
+                        method: method.id().to_owned(),
+                        steps,
+                        elevation,
+                        azimuth: AZIMUTH,
+                        height_map: name.clone(),
+                        gpu_ms_median: quantile(&times, 0.5),
+                        gpu_ms_p5: quantile(&times, 0.05),
+                        gpu_ms_p95: quantile(&times, 0.95),
+                        uv_err_median: uv.map(|s| s.median),
+                        uv_err_p95: uv.map(|s| s.p95),
+                        uv_err_max: uv.map(|s| s.max),
+                        uv_err_pixels: uv.map_or(0, |s| s.count),
+                        flip_mean,
+                        flip_p95,
+                        psnr,
+                        steps_mean: loops.map(|s| s.mean),
+                        steps_p95: loops.map(|s| s.p95),
+                    };
+                    // `suspend` rather than `println`: the latter is dropped when the bar is hidden.
+                    bar.suspend(|| eprintln!(
+                        "[{done}/{total}] {} {} {elevation}° {name}: {} ms, UV error median {} texels, FLIP {:.4}",
+                        case.method,
+                        steps.map_or_else(|| "-".to_owned(), |n| n.to_string()),
+                        report::fmt(case.gpu_ms_median, 3),
+                        report::fmt(case.uv_err_median, 3),
+                        case.flip_mean,
+                    ));
+                    bar.inc(1);
+                    cases.push(case);
+                }
+            }
+        }
+    }
+    bar.finish_and_clear();
+    Ok(Results {
+        machine,
+        reference_convergence: convergence,
+        cases,
+    })
+}
+
+/// Runs `relief bench`.
+pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    let sweep = Sweep::from_args(args)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let inputs: Vec<&Path> = sweep.heights.iter().map(|h| h.path.as_path()).collect();
+    let outputs = ["results.csv", "results.json", "report.md"].map(|n| args.out.join(n));
+    for output in &outputs {
+        crate::cli::output::ensure_not_an_input(output, &inputs)?;
+    }
+    let gpu = GpuContext::headless()?;
+    let path = args.path.resolve(&gpu)?;
+    let results = measure(&sweep, gpu, path.path)?;
+    let plots = plot::write_all(&results, &args.out)?;
+    report::write_all(&results, &args.out, &plots)?;
+    crate::cli::output::print(&format!(
+        "{} cases on {}: {}, {}, {}{}\n",
+        results.cases.len(),
+        results.machine.adapter,
+        outputs[0].display(),
+        outputs[1].display(),
+        outputs[2].display(),
+        plots
+            .iter()
+            .map(|p| format!(", {}", args.out.join(p).display()))
+            .collect::<String>(),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn methods_always_include_the_reference_and_the_baseline_once() {
+        let methods = parse_methods("occlusion, reference,occlusion").expect("valid ids");
+        assert_eq!(
+            methods,
+            vec![
+                ShadingMethod::Reference,
+                ShadingMethod::NormalMapped,
+                ShadingMethod::Occlusion
+            ]
+        );
+        let all = parse_methods("all").expect("all");
+        assert_eq!(all.len(), ShadingMethod::ALL.len());
+        let error = parse_methods("occlusion,pom").expect_err("pom is no id");
+        assert!(error.to_string().contains("`pom`"), "{error}");
+    }
+
+    #[test]
+    fn steps_map_to_each_methods_own_count() {
+        let sweep = Sweep {
+            methods: vec![ShadingMethod::Cone],
+            steps: vec![8],
+            elevations: vec![45.0],
+            heights: Vec::new(),
+            scale: 0.04,
+            size: (16, 16),
+            frames: 1,
+            warmup: 0,
+        };
+        let path = ShadingPath::Forward;
+        let cone = view(&sweep, ShadingMethod::Cone, Some(8), 45.0, path);
+        assert_eq!(cone.params.cone_steps, 8);
+        assert_eq!(cone.params.max_layers, ParallaxParams::DEFAULT_MAX_LAYERS);
+        let relief = view(&sweep, ShadingMethod::Relief, Some(8), 45.0, path);
+        assert_eq!(relief.params.max_layers, 8);
+        assert_eq!(relief.params.cone_steps, ParallaxParams::DEFAULT_CONE_STEPS);
+        assert_eq!(sweep.settings(ShadingMethod::Flat), vec![None]);
+        assert_eq!(sweep.settings(ShadingMethod::Reference), vec![None]);
+        assert_eq!(sweep.settings(ShadingMethod::Steep), vec![Some(8)]);
+        assert_eq!(StepKind::of(ShadingMethod::ConeRelief), StepKind::ConeSteps);
+        assert_eq!(StepKind::of(ShadingMethod::ParallaxOffset), StepKind::None);
+    }
+}
