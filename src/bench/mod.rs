@@ -359,6 +359,31 @@ pub struct Results {
     pub reference_convergence: Vec<Convergence>,
     /// Every case.
     pub cases: Vec<Case>,
+    /// FLIP error maps (magma colour map) of each method's shaded image against the
+    /// reference's, at the elevation nearest 45° and each method's largest step setting: file
+    /// name and image. Not part of the JSON.
+    #[serde(skip)]
+    pub flip_maps: Vec<(String, image::RgbImage)>,
+}
+
+/// The FLIP error map of `test` against `truth` in nv-flip's magma colour map (black: no
+/// visible difference; yellow-white: the most visible).
+pub fn flip_map(truth: &relief_render::Pixels, test: &relief_render::Pixels) -> image::RgbImage {
+    let rgb = |p: &relief_render::Pixels| -> Vec<u8> {
+        p.rgba
+            .chunks_exact(4)
+            .flat_map(|c| [c[0], c[1], c[2]])
+            .collect()
+    };
+    let (a, b) = (rgb(truth), rgb(test));
+    let error = nv_flip::flip(
+        nv_flip::FlipImageRgb8::with_data(truth.width, truth.height, &a),
+        nv_flip::FlipImageRgb8::with_data(test.width, test.height, &b),
+        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+    );
+    let colour = error.apply_color_lut(&nv_flip::magma_lut());
+    image::RgbImage::from_raw(colour.width(), colour.height(), colour.to_vec())
+        .unwrap_or_else(|| image::RgbImage::new(truth.width, truth.height))
 }
 
 /// The probe view of `method` at `steps` and `elevation`.
@@ -473,6 +498,14 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
     let mut done = 0;
     let mut cases = Vec::new();
     let mut convergence = Vec::new();
+    let mut flip_maps = Vec::new();
+    // The FLIP maps are drawn at the swept elevation nearest 45°.
+    let heat_elevation = sweep
+        .elevations
+        .iter()
+        .copied()
+        .min_by(|a, b| (a - 45.0).abs().total_cmp(&(b - 45.0).abs()))
+        .unwrap_or(45.0);
     let mut gpu = Some(gpu);
     for height in &sweep.heights {
         let material = ProbeMaterial::load(&height.path, None, sweep.scale, height.convention)
@@ -516,6 +549,19 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
                     };
                     let uv = uv_error(&probe, &truth, texels, MARGIN);
                     let (flip_mean, flip_p95, psnr) = image_error(&truth_shaded, &shaded);
+                    let last_setting = sweep.settings(method).last() == Some(&steps);
+                    if elevation == heat_elevation
+                        && last_setting
+                        && method != ShadingMethod::Reference
+                    {
+                        let stem = std::path::Path::new(&name)
+                            .file_stem()
+                            .map_or_else(|| "map".to_owned(), |s| s.to_string_lossy().into_owned());
+                        flip_maps.push((
+                            format!("flip-{stem}-{}-{elevation}.png", method.id()),
+                            flip_map(&truth_shaded, &shaded),
+                        ));
+                    }
                     let loops = StepStats::of(&prober.steps(&case_view)?);
                     let case = Case {
                         method: method.id().to_owned(),
@@ -556,6 +602,7 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
         machine,
         reference_convergence: convergence,
         cases,
+        flip_maps,
     })
 }
 
@@ -572,7 +619,15 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let gpu = GpuContext::headless()?;
     let path = args.path.resolve(&gpu)?;
     let results = measure(&sweep, gpu, path.path)?;
-    let plots = plot::write_all(&results, &args.out)?;
+    let mut plots = plot::write_all(&results, &args.out)?;
+    for (name, image) in &results.flip_maps {
+        crate::cli::output::save_image(
+            &image::DynamicImage::ImageRgb8(image.clone()),
+            &args.out.join(name),
+            image::ImageFormat::Png,
+        )?;
+        plots.push(name.clone());
+    }
     report::write_all(&results, &args.out, &plots)?;
     crate::cli::output::print(&format!(
         "{} cases on {}: {}, {}, {}{}\n",

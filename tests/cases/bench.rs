@@ -206,6 +206,20 @@ fn a_quick_bench_writes_consistent_results_a_report_and_plots() {
             path.display()
         );
     }
+    // FLIP error maps at 45°: normal mapping's differs from the reference's image far more than
+    // occlusion mapping's (brighter is a more visible difference).
+    let brightness = |method: &str| {
+        let path = out.join(format!("flip-rock_height-{method}-45.png"));
+        let map = image::open(&path).expect("the FLIP map decodes").to_rgb8();
+        map.pixels()
+            .map(|p| u64::from(p[0]) + u64::from(p[1]) + u64::from(p[2]))
+            .sum::<u64>()
+    };
+    let (normal, occlusion) = (brightness("normal_mapped"), brightness("occlusion"));
+    assert!(
+        normal > 2 * occlusion,
+        "FLIP maps: normal mapping {normal} against occlusion {occlusion}"
+    );
 }
 
 #[test]
