@@ -391,3 +391,63 @@ fn a_corpus_of_hostile_files_ends_in_a_clear_error_or_a_documented_success() {
         }
     }
 }
+
+#[test]
+fn bake_cone_writes_a_16_bit_cone_map_and_names_what_is_wrong() {
+    let dir = scratch("bake-cone");
+    let height = dir.join("ramp.png");
+    image::ImageBuffer::<image::Luma<u16>, _>::from_fn(32, 32, |x, _| {
+        image::Luma([(x * 2047) as u16])
+    })
+    .save(&height)
+    .expect("writes the ramp");
+    let out = dir.join("ramp-cones.png");
+    let (ok, stdout, stderr) = relief(&[
+        "bake-cone",
+        height.to_str().expect("utf-8"),
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("cone ratio"), "{stdout}");
+    let map = image::open(&out).expect("the cone map decodes");
+    assert_eq!((map.width(), map.height()), (32, 32));
+    assert!(
+        matches!(map, image::DynamicImage::ImageLuma16(_)),
+        "16-bit grey"
+    );
+
+    let junk = dir.join("junk.png");
+    std::fs::write(&junk, b"not a png").expect("writes junk");
+    for (args, expected) in [
+        (
+            vec!["bake-cone", "missing.png", "--out", "x.png"],
+            "missing.png",
+        ),
+        (
+            vec!["bake-cone", junk.to_str().expect("utf-8"), "--out", "x.png"],
+            "could not decode image",
+        ),
+        (
+            vec![
+                "bake-cone",
+                height.to_str().expect("utf-8"),
+                "--out",
+                "x.png",
+                "--scale",
+                "nan",
+            ],
+            "--scale",
+        ),
+    ] {
+        let (ok, _, stderr) = relief(&args);
+        assert!(!ok, "{args:?} succeeded");
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        // The decoder's message appears once, not once per link of the error chain.
+        assert!(
+            stderr.matches("Invalid PNG signature").count() <= 1,
+            "{stderr}"
+        );
+    }
+}

@@ -27,13 +27,15 @@ pub enum MaterialError {
     #[error(transparent)]
     Read(relief_fs::ReadError),
     /// The file is not an image the decoder understands (corrupt, truncated, unknown format).
-    #[error("could not decode image {}: {source}", path.display())]
+    // The decoder's message is in the text and not chained as a `source` (a field named
+    // `source` would be): `image` errors repeat their inner error in their own message, so a
+    // chained report printed it three times.
+    #[error("could not decode image {}: {reason}", path.display())]
     Decode {
         /// The file that was decoded.
         path: PathBuf,
         /// What the decoder said.
-        #[source]
-        source: image::ImageError,
+        reason: image::ImageError,
     },
     /// The image decoded but cannot serve the slot it was given to.
     #[error("image {} cannot be used as a {slot:?} texture: {reason}", path.display())]

@@ -111,9 +111,9 @@ pub fn decode_image(path: impl AsRef<Path>) -> Result<DynamicImage, MaterialErro
         .map_err(io_error)?;
     reader.decode().map_err(|source| match source {
         image::ImageError::IoError(source) => io_error(source),
-        source => MaterialError::Decode {
+        reason => MaterialError::Decode {
             path: path.to_owned(),
-            source,
+            reason,
         },
     })
 }
