@@ -47,8 +47,9 @@ struct Args {
     /// (each method runs those it supports; headless images are named cube_EFFECTS_METHOD.png).
     #[arg(long, default_value = "")]
     effects: relief::material::Effects,
-    /// Shading path of headless runs: forward (a fragment shader per pixel), compute (a
-    /// G-buffer raster pass, then the methods in a compute pass) or auto (measure both here).
+    /// Shading path: forward (a fragment shader per pixel), compute (a G-buffer raster pass,
+    /// then the methods in a compute pass) or auto (measure both here once); the overlay says
+    /// which and why.
     #[arg(long, default_value = "forward", value_parser = relief::cli::path_parser())]
     path: relief::render::path_choice::PathRequest,
 }
@@ -147,6 +148,7 @@ fn main() -> anyhow::Result<()> {
         obj: args.obj.clone(),
         keymap: args.keymap.clone(),
         assets: args.assets.clone(),
+        path: args.path,
     };
     match relief::app::window::run(options) {
         Err(WindowError::NoDisplay(reason)) => {

@@ -17,6 +17,8 @@ pub struct OverlayStats {
     pub adapter: String,
     /// Methods that a mesh could not use, with the one used instead.
     pub degraded: Vec<(ShadingMethod, ShadingMethod)>,
+    /// The shading path and why it was chosen.
+    pub path: String,
 }
 
 /// Builds the overlay's widgets, editing `settings` in place.
@@ -57,6 +59,7 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
                 ));
             }
             ui.small(&stats.adapter);
+            ui.small(&stats.path);
             ui.separator();
             parameter_sliders(ui, settings, current.params);
             effect_toggles(ui, settings, current.effects);

@@ -27,6 +27,8 @@ pub struct WindowOptions {
     pub keymap: Option<PathBuf>,
     /// Where the demo cube's files are; `None` for the repository's `assets/`.
     pub assets: Option<PathBuf>,
+    /// The shading path: forward, compute, or auto (measured once at start-up).
+    pub path: relief_render::path_choice::PathRequest,
 }
 
 /// Why the window could not run.
@@ -100,6 +102,8 @@ struct Running {
     overlay: EguiOverlay,
     last_frame: Instant,
     frame_ms: f32,
+    /// The shading path in use and why, for the overlay.
+    path: String,
 }
 
 impl Running {
@@ -154,6 +158,10 @@ impl Running {
         // The overlay shows the newest finished GPU times; waiting for each frame's would stall it.
         app.renderer
             .set_timing_readback(relief_render::TimingReadback::Latest);
+        // `auto` draws a small probe on both paths once, before the first frame.
+        let path = options.path.resolve(&app.gpu).map_err(AppError::from)?;
+        log::info!("shading path: {}", path.reason);
+        app.renderer.set_shading_path(path.path);
         match &options.obj {
             Some(path) => {
                 let report = app.load_obj(path)?;
@@ -185,6 +193,7 @@ impl Running {
             overlay,
             last_frame: Instant::now(),
             frame_ms: 0.0,
+            path: format!("path {}", path.reason),
         })
     }
 
@@ -230,6 +239,7 @@ impl Running {
             pass_timings: self.app.last_report().timings.clone(),
             adapter: self.app.gpu.adapter_description(),
             degraded: self.app.last_report().degraded.clone(),
+            path: self.path.clone(),
         };
         let raw_input = self.egui_state.take_egui_input(&self.window);
         let ctx = self.egui_state.egui_ctx().clone();

@@ -22,6 +22,13 @@ pub enum PathRequest {
     Auto,
 }
 
+impl Default for PathRequest {
+    /// The forward path: nothing to measure, the same picture everywhere.
+    fn default() -> Self {
+        Self::Fixed(ShadingPath::Forward)
+    }
+}
+
 impl PathRequest {
     /// The path to take on `gpu` and why (`auto` measures; a fixed path says it was asked for).
     pub fn resolve(self, gpu: &GpuContext) -> Result<PathChoice, RenderError> {
