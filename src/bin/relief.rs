@@ -34,6 +34,9 @@ enum Command {
     /// Show what the renderer builds and runs for a scene: the shading path and why, passes,
     /// pipeline variants, textures and transient targets with their GPU memory.
     Plan(relief::cli::plan::PlanArgs),
+    /// Render a scene file (or an OBJ) headless: DIR/frame.png and DIR/frame.json with the
+    /// passes, pipeline variants, draws and GPU time per pass.
+    Render(relief::cli::render::RenderArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -61,5 +64,6 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Bench(args) => relief::bench::run(&args),
         Command::Methods(args) => relief::cli::methods::run(&args),
         Command::Plan(args) => relief::cli::plan::run(&args),
+        Command::Render(args) => relief::cli::render::run(&args),
     }
 }

@@ -6,6 +6,7 @@ pub mod inspect;
 pub mod methods;
 pub mod output;
 pub mod plan;
+pub mod render;
 
 /// The `--method` value parser: the ids of the method table, each with its label in `--help`, so
 /// the list a user sees is generated from the table.

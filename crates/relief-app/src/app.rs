@@ -7,12 +7,13 @@ use relief_input::{InputEvent, InputState, KeyMap};
 use relief_material::ShadingMethod;
 use relief_mesh::MeshReport;
 use relief_render::{
-    FrameReport, FrameTarget, GpuContext, MaterialId, OverlayPass, Renderer, Specular,
+    FrameReport, FrameTarget, GpuContext, MaterialId, MeshId, OverlayPass, Renderer, Specular,
 };
 
 use crate::AppError;
 use crate::components::{Light, OrbitCamera, Renderable, Shading, Transform};
 use crate::scenes::{DemoAssets, spawn_demo_cube, spawn_obj_scene};
+
 use crate::settings::Settings;
 use crate::systems::{extract_system, input_system, method_system, update_system};
 
@@ -74,6 +75,23 @@ pub struct App {
     materials: Vec<MaterialId>,
     last_report: FrameReport,
     shader_path: PathBuf,
+    /// A loaded scene file's clear colour; `None` keeps the extract system's default.
+    background: Option<[f32; 3]>,
+}
+
+/// What [`App::load_scene`] built.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneReport {
+    /// Objects in the file.
+    pub objects: usize,
+    /// Entities spawned (one per object, instance and OBJ submesh).
+    pub draws: usize,
+    /// Distinct methods the scene's objects start with.
+    pub methods: Vec<ShadingMethod>,
+    /// Materials whose parameters or effects the scene sets (they ignore the global settings).
+    pub scene_owned_materials: usize,
+    /// Things the file asks for that are not drawn as written.
+    pub warnings: Vec<String>,
 }
 
 impl App {
@@ -93,6 +111,7 @@ impl App {
             materials: Vec::new(),
             last_report: FrameReport::default(),
             shader_path: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shaders")),
+            background: None,
         })
     }
 
@@ -147,6 +166,236 @@ impl App {
             },
             Shading(self.settings.method),
         ))
+    }
+
+    /// Adds the objects, light and camera of a scene file (`docs/scenes.md`).
+    ///
+    /// Objects with a `shape` get the bundled rock material, objects with an `obj` their MTL
+    /// materials. A material an object sets parameters or effects for is the scene's: it is kept
+    /// out of the list the global settings are applied to each frame, so the override survives.
+    pub fn load_scene(&mut self, path: &Path) -> Result<SceneReport, AppError> {
+        let scene = crate::scene_file::load(path)?;
+        let mut report = SceneReport {
+            objects: scene.objects.len(),
+            ..SceneReport::default()
+        };
+        if scene.ignored_lights > 0 {
+            report.warnings.push(format!(
+                "{}: the renderer has one point light; {} more ignored",
+                path.display(),
+                scene.ignored_lights
+            ));
+        }
+        let mut assets: Option<DemoAssets> = None;
+        // Shapes are uploaded once per scene, and the rock material once for every object that
+        // follows the global settings; an object that owns its material gets its own.
+        let mut shape_meshes: Vec<(String, MeshId, glam::Vec3, f32)> = Vec::new();
+        let mut shared_rock: Option<MaterialId> = None;
+        // Bounding spheres of every drawn copy, for `camera = "auto"` and the light's reach.
+        let mut spheres: Vec<(glam::Vec3, f32)> = Vec::new();
+        for object in &scene.objects {
+            let method = object.overrides.method.unwrap_or(self.settings.method);
+            if !report.methods.contains(&method) {
+                report.methods.push(method);
+            }
+            // (mesh, material, submesh) parts of the object, and its local bounding sphere.
+            let (parts, materials, centre, radius) = match &object.source {
+                crate::scene_file::Source::Shape(name) => {
+                    let (mesh, centre, radius) = match shape_meshes.iter().find(|m| &m.0 == name) {
+                        Some(&(_, mesh, centre, radius)) => (mesh, centre, radius),
+                        None => {
+                            let mesh = if name == "plane" {
+                                relief_mesh::shapes::plane(1.0)
+                            } else {
+                                relief_mesh::shapes::cube(1.0)
+                            };
+                            let bounds = mesh.bounds();
+                            let (min, max) =
+                                (glam::Vec3::from(bounds.min), glam::Vec3::from(bounds.max));
+                            let entry = (
+                                self.renderer.add_mesh(&self.gpu, &mesh),
+                                (min + max) * 0.5,
+                                (max - min).length() * 0.5,
+                            );
+                            shape_meshes.push((name.clone(), entry.0, entry.1, entry.2));
+                            entry
+                        }
+                    };
+                    let owned = object.overrides.owns_material();
+                    let material = match shared_rock.filter(|_| !owned) {
+                        Some(material) => material,
+                        None => {
+                            let found = match assets.take() {
+                                Some(found) => found,
+                                None => DemoAssets::locate()?,
+                            };
+                            let mut rock = found.rock_material();
+                            assets = Some(found);
+                            rock.params = self.settings.parallax;
+                            let material = self.renderer.add_material(&self.gpu, &rock, "rock")?;
+                            if !owned {
+                                shared_rock = Some(material);
+                                self.materials.push(material);
+                            }
+                            material
+                        }
+                    };
+                    // The shared material is in the settings' list already; only an owned one
+                    // goes through the override step below.
+                    let materials = if owned { vec![material] } else { Vec::new() };
+                    (vec![(mesh, material, None)], materials, centre, radius)
+                }
+                crate::scene_file::Source::Obj(file) => {
+                    // The OBJ path of `relief view --obj`, into a world of its own: its entities
+                    // are copied in with the object's transform; its camera and light are not.
+                    let mut loaded = World::new();
+                    let (materials, _) = spawn_obj_scene(
+                        &mut loaded,
+                        &mut self.renderer,
+                        &self.gpu,
+                        file,
+                        &self.settings,
+                    )?;
+                    let parts = loaded
+                        .query::<&Renderable>()
+                        .iter()
+                        .map(|r| (r.mesh, r.material, r.submesh))
+                        .collect();
+                    let (centre, radius) = loaded
+                        .query::<&OrbitCamera>()
+                        .iter()
+                        .next()
+                        .map_or((glam::Vec3::ZERO, 1.0), |c| (c.target, c.distance / 2.4));
+                    (parts, materials, centre, radius)
+                }
+            };
+            let owned = object.overrides.owns_material();
+            for &material in &materials {
+                if owned {
+                    let overrides = &object.overrides;
+                    let mut params = self.settings.parallax;
+                    if let Some(scale) = overrides.scale {
+                        params.scale = scale;
+                    }
+                    if overrides.bias.is_some() {
+                        params.bias = overrides.bias;
+                    }
+                    if let Some(steps) = overrides.steps {
+                        params = params.with_steps(steps);
+                        params.cone_steps = steps;
+                    }
+                    self.renderer.set_parallax(&self.gpu, material, params)?;
+                    self.renderer.set_effects(
+                        material,
+                        overrides.effects.unwrap_or(self.settings.effects),
+                    )?;
+                    report.scene_owned_materials += 1;
+                } else {
+                    self.materials.push(material);
+                }
+            }
+            let max_scale = object.transform.scale.abs().max_element();
+            for offset in &object.offsets {
+                let transform = Transform {
+                    translation: object.transform.translation + *offset,
+                    ..object.transform
+                };
+                spheres.push((
+                    transform.matrix().transform_point3(centre),
+                    radius * max_scale,
+                ));
+                for &(mesh, material, submesh) in &parts {
+                    self.world.spawn((
+                        transform,
+                        Renderable {
+                            mesh,
+                            material,
+                            submesh,
+                        },
+                        Shading(method),
+                    ));
+                    report.draws += 1;
+                }
+            }
+        }
+        let (min, max) = spheres.iter().fold(
+            (
+                glam::Vec3::splat(f32::INFINITY),
+                glam::Vec3::splat(f32::NEG_INFINITY),
+            ),
+            |(min, max), &(c, r)| (min.min(c - r), max.max(c + r)),
+        );
+        let (centre, radius) = if min.is_finite() && max.is_finite() {
+            ((min + max) * 0.5, ((max - min).length() * 0.5).max(1e-3))
+        } else {
+            (glam::Vec3::ZERO, 1.0)
+        };
+        let camera = match scene.camera {
+            crate::scene_file::SceneCamera::Auto => {
+                let fov_y = 45f32.to_radians();
+                // The bounding sphere fits the vertical field of view (and a wider image's
+                // horizontal one), with a margin.
+                OrbitCamera {
+                    target: centre,
+                    distance: radius / (fov_y * 0.5).sin() * 1.05,
+                    yaw: 0.55,
+                    pitch: 0.42,
+                    fov_y,
+                }
+            }
+            crate::scene_file::SceneCamera::Explicit {
+                position,
+                target,
+                fov_y,
+            } => {
+                let d = position - target;
+                let distance = d.length();
+                OrbitCamera {
+                    target,
+                    distance,
+                    yaw: d.x.atan2(d.z),
+                    pitch: (d.y / distance).clamp(-1.0, 1.0).asin(),
+                    fov_y,
+                }
+            }
+        };
+        let lights: Vec<hecs::Entity> = self
+            .world
+            .query::<(hecs::Entity, &Light)>()
+            .iter()
+            .map(|(e, _)| e)
+            .collect();
+        for entity in lights {
+            let _ = self.world.despawn(entity);
+        }
+        match scene.light {
+            Some(light) => {
+                // The extract system places the light at `target + reach · offset(settings)`:
+                // with a reach of 1, these settings put it exactly where the file says.
+                let offset = light.position - camera.target;
+                self.settings.light_radius = offset.x.hypot(offset.z);
+                self.settings.light_angle = offset.x.atan2(offset.z);
+                self.settings.light_height = offset.y;
+                self.world.spawn((Light {
+                    color: light.color,
+                    ambient: scene.ambient,
+                    reach: 1.0,
+                },));
+            }
+            None => {
+                self.world.spawn((Light {
+                    color: glam::Vec3::ONE,
+                    ambient: scene.ambient,
+                    reach: radius,
+                },));
+            }
+        }
+        self.set_camera(camera);
+        self.background = Some(scene.background);
+        for warning in &report.warnings {
+            log::warn!("{warning}");
+        }
+        Ok(report)
     }
 
     /// Replaces the camera (and adds a white light if the world has none).
@@ -239,7 +488,10 @@ impl App {
         target: FrameTarget<'_>,
         overlay: Option<&mut dyn OverlayPass>,
     ) -> Result<&FrameReport, AppError> {
-        let scene = extract_system(&self.world, &self.settings);
+        let mut scene = extract_system(&self.world, &self.settings);
+        if let Some(background) = self.background {
+            scene.clear_color = background.map(f64::from);
+        }
         self.last_report = self.renderer.render(&self.gpu, &scene, target, overlay)?;
         Ok(&self.last_report)
     }

@@ -11,6 +11,7 @@ mod app;
 pub mod components;
 pub mod headless;
 pub mod overlay;
+pub mod scene_file;
 pub mod scenes;
 mod settings;
 pub mod systems;
@@ -18,7 +19,7 @@ pub mod window;
 
 use std::path::PathBuf;
 
-pub use app::{App, DEFAULT_KEYMAP, load_keymap};
+pub use app::{App, DEFAULT_KEYMAP, SceneReport, load_keymap};
 pub use components::{Light, OrbitCamera, Renderable, Selected, Shading, Spin, Transform};
 pub use settings::Settings;
 
@@ -35,6 +36,9 @@ pub enum AppError {
     /// A material's texture failed to load.
     #[error(transparent)]
     Material(#[from] relief_material::MaterialError),
+    /// A scene file was invalid (the error names the file, line and key).
+    #[error(transparent)]
+    Scene(#[from] scene_file::SceneError),
     /// The key map was invalid.
     #[error(transparent)]
     KeyMap(#[from] relief_input::KeyMapError),

@@ -142,12 +142,19 @@ pub fn spawn_obj_scene(
     path: &Path,
     settings: &Settings,
 ) -> Result<(Vec<MaterialId>, MeshReport), AppError> {
-    let scene = relief_mesh::load_obj(path, &LoadOptions::default())?;
+    let mut scene = relief_mesh::load_obj(path, &LoadOptions::default())?;
     let mut materials = Vec::with_capacity(scene.materials.len());
     // One decode per texture file for the whole scene, however many materials name it.
     let mut cache = relief_material::TextureCache::new();
     for desc in &scene.materials {
-        let id = register_obj_material(renderer, gpu, desc, settings.parallax, &mut cache)?;
+        let id = register_obj_material(
+            renderer,
+            gpu,
+            desc,
+            settings.parallax,
+            &mut cache,
+            &mut scene.report.warnings,
+        )?;
         materials.push(id);
     }
     let fallback = renderer.add_material_textures(
@@ -210,7 +217,39 @@ fn register_obj_material(
     desc: &MaterialDesc,
     parallax: ParallaxParams,
     cache: &mut relief_material::TextureCache,
+    warnings: &mut Vec<String>,
 ) -> Result<MaterialId, AppError> {
+    let (textures, failed) = obj_material_textures(desc, parallax, cache);
+    warnings.extend(failed);
+    let specular = Specular {
+        exponent: desc.shininess.max(1.0),
+        ..Specular::default()
+    };
+    Ok(renderer.add_material_textures(gpu, textures, parallax, specular))
+}
+
+/// The textures of one MTL material as `--obj` scenes use them, and a warning for each texture
+/// that failed to load (each is logged too; missing files are already in the mesh report).
+///
+/// - `map_Kd` is the albedo; without a readable one, the `Kd` colour is.
+/// - `norm` is a tangent-space normal map; `disp` / `map_disp` is a height map (white = high).
+/// - `map_Bump` / `bump` is decided by content (see [`relief_material::texture::classify_bump`]):
+///   a normal-map-looking file stays a normal map; otherwise (a greyscale bump map) it becomes the
+///   height texture (unless `disp` gives one) and the normal map is baked from it with strength
+///   `parallax.scale × bm`. So at `-bm 1` the baked shading matches the relief that parallax
+///   mapping displaces at scale `s`, and `-bm k` makes the normals `k` times as steep (the
+///   displacement itself stays at `s`). The multiplier does not apply to a normal map.
+/// - A material with no maps is drawn flat (no normal or height slot).
+///
+/// Each map is loaded on its own: a corrupt or missing normal, bump or height map costs that map
+/// (its shading methods degrade), never the albedo; a corrupt albedo costs only the albedo.
+pub fn obj_material_textures(
+    desc: &MaterialDesc,
+    parallax: ParallaxParams,
+    cache: &mut relief_material::TextureCache,
+) -> (relief_material::MaterialTextures, Vec<String>) {
+    use relief_material::texture::BumpMaps;
+
     let existing = |texture: &Option<relief_mesh::TextureRef>| {
         texture.as_ref().and_then(|texture| {
             if texture.exists {
@@ -225,10 +264,11 @@ fn register_obj_material(
             }
         })
     };
-    // Each map is loaded on its own: a corrupt normal or height map costs that map (its methods
-    // degrade, with a warning), never the albedo; a corrupt albedo costs only the albedo.
-    let warn = |what: &str, error: &dyn std::fmt::Display| {
-        log::warn!("material '{}': {what} not used: {error}", desc.name);
+    let mut failed = Vec::new();
+    let mut warn = |what: &str, error: &dyn std::fmt::Display| {
+        let message = format!("material '{}': {what} not used: {error}", desc.name);
+        log::warn!("{message}");
+        failed.push(message);
     };
     let albedo = existing(&desc.albedo_map)
         .and_then(|path| {
@@ -241,23 +281,41 @@ fn register_obj_material(
             TextureSource::Image(image) => relief_material::TextureImage::albedo_from_image(&image),
             _ => relief_material::TextureImage::neutral(TextureSlot::Albedo),
         });
-    let normal = existing(&desc.normal_map).and_then(|path| {
-        cache
-            .load(TextureSlot::Normal, &path, HeightConvention::Height)
-            .map_err(|e| warn("normal map", &e))
-            .ok()
-    });
-    let height = existing(&desc.height_map).and_then(|path| {
+    let mut height = existing(&desc.height_map).and_then(|path| {
         cache
             .load(TextureSlot::Height, &path, HeightConvention::Height)
             .map_err(|e| warn("height map", &e))
             .ok()
+            .map(|image| (image, path))
     });
-    let specular = Specular {
-        exponent: desc.shininess.max(1.0),
-        ..Specular::default()
-    };
-    let height_file = height.as_ref().and(existing(&desc.height_map));
+    let from_bump = desc.normal_map.as_ref().is_some_and(|t| t.from_bump);
+    let normal = existing(&desc.normal_map).and_then(|path| {
+        if !from_bump {
+            return cache
+                .load(TextureSlot::Normal, &path, HeightConvention::Height)
+                .map_err(|e| warn("normal map", &e))
+                .ok();
+        }
+        let multiplier = desc.normal_map.as_ref().map_or(1.0, |t| t.bump_multiplier);
+        match cache.load_bump(&path, parallax.scale * multiplier) {
+            Ok(BumpMaps::Normal(normal)) => Some(normal),
+            Ok(BumpMaps::Height {
+                height: bump,
+                normal,
+            }) => {
+                // `disp` is the explicit height map; the bump map only fills the slot without one.
+                if height.is_none() {
+                    height = Some((bump, path));
+                }
+                Some(normal)
+            }
+            Err(e) => {
+                warn("bump map", &e);
+                None
+            }
+        }
+    });
+    let (height, height_file) = height.unzip();
     let mut textures = relief_material::MaterialTextures::from_images(
         desc.name.as_str(),
         [Some(albedo), normal, height],
@@ -266,7 +324,7 @@ fn register_obj_material(
         // Cone maps derive from the height file and are cached beside it.
         textures = textures.with_height_file(path, HeightConvention::Height);
     }
-    Ok(renderer.add_material_textures(gpu, textures, parallax, specular))
+    (textures, failed)
 }
 
 /// A 1×1 albedo of an MTL `Kd` colour, for materials without (a readable) `map_Kd`.

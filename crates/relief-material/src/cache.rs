@@ -3,7 +3,9 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use crate::texture::{TextureImage, load_albedo, load_height_map, load_normal_map};
+use crate::texture::{
+    BumpMaps, TextureImage, load_albedo, load_bump, load_height_map, load_normal_map,
+};
 use crate::{HeightConvention, MaterialError, TextureSlot};
 
 /// Decoded textures by file, slot and height convention: a scene whose 50 materials share one
@@ -11,6 +13,8 @@ use crate::{HeightConvention, MaterialError, TextureSlot};
 #[derive(Debug, Default)]
 pub struct TextureCache {
     images: HashMap<(PathBuf, TextureSlot, bool), TextureImage>,
+    /// `map_Bump` files by file and the bits of the bake strength (the baked normals depend on it).
+    bumps: HashMap<(PathBuf, u32), BumpMaps>,
     decoded: usize,
 }
 
@@ -45,6 +49,20 @@ impl TextureCache {
         self.decoded += 1;
         self.images.insert(key, image.clone());
         Ok(image)
+    }
+
+    /// The textures of an MTL `map_Bump` / `bump` file (see [`load_bump`]), decoded on the first
+    /// request for this file and `strength` only.
+    pub fn load_bump(&mut self, path: &Path, strength: f32) -> Result<BumpMaps, MaterialError> {
+        let identity = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_owned());
+        let key = (identity, strength.to_bits());
+        if let Some(maps) = self.bumps.get(&key) {
+            return Ok(maps.clone());
+        }
+        let maps = load_bump(path, strength)?;
+        self.decoded += 1;
+        self.bumps.insert(key, maps.clone());
+        Ok(maps)
     }
 
     /// How many files were decoded.

@@ -148,6 +148,91 @@ pub fn load_height_map(
     ))
 }
 
+/// What an image named by an MTL `map_Bump` / `bump` statement holds.
+///
+/// The statement names a bump (height) map by the MTL specification, but many OBJ exporters
+/// write tangent-space normal maps there, so [`classify_bump`] decides by content.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BumpKind {
+    /// A tangent-space normal map: use it as is.
+    Normal,
+    /// A height (bump) map, white = high: bake a normal map from it.
+    Height,
+}
+
+/// The smallest mean blue (z, decoded to `0..=1`) of a tangent-space normal map.
+const NORMAL_MIN_MEAN_BLUE: f64 = 0.6;
+/// How far the mean red and green (x, y) of a tangent-space normal map may be from 0.5.
+const NORMAL_MAX_XY_OFFSET: f64 = 0.1;
+
+/// Tells a tangent-space normal map from a height map by content.
+///
+/// The rule: a greyscale image (one channel, with or without alpha) is a height map. A colour
+/// image is a normal map when its mean blue is above 0.6 and its mean red and mean green are both
+/// within 0.1 of 0.5 (channels read as linear `0..=1`): such a map's vectors point mostly out of
+/// the surface and lean as much one way as the other. Anything else (for example a grey bump map
+/// saved as RGB, where red = green = blue, so a mean above 0.6 puts red far from 0.5) is a height
+/// map, read through its luminance.
+pub fn classify_bump(image: &DynamicImage) -> BumpKind {
+    if !image.color().has_color() {
+        return BumpKind::Height;
+    }
+    let rgb = image.to_rgb32f();
+    let count = (u64::from(rgb.width()) * u64::from(rgb.height())).max(1) as f64;
+    let mut sum = [0.0f64; 3];
+    for pixel in rgb.pixels() {
+        for (s, &c) in sum.iter_mut().zip(pixel.0.iter()) {
+            *s += f64::from(c);
+        }
+    }
+    let [r, g, b] = sum.map(|s| s / count);
+    if b > NORMAL_MIN_MEAN_BLUE
+        && (r - 0.5).abs() < NORMAL_MAX_XY_OFFSET
+        && (g - 0.5).abs() < NORMAL_MAX_XY_OFFSET
+    {
+        BumpKind::Normal
+    } else {
+        BumpKind::Height
+    }
+}
+
+/// The textures an MTL `map_Bump` / `bump` file gives a material (see [`classify_bump`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum BumpMaps {
+    /// The file is a tangent-space normal map.
+    Normal(TextureImage),
+    /// The file is a height map; `normal` was baked from it.
+    Height {
+        /// The height texture (white = high).
+        height: TextureImage,
+        /// The normal map derived from `height`.
+        normal: TextureImage,
+    },
+}
+
+/// Loads the file of an MTL `map_Bump` / `bump` statement, decided by content (see
+/// [`classify_bump`]). A height map's normal map is baked with
+/// [`normal_from_height`](crate::bake::normal_from_height) at `strength` (tiling, as MTL
+/// textures usually are).
+pub fn load_bump(path: impl AsRef<Path>, strength: f32) -> Result<BumpMaps, MaterialError> {
+    let path = path.as_ref();
+    let image = decode_image(path)?;
+    Ok(match classify_bump(&image) {
+        BumpKind::Normal => BumpMaps::Normal(TextureImage::normal_from_image_named(&image, path)?),
+        BumpKind::Height => {
+            let field = HeightField::from_image(&image, HeightConvention::Height);
+            let baked = crate::bake::normal_from_height(&field, strength, true);
+            BumpMaps::Height {
+                height: TextureImage::from_height_field(&field),
+                normal: TextureImage::normal_from_image_named(
+                    &DynamicImage::ImageRgb8(baked),
+                    path,
+                )?,
+            }
+        }
+    })
+}
+
 /// sRGB-encoded value in `0..=1` to linear light.
 pub fn srgb_to_linear(v: f32) -> f32 {
     if v <= 0.04045 {
@@ -593,5 +678,28 @@ mod tests {
             .height_field(0)
             .expect("R16");
         assert_eq!(h.data, vec![0.0]);
+    }
+
+    #[test]
+    fn bump_files_are_told_apart_by_content() {
+        let grey =
+            DynamicImage::ImageLuma8(ImageBuffer::from_fn(8, 8, |x, _| Luma([x as u8 * 30])));
+        assert_eq!(classify_bump(&grey), BumpKind::Height);
+        // A bright grey bump map saved as RGB: blue is high but red is far from 0.5.
+        let grey_rgb = DynamicImage::ImageRgb8(RgbImage::from_pixel(4, 4, Rgb([200, 200, 200])));
+        assert_eq!(classify_bump(&grey_rgb), BumpKind::Height);
+        let flat = DynamicImage::ImageRgb8(RgbImage::from_pixel(4, 4, Rgb([128, 128, 255])));
+        assert_eq!(classify_bump(&flat), BumpKind::Normal);
+        let tilted = DynamicImage::ImageRgb8(RgbImage::from_fn(4, 4, |x, _| {
+            if x % 2 == 0 {
+                Rgb([100, 140, 240])
+            } else {
+                Rgb([156, 116, 240])
+            }
+        }));
+        assert_eq!(classify_bump(&tilted), BumpKind::Normal);
+        // A colour photograph-like albedo is not a normal map.
+        let red = DynamicImage::ImageRgb8(RgbImage::from_pixel(4, 4, Rgb([220, 40, 30])));
+        assert_eq!(classify_bump(&red), BumpKind::Height);
     }
 }

@@ -15,8 +15,13 @@ pub struct TextureRef {
     pub path: PathBuf,
     /// Whether that file exists (checked once, at load time).
     pub exists: bool,
-    /// The `-bm` bump multiplier (1.0 when absent). Only meaningful for normal/height maps.
+    /// The `-bm` bump multiplier (1.0 when absent). Only meaningful for normal/height maps: for
+    /// a bump map it scales the strength of the normal map baked from it.
     pub bump_multiplier: f32,
+    /// Named by `map_Bump` / `bump` rather than `norm`: a bump (height) map by the MTL
+    /// specification, though many exporters write normal maps there, so whoever loads it decides
+    /// by the file's content.
+    pub from_bump: bool,
 }
 
 /// The parts of an MTL material relief uses.
@@ -30,7 +35,8 @@ pub struct MaterialDesc {
     pub shininess: f32,
     /// `map_Kd`.
     pub albedo_map: Option<TextureRef>,
-    /// `norm`, else `map_Bump` / `bump`.
+    /// `norm`, else `map_Bump` / `bump` (then [`TextureRef::from_bump`] is set: the file may hold
+    /// a height map).
     pub normal_map: Option<TextureRef>,
     /// `disp` / `map_disp`.
     pub height_map: Option<TextureRef>,
@@ -168,7 +174,7 @@ pub(crate) fn load_mtl(base_dir: &Path, name: &Path, log: &RefCell<MtlLog>) -> t
     }
 }
 
-fn texture(dir: &Path, spec: Option<&str>) -> Option<TextureRef> {
+fn texture(dir: &Path, spec: Option<&str>, from_bump: bool) -> Option<TextureRef> {
     let (name, bm) = parse_texture_spec(spec?);
     if name.is_empty() {
         return None;
@@ -179,6 +185,7 @@ fn texture(dir: &Path, spec: Option<&str>) -> Option<TextureRef> {
         path,
         exists,
         bump_multiplier: bm,
+        from_bump,
     })
 }
 
@@ -196,15 +203,21 @@ pub(crate) fn convert(mats: &[tobj::Material], log: &MtlLog, base_dir: &Path) ->
         .map(|(i, m)| {
             let dir = dirs.get(i).map_or(base_dir, PathBuf::as_path);
             let unknown = |k: &str| m.unknown_param.get(k).map(String::as_str);
-            let normal = unknown("norm").or(m.normal_texture.as_deref());
+            let norm = unknown("norm");
+            // `norm` wins over `map_Bump` / `bump` (tobj reads all three spellings of the latter
+            // into `normal_texture`).
+            let (normal, from_bump) = match norm {
+                Some(norm) => (Some(norm), false),
+                None => (m.normal_texture.as_deref(), true),
+            };
             let height = unknown("disp").or(unknown("map_disp"));
             MaterialDesc {
                 name: m.name.clone(),
                 diffuse: m.diffuse.unwrap_or([0.8; 3]),
                 shininess: m.shininess.unwrap_or(0.0),
-                albedo_map: texture(dir, m.diffuse_texture.as_deref()),
-                normal_map: texture(dir, normal),
-                height_map: texture(dir, height),
+                albedo_map: texture(dir, m.diffuse_texture.as_deref(), false),
+                normal_map: texture(dir, normal, from_bump),
+                height_map: texture(dir, height, false),
             }
         })
         .collect()

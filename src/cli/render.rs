@@ -1,0 +1,127 @@
+//! `relief render`: draws a scene file (or an OBJ) headless and writes `frame.png` with
+//! `frame.json` — the passes that ran, the pipeline variants, the draws and the GPU time of
+//! each pass — so a scene can be checked and measured without a window.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::Args;
+use relief_render::path_choice::PathRequest;
+use relief_render::{GpuContext, OFFSCREEN_FORMAT, OffscreenTarget};
+
+/// Arguments of `relief render`.
+#[derive(Args)]
+pub struct RenderArgs {
+    /// A scene file (`.toml`, see docs/scenes.md) or an OBJ file.
+    pub input: PathBuf,
+    /// Folder for frame.png and frame.json (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Frame size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480", value_parser = super::parse_size)]
+    pub size: (u32, u32),
+    /// Frames drawn (GPU times are the median over them; the last one is saved).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub frames: u32,
+    /// The shading path: forward, compute, or auto (measure both once here).
+    #[arg(long, default_value = "forward", value_parser = super::path_parser())]
+    pub path: PathRequest,
+}
+
+/// Runs `relief render`.
+pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
+    let is_obj = args
+        .input
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+    // Check the input before starting the GPU: a typo should not cost an adapter start-up.
+    let scene = if is_obj {
+        None
+    } else {
+        Some(relief_app::scene_file::load(&args.input)?)
+    };
+    let gpu = GpuContext::headless()?;
+    let choice = args.path.resolve(&gpu)?;
+    let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
+    app.renderer.set_shading_path(choice.path);
+    let mut warnings = Vec::new();
+    if scene.is_some() {
+        let report = app.load_scene(&args.input)?;
+        warnings = report.warnings;
+    } else {
+        app.load_obj(&args.input)
+            .with_context(|| format!("loading {}", args.input.display()))?;
+    }
+    app.update(0.0);
+    let draws = relief_app::systems::extract_system(&app.world, &app.settings)
+        .draws
+        .len();
+    let target = OffscreenTarget::new(&app.gpu, args.size.0, args.size.1)?;
+    let mut timings = Vec::with_capacity(args.frames as usize);
+    let started = std::time::Instant::now();
+    let mut pixels = None;
+    for _ in 0..args.frames {
+        let (frame, times) = relief_app::headless::render_to_pixels(&mut app, &target)?;
+        timings.push(times);
+        pixels = Some(frame);
+    }
+    let wall_ms = started.elapsed().as_secs_f64() * 1000.0 / f64::from(args.frames);
+    let report = app.last_report().clone();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let png = args.out.join("frame.png");
+    super::output::ensure_not_an_input(&png, &[&args.input])?;
+    if let Some(pixels) = &pixels {
+        relief_app::headless::save_png(pixels, &png)?;
+    }
+    let mut gpu_ms = serde_json::Map::new();
+    for pass in &report.passes {
+        let mut times: Vec<f64> = timings
+            .iter()
+            .filter_map(|frame| frame.iter().find(|t| &t.pass == pass))
+            .map(|t| t.milliseconds)
+            .collect();
+        times.sort_by(f64::total_cmp);
+        if let Some(median) = times.get(times.len() / 2) {
+            gpu_ms.insert(pass.clone(), serde_json::json!(median));
+        }
+    }
+    let variants: Vec<serde_json::Value> = report
+        .variants
+        .iter()
+        .map(|key| {
+            serde_json::json!({
+                "method": key.method.id(),
+                "layout": format!("{:?}", key.layout),
+                "effects": key.effects.ids(),
+            })
+        })
+        .collect();
+    let json = serde_json::json!({
+        "input": args.input.display().to_string(),
+        "size": [args.size.0, args.size.1],
+        "frames": args.frames,
+        "path": format!("{:?}", choice.path),
+        "path_reason": choice.reason,
+        "draws": draws,
+        "passes": report.passes,
+        "culled": report.culled,
+        "variants": variants,
+        "degraded": report.degraded.iter().map(|(a, b)| [a.id(), b.id()]).collect::<Vec<_>>(),
+        "gpu_ms": gpu_ms,
+        "wall_ms_per_frame": wall_ms,
+        "warnings": warnings,
+    });
+    let json_path = args.out.join("frame.json");
+    std::fs::write(&json_path, serde_json::to_string_pretty(&json)? + "\n")
+        .with_context(|| format!("writing {}", json_path.display()))?;
+    // Warnings were logged by `load_scene` already (stderr, at the default log level).
+    super::output::print(&format!(
+        "{}: {draws} draws, {} variants, passes {}; wrote {} and {}\n",
+        args.input.display(),
+        report.variants.len(),
+        report.passes.join(" → "),
+        png.display(),
+        json_path.display()
+    ))
+}
