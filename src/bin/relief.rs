@@ -31,6 +31,8 @@ enum Command {
     Bench(Box<relief::bench::BenchArgs>),
     /// List the shading methods (the method table).
     Methods(relief::cli::methods::MethodsArgs),
+    /// Open a scene file or an OBJ in the window (orbit camera, overlay, method keys).
+    View(relief::cli::view::ViewArgs),
     /// Show what the renderer builds and runs for a scene: the shading path and why, passes,
     /// pipeline variants, textures and transient targets with their GPU memory.
     Plan(relief::cli::plan::PlanArgs),
@@ -64,6 +66,7 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Bench(args) => relief::bench::run(&args),
         Command::Methods(args) => relief::cli::methods::run(&args),
         Command::Plan(args) => relief::cli::plan::run(&args),
+        Command::View(args) => relief::cli::view::run(&args),
         Command::Render(args) => relief::cli::render::run(&args),
     }
 }

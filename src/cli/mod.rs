@@ -7,6 +7,7 @@ pub mod methods;
 pub mod output;
 pub mod plan;
 pub mod render;
+pub mod view;
 
 /// The `--method` value parser: the ids of the method table, each with its label in `--help`, so
 /// the list a user sees is generated from the table.

@@ -451,3 +451,23 @@ fn bake_cone_writes_a_16_bit_cone_map_and_names_what_is_wrong() {
         );
     }
 }
+
+#[test]
+fn view_names_a_missing_file_and_points_at_render_without_a_display() {
+    let (ok, _, stderr) = relief(&["view", "no-such-scene.toml"]);
+    assert!(!ok && stderr.contains("no-such-scene.toml"), "{stderr}");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/cube.toml");
+    let output = Command::new(env!("CARGO_BIN_EXE_relief"))
+        .args(["view", scene])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .output()
+        .expect("relief runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("no display") && stderr.contains("relief render"),
+        "{stderr}"
+    );
+}

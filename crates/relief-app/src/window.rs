@@ -21,7 +21,8 @@ use crate::{App, AppError, load_keymap};
 pub struct WindowOptions {
     /// Initial inner size in physical pixels.
     pub size: (u32, u32),
-    /// An OBJ file to show instead of the demo cube.
+    /// An OBJ file, or a scene file (`.toml`, `docs/scenes.md`), to show instead of the demo
+    /// cube.
     pub obj: Option<PathBuf>,
     /// A key map overriding the defaults.
     pub keymap: Option<PathBuf>,
@@ -163,6 +164,14 @@ impl Running {
         log::info!("shading path: {}", path.reason);
         app.renderer.set_shading_path(path.path);
         match &options.obj {
+            Some(path)
+                if path
+                    .extension()
+                    .is_some_and(|e| e.eq_ignore_ascii_case("toml")) =>
+            {
+                let report = app.load_scene(path)?;
+                log::info!("{report:?}");
+            }
             Some(path) => {
                 let report = app.load_obj(path)?;
                 log::info!("{report}");
