@@ -366,26 +366,6 @@ pub struct Results {
     pub flip_maps: Vec<(String, image::RgbImage)>,
 }
 
-/// The FLIP error map of `test` against `truth` in nv-flip's magma colour map (black: no
-/// visible difference; yellow-white: the most visible).
-pub fn flip_map(truth: &relief_render::Pixels, test: &relief_render::Pixels) -> image::RgbImage {
-    let rgb = |p: &relief_render::Pixels| -> Vec<u8> {
-        p.rgba
-            .chunks_exact(4)
-            .flat_map(|c| [c[0], c[1], c[2]])
-            .collect()
-    };
-    let (a, b) = (rgb(truth), rgb(test));
-    let error = nv_flip::flip(
-        nv_flip::FlipImageRgb8::with_data(truth.width, truth.height, &a),
-        nv_flip::FlipImageRgb8::with_data(test.width, test.height, &b),
-        nv_flip::DEFAULT_PIXELS_PER_DEGREE,
-    );
-    let colour = error.apply_color_lut(&nv_flip::magma_lut());
-    image::RgbImage::from_raw(colour.width(), colour.height(), colour.to_vec())
-        .unwrap_or_else(|| image::RgbImage::new(truth.width, truth.height))
-}
-
 /// The probe view of `method` at `steps` and `elevation`.
 pub fn view(
     sweep: &Sweep,
@@ -412,8 +392,21 @@ fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
     (!sorted.is_empty()).then(|| sorted[((sorted.len() - 1) as f64 * q).round() as usize])
 }
 
-/// FLIP mean and 95th percentile, and PSNR (dB, capped), of `test` against `truth`.
-pub fn image_error(truth: &relief_render::Pixels, test: &relief_render::Pixels) -> (f64, f64, f64) {
+/// The shaded-image error of `test` against `truth`.
+pub struct ImageError {
+    /// FLIP mean.
+    pub flip_mean: f64,
+    /// FLIP 95th percentile.
+    pub flip_p95: f64,
+    /// PSNR in dB, capped so identical images stay finite.
+    pub psnr: f64,
+    /// The FLIP error per pixel in nv-flip's magma colour map (black: no visible difference).
+    pub map: image::RgbImage,
+}
+
+/// FLIP (mean, 95th percentile and its map) and PSNR of `test` against `truth`, from one FLIP
+/// evaluation.
+pub fn image_error(truth: &relief_render::Pixels, test: &relief_render::Pixels) -> ImageError {
     let rgb = |p: &relief_render::Pixels| -> Vec<u8> {
         p.rgba
             .chunks_exact(4)
@@ -427,6 +420,9 @@ pub fn image_error(truth: &relief_render::Pixels, test: &relief_render::Pixels) 
         nv_flip::DEFAULT_PIXELS_PER_DEGREE,
     );
     let mut pool = nv_flip::FlipPool::from_image(&error);
+    let colour = error.apply_color_lut(&nv_flip::magma_lut());
+    let map = image::RgbImage::from_raw(colour.width(), colour.height(), colour.to_vec())
+        .unwrap_or_else(|| image::RgbImage::new(truth.width, truth.height));
     let squared: f64 = a
         .iter()
         .zip(&b)
@@ -438,11 +434,12 @@ pub fn image_error(truth: &relief_render::Pixels, test: &relief_render::Pixels) 
     } else {
         PSNR_CAP
     };
-    (
-        f64::from(pool.mean()),
-        f64::from(pool.get_percentile(0.95, false)),
+    ImageError {
+        flip_mean: f64::from(pool.mean()),
+        flip_p95: f64::from(pool.get_percentile(0.95, false)),
         psnr,
-    )
+        map,
+    }
 }
 
 /// Draws `view` `warmup + frames` times; the timed frames' GPU ms sorted, and the last probe.
@@ -548,7 +545,12 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
                         (times, probe, shaded)
                     };
                     let uv = uv_error(&probe, &truth, texels, MARGIN);
-                    let (flip_mean, flip_p95, psnr) = image_error(&truth_shaded, &shaded);
+                    let ImageError {
+                        flip_mean,
+                        flip_p95,
+                        psnr,
+                        map,
+                    } = image_error(&truth_shaded, &shaded);
                     let last_setting = sweep.settings(method).last() == Some(&steps);
                     if elevation == heat_elevation
                         && last_setting
@@ -557,10 +559,8 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
                         let stem = std::path::Path::new(&name)
                             .file_stem()
                             .map_or_else(|| "map".to_owned(), |s| s.to_string_lossy().into_owned());
-                        flip_maps.push((
-                            format!("flip-{stem}-{}-{elevation}.png", method.id()),
-                            flip_map(&truth_shaded, &shaded),
-                        ));
+                        flip_maps
+                            .push((format!("flip-{stem}-{}-{elevation}.png", method.id()), map));
                     }
                     let loops = StepStats::of(&prober.steps(&case_view)?);
                     let case = Case {

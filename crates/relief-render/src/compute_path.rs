@@ -377,11 +377,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for GBufferPass {
             pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            let ranges: Vec<std::ops::Range<u32>> = match draw.submesh {
-                Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
-                None => mesh.submeshes.clone(),
-            };
-            for range in ranges {
+            for range in mesh.index_ranges(draw.submesh) {
                 pass.draw_indexed(range, 0, 0..1);
             }
         }

@@ -168,13 +168,11 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadowPass {
             // Faces hidden from the eye can still cast shadows: every grid instance of the
             // draw's triangles is drawn (one instance per triangle).
             let mesh = &context.meshes[draw.mesh];
-            let runs: Vec<std::ops::Range<u32>> = match draw.submesh {
-                Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
-                None => mesh.submeshes.clone(),
-            }
-            .into_iter()
-            .map(|range| range.start / 3..range.end / 3)
-            .collect();
+            let runs: Vec<std::ops::Range<u32>> = mesh
+                .index_ranges(draw.submesh)
+                .into_iter()
+                .map(|range| range.start / 3..range.end / 3)
+                .collect();
             record_draw(&mut pass, context, draw, &runs, |key, part| {
                 context.pipelines.shadow_pipeline(key, part)
             });
@@ -196,10 +194,7 @@ fn record_draw<'p>(
         return;
     };
     let mesh = &context.meshes[draw.mesh];
-    let ranges: Vec<std::ops::Range<u32>> = match draw.submesh {
-        Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
-        None => mesh.submeshes.clone(),
-    };
+    let ranges = mesh.index_ranges(draw.submesh);
     pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
     pass.set_bind_group(2, material, &[]);
     for &part in draw.key.parts() {

@@ -64,6 +64,15 @@ impl GpuMesh {
         }
     }
 
+    /// The index ranges a draw of `submesh` covers (every submesh for `None`; nothing for an
+    /// index the mesh lacks).
+    pub(crate) fn index_ranges(&self, submesh: Option<usize>) -> Vec<Range<u32>> {
+        match submesh {
+            Some(index) => self.submeshes.get(index).into_iter().cloned().collect(),
+            None => self.submeshes.clone(),
+        }
+    }
+
     /// The displaced-grid instances, built and uploaded on first use.
     pub(crate) fn grid(&mut self, device: &wgpu::Device) -> &GpuGrid {
         let source = &self.source;

@@ -730,10 +730,7 @@ impl Renderer {
             );
             let (mut grid_steps, mut uv_length, mut grid_runs) = (0, mesh.uv.uv_length, Vec::new());
             if spec(key.method).vertex == VertexStage::DisplacedGrid {
-                let submeshes: Vec<std::ops::Range<u32>> = match item.submesh {
-                    Some(index) => mesh.submeshes.get(index).into_iter().cloned().collect(),
-                    None => mesh.submeshes.clone(),
-                };
+                let submeshes = mesh.index_ranges(item.submesh);
                 let texels = material.height_texels();
                 let density = material.params.grid_density;
                 let grid = mesh.grid(&gpu.device);
