@@ -13,7 +13,9 @@ use relief::app::headless::render_methods;
 use relief::app::scenes::DemoAssets;
 use relief::app::window::{WindowError, WindowOptions};
 use relief::app::{App, load_keymap};
+use relief::bench::floor;
 use relief::material::ShadingMethod;
+use relief::render::compute_path::SHADE_PASS;
 use relief::render::{GpuContext, OFFSCREEN_FORMAT};
 
 #[derive(Parser)]
@@ -61,10 +63,7 @@ fn demo_assets(args: &Args) -> anyhow::Result<DemoAssets> {
     })
 }
 
-fn run_headless(args: &Args) -> anyhow::Result<()> {
-    let gpu = GpuContext::headless()?;
-    println!("adapter: {}", gpu.adapter_description());
-    let mut app = App::new(gpu, OFFSCREEN_FORMAT, load_keymap(args.keymap.as_deref())?)?;
+fn load(app: &mut App, args: &Args) -> anyhow::Result<()> {
     match &args.obj {
         Some(path) => {
             let report = app
@@ -74,10 +73,19 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         }
         None => app.load_demo_cube(&demo_assets(args)?)?,
     }
+    Ok(())
+}
+
+fn run_headless(args: &Args) -> anyhow::Result<()> {
+    let gpu = GpuContext::headless()?;
+    println!("adapter: {}", gpu.adapter_description());
+    let mut app = App::new(gpu, OFFSCREEN_FORMAT, load_keymap(args.keymap.as_deref())?)?;
+    // Path and effects before loading: loading compiles the pipelines they select.
     app.settings.effects = args.effects;
     let path = args.path.resolve(&app.gpu)?;
     println!("path: {}", path.reason);
     app.renderer.set_shading_path(path.path);
+    load(&mut app, args)?;
     let size = args.size.unwrap_or((512, 512));
     let methods = if args.methods.is_empty() {
         ShadingMethod::ALL
@@ -124,13 +132,38 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
             "frames": shot.timings.len(),
         }));
     }
-    let report = serde_json::json!({
+    let mut report = serde_json::json!({
         "adapter": app.gpu.adapter_description(),
         "path": path.path.id(),
         "path_reason": path.reason,
         "size": [size.0, size.1],
         "methods": summary,
     });
+    if path.path == relief::render::method::ShadingPath::Compute {
+        // The shade pass against the texel-fetch floor (relief::bench::floor).
+        let calibration = relief::render::calibrate::calibrate(&app.gpu, Default::default())?;
+        let steps = floor::step_counts(&app, &|app| load(app, args), methods, size)?;
+        let shade: Vec<_> = shots
+            .iter()
+            .map(|shot| (shot.method, shot.median_ms(SHADE_PASS)))
+            .collect();
+        let floors = floor::method_floors(&app, &calibration, size, &shade, &steps);
+        println!(
+            "texel rate: {:.3e} fetches/s ({} fetches in {:.3} ms, {})",
+            calibration.texel_rate,
+            calibration.fetches,
+            calibration.gpu_ms,
+            calibration.clock.id()
+        );
+        for f in &floors {
+            println!(
+                "{:<16} shade {:.3} ms, {:.1} fetches/pixel, floor {:.3} ms, ratio {:.2}",
+                f.method, f.shade_ms, f.fetches_per_pixel, f.floor_ms, f.ratio
+            );
+        }
+        report["calibration"] = serde_json::to_value(floor::CalibrationReport::from(&calibration))?;
+        report["fetch_floor"] = serde_json::to_value(&floors)?;
+    }
     let report_path = args.out.join("timings.json");
     std::fs::write(&report_path, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", report_path.display()))?;

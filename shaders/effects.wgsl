@@ -8,7 +8,7 @@ const SHADOW_SOFTNESS: f32 = 16.0;
 
 // The unit vector towards the light in tangent space at a surface point.
 fn light_tangent_space(s: Surface) -> vec3<f32> {
-    let to_light = safe_normalize(frame.light_position.xyz - s.world_position, s.tbn.normal);
+    let to_light = light_direction(s.world_position, s.tbn.normal);
     return vec3<f32>(dot(to_light, s.tbn.tangent), dot(to_light, s.tbn.bitangent), dot(to_light, s.tbn.normal));
 }
 

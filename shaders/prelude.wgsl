@@ -86,11 +86,17 @@ fn view_direction(world_position: vec3<f32>) -> vec3<f32> {
     return safe_normalize(frame.camera_position.xyz - world_position, vec3<f32>(0.0, 0.0, 1.0));
 }
 
-// Blinn-Phong with a point light and a little ambient; `albedo` is linear. `visibility` scales the
-// light's direct part (1 = lit, 0 = in shadow; ambient stays).
+// The unit vector from `world_position` towards the light (`fallback` where it has no
+// direction). light_position.w is 1 for a point light at xyz and 0 for a directional light whose
+// xyz is already the direction towards it, so one expression serves both.
+fn light_direction(world_position: vec3<f32>, fallback: vec3<f32>) -> vec3<f32> {
+    return safe_normalize(frame.light_position.xyz - world_position * frame.light_position.w, fallback);
+}
+
+// Blinn-Phong with a point or directional light and a little ambient; `albedo` is linear.
+// `visibility` scales the light's direct part (1 = lit, 0 = in shadow; ambient stays).
 fn shade(albedo: vec3<f32>, normal: vec3<f32>, world_position: vec3<f32>, visibility: f32) -> vec4<f32> {
-    let to_light = frame.light_position.xyz - world_position;
-    let light_dir = safe_normalize(to_light, normal);
+    let light_dir = light_direction(world_position, normal);
     let view_dir = view_direction(world_position);
     let half_dir = safe_normalize(light_dir + view_dir, normal);
     // clamp() of a NaN is implementation-defined in WGSL: read a non-finite visibility as lit.

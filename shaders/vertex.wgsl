@@ -8,26 +8,42 @@ struct VertexInput {
     @location(2) uv: vec2<f32>,
 };
 
-fn transform_vertex(position: vec3<f32>, normal: vec3<f32>, uv: vec2<f32>, tangent: vec4<f32>, displaced_z: f32) -> VertexOutput {
+// The object blocks again, as storage: one 256-byte slot per draw of the frame (the stride of
+// the dynamic uniform offsets, `OBJECT_UNIFORM_STRIDE`), read by the surface stages at their
+// instance index, so consecutive draws of one mesh, material and variant are one instanced draw
+// call. Each slot starts with the `Object` block's model and normal matrices (4 vec4 each).
+@group(1) @binding(1) var<storage, read> object_slots: array<vec4<f32>>;
+const OBJECT_SLOT_VEC4S: u32 = 16u;
+
+fn slot_matrix(slot: u32, first: u32) -> mat4x4<f32> {
+    let at = slot * OBJECT_SLOT_VEC4S + first;
+    return mat4x4<f32>(object_slots[at], object_slots[at + 1u], object_slots[at + 2u], object_slots[at + 3u]);
+}
+
+fn transform_vertex_by(model: mat4x4<f32>, normal_matrix: mat4x4<f32>, position: vec3<f32>, normal: vec3<f32>, uv: vec2<f32>, tangent: vec4<f32>, displaced_z: f32) -> VertexOutput {
     var out: VertexOutput;
-    let world = object.model * vec4<f32>(position, 1.0);
+    let world = model * vec4<f32>(position, 1.0);
     out.clip_position = frame.view_proj * world;
     out.world_position = world.xyz;
-    out.world_normal = (object.normal_matrix * vec4<f32>(normal, 0.0)).xyz;
+    out.world_normal = (normal_matrix * vec4<f32>(normal, 0.0)).xyz;
     out.uv = uv;
-    out.world_tangent = vec4<f32>((object.model * vec4<f32>(tangent.xyz, 0.0)).xyz, tangent.w);
+    out.world_tangent = vec4<f32>((model * vec4<f32>(tangent.xyz, 0.0)).xyz, tangent.w);
     out.displaced_z = displaced_z;
     return out;
 }
 
-@vertex
-fn vs_surface(input: VertexInput) -> VertexOutput {
-    return transform_vertex(input.position, input.normal, input.uv, vec4<f32>(0.0), 0.0);
+fn transform_vertex(position: vec3<f32>, normal: vec3<f32>, uv: vec2<f32>, tangent: vec4<f32>, displaced_z: f32) -> VertexOutput {
+    return transform_vertex_by(object.model, object.normal_matrix, position, normal, uv, tangent, displaced_z);
 }
 
 @vertex
-fn vs_surface_tangent(input: VertexInput, @location(3) tangent: vec4<f32>) -> VertexOutput {
-    return transform_vertex(input.position, input.normal, input.uv, tangent, 0.0);
+fn vs_surface(input: VertexInput, @builtin(instance_index) slot: u32) -> VertexOutput {
+    return transform_vertex_by(slot_matrix(slot, 0u), slot_matrix(slot, 4u), input.position, input.normal, input.uv, vec4<f32>(0.0), 0.0);
+}
+
+@vertex
+fn vs_surface_tangent(input: VertexInput, @location(3) tangent: vec4<f32>, @builtin(instance_index) slot: u32) -> VertexOutput {
+    return transform_vertex_by(slot_matrix(slot, 0u), slot_matrix(slot, 4u), input.position, input.normal, input.uv, tangent, 0.0);
 }
 
 struct GridVertex {

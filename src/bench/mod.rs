@@ -6,6 +6,7 @@
 //! The results go to `results.csv`, `results.json`, `report.md` (the cheapest setting under each
 //! error threshold, in sentences) and one Pareto plot per elevation ([`plot`]).
 
+pub mod floor;
 pub mod plot;
 pub mod report;
 

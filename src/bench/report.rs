@@ -183,11 +183,9 @@ pub fn markdown(results: &Results, plots: &[String]) -> String {
             "GPU ms (x, linear) against median UV error (y, log; values below 0.001 texel are drawn \
              at 0.001), one line per method across its steps; methods without steps are single \
              dots; the Pareto front is the white line; the reference (the truth) is left out. \
-             Grey lines mark each decade of error from 0.001 texel up. The plots carry no text (no font is \
-             bundled): colours, in the order of this list, are ",
+             Grey lines mark each decade of error from 0.001 texel up. Each plot's legend names \
+             its methods; the numbers beside the points are their step counts.\n\n",
         );
-        text.push_str(&super::plot::legend());
-        text.push_str(".\n\n");
         for plot in plots {
             let _ = writeln!(text, "![{plot}]({plot})");
         }

@@ -59,6 +59,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let adapter = gpu.adapter_description();
     let choice = args.path.resolve(&gpu)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
+    // Path and effects before loading: loading compiles the pipelines they select.
+    app.settings.effects = args.effects;
+    app.renderer.set_shading_path(choice.path);
     match &args.obj {
         Some(path) => {
             app.load_obj(path)
@@ -72,8 +75,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             app.load_demo_cube(&assets)?;
         }
     }
-    app.settings.effects = args.effects;
-    app.renderer.set_shading_path(choice.path);
+    let precompiled = app.renderer.pipeline_compiles();
     app.set_method(args.method);
     app.update(0.0);
     let target = OffscreenTarget::new(&app.gpu, args.size.0, args.size.1)?;
@@ -117,6 +119,40 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "  ({} drawn as {}: the mesh has no usable tangents)\n",
             requested.id(),
             used.id()
+        ));
+    }
+    // What loading compiled: every variant a method key can switch to, so switching never
+    // compiles (issue 8).
+    let draws: Vec<_> = app
+        .world
+        .query::<&relief_app::Renderable>()
+        .iter()
+        .map(|r| (r.mesh, r.material))
+        .collect();
+    let switchable = app.renderer.switchable_variants(
+        draws,
+        relief_render::precompile::EffectVariants::CurrentAnd(app.settings.effects),
+    );
+    text.push_str(&format!(
+        "precompiled when the scene loaded ({precompiled} pipelines; the frame compiled {} more):\n",
+        app.renderer.pipeline_compiles() - precompiled
+    ));
+    for key in &switchable {
+        let effects = key.effects.ids();
+        text.push_str(&format!(
+            "  {} · {:?}{}{}\n",
+            key.method.id(),
+            key.layout,
+            if effects.is_empty() {
+                String::new()
+            } else {
+                format!(" · {}", effects.join(", "))
+            },
+            if report.variants.contains(key) {
+                " (drawn)"
+            } else {
+                ""
+            }
         ));
     }
     let mut total = 0u64;

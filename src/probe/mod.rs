@@ -494,7 +494,8 @@ impl Prober {
     }
 }
 
-fn add_face(
+/// Adds the probe face (a unit plane facing +Y, UV along X and Z) with `textures` to `renderer`.
+pub fn add_face(
     renderer: &mut Renderer,
     gpu: &GpuContext,
     textures: MaterialTextures,
@@ -511,7 +512,8 @@ fn add_face(
     (mesh, material)
 }
 
-fn scene(view: &ProbeView, mesh: MeshId, material: MaterialId) -> FrameScene {
+/// The frame a probe of `view` draws: the face, its camera and light.
+pub fn scene(view: &ProbeView, mesh: MeshId, material: MaterialId) -> FrameScene {
     let camera = view.camera();
     FrameScene {
         camera,
@@ -519,6 +521,7 @@ fn scene(view: &ProbeView, mesh: MeshId, material: MaterialId) -> FrameScene {
             position: view.light_position(),
             color: Vec3::ONE,
             ambient: 0.15,
+            kind: relief_render::LightKind::Point,
         },
         draws: vec![DrawItem {
             mesh,
@@ -528,6 +531,7 @@ fn scene(view: &ProbeView, mesh: MeshId, material: MaterialId) -> FrameScene {
             method: view.method,
         }],
         clear_color: [0.02, 0.02, 0.025],
+        view: relief_render::views::ViewMode::Single,
     }
 }
 

@@ -216,6 +216,7 @@ fn slab_cut(floor_method: ShadingMethod, effects: Effects) -> Option<Vec<Option<
             position: glam::Vec3::new(0.5, 3.0, 2.0),
             color: glam::Vec3::ONE,
             ambient: 0.3,
+            kind: relief::render::LightKind::Point,
         },
         draws: vec![
             DrawItem {
@@ -234,6 +235,7 @@ fn slab_cut(floor_method: ShadingMethod, effects: Effects) -> Option<Vec<Option<
             },
         ],
         clear_color: [0.0; 3],
+        view: relief_render::views::ViewMode::Single,
     };
     renderer
         .render(

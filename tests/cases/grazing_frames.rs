@@ -126,6 +126,7 @@ impl Rig {
                 position: pose.light,
                 color: Vec3::ONE,
                 ambient: 0.1,
+                kind: relief::render::LightKind::Point,
             },
             draws: vec![DrawItem {
                 mesh: lane.meshes[mesh],
@@ -135,6 +136,7 @@ impl Rig {
                 method,
             }],
             clear_color: [0.0; 3],
+            view: relief_render::views::ViewMode::Single,
         };
         let report = lane
             .renderer

@@ -46,8 +46,8 @@ fn pressing_2_draws_the_next_frame_with_the_normal_mapping_pipeline() {
     );
     assert_eq!(
         app.renderer.compiled_variants().len(),
-        3,
-        "each variant compiled once, on first use"
+        ShadingMethod::ALL.len(),
+        "every method's variant compiled once, when the cube loaded (tests/cases/precompile.rs)"
     );
 }
 

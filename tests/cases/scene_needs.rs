@@ -10,7 +10,7 @@ use relief::render::{FrameTarget, OffscreenTarget};
 use super::support::{demo_app, empty_app};
 
 #[test]
-fn a_flat_scene_uploads_only_the_albedo_and_compiles_one_pipeline() {
+fn a_flat_scene_uploads_only_the_albedo_and_draws_with_one_pipeline() {
     let Some(mut app) = demo_app() else { return };
     app.set_method(ShadingMethod::Flat);
     app.update(0.0);
@@ -22,9 +22,19 @@ fn a_flat_scene_uploads_only_the_albedo_and_compiles_one_pipeline() {
         vec![TextureSlot::Albedo]
     );
     assert_eq!(
-        app.renderer.compiled_variants(),
+        app.last_report().variants,
         vec![VariantKey::new(ShadingMethod::Flat, true)]
     );
+    // The plan's pipelines: the one drawn and those a method key can switch to, compiled at load.
+    let switchable: Vec<VariantKey> = ShadingMethod::ALL
+        .iter()
+        .map(|&method| VariantKey::new(method, true))
+        .collect();
+    let mut compiled = app.renderer.compiled_variants();
+    compiled.sort();
+    let mut expected = switchable.clone();
+    expected.sort();
+    assert_eq!(compiled, expected);
     assert_eq!(
         app.last_report().passes,
         vec!["surface".to_owned()],
@@ -42,7 +52,11 @@ fn a_flat_scene_uploads_only_the_albedo_and_compiles_one_pipeline() {
             TextureSlot::Height
         ]
     );
-    assert_eq!(app.renderer.compiled_variants().len(), 2);
+    assert_eq!(
+        app.renderer.compiled_variants().len(),
+        switchable.len(),
+        "switching compiled nothing new"
+    );
     assert_eq!(
         app.renderer.transient_allocations(),
         1,

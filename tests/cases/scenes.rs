@@ -37,7 +37,14 @@ fn render(path: &Path, size: u32) -> Option<(relief::app::App, relief::render::F
 #[test]
 fn every_bundled_scene_renders_with_its_draws_and_variants() {
     // (file, draws, distinct methods) as the files are written.
-    let expected = [("cube", 1, 1), ("field", 16, 2), ("wall_and_floor", 2, 2)];
+    // auto_sun's variants are what `method = "auto"` chooses at this test's 64² frame: occlusion
+    // for the floor and the nearest cube, normal mapping for the two further off.
+    let expected = [
+        ("auto_sun", 4, 2),
+        ("cube", 1, 1),
+        ("field", 16, 2),
+        ("wall_and_floor", 2, 2),
+    ];
     let scenes = bundled_scenes();
     assert_eq!(scenes.len(), expected.len(), "{scenes:?}");
     for (path, (name, draws, variants)) in scenes.iter().zip(expected) {

@@ -328,6 +328,7 @@ impl CubeProbe {
                 position: glam::Vec3::splat(3.0),
                 color: glam::Vec3::ONE,
                 ambient: 0.1,
+                kind: relief::render::LightKind::Point,
             },
             draws: vec![DrawItem {
                 mesh: self.mesh,
@@ -337,6 +338,7 @@ impl CubeProbe {
                 method,
             }],
             clear_color: [0.0; 3],
+            view: relief_render::views::ViewMode::Single,
         };
         self.report = self
             .renderer

@@ -99,6 +99,7 @@ impl Lit {
                 position: Vec3::new(1.5, 2.0, 0.5),
                 color: Vec3::new(1.0, 0.9, 0.8),
                 ambient: 0.1,
+                kind: relief::render::LightKind::Point,
             },
             draws: vec![DrawItem {
                 mesh: self.plane,
@@ -108,6 +109,7 @@ impl Lit {
                 method: ShadingMethod::Occlusion,
             }],
             clear_color: [CLEAR; 3],
+            view: relief_render::views::ViewMode::Single,
         }
     }
 

@@ -9,10 +9,11 @@ use relief::render::Pixels;
 
 use super::support::{mean_abs_diff, missing_tool};
 
-const TOOLS: [&str; 4] = ["Xvfb", "xdotool", "xwd", "convert"];
-const INSTALL: &str = "apt-get install -y xvfb xdotool x11-apps imagemagick mesa-vulkan-drivers";
+pub const TOOLS: [&str; 4] = ["Xvfb", "xdotool", "xwd", "convert"];
+pub const INSTALL: &str =
+    "apt-get install -y xvfb xdotool x11-apps imagemagick mesa-vulkan-drivers";
 
-fn have(tool: &str) -> bool {
+pub fn have(tool: &str) -> bool {
     Command::new("sh")
         .args(["-c", &format!("command -v {tool}")])
         .output()
@@ -20,7 +21,7 @@ fn have(tool: &str) -> bool {
 }
 
 /// Kills a child process when the test ends, even by panic.
-struct Reaper(Child);
+pub struct Reaper(pub Child);
 
 impl Drop for Reaper {
     fn drop(&mut self) {
@@ -29,7 +30,7 @@ impl Drop for Reaper {
     }
 }
 
-fn start_xvfb() -> (Reaper, String) {
+pub fn start_xvfb() -> (Reaper, String) {
     // -displayfd makes Xvfb pick a free display and print its number once it accepts clients.
     let mut child = Command::new("Xvfb")
         .args([
@@ -64,7 +65,7 @@ pub fn example_binary() -> PathBuf {
         .join("cube")
 }
 
-fn x(display: &str, program: &str, args: &[&str]) -> String {
+pub fn x(display: &str, program: &str, args: &[&str]) -> String {
     let output = Command::new("timeout")
         .arg("60")
         .arg(program)
@@ -80,7 +81,7 @@ fn x(display: &str, program: &str, args: &[&str]) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-fn screenshot(display: &str, window: &str, path: &Path) -> Pixels {
+pub fn screenshot(display: &str, window: &str, path: &Path) -> Pixels {
     let command = format!(
         "xwd -id {window} -silent | convert xwd:- {}",
         path.display()

@@ -77,6 +77,73 @@ pub struct App {
     shader_path: PathBuf,
     /// A loaded scene file's clear colour; `None` keeps the extract system's default.
     background: Option<[f32; 3]>,
+    /// The scene or OBJ file [`App::open`] last opened, and the files it was built from.
+    source: Option<(PathBuf, FileKind, Vec<PathBuf>)>,
+    /// The camera the last scene file asked for (`None` after an OBJ), so a reload knows whether
+    /// the file's camera changed or the user's orbit may stay.
+    camera_spec: Option<crate::scene_file::SceneCamera>,
+    /// Why the last shader reload failed, and why the last scene (re)load failed; shown together.
+    shader_failure: Option<String>,
+    scene_failure: Option<String>,
+}
+
+/// What [`App::open`] opened.
+#[derive(Clone, Debug)]
+pub enum Opened {
+    /// A scene file.
+    Scene(SceneReport),
+    /// An OBJ file.
+    Obj(Box<MeshReport>),
+}
+
+/// The kinds of file [`App::open`] takes, told by the extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileKind {
+    /// `.toml`: a scene file (`docs/scenes.md`).
+    Scene,
+    /// `.obj`: an OBJ file with its MTL materials.
+    Obj,
+}
+
+impl FileKind {
+    /// What the error for any other file says is accepted.
+    pub const ACCEPTED: &'static str = "a scene file (.toml) or an OBJ file (.obj)";
+
+    /// The kind of `path` by its extension (any case), or an error naming the file and what is
+    /// accepted.
+    pub fn of(path: &Path) -> Result<Self, AppError> {
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match extension.as_deref() {
+            Some("toml") => Ok(Self::Scene),
+            Some("obj") => Ok(Self::Obj),
+            _ => Err(AppError::Unsupported {
+                path: path.to_owned(),
+                accepted: Self::ACCEPTED,
+            }),
+        }
+    }
+}
+
+/// Every file an OBJ load read or looked for: the OBJ, its MTL libraries and their textures.
+fn obj_files(report: &MeshReport) -> Vec<PathBuf> {
+    let mut files = vec![report.file.clone()];
+    files.extend(report.mtl_files.iter().cloned());
+    for material in &report.materials {
+        for texture in [
+            &material.albedo_map,
+            &material.normal_map,
+            &material.height_map,
+        ]
+        .into_iter()
+        .flatten()
+        {
+            files.push(texture.path.clone());
+        }
+    }
+    files
 }
 
 /// What [`App::load_scene`] built.
@@ -92,6 +159,10 @@ pub struct SceneReport {
     pub scene_owned_materials: usize,
     /// Things the file asks for that are not drawn as written.
     pub warnings: Vec<String>,
+    /// Every file the scene was built from or looked for: the scene file, its OBJs, their MTL
+    /// libraries and textures, and the bundled rock's textures when a shape uses them (what hot
+    /// reload watches).
+    pub files: Vec<PathBuf>,
 }
 
 impl App {
@@ -112,6 +183,10 @@ impl App {
             last_report: FrameReport::default(),
             shader_path: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shaders")),
             background: None,
+            source: None,
+            camera_spec: None,
+            shader_failure: None,
+            scene_failure: None,
         })
     }
 
@@ -125,6 +200,7 @@ impl App {
             &self.settings,
         )?;
         self.materials.extend(materials);
+        self.precompile_pipelines();
         Ok(())
     }
 
@@ -138,6 +214,7 @@ impl App {
             &self.settings,
         )?;
         self.materials.extend(materials);
+        self.precompile_pipelines();
         Ok(report)
     }
 
@@ -177,11 +254,12 @@ impl App {
         let scene = crate::scene_file::load(path)?;
         let mut report = SceneReport {
             objects: scene.objects.len(),
+            files: vec![path.to_owned()],
             ..SceneReport::default()
         };
         if scene.ignored_lights > 0 {
             report.warnings.push(format!(
-                "{}: the renderer has one point light; {} more ignored",
+                "{}: the renderer draws one light (point or directional), the first; {} more ignored",
                 path.display(),
                 scene.ignored_lights
             ));
@@ -194,7 +272,11 @@ impl App {
         // Bounding spheres of every drawn copy, for `camera = "auto"` and the light's reach.
         let mut spheres: Vec<(glam::Vec3, f32)> = Vec::new();
         for object in &scene.objects {
-            let method = object.overrides.method.unwrap_or(self.settings.method);
+            // An auto object starts normal mapped; its first frame chooses before it is drawn.
+            let method = match object.overrides.auto_budget_px {
+                Some(_) => ShadingMethod::NormalMapped,
+                None => object.overrides.method.unwrap_or(self.settings.method),
+            };
             if !report.methods.contains(&method) {
                 report.methods.push(method);
             }
@@ -231,6 +313,20 @@ impl App {
                             };
                             let mut rock = found.rock_material();
                             assets = Some(found);
+                            for source in [
+                                Some(&rock.albedo),
+                                rock.normal.as_ref(),
+                                rock.height.as_ref(),
+                            ]
+                            .into_iter()
+                            .flatten()
+                            {
+                                if let relief_material::TextureSource::File(file) = source
+                                    && !report.files.contains(file)
+                                {
+                                    report.files.push(file.clone());
+                                }
+                            }
                             rock.params = self.settings.parallax;
                             let material = self.renderer.add_material(&self.gpu, &rock, "rock")?;
                             if !owned {
@@ -249,13 +345,18 @@ impl App {
                     // The OBJ path of `relief view --obj`, into a world of its own: its entities
                     // are copied in with the object's transform; its camera and light are not.
                     let mut loaded = World::new();
-                    let (materials, _) = spawn_obj_scene(
+                    let (materials, obj_report) = spawn_obj_scene(
                         &mut loaded,
                         &mut self.renderer,
                         &self.gpu,
                         file,
                         &self.settings,
                     )?;
+                    for read in obj_files(&obj_report) {
+                        if !report.files.contains(&read) {
+                            report.files.push(read);
+                        }
+                    }
                     let parts = loaded
                         .query::<&Renderable>()
                         .iter()
@@ -294,18 +395,14 @@ impl App {
                     self.materials.push(material);
                 }
             }
-            let max_scale = object.transform.scale.abs().max_element();
-            for offset in &object.offsets {
-                let transform = Transform {
-                    translation: object.transform.translation + *offset,
-                    ..object.transform
-                };
+            for transform in object.copy_transforms() {
+                let max_scale = transform.scale.abs().max_element();
                 spheres.push((
                     transform.matrix().transform_point3(centre),
                     radius * max_scale,
                 ));
                 for &(mesh, material, submesh) in &parts {
-                    self.world.spawn((
+                    let entity = self.world.spawn((
                         transform,
                         Renderable {
                             mesh,
@@ -314,6 +411,11 @@ impl App {
                         },
                         Shading(method),
                     ));
+                    if let Some(budget_px) = object.overrides.auto_budget_px {
+                        let _ = self
+                            .world
+                            .insert_one(entity, crate::components::AutoMethod { budget_px });
+                    }
                     report.draws += 1;
                 }
             }
@@ -371,16 +473,26 @@ impl App {
         match scene.light {
             Some(light) => {
                 // The extract system places the light at `target + reach · offset(settings)`:
-                // with a reach of 1, these settings put it exactly where the file says.
-                let offset = light.position - camera.target;
+                // with a reach of 1, these settings put it exactly where the file says. A
+                // directional light shines along −offset: only the direction matters, and three
+                // scene radii keep the overlay's height slider in range.
+                let (offset, reach) = match light.direction {
+                    Some(direction) => (-direction * 3.0, radius),
+                    None => (light.position - camera.target, 1.0),
+                };
                 self.settings.light_radius = offset.x.hypot(offset.z);
                 self.settings.light_angle = offset.x.atan2(offset.z);
                 self.settings.light_height = offset.y;
-                self.world.spawn((Light {
+                let entity = self.world.spawn((Light {
                     color: light.color,
                     ambient: scene.ambient,
-                    reach: 1.0,
+                    reach,
                 },));
+                if light.direction.is_some() {
+                    let _ = self
+                        .world
+                        .insert_one(entity, crate::components::DirectionalLight);
+                }
             }
             None => {
                 self.world.spawn((Light {
@@ -391,11 +503,175 @@ impl App {
             }
         }
         self.set_camera(camera);
+        self.spawn_method_table(&scene)?;
         self.background = Some(scene.background);
+        self.camera_spec = Some(scene.camera);
         for warning in &report.warnings {
             log::warn!("{warning}");
         }
+        self.precompile_pipelines();
         Ok(report)
+    }
+
+    /// Replaces what is shown with a scene file or an OBJ file (told by the extension, see
+    /// [`FileKind`]), all or nothing: the new file is loaded into a fresh world first, and on any
+    /// error the previous world, camera, materials, settings and GPU resources stay as they were,
+    /// so the last good scene keeps rendering. On success the previous scene's meshes and
+    /// materials are freed. Opening the file shown again (a reload) keeps the user's orbit unless
+    /// the file's camera changed. Window start-up, hot reload and drag-and-drop all come here.
+    pub fn open(&mut self, path: &Path) -> Result<Opened, AppError> {
+        let kind = FileKind::of(path)?;
+        self.open_as(path, kind)
+    }
+
+    /// Opens the file shown again, as [`App::open`] would (after its files changed); `None`
+    /// when nothing was opened yet.
+    pub fn reopen(&mut self) -> Option<Result<Opened, AppError>> {
+        let (path, kind, _) = self.source.clone()?;
+        Some(self.open_as(&path, kind))
+    }
+
+    /// [`App::open`] with the kind given rather than told by the extension (`relief view` reads
+    /// any file that is not `.toml` as an OBJ).
+    pub fn open_as(&mut self, path: &Path, kind: FileKind) -> Result<Opened, AppError> {
+        let reopening = self
+            .source
+            .as_ref()
+            .is_some_and(|(shown, _, _)| shown == path);
+        let old_camera = self.world.query::<&OrbitCamera>().iter().next().copied();
+        let old_world = std::mem::take(&mut self.world);
+        let old_materials = std::mem::take(&mut self.materials);
+        let old_settings = self.settings.clone();
+        let old_background = self.background;
+        let old_spec = self.camera_spec.take();
+        let loaded = match kind {
+            FileKind::Scene => self.load_scene(path).map(|report| {
+                let files = report.files.clone();
+                (Opened::Scene(report), files)
+            }),
+            FileKind::Obj => self.load_obj(path).map(|report| {
+                let files = obj_files(&report);
+                (Opened::Obj(Box::new(report)), files)
+            }),
+        };
+        match loaded {
+            Ok((opened, files)) => {
+                drop(old_world);
+                if reopening
+                    && self.camera_spec == old_spec
+                    && let Some(camera) = old_camera
+                {
+                    self.set_camera(camera);
+                }
+                self.source = Some((path.to_owned(), kind, files));
+                self.free_unused_resources();
+                Ok(opened)
+            }
+            Err(error) => {
+                // Whatever the failed load uploaded is in the renderer but in no world: freed
+                // below, after the old state is back.
+                self.world = old_world;
+                self.materials = old_materials;
+                self.settings = old_settings;
+                self.background = old_background;
+                self.camera_spec = old_spec;
+                self.free_unused_resources();
+                Err(error)
+            }
+        }
+    }
+
+    /// The file [`App::open`] last opened successfully, if any.
+    pub fn source(&self) -> Option<&Path> {
+        self.source.as_ref().map(|(path, _, _)| path.as_path())
+    }
+
+    /// The files the shown scene was built from or looked for (the scene or OBJ file, OBJs, MTL
+    /// libraries, textures): what hot reload watches. Empty before [`App::open`].
+    pub fn source_files(&self) -> &[PathBuf] {
+        self.source
+            .as_ref()
+            .map_or(&[], |(_, _, files)| files.as_slice())
+    }
+
+    /// Sets (or with `None` clears) the message saying why the last scene load failed; it is
+    /// logged by the caller and shown in the overlay beside a shader reload's error.
+    pub fn set_scene_error(&mut self, error: Option<String>) {
+        self.scene_failure = error;
+        self.show_failures();
+    }
+
+    fn show_failures(&mut self) {
+        let failures: Vec<&str> = [&self.shader_failure, &self.scene_failure]
+            .into_iter()
+            .flatten()
+            .map(String::as_str)
+            .collect();
+        self.settings.shader_error = (!failures.is_empty()).then(|| failures.join("\n"));
+    }
+
+    /// Frees the renderer's meshes and materials that neither the world nor the settings' list
+    /// uses, and renumbers the ids of those kept.
+    fn free_unused_resources(&mut self) {
+        let mut meshes = Vec::new();
+        let mut materials = self.materials.clone();
+        for renderable in self.world.query_mut::<&Renderable>() {
+            meshes.push(renderable.mesh);
+            materials.push(renderable.material);
+        }
+        let remap = self.renderer.retain_resources(&meshes, &materials);
+        for renderable in self.world.query_mut::<&mut Renderable>() {
+            // Every id of the world was kept, so the maps always have it.
+            if let (Some(mesh), Some(material)) = (
+                remap.mesh(renderable.mesh),
+                remap.material(renderable.material),
+            ) {
+                renderable.mesh = mesh;
+                renderable.material = material;
+            }
+        }
+        self.materials = self
+            .materials
+            .iter()
+            .filter_map(|&material| remap.material(material))
+            .collect();
+        // The auto-method facings are keyed by mesh id, which the remap may have changed.
+        for table in self
+            .world
+            .query_mut::<&mut crate::components::AutoMethodTable>()
+        {
+            table.facings.clear();
+        }
+    }
+
+    /// Gives the world the method table of `scene`'s auto objects (its `method_table`, else the
+    /// bundled one), replacing any earlier one; nothing when no object is auto.
+    fn spawn_method_table(&mut self, scene: &crate::scene_file::Scene) -> Result<(), AppError> {
+        let old: Vec<hecs::Entity> = self
+            .world
+            .query::<(hecs::Entity, &crate::components::AutoMethodTable)>()
+            .iter()
+            .map(|(e, _)| e)
+            .collect();
+        for entity in old {
+            let _ = self.world.despawn(entity);
+        }
+        if !scene
+            .objects
+            .iter()
+            .any(|o| o.overrides.auto_budget_px.is_some())
+        {
+            return Ok(());
+        }
+        let table = match &scene.method_table {
+            Some(path) => crate::auto_method::MethodTable::load(path)?,
+            None => crate::auto_method::MethodTable::bundled()?,
+        };
+        self.world.spawn((crate::components::AutoMethodTable {
+            table,
+            facings: std::collections::HashMap::new(),
+        },));
+        Ok(())
     }
 
     /// Replaces the camera (and adds a white light if the world has none).
@@ -438,9 +714,20 @@ impl App {
         // The overlay may have asked for a method since the input system ran.
         method_system(&mut self.world, &mut self.settings);
         update_system(&mut self.world, &self.settings, dt);
+        // New effects (the overlay's toggles) are new variants for every method key: compiled
+        // now, once, rather than at each key's first use.
+        let effects_changed = self
+            .materials
+            .iter()
+            .any(|&material| self.renderer.effects(material) != Some(self.settings.effects));
         self.apply_parallax();
+        if effects_changed {
+            self.precompile_pipelines();
+        }
         if std::mem::take(&mut self.settings.shader_reload_requested) {
             self.reload_shader();
+            // The reloaded cache holds each method with no effects and with all of them.
+            self.precompile_pipelines();
         }
     }
 
@@ -450,10 +737,17 @@ impl App {
         self.shader_path = path;
     }
 
-    fn reload_shader(&mut self) {
+    /// The folder shaders are reloaded from.
+    pub fn shader_path(&self) -> &Path {
+        &self.shader_path
+    }
+
+    /// Re-reads the shader library and rebuilds every pipeline; on an error the old pipelines
+    /// stay and the error is logged and shown in the overlay.
+    pub fn reload_shader(&mut self) {
         let result = relief_render::shader::ShaderLibrary::load(&self.shader_path)
             .and_then(|library| self.renderer.reload_shaders(&self.gpu, library));
-        self.settings.shader_error = match result {
+        self.shader_failure = match result {
             Ok(()) => {
                 log::info!("reloaded {}", self.shader_path.display());
                 None
@@ -463,6 +757,7 @@ impl App {
                 Some(error.to_string())
             }
         };
+        self.show_failures();
     }
 
     fn apply_parallax(&mut self) {
@@ -488,6 +783,12 @@ impl App {
         target: FrameTarget<'_>,
         overlay: Option<&mut dyn OverlayPass>,
     ) -> Result<&FrameReport, AppError> {
+        crate::systems::auto_method_system(
+            &mut self.world,
+            &mut self.renderer,
+            &self.gpu,
+            target.size.1,
+        );
         let mut scene = extract_system(&self.world, &self.settings);
         if let Some(background) = self.background {
             scene.clear_color = background.map(f64::from);

@@ -99,3 +99,35 @@ pub struct Light {
     /// The scene's size: the overlay's light radius and height are multiples of it.
     pub reach: f32,
 }
+
+/// Marks the [`Light`] entity as a directional light: it shines from the direction of the
+/// position the overlay's light controls give, towards the camera's target, from infinitely far
+/// away (`relief_render::LightKind::Directional`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DirectionalLight;
+
+/// Marks an entity whose shading method `method = "auto"` chooses each frame
+/// ([`crate::systems::auto_method_system`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AutoMethod {
+    /// The largest expected error allowed, pixels.
+    pub budget_px: f32,
+}
+
+/// What the auto-method system chose for an entity in the last frame (for the overlay,
+/// `relief render`'s `frame.json` and tests).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AutoChosen(pub crate::auto_method::AutoChoice);
+
+/// The world's method table for `method = "auto"`, on an entity of its own (one per world), with
+/// the facings of each mesh measured once.
+#[derive(Debug)]
+pub struct AutoMethodTable {
+    /// The table.
+    pub table: crate::auto_method::MethodTable,
+    /// Facings per (mesh, submesh), filled on first use.
+    pub facings: std::collections::HashMap<
+        (relief_render::MeshId, Option<usize>),
+        crate::auto_method::Facings,
+    >,
+}

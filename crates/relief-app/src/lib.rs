@@ -8,18 +8,21 @@
 //! `relief-graph` and `relief-render`.
 
 mod app;
+pub mod auto_method;
 pub mod components;
 pub mod headless;
 pub mod overlay;
+mod precompile;
 pub mod scene_file;
 pub mod scenes;
 mod settings;
 pub mod systems;
+pub mod watch;
 pub mod window;
 
 use std::path::PathBuf;
 
-pub use app::{App, DEFAULT_KEYMAP, SceneReport, load_keymap};
+pub use app::{App, DEFAULT_KEYMAP, FileKind, Opened, SceneReport, load_keymap};
 pub use components::{Light, OrbitCamera, Renderable, Selected, Shading, Spin, Transform};
 pub use settings::Settings;
 
@@ -39,6 +42,9 @@ pub enum AppError {
     /// A scene file was invalid (the error names the file, line and key).
     #[error(transparent)]
     Scene(#[from] scene_file::SceneError),
+    /// The method table of `method = "auto"` could not be read (the error names the file).
+    #[error(transparent)]
+    MethodTable(#[from] auto_method::TableError),
     /// The key map was invalid.
     #[error(transparent)]
     KeyMap(#[from] relief_input::KeyMapError),
@@ -73,6 +79,14 @@ pub enum AppError {
         min: [f32; 3],
         /// Largest corner of the bounds.
         max: [f32; 3],
+    },
+    /// A file of a kind the app does not open (dropped onto the window, say).
+    #[error("{}: not a file relief opens; it takes {accepted}", path.display())]
+    Unsupported {
+        /// The file.
+        path: PathBuf,
+        /// What is accepted.
+        accepted: &'static str,
     },
     /// A file had nothing to draw.
     #[error("{}: the file has no triangles to draw", .0.display())]

@@ -2,9 +2,10 @@
 
 use relief_material::{Effects, ShadingMethod};
 use relief_render::method::{Param, all_specs, spec};
+use relief_render::views::{ViewStat, legend_box};
 use relief_render::{OverlayPass, PassTiming};
 
-use crate::settings::Settings;
+use crate::settings::{Settings, ViewChoice};
 
 /// Numbers the overlay shows, copied from the last frame.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -19,10 +20,15 @@ pub struct OverlayStats {
     pub degraded: Vec<(ShadingMethod, ShadingMethod)>,
     /// The shading path and why it was chosen.
     pub path: String,
+    /// The compare view's figures per strip (empty in the single view).
+    pub view_stats: Vec<ViewStat>,
+    /// The frame's size in pixels (where the strips and the legend are).
+    pub frame_size: (u32, u32),
 }
 
 /// Builds the overlay's widgets, editing `settings` in place.
 pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayStats) {
+    view_labels(ctx, settings, stats);
     egui::Window::new("relief")
         .default_pos([12.0, 12.0])
         .resizable(false)
@@ -45,21 +51,26 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
                 );
             }
             if let Some(error) = &settings.shader_error {
-                ui.colored_label(egui::Color32::LIGHT_RED, format!("shader kept; reload failed:\n{error}"));
+                ui.colored_label(egui::Color32::LIGHT_RED, format!("not loaded; still showing the last good version:\n{error}"));
             }
             ui.separator();
             ui.label(format!("frame: {:.2} ms", stats.frame_ms));
             if stats.pass_timings.is_empty() {
                 ui.label("GPU pass times: not available on this adapter");
             }
-            for timing in &stats.pass_timings {
-                ui.label(format!(
-                    "GPU {}: {:.3} ms",
-                    timing.pass, timing.milliseconds
-                ));
-            }
+            let total: f64 = stats.pass_timings.iter().map(|t| t.milliseconds).sum();
+            // A split view times two passes a strip: the list folds so the panel still fits.
+            egui::CollapsingHeader::new(format!("GPU {total:.3} ms in {} passes", stats.pass_timings.len()))
+                .default_open(stats.pass_timings.len() <= 4)
+                .show(ui, |ui| {
+                    for timing in &stats.pass_timings {
+                        ui.label(format!("{}: {:.3} ms", timing.pass, timing.milliseconds));
+                    }
+                });
             ui.small(&stats.adapter);
             ui.small(&stats.path);
+            ui.separator();
+            view_panel(ui, settings, stats);
             ui.separator();
             parameter_sliders(ui, settings, current.params);
             effect_toggles(ui, settings, current.effects);
@@ -75,10 +86,166 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
             ui.checkbox(&mut settings.paused, "paused (Space)");
             let keys: Vec<&str> = all_specs().map(|row| row.key).collect();
             ui.small(format!(
-                "{} or click: method · drag: orbit · wheel: zoom · R: reload shaders · F1: hide · Esc: quit",
+                "{} or click: method · V: views · drag: orbit · wheel: zoom · R: reload shaders · F1: hide · Esc: quit",
                 keys.join("/")
             ));
         });
+}
+
+/// The compare view's controls and figures: which view, the strips' methods, the error scale,
+/// and per strip its GPU time and its median and 95th-percentile error.
+fn view_panel(ui: &mut egui::Ui, settings: &mut Settings, stats: &OverlayStats) {
+    ui.horizontal(|ui| {
+        ui.label("view (V):");
+        for (choice, name) in [
+            (ViewChoice::Single, "single"),
+            (ViewChoice::Split, "split"),
+            (ViewChoice::Error, "error"),
+            (ViewChoice::Heat, "steps"),
+        ] {
+            ui.radio_value(&mut settings.view, choice, name);
+        }
+    });
+    match settings.view {
+        ViewChoice::Single => {}
+        ViewChoice::Split => {
+            ui.collapsing("strips", |ui| {
+                for row in all_specs() {
+                    let mut on = settings.split_methods.contains(&row.method);
+                    if ui.checkbox(&mut on, row.method.id()).changed() {
+                        settings.split_methods.retain(|m| *m != row.method);
+                        if on {
+                            settings.split_methods.push(row.method);
+                            // Strips keep the table's order, whatever order they were ticked in.
+                            settings
+                                .split_methods
+                                .sort_by_key(|m| ShadingMethod::ALL.iter().position(|x| x == m));
+                        }
+                    }
+                }
+            });
+        }
+        ViewChoice::Error => {
+            ui.add(
+                egui::Slider::new(&mut settings.error_scale_texels, 0.05..=64.0)
+                    .logarithmic(true)
+                    .text("red at (texels)"),
+            );
+        }
+        ViewChoice::Heat => {}
+    }
+    let unit = if settings.view == ViewChoice::Heat {
+        "steps"
+    } else {
+        "texels"
+    };
+    for stat in &stats.view_stats {
+        let name = stat.method.map_or("current", |m| m.id());
+        let ms = stat
+            .gpu_ms
+            .map_or(String::new(), |ms| format!("{ms:.3} ms · "));
+        ui.label(format!(
+            "{name}: {ms}median {:.3} · p95 {:.3} {unit}{}",
+            stat.median,
+            stat.p95,
+            if stat.mismatched > 0 {
+                format!(" · {} px silhouette off", stat.mismatched)
+            } else {
+                String::new()
+            }
+        ));
+    }
+}
+
+/// Labels on the frame itself: each strip's method and border (split view), the ramp's scale
+/// under its legend bar (error and steps views).
+fn view_labels(ctx: &egui::Context, settings: &Settings, stats: &OverlayStats) {
+    if settings.view == ViewChoice::Single || stats.frame_size.0 == 0 {
+        return;
+    }
+    // In front of the overlay's window, so every strip border shows.
+    let painter = ctx.layer_painter(egui::LayerId::new(
+        egui::Order::Foreground,
+        egui::Id::unique("view labels"),
+    ));
+    let to_points = 1.0 / ctx.pixels_per_point();
+    let (width, height) = stats.frame_size;
+    let text = egui::Color32::WHITE;
+    let font = egui::FontId::proportional(14.0);
+    match settings.view {
+        ViewChoice::Split => {
+            for stat in &stats.view_stats {
+                let (x0, x1) = stat.columns;
+                let left = x0 as f32 * to_points;
+                if x0 > 0 {
+                    painter.line_segment(
+                        [
+                            egui::pos2(left, 0.0),
+                            egui::pos2(left, height as f32 * to_points),
+                        ],
+                        egui::Stroke::new(1.0, egui::Color32::WHITE),
+                    );
+                }
+                let centre = (x0 + x1) as f32 * 0.5 * to_points;
+                let label = stat.method.map_or("current", |m| m.id());
+                // Narrow strips: the id, its time and its median error on lines of their own.
+                let error = if stat.covered == 0 {
+                    "no surface".to_owned()
+                } else {
+                    format!("{:.2} tx", stat.median)
+                };
+                let figures = match stat.gpu_ms {
+                    Some(ms) => format!("{}\n{ms:.2} ms\n{error}", label.replace('_', " ")),
+                    None => format!("{}\n{error}", label.replace('_', " ")),
+                };
+                let galley = painter.layout(
+                    figures,
+                    egui::FontId::proportional(11.0),
+                    text,
+                    ((x1 - x0) as f32 * to_points - 4.0).max(8.0),
+                );
+                let at = egui::pos2(
+                    centre - galley.size().x * 0.5,
+                    height as f32 * to_points - 8.0 - galley.size().y,
+                );
+                painter.rect_filled(
+                    egui::Rect::from_min_size(at, galley.size()).expand(2.0),
+                    2.0,
+                    egui::Color32::from_black_alpha(160),
+                );
+                painter.galley(at, galley, text);
+            }
+        }
+        ViewChoice::Error | ViewChoice::Heat => {
+            let [x0, y0, x1, _] = legend_box(width, height);
+            let (full, unit) = match settings.view {
+                ViewChoice::Heat => (ViewChoice::Heat.mode(settings).legend(), "steps"),
+                _ => (ViewChoice::Error.mode(settings).legend(), "texels"),
+            };
+            let full = full.map_or(1.0, |(scale, _)| scale);
+            for (fraction, align) in [
+                (0.0, egui::Align2::LEFT_BOTTOM),
+                (0.5, egui::Align2::CENTER_BOTTOM),
+                (1.0, egui::Align2::RIGHT_BOTTOM),
+            ] {
+                let x = x0 as f32 + fraction * (x1 - x0) as f32;
+                let value = fraction * full;
+                let label = if fraction == 1.0 {
+                    format!("≥ {value:.2} {unit}")
+                } else {
+                    format!("{value:.2}")
+                };
+                painter.text(
+                    egui::pos2(x * to_points, y0 as f32 * to_points - 2.0),
+                    align,
+                    label,
+                    font.clone(),
+                    text,
+                );
+            }
+        }
+        ViewChoice::Single => {}
+    }
 }
 
 /// Sliders for the parameters the current method's row lists (and only those).
@@ -231,4 +398,41 @@ impl OverlayPass for EguiOverlay {
         self.renderer
             .render(&mut pass.forget_lifetime(), &self.paint_jobs, &self.screen);
     }
+}
+
+/// The methods `method = "auto"` chose in the last frame (`crate::systems::auto_choices`): a
+/// small window of its own, one line per auto draw, shown only when the scene has any.
+pub fn auto_method_panel(
+    ctx: &egui::Context,
+    choices: &[(hecs::Entity, crate::auto_method::AutoChoice)],
+) {
+    if choices.is_empty() {
+        return;
+    }
+    egui::Window::new("auto methods")
+        .default_pos([12.0, 520.0])
+        .resizable(false)
+        .show(ctx, |ui| {
+            // A scene of thousands of auto copies would fill the screen: the first few, then a count.
+            const SHOWN: usize = 12;
+            for (entity, choice) in choices.iter().take(SHOWN) {
+                let steps = choice.steps.map(|n| format!(" {n}")).unwrap_or_default();
+                let text = format!(
+                    "#{} {}{steps}: {:.2} px at {:.0}°, {:.2} px/texel",
+                    entity.id(),
+                    choice.method.id(),
+                    choice.error_px,
+                    choice.elevation,
+                    choice.pixels_per_texel
+                );
+                if choice.within_budget {
+                    ui.label(text);
+                } else {
+                    ui.colored_label(egui::Color32::YELLOW, format!("{text} (over budget)"));
+                }
+            }
+            if choices.len() > SHOWN {
+                ui.small(format!("… and {} more", choices.len() - SHOWN));
+            }
+        });
 }

@@ -25,6 +25,8 @@ pub mod actions {
     pub const QUIT: &str = "quit";
     /// Re-reads the surface shader from disk, keeping the old one if the new one is broken.
     pub const SHADER_RELOAD: &str = "shader.reload";
+    /// Steps through the compare views: single → split → error → heat → single.
+    pub const VIEW_CYCLE: &str = "view.cycle";
 
     /// Every action name the app reacts to, so a key map can be checked for typos.
     pub fn known() -> Vec<String> {
@@ -35,6 +37,7 @@ pub mod actions {
             OVERLAY_TOGGLE,
             QUIT,
             SHADER_RELOAD,
+            VIEW_CYCLE,
         ];
         let methods = relief_material::ShadingMethod::ALL
             .iter()
@@ -77,6 +80,9 @@ pub fn input_system(world: &mut World, input: &InputState, settings: &mut Settin
     }
     if input.just_pressed(actions::SHADER_RELOAD) {
         settings.shader_reload_requested = true;
+    }
+    if input.just_pressed(actions::VIEW_CYCLE) {
+        settings.view = settings.view.next();
     }
     let wheel = input.wheel();
     for camera in world.query_mut::<&mut OrbitCamera>() {
@@ -162,10 +168,22 @@ pub fn extract_system(world: &World, settings: &Settings) -> FrameScene {
         settings.light_height,
         settings.light_radius * cos,
     );
+    // A directional light shines from where the point light would be, towards the target, so
+    // the overlay's light controls turn it the same way.
+    let directional = world
+        .query::<(&Light, &crate::components::DirectionalLight)>()
+        .iter()
+        .next()
+        .is_some();
     let light = PointLight {
         position: camera.target + light.reach * offset,
         color: light.color,
         ambient: light.ambient,
+        kind: if directional {
+            relief_render::LightKind::Directional { direction: -offset }
+        } else {
+            relief_render::LightKind::Point
+        },
     };
     let draws = world
         .query::<(&Transform, &Renderable, Option<&Shading>)>()
@@ -183,7 +201,137 @@ pub fn extract_system(world: &World, settings: &Settings) -> FrameScene {
         light,
         draws,
         clear_color: [0.02, 0.02, 0.025],
+        view: settings.view.mode(settings),
     }
+}
+
+/// `method = "auto"` (`docs/scenes.md`): for each entity marked
+/// [`AutoMethod`](crate::components::AutoMethod), the cheapest method whose expected error at the
+/// entity's view elevation and on-screen texel size is within its budget, from the world's
+/// [`AutoMethodTable`](crate::components::AutoMethodTable). Runs each frame before extract, for a
+/// target `height_px` pixels tall; sets the entity's [`Shading`] and
+/// [`AutoChosen`](crate::components::AutoChosen). Auto entities ignore method keys: the next
+/// frame chooses again.
+///
+/// Step counts belong to materials, which copies share: each material of an auto entity gets
+/// the largest layer count and the largest cone-step count any of its entities' choices asks
+/// for (more steps are never less accurate, so every copy stays within its budget).
+pub fn auto_method_system(
+    world: &mut World,
+    renderer: &mut relief_render::Renderer,
+    gpu: &relief_render::GpuContext,
+    height_px: u32,
+) {
+    use crate::auto_method::{AutoQuery, Facings, Runnable, view_of};
+    use crate::components::{AutoChosen, AutoMethod, AutoMethodTable};
+    use relief_material::TextureSlot;
+    use relief_render::method::{Param, spec};
+
+    let Some(orbit) = world.query::<&OrbitCamera>().iter().next().copied() else {
+        return;
+    };
+    let eye = orbit.eye();
+    let mut chosen: Vec<(
+        hecs::Entity,
+        relief_render::MaterialId,
+        crate::auto_method::AutoChoice,
+    )> = Vec::new();
+    {
+        let mut tables = world.query::<&mut AutoMethodTable>();
+        let Some(holder) = tables.iter().next() else {
+            return;
+        };
+        let mut autos = world.query::<(hecs::Entity, &Transform, &Renderable, &AutoMethod)>();
+        for (entity, transform, renderable, auto) in autos.iter() {
+            let key = (renderable.mesh, renderable.submesh);
+            let facings = match holder.facings.entry(key) {
+                std::collections::hash_map::Entry::Occupied(known) => known.into_mut(),
+                std::collections::hash_map::Entry::Vacant(slot) => {
+                    let Some(mesh) = renderer.mesh(renderable.mesh) else {
+                        continue;
+                    };
+                    slot.insert(Facings::of(mesh, renderable.submesh))
+                }
+            };
+            let Some(textures) = renderer.material_textures(renderable.material) else {
+                continue;
+            };
+            // Texels across one UV unit: the height map's (the map the error is measured in),
+            // else the finest map the material has.
+            let texels = [
+                TextureSlot::Height,
+                TextureSlot::Normal,
+                TextureSlot::Albedo,
+            ]
+            .into_iter()
+            .find_map(|slot| textures.image(slot))
+            .map_or(1, |image| image.width.max(image.height).max(1));
+            let relief_scale = renderer
+                .parallax(renderable.material)
+                .map_or(relief_material::ParallaxParams::DEFAULT_SCALE, |p| p.scale);
+            let view = view_of(facings, transform.matrix(), eye, orbit.fov_y, height_px);
+            let query = AutoQuery {
+                elevation: view.elevation,
+                pixels_per_texel: view.pixels_per_uv / texels as f32,
+                relief_scale,
+                budget_px: auto.budget_px,
+            };
+            if let Some(choice) = holder.table.choose(&query, Runnable::of(textures)) {
+                chosen.push((entity, renderable.material, choice));
+            }
+        }
+    }
+    let mut steps: Vec<(relief_render::MaterialId, Option<u32>, Option<u32>)> = Vec::new();
+    for &(entity, material, choice) in &chosen {
+        if let Ok(mut shading) = world.get::<&mut Shading>(entity) {
+            shading.0 = choice.method;
+        }
+        let _ = world.insert_one(entity, AutoChosen(choice));
+        let index = match steps.iter().position(|(m, _, _)| *m == material) {
+            Some(index) => index,
+            None => {
+                steps.push((material, None, None));
+                steps.len() - 1
+            }
+        };
+        let params = spec(choice.method).params;
+        if let Some(n) = choice.steps {
+            let entry = &mut steps[index];
+            if params.contains(&Param::ConeSteps) {
+                entry.2 = entry.2.max(Some(n));
+            } else if params.contains(&Param::MaxLayers) {
+                entry.1 = entry.1.max(Some(n));
+            }
+        }
+    }
+    for (material, layers, cone_steps) in steps {
+        let Some(current) = renderer.parallax(material) else {
+            continue;
+        };
+        let mut params = current;
+        if let Some(n) = layers {
+            params = params.with_steps(n);
+        }
+        if let Some(n) = cone_steps {
+            params.cone_steps = n;
+        }
+        if params != current
+            && let Err(error) = renderer.set_parallax(gpu, material, params)
+        {
+            log::warn!("{error}");
+        }
+    }
+}
+
+/// What `method = "auto"` chose for each auto entity in the last frame, in spawn order.
+pub fn auto_choices(world: &World) -> Vec<(hecs::Entity, crate::auto_method::AutoChoice)> {
+    let mut choices: Vec<(hecs::Entity, crate::auto_method::AutoChoice)> = world
+        .query::<(hecs::Entity, &crate::components::AutoChosen)>()
+        .iter()
+        .map(|(entity, chosen)| (entity, chosen.0))
+        .collect();
+    choices.sort_by_key(|(entity, _)| entity.id());
+    choices
 }
 
 #[cfg(test)]

@@ -105,6 +105,8 @@ struct Running {
     frame_ms: f32,
     /// The shading path in use and why, for the overlay.
     path: String,
+    /// Hot reload of the shown files and the shaders; `None` when the platform's watcher failed.
+    watcher: Option<crate::watch::SceneWatcher>,
 }
 
 impl Running {
@@ -164,18 +166,11 @@ impl Running {
         log::info!("shading path: {}", path.reason);
         app.renderer.set_shading_path(path.path);
         match &options.obj {
-            Some(path)
-                if path
-                    .extension()
-                    .is_some_and(|e| e.eq_ignore_ascii_case("toml")) =>
-            {
-                let report = app.load_scene(path)?;
-                log::info!("{report:?}");
-            }
-            Some(path) => {
-                let report = app.load_obj(path)?;
-                log::info!("{report}");
-            }
+            // A scene or OBJ goes through the same all-or-nothing open as reloads and drops.
+            Some(path) => match app.open_as(path, start_kind(path))? {
+                crate::Opened::Scene(report) => log::info!("{report:?}"),
+                crate::Opened::Obj(report) => log::info!("{report}"),
+            },
             None => {
                 let assets = match options.assets.clone() {
                     Some(dir) => DemoAssets { dir },
@@ -184,6 +179,7 @@ impl Running {
                 app.load_demo_cube(&assets)?;
             }
         }
+        let watcher = start_watcher(&app);
         let egui_ctx = egui::Context::default();
         let egui_state = egui_winit::State::new(
             egui_ctx,
@@ -203,7 +199,14 @@ impl Running {
             last_frame: Instant::now(),
             frame_ms: 0.0,
             path: format!("path {}", path.reason),
+            watcher,
         })
+    }
+
+    /// Opens a file dropped onto the window; a failure keeps what is shown (see
+    /// [`crate::watch::open_and_follow`]).
+    fn open_dropped(&mut self, path: &std::path::Path) {
+        let _ = crate::watch::open_and_follow(&mut self.app, self.watcher.as_mut(), path);
     }
 
     fn resize(&mut self, width: u32, height: u32) {
@@ -223,6 +226,12 @@ impl Running {
         let dt = now.duration_since(self.last_frame).as_secs_f32();
         self.last_frame = now;
         self.frame_ms = dt * 1000.0;
+        if let Some(watcher) = self.watcher.as_mut() {
+            let changes = watcher.poll();
+            if !changes.is_empty() {
+                crate::watch::apply_changes(&mut self.app, watcher, &changes);
+            }
+        }
         self.app.update(dt);
         let size = self.window.inner_size();
         if size.width == 0 || size.height == 0 {
@@ -249,11 +258,17 @@ impl Running {
             adapter: self.app.gpu.adapter_description(),
             degraded: self.app.last_report().degraded.clone(),
             path: self.path.clone(),
+            view_stats: self.app.last_report().view_stats.clone(),
+            frame_size: (self.config.width, self.config.height),
         };
         let raw_input = self.egui_state.take_egui_input(&self.window);
         let ctx = self.egui_state.egui_ctx().clone();
+        let auto = crate::systems::auto_choices(&self.app.world);
         let settings = &mut self.app.settings;
-        let output = ctx.run_pass(raw_input, |ctx| overlay_ui(ctx, settings, &stats));
+        let output = ctx.run_pass(raw_input, |ctx| {
+            overlay_ui(ctx, settings, &stats);
+            crate::overlay::auto_method_panel(ctx, &auto);
+        });
         // Platform output carries cursor and clipboard changes; the repaint request it may carry
         // is ignored because the loop redraws continuously anyway.
         self.egui_state
@@ -275,6 +290,31 @@ impl Running {
         self.app.gpu.queue.present(frame);
         Ok(())
     }
+}
+
+/// How `relief view FILE` reads its file: a scene when it ends in `.toml`, otherwise an OBJ
+/// whatever its extension (dropped files are stricter: see [`crate::FileKind::of`]).
+fn start_kind(path: &std::path::Path) -> crate::FileKind {
+    crate::FileKind::of(path).unwrap_or(crate::FileKind::Obj)
+}
+
+/// A watcher following the app's shown files and its shader folder, or `None` (logged) where the
+/// platform's watcher cannot start: the window still runs, without hot reload.
+fn start_watcher(app: &App) -> Option<crate::watch::SceneWatcher> {
+    let mut watcher = match crate::watch::SceneWatcher::new() {
+        Ok(watcher) => watcher,
+        Err(error) => {
+            log::warn!("{error}; hot reload is off");
+            return None;
+        }
+    };
+    if let Err(error) = watcher.follow(app.source_files()) {
+        log::warn!("{error}; hot reload may miss changes there");
+    }
+    if let Err(error) = watcher.watch_shaders(app.shader_path()) {
+        log::warn!("{error}; shader files are not watched (R still reloads them)");
+    }
+    Some(watcher)
 }
 
 impl ApplicationHandler for Handler {
@@ -299,6 +339,7 @@ impl ApplicationHandler for Handler {
         match &event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(size) => running.resize(size.width, size.height),
+            WindowEvent::DroppedFile(path) => running.open_dropped(path),
             WindowEvent::RedrawRequested => {
                 if let Err(error) = running.redraw() {
                     self.error = Some(error);

@@ -51,9 +51,9 @@ pub trait PassNode<C> {
 ///
 /// Every scheduled pass is checked for a node before anything is recorded, so a missing one
 /// leaves the encoder untouched.
-pub fn execute<C>(
+pub fn execute<'n, C>(
     plan: &GraphPlan,
-    nodes: &mut HashMap<String, Box<dyn PassNode<C>>>,
+    nodes: &mut HashMap<String, Box<dyn PassNode<C> + 'n>>,
     encoder: &mut wgpu::CommandEncoder,
     resources: &Resources<'_>,
     context: &mut C,

@@ -230,6 +230,7 @@ pub fn load_obj_from_bytes(
     let mut report = MeshReport {
         file: path.to_path_buf(),
         materials: materials.clone(),
+        mtl_files: log.requested.clone(),
         tangent_method: options.tangents,
         ..MeshReport::default()
     };

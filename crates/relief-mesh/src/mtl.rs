@@ -136,11 +136,16 @@ pub(crate) struct MtlLog {
     pub seen: std::collections::HashSet<PathBuf>,
     /// How many `mtllib` lines named a library already read.
     pub repeats: usize,
+    /// Every library asked for, read or not (a missing one too: a file watcher follows it).
+    pub requested: Vec<PathBuf>,
 }
 
 /// The material loader handed to `tobj::load_obj_buf`: reads and normalises the MTL text.
 pub(crate) fn load_mtl(base_dir: &Path, name: &Path, log: &RefCell<MtlLog>) -> tobj::MTLLoadResult {
     let path = base_dir.join(name);
+    if !log.borrow().requested.contains(&path) {
+        log.borrow_mut().requested.push(path.clone());
+    }
     let identity = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
     if !log.borrow_mut().seen.insert(identity) {
         let mut log = log.borrow_mut();

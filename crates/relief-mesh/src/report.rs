@@ -52,6 +52,8 @@ pub struct MeshReport {
     pub meshes: Vec<MeshSummary>,
     /// Materials, with each texture's resolved path and whether it exists.
     pub materials: Vec<MaterialDesc>,
+    /// The MTL files the OBJ's `mtllib` lines named (resolved; read or not), in order.
+    pub mtl_files: Vec<PathBuf>,
     /// Faces dropped, by reason.
     pub faces_dropped: BTreeMap<String, usize>,
     /// Lines removed before parsing, by kind (`l`, `p`, `v` w component, empty `usemtl`, ...).

@@ -182,6 +182,11 @@ impl ComputePipelines {
         });
     }
 
+    /// Pipelines created so far (G-buffer rasters, shading dispatches, blits).
+    pub(crate) fn count(&self) -> usize {
+        self.gbuffer.len() + self.shade.len() + self.blit.len()
+    }
+
     pub(crate) fn gbuffer(&self, layout: VertexLayout) -> Option<&wgpu::RenderPipeline> {
         self.gbuffer.get(&layout)
     }
@@ -322,8 +327,6 @@ pub(crate) struct ComputeFrame<'a> {
     pub(crate) bind_group: &'a wgpu::BindGroup,
     /// The blit's source binding.
     pub(crate) blit_bind_group: &'a wgpu::BindGroup,
-    /// The frame's colour format (which blit pipeline).
-    pub(crate) target_format: wgpu::TextureFormat,
     /// The frame's size in pixels.
     pub(crate) size: (u32, u32),
 }
@@ -377,8 +380,9 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for GBufferPass {
             pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            // The vertex stage reads the draw's transform at its instance index (its slot).
             for range in mesh.index_ranges(draw.submesh) {
-                pass.draw_indexed(range, 0, 0..1);
+                pass.draw_indexed(range, 0, draw.slot()..draw.slot() + 1);
             }
         }
         Ok(())
@@ -420,20 +424,28 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
     }
 }
 
-pub(crate) struct BlitPass;
+/// A full-frame copy into the frame's format: of the compute path's result (`source: None`, its
+/// blit binding from the frame's [`ComputeFrame`]) or of a compare view's image.
+pub(crate) struct BlitPass<'b> {
+    pub(crate) name: &'static str,
+    pub(crate) source: Option<&'b wgpu::BindGroup>,
+}
 
-impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for BlitPass {
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for BlitPass<'a> {
     fn record(
         &mut self,
         encoder: &mut wgpu::CommandEncoder,
         resources: &Resources<'_>,
         context: &mut FrameContext<'a, 'o>,
     ) -> Result<(), GraphError> {
-        let Some(frame) = &context.compute else {
-            return Ok(());
+        let format = context.pipelines.formats().color;
+        let source = match (self.source, &context.compute) {
+            (Some(source), _) => source,
+            (None, Some(frame)) => frame.blit_bind_group,
+            (None, None) => return Ok(()),
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(BLIT_PASS),
+            label: Some(self.name),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                 view: resources.view(FRAME)?,
                 depth_slice: None,
@@ -444,13 +456,13 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for BlitPass {
                 },
             })],
             depth_stencil_attachment: None,
-            timestamp_writes: context.timer.render_pass_writes(BLIT_PASS),
+            timestamp_writes: context.timer.render_pass_writes(self.name),
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        if let Some((pipeline, _)) = context.pipelines.compute.blit(frame.target_format) {
+        if let Some((pipeline, _)) = context.pipelines.compute.blit(format) {
             pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, frame.blit_bind_group, &[]);
+            pass.set_bind_group(0, source, &[]);
             pass.draw(0..3, 0..1);
         }
         Ok(())

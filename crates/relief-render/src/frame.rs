@@ -41,6 +41,37 @@ pub(crate) struct PreparedDraw {
     pub(crate) grid_steps: u32,
     /// The reference grid's triangle instances to draw (hidden faces of closed meshes culled).
     pub(crate) grid_runs: Vec<std::ops::Range<u32>>,
+    /// The bits of the object block's values the fragment stages read that vary per transform
+    /// (`orientation.x`, `grid.z`): draws batched into one instanced call share the first one's
+    /// uniform block, so these must agree (the rest follows from mesh and material).
+    pub(crate) batch_tag: [u32; 2],
+}
+
+impl PreparedDraw {
+    /// The draw's slot in the object buffer: its uniform block's index, and the instance index
+    /// the surface vertex stages read its transform at.
+    pub(crate) fn slot(&self) -> u32 {
+        self.object_offset / crate::uniforms::OBJECT_UNIFORM_STRIDE as u32
+    }
+
+    /// Whether `next` can join this draw's instanced call: the same surface variant, mesh,
+    /// submesh and material, the very next slot, and the same per-transform fragment values.
+    fn batches_with(&self, next: &PreparedDraw) -> bool {
+        matches!(self.key.parts(), [DrawPart::Surface])
+            && next.key == self.key
+            && next.mesh == self.mesh
+            && next.submesh == self.submesh
+            && next.material == self.material
+            && next.slot() == self.slot() + 1
+            && next.batch_tag == self.batch_tag
+    }
+}
+
+/// Splits `draws` into runs drawn as one instanced call each: consecutive draws that
+/// [`PreparedDraw::batches_with`] their predecessor. The scene file's instancing spawns an
+/// object's copies one after another, so a grid of cubes is one run.
+pub(crate) fn batches(draws: &[PreparedDraw]) -> impl Iterator<Item = &[PreparedDraw]> {
+    draws.chunk_by(|a, b| a.batches_with(b))
 }
 
 /// What the frame's passes share while recording.
@@ -111,7 +142,8 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
             multiview_mask: None,
         });
         pass.set_bind_group(0, context.frame_bind_group, &[]);
-        for draw in context.draws {
+        for batch in batches(context.draws) {
+            let draw = &batch[0];
             if self.after_compute && crate::compute_path::computed(draw) {
                 continue;
             }
@@ -121,7 +153,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
                 };
                 pass.set_bind_group(3, shadow, &[]);
             }
-            record_draw(&mut pass, context, draw, &draw.grid_runs, |key, part| {
+            record_batch(&mut pass, context, batch, &draw.grid_runs, |key, part| {
                 context.pipelines.compiled_pipeline(key, part)
             });
         }
@@ -183,18 +215,41 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadowPass {
 
 /// Records one draw's parts with the pipelines `pipeline_of` gives (the surface pass's or the
 /// shadow pass's), the reference grid restricted to `grid_runs`.
-fn record_draw<'p>(
+pub(crate) fn record_draw<'p>(
     pass: &mut wgpu::RenderPass<'_>,
     context: &FrameContext<'p, '_>,
     draw: &PreparedDraw,
     grid_runs: &[std::ops::Range<u32>],
     pipeline_of: impl Fn(VariantKey, DrawPart) -> Option<&'p wgpu::RenderPipeline>,
 ) {
+    record_batch(
+        pass,
+        context,
+        std::slice::from_ref(draw),
+        grid_runs,
+        pipeline_of,
+    );
+}
+
+/// [`record_draw`] for a run of [`batches`]: the first draw's state is set once and its surface
+/// drawn with one instance per draw of the run (instances = the run's slots). A reference grid
+/// run is always one draw (its instances are triangles).
+pub(crate) fn record_batch<'p>(
+    pass: &mut wgpu::RenderPass<'_>,
+    context: &FrameContext<'p, '_>,
+    batch: &[PreparedDraw],
+    grid_runs: &[std::ops::Range<u32>],
+    pipeline_of: impl Fn(VariantKey, DrawPart) -> Option<&'p wgpu::RenderPipeline>,
+) {
+    let Some(draw) = batch.first() else {
+        return;
+    };
     let Some(material) = context.materials[draw.material].bind_group(draw.key.method) else {
         return;
     };
     let mesh = &context.meshes[draw.mesh];
     let ranges = mesh.index_ranges(draw.submesh);
+    let instances = draw.slot()..draw.slot() + batch.len() as u32;
     pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
     pass.set_bind_group(2, material, &[]);
     for &part in draw.key.parts() {
@@ -207,7 +262,7 @@ fn record_draw<'p>(
                 pass.set_vertex_buffer(0, mesh.vertices.slice(..));
                 pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
                 for range in &ranges {
-                    pass.draw_indexed(range.clone(), 0, 0..1);
+                    pass.draw_indexed(range.clone(), 0, instances.clone());
                 }
             }
             DrawPart::Cap => {
@@ -272,4 +327,54 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for OverlayNode {
         }
         Ok(())
     }
+}
+
+/// How many draw calls a frame's passes record for `draws`: as [`record_batch`] and the
+/// G-buffer pass issue them (one per submesh range of a surface batch; one per visible run, and
+/// per range with seams or caps, of a reference grid), plus the shadow pass's for draws that cast
+/// shadows.
+pub(crate) fn draw_calls(meshes: &[GpuMesh], draws: &[PreparedDraw], compute: bool) -> usize {
+    let mut calls = 0;
+    for batch in batches(draws) {
+        let draw = &batch[0];
+        let mesh = &meshes[draw.mesh];
+        if compute && crate::compute_path::computed(draw) {
+            // The G-buffer pass draws each computed draw on its own.
+            calls += batch.len() * mesh.index_ranges(draw.submesh).len();
+            continue;
+        }
+        let ranges = mesh.index_ranges(draw.submesh);
+        let grid_calls = |runs: usize| {
+            let Some(grid) = mesh.grid.as_ref() else {
+                return 0;
+            };
+            let triangles = |range: &std::ops::Range<u32>| range.start / 3..range.end / 3;
+            let seams = match &grid.seams {
+                Some(_) => ranges
+                    .iter()
+                    .filter(|range| !grid.data.seams_of(triangles(range)).is_empty())
+                    .count(),
+                None => 0,
+            };
+            let caps = match &grid.caps {
+                Some(_) => ranges
+                    .iter()
+                    .filter(|range| !grid.data.caps_of(triangles(range)).is_empty())
+                    .count(),
+                None => 0,
+            };
+            runs + seams + caps
+        };
+        calls += match draw.key.parts() {
+            [DrawPart::Surface] => ranges.len(),
+            _ => grid_calls(draw.grid_runs.len()),
+        };
+        if draw.key.uses_shadow_map() {
+            calls += match draw.key.parts() {
+                [DrawPart::Surface] => ranges.len(),
+                _ => grid_calls(ranges.len()),
+            };
+        }
+    }
+    calls
 }

@@ -88,4 +88,13 @@ impl GpuContext {
             info.name, info.backend, info.driver, info.driver_info
         )
     }
+
+    /// Waits until the GPU has finished everything submitted so far (benchmarks call it outside
+    /// the timed part of a frame, so the queue does not grow without bound).
+    pub fn wait_idle(&self) -> Result<(), RenderError> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|error| RenderError::Readback(error.to_string()))
+    }
 }

@@ -10,6 +10,7 @@
 //! and probes. It must not know about windows, the ECS world, input or egui: the app extracts a
 //! [`FrameScene`] and may hand in an [`OverlayPass`] that records on top of the frame.
 
+pub mod calibrate;
 pub mod compute_path;
 mod frame;
 mod gpu;
@@ -20,6 +21,7 @@ pub mod method;
 mod offscreen;
 pub mod path_choice;
 mod pipeline;
+pub mod precompile;
 mod renderer;
 mod scene;
 pub mod shader;
@@ -28,6 +30,7 @@ mod texture;
 mod timing;
 pub mod uniforms;
 pub mod variant;
+pub mod views;
 
 use std::path::PathBuf;
 
@@ -37,9 +40,10 @@ pub use material::Specular;
 pub use offscreen::{OFFSCREEN_FORMAT, OffscreenTarget, Pixels};
 pub use pipeline::TargetFormats;
 pub use renderer::{
-    DEPTH_FORMAT, FrameReport, FrameTarget, PROBE_FORMAT, REFERENCE_TRIANGLE_BUDGET, Renderer,
+    CpuTimes, DEPTH_FORMAT, FrameReport, FrameTarget, PROBE_FORMAT, REFERENCE_TRIANGLE_BUDGET,
+    Renderer, ResourceRemap,
 };
-pub use scene::{Camera, DrawItem, FrameScene, MaterialId, MeshId, PointLight};
+pub use scene::{Camera, DrawItem, FrameScene, LightKind, MaterialId, MeshId, PointLight};
 pub use texture::{GpuTexture, upload as upload_texture, wgpu_format};
 pub use timing::{PassTimer, PassTiming, TimingReadback};
 pub use variant::{VariantKey, VertexLayout};

@@ -190,6 +190,13 @@ impl GpuMaterial {
         self.methods.get(&method).map(|binding| &binding.bind_group)
     }
 
+    /// The height map's size in texels (1 × 1 without one): the compare views' error unit.
+    pub(crate) fn height_size(&self) -> (u32, u32) {
+        self.textures
+            .image(relief_material::TextureSlot::Height)
+            .map_or((1, 1), |image| (image.width, image.height))
+    }
+
     /// The widest side of the height map, for the reference grid's density (1 without one).
     pub(crate) fn height_texels(&self) -> u32 {
         self.textures

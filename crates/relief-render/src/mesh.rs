@@ -64,6 +64,11 @@ impl GpuMesh {
         }
     }
 
+    /// The mesh as it was uploaded.
+    pub(crate) fn source(&self) -> &Mesh {
+        &self.source
+    }
+
     /// The index ranges a draw of `submesh` covers (every submesh for `None`; nothing for an
     /// index the mesh lacks).
     pub(crate) fn index_ranges(&self, submesh: Option<usize>) -> Vec<Range<u32>> {

@@ -123,6 +123,12 @@ pub struct MethodSpec {
     pub family: &'static str,
     /// The shading paths it runs on.
     pub paths: &'static [ShadingPath],
+    /// Texture fetches per iteration of its main loop (a layer of the linear search reads the
+    /// height once; a cone step reads the height and the cone ratio), or of its one pass where it
+    /// has no loop (offset limiting: one height fetch, counted as one step). A test counts the
+    /// fetches in the loop of the WGSL function. What a pixel fetches in all:
+    /// [`MethodSpec::fetches_for_steps`].
+    pub fetches_per_step: u32,
     /// Its default key in the key map.
     pub key: &'static str,
     /// The per-material effects it can run; others a material asks for are ignored (and said).
@@ -159,6 +165,13 @@ const REFERENCE_EFFECTS: Effects = Effects {
     ..Effects::NONE
 };
 
+/// Height fetches per refinement (binary-search) step of relief mapping and cone + binary
+/// search.
+pub const REFINE_FETCHES: u32 = 1;
+
+/// Height fetches per step of the soft self-shadow's march towards the light (`effects.wgsl`).
+pub const SHADOW_FETCHES_PER_STEP: u32 = 1;
+
 /// The row of `method`.
 pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
     match method {
@@ -175,6 +188,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             function: "flat_hit",
             family: "flat.wgsl",
             paths: BOTH_PATHS,
+            fetches_per_step: 0,
             key: "1",
             effects: Effects::NONE,
         },
@@ -191,6 +205,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             function: "flat_hit",
             family: "flat.wgsl",
             paths: BOTH_PATHS,
+            fetches_per_step: 0,
             key: "2",
             effects: Effects::NONE,
         },
@@ -207,6 +222,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             function: "parallax_offset_hit",
             family: "flat.wgsl",
             paths: BOTH_PATHS,
+            fetches_per_step: 1,
             key: "3",
             effects: HEIGHT_EFFECTS,
         },
@@ -223,6 +239,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             function: "steep_hit",
             family: "march.wgsl",
             paths: BOTH_PATHS,
+            fetches_per_step: 1,
             key: "4",
             effects: HEIGHT_EFFECTS,
         },
@@ -240,6 +257,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             function: "occlusion_hit",
             family: "march.wgsl",
             paths: BOTH_PATHS,
+            fetches_per_step: 1,
             key: "5",
             effects: HEIGHT_EFFECTS,
         },
@@ -262,6 +280,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             function: "relief_hit",
             family: "march.wgsl",
             paths: BOTH_PATHS,
+            fetches_per_step: 1,
             key: "6",
             effects: HEIGHT_EFFECTS,
         },
@@ -285,6 +304,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             function: "cone_hit",
             family: "cone.wgsl",
             paths: BOTH_PATHS,
+            fetches_per_step: 2,
             key: "8",
             effects: HEIGHT_EFFECTS,
         },
@@ -309,6 +329,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             function: "cone_relief_hit",
             family: "cone.wgsl",
             paths: BOTH_PATHS,
+            fetches_per_step: 2,
             key: "9",
             effects: HEIGHT_EFFECTS,
         },
@@ -326,6 +347,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
             function: "reference_hit",
             family: "reference.wgsl",
             paths: FORWARD,
+            fetches_per_step: 0,
             key: "7",
             effects: REFERENCE_EFFECTS,
         },
@@ -348,6 +370,74 @@ impl MethodSpec {
         params
             .bias
             .unwrap_or_else(|| self.default_bias.bias(params.scale))
+    }
+
+    /// The texture fetches of one pixel's shading after the method found its hit: the albedo,
+    /// and the normal map where the row's normal comes from it.
+    pub fn shading_fetches(&self) -> u32 {
+        1 + u32::from(self.normal == NormalSource::NormalMap)
+    }
+
+    /// The refinement steps (one height fetch each, [`REFINE_FETCHES`]) a pixel of this method
+    /// runs with `params`: `refine_steps` (at most the shader's bound) where the row shows it.
+    pub fn refine_steps(&self, params: &ParallaxParams) -> u32 {
+        if self.params.contains(&Param::RefineSteps) {
+            params.refine_steps.min(crate::uniforms::MAX_REFINE_STEPS)
+        } else {
+            0
+        }
+    }
+
+    /// The fetches of the soft self-shadow when `effects` turn it on for this method (the
+    /// reference's shadow is a shadow-map lookup instead): one surface height at the hit, then
+    /// [`SHADOW_FETCHES_PER_STEP`] per shadow step.
+    pub fn shadow_fetches(&self, params: &ParallaxParams, effects: Effects) -> u32 {
+        if effects.self_shadow && self.effects.self_shadow && self.vertex == VertexStage::Surface {
+            1 + SHADOW_FETCHES_PER_STEP
+                * params
+                    .shadow_steps
+                    .clamp(1, crate::uniforms::MAX_SHADOW_STEPS)
+        } else {
+            0
+        }
+    }
+
+    /// The texture fetches of one pixel whose hit took `steps` iterations as the shader counts
+    /// them (the `Steps` output: main-loop iterations plus refinements), with `params` and
+    /// `effects`. Linear in `steps`, so the mean of a frame's counts gives the mean fetches.
+    ///
+    /// Exact where loops leave early (GPUs); where they run to their bound (`early_exit` off,
+    /// lavapipe) see [`fetches_at_loop_bound`](Self::fetches_at_loop_bound). A cone +
+    /// binary-search pixel whose march ran out of steps counts no refinements although its
+    /// refinement loop still runs, so it is undercounted by `refine_steps` fetches.
+    pub fn fetches_for_steps(&self, steps: f64, params: &ParallaxParams, effects: Effects) -> f64 {
+        let refine = f64::from(self.refine_steps(params));
+        let loop_steps = (steps - refine).max(0.0);
+        f64::from(self.shading_fetches() + self.shadow_fetches(params, effects))
+            + loop_steps * f64::from(self.fetches_per_step)
+            + refine * f64::from(REFINE_FETCHES)
+    }
+
+    /// The main loop's iterations when it never leaves early (`early_exit` off, as on
+    /// lavapipe): the linear search runs `max(min_layers, max_layers) + 1` layers, the cone march
+    /// `cone_steps`; offset limiting fetches once; methods without fetches 0.
+    pub fn loop_bound(&self, params: &ParallaxParams) -> u32 {
+        if self.fetches_per_step == 0 {
+            0
+        } else if self.params.contains(&Param::ConeSteps) {
+            params.cone_steps.clamp(1, crate::uniforms::MAX_CONE_STEPS)
+        } else if self.params.contains(&Param::MaxLayers) {
+            let bound = |n: u32| n.clamp(1, crate::uniforms::MAX_LAYERS);
+            bound(params.max_layers).max(bound(params.min_layers)) + 1
+        } else {
+            1
+        }
+    }
+
+    /// The texture fetches of one pixel when every loop runs to its bound.
+    pub fn fetches_at_loop_bound(&self, params: &ParallaxParams, effects: Effects) -> f64 {
+        let steps = self.loop_bound(params) + self.refine_steps(params);
+        self.fetches_for_steps(f64::from(steps), params, effects)
     }
 
     /// Whether the method reads `slot` in the vertex stage (the reference reads heights there).
@@ -412,6 +502,201 @@ mod tests {
             assert!(!row.label.is_empty() && !row.summary.is_empty());
             assert!(row.textures.contains(&TextureSlot::Albedo));
         }
+    }
+
+    /// The shader library's functions by name, with comments removed: `name → body` (the text
+    /// between the braces).
+    fn wgsl_functions() -> std::collections::HashMap<String, String> {
+        let library = crate::shader::ShaderLibrary::bundled();
+        let mut functions = std::collections::HashMap::new();
+        for file in &library.files {
+            let text: String = file
+                .text
+                .lines()
+                .map(|line| line.split("//").next().unwrap_or(""))
+                .collect::<Vec<_>>()
+                .join("\n");
+            let mut rest = text.as_str();
+            while let Some(at) = rest.find("fn ") {
+                let after = &rest[at + 3..];
+                let name: String = after
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                let Some(open) = after.find('{') else { break };
+                let body = braced(&after[open..]);
+                functions.insert(name, body.to_owned());
+                rest = &after[open + body.len()..];
+            }
+        }
+        functions
+    }
+
+    /// The text inside the braces `text` starts with.
+    fn braced(text: &str) -> &str {
+        let mut depth = 0;
+        for (index, c) in text.char_indices() {
+            match c {
+                '{' => depth += 1,
+                '}' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        return &text[1..index];
+                    }
+                }
+                _ => {}
+            }
+        }
+        text
+    }
+
+    /// Names of the library functions `body` calls, in order.
+    fn calls<'a>(
+        body: &str,
+        functions: &'a std::collections::HashMap<String, String>,
+    ) -> Vec<(usize, &'a str)> {
+        let mut found = Vec::new();
+        let bytes = body.as_bytes();
+        let mut start = None;
+        for (index, &b) in bytes.iter().enumerate() {
+            let ident = b.is_ascii_alphanumeric() || b == b'_';
+            match (ident, start) {
+                (true, None) => start = Some(index),
+                (false, Some(from)) => {
+                    if b == b'('
+                        && let Some((name, _)) = functions.get_key_value(&body[from..index])
+                    {
+                        found.push((from, name.as_str()));
+                    }
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        found
+    }
+
+    /// Texture fetches written in `body` and in the library functions it calls.
+    fn fetches_in(body: &str, functions: &std::collections::HashMap<String, String>) -> u32 {
+        let own = body.matches("textureSample").count() + body.matches("textureLoad(").count();
+        own as u32
+            + calls(body, functions)
+                .iter()
+                .map(|(_, name)| fetches_in(&functions[*name], functions))
+                .sum::<u32>()
+    }
+
+    /// The body of the first loop `function` runs, directly or in a function it calls first.
+    fn first_loop<'a>(
+        function: &str,
+        functions: &'a std::collections::HashMap<String, String>,
+    ) -> Option<&'a str> {
+        let body = functions.get(function)?.as_str();
+        let direct = body.find("for (");
+        let called = calls(body, functions)
+            .into_iter()
+            .find_map(|(at, name)| first_loop(name, functions).map(|found| (at, found)));
+        match (direct, called) {
+            (Some(at), Some((call_at, found))) if call_at < at => Some(found),
+            (Some(at), _) => Some(braced(&body[at + body[at..].find('{')?..])),
+            (None, Some((_, found))) => Some(found),
+            (None, None) => None,
+        }
+    }
+
+    #[test]
+    fn fetches_per_step_match_the_loops_in_the_shaders() {
+        let functions = wgsl_functions();
+        for row in all_specs() {
+            let method = row.method;
+            assert!(
+                functions.contains_key(row.function),
+                "{method}: {} not found",
+                row.function
+            );
+            match first_loop(row.function, &functions) {
+                Some(body) => assert_eq!(
+                    fetches_in(body, &functions),
+                    row.fetches_per_step,
+                    "{method}: fetches in the first loop of {}",
+                    row.function
+                ),
+                None => assert_eq!(
+                    fetches_in(&functions[row.function], &functions),
+                    row.fetches_per_step,
+                    "{method}: {} has no loop; its fetches are its one step",
+                    row.function
+                ),
+            }
+            // The refinement loop is the method function's own loop, after the search.
+            let own = &functions[row.function];
+            let refine_loop = own
+                .find("for (")
+                .map(|at| braced(&own[at + own[at..].find('{').expect("loop body")..]));
+            if row.params.contains(&Param::RefineSteps) {
+                let body = refine_loop.expect("a refinement loop");
+                assert_eq!(fetches_in(body, &functions), REFINE_FETCHES, "{method}");
+            } else if let Some(body) = refine_loop {
+                // A method without refinements whose own loop is its search.
+                assert_eq!(
+                    fetches_in(body, &functions),
+                    row.fetches_per_step,
+                    "{method}"
+                );
+            }
+        }
+        let shadow = &functions["soft_shadow"];
+        let shadow_loop = first_loop("soft_shadow", &functions).expect("the shadow march");
+        assert_eq!(fetches_in(shadow_loop, &functions), SHADOW_FETCHES_PER_STEP);
+        let params = ParallaxParams::default();
+        let effects = Effects {
+            self_shadow: true,
+            ..Effects::NONE
+        };
+        assert_eq!(
+            fetches_in(shadow, &functions),
+            spec(ShadingMethod::Occlusion).shadow_fetches(&params, effects)
+                - SHADOW_FETCHES_PER_STEP * (params.shadow_steps - 1),
+            "one height fetch before the march, one per step"
+        );
+    }
+
+    #[test]
+    fn fetches_per_pixel_follow_the_step_counts() {
+        let params = ParallaxParams::default();
+        let none = Effects::NONE;
+        // Occlusion: albedo + normal + one height per layer.
+        let occlusion = spec(ShadingMethod::Occlusion);
+        assert_eq!(occlusion.fetches_for_steps(10.0, &params, none), 12.0);
+        assert_eq!(
+            occlusion.fetches_at_loop_bound(&params, none),
+            f64::from(2 + params.max_layers.max(params.min_layers) + 1)
+        );
+        // Relief: the refinements are in the count and cost one fetch each.
+        let relief = spec(ShadingMethod::Relief);
+        let refine = f64::from(params.refine_steps);
+        assert_eq!(
+            relief.fetches_for_steps(10.0 + refine, &params, none),
+            12.0 + refine
+        );
+        // Cone: two fetches a step.
+        let cone = spec(ShadingMethod::Cone);
+        assert_eq!(cone.fetches_for_steps(5.0, &params, none), 12.0);
+        assert_eq!(
+            cone.fetches_at_loop_bound(&params, none),
+            f64::from(2 + 2 * params.cone_steps)
+        );
+        // Flat: the albedo only; the self-shadow adds nothing where the row does not run it.
+        let flat = spec(ShadingMethod::Flat);
+        let shadowed = Effects {
+            self_shadow: true,
+            ..Effects::NONE
+        };
+        assert_eq!(flat.fetches_for_steps(0.0, &params, shadowed), 1.0);
+        assert_eq!(
+            occlusion.fetches_for_steps(10.0, &params, shadowed),
+            12.0 + 1.0 + f64::from(params.shadow_steps)
+        );
     }
 
     #[test]

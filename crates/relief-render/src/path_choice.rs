@@ -95,6 +95,7 @@ pub fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
             position: glam::Vec3::new(1.0, 3.0, 2.0),
             color: glam::Vec3::ONE,
             ambient: 0.1,
+            kind: crate::scene::LightKind::Point,
         },
         draws: vec![DrawItem {
             mesh,
@@ -104,6 +105,7 @@ pub fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
             method: ShadingMethod::Occlusion,
         }],
         clear_color: [0.0; 3],
+        view: crate::views::ViewMode::Single,
     };
     let mut median = |path| -> Result<Option<f64>, RenderError> {
         renderer.set_shading_path(path);

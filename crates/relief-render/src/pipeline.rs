@@ -62,7 +62,21 @@ impl BindLayouts {
         });
         let object = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("object layout"),
-            entries: &[uniform_entry(0, true)],
+            entries: &[
+                uniform_entry(0, true),
+                // The same blocks as storage, every draw's slot at once: the surface vertex
+                // stages read theirs at the instance index, so a batch is one draw call.
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::VERTEX,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: true },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
         });
         let shadow = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("shadow map layout"),
@@ -154,6 +168,9 @@ pub struct PipelineCache {
     /// The compute shading path's pipelines: its G-buffer raster per vertex layout, its shading
     /// per method and effects, and the blit per target.
     pub(crate) compute: crate::compute_path::ComputePipelines,
+    /// Render pipelines this cache (and the caches it replaced) created, beside the compute
+    /// path's, which [`PipelineCache::compiles`] adds.
+    compiles: usize,
 }
 
 /// Whether marching loops may leave early on this adapter. lavapipe (Mesa's software Vulkan)
@@ -181,7 +198,25 @@ impl PipelineCache {
             pipelines: BTreeMap::new(),
             shadow_pipelines: BTreeMap::new(),
             compute: crate::compute_path::ComputePipelines::default(),
+            compiles: 0,
         }
+    }
+
+    /// Pipelines (render and compute) created so far, including those of the caches this one
+    /// replaced (see [`inherit_compiles`](Self::inherit_compiles)).
+    pub fn compiles(&self) -> usize {
+        self.compiles + self.compute.count()
+    }
+
+    /// Carries the compile count of the cache this one replaces (a shader reload), so the count
+    /// never goes down.
+    pub fn inherit_compiles(&mut self, count: usize) {
+        self.compiles += count;
+    }
+
+    /// The shader library the pipelines are compiled from.
+    pub(crate) fn library(&self) -> &ShaderLibrary {
+        &self.library
     }
 
     /// The formats the pipelines render into.
@@ -256,6 +291,7 @@ impl PipelineCache {
             log::debug!("compiling shadow pipeline {key:?} {part:?}");
             let pipeline = create_shadow_pipeline(device, module, layouts, depth, key, part);
             self.shadow_pipelines.insert((key, part), pipeline);
+            self.compiles += 1;
         }
     }
 
@@ -288,7 +324,84 @@ impl PipelineCache {
                 part,
             );
             self.pipelines.insert((key, part), pipeline);
+            self.compiles += 1;
         }
+    }
+
+    /// Compiles (once) every pipeline of `keys` as [`prepare`](Self::prepare) would, the render
+    /// pipelines on up to `threads` threads at once. The shader modules are created first, on
+    /// this thread (naga parsing and wgpu's module creation); the pipelines, where a driver does
+    /// its compiling, are then created concurrently: `wgpu::Device` is `Send + Sync` and Vulkan
+    /// allows pipeline creation from several threads.
+    pub fn prepare_parallel(
+        &mut self,
+        device: &wgpu::Device,
+        layouts: &BindLayouts,
+        keys: &[VariantKey],
+        threads: usize,
+    ) {
+        let mut jobs: Vec<(VariantKey, DrawPart)> = Vec::new();
+        for &key in keys {
+            for &part in key.parts() {
+                if !self.pipelines.contains_key(&(key, part)) && !jobs.contains(&(key, part)) {
+                    self.module(device, key);
+                    jobs.push((key, part));
+                }
+            }
+        }
+        if jobs.is_empty() {
+            return;
+        }
+        let (formats, output, early_exit) = (self.formats, self.output, self.early_exit);
+        let constants = [("early_exit", if early_exit { 1.0 } else { 0.0 })];
+        let modules = &self.modules;
+        let build = |&(key, part): &(VariantKey, DrawPart)| {
+            log::debug!("compiling pipeline variant {key:?} {part:?}");
+            let module = &modules[&(key.method, key.effects)];
+            let pipeline = create_pipeline(
+                device,
+                module,
+                layouts,
+                (formats, output, &constants),
+                key,
+                part,
+            );
+            ((key, part), pipeline)
+        };
+        let threads = threads.clamp(1, jobs.len());
+        let built: Vec<_> = if threads == 1 {
+            jobs.iter().map(build).collect()
+        } else {
+            // A shared cursor rather than fixed chunks: variants differ a lot in cost (the
+            // reference's grid parts, the marching loops), so idle threads take the next one.
+            let next = std::sync::atomic::AtomicUsize::new(0);
+            std::thread::scope(|scope| {
+                let workers: Vec<_> = (0..threads)
+                    .map(|_| {
+                        scope.spawn(|| {
+                            let mut done = Vec::new();
+                            loop {
+                                let index = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                let Some(job) = jobs.get(index) else {
+                                    break done;
+                                };
+                                done.push(build(job));
+                            }
+                        })
+                    })
+                    .collect();
+                workers
+                    .into_iter()
+                    .flat_map(|worker| match worker.join() {
+                        Ok(done) => done,
+                        // A panic in wgpu on a worker is the same bug it would be here.
+                        Err(panic) => std::panic::resume_unwind(panic),
+                    })
+                    .collect()
+            })
+        };
+        self.compiles += built.len();
+        self.pipelines.extend(built);
     }
 
     /// The pipeline for `key`'s `part` if [`prepare`](Self::prepare) compiled it.

@@ -20,7 +20,7 @@ use crate::mesh::{GpuMesh, GridPattern};
 use crate::method::ShadingPath;
 use crate::method::{VertexStage, spec};
 use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
-use crate::scene::{FrameScene, MaterialId, MeshId};
+use crate::scene::{DrawItem, FrameScene, MaterialId, MeshId};
 use crate::shader::ShaderLibrary;
 use crate::shadow::{SHADOW_MAP_SIZE, ShadowResources};
 use crate::timing::{PassTimer, PassTiming, TimingReadback};
@@ -30,7 +30,8 @@ use crate::variant::{FragmentOutput, VariantKey};
 /// The depth format of every surface pass.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
-const MAX_TIMED_PASSES: u32 = 8;
+// A split view times two passes a strip (its picture and its records) besides the rest.
+const MAX_TIMED_PASSES: u32 = 48;
 
 /// The most sub-triangles one mesh's reference grid may have; denser grids are coarsened (and
 /// [`FrameReport::reference_grid`] says so). 16.7 M triangles take about 1 s a frame on lavapipe.
@@ -61,35 +62,109 @@ pub struct FrameReport {
     pub degraded: Vec<(ShadingMethod, ShadingMethod)>,
     /// GPU time of each pass, when the device supports timestamp queries.
     pub timings: Vec<PassTiming>,
+    /// The compare view's figures per strip (empty in the single view): the newest the GPU has
+    /// finished, this frame's when timings are read back blocking.
+    pub view_stats: Vec<crate::views::ViewStat>,
     /// The reference grid's steps per triangle side, for each mesh drawn as the reference (the
     /// density asked for and what the triangle budget allowed).
     pub reference_grid: Vec<GridSteps>,
+    /// CPU time the calling thread spent on this frame, by stage (single view only).
+    pub cpu: CpuTimes,
+    /// Draw calls recorded into the surface (or G-buffer) pass (single view only).
+    pub draw_calls: usize,
+}
+
+/// CPU time of one frame's stages on the calling thread, in milliseconds; the GPU's own work is
+/// not in it (`relief bench-scene` reports these). Zero in the compare views.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CpuTimes {
+    /// Resolving draws (pipelines, materials, object uniforms), the light's shadow bounds, and
+    /// building and compiling the frame graph with its transients.
+    pub prepare_ms: f64,
+    /// Encoding the passes into a command buffer.
+    pub record_ms: f64,
+    /// Handing the command buffer to the queue and collecting pass timings.
+    pub submit_ms: f64,
+}
+
+impl CpuTimes {
+    /// The three stages together.
+    pub fn total_ms(&self) -> f64 {
+        self.prepare_ms + self.record_ms + self.submit_ms
+    }
+}
+
+/// Where [`Renderer::retain_resources`] moved the meshes and materials it kept.
+#[derive(Clone, Debug, Default)]
+pub struct ResourceRemap {
+    meshes: Vec<Option<usize>>,
+    materials: Vec<Option<usize>>,
+}
+
+impl ResourceRemap {
+    /// The new id of `mesh`, or `None` when it was dropped.
+    pub fn mesh(&self, mesh: MeshId) -> Option<MeshId> {
+        self.meshes.get(mesh.0).copied().flatten().map(MeshId)
+    }
+
+    /// The new id of `material`, or `None` when it was dropped.
+    pub fn material(&self, material: MaterialId) -> Option<MaterialId> {
+        self.materials
+            .get(material.0)
+            .copied()
+            .flatten()
+            .map(MaterialId)
+    }
 }
 
 /// Draws [`FrameScene`]s: owns GPU meshes, materials, the pipeline cache and the frame graph.
 pub struct Renderer {
-    layouts: BindLayouts,
-    pipelines: PipelineCache,
-    sampler: wgpu::Sampler,
-    frame_uniform: wgpu::Buffer,
-    frame_bind_group: wgpu::BindGroup,
-    shadow: ShadowResources,
-    objects: ObjectUniforms,
-    meshes: Vec<GpuMesh>,
-    materials: Vec<GpuMaterial>,
-    patterns: HashMap<u32, GridPattern>,
-    transients: TransientPool,
-    timer: PassTimer,
-    timing_readback: TimingReadback,
-    path: ShadingPath,
-    compute_uniform: wgpu::Buffer,
+    pub(crate) layouts: BindLayouts,
+    pub(crate) pipelines: PipelineCache,
+    pub(crate) sampler: wgpu::Sampler,
+    pub(crate) frame_uniform: wgpu::Buffer,
+    pub(crate) frame_bind_group: wgpu::BindGroup,
+    pub(crate) shadow: ShadowResources,
+    pub(crate) objects: ObjectUniforms,
+    pub(crate) meshes: Vec<GpuMesh>,
+    pub(crate) materials: Vec<GpuMaterial>,
+    pub(crate) patterns: HashMap<u32, GridPattern>,
+    pub(crate) transients: TransientPool,
+    pub(crate) timer: PassTimer,
+    pub(crate) timing_readback: TimingReadback,
+    pub(crate) path: ShadingPath,
+    pub(crate) compute_uniform: wgpu::Buffer,
+    /// The compare views' pipelines and buffers, made the first time one is shown.
+    pub(crate) views: Option<Box<crate::views::ViewResources>>,
+    /// A CPU copy of the object buffer's blocks, slot by slot, and what each slot was built
+    /// from: a slot whose inputs did not change since it was last written (a static object) is
+    /// neither rebuilt nor uploaded again. Cleared when the buffer is replaced.
+    pub(crate) object_scratch: Vec<u8>,
+    pub(crate) object_inputs: Vec<Option<ObjectInputs>>,
 }
 
-/// A uniform buffer holding one transform per draw at a dynamic offset, grown on demand.
-struct ObjectUniforms {
-    buffer: wgpu::Buffer,
-    bind_group: wgpu::BindGroup,
-    capacity: u64,
+/// What one object block is built from, and the batch tag it gave.
+#[derive(Clone, Copy, PartialEq)]
+pub(crate) struct ObjectInputs {
+    transform: glam::Mat4,
+    grid_steps: u32,
+    uv_length: f32,
+    bounds: [f32; 4],
+    index: u32,
+    batch_tag: [u32; 2],
+}
+
+// `vertex.wgsl` reads the model and normal matrices of draw slot `i` as vec4s 16·i … 16·i + 7
+// of the same buffer bound as storage: the slot stride and the two matrices leading the block
+// are part of that contract.
+const _: () = assert!(OBJECT_UNIFORM_STRIDE == 16 * 16 && std::mem::size_of::<ObjectUniform>() <= 256);
+
+/// A uniform buffer holding one transform per draw at a dynamic offset, grown on demand; the
+/// same buffer is bound as storage for the surface vertex stages' instanced reads.
+pub(crate) struct ObjectUniforms {
+    pub(crate) buffer: wgpu::Buffer,
+    pub(crate) bind_group: wgpu::BindGroup,
+    pub(crate) capacity: u64,
 }
 
 impl ObjectUniforms {
@@ -97,7 +172,9 @@ impl ObjectUniforms {
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("object transforms"),
             size: capacity * OBJECT_UNIFORM_STRIDE,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::UNIFORM
+                | wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -110,6 +187,10 @@ impl ObjectUniforms {
                     offset: 0,
                     size: wgpu::BufferSize::new(std::mem::size_of::<ObjectUniform>() as u64),
                 }),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: buffer.as_entire_binding(),
             }],
         });
         Self {
@@ -208,6 +289,9 @@ impl Renderer {
                 usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             }),
+            views: None,
+            object_scratch: Vec::new(),
+            object_inputs: Vec::new(),
         })
     }
 
@@ -246,7 +330,11 @@ impl Renderer {
                 message: error.to_string(),
             });
         }
+        candidate.inherit_compiles(self.pipelines.compiles());
         self.pipelines = candidate;
+        if let Some(views) = self.views.as_mut() {
+            views.forget_pipelines();
+        }
         Ok(())
     }
 
@@ -351,6 +439,20 @@ impl Renderer {
         self.materials.get(material.0).map(|entry| entry.params)
     }
 
+    /// A material's CPU textures as registered: which slots it has and their sizes (what
+    /// `method = "auto"` needs to know which methods it can run and how fine its texels are).
+    pub fn material_textures(
+        &self,
+        material: MaterialId,
+    ) -> Option<&relief_material::MaterialTextures> {
+        self.materials.get(material.0).map(|entry| &entry.textures)
+    }
+
+    /// An uploaded mesh as it was given (the renderer keeps it for the reference's grid).
+    pub fn mesh(&self, mesh: MeshId) -> Option<&Mesh> {
+        self.meshes.get(mesh.0).map(|entry| entry.source())
+    }
+
     /// The pipeline variants compiled so far.
     pub fn compiled_variants(&self) -> Vec<VariantKey> {
         self.pipelines.compiled()
@@ -388,6 +490,40 @@ impl Renderer {
         (0..self.materials.len()).map(MaterialId).collect()
     }
 
+    /// Keeps only the meshes and materials listed and drops the rest (wgpu frees their buffers
+    /// and textures once no submitted frame uses them), so replacing a scene does not leak the
+    /// old one. The kept ones are renumbered: every id handed out before must go through the
+    /// returned map, and an id that was not kept is gone. Pipelines are untouched.
+    pub fn retain_resources(
+        &mut self,
+        meshes: &[MeshId],
+        materials: &[MaterialId],
+    ) -> ResourceRemap {
+        fn compact<T>(items: &mut Vec<T>, keep: &[usize]) -> Vec<Option<usize>> {
+            let mut map = vec![None; items.len()];
+            let mut next = 0;
+            let old = std::mem::take(items);
+            for (index, item) in old.into_iter().enumerate() {
+                if keep.contains(&index) {
+                    map[index] = Some(next);
+                    next += 1;
+                    items.push(item);
+                }
+            }
+            map
+        }
+        let mut mesh_keep: Vec<usize> = meshes.iter().map(|id| id.0).collect();
+        mesh_keep.sort_unstable();
+        mesh_keep.dedup();
+        let mut material_keep: Vec<usize> = materials.iter().map(|id| id.0).collect();
+        material_keep.sort_unstable();
+        material_keep.dedup();
+        ResourceRemap {
+            meshes: compact(&mut self.meshes, &mesh_keep),
+            materials: compact(&mut self.materials, &material_keep),
+        }
+    }
+
     /// How many textures (own images and neutral defaults) `material` has uploaded so far.
     pub fn texture_upload_count(&self, material: MaterialId) -> usize {
         self.materials
@@ -413,14 +549,24 @@ impl Renderer {
             // A minimised window has nothing to show; drawing into it would be a validation error.
             return Ok(FrameReport::default());
         }
+        if scene.view != crate::views::ViewMode::Single {
+            return self.render_view(gpu, scene, target, overlay);
+        }
         let mut report = FrameReport::default();
-        let draws = self.prepare(gpu, scene, &mut report)?;
-        let aspect = width as f32 / height as f32;
-        gpu.queue.write_buffer(
-            &self.frame_uniform,
+        let started = std::time::Instant::now();
+        self.reserve_objects(gpu, scene.draws.len());
+        let path = self.path;
+        let draws = self.prepare_group(
+            gpu,
+            scene,
+            &scene.draws,
             0,
-            bytemuck::bytes_of(&FrameUniform::new(&scene.camera, &scene.light, aspect)),
-        );
+            FragmentOutput::Shaded,
+            path,
+            &mut report,
+        )?;
+        let aspect = width as f32 / height as f32;
+        self.write_frame_uniform(gpu, scene, target.size);
 
         // Self-shadowing on real geometry needs a depth pass from the light; nothing else does.
         let shadowed = draws.iter().any(|draw| draw.key.uses_shadow_map());
@@ -533,6 +679,7 @@ impl Renderer {
         graph.output(FRAME);
         let plan = graph.compile()?;
         self.transients.prepare(&gpu.device, &plan);
+        let prepared = std::time::Instant::now();
 
         let mut encoder = gpu
             .device
@@ -568,7 +715,13 @@ impl Renderer {
             if compute {
                 nodes.insert(GBUFFER_PASS.to_owned(), Box::new(GBufferPass));
                 nodes.insert(SHADE_PASS.to_owned(), Box::new(ShadePass));
-                nodes.insert(BLIT_PASS.to_owned(), Box::new(BlitPass));
+                nodes.insert(
+                    BLIT_PASS.to_owned(),
+                    Box::new(BlitPass {
+                        name: BLIT_PASS,
+                        source: None,
+                    }),
+                );
             }
             if shadowed {
                 nodes.insert(SHADOW_PASS.to_owned(), Box::new(ShadowPass));
@@ -598,15 +751,25 @@ impl Renderer {
                     .map(|(bind_group, blit)| ComputeFrame {
                         bind_group,
                         blit_bind_group: blit,
-                        target_format: self.pipelines.formats().color,
                         size: target.size,
                     }),
             };
             relief_graph::execute(&plan, &mut nodes, &mut encoder, &resources, &mut context)?;
         }
         self.timer.resolve(&mut encoder);
-        gpu.queue.submit([encoder.finish()]);
+        let commands = encoder.finish();
+        let recorded = std::time::Instant::now();
+        gpu.queue.submit([commands]);
         report.timings = self.timer.finish_frame(&gpu.device, self.timing_readback);
+        let ms = |from: std::time::Instant, to: std::time::Instant| {
+            to.duration_since(from).as_secs_f64() * 1000.0
+        };
+        report.cpu = CpuTimes {
+            prepare_ms: ms(started, prepared),
+            record_ms: ms(prepared, recorded),
+            submit_ms: ms(recorded, std::time::Instant::now()),
+        };
+        report.draw_calls = crate::frame::draw_calls(&self.meshes, &draws, compute);
         report.passes = plan.order;
         report.culled = plan.culled;
         Ok(report)
@@ -651,7 +814,7 @@ impl Renderer {
     }
 
     /// World bounds of the draws that cast into the shadow map, grown by their relief's depth.
-    fn shadow_bounds(
+    pub(crate) fn shadow_bounds(
         &self,
         scene: &FrameScene,
         draws: &[PreparedDraw],
@@ -689,23 +852,62 @@ impl Renderer {
     }
 
     /// Compiles the pipelines, uploads the textures and writes the transforms the draws need.
-    fn prepare(
-        &mut self,
-        gpu: &GpuContext,
-        scene: &FrameScene,
-        report: &mut FrameReport,
-    ) -> Result<Vec<PreparedDraw>, RenderError> {
-        let needed = scene.draws.len().max(1) as u64;
+    /// Grows the object uniforms to hold `draws` transforms (before any group is prepared: growing
+    /// makes a new buffer, which would lose what earlier groups wrote).
+    pub(crate) fn reserve_objects(&mut self, gpu: &GpuContext, draws: usize) {
+        let needed = draws.max(1) as u64;
         if needed > self.objects.capacity {
+            // The new buffer holds nothing yet: every slot must be written again.
+            self.object_inputs.clear();
             self.objects = ObjectUniforms::new(
                 &gpu.device,
                 &self.layouts.object,
                 needed.next_power_of_two(),
             );
         }
-        let mut draws = Vec::with_capacity(scene.draws.len());
-        let mut transforms = vec![0u8; (scene.draws.len() as u64 * OBJECT_UNIFORM_STRIDE) as usize];
-        for (index, item) in scene.draws.iter().enumerate() {
+    }
+
+    /// Writes the camera and light for a `size` target.
+    pub(crate) fn write_frame_uniform(&self, gpu: &GpuContext, scene: &FrameScene, size: (u32, u32)) {
+        let aspect = size.0 as f32 / size.1.max(1) as f32;
+        gpu.queue.write_buffer(
+            &self.frame_uniform,
+            0,
+            bytemuck::bytes_of(&FrameUniform::new(&scene.camera, &scene.light, aspect)),
+        );
+    }
+
+    /// Resolves `items` to draws whose object uniforms start at slot `base`, uploading what their
+    /// methods sample and compiling their pipelines for `output` (the frame's own pipelines on
+    /// `path` for shaded output, the compare views' record pipelines otherwise).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn prepare_group(
+        &mut self,
+        gpu: &GpuContext,
+        scene: &FrameScene,
+        items: &[DrawItem],
+        base: usize,
+        output: FragmentOutput,
+        path: ShadingPath,
+        report: &mut FrameReport,
+    ) -> Result<Vec<PreparedDraw>, RenderError> {
+        let mut draws = Vec::with_capacity(items.len());
+        // Kept across frames: a fresh multi-megabyte buffer a frame costs page faults.
+        let mut transforms = std::mem::take(&mut self.object_scratch);
+        let mut inputs = std::mem::take(&mut self.object_inputs);
+        let slots = base + items.len();
+        if transforms.len() < slots * OBJECT_UNIFORM_STRIDE as usize {
+            transforms.resize(slots * OBJECT_UNIFORM_STRIDE as usize, 0);
+        }
+        if inputs.len() < slots {
+            inputs.resize(slots, None);
+        }
+        // The slots written this call (to upload), as a range.
+        let mut dirty: Option<std::ops::Range<usize>> = None;
+        // What the previous item resolved to: a run of copies of one object (the scene file's
+        // instancing) resolves its variant, material binding and pipelines once.
+        let mut last: Option<((usize, usize, ShadingMethod), VariantKey)> = None;
+        for (index, item) in items.iter().enumerate() {
             let mesh = self
                 .meshes
                 .get_mut(item.mesh.0)
@@ -714,20 +916,26 @@ impl Renderer {
                 .materials
                 .get_mut(item.material.0)
                 .ok_or(RenderError::UnknownMaterial(item.material.0))?;
-            let key =
-                VariantKey::new(item.method, mesh.has_tangents).with_effects(material.effects);
-            if let Some(requested) = key.degraded_from(item.method)
-                && !report.degraded.contains(&(requested, key.method))
-            {
-                report.degraded.push((requested, key.method));
+            let memo = (item.mesh.0, item.material.0, item.method);
+            let repeat = last.filter(|(previous, _)| *previous == memo).map(|(_, key)| key);
+            let key = repeat.unwrap_or_else(|| {
+                VariantKey::new(item.method, mesh.has_tangents).with_effects(material.effects)
+            });
+            last = Some((memo, key));
+            if repeat.is_none() {
+                if let Some(requested) = key.degraded_from(item.method)
+                    && !report.degraded.contains(&(requested, key.method))
+                {
+                    report.degraded.push((requested, key.method));
+                }
+                material.prepare(
+                    &gpu.device,
+                    &gpu.queue,
+                    &self.layouts,
+                    &self.sampler,
+                    key.method,
+                );
             }
-            material.prepare(
-                &gpu.device,
-                &gpu.queue,
-                &self.layouts,
-                &self.sampler,
-                key.method,
-            );
             let (mut grid_steps, mut uv_length, mut grid_runs) = (0, mesh.uv.uv_length, Vec::new());
             if spec(key.method).vertex == VertexStage::DisplacedGrid {
                 let submeshes = mesh.index_ranges(item.submesh);
@@ -762,33 +970,68 @@ impl Renderer {
                     .entry(steps.used)
                     .or_insert_with(|| GridPattern::new(&gpu.device, steps.used));
             }
-            if self.path == ShadingPath::Compute
-                && spec(key.method).paths.contains(&ShadingPath::Compute)
-            {
-                self.pipelines
-                    .prepare_compute(&gpu.device, &self.layouts, key);
-            } else {
-                self.pipelines.prepare(&gpu.device, &self.layouts, key);
+            match output {
+                _ if repeat.is_some() => {}
+                FragmentOutput::Shaded
+                    if path == ShadingPath::Compute
+                        && spec(key.method).paths.contains(&ShadingPath::Compute) =>
+                {
+                    self.pipelines
+                        .prepare_compute(&gpu.device, &self.layouts, key);
+                }
+                FragmentOutput::Shaded => self.pipelines.prepare(&gpu.device, &self.layouts, key),
+                FragmentOutput::Probe | FragmentOutput::Steps => {
+                    if let Some(cache) = self.views.as_mut().and_then(|v| v.cache_for(output)) {
+                        cache.prepare(&gpu.device, &self.layouts, key);
+                    }
+                }
             }
-            if key.uses_shadow_map() {
+            if repeat.is_none() && key.uses_shadow_map() {
                 self.pipelines
                     .prepare_shadow(&gpu.device, &self.layouts, key);
             }
-            if !report.variants.contains(&key) {
+            if repeat.is_none() && !report.variants.contains(&key) {
                 report.variants.push(key);
             }
-            let offset = index as u64 * OBJECT_UNIFORM_STRIDE;
+            let offset = (base + index) as u64 * OBJECT_UNIFORM_STRIDE;
             let bounds = [
                 mesh.uv.min[0],
                 mesh.uv.min[1],
                 mesh.uv.max[0],
                 mesh.uv.max[1],
             ];
-            let mut uniform = ObjectUniform::new(item.transform, grid_steps, uv_length, bounds);
-            // The draw's index, for the compute path's G-buffer (exact in f32 below 2²⁴ draws).
-            uniform.grid[3] = index as f32;
-            let bytes = bytemuck::bytes_of(&uniform);
-            transforms[offset as usize..offset as usize + bytes.len()].copy_from_slice(bytes);
+            let slot = base + index;
+            let mut built = ObjectInputs {
+                transform: item.transform,
+                grid_steps,
+                uv_length,
+                bounds,
+                index: index as u32,
+                batch_tag: [0; 2],
+            };
+            let batch_tag = match inputs[slot] {
+                // NaN inputs never compare equal, so such a slot is always rebuilt.
+                Some(known) if ObjectInputs { batch_tag: known.batch_tag, ..built } == known => {
+                    known.batch_tag
+                }
+                _ => {
+                    let mut uniform =
+                        ObjectUniform::new(item.transform, grid_steps, uv_length, bounds);
+                    // The draw's index, for the compute path's G-buffer (exact in f32 below
+                    // 2²⁴ draws).
+                    uniform.grid[3] = index as f32;
+                    let bytes = bytemuck::bytes_of(&uniform);
+                    let at = slot * OBJECT_UNIFORM_STRIDE as usize;
+                    transforms[at..at + bytes.len()].copy_from_slice(bytes);
+                    built.batch_tag = [uniform.orientation[0].to_bits(), uniform.grid[2].to_bits()];
+                    inputs[slot] = Some(built);
+                    dirty = Some(match dirty {
+                        Some(range) => range.start.min(slot)..range.end.max(slot + 1),
+                        None => slot..slot + 1,
+                    });
+                    built.batch_tag
+                }
+            };
             draws.push(PreparedDraw {
                 key,
                 mesh: item.mesh.0,
@@ -797,11 +1040,19 @@ impl Renderer {
                 object_offset: offset as u32,
                 grid_steps,
                 grid_runs,
+                batch_tag,
             });
         }
-        if !transforms.is_empty() {
-            gpu.queue.write_buffer(&self.objects.buffer, 0, &transforms);
+        if let Some(range) = dirty {
+            let stride = OBJECT_UNIFORM_STRIDE as usize;
+            gpu.queue.write_buffer(
+                &self.objects.buffer,
+                (range.start * stride) as u64,
+                &transforms[range.start * stride..range.end * stride],
+            );
         }
+        self.object_scratch = transforms;
+        self.object_inputs = inputs;
         Ok(draws)
     }
 }

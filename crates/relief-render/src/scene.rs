@@ -79,15 +79,32 @@ impl Camera {
     }
 }
 
-/// A point light with a constant ambient term.
+/// Where a [`PointLight`]'s light comes from.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum LightKind {
+    /// From the light's `position`, in every direction.
+    #[default]
+    Point,
+    /// From infinitely far away, every ray parallel to `direction` (the way the light travels:
+    /// `-Y` is light from straight above); the light's `position` is not used.
+    Directional {
+        /// The direction the light travels, world space, any length.
+        direction: Vec3,
+    },
+}
+
+/// The scene's one light (a point light, or a directional one: [`LightKind`]) with a constant
+/// ambient term.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PointLight {
-    /// Light position in world space.
+    /// Light position in world space (unused by a directional light).
     pub position: Vec3,
     /// Linear RGB intensity.
     pub color: Vec3,
     /// Ambient strength added to every lit surface.
     pub ambient: f32,
+    /// Point or directional.
+    pub kind: LightKind,
 }
 
 impl PointLight {
@@ -109,7 +126,36 @@ impl PointLight {
                 .map(|x| clamp_finite(x, 0.0, -MAX_COORDINATE, MAX_COORDINATE)),
             color: self.color.map(intensity),
             ambient: intensity(self.ambient),
+            kind: match self.kind {
+                LightKind::Point => LightKind::Point,
+                LightKind::Directional { direction } => LightKind::Directional {
+                    direction: unit_direction(direction),
+                },
+            },
         }
+    }
+
+    /// The unit vector from a surface point towards a directional light, or `None` for a point
+    /// light (whose direction depends on the point).
+    pub fn towards_directional(&self) -> Option<Vec3> {
+        match self.sanitized().kind {
+            LightKind::Point => None,
+            LightKind::Directional { direction } => Some(-direction),
+        }
+    }
+}
+
+/// `direction` as a unit vector, finite: NaN and subnormal components → 0, ±∞ → ±`f32::MAX`,
+/// then a zero vector → straight down (−Y), the light a scene most often means.
+fn unit_direction(direction: Vec3) -> Vec3 {
+    use crate::uniforms::clamp_finite;
+    let v = direction.map(|x| clamp_finite(x, 0.0, -f32::MAX, f32::MAX));
+    // Divided by its largest component first, so a huge vector's length does not overflow.
+    let largest = v.abs().max_element();
+    if largest > 0.0 {
+        (v / largest).normalize()
+    } else {
+        Vec3::NEG_Y
     }
 }
 
@@ -147,4 +193,6 @@ pub struct FrameScene {
     pub draws: Vec<DrawItem>,
     /// Colour the target is cleared to (linear RGB).
     pub clear_color: [f64; 3],
+    /// What the frame shows: the scene, or one of the compare views.
+    pub view: crate::views::ViewMode,
 }

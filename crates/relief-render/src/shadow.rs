@@ -2,7 +2,7 @@
 //! buffers and the bind group the shaded pass reads it through. The pass itself is
 //! [`crate::frame::ShadowPass`], planned only when a draw reads the shadow map.
 
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 
 use crate::pipeline::BindLayouts;
 use crate::scene::{Camera, PointLight};
@@ -30,6 +30,31 @@ pub fn light_camera(light: &PointLight, bounds: (Vec3, Vec3)) -> Camera {
         near: (distance - radius).max(distance * 1e-3),
         far: distance + radius,
     }
+}
+
+/// The light's view of `bounds` as a world → clip matrix and the eye it looks from. A point
+/// light looks through [`light_camera`]'s perspective; a directional light through an
+/// orthographic box along its direction, just enclosing the bounds' sphere (the eye sits one
+/// radius back from the sphere, towards the light).
+pub fn light_view(light: &PointLight, bounds: (Vec3, Vec3)) -> (Mat4, Vec3) {
+    let Some(towards) = light.towards_directional() else {
+        let camera = light_camera(light, bounds);
+        return (camera.view_projection(1.0), camera.eye);
+    };
+    let centre = (bounds.0 + bounds.1) * 0.5;
+    let radius = ((bounds.1 - bounds.0).length() * 0.5).max(1e-3);
+    let eye = centre + towards * (2.0 * radius);
+    let forward = -towards;
+    // Straight up or down makes Y a degenerate up vector, as in `Camera::view_projection`.
+    let up = if forward.cross(Vec3::Y).length_squared() < 1e-8 {
+        Vec3::Z
+    } else {
+        Vec3::Y
+    };
+    let r = radius * 1.05;
+    let view = Mat4::look_to_rh(eye, forward, up);
+    let projection = Mat4::orthographic_rh(-r, r, -r, r, radius * 0.5, radius * 3.5);
+    (projection * view, eye)
 }
 
 /// The shadow map's GPU objects that outlive a frame (the depth texture is a graph transient).
@@ -82,11 +107,11 @@ impl ShadowResources {
     /// Writes the light's view for this frame: the shadow pass's frame uniform and the shaded
     /// pass's comparison parameters.
     pub(crate) fn update(&self, queue: &wgpu::Queue, light: &PointLight, bounds: (Vec3, Vec3)) {
-        let camera = light_camera(light, bounds);
-        let frame = FrameUniform::new(&camera, light, 1.0);
+        let (view_proj, eye) = light_view(light, bounds);
+        let frame = FrameUniform::with_view_proj(view_proj, eye, light);
         queue.write_buffer(&self.frame_uniform, 0, bytemuck::bytes_of(&frame));
         let params = ShadowUniform {
-            light_view_proj: camera.view_projection(1.0).to_cols_array_2d(),
+            light_view_proj: view_proj.to_cols_array_2d(),
             params: [COMPARE_BIAS, 0.0, 0.0, 0.0],
         };
         queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
@@ -130,9 +155,43 @@ mod tests {
             position: Vec3::new(2.0, 3.0, 1.0),
             color: Vec3::ONE,
             ambient: 0.1,
+            kind: crate::scene::LightKind::Point,
         };
         let bounds = (Vec3::new(-0.5, -0.1, -0.5), Vec3::new(0.5, 0.1, 0.5));
-        let view_proj = light_camera(&light, bounds).view_projection(1.0);
+        let directional = PointLight {
+            kind: crate::scene::LightKind::Directional {
+                direction: Vec3::new(-0.3, -1.0, 0.2),
+            },
+            ..light
+        };
+        let straight_down = PointLight {
+            kind: crate::scene::LightKind::Directional {
+                direction: Vec3::NEG_Y,
+            },
+            ..light
+        };
+        assert_eq!(
+            light_view(&light, bounds).0,
+            light_camera(&light, bounds).view_projection(1.0)
+        );
+        for view_proj in [
+            light_view(&light, bounds).0,
+            light_view(&directional, bounds).0,
+            light_view(&straight_down, bounds).0,
+        ] {
+            assert_encloses(view_proj, bounds);
+        }
+        // Orthographic along the direction: two points one behind the other along it land on
+        // the same shadow-map texel, the nearer one (towards the light) at a smaller depth.
+        let (view_proj, _) = light_view(&directional, bounds);
+        let d = Vec3::new(-0.3, -1.0, 0.2).normalize();
+        let a = view_proj.project_point3(Vec3::new(0.1, 0.05, -0.1));
+        let b = view_proj.project_point3(Vec3::new(0.1, 0.05, -0.1) + d * 0.1);
+        assert!((a.truncate() - b.truncate()).length() < 1e-5, "{a} {b}");
+        assert!(a.z < b.z, "{a} {b}");
+    }
+
+    fn assert_encloses(view_proj: Mat4, bounds: (Vec3, Vec3)) {
         for corner in 0..8 {
             let p = Vec3::new(
                 if corner & 1 == 0 {

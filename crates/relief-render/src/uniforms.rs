@@ -3,7 +3,7 @@
 //! reflection test compares naga's layout of the generated text with Rust's `offset_of!`.
 
 use bytemuck::{Pod, Zeroable};
-use glam::{Mat4, Vec4};
+use glam::{Mat4, Vec3, Vec4};
 use relief_material::{ParallaxParams, ShadingMethod};
 
 use crate::material::{Specular, sanitize};
@@ -76,7 +76,8 @@ uniform_struct! {
     pub(crate) struct FrameUniform as "Frame" {
         view_proj: [[f32; 4]; 4] => "mat4x4<f32>",
         camera_position: [f32; 4] => "vec4<f32>",
-        /// xyz: world position of the point light.
+        /// w = 1: xyz is the world position of a point light; w = 0: xyz is the unit vector
+        /// towards a directional light. `xyz − world_position · w` points at the light either way.
         light_position: [f32; 4] => "vec4<f32>",
         /// rgb: light colour; a: ambient strength.
         light_color: [f32; 4] => "vec4<f32>",
@@ -240,9 +241,28 @@ impl FrameUniform {
         Self {
             view_proj: camera.view_projection(aspect).to_cols_array_2d(),
             camera_position: camera.eye.extend(1.0).to_array(),
-            light_position: light.position.extend(1.0).to_array(),
+            light_position: match light.towards_directional() {
+                None => light.position.extend(1.0),
+                Some(towards) => towards.extend(0.0),
+            }
+            .to_array(),
             light_color: light.color.extend(light.ambient).to_array(),
         }
+    }
+
+    /// The frame block of a view given by its matrix (the orthographic shadow view of a
+    /// directional light), with `eye` as the camera position; the light as in [`Self::new`].
+    pub(crate) fn with_view_proj(view_proj: Mat4, eye: Vec3, light: &PointLight) -> Self {
+        let camera = Camera {
+            eye,
+            target: eye + Vec3::NEG_Z,
+            fov_y: Camera::DEFAULT_FOV_Y,
+            near: Camera::DEFAULT_NEAR,
+            far: 1.0,
+        };
+        let mut block = Self::new(&camera, light, 1.0);
+        block.view_proj = view_proj.to_cols_array_2d();
+        block
     }
 }
 
@@ -488,7 +508,32 @@ mod tests {
             position: Vec3::new(3.0, 4.0, 5.0),
             color: Vec3::new(1.0, 0.9, 0.8),
             ambient: 0.1,
+            kind: crate::scene::LightKind::Point,
         }
+    }
+
+    #[test]
+    fn a_directional_light_is_a_unit_vector_towards_it_with_w_zero() {
+        use crate::scene::LightKind;
+        let directional = |direction: Vec3| {
+            let mut l = light();
+            l.kind = LightKind::Directional { direction };
+            FrameUniform::new(&camera(), &l, 1.5).light_position
+        };
+        let [x, y, z, w] = directional(Vec3::new(0.0, -2.0, 0.0));
+        assert_eq!(
+            (x, y, z, w),
+            (0.0, 1.0, 0.0, 0.0),
+            "towards the light, not along it"
+        );
+        let [x, y, z, w] = directional(Vec3::new(-3.0, -4.0, 0.0));
+        assert!((x - 0.6).abs() < 1e-6 && (y - 0.8).abs() < 1e-6 && z == 0.0 && w == 0.0);
+        // A broken direction lights from straight above rather than producing NaN.
+        for bad in [Vec3::ZERO, Vec3::NAN, Vec3::new(f32::NAN, 0.0, 0.0)] {
+            assert_eq!(directional(bad), [0.0, 1.0, 0.0, 0.0], "{bad}");
+        }
+        let [x, y, z, w] = directional(Vec3::new(f32::INFINITY, 0.0, 0.0));
+        assert_eq!([x, y, z, w], [-1.0, 0.0, 0.0, 0.0]);
     }
 
     #[test]
@@ -644,6 +689,13 @@ mod tests {
                 position: Vec3::new(p(), p(), p()),
                 color: Vec3::new(p(), p(), p()),
                 ambient: p(),
+                kind: if p() > 0.0 {
+                    crate::scene::LightKind::Point
+                } else {
+                    crate::scene::LightKind::Directional {
+                        direction: Vec3::new(p(), p(), p()),
+                    }
+                },
             };
             let aspect = p();
             assert_finite(

@@ -1,0 +1,132 @@
+//! Compiling a scene's pipelines when it loads (issue 8): every variant its draws use and every
+//! variant a method key can switch them to, so that switching never compiles or stalls.
+//!
+//! wgpu compiles a pipeline synchronously inside `create_render_pipeline` /
+//! `create_compute_pipeline`, the driver's compiler included. The render pipelines are created on
+//! several threads at once ([`PipelineCache::prepare_parallel`](crate::pipeline::PipelineCache));
+//! `docs/benchmarks.md` has what that saves on lavapipe.
+
+use relief_material::{Effects, ShadingMethod};
+
+use crate::gpu::GpuContext;
+use crate::method::{ShadingPath, spec};
+use crate::renderer::Renderer;
+use crate::scene::{MaterialId, MeshId};
+use crate::variant::VariantKey;
+
+/// Which effect sets [`Renderer::switchable_variants`] covers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EffectVariants {
+    /// Each material's current effects only (what a method key can reach).
+    Current,
+    /// Each material's current effects and these (effects the app is about to give the
+    /// materials that follow its settings).
+    CurrentAnd(Effects),
+    /// Every combination of effects too (what the overlay's effect toggles can reach): eight
+    /// times the variants of the methods that take effects.
+    All,
+}
+
+impl Renderer {
+    /// Pipelines (render and compute) this renderer has created since it was made, shader
+    /// reloads included. A frame that compiles nothing leaves it unchanged.
+    pub fn pipeline_compiles(&self) -> usize {
+        self.pipelines.compiles()
+    }
+
+    /// Whether marching loops leave as soon as a pixel has its hit on this adapter (not on
+    /// lavapipe, where every pixel runs them to their bound).
+    pub fn early_exit(&self) -> bool {
+        self.pipelines.early_exit()
+    }
+
+    /// The variants the draws `(mesh, material)` use or can be switched to by a method key:
+    /// every method of the table on each mesh's vertex layout, with each material's effects
+    /// (masked by the method's row), or with every combination of effects, in key order.
+    /// Unknown ids are skipped.
+    pub fn switchable_variants(
+        &self,
+        draws: impl IntoIterator<Item = (MeshId, MaterialId)>,
+        effects: EffectVariants,
+    ) -> Vec<VariantKey> {
+        let mut keys = Vec::new();
+        for (mesh, material) in draws {
+            let (Some(mesh), Some(material)) =
+                (self.meshes.get(mesh.0), self.materials.get(material.0))
+            else {
+                continue;
+            };
+            let sets: Vec<Effects> = match effects {
+                EffectVariants::Current => vec![material.effects],
+                EffectVariants::CurrentAnd(extra) => vec![material.effects, extra],
+                EffectVariants::All => every_effect_set(),
+            };
+            for &method in ShadingMethod::ALL {
+                for &set in &sets {
+                    keys.push(VariantKey::new(method, mesh.has_tangents).with_effects(set));
+                }
+            }
+        }
+        keys.sort();
+        keys.dedup();
+        keys
+    }
+
+    /// Compiles every pipeline `keys` draw with on the current shading path, as the first frame
+    /// that drew them would: the surface pipelines (or, on the compute path, the G-buffer raster
+    /// and the shading dispatch, and the blit into this renderer's format), and the shadow-map
+    /// pipelines of keys that read one. Render pipelines are created on as many threads as the
+    /// machine has cores. Returns how many pipelines were compiled (0 when all were).
+    pub fn precompile(
+        &mut self,
+        gpu: &GpuContext,
+        keys: impl IntoIterator<Item = VariantKey>,
+    ) -> usize {
+        let threads = std::thread::available_parallelism().map_or(1, usize::from);
+        self.precompile_on(gpu, keys, threads)
+    }
+
+    /// [`precompile`](Self::precompile) with the render pipelines on at most `threads` threads
+    /// (1: on this thread only).
+    pub fn precompile_on(
+        &mut self,
+        gpu: &GpuContext,
+        keys: impl IntoIterator<Item = VariantKey>,
+        threads: usize,
+    ) -> usize {
+        let before = self.pipelines.compiles();
+        let keys: Vec<VariantKey> = keys.into_iter().collect();
+        let compute = |key: &VariantKey| {
+            self.path == ShadingPath::Compute
+                && spec(key.method).paths.contains(&ShadingPath::Compute)
+        };
+        let (computed, forward): (Vec<VariantKey>, Vec<VariantKey>) =
+            keys.iter().partition(|key| compute(key));
+        self.pipelines
+            .prepare_parallel(&gpu.device, &self.layouts, &forward, threads);
+        for &key in &computed {
+            self.pipelines
+                .prepare_compute(&gpu.device, &self.layouts, key);
+        }
+        if !computed.is_empty() {
+            let format = self.pipelines.formats().color;
+            self.pipelines.compute.prepare_blit(&gpu.device, format);
+        }
+        for key in keys.iter().filter(|key| key.uses_shadow_map()) {
+            self.pipelines
+                .prepare_shadow(&gpu.device, &self.layouts, *key);
+        }
+        self.pipelines.compiles() - before
+    }
+}
+
+/// The eight combinations of the three effects.
+fn every_effect_set() -> Vec<Effects> {
+    (0..8u8)
+        .map(|bits| Effects {
+            self_shadow: bits & 1 != 0,
+            silhouette: bits & 2 != 0,
+            depth_offset: bits & 4 != 0,
+        })
+        .collect()
+}

@@ -1,0 +1,244 @@
+//! The compute shading pass against the texel-fetch floor (issue 12): for each method, the shade
+//! pass's GPU time, the fetches its pixels issue (measured: a `Steps` render of the same view
+//! on the compute path, turned into fetches by the method table's `fetches_per_step`), the floor
+//! `pixels × fetches per pixel / texel rate` with the rate from the calibration pass
+//! ([`relief_render::calibrate`]) of the same run, and the ratio.
+//!
+//! The fetches of one shade dispatch over a `W × H` frame with `D` draws (one dispatch each):
+//! a pixel its draw covers reads the G-buffer ([`COMPUTE_GBUFFER_FETCHES`]) and runs the method
+//! ([`MethodSpec::fetches_for_steps`](relief_render::method::MethodSpec::fetches_for_steps));
+//! every other (pixel, dispatch) pair reads one G-buffer texel and leaves. The floor's pixels
+//! are the dispatch grid, `W × H`, and its fetches per pixel the total over all dispatches
+//! divided by them.
+
+use relief_app::{App, Renderable};
+use relief_material::ShadingMethod;
+use relief_render::calibrate::{Calibration, FetchFloor};
+use relief_render::method::{ShadingPath, spec};
+use relief_render::shader::ShaderLibrary;
+use relief_render::variant::FragmentOutput;
+use relief_render::{FrameTarget, GpuContext, OffscreenTarget, PROBE_FORMAT, Renderer};
+use serde::Serialize;
+
+use crate::probe::StepStats;
+
+/// Texture loads of `cs_shade` (`shaders/compute.wgsl`) at a pixel its draw covers: the
+/// G-buffer's two targets and the depth. A pixel of another draw, or none, loads one.
+pub const COMPUTE_GBUFFER_FETCHES: u32 = 3;
+
+/// The calibration as reported.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CalibrationReport {
+    /// Fetches one run issued.
+    pub fetches: u64,
+    /// Median GPU milliseconds of the runs.
+    pub gpu_ms: f64,
+    /// Every run's milliseconds.
+    pub runs_ms: Vec<f64>,
+    /// Median milliseconds by timestamps, where the adapter has them (believed or not).
+    pub timestamp_ms: Option<f64>,
+    /// Median wall-clock milliseconds from submission to the end of the wait.
+    pub wall_ms: f64,
+    /// Fetches per second.
+    pub texel_rate: f64,
+    /// Invocation grid side.
+    pub grid_side: u32,
+    /// Fetches per invocation.
+    pub fetches_per_invocation: u32,
+    /// Side of the `R16Float` texture.
+    pub texture_size: u32,
+    /// How the time was measured (timestamps, or wall clock where the adapter has none).
+    pub clock: String,
+}
+
+impl From<&Calibration> for CalibrationReport {
+    fn from(c: &Calibration) -> Self {
+        Self {
+            fetches: c.fetches,
+            gpu_ms: c.gpu_ms,
+            runs_ms: c.runs_ms.clone(),
+            timestamp_ms: c.timestamp_ms,
+            wall_ms: c.wall_ms,
+            texel_rate: c.texel_rate,
+            grid_side: c.grid_side,
+            fetches_per_invocation: c.settings.fetches_per_invocation,
+            texture_size: c.settings.texture_size,
+            clock: c.clock.id().to_owned(),
+        }
+    }
+}
+
+/// One method's shade pass against the floor.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MethodFloor {
+    /// The method's id.
+    pub method: String,
+    /// The shade pass's median GPU milliseconds.
+    pub shade_ms: f64,
+    /// Pixels the method's draws cover.
+    pub covered_pixels: usize,
+    /// Mean loop iterations per covered pixel (the `Steps` output).
+    pub mean_steps: f64,
+    /// Mean fetches per covered pixel: the method's fetches at its mean steps plus the G-buffer.
+    pub fetches_per_covered_pixel: f64,
+    /// Mean fetches per pixel of the dispatch grid (all dispatches).
+    pub fetches_per_pixel: f64,
+    /// `width × height`.
+    pub pixels: u64,
+    /// The floor, milliseconds.
+    pub floor_ms: f64,
+    /// `shade_ms / floor_ms`.
+    pub ratio: f64,
+    /// Where marching loops run to their bound (`early_exit` off: lavapipe), the same with the
+    /// fetches the shader then really issues; `None` where loops leave early.
+    pub at_loop_bound: Option<LoopBoundFloor>,
+}
+
+/// The floor with every loop run to its bound.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LoopBoundFloor {
+    /// Mean fetches per pixel of the dispatch grid.
+    pub fetches_per_pixel: f64,
+    /// The floor, milliseconds.
+    pub floor_ms: f64,
+    /// `shade_ms / floor_ms`.
+    pub ratio: f64,
+}
+
+/// Total fetches of the shade pass over a `pixels`-pixel frame with `draws` dispatches, where
+/// `covered` pixels run the method at `method_fetches` each.
+pub fn shade_pass_fetches(pixels: u64, draws: u64, covered: u64, method_fetches: f64) -> f64 {
+    let touched = (draws.max(1) * pixels).saturating_sub(covered);
+    covered as f64 * (f64::from(COMPUTE_GBUFFER_FETCHES) + method_fetches) + touched as f64
+}
+
+/// The per-pixel loop iterations of `app`'s current scene with `method`, on the compute path, at
+/// `size`: a second app on the same device with a `Steps` renderer, loaded by `load` as `app`
+/// was and given its settings, so the view and the parameters are the same.
+pub fn step_counts(
+    app: &App,
+    load: &dyn Fn(&mut App) -> anyhow::Result<()>,
+    methods: &[ShadingMethod],
+    size: (u32, u32),
+) -> anyhow::Result<Vec<Vec<Option<u32>>>> {
+    let gpu = GpuContext {
+        instance: app.gpu.instance.clone(),
+        adapter: app.gpu.adapter.clone(),
+        device: app.gpu.device.clone(),
+        queue: app.gpu.queue.clone(),
+        timestamps: app.gpu.timestamps,
+    };
+    let mut counter = App::new(gpu, PROBE_FORMAT, relief_app::load_keymap(None)?)?;
+    counter.renderer = Renderer::with_library(
+        &counter.gpu,
+        PROBE_FORMAT,
+        ShaderLibrary::bundled(),
+        FragmentOutput::Steps,
+    )?;
+    counter.renderer.set_shading_path(ShadingPath::Compute);
+    // The settings first: loading gives the materials their parameters.
+    counter.settings = app.settings.clone();
+    load(&mut counter)?;
+    let target = OffscreenTarget::with_format(&counter.gpu, size.0, size.1, PROBE_FORMAT)?;
+    let mut counts = Vec::with_capacity(methods.len());
+    for &method in methods {
+        counter.set_method(method);
+        counter.update(0.0);
+        counter.render(
+            FrameTarget {
+                view: &target.view,
+                size: target.size,
+            },
+            None,
+        )?;
+        counts.push(
+            target
+                .read_rgba32f(&counter.gpu)?
+                .into_iter()
+                .map(|t| (t[3] > 0.0 && t[0].is_finite()).then(|| t[0].max(0.0).round() as u32))
+                .collect(),
+        );
+    }
+    Ok(counts)
+}
+
+/// Each method's shade pass (`shade_ms`, from the run being reported) against the floor at
+/// `calibration`'s rate; `steps` are [`step_counts`] of the same methods.
+pub fn method_floors(
+    app: &App,
+    calibration: &Calibration,
+    size: (u32, u32),
+    shots: &[(ShadingMethod, Option<f64>)],
+    steps: &[Vec<Option<u32>>],
+) -> Vec<MethodFloor> {
+    let pixels = u64::from(size.0) * u64::from(size.1);
+    let draws = app.world.query::<&Renderable>().iter().count() as u64;
+    let params = app.settings.parallax;
+    let effects = app.settings.effects;
+    let early_exit = app.renderer.early_exit();
+    shots
+        .iter()
+        .zip(steps)
+        .filter_map(|(&(method, shade_ms), steps)| {
+            let shade_ms = shade_ms?;
+            let row = spec(method);
+            let stats = StepStats::of(steps)?;
+            let covered = stats.count as u64;
+            let method_fetches = row.fetches_for_steps(stats.mean, &params, effects);
+            let total = shade_pass_fetches(pixels, draws, covered, method_fetches);
+            let floor = FetchFloor::new(
+                pixels,
+                total / pixels as f64,
+                calibration.texel_rate,
+                shade_ms,
+            );
+            let at_loop_bound = (!early_exit).then(|| {
+                let fetches = row.fetches_at_loop_bound(&params, effects);
+                let total = shade_pass_fetches(pixels, draws, covered, fetches);
+                let bound = FetchFloor::new(
+                    pixels,
+                    total / pixels as f64,
+                    calibration.texel_rate,
+                    shade_ms,
+                );
+                LoopBoundFloor {
+                    fetches_per_pixel: bound.fetches_per_pixel,
+                    floor_ms: bound.floor_ms,
+                    ratio: bound.ratio,
+                }
+            });
+            Some(MethodFloor {
+                method: method.id().to_owned(),
+                shade_ms,
+                covered_pixels: stats.count,
+                mean_steps: stats.mean,
+                fetches_per_covered_pixel: f64::from(COMPUTE_GBUFFER_FETCHES) + method_fetches,
+                fetches_per_pixel: floor.fetches_per_pixel,
+                pixels,
+                floor_ms: floor.floor_ms,
+                ratio: floor.ratio,
+                at_loop_bound,
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uncovered_pixels_and_other_draws_cost_one_load() {
+        // 100 pixels, 2 draws, 30 covered at 10 method fetches: 30 × 13 + (200 − 30) × 1.
+        assert_eq!(shade_pass_fetches(100, 2, 30, 10.0), 390.0 + 170.0);
+        assert_eq!(shade_pass_fetches(100, 0, 0, 10.0), 100.0);
+    }
+
+    #[test]
+    fn the_gbuffer_loads_are_those_of_cs_shade() {
+        let text = include_str!("../../shaders/compute.wgsl");
+        let body = &text[text.find("fn cs_shade").expect("cs_shade")..];
+        let loads = body.matches("textureLoad(").count() as u32;
+        assert_eq!(loads, COMPUTE_GBUFFER_FETCHES);
+    }
+}
