@@ -1,7 +1,7 @@
 //! `relief bench --quick`: the sweep runs end to end on the CI's software GPU, and what it writes
 //! is consistent: finite numbers, zero error of the truth against itself, near-zero error of the
 //! parallax methods seen straight down, errors that do not grow with steps, a report sentence for
-//! every threshold, a CSV row per case and non-empty plots.
+//! every threshold, a CSV row per case and non-empty plots with titles.
 
 use std::process::Command;
 
@@ -196,6 +196,7 @@ fn a_quick_bench_writes_consistent_results_a_report_and_plots() {
         assert_eq!(row.split(',').count(), columns, "{row}");
     }
 
+    let mut titles = Vec::new();
     for elevation in [90, 45] {
         let path = out.join(format!("pareto-rock_height-{elevation}.png"));
         let plot = image::open(&path).expect("the plot decodes").to_rgb8();
@@ -205,7 +206,29 @@ fn a_quick_bench_writes_consistent_results_a_report_and_plots() {
             "{} is blank",
             path.display()
         );
+        // The title band above the chart holds only text: without a font it is background.
+        // Glyphs ink thousands of its pixels in many anti-aliased grey levels.
+        let band: Vec<[u8; 3]> = plot
+            .rows()
+            .take(60)
+            .flat_map(|row| row.map(|p| p.0))
+            .collect();
+        let inked = band.iter().filter(|p| **p != first.0).count();
+        let mut levels = band.clone();
+        levels.sort_unstable();
+        levels.dedup();
+        assert!(
+            inked > 2000 && levels.len() > 20,
+            "{}: no title text ({inked} pixels inked in {} colours)",
+            path.display(),
+            levels.len()
+        );
+        titles.push(band);
     }
+    assert_ne!(
+        titles[0], titles[1],
+        "the titles of the 90° and 45° plots do not differ: they do not name the elevation"
+    );
     // FLIP error maps at 45°: normal mapping's differs from the reference's image far more than
     // occlusion mapping's (brighter is a more visible difference).
     let brightness = |method: &str| {
