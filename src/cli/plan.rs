@@ -1,29 +1,35 @@
 //! `relief plan`: what the renderer builds and runs for a scene — the shading path and why, the
-//! passes in order, the pipeline variants, the textures uploaded and the frame's transient
-//! targets, with their GPU memory — measured by drawing one frame headless.
+//! passes in order and those left out, the pipeline variants, the textures uploaded and the
+//! frame's transient targets, each with its reason and GPU memory — measured by drawing one frame
+//! headless. `--json` prints the same as one object.
 
 use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
 use relief_app::scenes::DemoAssets;
-use relief_material::{Effects, ShadingMethod};
+use relief_material::{Effects, ShadingMethod, TextureSlot};
+use relief_render::method::{ShadingPath, spec};
 use relief_render::path_choice::PathRequest;
-use relief_render::{FrameTarget, GpuContext, OFFSCREEN_FORMAT, OffscreenTarget};
+use relief_render::{FrameTarget, GpuContext, OFFSCREEN_FORMAT, OffscreenTarget, VariantKey};
+use serde::Serialize;
 
 /// Arguments of `relief plan`.
 #[derive(Args)]
 pub struct PlanArgs {
-    /// An OBJ file to plan for (default: the bundled rock cube).
-    #[arg(long)]
+    /// A scene file (`.toml`, docs/scenes.md) or an OBJ file (default: the bundled rock cube).
+    pub input: Option<PathBuf>,
+    /// An OBJ file (the older spelling of the positional argument).
+    #[arg(long, conflicts_with = "input")]
     pub obj: Option<PathBuf>,
     /// Folder with the demo's textures and cube OBJ.
     #[arg(long)]
     pub assets: Option<PathBuf>,
-    /// The method every object is drawn with.
-    #[arg(long, default_value = "parallax_offset", value_parser = super::method_parser())]
-    pub method: ShadingMethod,
-    /// Effects of every material (self_shadow, silhouette, depth_offset).
+    /// Draw every object with this method (default: each object's own: the scene file's, or
+    /// parallax_offset for an OBJ or the cube).
+    #[arg(long, value_parser = super::method_parser())]
+    pub method: Option<ShadingMethod>,
+    /// Effects of every material without its own (self_shadow, silhouette, depth_offset).
     #[arg(long, default_value = "")]
     pub effects: Effects,
     /// The shading path: forward, compute, or auto (measure both once here).
@@ -32,13 +38,112 @@ pub struct PlanArgs {
     /// Frame size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = super::parse_size)]
     pub size: (u32, u32),
+    /// Print the plan as JSON (passes, pipelines, textures, transients, each with its reason, and
+    /// gpu_bytes).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The plan of one frame, as `--json` prints it.
+#[derive(Debug, Serialize)]
+pub struct Plan {
+    /// The adapter it was measured on.
+    pub adapter: String,
+    /// Frame size in pixels.
+    pub size: (u32, u32),
+    /// The shading path and why.
+    pub path: Reasoned,
+    /// Passes in the order they run.
+    pub passes: Vec<Reasoned>,
+    /// Passes the renderer can plan but this frame does not need, and why.
+    pub not_planned: Vec<Reasoned>,
+    /// Every pipeline variant compiled when the scene loaded.
+    pub pipelines: Vec<PipelineEntry>,
+    /// The textures uploaded.
+    pub textures: Vec<TextureEntry>,
+    /// The frame's transient targets.
+    pub transients: Vec<Sized>,
+    /// Methods a draw asked for and could not run, the method used instead and why.
+    pub fallbacks: Vec<Fallback>,
+    /// What `method = "auto"` chose, per auto object.
+    pub auto: Vec<serde_json::Value>,
+    /// Pipelines compiled at load, and compiles the frame added (0 when precompiling works).
+    pub compiles: Compiles,
+    /// Textures and transients together, bytes.
+    pub gpu_bytes: u64,
+}
+
+/// A name with its reason.
+#[derive(Debug, Serialize)]
+pub struct Reasoned {
+    /// What.
+    pub name: String,
+    /// Why.
+    pub reason: String,
+}
+
+/// A pipeline variant.
+#[derive(Debug, Serialize)]
+pub struct PipelineEntry {
+    /// Method id.
+    pub method: String,
+    /// Vertex layout.
+    pub layout: String,
+    /// Effects compiled in.
+    pub effects: Vec<String>,
+    /// Whether this frame drew with it.
+    pub drawn: bool,
+    /// Why it exists.
+    pub reason: String,
+}
+
+/// An uploaded texture.
+#[derive(Debug, Serialize)]
+pub struct TextureEntry {
+    /// The material's label.
+    pub material: String,
+    /// Which slot.
+    pub slot: String,
+    /// Bytes, all mip levels.
+    pub bytes: u64,
+    /// The methods drawn with this material that sample it.
+    pub reason: String,
+}
+
+/// A transient target.
+#[derive(Debug, Serialize)]
+pub struct Sized {
+    /// Its graph name.
+    pub name: String,
+    /// Bytes.
+    pub bytes: u64,
+}
+
+/// A method that could not run.
+#[derive(Debug, Serialize)]
+pub struct Fallback {
+    /// Asked for.
+    pub requested: String,
+    /// Drawn instead.
+    pub used: String,
+    /// Why.
+    pub why: String,
+}
+
+/// Pipeline compiles.
+#[derive(Debug, Serialize)]
+pub struct Compiles {
+    /// At load.
+    pub at_load: usize,
+    /// During the frame.
+    pub in_frame: usize,
 }
 
 fn megabytes(bytes: u64) -> String {
     format!("{:.2} MB", bytes as f64 / (1024.0 * 1024.0))
 }
 
-/// Bytes per pixel of the frame's transient targets, by graph resource name.
+/// Bytes of the frame's transient targets, by graph resource name.
 fn transient_bytes(name: &str, size: (u32, u32)) -> Option<u64> {
     let pixels = u64::from(size.0) * u64::from(size.1);
     let shadow = u64::from(relief_render::shadow::SHADOW_MAP_SIZE).pow(2);
@@ -53,8 +158,47 @@ fn transient_bytes(name: &str, size: (u32, u32)) -> Option<u64> {
     })
 }
 
-/// Runs `relief plan`.
-pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
+fn slot_id(slot: TextureSlot) -> &'static str {
+    match slot {
+        TextureSlot::Albedo => "albedo",
+        TextureSlot::Normal => "normal",
+        TextureSlot::Height => "height",
+        TextureSlot::Cone => "cone",
+    }
+}
+
+fn pass_reason(pass: &str, draws: usize, path_reason: &str) -> String {
+    use relief_render::compute_path::{BLIT_PASS, GBUFFER_PASS, SHADE_PASS};
+    match pass {
+        "surface" => format!("draws the {draws} objects' forward variants"),
+        "shadow" => {
+            "the reference draws a self-shadowed material: its depth as the light sees it".into()
+        }
+        GBUFFER_PASS => format!("compute path ({path_reason}): the G-buffer of {draws} objects"),
+        SHADE_PASS => "compute path: each method per pixel in a compute pass".into(),
+        BLIT_PASS => "compute path: the compute pass's result into the frame's format".into(),
+        "overlay" => "a window draws the overlay".into(),
+        other => format!("{other}"),
+    }
+}
+
+fn key_effects(key: &VariantKey) -> Vec<String> {
+    key.effects
+        .ids()
+        .iter()
+        .map(|id| (*id).to_owned())
+        .collect()
+}
+
+/// Loads the input, draws one frame and describes what ran.
+pub fn plan(args: &PlanArgs) -> anyhow::Result<Plan> {
+    let input = args.input.as_ref().or(args.obj.as_ref());
+    // Check a scene file before starting the GPU: a typo should not cost an adapter start-up.
+    if let Some(path) = input
+        && relief_app::FileKind::of(path)? == relief_app::FileKind::Scene
+    {
+        relief_app::scene_file::load(path)?;
+    }
     let gpu = GpuContext::headless()?;
     let adapter = gpu.adapter_description();
     let choice = args.path.resolve(&gpu)?;
@@ -62,9 +206,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     // Path and effects before loading: loading compiles the pipelines they select.
     app.settings.effects = args.effects;
     app.renderer.set_shading_path(choice.path);
-    match &args.obj {
+    match input {
         Some(path) => {
-            app.load_obj(path)
+            app.open(path)
                 .with_context(|| format!("loading {}", path.display()))?;
         }
         None => {
@@ -75,8 +219,10 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             app.load_demo_cube(&assets)?;
         }
     }
-    let precompiled = app.renderer.pipeline_compiles();
-    app.set_method(args.method);
+    let at_load = app.renderer.pipeline_compiles();
+    if let Some(method) = args.method {
+        app.set_method(method);
+    }
     app.update(0.0);
     let target = OffscreenTarget::new(&app.gpu, args.size.0, args.size.1)?;
     let report = app
@@ -88,41 +234,47 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             None,
         )?
         .clone();
-    let mut text = format!("adapter: {adapter}\npath: {}\n", choice.reason);
-    let computed = report
+    let scene = relief_app::systems::extract_system(&app.world, &app.settings);
+
+    let passes = report
         .passes
         .iter()
-        .any(|p| p == relief_render::compute_path::GBUFFER_PASS);
-    if choice.path == relief_render::method::ShadingPath::Compute && !computed {
-        text.push_str("  (no draw's method runs on the compute path: every draw is forward)\n");
+        .map(|pass| Reasoned {
+            name: pass.clone(),
+            reason: pass_reason(pass, scene.draws.len(), &choice.reason),
+        })
+        .collect();
+    let ran = |name: &str| report.passes.iter().any(|p| p == name);
+    let mut not_planned = vec![
+        Reasoned {
+            name: relief_render::views::REFERENCE_PASS.into(),
+            reason: "only the compare views (V in the window) draw the reference's records".into(),
+        },
+        Reasoned {
+            name: "overlay".into(),
+            reason: "only a window draws the overlay".into(),
+        },
+    ];
+    if !ran("shadow") {
+        not_planned.push(Reasoned {
+            name: "shadow".into(),
+            reason:
+                "no object is drawn as the reference with self-shadowing (the marching methods \
+                     shadow from the height map, without a depth pass)"
+                    .into(),
+        });
     }
-    text.push_str(&format!("passes: {}\n", report.passes.join(" → ")));
-    if !report.culled.is_empty() {
-        text.push_str(&format!("culled: {}\n", report.culled.join(", ")));
+    if !ran(relief_render::compute_path::GBUFFER_PASS) {
+        not_planned.push(Reasoned {
+            name: "gbuffer, shade, blit".into(),
+            reason: match choice.path {
+                ShadingPath::Forward => choice.reason.clone(),
+                ShadingPath::Compute => "no drawn method runs on the compute path".into(),
+            },
+        });
     }
-    text.push_str("pipeline variants:\n");
-    for key in &report.variants {
-        let effects = key.effects.ids();
-        text.push_str(&format!(
-            "  {} · {:?}{}\n",
-            key.method.id(),
-            key.layout,
-            if effects.is_empty() {
-                String::new()
-            } else {
-                format!(" · {}", effects.join(", "))
-            }
-        ));
-    }
-    for (requested, used) in &report.degraded {
-        text.push_str(&format!(
-            "  ({} drawn as {}: the mesh has no usable tangents)\n",
-            requested.id(),
-            used.id()
-        ));
-    }
-    // What loading compiled: every variant a method key can switch to, so switching never
-    // compiles (issue 8).
+
+    // Every variant a method key can switch to was compiled at load (issue 8).
     let draws: Vec<_> = app
         .world
         .query::<&relief_app::Renderable>()
@@ -133,57 +285,196 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         draws,
         relief_render::precompile::EffectVariants::CurrentAnd(app.settings.effects),
     );
-    text.push_str(&format!(
-        "precompiled when the scene loaded ({precompiled} pipelines; the frame compiled {} more):\n",
-        app.renderer.pipeline_compiles() - precompiled
-    ));
-    for key in &switchable {
-        let effects = key.effects.ids();
-        text.push_str(&format!(
-            "  {} · {:?}{}{}\n",
-            key.method.id(),
-            key.layout,
-            if effects.is_empty() {
-                String::new()
-            } else {
-                format!(" · {}", effects.join(", "))
-            },
-            if report.variants.contains(key) {
-                " (drawn)"
-            } else {
-                ""
+    let mut pipelines: Vec<PipelineEntry> = report
+        .variants
+        .iter()
+        .chain(
+            switchable
+                .iter()
+                .filter(|key| !report.variants.contains(key)),
+        )
+        .map(|key| {
+            let drawn = report.variants.contains(key);
+            PipelineEntry {
+                method: key.method.id().to_owned(),
+                layout: format!("{:?}", key.layout),
+                effects: key_effects(key),
+                drawn,
+                reason: if drawn {
+                    let count = scene
+                        .draws
+                        .iter()
+                        .filter(|draw| draw.method == key.method)
+                        .count();
+                    format!("{count} draws use it")
+                } else {
+                    format!(
+                        "key {} switches to it; compiled at load so switching never stalls",
+                        spec(key.method).key
+                    )
+                },
             }
-        ));
-    }
-    let mut total = 0u64;
-    text.push_str("textures uploaded:\n");
+        })
+        .collect();
+    pipelines
+        .dedup_by(|a, b| a.method == b.method && a.layout == b.layout && a.effects == b.effects);
+
+    let mut gpu_bytes = 0u64;
+    let mut textures = Vec::new();
     for material in app.renderer.material_ids() {
+        let label = app
+            .renderer
+            .material_textures(material)
+            .map_or_else(|| format!("{material:?}"), |t| t.label().to_owned());
+        let methods: Vec<ShadingMethod> = scene
+            .draws
+            .iter()
+            .filter(|draw| draw.material == material)
+            .map(|draw| draw.method)
+            .collect();
         for (slot, bytes) in app.renderer.texture_memory(material) {
-            total += bytes;
-            text.push_str(&format!(
-                "  material {material:?} {slot:?}: {}\n",
-                megabytes(bytes)
-            ));
+            gpu_bytes += bytes;
+            let mut users: Vec<&str> = methods
+                .iter()
+                .filter(|m| spec(**m).textures.contains(&slot))
+                .map(|m| m.id())
+                .collect();
+            users.sort_unstable();
+            users.dedup();
+            textures.push(TextureEntry {
+                material: label.clone(),
+                slot: slot_id(slot).to_owned(),
+                bytes,
+                reason: if users.is_empty() {
+                    "uploaded by an earlier frame's method".into()
+                } else {
+                    format!("sampled by {}", users.join(", "))
+                },
+            });
         }
     }
-    text.push_str("transient targets:\n");
     let mut names: Vec<&str> = vec!["depth"];
-    if computed {
+    if ran(relief_render::compute_path::GBUFFER_PASS) {
         names.extend([
             relief_render::compute_path::GBUFFER_A,
             relief_render::compute_path::GBUFFER_B,
             relief_render::compute_path::SHADED,
         ]);
     }
-    if report.passes.iter().any(|p| p == "shadow") {
+    if ran("shadow") {
         names.push("shadow map");
     }
-    for name in names {
-        if let Some(bytes) = transient_bytes(name, args.size) {
-            total += bytes;
-            text.push_str(&format!("  {name}: {}\n", megabytes(bytes)));
-        }
+    let transients: Vec<Sized> = names
+        .into_iter()
+        .filter_map(|name| {
+            let bytes = transient_bytes(name, args.size)?;
+            gpu_bytes += bytes;
+            Some(Sized {
+                name: name.to_owned(),
+                bytes,
+            })
+        })
+        .collect();
+    let fallbacks = report
+        .degraded
+        .iter()
+        .map(|(requested, used)| Fallback {
+            requested: requested.id().to_owned(),
+            used: used.id().to_owned(),
+            why: "the mesh has no usable tangent frame".into(),
+        })
+        .collect();
+    Ok(Plan {
+        adapter,
+        size: args.size,
+        path: Reasoned {
+            name: choice.path.id().to_owned(),
+            reason: choice.reason.clone(),
+        },
+        passes,
+        not_planned,
+        pipelines,
+        textures,
+        transients,
+        fallbacks,
+        auto: super::render::auto_json(&app),
+        compiles: Compiles {
+            at_load,
+            in_frame: app.renderer.pipeline_compiles() - at_load,
+        },
+        gpu_bytes,
+    })
+}
+
+/// The plan as the terminal shows it.
+pub fn text(plan: &Plan) -> String {
+    let mut text = format!(
+        "adapter: {}\npath: {} ({})\npasses:\n",
+        plan.adapter, plan.path.name, plan.path.reason
+    );
+    for pass in &plan.passes {
+        text.push_str(&format!("  {} — {}\n", pass.name, pass.reason));
     }
-    text.push_str(&format!("GPU memory of the plan: {}\n", megabytes(total)));
-    super::output::print(&text)
+    text.push_str("not planned:\n");
+    for pass in &plan.not_planned {
+        text.push_str(&format!("  {} — {}\n", pass.name, pass.reason));
+    }
+    text.push_str(&format!(
+        "pipelines ({} compiled at load, {} during the frame):\n",
+        plan.compiles.at_load, plan.compiles.in_frame
+    ));
+    for entry in &plan.pipelines {
+        let effects = if entry.effects.is_empty() {
+            String::new()
+        } else {
+            format!(" · {}", entry.effects.join(", "))
+        };
+        text.push_str(&format!(
+            "  {}{} · {}{} — {}\n",
+            if entry.drawn { "* " } else { "" },
+            entry.method,
+            entry.layout,
+            effects,
+            entry.reason
+        ));
+    }
+    for fallback in &plan.fallbacks {
+        text.push_str(&format!(
+            "  {} drawn as {}: {}\n",
+            fallback.requested, fallback.used, fallback.why
+        ));
+    }
+    for choice in &plan.auto {
+        text.push_str(&format!("  auto: {choice}\n"));
+    }
+    text.push_str("textures uploaded:\n");
+    for texture in &plan.textures {
+        text.push_str(&format!(
+            "  {} {}: {} — {}\n",
+            texture.material,
+            texture.slot,
+            megabytes(texture.bytes),
+            texture.reason
+        ));
+    }
+    text.push_str("transient targets:\n");
+    for target in &plan.transients {
+        text.push_str(&format!("  {}: {}\n", target.name, megabytes(target.bytes)));
+    }
+    text.push_str(&format!(
+        "GPU memory of the plan: {}\n",
+        megabytes(plan.gpu_bytes)
+    ));
+    text
+}
+
+/// Runs `relief plan`.
+pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
+    let plan = plan(args)?;
+    let out = if args.json {
+        serde_json::to_string_pretty(&plan)? + "\n"
+    } else {
+        text(&plan)
+    };
+    super::output::print(&out)
 }

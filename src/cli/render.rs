@@ -128,7 +128,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
 }
 
 /// What `method = "auto"` chose for each auto draw in the last frame (empty without any).
-fn auto_json(app: &relief_app::App) -> Vec<serde_json::Value> {
+pub(crate) fn auto_json(app: &relief_app::App) -> Vec<serde_json::Value> {
     relief_app::systems::auto_choices(&app.world)
         .iter()
         .map(|(entity, choice)| {

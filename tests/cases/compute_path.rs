@@ -45,42 +45,70 @@ fn relief(args: &[&str]) -> (bool, String, String) {
     )
 }
 
-/// `relief plan` says which path runs and why, and lists only what that path builds.
+fn plan_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["plan", "--json", "--size", "64x64"];
+    all.extend_from_slice(args);
+    let (ok, out, stderr) = relief(&all);
+    assert!(ok, "relief {all:?}: {stderr}");
+    serde_json::from_str(&out).unwrap_or_else(|e| panic!("plan --json is JSON ({e}): {out}"))
+}
+
+fn names(list: &serde_json::Value) -> Vec<String> {
+    list.as_array()
+        .expect("a list")
+        .iter()
+        .map(|entry| entry["name"].as_str().expect("a name").to_owned())
+        .collect()
+}
+
+/// `relief plan` says which path runs and why, and lists only what that path builds, each item
+/// with its reason and memory.
 #[test]
 fn the_plan_shows_the_path_its_passes_and_their_memory() {
     if super::support::gpu().is_none() {
         return;
     }
-    let (ok, compute, stderr) = relief(&[
-        "plan",
-        "--method",
-        "occlusion",
-        "--path",
-        "compute",
-        "--size",
-        "64x64",
-    ]);
-    assert!(ok, "{stderr}");
+    let compute = plan_json(&["--method", "occlusion", "--path", "compute"]);
+    assert_eq!(compute["path"]["name"], "compute");
+    assert_eq!(compute["path"]["reason"], "compute: asked for with --path");
+    assert_eq!(names(&compute["passes"]), ["gbuffer", "shade", "blit"]);
+    let transients = compute["transients"].as_array().expect("transients");
+    let gbuffer = transients
+        .iter()
+        .find(|t| t["name"] == "gbuffer a")
+        .expect("the G-buffer is listed");
+    assert_eq!(gbuffer["bytes"], 64 * 64 * 16);
+    assert!(!transients.iter().any(|t| t["name"] == "shadow map"));
+    let total: u64 = transients
+        .iter()
+        .chain(compute["textures"].as_array().expect("textures"))
+        .map(|t| t["bytes"].as_u64().expect("bytes"))
+        .sum();
+    assert_eq!(compute["gpu_bytes"], total);
+    assert_eq!(compute["compiles"]["in_frame"], 0, "compiled at load");
+
+    let forward = plan_json(&["--method", "flat", "--path", "forward"]);
+    assert_eq!(names(&forward["passes"]), ["surface"]);
+    assert!(names(&forward["not_planned"]).contains(&"reference records".to_owned()));
+    // Flat shading samples only the albedo: nothing else is uploaded, and it says why.
+    let textures = forward["textures"].as_array().expect("textures");
+    assert_eq!(textures.len(), 1, "{textures:?}");
+    assert_eq!(textures[0]["slot"], "albedo");
+    assert_eq!(textures[0]["reason"], "sampled by flat");
+    let pipelines = forward["pipelines"].as_array().expect("pipelines");
     assert!(
-        compute.contains("path: compute: asked for with --path"),
-        "{compute}"
+        pipelines
+            .iter()
+            .any(|p| p["method"] == "flat" && p["drawn"] == true)
     );
     assert!(
-        compute.contains("passes: gbuffer → shade → blit"),
-        "{compute}"
+        pipelines
+            .iter()
+            .filter(|p| p["drawn"] == false)
+            .all(|p| p["reason"].as_str().is_some_and(|r| r.starts_with("key "))),
+        "every other pipeline is there for a method key: {pipelines:?}"
     );
-    assert!(compute.contains("gbuffer a: 0.06 MB"), "{compute}");
-    assert!(!compute.contains("shadow map"), "{compute}");
-    let (ok, forward, stderr) = relief(&[
-        "plan", "--method", "flat", "--path", "forward", "--size", "64x64",
-    ]);
-    assert!(ok, "{stderr}");
-    assert!(forward.contains("passes: surface\n"), "{forward}");
-    // Flat shading samples only the albedo: nothing else is uploaded.
-    assert!(
-        forward.contains("Albedo") && !forward.contains("Height"),
-        "{forward}"
-    );
+
     let (ok, auto, stderr) = relief(&["plan", "--path", "auto", "--size", "64x64"]);
     assert!(ok, "{stderr}");
     assert!(
@@ -89,4 +117,45 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     );
     let (ok, _, stderr) = relief(&["plan", "--path", "sideways"]);
     assert!(!ok && stderr.contains("sideways"), "{stderr}");
+}
+
+/// A scene file's plan: a self-shadowed reference brings the shadow pass and its map, with the
+/// reason; a broken scene file is refused before the GPU starts, naming the file.
+#[test]
+fn a_scene_files_plan_lists_what_its_materials_need() {
+    if super::support::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scene = dir.path().join("shadowed.toml");
+    std::fs::write(
+        &scene,
+        "camera = \"auto\"\n[[objects]]\nshape = \"plane\"\nmaterial = { method = \"reference\", effects = [\"self_shadow\"] }\n",
+    )
+    .expect("scene written");
+    let plan = plan_json(&[scene.to_str().expect("utf-8 path"), "--path", "forward"]);
+    let passes = plan["passes"].as_array().expect("passes");
+    let shadow = passes
+        .iter()
+        .find(|p| p["name"] == "shadow")
+        .unwrap_or_else(|| panic!("a shadow pass: {passes:?}"));
+    assert!(
+        shadow["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("self-shadowed"))
+    );
+    assert!(
+        plan["transients"]
+            .as_array()
+            .expect("transients")
+            .iter()
+            .any(|t| t["name"] == "shadow map")
+    );
+    std::fs::write(&scene, "[[objects]]\nshape = \"cube\"\nscael = 2\n").expect("written");
+    let (ok, _, stderr) = relief(&["plan", scene.to_str().expect("utf-8 path"), "--json"]);
+    assert!(!ok, "a broken scene is refused");
+    assert!(
+        stderr.contains("shadowed.toml") && stderr.contains("scael"),
+        "{stderr}"
+    );
 }
