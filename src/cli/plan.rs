@@ -178,7 +178,7 @@ fn pass_reason(pass: &str, draws: usize, path_reason: &str) -> String {
         SHADE_PASS => "compute path: each method per pixel in a compute pass".into(),
         BLIT_PASS => "compute path: the compute pass's result into the frame's format".into(),
         "overlay" => "a window draws the overlay".into(),
-        other => format!("{other}"),
+        other => other.to_owned(),
     }
 }
 
