@@ -296,3 +296,138 @@ fn an_auto_camera_frames_every_object() {
     }
     assert_eq!(centres, 6);
 }
+
+/// A corpus of broken scene files through `relief render`: each exits 1 (never a panic or a
+/// signal) with an error naming the file and what is wrong, and writes nothing.
+#[test]
+fn a_corpus_of_broken_scene_files_fails_cleanly_through_the_cli() {
+    let dir = scratch("scenes-corpus");
+    std::fs::write(dir.join("cube.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").expect("obj");
+    std::fs::write(
+        dir.join("textured.obj"),
+        "mtllib textured.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl m\nf 1/1 2/2 3/3\n",
+    )
+    .expect("obj");
+    std::fs::write(dir.join("textured.mtl"), "newmtl m\nmap_Kd corrupt.png\n").expect("mtl");
+    std::fs::write(dir.join("corrupt.png"), b"\x89PNG\r\n\x1a\nnot really").expect("png");
+    // (file, text, what the message must contain besides the file name)
+    let corpus: &[(&str, &str, &str)] = &[
+        (
+            "syntax.toml",
+            "[[objects]\nshape = \"cube\"\n",
+            "syntax.toml:1",
+        ),
+        (
+            "unterminated.toml",
+            "background = [0.1, 0.2\n",
+            "unterminated.toml",
+        ),
+        (
+            "unknown_key.toml",
+            "[[objects]]\nshape = \"cube\"\nsize = 2\n",
+            "`size`",
+        ),
+        (
+            "no_source.toml",
+            "[[objects]]\ntranslation = [0.0, 0.0, 0.0]\n",
+            "objects[0]",
+        ),
+        (
+            "both_sources.toml",
+            "[[objects]]\nshape = \"cube\"\nobj = \"cube.obj\"\n",
+            "objects[0]",
+        ),
+        (
+            "bad_shape.toml",
+            "[[objects]]\nshape = \"teapot\"\n",
+            "teapot",
+        ),
+        (
+            "missing_obj.toml",
+            "[[objects]]\nobj = \"nowhere/gone.obj\"\n",
+            "gone.obj",
+        ),
+        (
+            "nan_translation.toml",
+            "[[objects]]\nshape = \"cube\"\ntranslation = [nan, 0.0, 0.0]\n",
+            "toml:3: objects[0].translation",
+        ),
+        (
+            "inf_rotation.toml",
+            "[[objects]]\nshape = \"cube\"\nrotation = [0.0, inf, 0.0]\n",
+            "toml:3: objects[0].rotation",
+        ),
+        (
+            "zero_scale.toml",
+            "[[objects]]\nshape = \"cube\"\nscale = 0.0\n",
+            "objects[0].scale",
+        ),
+        (
+            "nan_ambient.toml",
+            "ambient = nan\n[[objects]]\nshape = \"cube\"\n",
+            "ambient",
+        ),
+        ("no_objects.toml", "ambient = 0.2\n", "no objects"),
+        (
+            "absurd_grid.toml",
+            "[[objects]]\nshape = \"cube\"\ninstances = { grid = [100000, 100000, 100000] }\n",
+            "10000",
+        ),
+        (
+            "bad_method.toml",
+            "[[objects]]\nshape = \"cube\"\nmaterial = { method = \"magic\" }\n",
+            "magic",
+        ),
+        (
+            "bad_effect.toml",
+            "[[objects]]\nshape = \"cube\"\nmaterial = { effects = [\"bloom\"] }\n",
+            "bloom",
+        ),
+        (
+            "negative_steps.toml",
+            "[[objects]]\nshape = \"cube\"\nmaterial = { steps = -4 }\n",
+            "steps",
+        ),
+        (
+            "bad_camera.toml",
+            "camera = \"orbit\"\n[[objects]]\nshape = \"cube\"\n",
+            "camera",
+        ),
+        (
+            "zero_direction.toml",
+            "[[lights]]\nkind = \"directional\"\ndirection = [0.0, 0.0, 0.0]\n[[objects]]\nshape = \"cube\"\n",
+            "direction",
+        ),
+        ("binary.toml", "\u{0}\u{1}\u{2}garbage", "binary.toml"),
+    ];
+    let mut failures = Vec::new();
+    for (name, text, needle) in corpus {
+        let path = write(&dir, name, text);
+        let out = dir.join(format!("out-{name}"));
+        let output = Command::new("timeout")
+            .arg("60")
+            .arg(env!("CARGO_BIN_EXE_relief"))
+            .arg("render")
+            .arg(&path)
+            .args(["--size", "32x32", "--out"])
+            .arg(&out)
+            .output()
+            .expect("relief runs");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        let problem = if output.status.code() != Some(1) {
+            Some(format!("exit {:?}", output.status.code()))
+        } else if stderr.contains("panicked") {
+            Some("panicked".to_owned())
+        } else if !stderr.contains(name) || !stderr.contains(needle) {
+            Some(format!("message lacks {name} or {needle:?}"))
+        } else if out.join("frame.png").exists() {
+            Some("wrote a frame".to_owned())
+        } else {
+            None
+        };
+        if let Some(problem) = problem {
+            failures.push(format!("{name}: {problem}: {stderr}"));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

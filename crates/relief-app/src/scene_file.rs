@@ -398,6 +398,26 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
             Err(fail(Some(span), Some(key), "must be finite numbers".into()))
         }
     };
+    // The line of `field = …` inside a table's span (the table's own span when it is written
+    // inline), so a bad value is reported where it is written.
+    let field_span = |span: &std::ops::Range<usize>, field: &str| {
+        // A `[[table]]`'s span may end at its header: read on to the next header.
+        let body = text.get(span.start..).unwrap_or_default();
+        let mut offset = 0;
+        for (number, line) in body.split_inclusive('\n').enumerate() {
+            let trimmed = line.trim_start();
+            if number > 0 && trimmed.starts_with('[') && span.start + offset >= span.end {
+                break;
+            }
+            if let Some(rest) = trimmed.strip_prefix(field)
+                && rest.trim_start().starts_with('=')
+            {
+                return span.start + offset..span.start + offset + line.len();
+            }
+            offset += line.len();
+        }
+        span.clone()
+    };
     let whole = 0..0;
     finite(&file.background, whole.clone(), "background".into())?;
     finite(&[file.ambient], whole.clone(), "ambient".into())?;
@@ -594,10 +614,17 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
             }
         };
         let scale = spec.scale.vec();
-        let mut all = spec.translation.to_vec();
-        all.extend(spec.rotation);
-        all.extend(scale);
-        finite(&all, span.clone(), format!("objects[{index}]"))?;
+        for (field, values) in [
+            ("translation", &spec.translation[..]),
+            ("rotation", &spec.rotation[..]),
+            ("scale", &scale[..]),
+        ] {
+            finite(
+                values,
+                field_span(&span, field),
+                format!("objects[{index}].{field}"),
+            )?;
+        }
         if scale.iter().any(|s| s.abs() < 1e-6) {
             return Err(fail(
                 Some(span),
@@ -713,11 +740,18 @@ pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
                     for (copy, entry) in list.iter().enumerate() {
                         let one = entry.get_ref();
                         let scale = one.scale.vec();
-                        let mut all = one.translation.to_vec();
-                        all.extend(one.rotation);
-                        all.extend(scale);
                         let name = format!("objects[{index}].instances.list[{copy}]");
-                        finite(&all, entry.span(), name.clone())?;
+                        for (field, values) in [
+                            ("translation", &one.translation[..]),
+                            ("rotation", &one.rotation[..]),
+                            ("scale", &scale[..]),
+                        ] {
+                            finite(
+                                values,
+                                field_span(&entry.span(), field),
+                                format!("{name}.{field}"),
+                            )?;
+                        }
                         if scale.iter().any(|s| s.abs() < 1e-6) {
                             return Err(fail(
                                 Some(entry.span()),
