@@ -108,7 +108,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         "culled": report.culled,
         "variants": variants,
         "degraded": report.degraded.iter().map(|(a, b)| [a.id(), b.id()]).collect::<Vec<_>>(),
-        "auto": auto_json(&app),
+        "auto": relief_app::plan::auto_json(&app),
         "gpu_ms": gpu_ms,
         "wall_ms_per_frame": wall_ms,
         "warnings": warnings,
@@ -125,24 +125,4 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         png.display(),
         json_path.display()
     ))
-}
-
-/// What `method = "auto"` chose for each auto draw in the last frame (empty without any).
-pub(crate) fn auto_json(app: &relief_app::App) -> Vec<serde_json::Value> {
-    relief_app::systems::auto_choices(&app.world)
-        .iter()
-        .map(|(entity, choice)| {
-            serde_json::json!({
-                "entity": entity.id(),
-                "method": choice.method.id(),
-                "steps": choice.steps,
-                "error_px": choice.error_px,
-                "within_budget": choice.within_budget,
-                "table_gpu_ms": choice.gpu_ms,
-                "elevation_deg": choice.elevation,
-                "pixels_per_texel": choice.pixels_per_texel,
-                "extrapolated": choice.extrapolated,
-            })
-        })
-        .collect()
 }

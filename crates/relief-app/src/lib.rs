@@ -12,6 +12,7 @@ pub mod auto_method;
 pub mod components;
 pub mod headless;
 pub mod overlay;
+pub mod plan;
 mod precompile;
 pub mod scene_file;
 pub mod scenes;

@@ -24,6 +24,8 @@ pub struct OverlayStats {
     pub view_stats: Vec<ViewStat>,
     /// The frame's size in pixels (where the strips and the legend are).
     pub frame_size: (u32, u32),
+    /// What the renderer planned for the scene and why (refreshed every few frames).
+    pub plan: Option<crate::plan::Plan>,
 }
 
 /// Builds the overlay's widgets, editing `settings` in place.
@@ -33,63 +35,82 @@ pub fn overlay_ui(ctx: &egui::Context, settings: &mut Settings, stats: &OverlayS
         .default_pos([12.0, 12.0])
         .resizable(false)
         .show(ctx, |ui| {
-            let current = spec(settings.method);
-            ui.label(egui::RichText::new(current.label).strong());
-            for row in all_specs() {
-                let mut chosen = settings.method;
-                if ui
-                    .radio_value(&mut chosen, row.method, format!("{}  {}", row.key, row.label))
-                    .changed()
-                {
-                    settings.requested_method = Some(chosen);
-                }
-            }
-            for (requested, used) in &stats.degraded {
-                ui.colored_label(
-                    egui::Color32::YELLOW,
-                    format!("{} needs tangents; drawn {}", requested.id(), used.id()),
-                );
-            }
-            if let Some(error) = &settings.shader_error {
-                ui.colored_label(egui::Color32::LIGHT_RED, format!("not loaded; still showing the last good version:\n{error}"));
-            }
-            ui.separator();
-            ui.label(format!("frame: {:.2} ms", stats.frame_ms));
-            if stats.pass_timings.is_empty() {
-                ui.label("GPU pass times: not available on this adapter");
-            }
-            let total: f64 = stats.pass_timings.iter().map(|t| t.milliseconds).sum();
-            // A split view times two passes a strip: the list folds so the panel still fits.
-            egui::CollapsingHeader::new(format!("GPU {total:.3} ms in {} passes", stats.pass_timings.len()))
-                .default_open(stats.pass_timings.len() <= 4)
-                .show(ui, |ui| {
-                    for timing in &stats.pass_timings {
-                        ui.label(format!("{}: {:.3} ms", timing.pass, timing.milliseconds));
-                    }
-                });
-            ui.small(&stats.adapter);
-            ui.small(&stats.path);
-            ui.separator();
-            view_panel(ui, settings, stats);
-            ui.separator();
-            parameter_sliders(ui, settings, current.params);
-            effect_toggles(ui, settings, current.effects);
-            ui.separator();
-            ui.add(
-                egui::Slider::new(
-                    &mut settings.light_angle,
-                    -std::f32::consts::PI..=std::f32::consts::PI,
-                )
-                .text("light angle"),
-            );
-            ui.add(egui::Slider::new(&mut settings.light_height, -4.0..=6.0).text("light height"));
-            ui.checkbox(&mut settings.paused, "paused (Space)");
-            let keys: Vec<&str> = all_specs().map(|row| row.key).collect();
-            ui.small(format!(
-                "{} or click: method · V: views · drag: orbit · wheel: zoom · R: reload shaders · F1: hide · Esc: quit",
-                keys.join("/")
-            ));
+            // A small window still reaches every control.
+            egui::ScrollArea::vertical().show(ui, |ui| main_panel(ui, settings, stats));
         });
+}
+
+/// The overlay window's contents.
+fn main_panel(ui: &mut egui::Ui, settings: &mut Settings, stats: &OverlayStats) {
+    let current = spec(settings.method);
+    ui.label(egui::RichText::new(current.label).strong());
+    for row in all_specs() {
+        let mut chosen = settings.method;
+        if ui
+            .radio_value(
+                &mut chosen,
+                row.method,
+                format!("{}  {}", row.key, row.label),
+            )
+            .changed()
+        {
+            settings.requested_method = Some(chosen);
+        }
+    }
+    for (requested, used) in &stats.degraded {
+        ui.colored_label(
+            egui::Color32::YELLOW,
+            format!("{} needs tangents; drawn {}", requested.id(), used.id()),
+        );
+    }
+    if let Some(error) = &settings.shader_error {
+        ui.colored_label(
+            egui::Color32::LIGHT_RED,
+            format!("not loaded; still showing the last good version:\n{error}"),
+        );
+    }
+    ui.separator();
+    ui.label(format!("frame: {:.2} ms", stats.frame_ms));
+    if stats.pass_timings.is_empty() {
+        ui.label("GPU pass times: not available on this adapter");
+    }
+    let total: f64 = stats.pass_timings.iter().map(|t| t.milliseconds).sum();
+    // A split view times two passes a strip: the list folds so the panel still fits.
+    egui::CollapsingHeader::new(format!(
+        "GPU {total:.3} ms in {} passes",
+        stats.pass_timings.len()
+    ))
+    .default_open(stats.pass_timings.len() <= 4)
+    .show(ui, |ui| {
+        for timing in &stats.pass_timings {
+            ui.label(format!("{}: {:.3} ms", timing.pass, timing.milliseconds));
+        }
+    });
+    ui.small(&stats.adapter);
+    ui.small(&stats.path);
+    ui.separator();
+    view_panel(ui, settings, stats);
+    if let Some(plan) = &stats.plan {
+        plan_panel(ui, plan);
+    }
+    ui.separator();
+    parameter_sliders(ui, settings, current.params);
+    effect_toggles(ui, settings, current.effects);
+    ui.separator();
+    ui.add(
+        egui::Slider::new(
+            &mut settings.light_angle,
+            -std::f32::consts::PI..=std::f32::consts::PI,
+        )
+        .text("light angle"),
+    );
+    ui.add(egui::Slider::new(&mut settings.light_height, -4.0..=6.0).text("light height"));
+    ui.checkbox(&mut settings.paused, "paused (Space)");
+    let keys: Vec<&str> = all_specs().map(|row| row.key).collect();
+    ui.small(format!(
+        "{} or click: method · V: views · drag: orbit · wheel: zoom · R: reload shaders · F1: hide · Esc: quit",
+        keys.join("/")
+    ));
 }
 
 /// The compare view's controls and figures: which view, the strips' methods, the error scale,
@@ -155,6 +176,65 @@ fn view_panel(ui: &mut egui::Ui, settings: &mut Settings, stats: &OverlayStats) 
             }
         ));
     }
+}
+
+/// The render plan, folded: what runs and why, what was left out and why, and the memory.
+fn plan_panel(ui: &mut egui::Ui, plan: &crate::plan::Plan) {
+    let drawn = plan.pipelines.iter().filter(|p| p.drawn).count();
+    egui::CollapsingHeader::new(format!(
+        "plan: {} passes · {drawn} of {} pipelines drawn · {}",
+        plan.passes.len(),
+        plan.pipelines.len(),
+        crate::plan::megabytes(plan.gpu_bytes)
+    ))
+    .default_open(false)
+    .show(ui, |ui| {
+        for pass in &plan.passes {
+            ui.small(format!("{} — {}", pass.name, pass.reason));
+        }
+        ui.small("not planned:");
+        for pass in &plan.not_planned {
+            ui.small(format!("  {} — {}", pass.name, pass.reason));
+        }
+        for entry in plan.pipelines.iter().filter(|p| p.drawn) {
+            ui.small(format!(
+                "pipeline {} {} — {}",
+                entry.method,
+                entry.effects.join("+"),
+                entry.reason
+            ));
+        }
+        ui.small(format!(
+            "{} more compiled at load for the method keys; {} compiled since",
+            plan.pipelines.len() - drawn,
+            plan.compiles.in_frame
+        ));
+        for texture in &plan.textures {
+            ui.small(format!(
+                "{} {}: {} — {}",
+                texture.material,
+                texture.slot,
+                crate::plan::megabytes(texture.bytes),
+                texture.reason
+            ));
+        }
+        for target in &plan.transients {
+            ui.small(format!(
+                "{}: {}",
+                target.name,
+                crate::plan::megabytes(target.bytes)
+            ));
+        }
+        for fallback in &plan.fallbacks {
+            ui.colored_label(
+                egui::Color32::YELLOW,
+                format!(
+                    "{} drawn as {}: {}",
+                    fallback.requested, fallback.used, fallback.why
+                ),
+            );
+        }
+    });
 }
 
 /// Labels on the frame itself: each strip's method and border (split view), the ramp's scale

@@ -94,6 +94,9 @@ struct Handler {
     error: Option<WindowError>,
 }
 
+/// Frames between two refreshes of the overlay's render plan.
+const PLAN_REFRESH_FRAMES: u32 = 30;
+
 struct Running {
     window: Arc<Window>,
     surface: wgpu::Surface<'static>,
@@ -107,6 +110,11 @@ struct Running {
     path: String,
     /// Hot reload of the shown files and the shaders; `None` when the platform's watcher failed.
     watcher: Option<crate::watch::SceneWatcher>,
+    /// The overlay's render plan, and frames since it was made.
+    plan: Option<crate::plan::Plan>,
+    plan_age: u32,
+    /// Pipelines compiled when the first scene had loaded (later compiles are the plan's news).
+    compiles_at_load: usize,
 }
 
 impl Running {
@@ -189,6 +197,7 @@ impl Running {
             None,
             Some(app.gpu.device.limits().max_texture_dimension_2d as usize),
         );
+        let app_compiles = app.renderer.pipeline_compiles();
         Ok(Self {
             window,
             surface,
@@ -200,6 +209,9 @@ impl Running {
             frame_ms: 0.0,
             path: format!("path {}", path.reason),
             watcher,
+            plan: None,
+            plan_age: 0,
+            compiles_at_load: app_compiles,
         })
     }
 
@@ -260,6 +272,7 @@ impl Running {
             path: self.path.clone(),
             view_stats: self.app.last_report().view_stats.clone(),
             frame_size: (self.config.width, self.config.height),
+            plan: self.plan.clone(),
         };
         let raw_input = self.egui_state.take_egui_input(&self.window);
         let ctx = self.egui_state.egui_ctx().clone();
@@ -286,6 +299,18 @@ impl Running {
                 None
             };
         self.app.render(target, overlay)?;
+        // The plan changes with the scene and the user's switches, not every frame.
+        if self.plan.is_none() || self.plan_age >= PLAN_REFRESH_FRAMES {
+            self.plan = Some(crate::plan::build(
+                &self.app,
+                self.app.last_report(),
+                (self.app.renderer.shading_path(), &self.path),
+                (self.config.width, self.config.height),
+                self.compiles_at_load,
+            ));
+            self.plan_age = 0;
+        }
+        self.plan_age += 1;
         self.window.pre_present_notify();
         self.app.gpu.queue.present(frame);
         Ok(())

@@ -1,0 +1,422 @@
+//! The render plan of a frame, in words: which passes ran and why, which the renderer left out
+//! and why, the pipelines compiled (those drawn, and those a method key can switch to), the
+//! textures uploaded with the methods that sample them, the transient targets, fallbacks and
+//! `method = "auto"` choices, with GPU memory. `relief plan` prints it (text or `--json`); the
+//! window's overlay shows it.
+
+use relief_material::{ShadingMethod, TextureSlot};
+use relief_render::method::{ShadingPath, spec};
+use relief_render::{FrameReport, VariantKey};
+use serde::Serialize;
+
+use crate::App;
+
+/// The plan of one frame, as `--json` prints it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    /// The adapter it was measured on.
+    pub adapter: String,
+    /// Frame size in pixels.
+    pub size: (u32, u32),
+    /// The shading path and why.
+    pub path: Reasoned,
+    /// Passes in the order they run.
+    pub passes: Vec<Reasoned>,
+    /// Passes the renderer can plan but this frame does not need, and why.
+    pub not_planned: Vec<Reasoned>,
+    /// Every pipeline variant compiled when the scene loaded.
+    pub pipelines: Vec<PipelineEntry>,
+    /// The textures uploaded.
+    pub textures: Vec<TextureEntry>,
+    /// The frame's transient targets.
+    pub transients: Vec<Sized>,
+    /// Methods a draw asked for and could not run, the method used instead and why.
+    pub fallbacks: Vec<Fallback>,
+    /// What `method = "auto"` chose, per auto object.
+    pub auto: Vec<serde_json::Value>,
+    /// Pipelines compiled at load, and compiles the frame added (0 when precompiling works).
+    pub compiles: Compiles,
+    /// Textures and transients together, bytes.
+    pub gpu_bytes: u64,
+}
+
+/// A name with its reason.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Reasoned {
+    /// What.
+    pub name: String,
+    /// Why.
+    pub reason: String,
+}
+
+/// A pipeline variant.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PipelineEntry {
+    /// Method id.
+    pub method: String,
+    /// Vertex layout.
+    pub layout: String,
+    /// Effects compiled in.
+    pub effects: Vec<String>,
+    /// Whether this frame drew with it.
+    pub drawn: bool,
+    /// Why it exists.
+    pub reason: String,
+}
+
+/// An uploaded texture.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TextureEntry {
+    /// The material's label.
+    pub material: String,
+    /// Which slot.
+    pub slot: String,
+    /// Bytes, all mip levels.
+    pub bytes: u64,
+    /// The methods drawn with this material that sample it.
+    pub reason: String,
+}
+
+/// A transient target.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sized {
+    /// Its graph name.
+    pub name: String,
+    /// Bytes.
+    pub bytes: u64,
+}
+
+/// A method that could not run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Fallback {
+    /// Asked for.
+    pub requested: String,
+    /// Drawn instead.
+    pub used: String,
+    /// Why.
+    pub why: String,
+}
+
+/// Pipeline compiles.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Compiles {
+    /// At load.
+    pub at_load: usize,
+    /// During the frame.
+    pub in_frame: usize,
+}
+
+/// `bytes` as megabytes for people.
+pub fn megabytes(bytes: u64) -> String {
+    format!("{:.2} MB", bytes as f64 / (1024.0 * 1024.0))
+}
+
+/// Bytes of the frame's transient targets, by graph resource name.
+fn transient_bytes(name: &str, size: (u32, u32)) -> Option<u64> {
+    let pixels = u64::from(size.0) * u64::from(size.1);
+    let shadow = u64::from(relief_render::shadow::SHADOW_MAP_SIZE).pow(2);
+    Some(match name {
+        "depth" => pixels * 4,
+        relief_render::compute_path::GBUFFER_A | relief_render::compute_path::GBUFFER_B => {
+            pixels * 16
+        }
+        relief_render::compute_path::SHADED => pixels * 16,
+        "shadow map" => shadow * 4,
+        _ => return None,
+    })
+}
+
+fn slot_id(slot: TextureSlot) -> &'static str {
+    match slot {
+        TextureSlot::Albedo => "albedo",
+        TextureSlot::Normal => "normal",
+        TextureSlot::Height => "height",
+        TextureSlot::Cone => "cone",
+    }
+}
+
+fn pass_reason(pass: &str, draws: usize, path_reason: &str) -> String {
+    use relief_render::compute_path::{BLIT_PASS, GBUFFER_PASS, SHADE_PASS};
+    match pass {
+        "surface" => format!("draws the {draws} objects' forward variants"),
+        "shadow" => {
+            "the reference draws a self-shadowed material: its depth as the light sees it".into()
+        }
+        GBUFFER_PASS => format!("compute path ({path_reason}): the G-buffer of {draws} objects"),
+        SHADE_PASS => "compute path: each method per pixel in a compute pass".into(),
+        BLIT_PASS => "compute path: the compute pass's result into the frame's format".into(),
+        "overlay" => "a window draws the overlay".into(),
+        other => other.to_owned(),
+    }
+}
+
+fn key_effects(key: &VariantKey) -> Vec<String> {
+    key.effects
+        .ids()
+        .iter()
+        .map(|id| (*id).to_owned())
+        .collect()
+}
+
+/// The plan of the frame `report` describes, drawn by `app` at `size` on the shading path
+/// `path` (with the reason it was chosen); `at_load` is the pipeline count after loading.
+pub fn build(
+    app: &App,
+    report: &FrameReport,
+    path: (ShadingPath, &str),
+    size: (u32, u32),
+    at_load: usize,
+) -> Plan {
+    let scene = crate::systems::extract_system(&app.world, &app.settings);
+
+    let passes = report
+        .passes
+        .iter()
+        .map(|pass| Reasoned {
+            name: pass.clone(),
+            reason: pass_reason(pass, scene.draws.len(), path.1),
+        })
+        .collect();
+    let ran = |name: &str| report.passes.iter().any(|p| p == name);
+    let mut not_planned = vec![
+        Reasoned {
+            name: relief_render::views::REFERENCE_PASS.into(),
+            reason: "only the compare views (V in the window) draw the reference's records".into(),
+        },
+        Reasoned {
+            name: "overlay".into(),
+            reason: "only a window draws the overlay".into(),
+        },
+    ];
+    if !ran("shadow") {
+        not_planned.push(Reasoned {
+            name: "shadow".into(),
+            reason:
+                "no object is drawn as the reference with self-shadowing (the marching methods \
+                     shadow from the height map, without a depth pass)"
+                    .into(),
+        });
+    }
+    if !ran(relief_render::compute_path::GBUFFER_PASS) {
+        not_planned.push(Reasoned {
+            name: "gbuffer, shade, blit".into(),
+            reason: match path.0 {
+                ShadingPath::Forward => path.1.to_owned(),
+                ShadingPath::Compute => "no drawn method runs on the compute path".into(),
+            },
+        });
+    }
+
+    // Every variant a method key can switch to was compiled at load (issue 8).
+    let draws: Vec<_> = app
+        .world
+        .query::<&crate::Renderable>()
+        .iter()
+        .map(|r| (r.mesh, r.material))
+        .collect();
+    let switchable = app.renderer.switchable_variants(
+        draws,
+        relief_render::precompile::EffectVariants::CurrentAnd(app.settings.effects),
+    );
+    let mut pipelines: Vec<PipelineEntry> = report
+        .variants
+        .iter()
+        .chain(
+            switchable
+                .iter()
+                .filter(|key| !report.variants.contains(key)),
+        )
+        .map(|key| {
+            let drawn = report.variants.contains(key);
+            PipelineEntry {
+                method: key.method.id().to_owned(),
+                layout: format!("{:?}", key.layout),
+                effects: key_effects(key),
+                drawn,
+                reason: if drawn {
+                    let count = scene
+                        .draws
+                        .iter()
+                        .filter(|draw| draw.method == key.method)
+                        .count();
+                    format!("{count} draws use it")
+                } else {
+                    format!(
+                        "key {} switches to it; compiled at load so switching never stalls",
+                        spec(key.method).key
+                    )
+                },
+            }
+        })
+        .collect();
+    pipelines
+        .dedup_by(|a, b| a.method == b.method && a.layout == b.layout && a.effects == b.effects);
+
+    let mut gpu_bytes = 0u64;
+    let mut textures = Vec::new();
+    for material in app.renderer.material_ids() {
+        let label = app
+            .renderer
+            .material_textures(material)
+            .map_or_else(|| format!("{material:?}"), |t| t.label().to_owned());
+        let methods: Vec<ShadingMethod> = scene
+            .draws
+            .iter()
+            .filter(|draw| draw.material == material)
+            .map(|draw| draw.method)
+            .collect();
+        for (slot, bytes) in app.renderer.texture_memory(material) {
+            gpu_bytes += bytes;
+            let mut users: Vec<&str> = methods
+                .iter()
+                .filter(|m| spec(**m).textures.contains(&slot))
+                .map(|m| m.id())
+                .collect();
+            users.sort_unstable();
+            users.dedup();
+            textures.push(TextureEntry {
+                material: label.clone(),
+                slot: slot_id(slot).to_owned(),
+                bytes,
+                reason: if users.is_empty() {
+                    "uploaded by an earlier frame's method".into()
+                } else {
+                    format!("sampled by {}", users.join(", "))
+                },
+            });
+        }
+    }
+    let mut names: Vec<&str> = vec!["depth"];
+    if ran(relief_render::compute_path::GBUFFER_PASS) {
+        names.extend([
+            relief_render::compute_path::GBUFFER_A,
+            relief_render::compute_path::GBUFFER_B,
+            relief_render::compute_path::SHADED,
+        ]);
+    }
+    if ran("shadow") {
+        names.push("shadow map");
+    }
+    let transients: Vec<Sized> = names
+        .into_iter()
+        .filter_map(|name| {
+            let bytes = transient_bytes(name, size)?;
+            gpu_bytes += bytes;
+            Some(Sized {
+                name: name.to_owned(),
+                bytes,
+            })
+        })
+        .collect();
+    let fallbacks = report
+        .degraded
+        .iter()
+        .map(|(requested, used)| Fallback {
+            requested: requested.id().to_owned(),
+            used: used.id().to_owned(),
+            why: "the mesh has no usable tangent frame".into(),
+        })
+        .collect();
+    Plan {
+        adapter: app.gpu.adapter_description(),
+        size,
+        path: Reasoned {
+            name: path.0.id().to_owned(),
+            reason: path.1.to_owned(),
+        },
+        passes,
+        not_planned,
+        pipelines,
+        textures,
+        transients,
+        fallbacks,
+        auto: auto_json(app),
+        compiles: Compiles {
+            at_load,
+            in_frame: app.renderer.pipeline_compiles().saturating_sub(at_load),
+        },
+        gpu_bytes,
+    }
+}
+
+/// The plan as the terminal shows it.
+pub fn text(plan: &Plan) -> String {
+    let mut text = format!(
+        "adapter: {}\npath: {} ({})\npasses:\n",
+        plan.adapter, plan.path.name, plan.path.reason
+    );
+    for pass in &plan.passes {
+        text.push_str(&format!("  {} — {}\n", pass.name, pass.reason));
+    }
+    text.push_str("not planned:\n");
+    for pass in &plan.not_planned {
+        text.push_str(&format!("  {} — {}\n", pass.name, pass.reason));
+    }
+    text.push_str(&format!(
+        "pipelines ({} compiled at load, {} during the frame):\n",
+        plan.compiles.at_load, plan.compiles.in_frame
+    ));
+    for entry in &plan.pipelines {
+        let effects = if entry.effects.is_empty() {
+            String::new()
+        } else {
+            format!(" · {}", entry.effects.join(", "))
+        };
+        text.push_str(&format!(
+            "  {}{} · {}{} — {}\n",
+            if entry.drawn { "* " } else { "" },
+            entry.method,
+            entry.layout,
+            effects,
+            entry.reason
+        ));
+    }
+    for fallback in &plan.fallbacks {
+        text.push_str(&format!(
+            "  {} drawn as {}: {}\n",
+            fallback.requested, fallback.used, fallback.why
+        ));
+    }
+    for choice in &plan.auto {
+        text.push_str(&format!("  auto: {choice}\n"));
+    }
+    text.push_str("textures uploaded:\n");
+    for texture in &plan.textures {
+        text.push_str(&format!(
+            "  {} {}: {} — {}\n",
+            texture.material,
+            texture.slot,
+            megabytes(texture.bytes),
+            texture.reason
+        ));
+    }
+    text.push_str("transient targets:\n");
+    for target in &plan.transients {
+        text.push_str(&format!("  {}: {}\n", target.name, megabytes(target.bytes)));
+    }
+    text.push_str(&format!(
+        "GPU memory of the plan: {}\n",
+        megabytes(plan.gpu_bytes)
+    ));
+    text
+}
+
+/// What `method = "auto"` chose for each auto draw in the last frame (empty without any).
+pub fn auto_json(app: &crate::App) -> Vec<serde_json::Value> {
+    crate::systems::auto_choices(&app.world)
+        .iter()
+        .map(|(entity, choice)| {
+            serde_json::json!({
+                "entity": entity.id(),
+                "method": choice.method.id(),
+                "steps": choice.steps,
+                "error_px": choice.error_px,
+                "within_budget": choice.within_budget,
+                "table_gpu_ms": choice.gpu_ms,
+                "elevation_deg": choice.elevation,
+                "pixels_per_texel": choice.pixels_per_texel,
+                "extrapolated": choice.extrapolated,
+            })
+        })
+        .collect()
+}
