@@ -39,6 +39,12 @@ enum Command {
     /// Render a scene file (or an OBJ) headless: DIR/frame.png and DIR/frame.json with the
     /// passes, pipeline variants, draws and GPU time per pass.
     Render(relief::cli::render::RenderArgs),
+    /// CPU time per frame (extract, prepare, record) and draw calls for fields of 100, 1,000 and
+    /// 10,000 cubes with mixed methods.
+    BenchScene(relief::cli::bench_scene::BenchSceneArgs),
+    /// Draw a mixed scene for many frames headless, switching methods every few frames, and
+    /// report resident memory and GPU allocations after the warm-up and at the end.
+    Soak(relief::cli::soak::SoakArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -68,5 +74,7 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::Plan(args) => relief::cli::plan::run(&args),
         Command::View(args) => relief::cli::view::run(&args),
         Command::Render(args) => relief::cli::render::run(&args),
+        Command::BenchScene(args) => relief::cli::bench_scene::run(&args),
+        Command::Soak(args) => relief::cli::soak::run(&args),
     }
 }

@@ -1,5 +1,6 @@
 mod auto_method;
 mod bench;
+mod bench_scene;
 mod cli;
 mod compare_views;
 mod compare_window;

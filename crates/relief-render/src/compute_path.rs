@@ -54,6 +54,39 @@ pub(crate) struct ComputeShadeUniform {
     pub(crate) control: [u32; 4],
 }
 
+impl ComputeShadeUniform {
+    /// The parameters of a frame of `scene` at `aspect` writing `output` (the lit colour, probe
+    /// records or step records; the background is "not covered" for records).
+    pub(crate) fn new(
+        scene: &crate::scene::FrameScene,
+        aspect: f32,
+        output: crate::variant::FragmentOutput,
+    ) -> Self {
+        use crate::variant::FragmentOutput;
+        let background = match output {
+            FragmentOutput::Shaded => {
+                let [r, g, b] = scene.clear_color.map(|c| c as f32);
+                [r, g, b, 1.0]
+            }
+            FragmentOutput::Probe | FragmentOutput::Steps => [0.0; 4],
+        };
+        let mode = match output {
+            FragmentOutput::Shaded => 0,
+            FragmentOutput::Probe => 1,
+            FragmentOutput::Steps => 2,
+        };
+        Self {
+            inverse_view_proj: scene
+                .camera
+                .view_projection(aspect)
+                .inverse()
+                .to_cols_array_2d(),
+            background,
+            control: [0, 0, mode, 0],
+        }
+    }
+}
+
 /// The WGSL mirror of [`ComputeShadeUniform`], checked by a test against `compute.wgsl`.
 pub const COMPUTE_SHADE_FIELDS: [(&str, usize); 3] = [
     (

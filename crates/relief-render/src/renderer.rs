@@ -157,7 +157,8 @@ pub(crate) struct ObjectInputs {
 // `vertex.wgsl` reads the model and normal matrices of draw slot `i` as vec4s 16·i … 16·i + 7
 // of the same buffer bound as storage: the slot stride and the two matrices leading the block
 // are part of that contract.
-const _: () = assert!(OBJECT_UNIFORM_STRIDE == 16 * 16 && std::mem::size_of::<ObjectUniform>() <= 256);
+const _: () =
+    assert!(OBJECT_UNIFORM_STRIDE == 16 * 16 && std::mem::size_of::<ObjectUniform>() <= 256);
 
 /// A uniform buffer holding one transform per draw at a dynamic offset, grown on demand; the
 /// same buffer is bound as storage for the surface vertex stages' instanced reads.
@@ -180,18 +181,20 @@ impl ObjectUniforms {
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("object transforms"),
             layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: &buffer,
-                    offset: 0,
-                    size: wgpu::BufferSize::new(std::mem::size_of::<ObjectUniform>() as u64),
-                }),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: buffer.as_entire_binding(),
-            }],
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &buffer,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(std::mem::size_of::<ObjectUniform>() as u64),
+                    }),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: buffer.as_entire_binding(),
+                },
+            ],
         });
         Self {
             buffer,
@@ -582,24 +585,7 @@ impl Renderer {
             self.pipelines
                 .compute
                 .prepare_blit(&gpu.device, self.pipelines.formats().color);
-            let background = match self.pipelines.output() {
-                FragmentOutput::Shaded => {
-                    let [r, g, b] = scene.clear_color.map(|c| c as f32);
-                    [r, g, b, 1.0]
-                }
-                FragmentOutput::Probe | FragmentOutput::Steps => [0.0; 4],
-            };
-            let mode = match self.pipelines.output() {
-                FragmentOutput::Shaded => 0,
-                FragmentOutput::Probe => 1,
-                FragmentOutput::Steps => 2,
-            };
-            let view_proj = scene.camera.view_projection(aspect);
-            let uniform = ComputeShadeUniform {
-                inverse_view_proj: view_proj.inverse().to_cols_array_2d(),
-                background,
-                control: [0, 0, mode, 0],
-            };
+            let uniform = ComputeShadeUniform::new(scene, aspect, self.pipelines.output());
             gpu.queue
                 .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
         }
@@ -776,7 +762,7 @@ impl Renderer {
     }
 
     /// The compute pass's group 3 and the blit's source binding for this frame's transients.
-    fn compute_bind_groups(
+    pub(crate) fn compute_bind_groups(
         &self,
         gpu: &GpuContext,
         resources: &relief_graph::Resources<'_>,
@@ -868,7 +854,12 @@ impl Renderer {
     }
 
     /// Writes the camera and light for a `size` target.
-    pub(crate) fn write_frame_uniform(&self, gpu: &GpuContext, scene: &FrameScene, size: (u32, u32)) {
+    pub(crate) fn write_frame_uniform(
+        &self,
+        gpu: &GpuContext,
+        scene: &FrameScene,
+        size: (u32, u32),
+    ) {
         let aspect = size.0 as f32 / size.1.max(1) as f32;
         gpu.queue.write_buffer(
             &self.frame_uniform,
@@ -917,7 +908,9 @@ impl Renderer {
                 .get_mut(item.material.0)
                 .ok_or(RenderError::UnknownMaterial(item.material.0))?;
             let memo = (item.mesh.0, item.material.0, item.method);
-            let repeat = last.filter(|(previous, _)| *previous == memo).map(|(_, key)| key);
+            let repeat = last
+                .filter(|(previous, _)| *previous == memo)
+                .map(|(_, key)| key);
             let key = repeat.unwrap_or_else(|| {
                 VariantKey::new(item.method, mesh.has_tangents).with_effects(material.effects)
             });
@@ -1009,12 +1002,17 @@ impl Renderer {
                 index: index as u32,
                 batch_tag: [0; 2],
             };
-            let batch_tag = match inputs[slot] {
-                // NaN inputs never compare equal, so such a slot is always rebuilt.
-                Some(known) if ObjectInputs { batch_tag: known.batch_tag, ..built } == known => {
-                    known.batch_tag
-                }
-                _ => {
+            // NaN inputs never compare equal, so such a slot is always rebuilt.
+            let known = inputs[slot].filter(|known| {
+                let same = ObjectInputs {
+                    batch_tag: known.batch_tag,
+                    ..built
+                };
+                same == *known
+            });
+            let batch_tag = match known {
+                Some(known) => known.batch_tag,
+                None => {
                     let mut uniform =
                         ObjectUniform::new(item.transform, grid_steps, uv_length, bounds);
                     // The draw's index, for the compute path's G-buffer (exact in f32 below
