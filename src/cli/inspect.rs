@@ -14,8 +14,23 @@ pub struct InspectArgs {
 
 /// Runs `relief inspect`: loads the OBJ (with MikkTSpace tangents) and prints its report.
 pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
-    let scene = relief_mesh::load_obj(&args.file, &relief_mesh::LoadOptions::default())
-        .with_context(|| format!("inspecting {}", args.file.display()))?;
+    let bar = super::progress::LoadBar::new();
+    let name = args.file.file_name().map_or_else(
+        || args.file.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let scene = relief_mesh::load_obj_with_progress(
+        &args.file,
+        &relief_mesh::LoadOptions::default(),
+        &mut |p| {
+            // The four stages share the bar evenly: inspect has no textures or GPU work.
+            let overall = (p.stage as usize as f32 + p.fraction) / 4.0;
+            let message = format!("{} {name} {:.0} %", p.stage.label(), p.fraction * 100.0);
+            bar.show(overall, &message);
+        },
+    );
+    drop(bar);
+    let scene = scene.with_context(|| format!("inspecting {}", args.file.display()))?;
     if args.json {
         let text = serde_json::to_string_pretty(&scene.report)
             .with_context(|| format!("writing the report of {} as JSON", args.file.display()))?;

@@ -7,6 +7,7 @@ pub mod inspect;
 pub mod methods;
 pub mod output;
 pub mod plan;
+pub mod progress;
 pub mod render;
 pub mod soak;
 pub mod view;

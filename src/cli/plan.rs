@@ -59,8 +59,11 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<relief_app::plan::Plan> {
     app.renderer.set_shading_path(choice.path);
     match input {
         Some(path) => {
-            app.open(path)
-                .with_context(|| format!("loading {}", path.display()))?;
+            let bar = super::progress::LoadBar::new();
+            let opened = relief_app::FileKind::of(path)
+                .and_then(|kind| app.open_with_progress(path, kind, &mut |p| bar.report(p)));
+            drop(bar);
+            opened.with_context(|| format!("loading {}", path.display()))?;
         }
         None => {
             let assets = match &args.assets {

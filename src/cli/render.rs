@@ -45,12 +45,23 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     app.renderer.set_shading_path(choice.path);
     let mut warnings = Vec::new();
-    if scene.is_some() {
-        let report = app.load_scene(&args.input)?;
-        warnings = report.warnings;
+    let kind = if scene.is_some() {
+        relief_app::FileKind::Scene
     } else {
-        app.load_obj(&args.input)
-            .with_context(|| format!("loading {}", args.input.display()))?;
+        relief_app::FileKind::Obj
+    };
+    let bar = super::progress::LoadBar::new();
+    let opened = app.open_with_progress(&args.input, kind, &mut |p| bar.report(p));
+    drop(bar);
+    match opened {
+        Ok(relief_app::Opened::Scene(report)) => warnings = report.warnings,
+        Ok(relief_app::Opened::Obj(_)) => {}
+        Err(error) if scene.is_some() => return Err(error.into()),
+        Err(error) => {
+            return Err(
+                anyhow::Error::from(error).context(format!("loading {}", args.input.display()))
+            );
+        }
     }
     app.update(0.0);
     let draws = relief_app::systems::extract_system(&app.world, &app.settings)
@@ -107,7 +118,11 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         "passes": report.passes,
         "culled": report.culled,
         "variants": variants,
-        "degraded": report.degraded.iter().map(|(a, b)| [a.id(), b.id()]).collect::<Vec<_>>(),
+        "degraded": report.degraded.iter().map(|f| serde_json::json!({
+            "requested": f.requested.id(),
+            "used": f.used.id(),
+            "why": f.why.to_string(),
+        })).collect::<Vec<_>>(),
         "auto": relief_app::plan::auto_json(&app),
         "gpu_ms": gpu_ms,
         "wall_ms_per_frame": wall_ms,
@@ -116,7 +131,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let json_path = args.out.join("frame.json");
     std::fs::write(&json_path, serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("writing {}", json_path.display()))?;
-    // Warnings were logged by `load_scene` already (stderr, at the default log level).
+    // Warnings were logged by the load already (stderr, at the default log level).
     super::output::print(&format!(
         "{}: {draws} draws, {} variants, passes {}; wrote {} and {}\n",
         args.input.display(),

@@ -254,3 +254,37 @@ fn the_heat_view_counts_loop_iterations() {
         "occlusion mapping's median layer count: {medians:?}"
     );
 }
+
+#[test]
+fn on_the_compute_path_the_steps_view_counts_the_compute_passs_own_loops() {
+    let Some(gpu) = gpu() else { return };
+    let mut forward = Renderer::new(&gpu, relief::render::OFFSCREEN_FORMAT).expect("renderer");
+    let mut compute = Renderer::new(&gpu, relief::render::OFFSCREEN_FORMAT).expect("renderer");
+    compute.set_shading_path(relief::render::method::ShadingPath::Compute);
+    let probe = view(ShadingMethod::Occlusion, 35.0);
+    let heat = ViewMode::Heat { scale_steps: 32.0 };
+    let (on_forward, forward_pixels) = render(&mut forward, &gpu, &probe, heat.clone());
+    let (on_compute, compute_pixels) = render(&mut compute, &gpu, &probe, heat);
+    for pass in ["gbuffer", "shade", "view", "view blit"] {
+        assert!(
+            on_compute.passes.iter().any(|p| p == pass),
+            "{pass}: {:?}",
+            on_compute.passes
+        );
+    }
+    assert!(
+        !on_compute.passes.iter().any(|p| p == "method records"),
+        "{:?}",
+        on_compute.passes
+    );
+    let (f, c) = (&on_forward.view_stats[0], &on_compute.view_stats[0]);
+    assert_eq!((f.median, f.p95), (c.median, c.p95), "{f:?} vs {c:?}");
+    assert!(
+        f.covered.abs_diff(c.covered) * 100 < f.covered,
+        "{f:?} vs {c:?}"
+    );
+    assert!(
+        super::support::mean_abs_diff(&forward_pixels, &compute_pixels) < 1.0,
+        "the two heat maps agree"
+    );
+}

@@ -364,7 +364,11 @@ fn meshes_with_unusable_tangents_draw_flat_without_nan_and_say_so() {
                         }
                         let flat = expect_flat && needs_frame;
                         let degraded = if flat {
-                            vec![(method, ShadingMethod::Flat)]
+                            vec![relief::render::method::Fallback {
+                                requested: method,
+                                used: ShadingMethod::Flat,
+                                why: relief::render::method::FallbackReason::NoTangents,
+                            }]
                         } else {
                             Vec::new()
                         };

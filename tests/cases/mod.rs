@@ -1,3 +1,4 @@
+mod async_load;
 mod auto_method;
 mod bench;
 mod bench_scene;

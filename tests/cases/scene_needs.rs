@@ -97,7 +97,11 @@ fn a_mesh_without_tangents_is_drawn_flat_and_says_so() {
     let report = app.last_report();
     assert_eq!(
         report.degraded,
-        vec![(ShadingMethod::ParallaxOffset, ShadingMethod::Flat)]
+        vec![relief::render::method::Fallback {
+            requested: ShadingMethod::ParallaxOffset,
+            used: ShadingMethod::Flat,
+            why: relief::render::method::FallbackReason::NoTangents,
+        }]
     );
     assert_eq!(
         report.variants,
@@ -237,4 +241,73 @@ fn two_objects_with_different_methods_render_in_one_frame() {
         changed > 500,
         "relief mapping changed only {changed} channels"
     );
+}
+
+/// A material lacking the map a method needs runs the best method it can, says so with the
+/// reason in the frame report and the plan, and uploads nothing for the method it could not run.
+#[test]
+fn a_method_whose_map_is_missing_falls_back_and_the_plan_says_why() {
+    use relief::render::method::{Fallback, FallbackReason};
+    let Some(mut app) = empty_app() else { return };
+    let normal = image::DynamicImage::ImageRgb8(image::RgbImage::from_fn(8, 8, |x, _| {
+        image::Rgb([128 + 8 * x as u8, 128, 230])
+    }));
+    let textures =
+        super::support::textures(&super::support::solid([200, 120, 60]), Some(&normal), None);
+    app.spawn_surface(&shapes::plane(2.0), textures, Transform::default());
+    app.set_camera(OrbitCamera {
+        target: glam::Vec3::ZERO,
+        distance: 3.0,
+        yaw: 0.0,
+        pitch: 0.8,
+        fov_y: 0.8,
+    });
+    let target = OffscreenTarget::new(&app.gpu, 32, 32).expect("offscreen target");
+    app.set_method(ShadingMethod::NormalMapped);
+    app.update(0.0);
+    let (normal_mapped, _) = render_to_pixels(&mut app, &target).expect("renders");
+    for method in [
+        ShadingMethod::Occlusion,
+        ShadingMethod::Cone,
+        ShadingMethod::Reference,
+    ] {
+        app.set_method(method);
+        app.update(0.0);
+        let (pixels, _) = render_to_pixels(&mut app, &target).expect("renders");
+        let report = app.last_report().clone();
+        assert_eq!(
+            report.degraded,
+            vec![Fallback {
+                requested: method,
+                used: ShadingMethod::NormalMapped,
+                why: FallbackReason::NoHeightMap,
+            }]
+        );
+        assert_eq!(
+            report.variants,
+            vec![VariantKey::new(ShadingMethod::NormalMapped, true)]
+        );
+        assert_eq!(
+            pixels.rgba, normal_mapped.rgba,
+            "{method}: drawn as normal mapping"
+        );
+        let material = relief_material_of(&app);
+        assert!(
+            !app.renderer
+                .uploaded_textures(material)
+                .iter()
+                .any(|slot| matches!(slot, TextureSlot::Height | TextureSlot::Cone)),
+            "nothing uploaded for the method that could not run"
+        );
+        let plan = relief::app::plan::build(
+            &app,
+            &report,
+            (relief::render::method::ShadingPath::Forward, "test"),
+            (32, 32),
+            0,
+        );
+        assert_eq!(plan.fallbacks.len(), 1);
+        assert_eq!(plan.fallbacks[0].requested, method.id());
+        assert_eq!(plan.fallbacks[0].why, "the material has no height map");
+    }
 }

@@ -7,12 +7,12 @@ use relief_input::{InputEvent, InputState, KeyMap};
 use relief_material::ShadingMethod;
 use relief_mesh::MeshReport;
 use relief_render::{
-    FrameReport, FrameTarget, GpuContext, MaterialId, MeshId, OverlayPass, Renderer, Specular,
+    FrameReport, FrameTarget, GpuContext, MaterialId, OverlayPass, Renderer, Specular,
 };
 
 use crate::AppError;
 use crate::components::{Light, OrbitCamera, Renderable, Shading, Transform};
-use crate::scenes::{DemoAssets, spawn_demo_cube, spawn_obj_scene};
+use crate::scenes::{DemoAssets, spawn_demo_cube};
 
 use crate::settings::Settings;
 use crate::systems::{extract_system, input_system, method_system, update_system};
@@ -72,16 +72,16 @@ pub struct App {
     /// User choices (method, pause, overlay, parallax, light).
     pub settings: Settings,
     input: InputState,
-    materials: Vec<MaterialId>,
+    pub(crate) materials: Vec<MaterialId>,
     last_report: FrameReport,
     shader_path: PathBuf,
     /// A loaded scene file's clear colour; `None` keeps the extract system's default.
-    background: Option<[f32; 3]>,
+    pub(crate) background: Option<[f32; 3]>,
     /// The scene or OBJ file [`App::open`] last opened, and the files it was built from.
-    source: Option<(PathBuf, FileKind, Vec<PathBuf>)>,
+    pub(crate) source: Option<(PathBuf, FileKind, Vec<PathBuf>)>,
     /// The camera the last scene file asked for (`None` after an OBJ), so a reload knows whether
     /// the file's camera changed or the user's orbit may stay.
-    camera_spec: Option<crate::scene_file::SceneCamera>,
+    pub(crate) camera_spec: Option<crate::scene_file::SceneCamera>,
     /// Why the last shader reload failed, and why the last scene (re)load failed; shown together.
     shader_failure: Option<String>,
     scene_failure: Option<String>,
@@ -128,7 +128,7 @@ impl FileKind {
 }
 
 /// Every file an OBJ load read or looked for: the OBJ, its MTL libraries and their textures.
-fn obj_files(report: &MeshReport) -> Vec<PathBuf> {
+pub(crate) fn obj_files(report: &MeshReport) -> Vec<PathBuf> {
     let mut files = vec![report.file.clone()];
     files.extend(report.mtl_files.iter().cloned());
     for material in &report.materials {
@@ -206,16 +206,17 @@ impl App {
 
     /// Adds every mesh of an OBJ file with its materials and returns the mesh report.
     pub fn load_obj(&mut self, path: &Path) -> Result<MeshReport, AppError> {
-        let (materials, report) = spawn_obj_scene(
-            &mut self.world,
-            &mut self.renderer,
-            &self.gpu,
+        let prepared = crate::load::PreparedScene::load(
             path,
-            &self.settings,
+            FileKind::Obj,
+            self.settings.parallax,
+            &mut crate::load::ProgressSink::silent(),
         )?;
-        self.materials.extend(materials);
-        self.precompile_pipelines();
-        Ok(report)
+        match self.add_prepared(prepared)? {
+            Opened::Obj(report) => Ok(*report),
+            // An OBJ was prepared, so an OBJ is what was added.
+            Opened::Scene(_) => Err(AppError::EmptyScene(path.to_owned())),
+        }
     }
 
     /// Adds one surface of a custom scene: `mesh` drawn with `textures` at `transform`, shaded by
@@ -245,272 +246,24 @@ impl App {
         ))
     }
 
-    /// Adds the objects, light and camera of a scene file (`docs/scenes.md`).
+    /// Adds the objects, light and camera of a scene file (`docs/scenes.md`) to the world.
     ///
     /// Objects with a `shape` get the bundled rock material, objects with an `obj` their MTL
     /// materials. A material an object sets parameters or effects for is the scene's: it is kept
     /// out of the list the global settings are applied to each frame, so the override survives.
+    /// The CPU work is [`crate::load::PreparedScene::load`], shared with [`App::open`].
     pub fn load_scene(&mut self, path: &Path) -> Result<SceneReport, AppError> {
-        let scene = crate::scene_file::load(path)?;
-        let mut report = SceneReport {
-            objects: scene.objects.len(),
-            files: vec![path.to_owned()],
-            ..SceneReport::default()
-        };
-        if scene.ignored_lights > 0 {
-            report.warnings.push(format!(
-                "{}: the renderer draws one light (point or directional), the first; {} more ignored",
-                path.display(),
-                scene.ignored_lights
-            ));
+        let prepared = crate::load::PreparedScene::load(
+            path,
+            FileKind::Scene,
+            self.settings.parallax,
+            &mut crate::load::ProgressSink::silent(),
+        )?;
+        match self.add_prepared(prepared)? {
+            Opened::Scene(report) => Ok(report),
+            // A scene file was prepared, so a scene is what was added.
+            Opened::Obj(_) => Err(AppError::EmptyScene(path.to_owned())),
         }
-        let mut assets: Option<DemoAssets> = None;
-        // Shapes are uploaded once per scene, and the rock material once for every object that
-        // follows the global settings; an object that owns its material gets its own.
-        let mut shape_meshes: Vec<(String, MeshId, glam::Vec3, f32)> = Vec::new();
-        let mut shared_rock: Option<MaterialId> = None;
-        // Bounding spheres of every drawn copy, for `camera = "auto"` and the light's reach.
-        let mut spheres: Vec<(glam::Vec3, f32)> = Vec::new();
-        for object in &scene.objects {
-            // An auto object starts normal mapped; its first frame chooses before it is drawn.
-            let method = match object.overrides.auto_budget_px {
-                Some(_) => ShadingMethod::NormalMapped,
-                None => object.overrides.method.unwrap_or(self.settings.method),
-            };
-            if !report.methods.contains(&method) {
-                report.methods.push(method);
-            }
-            // (mesh, material, submesh) parts of the object, and its local bounding sphere.
-            let (parts, materials, centre, radius) = match &object.source {
-                crate::scene_file::Source::Shape(name) => {
-                    let (mesh, centre, radius) = match shape_meshes.iter().find(|m| &m.0 == name) {
-                        Some(&(_, mesh, centre, radius)) => (mesh, centre, radius),
-                        None => {
-                            let mesh = if name == "plane" {
-                                relief_mesh::shapes::plane(1.0)
-                            } else {
-                                relief_mesh::shapes::cube(1.0)
-                            };
-                            let bounds = mesh.bounds();
-                            let (min, max) =
-                                (glam::Vec3::from(bounds.min), glam::Vec3::from(bounds.max));
-                            let entry = (
-                                self.renderer.add_mesh(&self.gpu, &mesh),
-                                (min + max) * 0.5,
-                                (max - min).length() * 0.5,
-                            );
-                            shape_meshes.push((name.clone(), entry.0, entry.1, entry.2));
-                            entry
-                        }
-                    };
-                    let owned = object.overrides.owns_material();
-                    let material = match shared_rock.filter(|_| !owned) {
-                        Some(material) => material,
-                        None => {
-                            let found = match assets.take() {
-                                Some(found) => found,
-                                None => DemoAssets::locate()?,
-                            };
-                            let mut rock = found.rock_material();
-                            assets = Some(found);
-                            for source in [
-                                Some(&rock.albedo),
-                                rock.normal.as_ref(),
-                                rock.height.as_ref(),
-                            ]
-                            .into_iter()
-                            .flatten()
-                            {
-                                if let relief_material::TextureSource::File(file) = source
-                                    && !report.files.contains(file)
-                                {
-                                    report.files.push(file.clone());
-                                }
-                            }
-                            rock.params = self.settings.parallax;
-                            let material = self.renderer.add_material(&self.gpu, &rock, "rock")?;
-                            if !owned {
-                                shared_rock = Some(material);
-                                self.materials.push(material);
-                            }
-                            material
-                        }
-                    };
-                    // The shared material is in the settings' list already; only an owned one
-                    // goes through the override step below.
-                    let materials = if owned { vec![material] } else { Vec::new() };
-                    (vec![(mesh, material, None)], materials, centre, radius)
-                }
-                crate::scene_file::Source::Obj(file) => {
-                    // The OBJ path of `relief view --obj`, into a world of its own: its entities
-                    // are copied in with the object's transform; its camera and light are not.
-                    let mut loaded = World::new();
-                    let (materials, obj_report) = spawn_obj_scene(
-                        &mut loaded,
-                        &mut self.renderer,
-                        &self.gpu,
-                        file,
-                        &self.settings,
-                    )?;
-                    for read in obj_files(&obj_report) {
-                        if !report.files.contains(&read) {
-                            report.files.push(read);
-                        }
-                    }
-                    let parts = loaded
-                        .query::<&Renderable>()
-                        .iter()
-                        .map(|r| (r.mesh, r.material, r.submesh))
-                        .collect();
-                    let (centre, radius) = loaded
-                        .query::<&OrbitCamera>()
-                        .iter()
-                        .next()
-                        .map_or((glam::Vec3::ZERO, 1.0), |c| (c.target, c.distance / 2.4));
-                    (parts, materials, centre, radius)
-                }
-            };
-            let owned = object.overrides.owns_material();
-            for &material in &materials {
-                if owned {
-                    let overrides = &object.overrides;
-                    let mut params = self.settings.parallax;
-                    if let Some(scale) = overrides.scale {
-                        params.scale = scale;
-                    }
-                    if overrides.bias.is_some() {
-                        params.bias = overrides.bias;
-                    }
-                    if let Some(steps) = overrides.steps {
-                        params = params.with_steps(steps);
-                        params.cone_steps = steps;
-                    }
-                    self.renderer.set_parallax(&self.gpu, material, params)?;
-                    self.renderer.set_effects(
-                        material,
-                        overrides.effects.unwrap_or(self.settings.effects),
-                    )?;
-                    report.scene_owned_materials += 1;
-                } else {
-                    self.materials.push(material);
-                }
-            }
-            for transform in object.copy_transforms() {
-                let max_scale = transform.scale.abs().max_element();
-                spheres.push((
-                    transform.matrix().transform_point3(centre),
-                    radius * max_scale,
-                ));
-                for &(mesh, material, submesh) in &parts {
-                    let entity = self.world.spawn((
-                        transform,
-                        Renderable {
-                            mesh,
-                            material,
-                            submesh,
-                        },
-                        Shading(method),
-                    ));
-                    if let Some(budget_px) = object.overrides.auto_budget_px {
-                        let _ = self
-                            .world
-                            .insert_one(entity, crate::components::AutoMethod { budget_px });
-                    }
-                    report.draws += 1;
-                }
-            }
-        }
-        let (min, max) = spheres.iter().fold(
-            (
-                glam::Vec3::splat(f32::INFINITY),
-                glam::Vec3::splat(f32::NEG_INFINITY),
-            ),
-            |(min, max), &(c, r)| (min.min(c - r), max.max(c + r)),
-        );
-        let (centre, radius) = if min.is_finite() && max.is_finite() {
-            ((min + max) * 0.5, ((max - min).length() * 0.5).max(1e-3))
-        } else {
-            (glam::Vec3::ZERO, 1.0)
-        };
-        let camera = match scene.camera {
-            crate::scene_file::SceneCamera::Auto => {
-                let fov_y = 45f32.to_radians();
-                // The bounding sphere fits the vertical field of view (and a wider image's
-                // horizontal one), with a margin.
-                OrbitCamera {
-                    target: centre,
-                    distance: radius / (fov_y * 0.5).sin() * 1.05,
-                    yaw: 0.55,
-                    pitch: 0.42,
-                    fov_y,
-                }
-            }
-            crate::scene_file::SceneCamera::Explicit {
-                position,
-                target,
-                fov_y,
-            } => {
-                let d = position - target;
-                let distance = d.length();
-                OrbitCamera {
-                    target,
-                    distance,
-                    yaw: d.x.atan2(d.z),
-                    pitch: (d.y / distance).clamp(-1.0, 1.0).asin(),
-                    fov_y,
-                }
-            }
-        };
-        let lights: Vec<hecs::Entity> = self
-            .world
-            .query::<(hecs::Entity, &Light)>()
-            .iter()
-            .map(|(e, _)| e)
-            .collect();
-        for entity in lights {
-            let _ = self.world.despawn(entity);
-        }
-        match scene.light {
-            Some(light) => {
-                // The extract system places the light at `target + reach · offset(settings)`:
-                // with a reach of 1, these settings put it exactly where the file says. A
-                // directional light shines along −offset: only the direction matters, and three
-                // scene radii keep the overlay's height slider in range.
-                let (offset, reach) = match light.direction {
-                    Some(direction) => (-direction * 3.0, radius),
-                    None => (light.position - camera.target, 1.0),
-                };
-                self.settings.light_radius = offset.x.hypot(offset.z);
-                self.settings.light_angle = offset.x.atan2(offset.z);
-                self.settings.light_height = offset.y;
-                let entity = self.world.spawn((Light {
-                    color: light.color,
-                    ambient: scene.ambient,
-                    reach,
-                },));
-                if light.direction.is_some() {
-                    let _ = self
-                        .world
-                        .insert_one(entity, crate::components::DirectionalLight);
-                }
-            }
-            None => {
-                self.world.spawn((Light {
-                    color: glam::Vec3::ONE,
-                    ambient: scene.ambient,
-                    reach: radius,
-                },));
-            }
-        }
-        self.set_camera(camera);
-        self.spawn_method_table(&scene)?;
-        self.background = Some(scene.background);
-        self.camera_spec = Some(scene.camera);
-        for warning in &report.warnings {
-            log::warn!("{warning}");
-        }
-        self.precompile_pipelines();
-        Ok(report)
     }
 
     /// Replaces what is shown with a scene file or an OBJ file (told by the extension, see
@@ -534,56 +287,24 @@ impl App {
     /// [`App::open`] with the kind given rather than told by the extension (`relief view` reads
     /// any file that is not `.toml` as an OBJ).
     pub fn open_as(&mut self, path: &Path, kind: FileKind) -> Result<Opened, AppError> {
-        let reopening = self
-            .source
-            .as_ref()
-            .is_some_and(|(shown, _, _)| shown == path);
-        let old_camera = self.world.query::<&OrbitCamera>().iter().next().copied();
-        let old_world = std::mem::take(&mut self.world);
-        let old_materials = std::mem::take(&mut self.materials);
-        let old_settings = self.settings.clone();
-        let old_background = self.background;
-        let old_spec = self.camera_spec.take();
-        let loaded = match kind {
-            FileKind::Scene => self.load_scene(path).map(|report| {
-                let files = report.files.clone();
-                (Opened::Scene(report), files)
-            }),
-            FileKind::Obj => self.load_obj(path).map(|report| {
-                let files = obj_files(&report);
-                (Opened::Obj(Box::new(report)), files)
-            }),
-        };
-        match loaded {
-            Ok((opened, files)) => {
-                drop(old_world);
-                if reopening
-                    && self.camera_spec == old_spec
-                    && let Some(camera) = old_camera
-                {
-                    self.set_camera(camera);
-                }
-                self.source = Some((path.to_owned(), kind, files));
-                self.free_unused_resources();
-                Ok(opened)
-            }
-            Err(error) => {
-                // Whatever the failed load uploaded is in the renderer but in no world: freed
-                // below, after the old state is back.
-                self.world = old_world;
-                self.materials = old_materials;
-                self.settings = old_settings;
-                self.background = old_background;
-                self.camera_spec = old_spec;
-                self.free_unused_resources();
-                Err(error)
-            }
-        }
+        // The CPU half fails before anything changed; the commit restores what it changed.
+        let prepared = crate::load::PreparedScene::load(
+            path,
+            kind,
+            self.settings.parallax,
+            &mut crate::load::ProgressSink::silent(),
+        )?;
+        self.commit(prepared)
     }
 
     /// The file [`App::open`] last opened successfully, if any.
     pub fn source(&self) -> Option<&Path> {
         self.source.as_ref().map(|(path, _, _)| path.as_path())
+    }
+
+    /// How the shown file was read (what a reload reads it as again).
+    pub fn source_kind(&self) -> Option<FileKind> {
+        self.source.as_ref().map(|(_, kind, _)| *kind)
     }
 
     /// The files the shown scene was built from or looked for (the scene or OBJ file, OBJs, MTL
@@ -612,7 +333,7 @@ impl App {
 
     /// Frees the renderer's meshes and materials that neither the world nor the settings' list
     /// uses, and renumbers the ids of those kept.
-    fn free_unused_resources(&mut self) {
+    pub(crate) fn free_unused_resources(&mut self) {
         let mut meshes = Vec::new();
         let mut materials = self.materials.clone();
         for renderable in self.world.query_mut::<&Renderable>() {
@@ -644,9 +365,9 @@ impl App {
         }
     }
 
-    /// Gives the world the method table of `scene`'s auto objects (its `method_table`, else the
-    /// bundled one), replacing any earlier one; nothing when no object is auto.
-    fn spawn_method_table(&mut self, scene: &crate::scene_file::Scene) -> Result<(), AppError> {
+    /// Gives the world `table` (the method table of the scene's auto objects), replacing any
+    /// earlier one; with `None` (no object is auto) it only removes the old one.
+    pub(crate) fn spawn_method_table(&mut self, table: Option<crate::auto_method::MethodTable>) {
         let old: Vec<hecs::Entity> = self
             .world
             .query::<(hecs::Entity, &crate::components::AutoMethodTable)>()
@@ -656,22 +377,12 @@ impl App {
         for entity in old {
             let _ = self.world.despawn(entity);
         }
-        if !scene
-            .objects
-            .iter()
-            .any(|o| o.overrides.auto_budget_px.is_some())
-        {
-            return Ok(());
+        if let Some(table) = table {
+            self.world.spawn((crate::components::AutoMethodTable {
+                table,
+                facings: std::collections::HashMap::new(),
+            },));
         }
-        let table = match &scene.method_table {
-            Some(path) => crate::auto_method::MethodTable::load(path)?,
-            None => crate::auto_method::MethodTable::bundled()?,
-        };
-        self.world.spawn((crate::components::AutoMethodTable {
-            table,
-            facings: std::collections::HashMap::new(),
-        },));
-        Ok(())
     }
 
     /// Replaces the camera (and adds a white light if the world has none).

@@ -11,6 +11,7 @@ mod app;
 pub mod auto_method;
 pub mod components;
 pub mod headless;
+pub mod load;
 pub mod overlay;
 pub mod plan;
 mod precompile;
@@ -89,6 +90,12 @@ pub enum AppError {
         /// What is accepted.
         accepted: &'static str,
     },
+    /// A load was superseded by a newer one before it finished (see [`load::Loading`]).
+    #[error("the load was superseded by a newer one")]
+    Cancelled,
+    /// The thread loading a file stopped without a result (a bug: it panicked).
+    #[error("{}: loading stopped unexpectedly (the loader thread panicked)", .0.display())]
+    LoadPanicked(PathBuf),
     /// A file had nothing to draw.
     #[error("{}: the file has no triangles to draw", .0.display())]
     EmptyScene(PathBuf),

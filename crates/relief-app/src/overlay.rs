@@ -17,7 +17,7 @@ pub struct OverlayStats {
     /// The adapter in use.
     pub adapter: String,
     /// Methods that a mesh could not use, with the one used instead.
-    pub degraded: Vec<(ShadingMethod, ShadingMethod)>,
+    pub degraded: Vec<relief_render::method::Fallback>,
     /// The shading path and why it was chosen.
     pub path: String,
     /// The compare view's figures per strip (empty in the single view).
@@ -57,10 +57,15 @@ fn main_panel(ui: &mut egui::Ui, settings: &mut Settings, stats: &OverlayStats) 
             settings.requested_method = Some(chosen);
         }
     }
-    for (requested, used) in &stats.degraded {
+    for fallback in &stats.degraded {
         ui.colored_label(
             egui::Color32::YELLOW,
-            format!("{} needs tangents; drawn {}", requested.id(), used.id()),
+            format!(
+                "{} drawn as {}: {}",
+                fallback.requested.id(),
+                fallback.used.id(),
+                fallback.why
+            ),
         );
     }
     if let Some(error) = &settings.shader_error {

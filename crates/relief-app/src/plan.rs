@@ -311,10 +311,10 @@ pub fn build(
     let fallbacks = report
         .degraded
         .iter()
-        .map(|(requested, used)| Fallback {
-            requested: requested.id().to_owned(),
-            used: used.id().to_owned(),
-            why: "the mesh has no usable tangent frame".into(),
+        .map(|fallback| Fallback {
+            requested: fallback.requested.id().to_owned(),
+            used: fallback.used.id().to_owned(),
+            why: fallback.why.to_string(),
         })
         .collect();
     Plan {

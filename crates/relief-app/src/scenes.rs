@@ -134,7 +134,8 @@ const MAX_REACH: f32 = 1e12;
 /// Fills `world` from an OBJ file: one entity per submesh, each with its MTL material.
 ///
 /// Texture files the MTL names but that are missing or unreadable are reported as warnings and
-/// left out; the scene still loads. Returns the materials and the mesh report.
+/// left out; the scene still loads. Returns the materials and the mesh report. This is
+/// [`prepare_obj`] (the CPU work) followed by [`upload_obj`] and the spawning.
 pub fn spawn_obj_scene(
     world: &mut World,
     renderer: &mut Renderer,
@@ -142,53 +143,149 @@ pub fn spawn_obj_scene(
     path: &Path,
     settings: &Settings,
 ) -> Result<(Vec<MaterialId>, MeshReport), AppError> {
-    let mut scene = relief_mesh::load_obj(path, &LoadOptions::default())?;
-    let mut materials = Vec::with_capacity(scene.materials.len());
-    // One decode per texture file for the whole scene, however many materials name it.
     let mut cache = relief_material::TextureCache::new();
-    for desc in &scene.materials {
-        let id = register_obj_material(
-            renderer,
-            gpu,
-            desc,
-            settings.parallax,
-            &mut cache,
-            &mut scene.report.warnings,
-        )?;
-        materials.push(id);
-    }
-    let fallback = renderer.add_material_textures(
-        gpu,
-        relief_material::MaterialTextures::from_images("default", [None, None, None]),
+    let prepared = prepare_obj(
+        path,
         settings.parallax,
-        Specular::default(),
+        &mut cache,
+        &mut crate::load::ProgressSink::silent(),
+    )?;
+    Ok(spawn_prepared_obj(world, renderer, gpu, prepared, settings))
+}
+
+/// Spawns a prepared OBJ into `world` as [`spawn_obj_scene`] does: one entity per submesh at the
+/// origin, and a camera and light framing its bounds.
+pub(crate) fn spawn_prepared_obj(
+    world: &mut World,
+    renderer: &mut Renderer,
+    gpu: &GpuContext,
+    prepared: PreparedObj,
+    settings: &Settings,
+) -> (Vec<MaterialId>, MeshReport) {
+    let uploaded = upload_obj(renderer, gpu, prepared, settings.parallax);
+    for &(mesh, material, submesh) in &uploaded.parts {
+        world.spawn((
+            Transform::default(),
+            Renderable {
+                mesh,
+                material,
+                submesh,
+            },
+            Shading(settings.method),
+        ));
+    }
+    spawn_camera_and_light(
+        world,
+        uploaded.centre,
+        uploaded.radius * 2.4,
+        uploaded.radius,
     );
-    materials.push(fallback);
+    (uploaded.materials, uploaded.report)
+}
+
+/// An OBJ file loaded on the CPU and not yet uploaded: its meshes (those with triangles), the
+/// decoded textures of its MTL materials, its report and its bounding sphere. Built by
+/// [`prepare_obj`] on any thread; the app's commit hands it to the renderer.
+#[derive(Clone, Debug)]
+pub struct PreparedObj {
+    meshes: Vec<Mesh>,
+    /// One per MTL material, in the order the meshes' submeshes index them.
+    materials: Vec<(relief_material::MaterialTextures, Specular)>,
+    report: MeshReport,
+    centre: Vec3,
+    radius: f32,
+}
+
+impl PreparedObj {
+    /// What the load read, dropped and repaired (warnings about textures included).
+    pub fn report(&self) -> &MeshReport {
+        &self.report
+    }
+
+    /// Centre and radius of the bounding sphere, in the file's units.
+    pub fn bounding_sphere(&self) -> (Vec3, f32) {
+        (self.centre, self.radius)
+    }
+}
+
+/// Where [`PreparedObj`] went in the renderer.
+pub(crate) struct UploadedObj {
+    /// (mesh, material, submesh) of each entity to draw.
+    pub parts: Vec<(relief_render::MeshId, MaterialId, Option<usize>)>,
+    /// The materials, the default one last.
+    pub materials: Vec<MaterialId>,
+    pub report: MeshReport,
+    pub centre: Vec3,
+    pub radius: f32,
+}
+
+/// How much of an OBJ's progress span the mesh loader gets; its materials' textures get the rest.
+const MESH_SHARE: f32 = 0.85;
+
+/// Where each mesh-loader stage lies within [`MESH_SHARE`], by its usual share of the time on a
+/// large OBJ (parsing dominates, then tangents).
+fn mesh_stage_span(stage: relief_mesh::LoadStage) -> (f32, f32) {
+    match stage {
+        relief_mesh::LoadStage::Reading => (0.0, 0.05),
+        relief_mesh::LoadStage::Parsing => (0.05, 0.6),
+        relief_mesh::LoadStage::Building => (0.6, 0.75),
+        relief_mesh::LoadStage::Tangents => (0.75, 1.0),
+    }
+}
+
+/// The CPU half of opening an OBJ, safe on any thread: parses the OBJ and its MTL libraries,
+/// builds the meshes with tangents, decodes (and for bump maps bakes, at `parallax.scale`) every
+/// texture through `cache`, and checks the bounds; reports through `progress`. Fails on what
+/// [`spawn_obj_scene`] fails on: a file that does not load, no triangles, or bounds out of range.
+pub fn prepare_obj(
+    path: &Path,
+    parallax: ParallaxParams,
+    cache: &mut relief_material::TextureCache,
+    progress: &mut crate::load::ProgressSink<'_>,
+) -> Result<PreparedObj, AppError> {
+    use crate::load::Stage;
+    progress.check()?;
+    let mut scene = progress.within(0.0, MESH_SHARE, |sink| {
+        relief_mesh::load_obj_with_progress(path, &LoadOptions::default(), &mut |p| {
+            let (lo, hi) = mesh_stage_span(p.stage);
+            sink.report(
+                path,
+                Stage::Mesh(p.stage),
+                p.fraction,
+                lo + (hi - lo) * p.fraction,
+            );
+        })
+    })?;
+    let count = scene.materials.len();
+    let mut materials = Vec::with_capacity(count);
+    for (index, desc) in scene.materials.iter().enumerate() {
+        progress.check()?;
+        let shown = desc
+            .albedo_map
+            .as_ref()
+            .map_or_else(|| PathBuf::from(&desc.name), |t| t.path.clone());
+        let done = index as f32 / count as f32;
+        progress.report(
+            &shown,
+            Stage::Decoding,
+            done,
+            MESH_SHARE + (1.0 - MESH_SHARE) * done,
+        );
+        let (textures, failed) = obj_material_textures(desc, parallax, cache);
+        scene.report.warnings.extend(failed);
+        let specular = Specular {
+            exponent: desc.shininess.max(1.0),
+            ..Specular::default()
+        };
+        materials.push((textures, specular));
+    }
     let mut bounds_min = Vec3::splat(f32::INFINITY);
     let mut bounds_max = Vec3::splat(f32::NEG_INFINITY);
+    scene.meshes.retain(|mesh| !mesh.indices.is_empty());
     for mesh in &scene.meshes {
-        if mesh.indices.is_empty() {
-            continue;
-        }
         let bounds = mesh.bounds();
         bounds_min = bounds_min.min(Vec3::from(bounds.min));
         bounds_max = bounds_max.max(Vec3::from(bounds.max));
-        let mesh_id = renderer.add_mesh(gpu, mesh);
-        for (index, submesh) in mesh.submeshes.iter().enumerate() {
-            let material = submesh
-                .material
-                .and_then(|m| materials.get(m).copied())
-                .unwrap_or(fallback);
-            world.spawn((
-                Transform::default(),
-                Renderable {
-                    mesh: mesh_id,
-                    material,
-                    submesh: Some(index),
-                },
-                Shading(settings.method),
-            ));
-        }
     }
     if !bounds_min.is_finite() {
         return Err(AppError::EmptyScene(path.to_owned()));
@@ -205,27 +302,56 @@ pub fn spawn_obj_scene(
             max: bounds_max.to_array(),
         });
     }
-    let centre = (bounds_min + bounds_max) * 0.5;
-    let radius = ((bounds_max - bounds_min).length() * 0.5).max(1e-3);
-    spawn_camera_and_light(world, centre, radius * 2.4, radius);
-    Ok((materials, scene.report))
+    progress.report(path, Stage::Decoding, 1.0, 1.0);
+    Ok(PreparedObj {
+        meshes: scene.meshes,
+        materials,
+        report: scene.report,
+        centre: (bounds_min + bounds_max) * 0.5,
+        radius: ((bounds_max - bounds_min).length() * 0.5).max(1e-3),
+    })
 }
 
-fn register_obj_material(
+/// The GPU half: hands a prepared OBJ's meshes and materials (with `parallax`, plus a default
+/// material for faces without one) to the renderer. Main thread; no file is read.
+pub(crate) fn upload_obj(
     renderer: &mut Renderer,
     gpu: &GpuContext,
-    desc: &MaterialDesc,
+    prepared: PreparedObj,
     parallax: ParallaxParams,
-    cache: &mut relief_material::TextureCache,
-    warnings: &mut Vec<String>,
-) -> Result<MaterialId, AppError> {
-    let (textures, failed) = obj_material_textures(desc, parallax, cache);
-    warnings.extend(failed);
-    let specular = Specular {
-        exponent: desc.shininess.max(1.0),
-        ..Specular::default()
-    };
-    Ok(renderer.add_material_textures(gpu, textures, parallax, specular))
+) -> UploadedObj {
+    let mut materials: Vec<MaterialId> = prepared
+        .materials
+        .into_iter()
+        .map(|(textures, specular)| {
+            renderer.add_material_textures(gpu, textures, parallax, specular)
+        })
+        .collect();
+    let fallback = renderer.add_material_textures(
+        gpu,
+        relief_material::MaterialTextures::from_images("default", [None, None, None]),
+        parallax,
+        Specular::default(),
+    );
+    materials.push(fallback);
+    let mut parts = Vec::new();
+    for mesh in &prepared.meshes {
+        let mesh_id = renderer.add_mesh(gpu, mesh);
+        for (index, submesh) in mesh.submeshes.iter().enumerate() {
+            let material = submesh
+                .material
+                .and_then(|m| materials.get(m).copied())
+                .unwrap_or(fallback);
+            parts.push((mesh_id, material, Some(index)));
+        }
+    }
+    UploadedObj {
+        parts,
+        materials,
+        report: prepared.report,
+        centre: prepared.centre,
+        radius: prepared.radius,
+    }
 }
 
 /// The textures of one MTL material as `--obj` scenes use them, and a warning for each texture

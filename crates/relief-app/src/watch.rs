@@ -269,9 +269,10 @@ pub fn open_and_follow(
     follow(app, watcher, path, result)
 }
 
-/// The end of every open: on success the watcher follows the new files and the overlay's load
-/// error clears; on failure the error is logged and shown.
-fn follow(
+/// The end of every open (here, and the window's background loads once committed): on success
+/// the watcher follows the new files and the overlay's load error clears; on failure the error
+/// is logged and shown.
+pub fn follow(
     app: &mut App,
     watcher: Option<&mut SceneWatcher>,
     path: &Path,

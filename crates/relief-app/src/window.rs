@@ -115,6 +115,12 @@ struct Running {
     plan_age: u32,
     /// Pipelines compiled when the first scene had loaded (later compiles are the plan's news).
     compiles_at_load: usize,
+    /// The load running on a worker thread (start-up, reload or drop), polled once a frame; a
+    /// newer request replaces it, which cancels it.
+    loading: Option<crate::load::Loading>,
+    /// Whether `loading` is the start-up file's: its failure ends the window, as there is
+    /// nothing to keep showing.
+    loading_first: bool,
 }
 
 impl Running {
@@ -173,12 +179,11 @@ impl Running {
         let path = options.path.resolve(&app.gpu).map_err(AppError::from)?;
         log::info!("shading path: {}", path.reason);
         app.renderer.set_shading_path(path.path);
+        let mut loading = None;
         match &options.obj {
-            // A scene or OBJ goes through the same all-or-nothing open as reloads and drops.
-            Some(path) => match app.open_as(path, start_kind(path))? {
-                crate::Opened::Scene(report) => log::info!("{report:?}"),
-                crate::Opened::Obj(report) => log::info!("{report}"),
-            },
+            // A scene or OBJ loads on a worker thread, as reloads and drops do, and is committed
+            // by the frame loop; until then the (empty) world is drawn.
+            Some(path) => loading = Some(app.start_loading(path, start_kind(path))),
             None => {
                 let assets = match options.assets.clone() {
                     Some(dir) => DemoAssets { dir },
@@ -212,13 +217,73 @@ impl Running {
             plan: None,
             plan_age: 0,
             compiles_at_load: app_compiles,
+            loading_first: loading.is_some(),
+            loading,
         })
     }
 
-    /// Opens a file dropped onto the window; a failure keeps what is shown (see
-    /// [`crate::watch::open_and_follow`]).
+    /// Starts loading a file dropped onto the window in the background; a file of another kind
+    /// is refused at once, and a failure keeps what is shown (see [`crate::watch::follow`]).
     fn open_dropped(&mut self, path: &std::path::Path) {
-        let _ = crate::watch::open_and_follow(&mut self.app, self.watcher.as_mut(), path);
+        match crate::FileKind::of(path) {
+            Ok(kind) => self.start_loading(path, kind),
+            Err(error) => {
+                let _ =
+                    crate::watch::follow(&mut self.app, self.watcher.as_mut(), path, Err(error));
+            }
+        }
+    }
+
+    /// Starts the CPU half of opening `path` on a worker thread, superseding (cancelling) a load
+    /// still running.
+    fn start_loading(&mut self, path: &std::path::Path, kind: crate::FileKind) {
+        if let Some(old) = &self.loading {
+            log::info!(
+                "loading {} instead of {}",
+                path.display(),
+                old.path().display()
+            );
+        }
+        self.loading = Some(self.app.start_loading(path, kind));
+        self.loading_first = false;
+    }
+
+    /// Takes a finished background load's result, without waiting: commits it (uploads, spawns,
+    /// compiles: one frame's work) and reports the outcome as an open does.
+    fn poll_loading(&mut self) -> Result<(), WindowError> {
+        let Some(loading) = self.loading.as_mut() else {
+            return Ok(());
+        };
+        let crate::load::LoadPoll::Ready(result) = loading.poll() else {
+            return Ok(());
+        };
+        let path = loading.path().to_owned();
+        self.loading = None;
+        let first = std::mem::take(&mut self.loading_first);
+        let result = result.and_then(|prepared| {
+            let start = Instant::now();
+            let opened = self.app.commit(prepared);
+            log::info!(
+                "committed {} in {:.0} ms (upload, entities, pipelines)",
+                path.display(),
+                start.elapsed().as_secs_f64() * 1e3
+            );
+            opened
+        });
+        match result {
+            // Nothing was shown before the start-up file: its error ends the window, as before.
+            Err(error) if first => return Err(WindowError::App(error)),
+            Ok(crate::Opened::Scene(ref report)) if first => log::info!("{report:?}"),
+            Ok(crate::Opened::Obj(ref report)) if first => log::info!("{report}"),
+            _ => {}
+        }
+        let _ = crate::watch::follow(&mut self.app, self.watcher.as_mut(), &path, result);
+        if first {
+            self.compiles_at_load = self.app.renderer.pipeline_compiles();
+        }
+        // The plan describes the new scene from the next frame on.
+        self.plan = None;
+        Ok(())
     }
 
     fn resize(&mut self, width: u32, height: u32) {
@@ -240,10 +305,30 @@ impl Running {
         self.frame_ms = dt * 1000.0;
         if let Some(watcher) = self.watcher.as_mut() {
             let changes = watcher.poll();
-            if !changes.is_empty() {
-                crate::watch::apply_changes(&mut self.app, watcher, &changes);
+            // A changed file reloads the shown scene in the background (what
+            // `watch::apply_changes` does in one go); a load of another file already running
+            // replaces the shown scene anyway, so it is left to finish.
+            let reload = match (self.app.source(), self.app.source_kind()) {
+                (Some(source), Some(kind)) if !changes.scene.is_empty() => self
+                    .loading
+                    .as_ref()
+                    .is_none_or(|loading| loading.path() == source)
+                    .then(|| (source.to_owned(), kind)),
+                _ => None,
+            };
+            if !changes.shaders.is_empty() {
+                self.app.reload_shader();
+            }
+            if let Some((source, kind)) = reload {
+                log::info!(
+                    "changed: {:?}; reloading {}",
+                    changes.scene,
+                    source.display()
+                );
+                self.start_loading(&source, kind);
             }
         }
+        self.poll_loading()?;
         self.app.update(dt);
         let size = self.window.inner_size();
         if size.width == 0 || size.height == 0 {
@@ -277,10 +362,18 @@ impl Running {
         let raw_input = self.egui_state.take_egui_input(&self.window);
         let ctx = self.egui_state.egui_ctx().clone();
         let auto = crate::systems::auto_choices(&self.app.world);
+        let loading_line = self.loading.as_ref().map(crate::load::Loading::status_line);
         let settings = &mut self.app.settings;
         let output = ctx.run_pass(raw_input, |ctx| {
             overlay_ui(ctx, settings, &stats);
             crate::overlay::auto_method_panel(ctx, &auto);
+            if let Some(line) = &loading_line {
+                egui::Area::new(egui::Id::unique("relief-loading"))
+                    .anchor(egui::Align2::LEFT_BOTTOM, [8.0, -8.0])
+                    .show(ctx, |ui| {
+                        egui::Frame::popup(ui.style()).show(ui, |ui| ui.label(line));
+                    });
+            }
         });
         // Platform output carries cursor and clipboard changes; the repaint request it may carry
         // is ignored because the loop redraws continuously anyway.

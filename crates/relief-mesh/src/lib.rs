@@ -148,9 +148,100 @@ pub struct ObjScene {
 
 /// Loads an OBJ file and its MTL libraries.
 pub fn load_obj(path: &Path, options: &LoadOptions) -> Result<ObjScene, MeshError> {
+    load_obj_with_progress(path, options, &mut |_| {})
+}
+
+/// A stage of [`load_obj_with_progress`], in the order they run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum LoadStage {
+    /// Reading the file's bytes.
+    Reading,
+    /// Normalising the text and parsing it (MTL libraries are read on the way).
+    Parsing,
+    /// Triangulating and welding faces, and computing normals.
+    Building,
+    /// Generating tangent frames and finishing the meshes.
+    Tangents,
+}
+
+impl LoadStage {
+    /// The stage's name as a progress line shows it ("parsing").
+    pub fn label(self) -> &'static str {
+        match self {
+            LoadStage::Reading => "reading",
+            LoadStage::Parsing => "parsing",
+            LoadStage::Building => "building",
+            LoadStage::Tangents => "tangents",
+        }
+    }
+}
+
+/// How far [`load_obj_with_progress`] is: a stage and the fraction of it done (0 to 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadProgress {
+    /// The stage running.
+    pub stage: LoadStage,
+    /// The fraction of the stage done, 0 to 1; each stage reports 0 when it starts and 1 when it
+    /// ends.
+    pub fraction: f32,
+}
+
+/// Bytes of OBJ text parsed between two parsing reports: coarse enough that reporting costs
+/// nothing measurable (one comparison per line), fine enough for a smooth bar.
+pub const PROGRESS_BYTES: usize = 64 * 1024;
+
+/// [`load_obj`] that tells `progress` how far it is: each stage of [`LoadStage`] at its start
+/// and end, parsing also every [`PROGRESS_BYTES`] of text, tangents after each mesh.
+pub fn load_obj_with_progress(
+    path: &Path,
+    options: &LoadOptions,
+    progress: &mut dyn FnMut(LoadProgress),
+) -> Result<ObjScene, MeshError> {
+    progress(LoadProgress {
+        stage: LoadStage::Reading,
+        fraction: 0.0,
+    });
     // Bounded: a FIFO, a device or a huge file is refused before anything is read.
     let bytes = relief_fs::read(path, relief_fs::Limit::Mesh)?;
-    load_obj_from_bytes(&bytes, path, options)
+    progress(LoadProgress {
+        stage: LoadStage::Reading,
+        fraction: 1.0,
+    });
+    load_bytes(&bytes, path, options, progress)
+}
+
+/// A reader over the OBJ text that reports how much of it the parser has consumed, every
+/// [`PROGRESS_BYTES`].
+struct CountingReader<'a, 'p> {
+    text: &'a [u8],
+    at: usize,
+    next_report: usize,
+    progress: &'p mut dyn FnMut(LoadProgress),
+}
+
+impl std::io::Read for CountingReader<'_, '_> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = std::io::Read::read(&mut &self.text[self.at..], buf)?;
+        std::io::BufRead::consume(self, n);
+        Ok(n)
+    }
+}
+
+impl std::io::BufRead for CountingReader<'_, '_> {
+    fn fill_buf(&mut self) -> std::io::Result<&[u8]> {
+        Ok(&self.text[self.at..])
+    }
+
+    fn consume(&mut self, amount: usize) {
+        self.at = (self.at + amount).min(self.text.len());
+        if self.at >= self.next_report {
+            self.next_report = self.at + PROGRESS_BYTES;
+            (self.progress)(LoadProgress {
+                stage: LoadStage::Parsing,
+                fraction: self.at as f32 / self.text.len().max(1) as f32,
+            });
+        }
+    }
 }
 
 /// Loads OBJ text. `path` is where the text notionally lives: it names the file in errors and
@@ -169,6 +260,15 @@ pub fn load_obj_from_bytes(
     path: &Path,
     options: &LoadOptions,
 ) -> Result<ObjScene, MeshError> {
+    load_bytes(bytes, path, options, &mut |_| {})
+}
+
+fn load_bytes(
+    bytes: &[u8],
+    path: &Path,
+    options: &LoadOptions,
+    progress: &mut dyn FnMut(LoadProgress),
+) -> Result<ObjScene, MeshError> {
     let base_dir = path.parent().unwrap_or(Path::new("")).to_path_buf();
     let no_geometry = |reason: String| MeshError::NoGeometry {
         path: path.to_path_buf(),
@@ -177,6 +277,10 @@ pub fn load_obj_from_bytes(
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(no_geometry("the file is empty".into()));
     }
+    progress(LoadProgress {
+        stage: LoadStage::Parsing,
+        fraction: 0.0,
+    });
     let pre = text::preprocess_obj(bytes, path, &base_dir)?;
     let log = RefCell::new(mtl::MtlLog::default());
     let topts = tobj::LoadOptions {
@@ -185,10 +289,19 @@ pub fn load_obj_from_bytes(
         ignore_points: false,
         ignore_lines: false,
     };
-    let (models, mats) = tobj::load_obj_buf(&mut pre.text.as_bytes(), &topts, |p| {
-        mtl::load_mtl(&base_dir, p, &log)
-    })
-    .map_err(|e| MeshError::Parse {
+    let mut reader = CountingReader {
+        text: pre.text.as_bytes(),
+        at: 0,
+        // The first report is the start's, above.
+        next_report: PROGRESS_BYTES,
+        progress: &mut *progress,
+    };
+    let parsed = tobj::load_obj_buf(&mut reader, &topts, |p| mtl::load_mtl(&base_dir, p, &log));
+    progress(LoadProgress {
+        stage: LoadStage::Parsing,
+        fraction: 1.0,
+    });
+    let (models, mats) = parsed.map_err(|e| MeshError::Parse {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
@@ -215,7 +328,11 @@ pub fn load_obj_from_bytes(
     }
     let mut parts = Vec::with_capacity(models.len());
     let mut offset = 0;
-    for m in &models {
+    for (built, m) in models.iter().enumerate() {
+        progress(LoadProgress {
+            stage: LoadStage::Building,
+            fraction: built as f32 / models.len() as f32,
+        });
         let n = face_count(m);
         let infos = if infos_ok {
             pre.faces.get(offset..offset + n)
@@ -226,6 +343,11 @@ pub fn load_obj_from_bytes(
         parts.push(build::build_part(m, infos, &mut bst));
     }
     let merged = build::merge_parts(parts);
+    progress(LoadProgress {
+        stage: LoadStage::Building,
+        fraction: 1.0,
+    });
+    let mesh_count = merged.len();
 
     let mut report = MeshReport {
         file: path.to_path_buf(),
@@ -235,7 +357,11 @@ pub fn load_obj_from_bytes(
         ..MeshReport::default()
     };
     let mut meshes = Vec::with_capacity(merged.len());
-    for (part, subs) in merged {
+    for (finished, (part, subs)) in merged.into_iter().enumerate() {
+        progress(LoadProgress {
+            stage: LoadStage::Tangents,
+            fraction: finished as f32 / mesh_count.max(1) as f32,
+        });
         if part.verts.len() > u32::MAX as usize / 2 {
             return Err(MeshError::TooLarge {
                 path: path.to_path_buf(),
@@ -282,6 +408,10 @@ pub fn load_obj_from_bytes(
         });
         meshes.push(mesh);
     }
+    progress(LoadProgress {
+        stage: LoadStage::Tangents,
+        fraction: 1.0,
+    });
     report.vertex_count = meshes.iter().map(|m| m.vertices.len()).sum();
     report.triangle_count = meshes.iter().map(Mesh::triangle_count).sum();
     report.bounds = meshes

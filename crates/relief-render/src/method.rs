@@ -712,3 +712,60 @@ mod tests {
         assert!(markdown_table().contains("`occlusion_hit` in `shaders/march.wgsl`"));
     }
 }
+
+/// Why a draw's method could not run on its mesh and material.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FallbackReason {
+    /// The mesh has no usable tangent frame (every method but flat shading needs one).
+    NoTangents,
+    /// The material has no height map, which the method marches or displaces.
+    NoHeightMap,
+    /// The material has no normal map, which the method's lighting reads.
+    NoNormalMap,
+}
+
+impl std::fmt::Display for FallbackReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::NoTangents => "the mesh has no usable tangent frame",
+            Self::NoHeightMap => "the material has no height map",
+            Self::NoNormalMap => "the material has no normal map",
+        })
+    }
+}
+
+/// A method a draw asked for, the one it was drawn with instead, and why.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Fallback {
+    /// Asked for.
+    pub requested: ShadingMethod,
+    /// Drawn.
+    pub used: ShadingMethod,
+    /// Why.
+    pub why: FallbackReason,
+}
+
+/// The method a material with the maps `has` reports can run in place of `method`: `method`
+/// itself when it has every map its row samples (besides the albedo, which has a neutral
+/// default, and the cone map, derived from the heights), else the best of normal mapping and
+/// flat shading it can run, with the first missing map as the reason.
+pub fn runnable(
+    method: ShadingMethod,
+    has: impl Fn(TextureSlot) -> bool,
+) -> (ShadingMethod, Option<FallbackReason>) {
+    let missing = |method: ShadingMethod| {
+        spec(method).textures.iter().find_map(|slot| match slot {
+            TextureSlot::Height if !has(TextureSlot::Height) => Some(FallbackReason::NoHeightMap),
+            TextureSlot::Normal if !has(TextureSlot::Normal) => Some(FallbackReason::NoNormalMap),
+            _ => None,
+        })
+    };
+    let Some(why) = missing(method) else {
+        return (method, None);
+    };
+    let used = [ShadingMethod::NormalMapped, ShadingMethod::Flat]
+        .into_iter()
+        .find(|candidate| missing(*candidate).is_none())
+        .unwrap_or(ShadingMethod::Flat);
+    (used, Some(why))
+}

@@ -62,6 +62,9 @@ impl Renderer {
                 EffectVariants::All => every_effect_set(),
             };
             for &method in ShadingMethod::ALL {
+                // A key for a method the material lacks maps for draws its fallback.
+                let (method, _) =
+                    crate::method::runnable(method, |slot| material.textures.has(slot));
                 for &set in &sets {
                     keys.push(VariantKey::new(method, mesh.has_tangents).with_effects(set));
                 }

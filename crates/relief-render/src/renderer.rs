@@ -18,7 +18,7 @@ use crate::gpu::GpuContext;
 use crate::material::{GpuMaterial, Specular};
 use crate::mesh::{GpuMesh, GridPattern};
 use crate::method::ShadingPath;
-use crate::method::{VertexStage, spec};
+use crate::method::{Fallback, FallbackReason, VertexStage, runnable, spec};
 use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
 use crate::scene::{DrawItem, FrameScene, MaterialId, MeshId};
 use crate::shader::ShaderLibrary;
@@ -57,9 +57,9 @@ pub struct FrameReport {
     pub culled: Vec<String>,
     /// The pipeline variants the draws used, in draw order, without repeats.
     pub variants: Vec<VariantKey>,
-    /// Methods that could not run on some mesh (no tangent frame) and the method used instead,
-    /// each pair once.
-    pub degraded: Vec<(ShadingMethod, ShadingMethod)>,
+    /// Methods that could not run on some mesh or material (no tangent frame, a map the method
+    /// needs missing), the method used instead and why, each once.
+    pub degraded: Vec<Fallback>,
     /// GPU time of each pass, when the device supports timestamp queries.
     pub timings: Vec<PassTiming>,
     /// The compare view's figures per strip (empty in the single view): the newest the GPU has
@@ -912,14 +912,28 @@ impl Renderer {
                 .filter(|(previous, _)| *previous == memo)
                 .map(|(_, key)| key);
             let key = repeat.unwrap_or_else(|| {
-                VariantKey::new(item.method, mesh.has_tangents).with_effects(material.effects)
+                // A method needing a map the material lacks runs the best one it can.
+                let (method, _) = runnable(item.method, |slot| material.textures.has(slot));
+                VariantKey::new(method, mesh.has_tangents).with_effects(material.effects)
             });
             last = Some((memo, key));
             if repeat.is_none() {
-                if let Some(requested) = key.degraded_from(item.method)
-                    && !report.degraded.contains(&(requested, key.method))
-                {
-                    report.degraded.push((requested, key.method));
+                if let Some(requested) = key.degraded_from(item.method) {
+                    let (_, missing_map) =
+                        runnable(item.method, |slot| material.textures.has(slot));
+                    // Without tangents no method but flat can run, whatever maps there are.
+                    let why = match missing_map {
+                        Some(why) if mesh.has_tangents => why,
+                        _ => FallbackReason::NoTangents,
+                    };
+                    let fallback = Fallback {
+                        requested,
+                        used: key.method,
+                        why,
+                    };
+                    if !report.degraded.contains(&fallback) {
+                        report.degraded.push(fallback);
+                    }
                 }
                 material.prepare(
                     &gpu.device,

@@ -437,7 +437,15 @@ impl Renderer {
         } else {
             FragmentOutput::Probe
         };
-        wanted.extend(layout.strips.iter().map(|(m, _)| (*m, records)));
+        // On the compute path the steps view counts the compute pass's own loops: the G-buffer
+        // raster and `cs_shade` writing step records, the same passes the frame runs.
+        let compute_steps =
+            layout.steps && self.path == crate::method::ShadingPath::Compute;
+        if compute_steps {
+            wanted.push((None, FragmentOutput::Shaded));
+        } else {
+            wanted.extend(layout.strips.iter().map(|(m, _)| (*m, records)));
+        }
         // Every object already drawn as the reference: the method records are the reference's.
         let all_reference = scene
             .draws
@@ -468,7 +476,11 @@ impl Renderer {
                 &items,
                 index * scene.draws.len(),
                 output,
-                crate::method::ShadingPath::Forward,
+                if compute_steps {
+                    crate::method::ShadingPath::Compute
+                } else {
+                    crate::method::ShadingPath::Forward
+                },
                 &mut report,
             )?;
             groups.push(DrawGroup {
@@ -547,6 +559,48 @@ impl Renderer {
                 // This strip's records are the reference's own.
                 continue;
             }
+            if compute_steps {
+                use crate::compute_path::{GBUFFER_A, GBUFFER_B, GBUFFER_PASS, SHADE_PASS, SHADED};
+                let gbuffer = |label: &str| {
+                    TextureInfo::new(
+                        target.size,
+                        crate::compute_path::GBUFFER_FORMAT,
+                        wgpu::TextureUsages::RENDER_ATTACHMENT
+                            | wgpu::TextureUsages::TEXTURE_BINDING,
+                    )
+                    .with_label(label)
+                };
+                graph
+                    .add_pass(GBUFFER_PASS, PassKind::Render)
+                    .creates(GBUFFER_A, gbuffer("gbuffer a"))
+                    .creates(GBUFFER_B, gbuffer("gbuffer b"))
+                    .creates(
+                        DEPTH,
+                        TextureInfo::new(
+                            target.size,
+                            DEPTH_FORMAT,
+                            wgpu::TextureUsages::RENDER_ATTACHMENT
+                                | wgpu::TextureUsages::TEXTURE_BINDING,
+                        )
+                        .with_label("depth"),
+                    );
+                graph
+                    .add_pass(SHADE_PASS, PassKind::Compute)
+                    .reads(GBUFFER_A)
+                    .reads(GBUFFER_B)
+                    .reads(DEPTH)
+                    .creates(
+                        SHADED,
+                        TextureInfo::new(
+                            target.size,
+                            crate::compute_path::SHADED_FORMAT,
+                            wgpu::TextureUsages::STORAGE_BINDING
+                                | wgpu::TextureUsages::TEXTURE_BINDING,
+                        )
+                        .with_label("shaded"),
+                    );
+                continue;
+            }
             let name = match method {
                 Some(m) => records_pass(index, *m),
                 None => METHOD_RECORDS.to_owned(),
@@ -590,6 +644,7 @@ impl Renderer {
         }
         let has_method_records = draw_passes.iter().any(|p| p.color == METHOD_RECORDS);
         let (first_input, second_input) = match (layout.steps, has_method_records) {
+            _ if compute_steps => (crate::compute_path::SHADED, crate::compute_path::SHADED),
             (true, _) => (METHOD_RECORDS, METHOD_RECORDS),
             (false, true) => (REFERENCE_RECORDS, METHOD_RECORDS),
             (false, false) => (REFERENCE_RECORDS, REFERENCE_RECORDS),
@@ -670,6 +725,16 @@ impl Renderer {
         gpu.queue
             .write_buffer(&views.params, 0, bytemuck::bytes_of(&params));
 
+        if compute_steps {
+            let aspect = width as f32 / height.max(1) as f32;
+            let uniform = crate::compute_path::ComputeShadeUniform::new(
+                scene,
+                aspect,
+                FragmentOutput::Steps,
+            );
+            gpu.queue
+                .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
+        }
         let mut encoder = gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -687,6 +752,12 @@ impl Renderer {
                     resources.view(SHADOW_MAP)?,
                 )),
                 None => None,
+            };
+            let compute_groups = if compute_steps {
+                let shaded = resources.view(crate::compute_path::SHADED)?;
+                Some(self.compute_bind_groups(gpu, &resources, shaded)?)
+            } else {
+                None
             };
             let view_group0 = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("view records"),
@@ -792,8 +863,24 @@ impl Renderer {
                 );
             }
             nodes.insert(OVERLAY_PASS.to_owned(), Box::new(OverlayNode));
+            if compute_steps {
+                nodes.insert(
+                    crate::compute_path::GBUFFER_PASS.to_owned(),
+                    Box::new(crate::compute_path::GBufferPass),
+                );
+                nodes.insert(
+                    crate::compute_path::SHADE_PASS.to_owned(),
+                    Box::new(crate::compute_path::ShadePass),
+                );
+            }
             let [r, g, b] = scene.clear_color;
-            let shadow_draws = shadow_group.map_or(&[][..], |g| &groups[g].draws[..]);
+            // The passes that read `context.draws`: the shadow pass, and on the compute path's
+            // steps view the G-buffer and shading passes (one group of draws in either case).
+            let shadow_draws = match shadow_group {
+                Some(g) => &groups[g].draws[..],
+                None if compute_steps => groups.first().map_or(&[][..], |g| &g.draws[..]),
+                None => &[][..],
+            };
             let mut context = FrameContext {
                 shadow_frame_bind_group: &self.shadow.frame_bind_group,
                 shadow_bind_group: shadow_bind_group.as_ref(),
@@ -807,7 +894,13 @@ impl Renderer {
                 timer: &mut self.timer,
                 overlay,
                 clear_color: wgpu::Color { r, g, b, a: 1.0 },
-                compute: None,
+                compute: compute_groups
+                    .as_ref()
+                    .map(|(bind_group, blit)| crate::compute_path::ComputeFrame {
+                        bind_group,
+                        blit_bind_group: blit,
+                        size: target.size,
+                    }),
             };
             relief_graph::execute(&plan, &mut nodes, &mut encoder, &resources, &mut context)?;
         }
