@@ -218,9 +218,19 @@ fn per_object_overrides_reach_the_renderer_and_survive_the_global_settings() {
     };
     let methods: Vec<&str> = report.variants.iter().map(|k| k.method.id()).collect();
     assert_eq!(methods.len(), 2, "{methods:?}");
+    // The OBJ's material has no normal map: its override reached the renderer, which drew the
+    // best method the material can run and said why.
     assert!(
-        methods.contains(&"relief") && methods.contains(&"normal_mapped"),
+        methods.contains(&"relief") && methods.contains(&"flat"),
         "{methods:?}"
+    );
+    assert_eq!(
+        report.degraded,
+        [relief::render::method::Fallback {
+            requested: relief::material::ShadingMethod::NormalMapped,
+            used: relief::material::ShadingMethod::Flat,
+            why: relief::render::method::FallbackReason::NoNormalMap,
+        }]
     );
     let relief_key = report
         .variants

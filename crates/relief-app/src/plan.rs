@@ -75,6 +75,9 @@ pub struct TextureEntry {
     pub bytes: u64,
     /// The methods drawn with this material that sample it.
     pub reason: String,
+    /// The material that uploaded the same image first, when this one shares its GPU texture
+    /// (its bytes are then counted once, there).
+    pub shared_with: Option<String>,
 }
 
 /// A transient target.
@@ -266,7 +269,17 @@ pub fn build(
             .map(|draw| draw.method)
             .collect();
         for (slot, bytes) in app.renderer.texture_memory(material) {
-            gpu_bytes += bytes;
+            let shared_with = app
+                .renderer
+                .texture_shared_with(material, slot)
+                .map(|first| {
+                    app.renderer
+                        .material_textures(first)
+                        .map_or_else(|| format!("{first:?}"), |t| t.label().to_owned())
+                });
+            if shared_with.is_none() {
+                gpu_bytes += bytes;
+            }
             let mut users: Vec<&str> = methods
                 .iter()
                 .filter(|m| spec(**m).textures.contains(&slot))
@@ -283,6 +296,7 @@ pub fn build(
                 } else {
                     format!("sampled by {}", users.join(", "))
                 },
+                shared_with,
             });
         }
     }
@@ -382,8 +396,11 @@ pub fn text(plan: &Plan) -> String {
     }
     text.push_str("textures uploaded:\n");
     for texture in &plan.textures {
+        let shared = texture.shared_with.as_ref().map_or(String::new(), |first| {
+            format!(" (the GPU texture of {first}'s, counted there)")
+        });
         text.push_str(&format!(
-            "  {} {}: {} — {}\n",
+            "  {} {}: {} — {}{shared}\n",
             texture.material,
             texture.slot,
             megabytes(texture.bytes),

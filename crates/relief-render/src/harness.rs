@@ -425,7 +425,12 @@ impl<'g> Harness<'g> {
             .map(|slot| {
                 let view = self
                     .gpu_textures
-                    .get(&self.textures, slot, device, &self.gpu.queue)
+                    .get(
+                        &self.textures,
+                        slot,
+                        (device, &self.gpu.queue),
+                        &mut crate::texture::TextureShare::default(),
+                    )
                     .view
                     .clone();
                 (slot, view)

@@ -127,6 +127,7 @@ impl GpuMaterial {
         layouts: &BindLayouts,
         sampler: &wgpu::Sampler,
         method: ShadingMethod,
+        share: &mut crate::texture::TextureShare,
     ) {
         if self.methods.contains_key(&method) {
             return;
@@ -137,7 +138,7 @@ impl GpuMaterial {
             .map(|&slot| {
                 let view = self
                     .gpu_textures
-                    .get(&self.textures, slot, device, queue)
+                    .get(&self.textures, slot, (device, queue), share)
                     .view
                     .clone();
                 (slot, view)

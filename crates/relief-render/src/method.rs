@@ -746,19 +746,24 @@ pub struct Fallback {
 }
 
 /// The method a material with the maps `has` reports can run in place of `method`: `method`
-/// itself when it has every map its row samples (besides the albedo, which has a neutral
-/// default, and the cone map, derived from the heights), else the best of normal mapping and
-/// flat shading it can run, with the first missing map as the reason.
+/// itself when it has the map that defines it — the height map for a row that samples heights
+/// (the cone map derives from it), the normal map for a row whose only detail is the normal map
+/// — else the best of normal mapping and flat shading it can run, with the missing map as the
+/// reason. Other maps have neutral defaults that leave the method meaningful (parallax over a
+/// flat normal still moves the texture), so they do not make it fall back.
 pub fn runnable(
     method: ShadingMethod,
     has: impl Fn(TextureSlot) -> bool,
 ) -> (ShadingMethod, Option<FallbackReason>) {
     let missing = |method: ShadingMethod| {
-        spec(method).textures.iter().find_map(|slot| match slot {
-            TextureSlot::Height if !has(TextureSlot::Height) => Some(FallbackReason::NoHeightMap),
-            TextureSlot::Normal if !has(TextureSlot::Normal) => Some(FallbackReason::NoNormalMap),
-            _ => None,
-        })
+        let textures = spec(method).textures;
+        if textures.contains(&TextureSlot::Height) {
+            (!has(TextureSlot::Height)).then_some(FallbackReason::NoHeightMap)
+        } else if textures.contains(&TextureSlot::Normal) {
+            (!has(TextureSlot::Normal)).then_some(FallbackReason::NoNormalMap)
+        } else {
+            None
+        }
     };
     let Some(why) = missing(method) else {
         return (method, None);

@@ -136,6 +136,8 @@ pub struct Renderer {
     pub(crate) compute_uniform: wgpu::Buffer,
     /// The compare views' pipelines and buffers, made the first time one is shown.
     pub(crate) views: Option<Box<crate::views::ViewResources>>,
+    /// Uploaded images by content: materials with the same maps share their GPU textures.
+    pub(crate) texture_share: crate::texture::TextureShare,
     /// A CPU copy of the object buffer's blocks, slot by slot, and what each slot was built
     /// from: a slot whose inputs did not change since it was last written (a static object) is
     /// neither rebuilt nor uploaded again. Cleared when the buffer is replaced.
@@ -293,6 +295,7 @@ impl Renderer {
                 mapped_at_creation: false,
             }),
             views: None,
+            texture_share: Default::default(),
             object_scratch: Vec::new(),
             object_inputs: Vec::new(),
         })
@@ -486,6 +489,22 @@ impl Renderer {
                 ))
             })
             .collect()
+    }
+
+    /// The first material before `material` whose texture in `slot` is the same GPU texture
+    /// (the same image, uploaded once and shared), if any.
+    pub fn texture_shared_with(
+        &self,
+        material: MaterialId,
+        slot: relief_material::TextureSlot,
+    ) -> Option<MaterialId> {
+        let own = self.materials.get(material.0)?;
+        self.materials[..material.0]
+            .iter()
+            .position(|other| {
+                crate::texture::TextureShare::same(&other.gpu_textures, &own.gpu_textures, slot)
+            })
+            .map(MaterialId)
     }
 
     /// The materials registered so far.
@@ -941,6 +960,7 @@ impl Renderer {
                     &self.layouts,
                     &self.sampler,
                     key.method,
+                    &mut self.texture_share,
                 );
             }
             let (mut grid_steps, mut uv_length, mut grid_runs) = (0, mesh.uv.uv_length, Vec::new());

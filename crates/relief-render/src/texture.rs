@@ -2,6 +2,9 @@
 //! their mip chains are built on the CPU by `relief-material`, which knows nothing of wgpu.
 
 use std::borrow::Cow;
+use std::collections::HashMap;
+use std::hash::{Hash, Hasher};
+use std::sync::{Arc, Weak};
 
 use relief_material::{MaterialTextures, TexelFormat, TextureImage, TextureSlot};
 
@@ -114,41 +117,104 @@ pub fn upload(
 /// lacks, also uploaded once. Slots nobody asks for are never uploaded.
 #[derive(Debug, Default)]
 pub(crate) struct GpuTextures {
-    own: [Option<GpuTexture>; 4],
-    defaults: [Option<GpuTexture>; 4],
+    own: [Option<Arc<GpuTexture>>; 4],
+    defaults: [Option<Arc<GpuTexture>>; 4],
     uploads: usize,
+}
+
+/// The renderer's register of uploaded images by content, so materials whose images are the
+/// same (two scene objects with the same maps, an MTL naming one file for several materials,
+/// every material's neutral defaults) share one GPU texture instead of uploading copies.
+///
+/// It holds weak references: a texture lives as long as a material uses it.
+#[derive(Debug, Default)]
+pub(crate) struct TextureShare {
+    by_content: HashMap<Fingerprint, Weak<GpuTexture>>,
+}
+
+/// What identifies an image's GPU texture: its slot, size, format and a hash of every mip level.
+type Fingerprint = (TextureSlot, u32, u32, TexelFormat, u64);
+
+fn fingerprint(slot: TextureSlot, image: &TextureImage) -> Fingerprint {
+    let mut hasher = std::hash::DefaultHasher::new();
+    for level in &image.mips {
+        level.hash(&mut hasher);
+    }
+    (
+        slot,
+        image.width,
+        image.height,
+        image.format,
+        hasher.finish(),
+    )
+}
+
+impl TextureShare {
+    /// The GPU texture of `image` in `slot`, and whether it had to be uploaded now.
+    fn get_or_upload(
+        &mut self,
+        slot: TextureSlot,
+        image: &TextureImage,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        label: &str,
+    ) -> (Arc<GpuTexture>, bool) {
+        let key = fingerprint(slot, image);
+        if let Some(texture) = self.by_content.get(&key).and_then(Weak::upgrade) {
+            return (texture, false);
+        }
+        // Forget the textures no material holds any more before adding one.
+        self.by_content
+            .retain(|_, texture| texture.strong_count() > 0);
+        let texture = Arc::new(upload(image, device, queue, label));
+        self.by_content.insert(key, Arc::downgrade(&texture));
+        (texture, true)
+    }
+
+    /// Whether two materials' textures are one GPU texture.
+    pub(crate) fn same(a: &GpuTextures, b: &GpuTextures, slot: TextureSlot) -> bool {
+        match (&a.own[slot.index()], &b.own[slot.index()]) {
+            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        }
+    }
 }
 
 impl GpuTextures {
     /// The GPU texture of `slot`: the material's own image, or the neutral default (white albedo,
     /// flat normal, height 0). A neutral height of 0 with a non-zero bias still shifts UVs by
     /// `b·v.xy`; height methods are meant for materials that have a height map.
+    ///
+    /// An image some other material already uploaded (the same content in the same slot) is
+    /// shared through `share`, not uploaded again; only real uploads count.
     pub(crate) fn get(
         &mut self,
         textures: &MaterialTextures,
         slot: TextureSlot,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
+        (device, queue): (&wgpu::Device, &wgpu::Queue),
+        share: &mut TextureShare,
     ) -> &GpuTexture {
         let i = slot.index();
         let label = textures.label();
+        let uploads = &mut self.uploads;
         if let Some(image) = textures.image(slot) {
-            if self.own[i].is_none() {
-                self.uploads += 1;
-            }
-            return self.own[i]
-                .get_or_insert_with(|| upload(image, device, queue, &format!("{label} {slot:?}")));
-        }
-        if self.defaults[i].is_none() {
-            self.uploads += 1;
+            return self.own[i].get_or_insert_with(|| {
+                let (texture, uploaded) =
+                    share.get_or_upload(slot, image, device, queue, &format!("{label} {slot:?}"));
+                *uploads += usize::from(uploaded);
+                texture
+            });
         }
         self.defaults[i].get_or_insert_with(|| {
-            upload(
+            let (texture, uploaded) = share.get_or_upload(
+                slot,
                 &TextureImage::neutral(slot),
                 device,
                 queue,
-                &format!("{label} default {slot:?}"),
-            )
+                &format!("default {slot:?}"),
+            );
+            *uploads += usize::from(uploaded);
+            texture
         })
     }
 
@@ -237,14 +303,30 @@ mod tests {
         };
         let textures = rock_textures();
         let mut gpu = GpuTextures::default();
+        let mut share = TextureShare::default();
         assert!(gpu.uploaded_slots().is_empty());
-        let albedo = gpu.get(&textures, TextureSlot::Albedo, &device, &queue);
+        let albedo = gpu.get(
+            &textures,
+            TextureSlot::Albedo,
+            (&device, &queue),
+            &mut share,
+        );
         assert_eq!(albedo.texture.format(), wgpu::TextureFormat::Rgba8UnormSrgb);
         assert_eq!(albedo.texture.mip_level_count(), 9);
-        gpu.get(&textures, TextureSlot::Albedo, &device, &queue);
+        gpu.get(
+            &textures,
+            TextureSlot::Albedo,
+            (&device, &queue),
+            &mut share,
+        );
         assert_eq!(gpu.uploaded_slots(), [TextureSlot::Albedo]);
         assert_eq!(gpu.upload_count(), 1, "asking again does not upload again");
-        let height = gpu.get(&textures, TextureSlot::Height, &device, &queue);
+        let height = gpu.get(
+            &textures,
+            TextureSlot::Height,
+            (&device, &queue),
+            &mut share,
+        );
         assert_eq!(height.texture.format(), wgpu::TextureFormat::R16Float);
         assert_eq!(gpu.upload_count(), 2);
     }
@@ -264,14 +346,74 @@ mod tests {
             [Some(TextureImage::albedo_from_image(&albedo)), None, None],
         );
         let mut gpu = GpuTextures::default();
-        let normal = gpu.get(&textures, TextureSlot::Normal, &device, &queue);
+        let mut share = TextureShare::default();
+        let normal = gpu.get(
+            &textures,
+            TextureSlot::Normal,
+            (&device, &queue),
+            &mut share,
+        );
         assert_eq!(normal.texture.width(), 1);
         assert_eq!(normal.texture.format(), wgpu::TextureFormat::Rgba8Unorm);
-        gpu.get(&textures, TextureSlot::Normal, &device, &queue);
+        gpu.get(
+            &textures,
+            TextureSlot::Normal,
+            (&device, &queue),
+            &mut share,
+        );
         assert_eq!(gpu.upload_count(), 1, "the default is uploaded once");
         assert!(
             gpu.uploaded_slots().is_empty(),
             "defaults are not the material's own slots"
         );
+    }
+
+    #[test]
+    fn two_materials_with_the_same_image_share_one_upload() {
+        let Some((device, queue)) = device() else {
+            return;
+        };
+        let mut share = TextureShare::default();
+        let (mut first, mut second) = (GpuTextures::default(), GpuTextures::default());
+        let textures = rock_textures();
+        first.get(
+            &textures,
+            TextureSlot::Height,
+            (&device, &queue),
+            &mut share,
+        );
+        second.get(
+            &textures,
+            TextureSlot::Height,
+            (&device, &queue),
+            &mut share,
+        );
+        assert_eq!((first.upload_count(), second.upload_count()), (1, 0));
+        assert!(TextureShare::same(&first, &second, TextureSlot::Height));
+        // A different image in the same slot is its own texture.
+        let other = MaterialTextures::from_images(
+            "other",
+            [
+                None,
+                None,
+                Some(TextureImage::from_height_field(
+                    &relief_material::HeightField::new(4, 4, vec![0.25; 16]),
+                )),
+            ],
+        );
+        let mut third = GpuTextures::default();
+        third.get(&other, TextureSlot::Height, (&device, &queue), &mut share);
+        assert_eq!(third.upload_count(), 1);
+        assert!(!TextureShare::same(&first, &third, TextureSlot::Height));
+        // Dropping every holder frees the texture: the next request uploads again.
+        drop((first, second));
+        let mut fourth = GpuTextures::default();
+        fourth.get(
+            &textures,
+            TextureSlot::Height,
+            (&device, &queue),
+            &mut share,
+        );
+        assert_eq!(fourth.upload_count(), 1);
     }
 }
