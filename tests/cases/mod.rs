@@ -25,3 +25,4 @@ mod stability;
 mod support;
 mod uniform_guards;
 mod window;
+mod window_storms;
