@@ -33,6 +33,44 @@ fn every_method_draws_the_same_cube_on_both_paths() {
     app.renderer.set_shading_path(ShadingPath::Forward);
 }
 
+/// Many objects on the compute path: each draw's dispatch covers only its projected bounds, and
+/// the picture is still the forward path's (objects overlapping, at the frame's edges, partly
+/// behind the eye).
+#[test]
+fn a_field_of_objects_draws_the_same_on_both_paths() {
+    let Some(mut app) = super::support::empty_app() else {
+        return;
+    };
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/field.toml");
+    app.load_scene(&scene).expect("field.toml loads");
+    let target = OffscreenTarget::new(&app.gpu, 160, 128).expect("offscreen target");
+    for (yaw, distance) in [(0.3_f32, 1.0_f32), (2.0, 0.35), (4.0, 0.12)] {
+        if let Some(camera) = app
+            .world
+            .query_mut::<&mut relief::app::OrbitCamera>()
+            .into_iter()
+            .next()
+        {
+            camera.yaw = yaw;
+            camera.distance *= distance;
+        }
+        app.update(0.0);
+        app.renderer.set_shading_path(ShadingPath::Forward);
+        let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
+        app.renderer.set_shading_path(ShadingPath::Compute);
+        let (compute, _) = render_to_pixels(&mut app, &target).expect("compute frame");
+        let passes = &app.last_report().passes;
+        assert!(passes.iter().any(|p| p == "shade"), "{passes:?}");
+        let (mean, p99) = flip_error(&forward, &compute);
+        println!("field at yaw {yaw}: FLIP mean {mean:.5}, p99 {p99:.4}");
+        assert!(
+            mean <= 0.01,
+            "yaw {yaw}: the paths differ (FLIP mean {mean:.4}, p99 {p99:.4})"
+        );
+    }
+    app.renderer.set_shading_path(ShadingPath::Forward);
+}
+
 fn relief(args: &[&str]) -> (bool, String, String) {
     let output = std::process::Command::new(env!("CARGO_BIN_EXE_relief"))
         .args(args)

@@ -148,6 +148,14 @@ pub(crate) fn compute_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
                     min_binding_size: None,
                 },
             ),
+            compute_entry(
+                10,
+                wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Storage { read_only: true },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+            ),
         ],
     })
 }
@@ -360,8 +368,49 @@ pub(crate) struct ComputeFrame<'a> {
     pub(crate) bind_group: &'a wgpu::BindGroup,
     /// The blit's source binding.
     pub(crate) blit_bind_group: &'a wgpu::BindGroup,
-    /// The frame's size in pixels.
-    pub(crate) size: (u32, u32),
+    /// Per draw (by its index in the frame) the pixels its dispatch covers, `[x0, y0, x1, y1)`:
+    /// its projected bounds, or the whole frame for the first computed draw, which also writes
+    /// the background (`draw_rects` in `compute.wgsl`).
+    pub(crate) rects: &'a [[u32; 4]],
+}
+
+/// The pixels `corners` (object-space points) cover under `clip_from_object` in a `size` frame,
+/// `[x0, y0, x1, y1)`, one pixel wider each way for rasterisation's edges; the whole frame when a
+/// corner is at or behind the eye (its projection is unbounded).
+pub(crate) fn pixel_rect(
+    clip_from_object: glam::Mat4,
+    corners: impl IntoIterator<Item = glam::Vec3>,
+    size: (u32, u32),
+) -> [u32; 4] {
+    let full = [0, 0, size.0, size.1];
+    let (mut lo, mut hi) = (
+        glam::Vec2::splat(f32::INFINITY),
+        glam::Vec2::splat(f32::NEG_INFINITY),
+    );
+    for corner in corners {
+        let clip = clip_from_object * corner.extend(1.0);
+        if !(clip.w > 1e-6) || !clip.is_finite() {
+            return full;
+        }
+        let ndc = glam::Vec2::new(clip.x, clip.y) / clip.w;
+        // NDC y is up; pixel rows run down.
+        let pixel = glam::Vec2::new(
+            (ndc.x * 0.5 + 0.5) * size.0 as f32,
+            (0.5 - ndc.y * 0.5) * size.1 as f32,
+        );
+        lo = lo.min(pixel);
+        hi = hi.max(pixel);
+    }
+    if !(lo.x <= hi.x && lo.y <= hi.y) {
+        return [0, 0, 0, 0];
+    }
+    let clamp = |v: f32, max: u32| v.clamp(0.0, max as f32) as u32;
+    [
+        clamp(lo.x.floor() - 1.0, size.0),
+        clamp(lo.y.floor() - 1.0, size.1),
+        clamp(hi.x.ceil() + 1.0, size.0),
+        clamp(hi.y.ceil() + 1.0, size.1),
+    ]
 }
 
 pub(crate) struct GBufferPass;
@@ -440,8 +489,15 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
         });
         pass.set_bind_group(0, context.frame_bind_group, &[]);
         pass.set_bind_group(3, frame.bind_group, &[]);
-        let (width, height) = frame.size;
-        for draw in context.draws.iter().filter(|draw| computed(draw)) {
+        for (index, draw) in context.draws.iter().enumerate() {
+            if !computed(draw) {
+                continue;
+            }
+            let [x0, y0, x1, y1] = frame.rects.get(index).copied().unwrap_or([0, 0, 0, 0]);
+            let (width, height) = (x1.saturating_sub(x0), y1.saturating_sub(y0));
+            if width == 0 || height == 0 {
+                continue;
+            }
             let (Some(pipeline), Some(material)) = (
                 context.pipelines.compute.shade(draw.key),
                 context.materials[draw.material].bind_group(draw.key.method),

@@ -138,6 +138,9 @@ pub struct Renderer {
     pub(crate) views: Option<Box<crate::views::ViewResources>>,
     /// Uploaded images by content: materials with the same maps share their GPU textures.
     pub(crate) texture_share: crate::texture::TextureShare,
+    /// The compute pass's per-draw pixel rectangles (`draw_rects` in `compute.wgsl`), grown on
+    /// demand.
+    pub(crate) compute_rects: wgpu::Buffer,
     /// A CPU copy of the object buffer's blocks, slot by slot, and what each slot was built
     /// from: a slot whose inputs did not change since it was last written (a static object) is
     /// neither rebuilt nor uploaded again. Cleared when the buffer is replaced.
@@ -296,6 +299,7 @@ impl Renderer {
             }),
             views: None,
             texture_share: Default::default(),
+            compute_rects: rects_buffer(device, 16),
             object_scratch: Vec::new(),
             object_inputs: Vec::new(),
         })
@@ -600,14 +604,17 @@ impl Renderer {
         // The compute path runs when chosen and some draw's method can take it.
         let compute = self.path == ShadingPath::Compute && draws.iter().any(computed);
         let forward_draws = !compute || draws.iter().any(|draw| !computed(draw));
-        if compute {
+        let rects = if compute {
             self.pipelines
                 .compute
                 .prepare_blit(&gpu.device, self.pipelines.formats().color);
             let uniform = ComputeShadeUniform::new(scene, aspect, self.pipelines.output());
             gpu.queue
                 .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
-        }
+            self.write_compute_rects(gpu, scene, &draws, target.size)
+        } else {
+            Vec::new()
+        };
 
         let mut graph = RenderGraph::new();
         graph.import(FRAME);
@@ -756,7 +763,7 @@ impl Renderer {
                     .map(|(bind_group, blit)| ComputeFrame {
                         bind_group,
                         blit_bind_group: blit,
-                        size: target.size,
+                        rects: &rects,
                     }),
             };
             relief_graph::execute(&plan, &mut nodes, &mut encoder, &resources, &mut context)?;
@@ -778,6 +785,51 @@ impl Renderer {
         report.passes = plan.order;
         report.culled = plan.culled;
         Ok(report)
+    }
+
+    /// Each draw's pixel rectangle for the compute pass (`ComputeFrame::rects`), uploaded to
+    /// `draw_rects`: the projected bounds of its mesh, the whole frame for the first computed draw.
+    pub(crate) fn write_compute_rects(
+        &mut self,
+        gpu: &GpuContext,
+        scene: &FrameScene,
+        draws: &[PreparedDraw],
+        size: (u32, u32),
+    ) -> Vec<[u32; 4]> {
+        let view_proj = scene
+            .camera
+            .view_projection(size.0 as f32 / size.1.max(1) as f32);
+        let mut first = true;
+        let rects: Vec<[u32; 4]> = draws
+            .iter()
+            .zip(&scene.draws)
+            .map(|(draw, item)| {
+                if !computed(draw) {
+                    return [0, 0, 0, 0];
+                }
+                if std::mem::take(&mut first) {
+                    return [0, 0, size.0, size.1];
+                }
+                let (lo, hi) = self.meshes[draw.mesh].bounds;
+                let corners = (0..8).map(|c| {
+                    glam::Vec3::new(
+                        if c & 1 == 0 { lo.x } else { hi.x },
+                        if c & 2 == 0 { lo.y } else { hi.y },
+                        if c & 4 == 0 { lo.z } else { hi.z },
+                    )
+                });
+                crate::compute_path::pixel_rect(view_proj * item.transform, corners, size)
+            })
+            .collect();
+        let bytes = (rects.len().max(1) * 16) as u64;
+        if bytes > self.compute_rects.size() {
+            self.compute_rects = rects_buffer(&gpu.device, rects.len().next_power_of_two());
+        }
+        if !rects.is_empty() {
+            gpu.queue
+                .write_buffer(&self.compute_rects, 0, bytemuck::cast_slice(&rects));
+        }
+        rects
     }
 
     /// The compute pass's group 3 and the blit's source binding for this frame's transients.
@@ -802,6 +854,10 @@ impl Renderer {
                 wgpu::BindGroupEntry {
                     binding: 9,
                     resource: self.compute_uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 10,
+                    resource: self.compute_rects.as_entire_binding(),
                 },
             ],
         });
@@ -1087,4 +1143,14 @@ impl Renderer {
         self.object_inputs = inputs;
         Ok(draws)
     }
+}
+
+/// A storage buffer for `count` pixel rectangles of the compute pass.
+fn rects_buffer(device: &wgpu::Device, count: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("compute draw rectangles"),
+        size: (count.max(1) * 16) as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
 }

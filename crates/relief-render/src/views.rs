@@ -439,8 +439,7 @@ impl Renderer {
         };
         // On the compute path the steps view counts the compute pass's own loops: the G-buffer
         // raster and `cs_shade` writing step records, the same passes the frame runs.
-        let compute_steps =
-            layout.steps && self.path == crate::method::ShadingPath::Compute;
+        let compute_steps = layout.steps && self.path == crate::method::ShadingPath::Compute;
         if compute_steps {
             wanted.push((None, FragmentOutput::Shaded));
         } else {
@@ -691,6 +690,16 @@ impl Renderer {
                 .prepare_blit(&gpu.device, self.pipelines.formats().color);
         }
 
+        // The steps view's compute group keeps every object's own method, in the scene's order.
+        let compute_rects = match (compute_steps, groups.is_empty()) {
+            (true, false) => {
+                let draws = std::mem::take(&mut groups[0].draws);
+                let rects = self.write_compute_rects(gpu, scene, &draws, target.size);
+                groups[0].draws = draws;
+                rects
+            }
+            _ => Vec::new(),
+        };
         let Some(views) = self.views.as_deref() else {
             return Err(RenderError::Readback("view resources missing".into()));
         };
@@ -727,11 +736,8 @@ impl Renderer {
 
         if compute_steps {
             let aspect = width as f32 / height.max(1) as f32;
-            let uniform = crate::compute_path::ComputeShadeUniform::new(
-                scene,
-                aspect,
-                FragmentOutput::Steps,
-            );
+            let uniform =
+                crate::compute_path::ComputeShadeUniform::new(scene, aspect, FragmentOutput::Steps);
             gpu.queue
                 .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
         }
@@ -894,13 +900,13 @@ impl Renderer {
                 timer: &mut self.timer,
                 overlay,
                 clear_color: wgpu::Color { r, g, b, a: 1.0 },
-                compute: compute_groups
-                    .as_ref()
-                    .map(|(bind_group, blit)| crate::compute_path::ComputeFrame {
+                compute: compute_groups.as_ref().map(|(bind_group, blit)| {
+                    crate::compute_path::ComputeFrame {
                         bind_group,
                         blit_bind_group: blit,
-                        size: target.size,
-                    }),
+                        rects: &compute_rects,
+                    }
+                }),
             };
             relief_graph::execute(&plan, &mut nodes, &mut encoder, &resources, &mut context)?;
         }
