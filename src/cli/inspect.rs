@@ -23,8 +23,9 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
         &args.file,
         &relief_mesh::LoadOptions::default(),
         &mut |p| {
-            // The four stages share the bar evenly: inspect has no textures or GPU work.
-            let overall = (p.stage as usize as f32 + p.fraction) / 4.0;
+            // The bar of the app's loads, without its texture and GPU parts.
+            let (lo, hi) = relief_app::load::mesh_stage_span(p.stage);
+            let overall = lo + (hi - lo) * p.fraction;
             let message = format!("{} {name} {:.0} %", p.stage.label(), p.fraction * 100.0);
             bar.show(overall, &message);
         },

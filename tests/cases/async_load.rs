@@ -197,7 +197,7 @@ fn the_obj_loader_reports_parsing_every_64_kib_up_to_the_end() {
     // One report at the start, one per 64 KiB consumed, one at the end.
     let chunks = bytes / relief::mesh::PROGRESS_BYTES;
     assert!(
-        parsing.len() >= chunks + 1 && parsing.len() <= chunks + 3,
+        (chunks + 1..=chunks + 3).contains(&parsing.len()),
         "{} parsing reports for {bytes} bytes: {parsing:?}",
         parsing.len()
     );

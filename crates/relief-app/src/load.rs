@@ -175,6 +175,19 @@ impl<'a> ProgressSink<'a> {
     }
 }
 
+/// Where each stage of the OBJ loader lies within the loader's part of a progress bar (0 to 1),
+/// by its share of the time on a large OBJ with MikkTSpace tangents (1 M triangles,
+/// `docs/benchmarks.md`: reading 1 %, parsing 24 %, building 7 %, tangents 68 %), so the bar
+/// moves at a roughly even pace.
+pub fn mesh_stage_span(stage: relief_mesh::LoadStage) -> (f32, f32) {
+    match stage {
+        relief_mesh::LoadStage::Reading => (0.0, 0.01),
+        relief_mesh::LoadStage::Parsing => (0.01, 0.25),
+        relief_mesh::LoadStage::Building => (0.25, 0.32),
+        relief_mesh::LoadStage::Tangents => (0.32, 1.0),
+    }
+}
+
 /// The part of [`LoadProgress::overall`] the CPU half fills; the commit takes the rest.
 const CPU_SHARE: f32 = 0.95;
 
@@ -434,7 +447,7 @@ impl Loading {
     }
 
     /// Takes the reports that arrived since the last call and, once the worker is done, its
-    /// result; never waits.
+    /// result; never waits. `Ready` comes once: drop the `Loading` after it.
     pub fn poll(&mut self) -> LoadPoll {
         if let Some(error) = self.failed.take() {
             return LoadPoll::Ready(Err(error));
@@ -481,10 +494,16 @@ impl Loading {
             .is_some_and(|worker| !worker.is_finished())
     }
 
-    /// The overlay's line: "loading scene.toml: parsing model.obj 45 %".
+    /// The overlay's line: "loading scene.toml: parsing model.obj 45 %" (for the file itself,
+    /// "loading model.obj: parsing 45 %").
     pub fn status_line(&self) -> String {
         let name = shown_name(&self.path);
         match &self.progress {
+            Some(progress) if progress.file == name => format!(
+                "loading {name}: {} {:.0} %",
+                progress.stage.label(),
+                progress.fraction * 100.0
+            ),
             Some(progress) => format!("loading {name}: {progress}"),
             None => format!("loading {name}"),
         }

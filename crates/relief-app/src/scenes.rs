@@ -222,17 +222,6 @@ pub(crate) struct UploadedObj {
 /// How much of an OBJ's progress span the mesh loader gets; its materials' textures get the rest.
 const MESH_SHARE: f32 = 0.85;
 
-/// Where each mesh-loader stage lies within [`MESH_SHARE`], by its usual share of the time on a
-/// large OBJ (parsing dominates, then tangents).
-fn mesh_stage_span(stage: relief_mesh::LoadStage) -> (f32, f32) {
-    match stage {
-        relief_mesh::LoadStage::Reading => (0.0, 0.05),
-        relief_mesh::LoadStage::Parsing => (0.05, 0.6),
-        relief_mesh::LoadStage::Building => (0.6, 0.75),
-        relief_mesh::LoadStage::Tangents => (0.75, 1.0),
-    }
-}
-
 /// The CPU half of opening an OBJ, safe on any thread: parses the OBJ and its MTL libraries,
 /// builds the meshes with tangents, decodes (and for bump maps bakes, at `parallax.scale`) every
 /// texture through `cache`, and checks the bounds; reports through `progress`. Fails on what
@@ -247,7 +236,7 @@ pub fn prepare_obj(
     progress.check()?;
     let mut scene = progress.within(0.0, MESH_SHARE, |sink| {
         relief_mesh::load_obj_with_progress(path, &LoadOptions::default(), &mut |p| {
-            let (lo, hi) = mesh_stage_span(p.stage);
+            let (lo, hi) = crate::load::mesh_stage_span(p.stage);
             sink.report(
                 path,
                 Stage::Mesh(p.stage),

@@ -371,7 +371,9 @@ impl Running {
                 egui::Area::new(egui::Id::unique("relief-loading"))
                     .anchor(egui::Align2::LEFT_BOTTOM, [8.0, -8.0])
                     .show(ctx, |ui| {
-                        egui::Frame::popup(ui.style()).show(ui, |ui| ui.label(line));
+                        egui::Frame::popup(ui.style()).show(ui, |ui| {
+                            ui.add(egui::Label::new(line).wrap_mode(egui::TextWrapMode::Extend))
+                        });
                     });
             }
         });

@@ -211,17 +211,33 @@ pub fn load_obj_with_progress(
 }
 
 /// A reader over the OBJ text that reports how much of it the parser has consumed, every
-/// [`PROGRESS_BYTES`].
+/// [`PROGRESS_BYTES`]. It works like the `&[u8]` reader it replaces (the unread rest as a slice)
+/// plus one comparison per consumed line, so the parse is as fast as without it.
 struct CountingReader<'a, 'p> {
-    text: &'a [u8],
-    at: usize,
-    next_report: usize,
+    rest: &'a [u8],
+    len: usize,
+    /// The report is due once `rest` is this short or shorter.
+    report_at: usize,
     progress: &'p mut dyn FnMut(LoadProgress),
+}
+
+impl<'a, 'p> CountingReader<'a, 'p> {
+    fn new(text: &'a [u8], progress: &'p mut dyn FnMut(LoadProgress)) -> Self {
+        Self {
+            rest: text,
+            len: text.len(),
+            // The first report is the start's, made by the caller.
+            report_at: text.len().saturating_sub(PROGRESS_BYTES),
+            progress,
+        }
+    }
 }
 
 impl std::io::Read for CountingReader<'_, '_> {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = std::io::Read::read(&mut &self.text[self.at..], buf)?;
+        // A copy of the slice: `consume` below advances `rest` (and reports) once.
+        let mut rest = self.rest;
+        let n = std::io::Read::read(&mut rest, buf)?;
         std::io::BufRead::consume(self, n);
         Ok(n)
     }
@@ -229,16 +245,16 @@ impl std::io::Read for CountingReader<'_, '_> {
 
 impl std::io::BufRead for CountingReader<'_, '_> {
     fn fill_buf(&mut self) -> std::io::Result<&[u8]> {
-        Ok(&self.text[self.at..])
+        Ok(self.rest)
     }
 
     fn consume(&mut self, amount: usize) {
-        self.at = (self.at + amount).min(self.text.len());
-        if self.at >= self.next_report {
-            self.next_report = self.at + PROGRESS_BYTES;
+        self.rest = &self.rest[amount.min(self.rest.len())..];
+        if self.rest.len() <= self.report_at && !self.rest.is_empty() {
+            self.report_at = self.rest.len().saturating_sub(PROGRESS_BYTES);
             (self.progress)(LoadProgress {
                 stage: LoadStage::Parsing,
-                fraction: self.at as f32 / self.text.len().max(1) as f32,
+                fraction: (self.len - self.rest.len()) as f32 / self.len as f32,
             });
         }
     }
@@ -289,13 +305,7 @@ fn load_bytes(
         ignore_points: false,
         ignore_lines: false,
     };
-    let mut reader = CountingReader {
-        text: pre.text.as_bytes(),
-        at: 0,
-        // The first report is the start's, above.
-        next_report: PROGRESS_BYTES,
-        progress: &mut *progress,
-    };
+    let mut reader = CountingReader::new(pre.text.as_bytes(), &mut *progress);
     let parsed = tobj::load_obj_buf(&mut reader, &topts, |p| mtl::load_mtl(&base_dir, p, &log));
     progress(LoadProgress {
         stage: LoadStage::Parsing,

@@ -389,7 +389,8 @@ pub(crate) fn pixel_rect(
     );
     for corner in corners {
         let clip = clip_from_object * corner.extend(1.0);
-        if !(clip.w > 1e-6) || !clip.is_finite() {
+        // NaN fails `is_finite`, so the comparison below sees numbers only.
+        if !clip.is_finite() || clip.w <= 1e-6 {
             return full;
         }
         let ndc = glam::Vec2::new(clip.x, clip.y) / clip.w;
@@ -401,7 +402,7 @@ pub(crate) fn pixel_rect(
         lo = lo.min(pixel);
         hi = hi.max(pixel);
     }
-    if !(lo.x <= hi.x && lo.y <= hi.y) {
+    if lo.x > hi.x || lo.y > hi.y {
         return [0, 0, 0, 0];
     }
     let clamp = |v: f32, max: u32| v.clamp(0.0, max as f32) as u32;
