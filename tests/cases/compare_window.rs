@@ -2,15 +2,13 @@
 //! per method, and the error view of the reference against itself is uniformly zero.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use relief::material::ShadingMethod;
 use relief::render::Pixels;
 use relief::render::views::legend_box;
 
-use super::support::missing_tool;
-use super::window::{INSTALL, Reaper, TOOLS, example_binary, have, screenshot, start_xvfb, x};
+use super::window::{launch_cube, screenshot, x};
 
 const WIDTH: u32 = 640;
 const HEIGHT: u32 = 400;
@@ -80,30 +78,9 @@ fn wait_for(
 
 #[test]
 fn v_cycles_to_labelled_strips_and_an_error_view_that_is_zero_for_the_reference() {
-    if let Some(tool) = TOOLS.iter().find(|tool| !have(tool)) {
-        missing_tool(tool, INSTALL);
+    let Some((_xvfb, _app, display, window)) = launch_cube(&format!("{WIDTH}x{HEIGHT}")) else {
         return;
-    }
-    let (_xvfb, display) = start_xvfb();
-    let runtime_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("xdg-runtime");
-    std::fs::create_dir_all(&runtime_dir).expect("runtime dir");
-    let app = Command::new(example_binary())
-        .args(["--size", &format!("{WIDTH}x{HEIGHT}")])
-        .env("DISPLAY", &display)
-        .env_remove("WAYLAND_DISPLAY")
-        .env("XDG_RUNTIME_DIR", &runtime_dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("the cube example starts");
-    let _app = Reaper(app);
-    let window = x(
-        &display,
-        "xdotool",
-        &["search", "--sync", "--name", "relief"],
-    );
-    let window = window.lines().next().expect("a window id").to_owned();
-    x(&display, "xdotool", &["windowfocus", "--sync", &window]);
+    };
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("compare-window");
     std::fs::create_dir_all(&dir).expect("output dir");
     std::thread::sleep(Duration::from_secs(2));

@@ -226,3 +226,34 @@ fn the_window_switches_modes_on_keys_and_quits_cleanly_on_escape() {
         "the example panicked: {stderr}"
     );
 }
+
+/// The cube example in a `size` window on a fresh Xvfb display, focused: the display's server,
+/// the example (both killed when dropped), the display and the window id. `None` (after
+/// [`missing_tool`]) when a tool is missing.
+pub fn launch_cube(size: &str) -> Option<(Reaper, Reaper, String, String)> {
+    if let Some(tool) = TOOLS.iter().find(|tool| !have(tool)) {
+        missing_tool(tool, INSTALL);
+        return None;
+    }
+    let (xvfb, display) = start_xvfb();
+    let runtime_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("xdg-runtime");
+    std::fs::create_dir_all(&runtime_dir).expect("runtime dir");
+    let app = Command::new(example_binary())
+        .args(["--size", size])
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env("XDG_RUNTIME_DIR", &runtime_dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the cube example starts");
+    let app = Reaper(app);
+    let window = x(
+        &display,
+        "xdotool",
+        &["search", "--sync", "--name", "relief"],
+    );
+    let window = window.lines().next().expect("a window id").to_owned();
+    x(&display, "xdotool", &["windowfocus", "--sync", &window]);
+    Some((xvfb, app, display, window))
+}

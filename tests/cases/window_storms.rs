@@ -3,11 +3,9 @@
 //! still clean.
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use super::support::missing_tool;
-use super::window::{INSTALL, Reaper, TOOLS, example_binary, have, screenshot, start_xvfb, x};
+use super::window::{launch_cube, screenshot, x};
 
 /// Whether the frame reaches the window's right and bottom edges: the clear colour of the
 /// top-left corner is there too (a stale, smaller swapchain leaves undefined pixels instead).
@@ -23,30 +21,9 @@ fn fills(shot: &relief::render::Pixels) -> bool {
 
 #[test]
 fn resize_storms_and_minimise_restore_keep_the_window_rendering() {
-    if let Some(tool) = TOOLS.iter().find(|tool| !have(tool)) {
-        missing_tool(tool, INSTALL);
+    let Some((_xvfb, mut app, display, window)) = launch_cube("320x240") else {
         return;
-    }
-    let (_xvfb, display) = start_xvfb();
-    let runtime_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("xdg-runtime");
-    std::fs::create_dir_all(&runtime_dir).expect("runtime dir");
-    let app = Command::new(example_binary())
-        .args(["--size", "320x240"])
-        .env("DISPLAY", &display)
-        .env_remove("WAYLAND_DISPLAY")
-        .env("XDG_RUNTIME_DIR", &runtime_dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the cube example starts");
-    let mut app = Reaper(app);
-    let window = x(
-        &display,
-        "xdotool",
-        &["search", "--sync", "--name", "relief"],
-    );
-    let window = window.lines().next().expect("a window id").to_owned();
-    x(&display, "xdotool", &["windowfocus", "--sync", &window]);
+    };
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("window-storms");
     std::fs::create_dir_all(&dir).expect("output dir");
     std::thread::sleep(Duration::from_secs(2));

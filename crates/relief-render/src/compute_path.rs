@@ -374,6 +374,38 @@ pub(crate) struct ComputeFrame<'a> {
     pub(crate) rects: &'a [[u32; 4]],
 }
 
+/// Declares the compute path's G-buffer raster pass (creating both G-buffer targets and the
+/// depth buffer, which the compute pass reads) and its shading pass (creating [`SHADED`]) in a
+/// `size` frame's graph. The caller adds what reads [`SHADED`]: the frame's blit, or a compare
+/// view's pass.
+pub(crate) fn declare_passes(graph: &mut relief_graph::RenderGraph, size: (u32, u32)) {
+    use relief_graph::{PassKind, TextureInfo};
+    let sampled = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
+    let gbuffer = |label: &str| TextureInfo::new(size, GBUFFER_FORMAT, sampled).with_label(label);
+    graph
+        .add_pass(GBUFFER_PASS, PassKind::Render)
+        .creates(GBUFFER_A, gbuffer("gbuffer a"))
+        .creates(GBUFFER_B, gbuffer("gbuffer b"))
+        .creates(
+            crate::frame::DEPTH,
+            TextureInfo::new(size, crate::renderer::DEPTH_FORMAT, sampled).with_label("depth"),
+        );
+    graph
+        .add_pass(SHADE_PASS, PassKind::Compute)
+        .reads(GBUFFER_A)
+        .reads(GBUFFER_B)
+        .reads(crate::frame::DEPTH)
+        .creates(
+            SHADED,
+            TextureInfo::new(
+                size,
+                SHADED_FORMAT,
+                wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+            )
+            .with_label("shaded"),
+        );
+}
+
 /// The pixels `corners` (object-space points) cover under `clip_from_object` in a `size` frame,
 /// `[x0, y0, x1, y1)`, one pixel wider each way for rasterisation's edges; the whole frame when a
 /// corner is at or behind the eye (its projection is unbounded).

@@ -618,41 +618,15 @@ impl Renderer {
 
         let mut graph = RenderGraph::new();
         graph.import(FRAME);
-        let depth_usage = if compute {
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING
-        } else {
-            wgpu::TextureUsages::RENDER_ATTACHMENT
-        };
-        let depth_info =
-            TextureInfo::new(target.size, DEPTH_FORMAT, depth_usage).with_label("depth");
+        // The forward pass's own depth (the compute path's is declared with its passes).
+        let depth_info = TextureInfo::new(
+            target.size,
+            DEPTH_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        )
+        .with_label("depth");
         if compute {
-            let gbuffer = |label: &str| {
-                TextureInfo::new(
-                    target.size,
-                    crate::compute_path::GBUFFER_FORMAT,
-                    wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-                )
-                .with_label(label)
-            };
-            graph
-                .add_pass(GBUFFER_PASS, PassKind::Render)
-                .creates(GBUFFER_A, gbuffer("gbuffer a"))
-                .creates(GBUFFER_B, gbuffer("gbuffer b"))
-                .creates(DEPTH, depth_info.clone());
-            graph
-                .add_pass(SHADE_PASS, PassKind::Compute)
-                .reads(GBUFFER_A)
-                .reads(GBUFFER_B)
-                .reads(DEPTH)
-                .creates(
-                    SHADED,
-                    TextureInfo::new(
-                        target.size,
-                        crate::compute_path::SHADED_FORMAT,
-                        wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
-                    )
-                    .with_label("shaded"),
-                );
+            crate::compute_path::declare_passes(&mut graph, target.size);
             graph
                 .add_pass(BLIT_PASS, PassKind::Render)
                 .reads(SHADED)

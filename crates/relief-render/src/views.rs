@@ -559,45 +559,7 @@ impl Renderer {
                 continue;
             }
             if compute_steps {
-                use crate::compute_path::{GBUFFER_A, GBUFFER_B, GBUFFER_PASS, SHADE_PASS, SHADED};
-                let gbuffer = |label: &str| {
-                    TextureInfo::new(
-                        target.size,
-                        crate::compute_path::GBUFFER_FORMAT,
-                        wgpu::TextureUsages::RENDER_ATTACHMENT
-                            | wgpu::TextureUsages::TEXTURE_BINDING,
-                    )
-                    .with_label(label)
-                };
-                graph
-                    .add_pass(GBUFFER_PASS, PassKind::Render)
-                    .creates(GBUFFER_A, gbuffer("gbuffer a"))
-                    .creates(GBUFFER_B, gbuffer("gbuffer b"))
-                    .creates(
-                        DEPTH,
-                        TextureInfo::new(
-                            target.size,
-                            DEPTH_FORMAT,
-                            wgpu::TextureUsages::RENDER_ATTACHMENT
-                                | wgpu::TextureUsages::TEXTURE_BINDING,
-                        )
-                        .with_label("depth"),
-                    );
-                graph
-                    .add_pass(SHADE_PASS, PassKind::Compute)
-                    .reads(GBUFFER_A)
-                    .reads(GBUFFER_B)
-                    .reads(DEPTH)
-                    .creates(
-                        SHADED,
-                        TextureInfo::new(
-                            target.size,
-                            crate::compute_path::SHADED_FORMAT,
-                            wgpu::TextureUsages::STORAGE_BINDING
-                                | wgpu::TextureUsages::TEXTURE_BINDING,
-                        )
-                        .with_label("shaded"),
-                    );
+                crate::compute_path::declare_passes(&mut graph, target.size);
                 continue;
             }
             let name = match method {
