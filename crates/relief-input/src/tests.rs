@@ -35,6 +35,7 @@ fn default_file_binds_every_documented_action() {
         ("overlay.toggle", Trigger::Key(KeyCode::F1)),
         ("quit", Trigger::Key(KeyCode::Escape)),
         ("shader.reload", Trigger::Key(KeyCode::KeyR)),
+        ("view.cycle", Trigger::Key(KeyCode::KeyV)),
     ];
     for (action, trigger) in expect {
         assert_eq!(map.triggers_for(action), [trigger], "{action}");
