@@ -208,3 +208,87 @@ fn a_shader_edit_that_breaks_a_pipeline_layout_is_rejected_and_the_old_one_kept(
         before
     );
 }
+
+/// A right click selects the object under the cursor; a method key then changes only it; a right
+/// click on nothing clears the selection and keys apply to everything again.
+#[test]
+fn a_right_click_selects_the_object_under_the_cursor_for_the_method_keys() {
+    use relief::app::{Shading, Transform};
+    let Some(mut app) = super::support::empty_app() else {
+        return;
+    };
+    let textures = || {
+        super::support::textures(
+            &super::support::solid([180, 180, 180]),
+            None,
+            Some(&relief::material::HeightField::from_fn(8, 8, |x, _| {
+                x as f32 / 8.0
+            })),
+        )
+    };
+    let plane = relief::mesh::shapes::plane(1.0);
+    for x in [-0.8_f32, 0.8] {
+        app.spawn_surface(
+            &plane,
+            textures(),
+            Transform {
+                translation: glam::Vec3::new(x, 0.0, 0.0),
+                ..Transform::default()
+            },
+        );
+    }
+    app.set_camera(OrbitCamera {
+        target: glam::Vec3::ZERO,
+        distance: 3.0,
+        yaw: 0.0,
+        pitch: 1.2,
+        fov_y: 0.8,
+    });
+    app.set_method(ShadingMethod::Flat);
+    let size = 96;
+    let target = OffscreenTarget::new(&app.gpu, size, size).expect("offscreen target");
+    let methods = |app: &App| {
+        let mut by_x: Vec<(f32, ShadingMethod)> = app
+            .world
+            .query::<(&Transform, &Shading)>()
+            .iter()
+            .map(|(t, s)| (t.translation.x, s.0))
+            .collect();
+        by_x.sort_by(|a, b| a.0.total_cmp(&b.0));
+        by_x.into_iter().map(|(_, m)| m).collect::<Vec<_>>()
+    };
+    let right_click = |app: &mut App, x: f64, y: f64| {
+        app.handle_input(&InputEvent::CursorMoved { x, y });
+        for pressed in [true, false] {
+            app.handle_input(&InputEvent::MouseButton {
+                button: MouseButton::Right,
+                pressed,
+            });
+        }
+        app.update(0.0);
+        // The pick happens with the frame, which knows the size and the camera.
+        render_to_pixels(app, &target).expect("frame renders");
+    };
+    app.update(0.0);
+    render_to_pixels(&mut app, &target).expect("frame renders");
+    // The left plane sits left of the centre, the right one right of it.
+    right_click(&mut app, f64::from(size) * 0.25, f64::from(size) * 0.5);
+    key(&mut app, KeyCode::Digit4);
+    app.update(0.0);
+    assert_eq!(methods(&app), [ShadingMethod::Steep, ShadingMethod::Flat]);
+    right_click(&mut app, f64::from(size) * 0.75, f64::from(size) * 0.5);
+    key(&mut app, KeyCode::Digit5);
+    app.update(0.0);
+    assert_eq!(
+        methods(&app),
+        [ShadingMethod::Steep, ShadingMethod::Occlusion]
+    );
+    // The top corner shows only the background: nothing selected, keys apply to both.
+    right_click(&mut app, 1.0, 1.0);
+    key(&mut app, KeyCode::Digit2);
+    app.update(0.0);
+    assert_eq!(
+        methods(&app),
+        [ShadingMethod::NormalMapped, ShadingMethod::NormalMapped]
+    );
+}

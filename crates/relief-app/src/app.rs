@@ -488,6 +488,41 @@ impl App {
         }
     }
 
+    /// Selects the object under pixel `cursor` of a `size` frame seen by `camera` (every
+    /// renderable of the same mesh and transform: an OBJ's submeshes together), or nothing.
+    pub fn pick_at(
+        &mut self,
+        camera: &relief_render::Camera,
+        cursor: (f64, f64),
+        size: (u32, u32),
+    ) {
+        let Some(ray) = crate::pick::cursor_ray(camera, cursor, size) else {
+            return;
+        };
+        let renderer = &self.renderer;
+        let candidates = crate::pick::candidates(&self.world, |renderable| {
+            let bounds = renderer.mesh(renderable.mesh)?.bounds();
+            Some((glam::Vec3::from(bounds.min), glam::Vec3::from(bounds.max)))
+        });
+        let hit = crate::pick::pick(candidates.iter().copied(), ray);
+        let object = hit.and_then(|entity| {
+            let renderable = *self.world.get::<&Renderable>(entity).ok()?;
+            let transform = *self.world.get::<&Transform>(entity).ok()?;
+            Some((renderable.mesh, transform))
+        });
+        let together: Vec<hecs::Entity> = match object {
+            Some((mesh, transform)) => self
+                .world
+                .query::<(hecs::Entity, &Renderable, &Transform)>()
+                .iter()
+                .filter(|(_, r, t)| r.mesh == mesh && **t == transform)
+                .map(|(entity, _, _)| entity)
+                .collect(),
+            None => Vec::new(),
+        };
+        crate::pick::select(&mut self.world, &together);
+    }
+
     /// Extracts the frame from the world and draws it, with `overlay` on top when given.
     pub fn render(
         &mut self,
@@ -501,6 +536,9 @@ impl App {
             target.size.1,
         );
         let mut scene = extract_system(&self.world, &self.settings);
+        if let Some(cursor) = self.settings.pick_requested.take() {
+            self.pick_at(&scene.camera, cursor, target.size);
+        }
         if let Some(background) = self.background {
             scene.clear_color = background.map(f64::from);
         }

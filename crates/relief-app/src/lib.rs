@@ -13,6 +13,7 @@ pub mod components;
 pub mod headless;
 pub mod load;
 pub mod overlay;
+pub mod pick;
 pub mod plan;
 mod precompile;
 pub mod scene_file;

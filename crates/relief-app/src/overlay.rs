@@ -113,7 +113,7 @@ fn main_panel(ui: &mut egui::Ui, settings: &mut Settings, stats: &OverlayStats) 
     ui.checkbox(&mut settings.paused, "paused (Space)");
     let keys: Vec<&str> = all_specs().map(|row| row.key).collect();
     ui.small(format!(
-        "{} or click: method · V: views · drag: orbit · wheel: zoom · R: reload shaders · F1: hide · Esc: quit",
+        "{} or click: method · right click: select (keys then apply to it) · V: views · drag: orbit · wheel: zoom · R: reload shaders · F1: hide · Esc: quit",
         keys.join("/")
     ));
 }

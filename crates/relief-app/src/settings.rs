@@ -84,6 +84,8 @@ pub struct Settings {
     pub split_methods: Vec<ShadingMethod>,
     /// The error view's ramp: this many texels of UV error are red.
     pub error_scale_texels: f32,
+    /// A click to pick at, in window pixels; the next frame selects what lies under it.
+    pub pick_requested: Option<(f64, f64)>,
 }
 
 impl Default for Settings {
@@ -104,6 +106,7 @@ impl Default for Settings {
             view: ViewChoice::Single,
             split_methods: ShadingMethod::ALL.to_vec(),
             error_scale_texels: 4.0,
+            pick_requested: None,
         }
     }
 }

@@ -27,6 +27,8 @@ pub mod actions {
     pub const SHADER_RELOAD: &str = "shader.reload";
     /// Steps through the compare views: single → split → error → heat → single.
     pub const VIEW_CYCLE: &str = "view.cycle";
+    /// Selects the object under the cursor (a click on nothing clears the selection).
+    pub const SELECT: &str = "select";
 
     /// Every action name the app reacts to, so a key map can be checked for typos.
     pub fn known() -> Vec<String> {
@@ -38,6 +40,7 @@ pub mod actions {
             QUIT,
             SHADER_RELOAD,
             VIEW_CYCLE,
+            SELECT,
         ];
         let methods = relief_material::ShadingMethod::ALL
             .iter()
@@ -83,6 +86,9 @@ pub fn input_system(world: &mut World, input: &InputState, settings: &mut Settin
     }
     if input.just_pressed(actions::VIEW_CYCLE) {
         settings.view = settings.view.next();
+    }
+    if input.just_released(actions::SELECT) && input.drag_distance(actions::SELECT) < CLICK_SLOP {
+        settings.pick_requested = input.cursor();
     }
     let wheel = input.wheel();
     for camera in world.query_mut::<&mut OrbitCamera>() {

@@ -45,6 +45,11 @@ impl InputState {
         }
     }
 
+    /// The pointer's last position in window pixels, once it has moved over the window.
+    pub fn cursor(&self) -> Option<(f64, f64)> {
+        self.cursor
+    }
+
     /// The key map in use.
     pub fn key_map(&self) -> &KeyMap {
         &self.map

@@ -36,6 +36,7 @@ fn default_file_binds_every_documented_action() {
         ("quit", Trigger::Key(KeyCode::Escape)),
         ("shader.reload", Trigger::Key(KeyCode::KeyR)),
         ("view.cycle", Trigger::Key(KeyCode::KeyV)),
+        ("select", Trigger::Mouse(MouseButton::Right)),
     ];
     for (action, trigger) in expect {
         assert_eq!(map.triggers_for(action), [trigger], "{action}");
