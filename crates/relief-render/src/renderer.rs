@@ -22,7 +22,7 @@ use crate::method::{Fallback, FallbackReason, VertexStage, runnable, spec};
 use crate::pipeline::{BindLayouts, PipelineCache, TargetFormats};
 use crate::scene::{DrawItem, FrameScene, MaterialId, MeshId};
 use crate::shader::ShaderLibrary;
-use crate::shadow::{SHADOW_MAP_SIZE, ShadowResources};
+use crate::shadow::ShadowResources;
 use crate::timing::{PassTimer, PassTiming, TimingReadback};
 use crate::uniforms::{FrameUniform, OBJECT_UNIFORM_STRIDE, ObjectUniform};
 use crate::variant::{FragmentOutput, VariantKey};
@@ -633,15 +633,7 @@ impl Renderer {
                 .writes(FRAME);
         }
         if shadowed {
-            graph.add_pass(SHADOW_PASS, PassKind::Render).creates(
-                SHADOW_MAP,
-                TextureInfo::new(
-                    (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE),
-                    DEPTH_FORMAT,
-                    wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-                )
-                .with_label("shadow map"),
-            );
+            crate::shadow::declare_pass(&mut graph);
         }
         if forward_draws {
             let mut surface = graph.add_pass(SURFACE_PASS, PassKind::Render);

@@ -145,6 +145,21 @@ impl ShadowResources {
     }
 }
 
+/// Declares the shadow pass, creating the shadow map the passes that read it name.
+pub(crate) fn declare_pass(graph: &mut relief_graph::RenderGraph) {
+    graph
+        .add_pass(crate::frame::SHADOW_PASS, relief_graph::PassKind::Render)
+        .creates(
+            crate::frame::SHADOW_MAP,
+            relief_graph::TextureInfo::new(
+                (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE),
+                crate::renderer::DEPTH_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            )
+            .with_label("shadow map"),
+        );
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

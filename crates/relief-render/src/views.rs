@@ -28,7 +28,6 @@ use crate::gpu::GpuContext;
 use crate::pipeline::{PipelineCache, TargetFormats};
 use crate::renderer::{DEPTH_FORMAT, FrameReport, FrameTarget, PROBE_FORMAT, Renderer};
 use crate::scene::{DrawItem, FrameScene};
-use crate::shadow::SHADOW_MAP_SIZE;
 use crate::timing::TimingReadback;
 use crate::variant::FragmentOutput;
 
@@ -518,15 +517,7 @@ impl Renderer {
         let mut graph = RenderGraph::new();
         graph.import(FRAME);
         if shadow_group.is_some() {
-            graph.add_pass(SHADOW_PASS, PassKind::Render).creates(
-                SHADOW_MAP,
-                TextureInfo::new(
-                    (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE),
-                    DEPTH_FORMAT,
-                    wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-                )
-                .with_label("shadow map"),
-            );
+            crate::shadow::declare_pass(&mut graph);
         }
         let mut draw_passes: Vec<DrawPass<'_>> = Vec::new();
         let strip_count = layout.strips.len();
