@@ -1,9 +1,13 @@
 // The compute shading path: one invocation per pixel rebuilds the fragment stage's input from the
 // G-buffer and the depth buffer, then runs exactly what fs_shade, fs_probe and fs_steps run — the
-// same method, effect and lighting functions — and stores the result. One dispatch per draw
-// over its projected bounds (its material, method and object are its bind groups;
-// object.grid.w is its index); a pixel belongs to the draw whose index the G-buffer holds, and
-// the first draw's dispatch, over the whole frame, writes the pixels no draw covered.
+// same method, effect and lighting functions — and stores the result.
+//
+// Which pixels each draw's dispatch visits: cs_tiles reads the G-buffer once per pixel, writes the
+// background where no draw covered it, and lists per draw the 8×8 tiles holding its pixels;
+// cs_tile_args turns the lists' lengths into indirect dispatch sizes; then one cs_shade dispatch
+// per draw (its material, method and object are its bind groups; object.grid.w is its index)
+// runs over its own tiles only. A draw whose tile segment did not fit the frame's budget
+// (ComputeDraw.tiles.y == 0) is dispatched over its projected bounds instead.
 
 struct ComputeShade {
     // World ← clip, for the pixel's position from its depth.
@@ -19,28 +23,108 @@ struct ComputeShade {
 @group(3) @binding(5) var gbuffer_depth: texture_depth_2d;
 @group(3) @binding(6) var shaded_out: texture_storage_2d<rgba32float, write>;
 @group(3) @binding(9) var<uniform> compute_shade: ComputeShade;
-// Per draw (by object.grid.w) the pixels its dispatch covers, [x0, y0, x1, y1): its projected
-// bounds, so N small objects cost their own pixels rather than N whole frames. The first
-// computed draw's rectangle is the whole frame: it alone writes the background.
-@group(3) @binding(10) var<storage, read> draw_rects: array<vec4<u32>>;
+// Per draw, by its index in the frame (the G-buffer's draw field − 1).
+struct ComputeDraw {
+    // The pixels the draw can cover, [x0, y0, x1, y1): its projected bounds.
+    rect: vec4<u32>,
+    // x: the first entry of its segment of tile_list, y: the segment's capacity (0: no segment,
+    // dispatched over rect); z, w: unused.
+    tiles: vec4<u32>,
+};
+
+// Tiles are numbered in rows of this many workgroups of an indirect dispatch (its x size), so a
+// 4K frame's 129 600 tiles stay within the 65 535 workgroups a dimension may have.
+const TILE_ROW: u32 = 256u;
+
+@group(3) @binding(10) var<storage, read> compute_draws: array<ComputeDraw>;
+// Each draw's covered tiles, packed x | y << 16, in its segment (written by cs_tiles).
+@group(3) @binding(11) var<storage, read_write> tile_list: array<u32>;
+// Each draw's number of covered tiles (may exceed its capacity only if its bounds were wrong).
+@group(3) @binding(12) var<storage, read_write> tile_counts: array<atomic<u32>>;
+// Per draw the indirect dispatch size (x, y, z) of its cs_shade (bound to cs_tile_args only: a
+// dispatch may not read the buffer that sizes it).
+@group(3) @binding(13) var<storage, read_write> tile_args: array<u32>;
+
+// The G-buffer's draw field: the draw's index + 1, 0 where no geometry was drawn (visibility.wgsl).
+fn gbuffer_draw(b: vec4<u32>) -> u32 {
+    return b.z >> 16u;
+}
+
+var<workgroup> tile_draws: array<u32, 64>;
+
+// One workgroup per 8×8 tile of the frame.
+@compute @workgroup_size(8, 8)
+fn cs_tiles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id) tile: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
+    let size = textureDimensions(gbuffer_b);
+    var draw = 0u;
+    if all(id.xy < size) {
+        draw = gbuffer_draw(textureLoad(gbuffer_b, vec2<i32>(id.xy), 0));
+        if draw == 0u {
+            textureStore(shaded_out, vec2<i32>(id.xy), compute_shade.background);
+        }
+    }
+    tile_draws[lane] = draw;
+    workgroupBarrier();
+    if draw == 0u || draw > arrayLength(&compute_draws) {
+        return;
+    }
+    // The tile's first lane of each draw lists it (most tiles hold one draw: lane 0 matches).
+    for (var other = 0u; other < lane; other++) {
+        if tile_draws[other] == draw {
+            return;
+        }
+    }
+    let index = draw - 1u;
+    let segment = compute_draws[index].tiles;
+    if segment.y == 0u {
+        return;
+    }
+    let slot = atomicAdd(&tile_counts[index], 1u);
+    if slot < segment.y {
+        tile_list[segment.x + slot] = tile.x | (tile.y << 16u);
+    }
+}
+
+// One invocation per draw: its listed tiles as an indirect dispatch of rows of TILE_ROW.
+@compute @workgroup_size(64)
+fn cs_tile_args(@builtin(global_invocation_id) id: vec3<u32>) {
+    let index = id.x;
+    if index >= arrayLength(&compute_draws) || (index + 1u) * 3u > arrayLength(&tile_args) {
+        return;
+    }
+    let count = min(atomicLoad(&tile_counts[index]), compute_draws[index].tiles.y);
+    tile_args[index * 3u] = min(count, TILE_ROW);
+    tile_args[index * 3u + 1u] = (count + TILE_ROW - 1u) / TILE_ROW;
+    tile_args[index * 3u + 2u] = 1u;
+}
 
 @compute @workgroup_size(8, 8)
-fn cs_shade(@builtin(global_invocation_id) id: vec3<u32>) {
+fn cs_shade(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
     let size = textureDimensions(gbuffer_depth);
     let index = u32(max(object.grid.w, 0.0));
-    let rect = draw_rects[min(index, arrayLength(&draw_rects) - 1u)];
-    let xy = rect.xy + id.xy;
-    if xy.x >= min(rect.z, size.x) || xy.y >= min(rect.w, size.y) {
-        return;
+    let entry = compute_draws[min(index, arrayLength(&compute_draws) - 1u)];
+    var xy: vec2<u32>;
+    if entry.tiles.y > 0u {
+        // Over the draw's listed tiles (uniform per dispatch: the branch does not diverge).
+        let n = group.y * TILE_ROW + group.x;
+        if n >= min(atomicLoad(&tile_counts[index]), entry.tiles.y) {
+            return;
+        }
+        let tile = tile_list[entry.tiles.x + n];
+        xy = vec2<u32>(tile & 0xffffu, tile >> 16u) * 8u + local.xy;
+        if any(xy >= size) {
+            return;
+        }
+    } else {
+        xy = entry.rect.xy + id.xy;
+        if xy.x >= min(entry.rect.z, size.x) || xy.y >= min(entry.rect.w, size.y) {
+            return;
+        }
     }
     let pixel = vec2<i32>(xy);
     let b = textureLoad(gbuffer_b, pixel, 0);
-    let draw = b.z >> 16u;
-    if draw == 0u {
-        textureStore(shaded_out, pixel, compute_shade.background);
-        return;
-    }
-    if draw != index + 1u {
+    // Another draw's pixel, or the background (cs_tiles wrote it).
+    if gbuffer_draw(b) != index + 1u {
         return;
     }
     let depth = textureLoad(gbuffer_depth, pixel, 0);

@@ -123,6 +123,12 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             "used": f.used.id(),
             "why": f.why.to_string(),
         })).collect::<Vec<_>>(),
+        // The compute path's dispatches: over the tiles each draw covers, or over its bounds.
+        "compute_tiles": serde_json::json!({
+            "listed": report.compute_tiles.listed,
+            "by_bounds": report.compute_tiles.by_bounds,
+            "capacity": report.compute_tiles.capacity,
+        }),
         "auto": relief_app::plan::auto_json(&app),
         "gpu_ms": gpu_ms,
         "wall_ms_per_frame": wall_ms,

@@ -71,6 +71,63 @@ fn a_field_of_objects_draws_the_same_on_both_paths() {
     app.renderer.set_shading_path(ShadingPath::Forward);
 }
 
+/// Rails running from behind the eye into the distance: every rail's bounds have corners behind
+/// the eye, so each is the whole frame, and more of them than the tile lists' budget holds
+/// (4 frames of tiles) fall back to dispatches over their bounds. Both kinds of dispatch draw
+/// the forward path's picture, and the rails the lists hold are listed.
+#[test]
+fn draws_past_the_tile_budget_are_shaded_over_their_bounds() {
+    let Some(mut app) = super::support::empty_app() else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("relief-rails-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let mut scene = String::from(
+        "ambient = 0.15\nbackground = [0.1, 0.1, 0.15]\n\
+         camera = { position = [0.0, 0.6, 0.0], target = [0.0, -0.2, -4.0], fov = 60.0 }\n\
+         [[lights]]\nposition = [0.0, 3.0, -2.0]\nintensity = 1.5\n",
+    );
+    for (i, x) in [-1.5_f32, -0.9, -0.4, 0.4, 0.9, 1.5].iter().enumerate() {
+        let method = ["occlusion", "normal_mapped"][i % 2];
+        scene.push_str(&format!(
+            "[[objects]]\nshape = \"cube\"\ntranslation = [{x}, -0.5, 0.0]\n\
+             scale = [0.25, 0.25, 12.0]\nmaterial = {{ method = \"{method}\" }}\n"
+        ));
+    }
+    let path = dir.join("rails.toml");
+    std::fs::write(&path, scene).expect("scene file");
+    app.load_scene(&path).expect("rails.toml loads");
+    app.update(0.0);
+    let target = OffscreenTarget::new(&app.gpu, 160, 128).expect("offscreen target");
+    app.renderer.set_shading_path(ShadingPath::Forward);
+    let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
+    app.renderer.set_shading_path(ShadingPath::Compute);
+    let (compute, _) = render_to_pixels(&mut app, &target).expect("compute frame");
+    let tiles = app.last_report().compute_tiles;
+    println!("rails: {tiles:?}");
+    assert_eq!(
+        (tiles.listed, tiles.by_bounds),
+        (4, 2),
+        "six whole-frame rails, a budget of four frames"
+    );
+    // The rails fill much of the frame (the top-left pixel is background).
+    let corner = &compute.rgba[..4];
+    let covered = compute.rgba.chunks(4).filter(|p| *p != corner).count();
+    let total = (compute.width * compute.height) as usize;
+    let (mean, p99) = flip_error(&forward, &compute);
+    println!("rails: FLIP mean {mean:.5}, p99 {p99:.4}, {covered} of {total} pixels covered");
+    assert!(
+        covered * 5 > total,
+        "the rails cover {covered} of {total} pixels"
+    );
+    assert!(
+        mean <= 0.01,
+        "the paths differ (FLIP mean {mean:.4}, p99 {p99:.4})"
+    );
+    app.renderer.set_shading_path(ShadingPath::Forward);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 fn relief(args: &[&str]) -> (bool, String, String) {
     let output = std::process::Command::new(env!("CARGO_BIN_EXE_relief"))
         .args(args)

@@ -1,7 +1,8 @@
 //! The compute shading path: a thin raster pass writes a G-buffer (`shaders/visibility.wgsl`,
 //! `gbuffer.wgsl`) and depth, a compute pass runs every draw's method per pixel
-//! (`compute.wgsl`: the same method, effect and lighting functions as the fragment stage), and a
-//! blit brings the result into the frame's own format.
+//! (`compute.wgsl`: the same method, effect and lighting functions as the fragment stage) over
+//! the 8×8 tiles the draw covers (`crate::compute_tiles`), and a blit brings the result into the
+//! frame's own format.
 //!
 //! Why: on the data-centre GPUs relief is measured on, fragment work runs on a few of the chip's
 //! SMs while compute runs on all of them; the marching methods are loops of dependent fetches,
@@ -148,14 +149,56 @@ pub(crate) fn compute_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
                     min_binding_size: None,
                 },
             ),
+            compute_entry(10, storage(true)),
+            compute_entry(11, storage(false)),
+            compute_entry(12, storage(false)),
+        ],
+    })
+}
+
+fn storage(read_only: bool) -> wgpu::BindingType {
+    wgpu::BindingType::Buffer {
+        ty: wgpu::BufferBindingType::Storage { read_only },
+        has_dynamic_offset: false,
+        min_binding_size: None,
+    }
+}
+
+/// Group 3 of `cs_tiles` and `cs_tile_args` (the only groups they use): the G-buffer's draw
+/// field, the output (for the background), the parameters, the draws' entries and the tile
+/// lists, counts and dispatch sizes (`compute.wgsl`).
+pub(crate) fn tiles_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("compute tiles layout"),
+        entries: &[
             compute_entry(
-                10,
+                4,
+                wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Uint,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+            ),
+            compute_entry(
+                6,
+                wgpu::BindingType::StorageTexture {
+                    access: wgpu::StorageTextureAccess::WriteOnly,
+                    format: SHADED_FORMAT,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+            ),
+            compute_entry(
+                9,
                 wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Storage { read_only: true },
+                    ty: wgpu::BufferBindingType::Uniform,
                     has_dynamic_offset: false,
                     min_binding_size: None,
                 },
             ),
+            compute_entry(10, storage(true)),
+            compute_entry(11, storage(false)),
+            compute_entry(12, storage(false)),
+            compute_entry(13, storage(false)),
         ],
     })
 }
@@ -167,6 +210,8 @@ const BLIT_SHADER: &str = include_str!("../../../shaders/blit.wgsl");
 pub(crate) struct ComputePipelines {
     gbuffer: HashMap<VertexLayout, wgpu::RenderPipeline>,
     shade: HashMap<(ShadingMethod, Effects), wgpu::ComputePipeline>,
+    /// `cs_tiles` and `cs_tile_args` (from the flat method's composition: they use no method).
+    tiles: Option<(wgpu::ComputePipeline, wgpu::ComputePipeline)>,
     blit: HashMap<wgpu::TextureFormat, wgpu::RenderPipeline>,
     blit_layout: Option<wgpu::BindGroupLayout>,
 }
@@ -191,6 +236,33 @@ impl ComputePipelines {
         self.gbuffer.entry(key.layout).or_insert_with(|| {
             gbuffer_pipeline(device, layouts, gbuffer_module, depth, key.layout)
         });
+        let constants = [("early_exit", if early_exit { 1.0 } else { 0.0 })];
+        if self.tiles.is_none() {
+            let composed = library.compose_compute(ShadingMethod::Flat, Effects::NONE);
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("compute tiles"),
+                source: wgpu::ShaderSource::Wgsl(composed.text.into()),
+            });
+            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("compute tiles"),
+                bind_group_layouts: &[None, None, None, Some(&layouts.tiles)],
+                immediate_size: 0,
+            });
+            let pipeline = |entry: &str| {
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: Some(&layout),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        ..Default::default()
+                    },
+                    cache: None,
+                })
+            };
+            self.tiles = Some((pipeline("cs_tiles"), pipeline("cs_tile_args")));
+        }
         let effects = compute_effects(key);
         self.shade.entry((key.method, effects)).or_insert_with(|| {
             let composed = library.compose_compute(key.method, effects);
@@ -208,7 +280,6 @@ impl ComputePipelines {
                 ],
                 immediate_size: 0,
             });
-            let constants = [("early_exit", if early_exit { 1.0 } else { 0.0 })];
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(&format!("compute shading ({})", key.method.id())),
                 layout: Some(&layout),
@@ -223,9 +294,12 @@ impl ComputePipelines {
         });
     }
 
-    /// Pipelines created so far (G-buffer rasters, shading dispatches, blits).
+    /// Pipelines created so far (G-buffer rasters, shading dispatches, the tile pair, blits).
     pub(crate) fn count(&self) -> usize {
-        self.gbuffer.len() + self.shade.len() + self.blit.len()
+        self.gbuffer.len()
+            + self.shade.len()
+            + self.blit.len()
+            + 2 * usize::from(self.tiles.is_some())
     }
 
     pub(crate) fn gbuffer(&self, layout: VertexLayout) -> Option<&wgpu::RenderPipeline> {
@@ -362,16 +436,26 @@ pub(crate) fn computed(draw: &PreparedDraw) -> bool {
         .contains(&crate::method::ShadingPath::Compute)
 }
 
+/// The compute path's bind groups for one frame's transients.
+pub(crate) struct ComputeBindGroups {
+    /// Group 3 of `cs_shade`.
+    pub(crate) shade: wgpu::BindGroup,
+    /// Group 3 of `cs_tiles` and `cs_tile_args`.
+    pub(crate) tiles: wgpu::BindGroup,
+    /// The blit's source binding.
+    pub(crate) blit: wgpu::BindGroup,
+}
+
 /// What the compute path's passes share, beside the frame context.
 pub(crate) struct ComputeFrame<'a> {
-    /// Group 3 of `cs_shade` for this frame's transients.
-    pub(crate) bind_group: &'a wgpu::BindGroup,
-    /// The blit's source binding.
-    pub(crate) blit_bind_group: &'a wgpu::BindGroup,
-    /// Per draw (by its index in the frame) the pixels its dispatch covers, `[x0, y0, x1, y1)`:
-    /// its projected bounds, or the whole frame for the first computed draw, which also writes
-    /// the background (`draw_rects` in `compute.wgsl`).
-    pub(crate) rects: &'a [[u32; 4]],
+    pub(crate) groups: &'a ComputeBindGroups,
+    /// Per draw (by its index in the frame) its bounds and tile segment (`compute_draws` in
+    /// `compute.wgsl`; [`crate::compute_tiles::plan`]).
+    pub(crate) draws: &'a [crate::compute_tiles::ComputeDraw],
+    /// The tile lists' buffers (their counts are cleared and their dispatch sizes read here).
+    pub(crate) tiles: &'a crate::compute_tiles::TileBuffers,
+    /// The frame's size in pixels.
+    pub(crate) size: (u32, u32),
 }
 
 /// Declares the compute path's G-buffer raster pass (creating both G-buffer targets and the
@@ -516,19 +600,27 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
         let Some(frame) = &context.compute else {
             return Ok(());
         };
+        encoder.clear_buffer(&frame.tiles.counts, 0, None);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some(SHADE_PASS),
             timestamp_writes: context.timer.compute_pass_writes(SHADE_PASS),
         });
+        // The background and each draw's tile list, then each list's dispatch size.
+        if let Some((tiles, args)) = &context.pipelines.compute.tiles {
+            pass.set_bind_group(3, &frame.groups.tiles, &[]);
+            pass.set_pipeline(tiles);
+            let tile = crate::compute_tiles::TILE;
+            pass.dispatch_workgroups(frame.size.0.div_ceil(tile), frame.size.1.div_ceil(tile), 1);
+            pass.set_pipeline(args);
+            pass.dispatch_workgroups((frame.draws.len() as u32).div_ceil(64).max(1), 1, 1);
+        }
         pass.set_bind_group(0, context.frame_bind_group, &[]);
-        pass.set_bind_group(3, frame.bind_group, &[]);
+        pass.set_bind_group(3, &frame.groups.shade, &[]);
         for (index, draw) in context.draws.iter().enumerate() {
-            if !computed(draw) {
+            let Some(entry) = frame.draws.get(index) else {
                 continue;
-            }
-            let [x0, y0, x1, y1] = frame.rects.get(index).copied().unwrap_or([0, 0, 0, 0]);
-            let (width, height) = (x1.saturating_sub(x0), y1.saturating_sub(y0));
-            if width == 0 || height == 0 {
+            };
+            if !computed(draw) || entry.is_empty() {
                 continue;
             }
             let (Some(pipeline), Some(material)) = (
@@ -540,7 +632,12 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
             pass.set_pipeline(pipeline);
             pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
             pass.set_bind_group(2, material, &[]);
-            pass.dispatch_workgroups(width.div_ceil(8), height.div_ceil(8), 1);
+            if entry.listed() {
+                pass.dispatch_workgroups_indirect(&frame.tiles.args, index as u64 * 12);
+            } else {
+                let [x0, y0, x1, y1] = entry.rect;
+                pass.dispatch_workgroups((x1 - x0).div_ceil(8), (y1 - y0).div_ceil(8), 1);
+            }
         }
         Ok(())
     }
@@ -563,7 +660,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for BlitPass<'a> {
         let format = context.pipelines.formats().color;
         let source = match (self.source, &context.compute) {
             (Some(source), _) => source,
-            (None, Some(frame)) => frame.blit_bind_group,
+            (None, Some(frame)) => &frame.groups.blit,
             (None, None) => return Ok(()),
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {

@@ -12,6 +12,7 @@
 
 pub mod calibrate;
 pub mod compute_path;
+pub mod compute_tiles;
 mod frame;
 mod gpu;
 pub mod harness;

@@ -33,6 +33,8 @@ pub struct BindLayouts {
     pub shadow: wgpu::BindGroupLayout,
     /// Group 3 of the compute shading pass: the G-buffer, depth, the output and its parameters.
     pub compute: wgpu::BindGroupLayout,
+    /// Group 3 of the compute path's tile classification (`cs_tiles`, `cs_tile_args`).
+    pub tiles: wgpu::BindGroupLayout,
     materials: HashMap<ShadingMethod, wgpu::BindGroupLayout>,
 }
 
@@ -101,6 +103,7 @@ impl BindLayouts {
             ],
         });
         let compute = crate::compute_path::compute_layout(device);
+        let tiles = crate::compute_path::tiles_layout(device);
         let materials = ShadingMethod::ALL
             .iter()
             .map(|&method| {
@@ -144,6 +147,7 @@ impl BindLayouts {
             object,
             shadow,
             compute,
+            tiles,
             materials,
         }
     }

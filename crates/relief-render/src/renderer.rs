@@ -7,8 +7,8 @@ use relief_mesh::displace::GridSteps;
 
 use crate::RenderError;
 use crate::compute_path::{
-    BLIT_PASS, BlitPass, ComputeFrame, ComputeShadeUniform, GBUFFER_A, GBUFFER_B, GBUFFER_PASS,
-    GBufferPass, SHADE_PASS, SHADED, ShadePass, computed,
+    BLIT_PASS, BlitPass, ComputeBindGroups, ComputeFrame, ComputeShadeUniform, GBUFFER_A,
+    GBUFFER_B, GBUFFER_PASS, GBufferPass, SHADE_PASS, SHADED, ShadePass, computed,
 };
 use crate::frame::{
     DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SHADOW_MAP,
@@ -72,6 +72,9 @@ pub struct FrameReport {
     pub cpu: CpuTimes,
     /// Draw calls recorded into the surface (or G-buffer) pass (single view only).
     pub draw_calls: usize,
+    /// On the compute path, how its draws' shading was dispatched: over listed tiles or over
+    /// their bounds (single view only).
+    pub compute_tiles: crate::compute_tiles::TileUse,
 }
 
 /// CPU time of one frame's stages on the calling thread, in milliseconds; the GPU's own work is
@@ -138,9 +141,9 @@ pub struct Renderer {
     pub(crate) views: Option<Box<crate::views::ViewResources>>,
     /// Uploaded images by content: materials with the same maps share their GPU textures.
     pub(crate) texture_share: crate::texture::TextureShare,
-    /// The compute pass's per-draw pixel rectangles (`draw_rects` in `compute.wgsl`), grown on
-    /// demand.
-    pub(crate) compute_rects: wgpu::Buffer,
+    /// The compute pass's per-draw bounds and tile lists (`compute_draws` and the tile buffers
+    /// in `compute.wgsl`), grown on demand.
+    pub(crate) compute_tiles: crate::compute_tiles::TileBuffers,
     /// A CPU copy of the object buffer's blocks, slot by slot, and what each slot was built
     /// from: a slot whose inputs did not change since it was last written (a static object) is
     /// neither rebuilt nor uploaded again. Cleared when the buffer is replaced.
@@ -299,7 +302,7 @@ impl Renderer {
             }),
             views: None,
             texture_share: Default::default(),
-            compute_rects: rects_buffer(device, 16),
+            compute_tiles: crate::compute_tiles::TileBuffers::new(device),
             object_scratch: Vec::new(),
             object_inputs: Vec::new(),
         })
@@ -611,7 +614,7 @@ impl Renderer {
             let uniform = ComputeShadeUniform::new(scene, aspect, self.pipelines.output());
             gpu.queue
                 .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
-            self.write_compute_rects(gpu, scene, &draws, target.size)
+            self.write_compute_draws(gpu, scene, &draws, target.size)
         } else {
             Vec::new()
         };
@@ -724,13 +727,12 @@ impl Renderer {
                 timer: &mut self.timer,
                 overlay,
                 clear_color,
-                compute: compute_groups
-                    .as_ref()
-                    .map(|(bind_group, blit)| ComputeFrame {
-                        bind_group,
-                        blit_bind_group: blit,
-                        rects: &rects,
-                    }),
+                compute: compute_groups.as_ref().map(|groups| ComputeFrame {
+                    groups,
+                    draws: &rects,
+                    tiles: &self.compute_tiles,
+                    size: target.size,
+                }),
             };
             relief_graph::execute(&plan, &mut nodes, &mut encoder, &resources, &mut context)?;
         }
@@ -748,67 +750,65 @@ impl Renderer {
             submit_ms: ms(recorded, std::time::Instant::now()),
         };
         report.draw_calls = crate::frame::draw_calls(&self.meshes, &draws, compute);
+        report.compute_tiles = crate::compute_tiles::TileUse::of(&rects);
         report.passes = plan.order;
         report.culled = plan.culled;
         Ok(report)
     }
 
-    /// Each draw's pixel rectangle for the compute pass (`ComputeFrame::rects`), uploaded to
-    /// `draw_rects`: the projected bounds of its mesh, the whole frame for the first computed draw.
-    pub(crate) fn write_compute_rects(
+    /// Each draw's bounds and tile segment for the compute pass ([`ComputeFrame::draws`]),
+    /// uploaded to `compute_draws`: the projected bounds of its mesh, nothing for draws the
+    /// compute pass does not shade.
+    pub(crate) fn write_compute_draws(
         &mut self,
         gpu: &GpuContext,
         scene: &FrameScene,
         draws: &[PreparedDraw],
         size: (u32, u32),
-    ) -> Vec<[u32; 4]> {
+    ) -> Vec<crate::compute_tiles::ComputeDraw> {
         let view_proj = scene
             .camera
             .view_projection(size.0 as f32 / size.1.max(1) as f32);
-        let mut first = true;
-        let rects: Vec<[u32; 4]> = draws
+        let rects: Vec<Option<[u32; 4]>> = draws
             .iter()
             .zip(&scene.draws)
             .map(|(draw, item)| {
-                if !computed(draw) {
-                    return [0, 0, 0, 0];
-                }
-                if std::mem::take(&mut first) {
-                    return [0, 0, size.0, size.1];
-                }
-                let (lo, hi) = self.meshes[draw.mesh].bounds;
-                let corners = (0..8).map(|c| {
-                    glam::Vec3::new(
-                        if c & 1 == 0 { lo.x } else { hi.x },
-                        if c & 2 == 0 { lo.y } else { hi.y },
-                        if c & 4 == 0 { lo.z } else { hi.z },
-                    )
-                });
-                crate::compute_path::pixel_rect(view_proj * item.transform, corners, size)
+                computed(draw).then(|| {
+                    let (lo, hi) = self.meshes[draw.mesh].bounds;
+                    let corners = (0..8).map(|c| {
+                        glam::Vec3::new(
+                            if c & 1 == 0 { lo.x } else { hi.x },
+                            if c & 2 == 0 { lo.y } else { hi.y },
+                            if c & 4 == 0 { lo.z } else { hi.z },
+                        )
+                    });
+                    crate::compute_path::pixel_rect(view_proj * item.transform, corners, size)
+                })
             })
             .collect();
-        let bytes = (rects.len().max(1) * 16) as u64;
-        if bytes > self.compute_rects.size() {
-            self.compute_rects = rects_buffer(&gpu.device, rects.len().next_power_of_two());
-        }
-        if !rects.is_empty() {
-            gpu.queue
-                .write_buffer(&self.compute_rects, 0, bytemuck::cast_slice(&rects));
-        }
-        rects
+        let planned = crate::compute_tiles::plan(&rects, size);
+        self.compute_tiles.write(&gpu.device, &gpu.queue, &planned);
+        planned
     }
 
-    /// The compute pass's group 3 and the blit's source binding for this frame's transients.
+    /// The compute path's bind groups for this frame's transients.
     pub(crate) fn compute_bind_groups(
         &self,
         gpu: &GpuContext,
         resources: &relief_graph::Resources<'_>,
         shaded: &wgpu::TextureView,
-    ) -> Result<(wgpu::BindGroup, wgpu::BindGroup), RenderError> {
+    ) -> Result<ComputeBindGroups, RenderError> {
         let view = |binding, view| wgpu::BindGroupEntry {
             binding,
             resource: wgpu::BindingResource::TextureView(view),
         };
+        fn buffer(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+            wgpu::BindGroupEntry {
+                binding,
+                resource: buffer.as_entire_binding(),
+            }
+        }
+        let tiles = &self.compute_tiles;
         let shade = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("compute shading"),
             layout: &self.layouts.compute,
@@ -817,14 +817,23 @@ impl Renderer {
                 view(4, resources.view(GBUFFER_B)?),
                 view(5, resources.view(DEPTH)?),
                 view(6, shaded),
-                wgpu::BindGroupEntry {
-                    binding: 9,
-                    resource: self.compute_uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 10,
-                    resource: self.compute_rects.as_entire_binding(),
-                },
+                buffer(9, &self.compute_uniform),
+                buffer(10, &tiles.draws),
+                buffer(11, &tiles.list),
+                buffer(12, &tiles.counts),
+            ],
+        });
+        let tile_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("compute tiles"),
+            layout: &self.layouts.tiles,
+            entries: &[
+                view(4, resources.view(GBUFFER_B)?),
+                view(6, shaded),
+                buffer(9, &self.compute_uniform),
+                buffer(10, &tiles.draws),
+                buffer(11, &tiles.list),
+                buffer(12, &tiles.counts),
+                buffer(13, &tiles.args),
             ],
         });
         let (_, blit_layout) = self
@@ -837,7 +846,11 @@ impl Renderer {
             layout: blit_layout,
             entries: &[view(0, shaded)],
         });
-        Ok((shade, blit))
+        Ok(ComputeBindGroups {
+            shade,
+            tiles: tile_group,
+            blit,
+        })
     }
 
     /// World bounds of the draws that cast into the shadow map, grown by their relief's depth.
@@ -1109,14 +1122,4 @@ impl Renderer {
         self.object_inputs = inputs;
         Ok(draws)
     }
-}
-
-/// A storage buffer for `count` pixel rectangles of the compute pass.
-fn rects_buffer(device: &wgpu::Device, count: usize) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("compute draw rectangles"),
-        size: (count.max(1) * 16) as u64,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
 }

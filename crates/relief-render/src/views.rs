@@ -647,7 +647,7 @@ impl Renderer {
         let compute_rects = match (compute_steps, groups.is_empty()) {
             (true, false) => {
                 let draws = std::mem::take(&mut groups[0].draws);
-                let rects = self.write_compute_rects(gpu, scene, &draws, target.size);
+                let rects = self.write_compute_draws(gpu, scene, &draws, target.size);
                 groups[0].draws = draws;
                 rects
             }
@@ -853,13 +853,14 @@ impl Renderer {
                 timer: &mut self.timer,
                 overlay,
                 clear_color: wgpu::Color { r, g, b, a: 1.0 },
-                compute: compute_groups.as_ref().map(|(bind_group, blit)| {
-                    crate::compute_path::ComputeFrame {
-                        bind_group,
-                        blit_bind_group: blit,
-                        rects: &compute_rects,
-                    }
-                }),
+                compute: compute_groups
+                    .as_ref()
+                    .map(|groups| crate::compute_path::ComputeFrame {
+                        groups,
+                        draws: &compute_rects,
+                        tiles: &self.compute_tiles,
+                        size: target.size,
+                    }),
             };
             relief_graph::execute(&plan, &mut nodes, &mut encoder, &resources, &mut context)?;
         }

@@ -346,6 +346,42 @@ fn the_compute_paths_module_validates_and_its_parameters_have_rusts_layout() {
                 .any(|e| e.name == "cs_shade" && e.stage == naga::ShaderStage::Compute),
             "{method}: no cs_shade"
         );
+        for entry in ["cs_tiles", "cs_tile_args"] {
+            assert!(
+                module
+                    .entry_points
+                    .iter()
+                    .any(|e| e.name == entry && e.stage == naga::ShaderStage::Compute),
+                "{method}: no {entry}"
+            );
+        }
+        let (_, draw) = module
+            .types
+            .iter()
+            .find(|(_, ty)| ty.name.as_deref() == Some("ComputeDraw"))
+            .expect("ComputeDraw");
+        let naga::TypeInner::Struct { members, span } = &draw.inner else {
+            panic!("ComputeDraw is not a struct");
+        };
+        let offsets: Vec<(String, u32)> = members
+            .iter()
+            .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+            .collect();
+        let rust = [
+            (
+                "rect".to_owned(),
+                std::mem::offset_of!(relief_render::compute_tiles::ComputeDraw, rect) as u32,
+            ),
+            (
+                "tiles".to_owned(),
+                std::mem::offset_of!(relief_render::compute_tiles::ComputeDraw, tiles) as u32,
+            ),
+        ];
+        assert_eq!(offsets, rust, "ComputeDraw's layout differs from Rust's");
+        assert_eq!(
+            *span as usize,
+            std::mem::size_of::<relief_render::compute_tiles::ComputeDraw>()
+        );
         let (_, ty) = module
             .types
             .iter()

@@ -1,0 +1,213 @@
+//! Which pixels the compute path's shading dispatches visit (`cs_tiles`, `cs_tile_args` and
+//! `cs_shade` in `shaders/compute.wgsl`).
+//!
+//! Why tiles: a dispatch over a draw's projected bounds still visits the pixels of its box that
+//! the draw does not cover (a cube's box holds about twice the cube), and before tiles the first
+//! draw's dispatch covered the whole frame to write the background. Now one pass reads the
+//! G-buffer once per pixel, writes the background where nothing was drawn and lists, per draw,
+//! the 8×8 tiles holding its pixels; each draw's shading dispatch is indirect, over its list.
+//!
+//! Where lists live: each draw owns a segment of one buffer, as long as its bounds hold tiles
+//! (known on the CPU before the frame, so nothing is sized on the GPU). Draws whose segments do
+//! not fit [`BUDGET_FRAMES`] frames' worth of tiles (many objects with a corner behind the eye,
+//! whose bounds are the whole frame) are dispatched over their bounds as before.
+
+use bytemuck::{Pod, Zeroable};
+
+/// The side of a tile in pixels (`cs_tiles`' and `cs_shade`'s workgroups are 8×8).
+pub const TILE: u32 = 8;
+
+/// The tile lists hold at most this many frames' worth of tiles in all.
+pub const BUDGET_FRAMES: u32 = 4;
+
+/// One draw's entry of `compute_draws` (`ComputeDraw` in `compute.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct ComputeDraw {
+    /// The pixels the draw can cover, `[x0, y0, x1, y1)`: its projected bounds.
+    pub rect: [u32; 4],
+    /// `[first entry, capacity, 0, 0]` of its tile segment; capacity 0: no segment (not computed,
+    /// empty, or over the budget), dispatched over `rect` when computed.
+    pub tiles: [u32; 4],
+}
+
+impl ComputeDraw {
+    /// Whether the draw has a tile segment (an indirect dispatch over its listed tiles).
+    pub fn listed(&self) -> bool {
+        self.tiles[1] > 0
+    }
+
+    /// Whether its bounds hold any pixel.
+    pub fn is_empty(&self) -> bool {
+        let [x0, y0, x1, y1] = self.rect;
+        x1 <= x0 || y1 <= y0
+    }
+}
+
+/// How a frame's computed draws were dispatched ([`crate::FrameReport::compute_tiles`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TileUse {
+    /// Draws dispatched over their listed tiles.
+    pub listed: usize,
+    /// Draws dispatched over their projected bounds (their segment did not fit the budget).
+    pub by_bounds: usize,
+    /// Tile entries the segments hold in all.
+    pub capacity: u32,
+}
+
+impl TileUse {
+    /// The use of `draws` (draws without pixels are not dispatched and not counted).
+    pub fn of(draws: &[ComputeDraw]) -> Self {
+        let mut used = Self::default();
+        for draw in draws.iter().filter(|d| !d.is_empty()) {
+            if draw.listed() {
+                used.listed += 1;
+                used.capacity += draw.tiles[1];
+            } else {
+                used.by_bounds += 1;
+            }
+        }
+        used
+    }
+}
+
+/// The tiles of `rect` (those it overlaps).
+fn rect_tiles([x0, y0, x1, y1]: [u32; 4]) -> u32 {
+    if x1 <= x0 || y1 <= y0 {
+        return 0;
+    }
+    (x1.div_ceil(TILE) - x0 / TILE) * (y1.div_ceil(TILE) - y0 / TILE)
+}
+
+/// Each draw's entry for a `size` frame from its pixel rectangle (`None`: not computed): a
+/// segment as long as its rectangle's tiles, in draw order, while the total stays within
+/// [`BUDGET_FRAMES`] frames of tiles.
+pub fn plan(rects: &[Option<[u32; 4]>], size: (u32, u32)) -> Vec<ComputeDraw> {
+    let budget = BUDGET_FRAMES * size.0.div_ceil(TILE) * size.1.div_ceil(TILE);
+    let mut next = 0_u32;
+    rects
+        .iter()
+        .map(|rect| {
+            let Some(rect) = *rect else {
+                return ComputeDraw::default();
+            };
+            let capacity = rect_tiles(rect);
+            let fits = capacity > 0 && next + capacity <= budget;
+            let tiles = if fits {
+                let first = next;
+                next += capacity;
+                [first, capacity, 0, 0]
+            } else {
+                [0; 4]
+            };
+            ComputeDraw { rect, tiles }
+        })
+        .collect()
+}
+
+/// The GPU side of the tile lists, grown on demand.
+pub(crate) struct TileBuffers {
+    /// `compute_draws`: one [`ComputeDraw`] per draw of the frame.
+    pub(crate) draws: wgpu::Buffer,
+    /// `tile_list`: the segments.
+    pub(crate) list: wgpu::Buffer,
+    /// `tile_counts`: tiles listed per draw, cleared before each frame's `cs_tiles`.
+    pub(crate) counts: wgpu::Buffer,
+    /// `tile_args`: each draw's indirect dispatch size.
+    pub(crate) args: wgpu::Buffer,
+}
+
+fn buffer(
+    device: &wgpu::Device,
+    label: &str,
+    bytes: u64,
+    usage: wgpu::BufferUsages,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.max(16),
+        usage: usage | wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    })
+}
+
+impl TileBuffers {
+    pub(crate) fn new(device: &wgpu::Device) -> Self {
+        Self::sized(device, 16, 1024)
+    }
+
+    fn sized(device: &wgpu::Device, draws: u64, tiles: u64) -> Self {
+        use wgpu::BufferUsages as U;
+        Self {
+            draws: buffer(device, "compute draws", draws * 32, U::COPY_DST),
+            list: buffer(device, "tile lists", tiles * 4, U::empty()),
+            counts: buffer(device, "tile counts", draws * 4, U::COPY_DST),
+            args: buffer(device, "tile dispatch sizes", draws * 12, U::INDIRECT),
+        }
+    }
+
+    /// Uploads `draws`, replacing the buffers first where they are too small. Returns whether
+    /// they were replaced (bind groups made before are stale).
+    pub(crate) fn write(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        draws: &[ComputeDraw],
+    ) -> bool {
+        let tiles = draws
+            .iter()
+            .map(|d| u64::from(d.tiles[0]) + u64::from(d.tiles[1]))
+            .max()
+            .unwrap_or(0);
+        let count = draws.len() as u64;
+        let grow = count * 32 > self.draws.size() || tiles * 4 > self.list.size();
+        if grow {
+            *self = Self::sized(
+                device,
+                count.max(16).next_power_of_two(),
+                tiles.max(1024).next_power_of_two(),
+            );
+        }
+        if !draws.is_empty() {
+            queue.write_buffer(&self.draws, 0, bytemuck::cast_slice(draws));
+        }
+        grow
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_follow_draw_order_and_skip_draws_without_pixels() {
+        let draws = plan(
+            &[
+                Some([0, 0, 16, 8]),
+                None,
+                Some([5, 5, 5, 20]),
+                Some([7, 9, 17, 17]),
+            ],
+            (64, 64),
+        );
+        assert_eq!(draws[0].tiles, [0, 2, 0, 0]);
+        assert_eq!(draws[1], ComputeDraw::default());
+        assert!(draws[2].is_empty() && !draws[2].listed());
+        // x tiles 0..3, y tiles 1..3: a rectangle off the grid overlaps 3 × 2 tiles.
+        assert_eq!(draws[3].tiles, [2, 6, 0, 0]);
+        assert_eq!(draws[3].rect, [7, 9, 17, 17]);
+    }
+
+    #[test]
+    fn draws_past_the_budget_keep_their_bounds_without_a_segment() {
+        // Each draw's bounds are the whole 32×32 frame (16 tiles); the budget holds 4 of them.
+        let full = Some([0, 0, 32, 32]);
+        let draws = plan(&[full; 6], (32, 32));
+        let listed: Vec<bool> = draws.iter().map(ComputeDraw::listed).collect();
+        assert_eq!(listed, [true, true, true, true, false, false]);
+        assert_eq!(draws[3].tiles, [48, 16, 0, 0]);
+        assert_eq!(draws[5].rect, [0, 0, 32, 32]);
+        let used = TileUse::of(&draws);
+        assert_eq!((used.listed, used.by_bounds, used.capacity), (4, 2, 64));
+    }
+}
