@@ -2,8 +2,9 @@
 // G-buffer and the depth buffer, then runs exactly what fs_shade, fs_probe and fs_steps run — the
 // same method, effect and lighting functions — and stores the result.
 //
-// Which pixels each draw's dispatch visits: cs_tiles reads the G-buffer once per pixel, writes the
-// background where no draw covered it, and lists per draw the 8×8 tiles holding its pixels;
+// Which pixels each draw's dispatch visits: cs_tiles reads the depth (and where something was
+// drawn, the G-buffer) once per pixel, writes the background where no draw covered it, and lists
+// per draw the 8×8 tiles holding its pixels;
 // cs_tile_args turns the lists' lengths into indirect dispatch sizes; then one cs_shade dispatch
 // per draw (its material, method and object are its bind groups; object.grid.w is its index)
 // runs over its own tiles only. A draw whose tile segment did not fit the frame's budget
@@ -37,8 +38,11 @@ struct ComputeDraw {
 const TILE_ROW: u32 = 256u;
 
 @group(3) @binding(10) var<storage, read> compute_draws: array<ComputeDraw>;
-// Each draw's covered tiles, packed x | y << 16, in its segment (written by cs_tiles).
-@group(3) @binding(11) var<storage, read_write> tile_list: array<u32>;
+// Each draw's segment, two words per tile of its bounds: at 2·(first + n) its n-th covered tile,
+// packed x | y << 16; at 2·(first + slot) + 1 whether the tile at that slot of its bounds (row by
+// row) is listed yet. Written by cs_tiles after the frame's clear; atomics because of the flags
+// (WebGPU allows four storage buffers a stage).
+@group(3) @binding(11) var<storage, read_write> tile_list: array<atomic<u32>>;
 // Each draw's number of covered tiles (may exceed its capacity only if its bounds were wrong).
 @group(3) @binding(12) var<storage, read_write> tile_counts: array<atomic<u32>>;
 // Per draw the indirect dispatch size (x, y, z) of its cs_shade (bound to cs_tile_args only: a
@@ -50,38 +54,60 @@ fn gbuffer_draw(b: vec4<u32>) -> u32 {
     return b.z >> 16u;
 }
 
-var<workgroup> tile_draws: array<u32, 64>;
-
-// One workgroup per 8×8 tile of the frame.
-@compute @workgroup_size(8, 8)
-fn cs_tiles(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id) tile: vec3<u32>, @builtin(local_invocation_index) lane: u32) {
-    let size = textureDimensions(gbuffer_b);
-    var draw = 0u;
-    if all(id.xy < size) {
-        draw = gbuffer_draw(textureLoad(gbuffer_b, vec2<i32>(id.xy), 0));
-        if draw == 0u {
-            textureStore(shaded_out, vec2<i32>(id.xy), compute_shade.background);
-        }
-    }
-    tile_draws[lane] = draw;
-    workgroupBarrier();
+// Lists `pixel`'s tile for draw `draw` (its index + 1) once: a flag per tile of the draw's bounds.
+fn list_tile(pixel: vec2<u32>, draw: u32) {
     if draw == 0u || draw > arrayLength(&compute_draws) {
         return;
     }
-    // The tile's first lane of each draw lists it (most tiles hold one draw: lane 0 matches).
-    for (var other = 0u; other < lane; other++) {
-        if tile_draws[other] == draw {
-            return;
-        }
-    }
     let index = draw - 1u;
-    let segment = compute_draws[index].tiles;
-    if segment.y == 0u {
+    let entry = compute_draws[index];
+    // The tile's place among the tiles of the draw's bounds, row by row.
+    let tile = pixel / 8u;
+    let first = entry.rect.xy / 8u;
+    let row = (entry.rect.z + 7u) / 8u - first.x;
+    if entry.tiles.y == 0u || any(tile < first) || tile.x - first.x >= row {
         return;
     }
-    let slot = atomicAdd(&tile_counts[index], 1u);
-    if slot < segment.y {
-        tile_list[segment.x + slot] = tile.x | (tile.y << 16u);
+    let slot = (tile.y - first.y) * row + (tile.x - first.x);
+    let flag = 2u * (entry.tiles.x + slot) + 1u;
+    if slot >= entry.tiles.y || atomicLoad(&tile_list[flag]) != 0u {
+        return;
+    }
+    if atomicExchange(&tile_list[flag], 1u) != 0u {
+        return;
+    }
+    let n = atomicAdd(&tile_counts[index], 1u);
+    if n < entry.tiles.y {
+        atomicStore(&tile_list[2u * (entry.tiles.x + n)], tile.x | (tile.y << 16u));
+    }
+}
+
+// One invocation per row of a tile (8 pixels): id.x is the tile's column, id.y the pixel row.
+// Eight pixels an invocation, because lavapipe pays per invocation and a GPU still gets one per
+// 8 pixels (a million at 4K); no workgroup memory or barrier (lavapipe runs barriers slowly).
+@compute @workgroup_size(8, 8)
+fn cs_tiles(@builtin(global_invocation_id) id: vec3<u32>) {
+    let size = textureDimensions(gbuffer_b);
+    if id.y >= size.y || id.x * 8u >= size.x {
+        return;
+    }
+    var last = 0u;
+    for (var i = 0u; i < 8u; i++) {
+        let xy = vec2<u32>(id.x * 8u + i, id.y);
+        if xy.x < size.x {
+            let pixel = vec2<i32>(xy);
+            // The depth test is Less against a clear of 1: only drawn pixels are nearer. Depth is
+            // a quarter of the G-buffer texel, and most pixels of most frames are background.
+            if textureLoad(gbuffer_depth, pixel, 0) >= 1.0 {
+                textureStore(shaded_out, pixel, compute_shade.background);
+            } else {
+                let draw = gbuffer_draw(textureLoad(gbuffer_b, pixel, 0));
+                if draw != last {
+                    list_tile(xy, draw);
+                    last = draw;
+                }
+            }
+        }
     }
 }
 
@@ -110,7 +136,7 @@ fn cs_shade(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id)
         if n >= min(atomicLoad(&tile_counts[index]), entry.tiles.y) {
             return;
         }
-        let tile = tile_list[entry.tiles.x + n];
+        let tile = atomicLoad(&tile_list[2u * (entry.tiles.x + n)]);
         xy = vec2<u32>(tile & 0xffffu, tile >> 16u) * 8u + local.xy;
         if any(xy >= size) {
             return;

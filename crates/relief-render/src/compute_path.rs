@@ -165,8 +165,8 @@ fn storage(read_only: bool) -> wgpu::BindingType {
 }
 
 /// Group 3 of `cs_tiles` and `cs_tile_args` (the only groups they use): the G-buffer's draw
-/// field, the output (for the background), the parameters, the draws' entries and the tile
-/// lists, counts and dispatch sizes (`compute.wgsl`).
+/// field and depth, the output (for the background), the parameters, the draws' entries and the
+/// tile lists (with their flags), counts and dispatch sizes (`compute.wgsl`).
 pub(crate) fn tiles_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("compute tiles layout"),
@@ -175,6 +175,14 @@ pub(crate) fn tiles_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
                 4,
                 wgpu::BindingType::Texture {
                     sample_type: wgpu::TextureSampleType::Uint,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+            ),
+            compute_entry(
+                5,
+                wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
                     view_dimension: wgpu::TextureViewDimension::D2,
                     multisampled: false,
                 },
@@ -601,6 +609,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
             return Ok(());
         };
         encoder.clear_buffer(&frame.tiles.counts, 0, None);
+        encoder.clear_buffer(&frame.tiles.list, 0, None);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some(SHADE_PASS),
             timestamp_writes: context.timer.compute_pass_writes(SHADE_PASS),
@@ -610,7 +619,9 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
             pass.set_bind_group(3, &frame.groups.tiles, &[]);
             pass.set_pipeline(tiles);
             let tile = crate::compute_tiles::TILE;
-            pass.dispatch_workgroups(frame.size.0.div_ceil(tile), frame.size.1.div_ceil(tile), 1);
+            // An invocation per tile row: 8 tile columns × 8 rows a workgroup.
+            let columns = frame.size.0.div_ceil(tile);
+            pass.dispatch_workgroups(columns.div_ceil(8), frame.size.1.div_ceil(8), 1);
             pass.set_pipeline(args);
             pass.dispatch_workgroups((frame.draws.len() as u32).div_ceil(64).max(1), 1, 1);
         }

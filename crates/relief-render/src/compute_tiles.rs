@@ -3,9 +3,11 @@
 //!
 //! Why tiles: a dispatch over a draw's projected bounds still visits the pixels of its box that
 //! the draw does not cover (a cube's box holds about twice the cube), and before tiles the first
-//! draw's dispatch covered the whole frame to write the background. Now one pass reads the
-//! G-buffer once per pixel, writes the background where nothing was drawn and lists, per draw,
-//! the 8×8 tiles holding its pixels; each draw's shading dispatch is indirect, over its list.
+//! draw's dispatch covered the whole frame to write the background. Now one pass reads each
+//! pixel's depth (and its G-buffer draw field where something was drawn), writes the background
+//! where nothing was and lists, per draw, the 8×8 tiles holding its pixels, with a flag per tile
+//! of the draw's bounds so each is listed once; each draw's shading dispatch is indirect, over
+//! its list.
 //!
 //! Where lists live: each draw owns a segment of one buffer, as long as its bounds hold tiles
 //! (known on the CPU before the frame, so nothing is sized on the GPU). Draws whose segments do
@@ -109,7 +111,8 @@ pub fn plan(rects: &[Option<[u32; 4]>], size: (u32, u32)) -> Vec<ComputeDraw> {
 pub(crate) struct TileBuffers {
     /// `compute_draws`: one [`ComputeDraw`] per draw of the frame.
     pub(crate) draws: wgpu::Buffer,
-    /// `tile_list`: the segments.
+    /// `tile_list`: the segments, two words per tile (the listed tile, a flag), cleared before
+    /// `cs_tiles`.
     pub(crate) list: wgpu::Buffer,
     /// `tile_counts`: tiles listed per draw, cleared before each frame's `cs_tiles`.
     pub(crate) counts: wgpu::Buffer,
@@ -140,7 +143,7 @@ impl TileBuffers {
         use wgpu::BufferUsages as U;
         Self {
             draws: buffer(device, "compute draws", draws * 32, U::COPY_DST),
-            list: buffer(device, "tile lists", tiles * 4, U::empty()),
+            list: buffer(device, "tile lists", tiles * 8, U::COPY_DST),
             counts: buffer(device, "tile counts", draws * 4, U::COPY_DST),
             args: buffer(device, "tile dispatch sizes", draws * 12, U::INDIRECT),
         }
@@ -160,7 +163,7 @@ impl TileBuffers {
             .max()
             .unwrap_or(0);
         let count = draws.len() as u64;
-        let grow = count * 32 > self.draws.size() || tiles * 4 > self.list.size();
+        let grow = count * 32 > self.draws.size() || tiles * 8 > self.list.size();
         if grow {
             *self = Self::sized(
                 device,

@@ -828,6 +828,7 @@ impl Renderer {
             layout: &self.layouts.tiles,
             entries: &[
                 view(4, resources.view(GBUFFER_B)?),
+                view(5, resources.view(DEPTH)?),
                 view(6, shaded),
                 buffer(9, &self.compute_uniform),
                 buffer(10, &tiles.draws),
