@@ -54,6 +54,11 @@ struct Args {
     /// which and why.
     #[arg(long, default_value = "forward", value_parser = relief::cli::path_parser())]
     path: relief::render::path_choice::PathRequest,
+    /// What the compute path's raster pass keeps: gbuffer (the interpolated attributes, 32 bytes a
+    /// pixel) or visibility (the draw and triangle, 8 bytes a pixel; the compute pass fetches the
+    /// triangle again). A device without primitive_index keeps the G-buffer and says so.
+    #[arg(long, default_value = "gbuffer")]
+    attributes: relief::render::compute_path::Attributes,
 }
 
 fn demo_assets(args: &Args) -> anyhow::Result<DemoAssets> {
@@ -85,6 +90,17 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     let path = args.path.resolve(&app.gpu)?;
     println!("path: {}", path.reason);
     app.renderer.set_shading_path(path.path);
+    app.renderer.set_compute_attributes(args.attributes);
+    let attributes = match app.renderer.visibility_unavailable() {
+        Some(why) if args.attributes == relief::render::compute_path::Attributes::Visibility => {
+            println!("attributes: gbuffer, not visibility: {why}");
+            relief::render::compute_path::Attributes::GBuffer
+        }
+        _ => args.attributes,
+    };
+    if path.path == relief::render::method::ShadingPath::Compute {
+        println!("attributes: {attributes}");
+    }
     load(&mut app, args)?;
     let size = args.size.unwrap_or((512, 512));
     let methods = if args.methods.is_empty() {
@@ -136,6 +152,7 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         "adapter": app.gpu.adapter_description(),
         "path": path.path.id(),
         "path_reason": path.reason,
+        "attributes": attributes.id(),
         "size": [size.0, size.1],
         "methods": summary,
     });

@@ -15,11 +15,14 @@ struct ComputeShade {
     inverse_view_proj: mat4x4<f32>,
     // The colour of pixels no draw covered (linear RGBA; probes: 0).
     background: vec4<f32>,
-    // z: what to store (0 lit colour, 1 probe record, 2 loop iterations); x, y, w: unused.
+    // x: the raster pass's attributes (0 the G-buffer, 1 the visibility buffer: binding 4 holds
+    // the draw's index + 1 and the triangle, visibility_raster.wgsl); z: what to store (0 lit
+    // colour, 1 probe record, 2 loop iterations); y, w: unused.
     control: vec4<u32>,
 };
 
 @group(3) @binding(3) var gbuffer_a: texture_2d<u32>;
+// The G-buffer's second target, or the visibility buffer (control.x == 1).
 @group(3) @binding(4) var gbuffer_b: texture_2d<u32>;
 @group(3) @binding(5) var gbuffer_depth: texture_depth_2d;
 @group(3) @binding(6) var shaded_out: texture_storage_2d<rgba32float, write>;
@@ -29,7 +32,8 @@ struct ComputeDraw {
     // The pixels the draw can cover, [x0, y0, x1, y1): its projected bounds.
     rect: vec4<u32>,
     // x: the first entry of its segment of tile_list, y: the segment's capacity (0: no segment,
-    // dispatched over rect); z, w: unused.
+    // dispatched over rect); z: the first triangle of its index range (the visibility buffer's
+    // triangle index counts from it); w: unused.
     tiles: vec4<u32>,
 };
 
@@ -39,9 +43,11 @@ const TILE_ROW: u32 = 256u;
 
 @group(3) @binding(10) var<storage, read> compute_draws: array<ComputeDraw>;
 // Each draw's segment, two words per tile of its bounds: at 2·(first + n) its n-th covered tile,
-// packed x | y << 16; at 2·(first + slot) + 1 whether the tile at that slot of its bounds (row by
-// row) is listed yet. Written by cs_tiles after the frame's clear; atomics because of the flags
-// (WebGPU allows four storage buffers a stage).
+// packed x | y << 16 | TILE_LISTED (0: not listed, so the shading passes need not read the counts,
+// which leaves cs_shade_visibility's fourth storage buffer for the mesh); at 2·(first + slot) + 1
+// whether the tile at that slot of its bounds (row by row) is listed yet. Written by cs_tiles
+// after the frame's clear; atomics because of the flags (WebGPU allows four storage buffers a
+// stage).
 @group(3) @binding(11) var<storage, read_write> tile_list: array<atomic<u32>>;
 // Each draw's number of covered tiles (may exceed its capacity only if its bounds were wrong).
 @group(3) @binding(12) var<storage, read_write> tile_counts: array<atomic<u32>>;
@@ -49,8 +55,16 @@ const TILE_ROW: u32 = 256u;
 // dispatch may not read the buffer that sizes it).
 @group(3) @binding(13) var<storage, read_write> tile_args: array<u32>;
 
-// The G-buffer's draw field: the draw's index + 1, 0 where no geometry was drawn (visibility.wgsl).
+// Marks a tile_list entry as written: a tile's column is below 2¹⁵ (textures are narrower than
+// 2¹⁸ pixels), so bit 15 is free.
+const TILE_LISTED: u32 = 0x8000u;
+
+// The G-buffer's draw field: the draw's index + 1, 0 where no geometry was drawn (visibility.wgsl);
+// the visibility buffer's first word (visibility_raster.wgsl).
 fn gbuffer_draw(b: vec4<u32>) -> u32 {
+    if compute_shade.control.x == 1u {
+        return b.x;
+    }
     return b.z >> 16u;
 }
 
@@ -78,7 +92,7 @@ fn list_tile(pixel: vec2<u32>, draw: u32) {
     }
     let n = atomicAdd(&tile_counts[index], 1u);
     if n < entry.tiles.y {
-        atomicStore(&tile_list[2u * (entry.tiles.x + n)], tile.x | (tile.y << 16u));
+        atomicStore(&tile_list[2u * (entry.tiles.x + n)], tile.x | (tile.y << 16u) | TILE_LISTED);
     }
 }
 
@@ -124,42 +138,43 @@ fn cs_tile_args(@builtin(global_invocation_id) id: vec3<u32>) {
     tile_args[index * 3u + 2u] = 1u;
 }
 
-@compute @workgroup_size(8, 8)
-fn cs_shade(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
-    let size = textureDimensions(gbuffer_depth);
-    let index = u32(max(object.grid.w, 0.0));
+// The pixel invocation `id` (of workgroup `group`, at `local` in it) of draw `index`'s dispatch
+// shades: xy, and z = 1 when there is one (z = 0: past the draw's tiles or the frame).
+fn draw_pixel(index: u32, id: vec3<u32>, group: vec3<u32>, local: vec3<u32>, size: vec2<u32>) -> vec3<u32> {
     let entry = compute_draws[min(index, arrayLength(&compute_draws) - 1u)];
     var xy: vec2<u32>;
     if entry.tiles.y > 0u {
-        // Over the draw's listed tiles (uniform per dispatch: the branch does not diverge).
+        // Over the draw's listed tiles (uniform per dispatch: the branch does not diverge). The
+        // dispatch has rows of TILE_ROW: entries past the listed ones are 0.
         let n = group.y * TILE_ROW + group.x;
-        if n >= min(atomicLoad(&tile_counts[index]), entry.tiles.y) {
-            return;
+        if n >= entry.tiles.y {
+            return vec3<u32>(0u);
         }
         let tile = atomicLoad(&tile_list[2u * (entry.tiles.x + n)]);
-        xy = vec2<u32>(tile & 0xffffu, tile >> 16u) * 8u + local.xy;
+        if tile == 0u {
+            return vec3<u32>(0u);
+        }
+        xy = vec2<u32>(tile & (TILE_LISTED - 1u), tile >> 16u) * 8u + local.xy;
         if any(xy >= size) {
-            return;
+            return vec3<u32>(0u);
         }
     } else {
         xy = entry.rect.xy + id.xy;
         if xy.x >= min(entry.rect.z, size.x) || xy.y >= min(entry.rect.w, size.y) {
-            return;
+            return vec3<u32>(0u);
         }
     }
-    let pixel = vec2<i32>(xy);
-    let b = textureLoad(gbuffer_b, pixel, 0);
-    // Another draw's pixel, or the background (cs_tiles wrote it).
-    if gbuffer_draw(b) != index + 1u {
-        return;
-    }
-    let depth = textureLoad(gbuffer_depth, pixel, 0);
-    // The pixel centre in normalised device coordinates (wgpu: y up, depth 0..1).
-    let ndc = vec2<f32>((f32(xy.x) + 0.5) / f32(size.x) * 2.0 - 1.0, 1.0 - (f32(xy.y) + 0.5) / f32(size.y) * 2.0);
-    let world = compute_shade.inverse_view_proj * vec4<f32>(ndc, depth, 1.0);
-    let a = textureLoad(gbuffer_a, pixel, 0);
-    let g = gbuffer_unpack(a, b, world.xyz / world.w);
-    let s = surface_from(g.input, g.front_facing, g.ddx, g.ddy);
+    return vec3<u32>(xy, 1u);
+}
+
+// The pixel centre `p` (pixels) in normalised device coordinates (wgpu: y up).
+fn pixel_ndc(p: vec2<f32>, size: vec2<u32>) -> vec2<f32> {
+    return vec2<f32>(p.x / f32(size.x) * 2.0 - 1.0, 1.0 - p.y / f32(size.y) * 2.0);
+}
+
+// What fs_shade, fs_probe and fs_steps run on the fragment input `input`, stored at `pixel`.
+fn shade_store(pixel: vec2<i32>, input: VertexOutput, front_facing: bool, ddx: vec2<f32>, ddy: vec2<f32>) {
+    let s = surface_from(input, front_facing, ddx, ddy);
     let hit = method_hit(s);
     var out: vec4<f32>;
     if !method_keep(s, hit) {
@@ -174,4 +189,128 @@ fn cs_shade(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id)
         out = shaded(s, hit);
     }
     textureStore(shaded_out, pixel, out);
+}
+
+@compute @workgroup_size(8, 8)
+fn cs_shade(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
+    let size = textureDimensions(gbuffer_depth);
+    let index = u32(max(object.grid.w, 0.0));
+    let at = draw_pixel(index, id, group, local, size);
+    if at.z == 0u {
+        return;
+    }
+    let xy = at.xy;
+    let pixel = vec2<i32>(xy);
+    let b = textureLoad(gbuffer_b, pixel, 0);
+    // Another draw's pixel, or the background (cs_tiles wrote it).
+    if gbuffer_draw(b) != index + 1u {
+        return;
+    }
+    let depth = textureLoad(gbuffer_depth, pixel, 0);
+    let ndc = pixel_ndc(vec2<f32>(xy) + 0.5, size);
+    let world = compute_shade.inverse_view_proj * vec4<f32>(ndc, depth, 1.0);
+    let a = textureLoad(gbuffer_a, pixel, 0);
+    let g = gbuffer_unpack(a, b, world.xyz / world.w);
+    shade_store(pixel, g.input, g.front_facing, g.ddx, g.ddy);
+}
+
+// The visibility buffer's compute pass: the draw's mesh as storage (three vec4 a vertex: position
+// and normal.x; normal.yz and uv; tangent — relief_mesh::Vertex; u32 indices), so each pixel
+// fetches its triangle again. cs_shade_visibility binds no tile_counts and no depth: WebGPU allows
+// four storage buffers a stage (compute_draws, tile_list and these two).
+@group(3) @binding(14) var<storage, read> mesh_vertices: array<vec4<f32>>;
+@group(3) @binding(15) var<storage, read> mesh_indices: array<u32>;
+// Whether the draw's vertex layout has tangents (vs_surface_tangent); without (vs_surface) the
+// stage is handed a zero tangent, and so is this pass.
+override visibility_tangents: bool = true;
+
+// Vertex `index` of the draw's mesh through the vertex stage's own transform.
+fn visibility_vertex(index: u32) -> VertexOutput {
+    let at = index * 3u;
+    let a = mesh_vertices[at];
+    let b = mesh_vertices[at + 1u];
+    let tangent = select(vec4<f32>(0.0), mesh_vertices[at + 2u], visibility_tangents);
+    return transform_vertex_by(object.model, object.normal_matrix, a.xyz, vec3<f32>(a.w, b.xy), b.zw, tangent, 0.0);
+}
+
+// The barycentrics (of p1 and p2: y, z; x = 1 − y − z) where the ray through the pixel point `p`
+// (pixels) meets the plane of the world triangle p0 p1 p2, and in w the sign of the determinant:
+// positive when the triangle winds counter-clockwise on screen (front facing: wgpu's default
+// front face). Outside the triangle they extrapolate, as the hardware's neighbouring pixels of a
+// quad do for derivatives.
+fn ray_barycentrics(p: vec2<f32>, size: vec2<u32>, p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>) -> vec4<f32> {
+    let ndc = pixel_ndc(p, size);
+    // Two points of the pixel's ray: at the near plane and half way in depth (depth 1 may be at
+    // infinity).
+    let near = compute_shade.inverse_view_proj * vec4<f32>(ndc, 0.0, 1.0);
+    let mid = compute_shade.inverse_view_proj * vec4<f32>(ndc, 0.5, 1.0);
+    let origin = near.xyz / near.w;
+    let direction = mid.xyz / mid.w - origin;
+    // Möller–Trumbore without its range tests: the barycentrics do not depend on the length of
+    // `direction`.
+    let e1 = p1 - p0;
+    let e2 = p2 - p0;
+    let q = cross(direction, e2);
+    let det = dot(e1, q);
+    // An edge-on triangle covers no pixel centre; keep the division finite anyway.
+    let safe = select(min(det, -1e-30), max(det, 1e-30), det >= 0.0);
+    let t = origin - p0;
+    let u = dot(t, q) / safe;
+    let r = cross(t, e1);
+    let v = dot(direction, r) / safe;
+    return vec4<f32>(1.0 - u - v, u, v, sign(det));
+}
+
+fn interpolate(v0: VertexOutput, v1: VertexOutput, v2: VertexOutput, b: vec3<f32>) -> VertexOutput {
+    var out: VertexOutput;
+    // As gbuffer_unpack: no stage after this reads the clip position.
+    out.clip_position = vec4<f32>(0.0);
+    out.world_position = v0.world_position * b.x + v1.world_position * b.y + v2.world_position * b.z;
+    out.world_normal = v0.world_normal * b.x + v1.world_normal * b.y + v2.world_normal * b.z;
+    out.uv = v0.uv * b.x + v1.uv * b.y + v2.uv * b.z;
+    out.world_tangent = v0.world_tangent * b.x + v1.world_tangent * b.y + v2.world_tangent * b.z;
+    out.displaced_z = 0.0;
+    return out;
+}
+
+fn interpolate_uv(v0: VertexOutput, v1: VertexOutput, v2: VertexOutput, b: vec4<f32>) -> vec2<f32> {
+    return v0.uv * b.x + v1.uv * b.y + v2.uv * b.z;
+}
+
+@compute @workgroup_size(8, 8)
+fn cs_shade_visibility(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
+    let size = textureDimensions(gbuffer_b);
+    let index = u32(max(object.grid.w, 0.0));
+    let at = draw_pixel(index, id, group, local, size);
+    if at.z == 0u {
+        return;
+    }
+    let xy = at.xy;
+    let pixel = vec2<i32>(xy);
+    let ids = textureLoad(gbuffer_b, pixel, 0).xy;
+    // Another draw's pixel, or the background (cs_tiles wrote it).
+    if ids.x != index + 1u {
+        return;
+    }
+    let entry = compute_draws[min(index, arrayLength(&compute_draws) - 1u)];
+    let first = 3u * (entry.tiles.z + ids.y);
+    let v0 = visibility_vertex(mesh_indices[first]);
+    let v1 = visibility_vertex(mesh_indices[first + 1u]);
+    let v2 = visibility_vertex(mesh_indices[first + 2u]);
+    let p0 = v0.world_position;
+    let p1 = v1.world_position;
+    let p2 = v2.world_position;
+    let centre = vec2<f32>(xy) + 0.5;
+    let b = ray_barycentrics(centre, size, p0, p1, p2);
+    // dpdx and dpdy as the hardware takes them across a 2×2 quad (fine derivatives): the
+    // difference to the pixel's horizontal and vertical partners, the left or upper one
+    // subtracted, on the triangle's plane extended.
+    let partner = vec2<f32>(xy ^ vec2<u32>(1u)) + 0.5;
+    let step = select(vec2<f32>(-1.0), vec2<f32>(1.0), (xy & vec2<u32>(1u)) == vec2<u32>(0u));
+    let uv = interpolate_uv(v0, v1, v2, b);
+    let bx = ray_barycentrics(vec2<f32>(partner.x, centre.y), size, p0, p1, p2);
+    let by = ray_barycentrics(vec2<f32>(centre.x, partner.y), size, p0, p1, p2);
+    let ddx = (interpolate_uv(v0, v1, v2, bx) - uv) * step.x;
+    let ddy = (interpolate_uv(v0, v1, v2, by) - uv) * step.y;
+    shade_store(pixel, interpolate(v0, v1, v2, b.xyz), b.w > 0.0, ddx, ddy);
 }

@@ -20,18 +20,6 @@ fn slot_matrix(slot: u32, first: u32) -> mat4x4<f32> {
     return mat4x4<f32>(object_slots[at], object_slots[at + 1u], object_slots[at + 2u], object_slots[at + 3u]);
 }
 
-fn transform_vertex_by(model: mat4x4<f32>, normal_matrix: mat4x4<f32>, position: vec3<f32>, normal: vec3<f32>, uv: vec2<f32>, tangent: vec4<f32>, displaced_z: f32) -> VertexOutput {
-    var out: VertexOutput;
-    let world = model * vec4<f32>(position, 1.0);
-    out.clip_position = frame.view_proj * world;
-    out.world_position = world.xyz;
-    out.world_normal = (normal_matrix * vec4<f32>(normal, 0.0)).xyz;
-    out.uv = uv;
-    out.world_tangent = vec4<f32>((model * vec4<f32>(tangent.xyz, 0.0)).xyz, tangent.w);
-    out.displaced_z = displaced_z;
-    return out;
-}
-
 fn transform_vertex(position: vec3<f32>, normal: vec3<f32>, uv: vec2<f32>, tangent: vec4<f32>, displaced_z: f32) -> VertexOutput {
     return transform_vertex_by(object.model, object.normal_matrix, position, normal, uv, tangent, displaced_z);
 }

@@ -1,3 +1,19 @@
+// The vertex stage's transform of one surface vertex (vs_surface, vs_surface_tangent, the
+// reference's grid through transform_vertex), here among the shared functions because the
+// visibility buffer's compute pass (cs_shade_visibility) transforms the triangle's vertices with
+// it again: both paths interpolate the same per-vertex values.
+fn transform_vertex_by(model: mat4x4<f32>, normal_matrix: mat4x4<f32>, position: vec3<f32>, normal: vec3<f32>, uv: vec2<f32>, tangent: vec4<f32>, displaced_z: f32) -> VertexOutput {
+    var out: VertexOutput;
+    let world = model * vec4<f32>(position, 1.0);
+    out.clip_position = frame.view_proj * world;
+    out.world_position = world.xyz;
+    out.world_normal = (normal_matrix * vec4<f32>(normal, 0.0)).xyz;
+    out.uv = uv;
+    out.world_tangent = vec4<f32>((model * vec4<f32>(tangent.xyz, 0.0)).xyz, tangent.w);
+    out.displaced_z = displaced_z;
+    return out;
+}
+
 // The compute shading path's G-buffer: what the thin raster pass (gbuffer.wgsl) keeps of each
 // pixel so the compute pass (compute.wgsl) can rebuild the fragment stage's input exactly enough
 // to run the same method functions. Two Rgba32Uint targets, 32 bytes a pixel (WebGPU's default

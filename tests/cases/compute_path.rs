@@ -5,6 +5,7 @@
 use relief::app::headless::render_to_pixels;
 use relief::material::ShadingMethod;
 use relief::render::OffscreenTarget;
+use relief::render::compute_path::Attributes;
 use relief::render::method::ShadingPath;
 
 use super::support::{assert_matches_reference, demo_app, flip_error};
@@ -31,6 +32,126 @@ fn every_method_draws_the_same_cube_on_both_paths() {
         let _ = report;
     }
     app.renderer.set_shading_path(ShadingPath::Forward);
+}
+
+/// The visibility buffer (`Attributes::Visibility`): the raster pass keeps only the draw and
+/// triangle, the compute pass fetches the triangle from the mesh, intersects the pixel's ray and
+/// interpolates. Every method's rock cube (tangents: `vs_surface_tangent`'s layout) still matches
+/// the forward path, and the G-buffer's pass is not what ran.
+#[test]
+fn every_method_draws_the_same_cube_through_the_visibility_buffer() {
+    let Some(mut app) = demo_app() else { return };
+    if !visibility_available(&app) {
+        return;
+    }
+    let target = OffscreenTarget::new(&app.gpu, 160, 160).expect("offscreen target");
+    app.renderer.set_compute_attributes(Attributes::Visibility);
+    for &method in ShadingMethod::ALL {
+        app.set_method(method);
+        app.update(0.0);
+        app.renderer.set_shading_path(ShadingPath::Forward);
+        let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
+        app.renderer.set_shading_path(ShadingPath::Compute);
+        let (compute, _) = render_to_pixels(&mut app, &target).expect("visibility frame");
+        let report = app.last_report();
+        if method != ShadingMethod::Reference {
+            assert!(
+                report.passes.iter().any(|p| p == "visibility")
+                    && !report.passes.iter().any(|p| p == "gbuffer"),
+                "{method}: {:?}",
+                report.passes
+            );
+        }
+        let (mean, p99) = flip_error(&forward, &compute);
+        println!("{method}: forward vs visibility FLIP mean {mean:.5}, p99 {p99:.4}");
+        assert!(
+            mean <= 0.01,
+            "{method}: the visibility buffer differs from the forward path (FLIP mean {mean:.4}, p99 {p99:.4})"
+        );
+    }
+    app.renderer.set_compute_attributes(Attributes::GBuffer);
+    app.renderer.set_shading_path(ShadingPath::Forward);
+}
+
+/// A mesh without tangents (an OBJ without UVs: every method runs flat on `vs_surface`'s layout,
+/// the vertex tangent is zero) through the visibility buffer: smooth normals interpolated across
+/// its faces, so the barycentrics show in the lighting, match the forward path.
+#[test]
+fn a_mesh_without_tangents_draws_the_same_through_the_visibility_buffer() {
+    let Some(mut app) = super::support::empty_app() else {
+        return;
+    };
+    if !visibility_available(&app) {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("relief-visibility-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    // An octahedron, smooth shaded (one normal per corner), no `vt`: no tangent frame.
+    let obj = "v 1 0 0\nv -1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nv 0 0 -1\n\
+               s 1\n\
+               f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n";
+    let path = dir.join("octahedron.obj");
+    std::fs::write(&path, obj).expect("OBJ file");
+    app.load_obj(&path).expect("octahedron.obj loads");
+    app.renderer.set_compute_attributes(Attributes::Visibility);
+    let target = OffscreenTarget::new(&app.gpu, 128, 128).expect("offscreen target");
+    for yaw in [0.4_f32, 2.5] {
+        if let Some(camera) = app
+            .world
+            .query_mut::<&mut relief::app::OrbitCamera>()
+            .into_iter()
+            .next()
+        {
+            camera.yaw = yaw;
+        }
+        app.update(0.0);
+        app.renderer.set_shading_path(ShadingPath::Forward);
+        let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
+        app.renderer.set_shading_path(ShadingPath::Compute);
+        let (compute, _) = render_to_pixels(&mut app, &target).expect("visibility frame");
+        let report = app.last_report();
+        assert!(
+            report
+                .variants
+                .iter()
+                .all(|key| key.layout == relief::render::VertexLayout::PositionNormalUv),
+            "{:?}",
+            report.variants
+        );
+        assert!(
+            report.passes.iter().any(|p| p == "visibility"),
+            "{:?}",
+            report.passes
+        );
+        let corner = &compute.rgba[..4];
+        let covered = compute.rgba.chunks(4).filter(|p| *p != corner).count();
+        let (mean, p99) = flip_error(&forward, &compute);
+        println!(
+            "octahedron at yaw {yaw}: FLIP mean {mean:.5}, p99 {p99:.4}, {covered} pixels covered"
+        );
+        assert!(covered > 1000, "the octahedron covers {covered} pixels");
+        assert!(
+            mean <= 0.01,
+            "yaw {yaw}: the visibility buffer differs from the forward path (FLIP mean {mean:.4}, p99 {p99:.4})"
+        );
+    }
+    app.renderer.set_compute_attributes(Attributes::GBuffer);
+    app.renderer.set_shading_path(ShadingPath::Forward);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Whether the adapter can run the visibility buffer; a skip (a failure under CI) otherwise.
+fn visibility_available(app: &relief::app::App) -> bool {
+    match app.renderer.visibility_unavailable() {
+        None => true,
+        Some(why) => {
+            super::support::missing_tool(
+                &format!("the visibility buffer on this adapter ({why})"),
+                "apt-get install -y mesa-vulkan-drivers (lavapipe has geometryShader)",
+            );
+            false
+        }
+    }
 }
 
 /// Many objects on the compute path: each draw's dispatch covers only its projected bounds, and

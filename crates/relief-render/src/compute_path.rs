@@ -6,10 +6,17 @@
 //!
 //! Why: on the data-centre GPUs relief is measured on, fragment work runs on a few of the chip's
 //! SMs while compute runs on all of them; the marching methods are loops of dependent fetches,
-//! which is exactly the work to move. Why a G-buffer and not a visibility buffer (triangle and
-//! instance ids, attributes re-interpolated in compute): it needs no vertex data in storage
-//! buffers and no re-interpolation code beside the vertex stage's own, at 32 bytes a pixel; the
-//! visibility buffer's smaller raster output is left for a later measurement.
+//! which is exactly the work to move.
+//!
+//! What the raster pass keeps is [`Attributes`]: the G-buffer (the default: 32 bytes a pixel, the
+//! interpolated attributes themselves) or a visibility buffer (`shaders/visibility_raster.wgsl`:
+//! 8 bytes a pixel, the draw and triangle; `cs_shade_visibility` fetches the triangle from the
+//! mesh's buffers bound as storage, transforms its vertices with the vertex stage's own function,
+//! intersects the pixel's ray for barycentrics and their screen derivatives, and interpolates).
+//! `docs/gpu-timings.md` ("G-buffer or visibility buffer") has the measurement and why the
+//! G-buffer stays the default. The visibility buffer needs `@builtin(primitive_index)` (wgpu's
+//! `PRIMITIVE_INDEX`; Vulkan's geometryShader); without it the G-buffer is used and the renderer
+//! logs why ([`crate::Renderer::visibility_unavailable`]).
 //!
 //! What this path does differently (and reports): a pixel keeps one surface, so a silhouette's
 //! hole shows the background instead of the surface behind; the pixel depth offset is not
@@ -43,6 +50,68 @@ pub const BLIT_PASS: &str = "blit";
 
 /// The G-buffer targets' format: 4 × 32-bit words each.
 pub const GBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
+/// The visibility buffer's target: the draw's index + 1 (0: no geometry) and the triangle.
+pub const VISIBILITY_IDS: &str = "visibility ids";
+/// The visibility buffer's raster pass.
+pub const VISIBILITY_PASS: &str = "visibility";
+/// The visibility buffer's format: 2 × 32-bit words.
+pub const VISIBILITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
+
+/// What the compute path's raster pass keeps per pixel for the compute pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Attributes {
+    /// Two `Rgba32Uint` targets (32 bytes a pixel): UV and its derivatives, normal, tangent,
+    /// flags and the draw (`shaders/visibility.wgsl`); the position from depth.
+    #[default]
+    GBuffer,
+    /// One `Rg32Uint` target (8 bytes a pixel): the draw and its triangle; the compute pass
+    /// rebuilds the attributes from the mesh (needs `wgpu::Features::PRIMITIVE_INDEX`).
+    Visibility,
+}
+
+impl Attributes {
+    /// Both, in the order `--attributes` lists them.
+    pub const ALL: [Attributes; 2] = [Attributes::GBuffer, Attributes::Visibility];
+
+    /// The name on the command line and in reports.
+    pub fn id(self) -> &'static str {
+        match self {
+            Attributes::GBuffer => "gbuffer",
+            Attributes::Visibility => "visibility",
+        }
+    }
+
+    /// The raster pass's name in the frame graph and in timings.
+    pub fn raster_pass(self) -> &'static str {
+        match self {
+            Attributes::GBuffer => GBUFFER_PASS,
+            Attributes::Visibility => VISIBILITY_PASS,
+        }
+    }
+}
+
+impl std::fmt::Display for Attributes {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.id())
+    }
+}
+
+/// A name that is no [`Attributes`] id.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown compute attributes `{0}` (expected gbuffer or visibility)")]
+pub struct UnknownAttributes(pub String);
+
+impl std::str::FromStr for Attributes {
+    type Err = UnknownAttributes;
+
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        Attributes::ALL
+            .into_iter()
+            .find(|a| a.id() == text.trim())
+            .ok_or_else(|| UnknownAttributes(text.to_owned()))
+    }
+}
+
 /// The compute pass's output: storable everywhere, exact for probe records.
 pub const SHADED_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 
@@ -62,6 +131,7 @@ impl ComputeShadeUniform {
         scene: &crate::scene::FrameScene,
         aspect: f32,
         output: crate::variant::FragmentOutput,
+        attributes: Attributes,
     ) -> Self {
         use crate::variant::FragmentOutput;
         let background = match output {
@@ -83,7 +153,7 @@ impl ComputeShadeUniform {
                 .inverse()
                 .to_cols_array_2d(),
             background,
-            control: [0, 0, mode, 0],
+            control: [u32::from(attributes == Attributes::Visibility), 0, mode, 0],
         }
     }
 }
@@ -156,6 +226,46 @@ pub(crate) fn compute_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     })
 }
 
+/// Group 3 of `cs_shade_visibility`: the visibility buffer (at the G-buffer's binding 4), the
+/// output, the parameters, the draws' entries, the tile lists, and the draw's mesh: its vertices
+/// and indices as storage (14, 15). No tile counts and no depth: with the mesh that is WebGPU's
+/// four storage buffers a stage.
+pub(crate) fn visibility_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("visibility shading layout"),
+        entries: &[
+            compute_entry(
+                4,
+                wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Uint,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+            ),
+            compute_entry(
+                6,
+                wgpu::BindingType::StorageTexture {
+                    access: wgpu::StorageTextureAccess::WriteOnly,
+                    format: SHADED_FORMAT,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+            ),
+            compute_entry(
+                9,
+                wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+            ),
+            compute_entry(10, storage(true)),
+            compute_entry(11, storage(false)),
+            compute_entry(14, storage(true)),
+            compute_entry(15, storage(true)),
+        ],
+    })
+}
+
 fn storage(read_only: bool) -> wgpu::BindingType {
     wgpu::BindingType::Buffer {
         ty: wgpu::BufferBindingType::Storage { read_only },
@@ -222,6 +332,16 @@ pub(crate) struct ComputePipelines {
     tiles: Option<(wgpu::ComputePipeline, wgpu::ComputePipeline)>,
     blit: HashMap<wgpu::TextureFormat, wgpu::RenderPipeline>,
     blit_layout: Option<wgpu::BindGroupLayout>,
+    /// What [`prepare`](Self::prepare) compiles for and the frame's passes use (the renderer
+    /// sets it per frame: the G-buffer wherever the visibility buffer cannot run).
+    pub(crate) attributes: Attributes,
+    /// The visibility buffer's raster per vertex layout.
+    visibility: HashMap<VertexLayout, wgpu::RenderPipeline>,
+    visibility_module: Option<wgpu::ShaderModule>,
+    /// `cs_shade_visibility` per method, effects and vertex layout.
+    visibility_shade: HashMap<(ShadingMethod, Effects, VertexLayout), wgpu::ComputePipeline>,
+    /// The compute compositions per method and effects (`cs_shade` and `cs_shade_visibility`).
+    modules: HashMap<(ShadingMethod, Effects), wgpu::ShaderModule>,
 }
 
 /// The effects the compute path runs for `key` (the depth offset is a raster-stage effect).
@@ -241,16 +361,41 @@ impl ComputePipelines {
         (gbuffer_module, depth, early_exit): (&wgpu::ShaderModule, wgpu::TextureFormat, bool),
         key: VariantKey,
     ) {
-        self.gbuffer.entry(key.layout).or_insert_with(|| {
-            gbuffer_pipeline(device, layouts, gbuffer_module, depth, key.layout)
-        });
-        let constants = [("early_exit", if early_exit { 1.0 } else { 0.0 })];
-        if self.tiles.is_none() {
-            let composed = library.compose_compute(ShadingMethod::Flat, Effects::NONE);
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("compute tiles"),
-                source: wgpu::ShaderSource::Wgsl(composed.text.into()),
+        let attributes = self.attributes;
+        if attributes == Attributes::GBuffer {
+            self.gbuffer.entry(key.layout).or_insert_with(|| {
+                raster_pipeline(
+                    device,
+                    layouts,
+                    (gbuffer_module, "fs_gbuffer", GBUFFER_FORMAT, 2),
+                    depth,
+                    key.layout,
+                )
             });
+        } else if !self.visibility.contains_key(&key.layout) {
+            let module = self
+                .visibility_module
+                .get_or_insert_with(|| {
+                    let composed = library.compose_visibility_raster();
+                    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                        label: Some("visibility raster"),
+                        source: wgpu::ShaderSource::Wgsl(composed.text.into()),
+                    })
+                })
+                .clone();
+            let pipeline = raster_pipeline(
+                device,
+                layouts,
+                (&module, "fs_visibility", VISIBILITY_FORMAT, 1),
+                depth,
+                key.layout,
+            );
+            self.visibility.insert(key.layout, pipeline);
+        }
+        let early = if early_exit { 1.0 } else { 0.0 };
+        let constants = [("early_exit", early)];
+        if self.tiles.is_none() {
+            let module = self.module(device, library, ShadingMethod::Flat, Effects::NONE);
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("compute tiles"),
                 bind_group_layouts: &[None, None, None, Some(&layouts.tiles)],
@@ -272,50 +417,107 @@ impl ComputePipelines {
             self.tiles = Some((pipeline("cs_tiles"), pipeline("cs_tile_args")));
         }
         let effects = compute_effects(key);
-        self.shade.entry((key.method, effects)).or_insert_with(|| {
-            let composed = library.compose_compute(key.method, effects);
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(&format!("compute shading ({})", key.method.id())),
-                source: wgpu::ShaderSource::Wgsl(composed.text.into()),
-            });
-            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("compute shading"),
-                bind_group_layouts: &[
-                    Some(&layouts.frame),
-                    Some(&layouts.object),
-                    Some(layouts.material(key.method)),
-                    Some(&layouts.compute),
-                ],
-                immediate_size: 0,
-            });
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(&format!("compute shading ({})", key.method.id())),
-                layout: Some(&layout),
-                module: &module,
-                entry_point: Some("cs_shade"),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &constants,
-                    ..Default::default()
-                },
-                cache: None,
-            })
+        let (entry, group) = match attributes {
+            Attributes::GBuffer if self.shade.contains_key(&(key.method, effects)) => return,
+            Attributes::Visibility
+                if self
+                    .visibility_shade
+                    .contains_key(&(key.method, effects, key.layout)) =>
+            {
+                return;
+            }
+            Attributes::GBuffer => ("cs_shade", &layouts.compute),
+            Attributes::Visibility => ("cs_shade_visibility", &layouts.visibility),
+        };
+        let module = self.module(device, library, key.method, effects);
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(entry),
+            bind_group_layouts: &[
+                Some(&layouts.frame),
+                Some(&layouts.object),
+                Some(layouts.material(key.method)),
+                Some(group),
+            ],
+            immediate_size: 0,
         });
+        let tangents = if key.layout == VertexLayout::PositionNormalUvTangent {
+            1.0
+        } else {
+            0.0
+        };
+        let visibility_constants = [("early_exit", early), ("visibility_tangents", tangents)];
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(&format!("{entry} ({})", key.method.id())),
+            layout: Some(&layout),
+            module: &module,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: match attributes {
+                    Attributes::GBuffer => &constants,
+                    Attributes::Visibility => &visibility_constants,
+                },
+                ..Default::default()
+            },
+            cache: None,
+        });
+        match attributes {
+            Attributes::GBuffer => {
+                self.shade.insert((key.method, effects), pipeline);
+            }
+            Attributes::Visibility => {
+                self.visibility_shade
+                    .insert((key.method, effects, key.layout), pipeline);
+            }
+        }
+    }
+
+    /// The compute composition of `method` with `effects`, created on first use.
+    fn module(
+        &mut self,
+        device: &wgpu::Device,
+        library: &ShaderLibrary,
+        method: ShadingMethod,
+        effects: Effects,
+    ) -> wgpu::ShaderModule {
+        self.modules
+            .entry((method, effects))
+            .or_insert_with(|| {
+                let composed = library.compose_compute(method, effects);
+                device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(&format!("compute shading ({})", method.id())),
+                    source: wgpu::ShaderSource::Wgsl(composed.text.into()),
+                })
+            })
+            .clone()
     }
 
     /// Pipelines created so far (G-buffer rasters, shading dispatches, the tile pair, blits).
     pub(crate) fn count(&self) -> usize {
         self.gbuffer.len()
             + self.shade.len()
+            + self.visibility.len()
+            + self.visibility_shade.len()
             + self.blit.len()
             + 2 * usize::from(self.tiles.is_some())
     }
 
-    pub(crate) fn gbuffer(&self, layout: VertexLayout) -> Option<&wgpu::RenderPipeline> {
-        self.gbuffer.get(&layout)
+    /// The raster pipeline of `layout` for the attributes the frame uses.
+    pub(crate) fn raster(&self, layout: VertexLayout) -> Option<&wgpu::RenderPipeline> {
+        match self.attributes {
+            Attributes::GBuffer => self.gbuffer.get(&layout),
+            Attributes::Visibility => self.visibility.get(&layout),
+        }
     }
 
+    /// The shading pipeline of `key` for the attributes the frame uses.
     pub(crate) fn shade(&self, key: VariantKey) -> Option<&wgpu::ComputePipeline> {
-        self.shade.get(&(key.method, compute_effects(key)))
+        let effects = compute_effects(key);
+        match self.attributes {
+            Attributes::GBuffer => self.shade.get(&(key.method, effects)),
+            Attributes::Visibility => self
+                .visibility_shade
+                .get(&(key.method, effects, key.layout)),
+        }
     }
 
     /// The blit into `format` targets and its layout, compiled on first use.
@@ -384,10 +586,12 @@ impl ComputePipelines {
     }
 }
 
-fn gbuffer_pipeline(
+/// The raster pass's pipeline: `layout`'s surface vertex stage, and `fragment` writing `targets`
+/// targets of `format`.
+fn raster_pipeline(
     device: &wgpu::Device,
     layouts: &BindLayouts,
-    module: &wgpu::ShaderModule,
+    (module, fragment, format, targets): (&wgpu::ShaderModule, &str, wgpu::TextureFormat, usize),
     depth: wgpu::TextureFormat,
     layout: VertexLayout,
 ) -> wgpu::RenderPipeline {
@@ -401,12 +605,13 @@ fn gbuffer_pipeline(
         immediate_size: 0,
     });
     let target = Some(wgpu::ColorTargetState {
-        format: GBUFFER_FORMAT,
+        format,
         blend: None,
         write_mask: wgpu::ColorWrites::ALL,
     });
+    let targets = vec![target; targets];
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(&format!("gbuffer / {layout:?}")),
+        label: Some(&format!("{fragment} / {layout:?}")),
         layout: Some(&pipeline_layout),
         vertex: wgpu::VertexState {
             module,
@@ -428,9 +633,9 @@ fn gbuffer_pipeline(
         multisample: wgpu::MultisampleState::default(),
         fragment: Some(wgpu::FragmentState {
             module,
-            entry_point: Some("fs_gbuffer"),
+            entry_point: Some(fragment),
             compilation_options: wgpu::PipelineCompilationOptions::default(),
-            targets: &[target.clone(), target],
+            targets: &targets,
         }),
         multiview_mask: None,
         cache: None,
@@ -446,8 +651,12 @@ pub(crate) fn computed(draw: &PreparedDraw) -> bool {
 
 /// The compute path's bind groups for one frame's transients.
 pub(crate) struct ComputeBindGroups {
-    /// Group 3 of `cs_shade`.
-    pub(crate) shade: wgpu::BindGroup,
+    /// What the raster pass kept.
+    pub(crate) attributes: Attributes,
+    /// Group 3 of `cs_shade` (the G-buffer).
+    pub(crate) shade: Option<wgpu::BindGroup>,
+    /// Group 3 of `cs_shade_visibility` per mesh (by index) its computed draws use.
+    pub(crate) visibility: HashMap<usize, wgpu::BindGroup>,
     /// Group 3 of `cs_tiles` and `cs_tile_args`.
     pub(crate) tiles: wgpu::BindGroup,
     /// The blit's source binding.
@@ -466,36 +675,51 @@ pub(crate) struct ComputeFrame<'a> {
     pub(crate) size: (u32, u32),
 }
 
-/// Declares the compute path's G-buffer raster pass (creating both G-buffer targets and the
-/// depth buffer, which the compute pass reads) and its shading pass (creating [`SHADED`]) in a
-/// `size` frame's graph. The caller adds what reads [`SHADED`]: the frame's blit, or a compare
-/// view's pass.
-pub(crate) fn declare_passes(graph: &mut relief_graph::RenderGraph, size: (u32, u32)) {
+/// Declares the compute path's raster pass (creating its targets — both G-buffer targets, or the
+/// visibility buffer — and the depth buffer, which the compute pass reads) and its shading pass
+/// (creating [`SHADED`]) in a `size` frame's graph. The caller adds what reads [`SHADED`]: the
+/// frame's blit, or a compare view's pass; and the raster pass's node, [`raster_node`].
+pub(crate) fn declare_passes(
+    graph: &mut relief_graph::RenderGraph,
+    size: (u32, u32),
+    attributes: Attributes,
+) {
     use relief_graph::{PassKind, TextureInfo};
     let sampled = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
-    let gbuffer = |label: &str| TextureInfo::new(size, GBUFFER_FORMAT, sampled).with_label(label);
-    graph
-        .add_pass(GBUFFER_PASS, PassKind::Render)
-        .creates(GBUFFER_A, gbuffer("gbuffer a"))
-        .creates(GBUFFER_B, gbuffer("gbuffer b"))
-        .creates(
-            crate::frame::DEPTH,
-            TextureInfo::new(size, crate::renderer::DEPTH_FORMAT, sampled).with_label("depth"),
-        );
-    graph
-        .add_pass(SHADE_PASS, PassKind::Compute)
-        .reads(GBUFFER_A)
-        .reads(GBUFFER_B)
-        .reads(crate::frame::DEPTH)
-        .creates(
-            SHADED,
-            TextureInfo::new(
-                size,
-                SHADED_FORMAT,
-                wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
-            )
-            .with_label("shaded"),
-        );
+    let target = |format, label: &str| TextureInfo::new(size, format, sampled).with_label(label);
+    let depth = TextureInfo::new(size, crate::renderer::DEPTH_FORMAT, sampled).with_label("depth");
+    let mut shade = match attributes {
+        Attributes::GBuffer => {
+            graph
+                .add_pass(GBUFFER_PASS, PassKind::Render)
+                .creates(GBUFFER_A, target(GBUFFER_FORMAT, "gbuffer a"))
+                .creates(GBUFFER_B, target(GBUFFER_FORMAT, "gbuffer b"))
+                .creates(crate::frame::DEPTH, depth);
+            graph
+                .add_pass(SHADE_PASS, PassKind::Compute)
+                .reads(GBUFFER_A)
+                .reads(GBUFFER_B)
+        }
+        Attributes::Visibility => {
+            graph
+                .add_pass(VISIBILITY_PASS, PassKind::Render)
+                .creates(VISIBILITY_IDS, target(VISIBILITY_FORMAT, "visibility ids"))
+                .creates(crate::frame::DEPTH, depth);
+            graph
+                .add_pass(SHADE_PASS, PassKind::Compute)
+                .reads(VISIBILITY_IDS)
+        }
+    };
+    shade = shade.reads(crate::frame::DEPTH);
+    shade.creates(
+        SHADED,
+        TextureInfo::new(
+            size,
+            SHADED_FORMAT,
+            wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+        )
+        .with_label("shaded"),
+    );
 }
 
 /// The pixels `corners` (object-space points) cover under `clip_from_object` in a `size` frame,
@@ -538,9 +762,22 @@ pub(crate) fn pixel_rect(
     ]
 }
 
-pub(crate) struct GBufferPass;
+/// The raster pass's name and node for `attributes` (the frame's and the steps view's graphs).
+pub(crate) fn raster_node<'a, 'o>(
+    attributes: Attributes,
+) -> (String, Box<dyn PassNode<FrameContext<'a, 'o>> + 'a>) {
+    (
+        attributes.raster_pass().to_owned(),
+        Box::new(RasterPass { attributes }),
+    )
+}
 
-impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for GBufferPass {
+/// The thin raster pass: the G-buffer or the visibility buffer, and depth.
+pub(crate) struct RasterPass {
+    pub(crate) attributes: Attributes,
+}
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for RasterPass {
     fn record(
         &mut self,
         encoder: &mut wgpu::CommandEncoder,
@@ -559,12 +796,17 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for GBufferPass {
                 },
             })
         };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(GBUFFER_PASS),
-            color_attachments: &[
+        let targets = match self.attributes {
+            Attributes::GBuffer => vec![
                 attachment(resources.view(GBUFFER_A)?),
                 attachment(resources.view(GBUFFER_B)?),
             ],
+            Attributes::Visibility => vec![attachment(resources.view(VISIBILITY_IDS)?)],
+        };
+        let name = self.attributes.raster_pass();
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(name),
+            color_attachments: &targets,
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: resources.view(crate::frame::DEPTH)?,
                 depth_ops: Some(wgpu::Operations {
@@ -573,13 +815,13 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for GBufferPass {
                 }),
                 stencil_ops: None,
             }),
-            timestamp_writes: context.timer.render_pass_writes(GBUFFER_PASS),
+            timestamp_writes: context.timer.render_pass_writes(name),
             occlusion_query_set: None,
             multiview_mask: None,
         });
         pass.set_bind_group(0, context.frame_bind_group, &[]);
         for draw in context.draws.iter().filter(|draw| computed(draw)) {
-            let Some(pipeline) = context.pipelines.compute.gbuffer(draw.key.layout) else {
+            let Some(pipeline) = context.pipelines.compute.raster(draw.key.layout) else {
                 continue;
             };
             let mesh = &context.meshes[draw.mesh];
@@ -588,12 +830,33 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for GBufferPass {
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
             // The vertex stage reads the draw's transform at its instance index (its slot).
-            for range in mesh.index_ranges(draw.submesh) {
-                pass.draw_indexed(range, 0, draw.slot()..draw.slot() + 1);
+            let instances = draw.slot()..draw.slot() + 1;
+            match self.attributes {
+                Attributes::GBuffer => {
+                    for range in mesh.index_ranges(draw.submesh) {
+                        pass.draw_indexed(range, 0, instances.clone());
+                    }
+                }
+                // One call over the draw's span, so the primitive index counts the triangles
+                // from its first (`ComputeDraw::tiles[2]`).
+                Attributes::Visibility => {
+                    if let Some(span) = index_span(&mesh.index_ranges(draw.submesh)) {
+                        pass.draw_indexed(span, 0, instances);
+                    }
+                }
             }
         }
         Ok(())
     }
+}
+
+/// The one range holding `ranges` (a draw's submeshes). A mesh's submeshes cover its index list
+/// (`relief_mesh::Mesh::submeshes`), so a draw of every submesh is the whole list and a draw of
+/// one is its range: the span holds no index the draw does not draw.
+pub(crate) fn index_span(ranges: &[std::ops::Range<u32>]) -> Option<std::ops::Range<u32>> {
+    let start = ranges.iter().map(|r| r.start).min()?;
+    let end = ranges.iter().map(|r| r.end).max()?;
+    Some(start..end)
 }
 
 pub(crate) struct ShadePass;
@@ -626,7 +889,10 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
             pass.dispatch_workgroups((frame.draws.len() as u32).div_ceil(64).max(1), 1, 1);
         }
         pass.set_bind_group(0, context.frame_bind_group, &[]);
-        pass.set_bind_group(3, &frame.groups.shade, &[]);
+        if let Some(shade) = &frame.groups.shade {
+            pass.set_bind_group(3, shade, &[]);
+        }
+        let visibility = frame.groups.attributes == Attributes::Visibility;
         for (index, draw) in context.draws.iter().enumerate() {
             let Some(entry) = frame.draws.get(index) else {
                 continue;
@@ -640,6 +906,13 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
             ) else {
                 continue;
             };
+            if visibility {
+                // The draw's mesh as storage.
+                let Some(group) = frame.groups.visibility.get(&draw.mesh) else {
+                    continue;
+                };
+                pass.set_bind_group(3, group, &[]);
+            }
             pass.set_pipeline(pipeline);
             pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
             pass.set_bind_group(2, material, &[]);

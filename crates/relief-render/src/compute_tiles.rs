@@ -28,8 +28,10 @@ pub const BUDGET_FRAMES: u32 = 4;
 pub struct ComputeDraw {
     /// The pixels the draw can cover, `[x0, y0, x1, y1)`: its projected bounds.
     pub rect: [u32; 4],
-    /// `[first entry, capacity, 0, 0]` of its tile segment; capacity 0: no segment (not computed,
-    /// empty, or over the budget), dispatched over `rect` when computed.
+    /// `[first entry, capacity, first triangle, 0]`: its tile segment (capacity 0: no segment —
+    /// not computed, empty, or over the budget — dispatched over `rect` when computed), and the
+    /// first triangle of its index span, which the visibility buffer's triangle index counts from
+    /// (set by the renderer after [`plan`]).
     pub tiles: [u32; 4],
 }
 

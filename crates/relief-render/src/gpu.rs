@@ -55,7 +55,9 @@ impl GpuContext {
                 }),
             )
             .map_err(|error| RenderError::NoAdapter(error.to_string()))?;
-        let wanted = wgpu::Features::TIMESTAMP_QUERY;
+        // PRIMITIVE_INDEX where the adapter has it, for the compute path's visibility buffer
+        // (`compute_path::Attributes::Visibility`); without it that path keeps the G-buffer.
+        let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::PRIMITIVE_INDEX;
         let features = adapter.features() & wanted;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("relief device"),
@@ -76,7 +78,7 @@ impl GpuContext {
             adapter,
             device,
             queue,
-            timestamps: features.contains(wanted),
+            timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
         })
     }
 

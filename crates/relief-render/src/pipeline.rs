@@ -35,6 +35,9 @@ pub struct BindLayouts {
     pub compute: wgpu::BindGroupLayout,
     /// Group 3 of the compute path's tile classification (`cs_tiles`, `cs_tile_args`).
     pub tiles: wgpu::BindGroupLayout,
+    /// Group 3 of the visibility buffer's shading pass: its target, the output, the parameters,
+    /// the tile lists and the draw's mesh as storage.
+    pub visibility: wgpu::BindGroupLayout,
     materials: HashMap<ShadingMethod, wgpu::BindGroupLayout>,
 }
 
@@ -104,6 +107,7 @@ impl BindLayouts {
         });
         let compute = crate::compute_path::compute_layout(device);
         let tiles = crate::compute_path::tiles_layout(device);
+        let visibility = crate::compute_path::visibility_layout(device);
         let materials = ShadingMethod::ALL
             .iter()
             .map(|&method| {
@@ -148,6 +152,7 @@ impl BindLayouts {
             shadow,
             compute,
             tiles,
+            visibility,
             materials,
         }
     }

@@ -7,8 +7,8 @@ use relief_mesh::displace::GridSteps;
 
 use crate::RenderError;
 use crate::compute_path::{
-    BLIT_PASS, BlitPass, ComputeBindGroups, ComputeFrame, ComputeShadeUniform, GBUFFER_A,
-    GBUFFER_B, GBUFFER_PASS, GBufferPass, SHADE_PASS, SHADED, ShadePass, computed,
+    Attributes, BLIT_PASS, BlitPass, ComputeBindGroups, ComputeFrame, ComputeShadeUniform,
+    GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, ShadePass, VISIBILITY_IDS, computed,
 };
 use crate::frame::{
     DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SHADOW_MAP,
@@ -136,6 +136,12 @@ pub struct Renderer {
     pub(crate) timer: PassTimer,
     pub(crate) timing_readback: TimingReadback,
     pub(crate) path: ShadingPath,
+    /// The compute path's raster attributes as asked for ([`Renderer::set_compute_attributes`]).
+    pub(crate) attributes: Attributes,
+    /// Why this device cannot run the visibility buffer, if it cannot.
+    pub(crate) visibility_unavailable: Option<String>,
+    /// The largest storage buffer binding, which a mesh must fit for the visibility buffer.
+    pub(crate) max_storage_binding: u64,
     pub(crate) compute_uniform: wgpu::Buffer,
     /// The compare views' pipelines and buffers, made the first time one is shown.
     pub(crate) views: Option<Box<crate::views::ViewResources>>,
@@ -294,6 +300,14 @@ impl Renderer {
             timer,
             timing_readback: TimingReadback::default(),
             path: ShadingPath::Forward,
+            attributes: Attributes::GBuffer,
+            visibility_unavailable: (!device.features().contains(wgpu::Features::PRIMITIVE_INDEX))
+                .then(|| {
+                    "the device lacks wgpu's PRIMITIVE_INDEX feature (Vulkan: geometryShader), \
+                 which the visibility buffer's @builtin(primitive_index) needs"
+                        .to_owned()
+                }),
+            max_storage_binding: device.limits().max_storage_buffer_binding_size,
             compute_uniform: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("compute shading params"),
                 size: std::mem::size_of::<ComputeShadeUniform>() as u64,
@@ -361,6 +375,51 @@ impl Renderer {
     /// The shading path in use.
     pub fn shading_path(&self) -> ShadingPath {
         self.path
+    }
+
+    /// Chooses what the compute path's raster pass keeps: the G-buffer (the default) or the
+    /// visibility buffer. Where the device cannot run the visibility buffer
+    /// ([`visibility_unavailable`](Self::visibility_unavailable)) the G-buffer is used, and a
+    /// warning says why.
+    pub fn set_compute_attributes(&mut self, attributes: Attributes) {
+        if attributes == Attributes::Visibility
+            && let Some(why) = &self.visibility_unavailable
+        {
+            log::warn!("compute path: the G-buffer instead of the visibility buffer: {why}");
+        }
+        self.attributes = attributes;
+    }
+
+    /// The compute path's raster attributes as asked for.
+    pub fn compute_attributes(&self) -> Attributes {
+        self.attributes
+    }
+
+    /// Why the visibility buffer cannot run on this device (`None`: it can).
+    pub fn visibility_unavailable(&self) -> Option<&str> {
+        self.visibility_unavailable.as_deref()
+    }
+
+    /// The attributes a frame of `items` uses: the visibility buffer when asked for, the device
+    /// can run it and every mesh's buffers fit a storage binding; the G-buffer otherwise.
+    pub(crate) fn frame_attributes(&self, items: &[DrawItem]) -> Attributes {
+        if self.attributes == Attributes::GBuffer || self.visibility_unavailable.is_some() {
+            return Attributes::GBuffer;
+        }
+        let fits = items.iter().all(|item| {
+            self.meshes.get(item.mesh.0).is_none_or(|mesh| {
+                mesh.vertices.size() <= self.max_storage_binding
+                    && mesh.indices.size() <= self.max_storage_binding
+            })
+        });
+        if !fits {
+            log::debug!(
+                "compute path: a mesh is larger than a storage binding ({} bytes): the G-buffer this frame",
+                self.max_storage_binding
+            );
+            return Attributes::GBuffer;
+        }
+        Attributes::Visibility
     }
 
     /// Chooses whether [`FrameReport::timings`] waits for this frame's GPU times (the default)
@@ -611,7 +670,12 @@ impl Renderer {
             self.pipelines
                 .compute
                 .prepare_blit(&gpu.device, self.pipelines.formats().color);
-            let uniform = ComputeShadeUniform::new(scene, aspect, self.pipelines.output());
+            let uniform = ComputeShadeUniform::new(
+                scene,
+                aspect,
+                self.pipelines.output(),
+                self.pipelines.compute.attributes,
+            );
             gpu.queue
                 .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
             self.write_compute_draws(gpu, scene, &draws, target.size)
@@ -629,7 +693,11 @@ impl Renderer {
         )
         .with_label("depth");
         if compute {
-            crate::compute_path::declare_passes(&mut graph, target.size);
+            crate::compute_path::declare_passes(
+                &mut graph,
+                target.size,
+                self.pipelines.compute.attributes,
+            );
             graph
                 .add_pass(BLIT_PASS, PassKind::Render)
                 .reads(SHADED)
@@ -681,7 +749,7 @@ impl Renderer {
             };
             let compute_groups = if compute {
                 let shaded = resources.view(SHADED)?;
-                Some(self.compute_bind_groups(gpu, &resources, shaded)?)
+                Some(self.compute_bind_groups(gpu, &resources, shaded, &draws)?)
             } else {
                 None
             };
@@ -694,7 +762,9 @@ impl Renderer {
                 }),
             );
             if compute {
-                nodes.insert(GBUFFER_PASS.to_owned(), Box::new(GBufferPass));
+                let (name, node) =
+                    crate::compute_path::raster_node(self.pipelines.compute.attributes);
+                nodes.insert(name, node);
                 nodes.insert(SHADE_PASS.to_owned(), Box::new(ShadePass));
                 nodes.insert(
                     BLIT_PASS.to_owned(),
@@ -786,7 +856,14 @@ impl Renderer {
                 })
             })
             .collect();
-        let planned = crate::compute_tiles::plan(&rects, size);
+        let mut planned = crate::compute_tiles::plan(&rects, size);
+        // The first triangle of each draw's index span: the visibility buffer's triangle index
+        // counts from it (`compute_path::index_span`).
+        for (entry, draw) in planned.iter_mut().zip(draws) {
+            let ranges = self.meshes[draw.mesh].index_ranges(draw.submesh);
+            entry.tiles[2] =
+                crate::compute_path::index_span(&ranges).map_or(0, |span| span.start / 3);
+        }
         self.compute_tiles.write(&gpu.device, &gpu.queue, &planned);
         planned
     }
@@ -797,7 +874,9 @@ impl Renderer {
         gpu: &GpuContext,
         resources: &relief_graph::Resources<'_>,
         shaded: &wgpu::TextureView,
+        draws: &[PreparedDraw],
     ) -> Result<ComputeBindGroups, RenderError> {
+        let attributes = self.pipelines.compute.attributes;
         let view = |binding, view| wgpu::BindGroupEntry {
             binding,
             resource: wgpu::BindingResource::TextureView(view),
@@ -809,25 +888,60 @@ impl Renderer {
             }
         }
         let tiles = &self.compute_tiles;
-        let shade = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("compute shading"),
-            layout: &self.layouts.compute,
-            entries: &[
-                view(3, resources.view(GBUFFER_A)?),
-                view(4, resources.view(GBUFFER_B)?),
-                view(5, resources.view(DEPTH)?),
-                view(6, shaded),
-                buffer(9, &self.compute_uniform),
-                buffer(10, &tiles.draws),
-                buffer(11, &tiles.list),
-                buffer(12, &tiles.counts),
-            ],
-        });
+        let (mut shade, mut visibility) = (None, HashMap::new());
+        // The target cs_tiles reads the draw from: the G-buffer's second, or the visibility buffer.
+        let draw_target = match attributes {
+            Attributes::GBuffer => {
+                shade = Some(gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("compute shading"),
+                    layout: &self.layouts.compute,
+                    entries: &[
+                        view(3, resources.view(GBUFFER_A)?),
+                        view(4, resources.view(GBUFFER_B)?),
+                        view(5, resources.view(DEPTH)?),
+                        view(6, shaded),
+                        buffer(9, &self.compute_uniform),
+                        buffer(10, &tiles.draws),
+                        buffer(11, &tiles.list),
+                        buffer(12, &tiles.counts),
+                    ],
+                }));
+                resources.view(GBUFFER_B)?
+            }
+            Attributes::Visibility => {
+                let ids = resources.view(VISIBILITY_IDS)?;
+                for draw in draws.iter().filter(|draw| computed(draw)) {
+                    let mesh = &self.meshes[draw.mesh];
+                    // An empty buffer cannot be bound; such a mesh draws no pixel anyway.
+                    if visibility.contains_key(&draw.mesh)
+                        || mesh.vertices.size() == 0
+                        || mesh.indices.size() == 0
+                    {
+                        continue;
+                    }
+                    let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("visibility shading"),
+                        layout: &self.layouts.visibility,
+                        entries: &[
+                            view(4, ids),
+                            view(6, shaded),
+                            buffer(9, &self.compute_uniform),
+                            buffer(10, &tiles.draws),
+                            buffer(11, &tiles.list),
+                            buffer(14, &mesh.vertices),
+                            buffer(15, &mesh.indices),
+                        ],
+                    });
+                    visibility.insert(draw.mesh, group);
+                }
+                ids
+            }
+        };
         let tile_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("compute tiles"),
             layout: &self.layouts.tiles,
             entries: &[
-                view(4, resources.view(GBUFFER_B)?),
+                view(4, draw_target),
                 view(5, resources.view(DEPTH)?),
                 view(6, shaded),
                 buffer(9, &self.compute_uniform),
@@ -848,7 +962,9 @@ impl Renderer {
             entries: &[view(0, shaded)],
         });
         Ok(ComputeBindGroups {
+            attributes,
             shade,
+            visibility,
             tiles: tile_group,
             blit,
         })
@@ -937,6 +1053,10 @@ impl Renderer {
         path: ShadingPath,
         report: &mut FrameReport,
     ) -> Result<Vec<PreparedDraw>, RenderError> {
+        if path == ShadingPath::Compute {
+            // Before any compute pipeline is prepared: they are compiled for these attributes.
+            self.pipelines.compute.attributes = self.frame_attributes(&scene.draws);
+        }
         let mut draws = Vec::with_capacity(items.len());
         // Kept across frames: a fresh multi-megabyte buffer a frame costs page faults.
         let mut transforms = std::mem::take(&mut self.object_scratch);

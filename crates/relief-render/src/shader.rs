@@ -24,7 +24,7 @@ pub struct ShaderFile {
 }
 
 /// The files of the shader library, in composition order.
-pub const LIBRARY_FILES: [&str; 12] = [
+pub const LIBRARY_FILES: [&str; 13] = [
     "prelude.wgsl",
     "flat.wgsl",
     "march.wgsl",
@@ -37,6 +37,7 @@ pub const LIBRARY_FILES: [&str; 12] = [
     "fragment.wgsl",
     "gbuffer.wgsl",
     "compute.wgsl",
+    "visibility_raster.wgsl",
 ];
 
 /// The files with the raster pipelines' entry points (the rest, but [`COMPUTE_FILES`], define
@@ -45,6 +46,19 @@ pub const ENTRY_FILES: [&str; 3] = ["vertex.wgsl", "fragment.wgsl", "gbuffer.wgs
 
 /// The files with the compute shading path's entry point.
 pub const COMPUTE_FILES: [&str; 1] = ["compute.wgsl"];
+
+/// The files with the visibility buffer's raster entry point (`fs_visibility`), composed only
+/// into [`ShaderLibrary::compose_visibility_raster`]: it reads `@builtin(primitive_index)`, which
+/// a device without wgpu's `PRIMITIVE_INDEX` feature rejects in any module.
+pub const VISIBILITY_RASTER_FILES: [&str; 1] = ["visibility_raster.wgsl"];
+
+/// The compute entry points every compute composition must have, with the file defining them.
+pub const COMPUTE_ENTRY_POINTS: [(&str, &str); 4] = [
+    ("cs_tiles", "compute.wgsl"),
+    ("cs_tile_args", "compute.wgsl"),
+    ("cs_shade", "compute.wgsl"),
+    ("cs_shade_visibility", "compute.wgsl"),
+];
 
 /// The shader library: every file of [`LIBRARY_FILES`].
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -97,7 +111,8 @@ impl ShaderLibrary {
             "vertex.wgsl",
             "fragment.wgsl",
             "gbuffer.wgsl",
-            "compute.wgsl"
+            "compute.wgsl",
+            "visibility_raster.wgsl"
         );
         Self {
             files: texts
@@ -166,8 +181,13 @@ impl ShaderLibrary {
     /// and `method_keep` call the effects' functions only when they are on, so a variant
     /// without an effect never runs (or fetches for) it.
     pub fn compose_functions_with(&self, method: ShadingMethod, effects: Effects) -> Composed {
-        let row = spec(method);
         let mut composed = Composed::default();
+        self.push_functions(&mut composed, method, effects);
+        composed
+    }
+
+    fn push_functions(&self, composed: &mut Composed, method: ShadingMethod, effects: Effects) {
+        let row = spec(method);
         composed.push(
             Path::new("crates/relief-render/src/uniforms.rs (generated)"),
             &crate::uniforms::wgsl_declarations(),
@@ -202,7 +222,6 @@ impl ShaderLibrary {
                 effects = effects.ids().join(", "),
             ),
         );
-        composed
     }
 
     fn named(&self, names: &[&str]) -> impl Iterator<Item = &ShaderFile> {
@@ -220,7 +239,11 @@ impl ShaderLibrary {
             file.path
                 .file_name()
                 .and_then(|n| n.to_str())
-                .is_none_or(|n| !ENTRY_FILES.contains(&n) && !COMPUTE_FILES.contains(&n))
+                .is_none_or(|n| {
+                    !ENTRY_FILES.contains(&n)
+                        && !COMPUTE_FILES.contains(&n)
+                        && !VISIBILITY_RASTER_FILES.contains(&n)
+                })
         })
     }
 
@@ -233,6 +256,26 @@ impl ShaderLibrary {
     pub fn compose_compute(&self, method: ShadingMethod, effects: Effects) -> Composed {
         let mut composed = self.compose_functions_with(method, effects);
         for file in self.named(&COMPUTE_FILES) {
+            composed.push(&file.path, &file.text);
+        }
+        composed
+    }
+
+    /// The visibility buffer's raster module: `enable primitive_index;`, the flat method's
+    /// functions, the surface vertex stages (`vertex.wgsl`) and `fs_visibility`. Create it only on
+    /// a device with `wgpu::Features::PRIMITIVE_INDEX`.
+    pub fn compose_visibility_raster(&self) -> Composed {
+        let mut composed = Composed::default();
+        // Enable directives must precede every declaration.
+        composed.push(
+            Path::new("crates/relief-render/src/shader.rs (generated)"),
+            "enable primitive_index;",
+        );
+        self.push_functions(&mut composed, ShadingMethod::Flat, Effects::NONE);
+        for file in self.named(&["vertex.wgsl"]) {
+            composed.push(&file.path, &file.text);
+        }
+        for file in self.named(&VISIBILITY_RASTER_FILES) {
             composed.push(&file.path, &file.text);
         }
         composed
@@ -258,31 +301,63 @@ impl ShaderLibrary {
                     depth_offset: false,
                     ..effects
                 };
-                self.compose_compute(method, compute).validate()?;
+                let module = self.compose_compute(method, compute).validate()?;
+                for (name, home) in COMPUTE_ENTRY_POINTS {
+                    self.require_entry(&module, name, naga::ShaderStage::Compute, home, method)?;
+                }
             }
             let composed = self.compose_with(method, effects);
             let module = composed.validate()?;
             for (name, stage, home) in ENTRY_POINTS {
-                if !module
-                    .entry_points
-                    .iter()
-                    .any(|entry| entry.name == name && entry.stage == stage)
-                {
-                    let path = self
-                        .named(&[home])
-                        .next()
-                        .map_or_else(|| PathBuf::from(home), |file| file.path.clone());
-                    return Err(RenderError::Shader {
-                        path,
-                        message: format!(
-                            "no {stage:?} entry point `{name}` (needed by {} shading)",
-                            method.id()
-                        ),
-                    });
-                }
+                self.require_entry(&module, name, stage, home, method)?;
             }
         }
+        let raster = self.compose_visibility_raster().validate()?;
+        for (name, stage, home) in [
+            ("vs_surface", naga::ShaderStage::Vertex, "vertex.wgsl"),
+            (
+                "vs_surface_tangent",
+                naga::ShaderStage::Vertex,
+                "vertex.wgsl",
+            ),
+            (
+                "fs_visibility",
+                naga::ShaderStage::Fragment,
+                "visibility_raster.wgsl",
+            ),
+        ] {
+            self.require_entry(&raster, name, stage, home, ShadingMethod::Flat)?;
+        }
         Ok(())
+    }
+
+    /// An error naming `home` unless `module` has the `stage` entry point `name`.
+    fn require_entry(
+        &self,
+        module: &naga::Module,
+        name: &str,
+        stage: naga::ShaderStage,
+        home: &str,
+        method: ShadingMethod,
+    ) -> Result<(), RenderError> {
+        if module
+            .entry_points
+            .iter()
+            .any(|entry| entry.name == name && entry.stage == stage)
+        {
+            return Ok(());
+        }
+        let path = self
+            .named(&[home])
+            .next()
+            .map_or_else(|| PathBuf::from(home), |file| file.path.clone());
+        Err(RenderError::Shader {
+            path,
+            message: format!(
+                "no {stage:?} entry point `{name}` (needed by {} shading)",
+                method.id()
+            ),
+        })
     }
 }
 

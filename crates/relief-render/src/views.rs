@@ -550,7 +550,11 @@ impl Renderer {
                 continue;
             }
             if compute_steps {
-                crate::compute_path::declare_passes(&mut graph, target.size);
+                crate::compute_path::declare_passes(
+                    &mut graph,
+                    target.size,
+                    self.pipelines.compute.attributes,
+                );
                 continue;
             }
             let name = match method {
@@ -689,8 +693,12 @@ impl Renderer {
 
         if compute_steps {
             let aspect = width as f32 / height.max(1) as f32;
-            let uniform =
-                crate::compute_path::ComputeShadeUniform::new(scene, aspect, FragmentOutput::Steps);
+            let uniform = crate::compute_path::ComputeShadeUniform::new(
+                scene,
+                aspect,
+                FragmentOutput::Steps,
+                self.pipelines.compute.attributes,
+            );
             gpu.queue
                 .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
         }
@@ -714,7 +722,8 @@ impl Renderer {
             };
             let compute_groups = if compute_steps {
                 let shaded = resources.view(crate::compute_path::SHADED)?;
-                Some(self.compute_bind_groups(gpu, &resources, shaded)?)
+                let draws = groups.first().map_or(&[][..], |g| &g.draws[..]);
+                Some(self.compute_bind_groups(gpu, &resources, shaded, draws)?)
             } else {
                 None
             };
@@ -823,10 +832,9 @@ impl Renderer {
             }
             nodes.insert(OVERLAY_PASS.to_owned(), Box::new(OverlayNode));
             if compute_steps {
-                nodes.insert(
-                    crate::compute_path::GBUFFER_PASS.to_owned(),
-                    Box::new(crate::compute_path::GBufferPass),
-                );
+                let (name, node) =
+                    crate::compute_path::raster_node(self.pipelines.compute.attributes);
+                nodes.insert(name, node);
                 nodes.insert(
                     crate::compute_path::SHADE_PASS.to_owned(),
                     Box::new(crate::compute_path::ShadePass),

@@ -401,3 +401,115 @@ fn the_compute_paths_module_validates_and_its_parameters_have_rusts_layout() {
         assert_eq!(wgsl, rust, "ComputeShade's layout differs from Rust's");
     }
 }
+
+/// The (group, binding) pairs entry point `entry` of `module` uses, with whether each is a
+/// storage buffer.
+fn bindings_used(
+    module: &naga::Module,
+    info: &naga::valid::ModuleInfo,
+    entry: &str,
+) -> BTreeSet<(u32, u32, bool)> {
+    let index = module
+        .entry_points
+        .iter()
+        .position(|e| e.name == entry)
+        .unwrap_or_else(|| panic!("no entry point {entry}"));
+    let function_info = info.get_entry_point(index);
+    module
+        .global_variables
+        .iter()
+        .filter(|(handle, _)| !function_info[*handle].is_empty())
+        .filter_map(|(_, variable)| {
+            let binding = variable.binding.as_ref()?;
+            let storage = matches!(variable.space, naga::AddressSpace::Storage { .. });
+            Some((binding.group, binding.binding, storage))
+        })
+        .collect()
+}
+
+/// The visibility buffer: its raster module (`enable primitive_index;` first) validates with the
+/// surface vertex stages and `fs_visibility`, which reads nothing but the object block; every
+/// compute composition's `cs_shade_visibility` validates, binds exactly its layout's group 3
+/// (the visibility target, the output, the parameters, the tile lists, the mesh) and stays within
+/// WebGPU's four storage buffers a stage.
+#[test]
+fn the_visibility_buffers_entry_points_validate_within_four_storage_buffers() {
+    let library = ShaderLibrary::bundled();
+    let raster = library.compose_visibility_raster();
+    assert!(raster.text.starts_with("enable primitive_index;"));
+    let module = raster
+        .validate()
+        .unwrap_or_else(|error| panic!("visibility raster: {error}"));
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&module)
+    .expect("validates");
+    for (name, stage) in [
+        ("vs_surface", naga::ShaderStage::Vertex),
+        ("vs_surface_tangent", naga::ShaderStage::Vertex),
+        ("fs_visibility", naga::ShaderStage::Fragment),
+    ] {
+        assert!(
+            module
+                .entry_points
+                .iter()
+                .any(|e| e.name == name && e.stage == stage),
+            "visibility raster: no {stage:?} entry {name}"
+        );
+    }
+    // The object block (group 1, binding 0) and nothing else: no texture, no storage.
+    assert_eq!(
+        bindings_used(&module, &info, "fs_visibility"),
+        BTreeSet::from([(1, 0, false)])
+    );
+    // The normal modules do not have it (a device without PRIMITIVE_INDEX rejects the builtin).
+    assert!(
+        !library
+            .compose(ShadingMethod::Flat)
+            .text
+            .contains("primitive_index"),
+        "the forward modules must not read primitive_index"
+    );
+    for &method in ShadingMethod::ALL {
+        if !spec(method)
+            .paths
+            .contains(&relief_render::method::ShadingPath::Compute)
+        {
+            continue;
+        }
+        for effects in [Effects::NONE, Effects::ALL.masked(spec(method).effects)] {
+            let effects = Effects {
+                depth_offset: false,
+                ..effects
+            };
+            let module = library
+                .compose_compute(method, effects)
+                .validate()
+                .unwrap_or_else(|error| panic!("{method}: {error}"));
+            let info = naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::all(),
+            )
+            .validate(&module)
+            .expect("validates");
+            let used = bindings_used(&module, &info, "cs_shade_visibility");
+            let group3: BTreeSet<u32> = used
+                .iter()
+                .filter(|(group, _, _)| *group == 3)
+                .map(|(_, binding, _)| *binding)
+                .collect();
+            assert_eq!(
+                group3,
+                BTreeSet::from([4, 6, 9, 10, 11, 14, 15]),
+                "{method}: cs_shade_visibility's group 3 differs from visibility_layout"
+            );
+            let storage = used.iter().filter(|(_, _, storage)| *storage).count();
+            assert!(
+                storage <= 4,
+                "{method}: cs_shade_visibility binds {storage} storage buffers: {used:?}"
+            );
+        }
+    }
+}
