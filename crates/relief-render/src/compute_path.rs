@@ -174,7 +174,34 @@ pub const COMPUTE_SHADE_FIELDS: [(&str, usize); 3] = [
     ),
 ];
 
-fn compute_entry(binding: u32, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEntry {
+/// Binding `binding` of group 3 in `compute.wgsl`: each number has one type whichever entry point
+/// binds it (3, 4 the G-buffer's targets or the visibility buffer; 5 depth; 6 the output; 9 the
+/// parameters; 10 the draws' entries; 11, 12, 13 the tile lists, counts and dispatch sizes; 14, 15
+/// the mesh's vertices and indices).
+fn group3_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    let texture = |sample_type| wgpu::BindingType::Texture {
+        sample_type,
+        view_dimension: wgpu::TextureViewDimension::D2,
+        multisampled: false,
+    };
+    let buffer = |ty| wgpu::BindingType::Buffer {
+        ty,
+        has_dynamic_offset: false,
+        min_binding_size: None,
+    };
+    let storage = |read_only| buffer(wgpu::BufferBindingType::Storage { read_only });
+    let ty = match binding {
+        3 | 4 => texture(wgpu::TextureSampleType::Uint),
+        5 => texture(wgpu::TextureSampleType::Depth),
+        6 => wgpu::BindingType::StorageTexture {
+            access: wgpu::StorageTextureAccess::WriteOnly,
+            format: SHADED_FORMAT,
+            view_dimension: wgpu::TextureViewDimension::D2,
+        },
+        9 => buffer(wgpu::BufferBindingType::Uniform),
+        10 | 14 | 15 => storage(true),
+        _ => storage(false),
+    };
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
@@ -183,47 +210,22 @@ fn compute_entry(binding: u32, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEn
     }
 }
 
-/// Group 3 of `cs_shade`.
-pub(crate) fn compute_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    let uint = wgpu::BindingType::Texture {
-        sample_type: wgpu::TextureSampleType::Uint,
-        view_dimension: wgpu::TextureViewDimension::D2,
-        multisampled: false,
-    };
+fn group3_layout(device: &wgpu::Device, label: &str, bindings: &[u32]) -> wgpu::BindGroupLayout {
+    let entries: Vec<_> = bindings.iter().map(|&b| group3_entry(b)).collect();
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("compute shading layout"),
-        entries: &[
-            compute_entry(3, uint),
-            compute_entry(4, uint),
-            compute_entry(
-                5,
-                wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Depth,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-            ),
-            compute_entry(
-                6,
-                wgpu::BindingType::StorageTexture {
-                    access: wgpu::StorageTextureAccess::WriteOnly,
-                    format: SHADED_FORMAT,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                },
-            ),
-            compute_entry(
-                9,
-                wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-            ),
-            compute_entry(10, storage(true)),
-            compute_entry(11, storage(false)),
-            compute_entry(12, storage(false)),
-        ],
+        label: Some(label),
+        entries: &entries,
     })
+}
+
+/// Group 3 of `cs_shade`: the G-buffer, depth, the output, the parameters, the draws' entries,
+/// the tile lists and counts.
+pub(crate) fn compute_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    group3_layout(
+        device,
+        "compute shading layout",
+        &[3, 4, 5, 6, 9, 10, 11, 12],
+    )
 }
 
 /// Group 3 of `cs_shade_visibility`: the visibility buffer (at the G-buffer's binding 4), the
@@ -231,94 +233,22 @@ pub(crate) fn compute_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
 /// and indices as storage (14, 15). No tile counts and no depth: with the mesh that is WebGPU's
 /// four storage buffers a stage.
 pub(crate) fn visibility_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("visibility shading layout"),
-        entries: &[
-            compute_entry(
-                4,
-                wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Uint,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-            ),
-            compute_entry(
-                6,
-                wgpu::BindingType::StorageTexture {
-                    access: wgpu::StorageTextureAccess::WriteOnly,
-                    format: SHADED_FORMAT,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                },
-            ),
-            compute_entry(
-                9,
-                wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-            ),
-            compute_entry(10, storage(true)),
-            compute_entry(11, storage(false)),
-            compute_entry(14, storage(true)),
-            compute_entry(15, storage(true)),
-        ],
-    })
-}
-
-fn storage(read_only: bool) -> wgpu::BindingType {
-    wgpu::BindingType::Buffer {
-        ty: wgpu::BufferBindingType::Storage { read_only },
-        has_dynamic_offset: false,
-        min_binding_size: None,
-    }
+    group3_layout(
+        device,
+        "visibility shading layout",
+        &[4, 6, 9, 10, 11, 14, 15],
+    )
 }
 
 /// Group 3 of `cs_tiles` and `cs_tile_args` (the only groups they use): the G-buffer's draw
-/// field and depth, the output (for the background), the parameters, the draws' entries and the
-/// tile lists (with their flags), counts and dispatch sizes (`compute.wgsl`).
+/// field (or the visibility buffer) and depth, the output (for the background), the parameters,
+/// the draws' entries and the tile lists (with their flags), counts and dispatch sizes.
 pub(crate) fn tiles_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("compute tiles layout"),
-        entries: &[
-            compute_entry(
-                4,
-                wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Uint,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-            ),
-            compute_entry(
-                5,
-                wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Depth,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-            ),
-            compute_entry(
-                6,
-                wgpu::BindingType::StorageTexture {
-                    access: wgpu::StorageTextureAccess::WriteOnly,
-                    format: SHADED_FORMAT,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                },
-            ),
-            compute_entry(
-                9,
-                wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-            ),
-            compute_entry(10, storage(true)),
-            compute_entry(11, storage(false)),
-            compute_entry(12, storage(false)),
-            compute_entry(13, storage(false)),
-        ],
-    })
+    group3_layout(
+        device,
+        "compute tiles layout",
+        &[4, 5, 6, 9, 10, 11, 12, 13],
+    )
 }
 
 const BLIT_SHADER: &str = include_str!("../../../shaders/blit.wgsl");
