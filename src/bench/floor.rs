@@ -4,14 +4,16 @@
 //! `pixels × fetches per pixel / texel rate` with the rate from the calibration pass
 //! ([`relief_render::calibrate`]) of the same run, and the ratio.
 //!
-//! The fetches of one shade dispatch over a `W × H` frame with `D` draws (one dispatch each):
-//! a pixel its draw covers reads the G-buffer ([`COMPUTE_GBUFFER_FETCHES`]) and runs the method
-//! ([`MethodSpec::fetches_for_steps`](relief_render::method::MethodSpec::fetches_for_steps));
-//! every other (pixel, dispatch) pair reads one G-buffer texel and leaves. The floor's pixels
-//! are the dispatch grid, `W × H`, and its fetches per pixel the total over all dispatches
-//! divided by them.
+//! The fetches of the shade pass over a `W × H` frame: `cs_tiles` loads every pixel's depth and,
+//! where something was drawn, the G-buffer's draw field ([`TILES_FETCHES`] at a covered pixel);
+//! then each draw's dispatch, over the tiles it fills, reads the G-buffer at its own pixels
+//! ([`COMPUTE_GBUFFER_FETCHES`]) and runs the method
+//! ([`MethodSpec::fetches_for_steps`](relief_render::method::MethodSpec::fetches_for_steps)).
+//! The pixels of a listed tile that its draw does not cover read one G-buffer texel more each;
+//! they are left out, so the floor stays a lower bound. The floor's pixels are the frame's,
+//! `W × H`, and its fetches per pixel the pass's total divided by them.
 
-use relief_app::{App, Renderable};
+use relief_app::App;
 use relief_material::ShadingMethod;
 use relief_render::calibrate::{Calibration, FetchFloor};
 use relief_render::method::{ShadingPath, spec};
@@ -23,8 +25,12 @@ use serde::Serialize;
 use crate::probe::StepStats;
 
 /// Texture loads of `cs_shade` (`shaders/compute.wgsl`) at a pixel its draw covers: the
-/// G-buffer's two targets and the depth. A pixel of another draw, or none, loads one.
+/// G-buffer's two targets and the depth.
 pub const COMPUTE_GBUFFER_FETCHES: u32 = 3;
+
+/// Texture loads of `cs_tiles` at a covered pixel: its depth and the G-buffer's draw field. A
+/// pixel nothing covers loads its depth only.
+pub const TILES_FETCHES: u32 = 2;
 
 /// The calibration as reported.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -105,11 +111,15 @@ pub struct LoopBoundFloor {
     pub ratio: f64,
 }
 
-/// Total fetches of the shade pass over a `pixels`-pixel frame with `draws` dispatches, where
-/// `covered` pixels run the method at `method_fetches` each.
-pub fn shade_pass_fetches(pixels: u64, draws: u64, covered: u64, method_fetches: f64) -> f64 {
-    let touched = (draws.max(1) * pixels).saturating_sub(covered);
-    covered as f64 * (f64::from(COMPUTE_GBUFFER_FETCHES) + method_fetches) + touched as f64
+/// Fetches of the shade pass at a pixel a draw covers whose method issues `method_fetches`.
+pub fn covered_pixel_fetches(method_fetches: f64) -> f64 {
+    f64::from(TILES_FETCHES + COMPUTE_GBUFFER_FETCHES) + method_fetches
+}
+
+/// Total fetches of the shade pass over a `pixels`-pixel frame, where `covered` pixels run the
+/// method at `method_fetches` each (the others load their depth in `cs_tiles` and no more).
+pub fn shade_pass_fetches(pixels: u64, covered: u64, method_fetches: f64) -> f64 {
+    covered as f64 * covered_pixel_fetches(method_fetches) + pixels.saturating_sub(covered) as f64
 }
 
 /// The per-pixel loop iterations of `app`'s current scene with `method`, on the compute path, at
@@ -172,7 +182,6 @@ pub fn method_floors(
     steps: &[Vec<Option<u32>>],
 ) -> Vec<MethodFloor> {
     let pixels = u64::from(size.0) * u64::from(size.1);
-    let draws = app.world.query::<&Renderable>().iter().count() as u64;
     let params = app.settings.parallax;
     let effects = app.settings.effects;
     let early_exit = app.renderer.early_exit();
@@ -185,7 +194,7 @@ pub fn method_floors(
             let stats = StepStats::of(steps)?;
             let covered = stats.count as u64;
             let method_fetches = row.fetches_for_steps(stats.mean, &params, effects);
-            let total = shade_pass_fetches(pixels, draws, covered, method_fetches);
+            let total = shade_pass_fetches(pixels, covered, method_fetches);
             let floor = FetchFloor::new(
                 pixels,
                 total / pixels as f64,
@@ -194,7 +203,7 @@ pub fn method_floors(
             );
             let at_loop_bound = (!early_exit).then(|| {
                 let fetches = row.fetches_at_loop_bound(&params, effects);
-                let total = shade_pass_fetches(pixels, draws, covered, fetches);
+                let total = shade_pass_fetches(pixels, covered, fetches);
                 let bound = FetchFloor::new(
                     pixels,
                     total / pixels as f64,
@@ -212,7 +221,7 @@ pub fn method_floors(
                 shade_ms,
                 covered_pixels: stats.count,
                 mean_steps: stats.mean,
-                fetches_per_covered_pixel: f64::from(COMPUTE_GBUFFER_FETCHES) + method_fetches,
+                fetches_per_covered_pixel: covered_pixel_fetches(method_fetches),
                 fetches_per_pixel: floor.fetches_per_pixel,
                 pixels,
                 floor_ms: floor.floor_ms,
@@ -228,17 +237,24 @@ mod tests {
     use super::*;
 
     #[test]
-    fn uncovered_pixels_and_other_draws_cost_one_load() {
-        // 100 pixels, 2 draws, 30 covered at 10 method fetches: 30 × 13 + (200 − 30) × 1.
-        assert_eq!(shade_pass_fetches(100, 2, 30, 10.0), 390.0 + 170.0);
-        assert_eq!(shade_pass_fetches(100, 0, 0, 10.0), 100.0);
+    fn uncovered_pixels_cost_one_load() {
+        // 100 pixels, 30 covered at 10 method fetches: 30 × (2 + 3 + 10) + 70 × 1.
+        assert_eq!(shade_pass_fetches(100, 30, 10.0), 450.0 + 70.0);
+        assert_eq!(shade_pass_fetches(100, 0, 10.0), 100.0);
+    }
+
+    /// The texture loads in the body of entry point `name` of `compute.wgsl`.
+    fn loads_in(name: &str) -> u32 {
+        let text = include_str!("../../shaders/compute.wgsl");
+        let start = text.find(&format!("fn {name}(")).expect(name);
+        let body = &text[start..];
+        let body = &body[..body.find("\n}\n").expect("the function's end")];
+        body.matches("textureLoad(").count() as u32
     }
 
     #[test]
-    fn the_gbuffer_loads_are_those_of_cs_shade() {
-        let text = include_str!("../../shaders/compute.wgsl");
-        let body = &text[text.find("fn cs_shade").expect("cs_shade")..];
-        let loads = body.matches("textureLoad(").count() as u32;
-        assert_eq!(loads, COMPUTE_GBUFFER_FETCHES);
+    fn the_gbuffer_loads_are_those_of_cs_tiles_and_cs_shade() {
+        assert_eq!(loads_in("cs_shade"), COMPUTE_GBUFFER_FETCHES);
+        assert_eq!(loads_in("cs_tiles"), TILES_FETCHES);
     }
 }

@@ -3,7 +3,7 @@
 //! same view through the method table's fetches per step.
 
 use relief::app::headless::render_methods;
-use relief::bench::floor::{self, COMPUTE_GBUFFER_FETCHES};
+use relief::bench::floor::{self, COMPUTE_GBUFFER_FETCHES, TILES_FETCHES};
 use relief::material::ShadingMethod;
 use relief::render::calibrate::{CalibrationClock, CalibrationSettings, calibrate, floor_ms};
 use relief::render::compute_path::SHADE_PASS;
@@ -89,8 +89,9 @@ fn the_compute_shade_pass_is_held_to_the_floor_of_its_counted_fetches() {
     let mean = counts.iter().map(|&n| f64::from(n)).sum::<f64>() / counts.len() as f64;
     assert_eq!(f.covered_pixels, counts.len());
     assert!((f.mean_steps - mean).abs() < 1e-9);
-    // The G-buffer, the albedo and normal map, one height per layer.
-    let per_covered = f64::from(COMPUTE_GBUFFER_FETCHES) + 2.0 + mean;
+    // cs_tiles' depth and draw field, cs_shade's G-buffer, the albedo and normal map, one height
+    // per layer.
+    let per_covered = f64::from(TILES_FETCHES + COMPUTE_GBUFFER_FETCHES) + 2.0 + mean;
     assert!(
         (f.fetches_per_covered_pixel - per_covered).abs() < 1e-9,
         "{f:?}"
@@ -110,7 +111,7 @@ fn the_compute_shade_pass_is_held_to_the_floor_of_its_counted_fetches() {
     // Where loops run to their bound (lavapipe), that floor counts every layer.
     if !app.renderer.early_exit() {
         let bounded = f.at_loop_bound.expect("lavapipe reports the bound floor");
-        let per_pixel = f64::from(COMPUTE_GBUFFER_FETCHES)
+        let per_pixel = f64::from(TILES_FETCHES + COMPUTE_GBUFFER_FETCHES)
             + spec(ShadingMethod::Occlusion).fetches_at_loop_bound(&params, app.settings.effects);
         let total = counts.len() as f64 * per_pixel + (pixels - counts.len()) as f64;
         assert!((bounded.fetches_per_pixel - total / pixels as f64).abs() < 1e-9);
