@@ -33,6 +33,11 @@ pub struct PlanArgs {
     /// The shading path: forward, compute, or auto (measure both once here).
     #[arg(long, default_value = "auto", value_parser = super::path_parser())]
     pub path: PathRequest,
+    /// What the compute path's raster pass keeps: gbuffer (the interpolated attributes, 32 bytes a
+    /// pixel) or visibility (the draw and triangle, 8 bytes a pixel; the compute pass fetches the
+    /// triangle again). A device without primitive_index keeps the G-buffer and says so.
+    #[arg(long, default_value = "gbuffer")]
+    pub attributes: relief_render::compute_path::Attributes,
     /// Frame size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = super::parse_size)]
     pub size: (u32, u32),
@@ -57,6 +62,7 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<relief_app::plan::Plan> {
     // Path and effects before loading: loading compiles the pipelines they select.
     app.settings.effects = args.effects;
     app.renderer.set_shading_path(choice.path);
+    app.renderer.set_compute_attributes(args.attributes);
     match input {
         Some(path) => {
             let bar = super::progress::LoadBar::new();

@@ -26,6 +26,11 @@ pub struct RenderArgs {
     /// The shading path: forward, compute, or auto (measure both once here).
     #[arg(long, default_value = "forward", value_parser = super::path_parser())]
     pub path: PathRequest,
+    /// What the compute path's raster pass keeps: gbuffer (the interpolated attributes, 32 bytes a
+    /// pixel) or visibility (the draw and triangle, 8 bytes a pixel; the compute pass fetches the
+    /// triangle again). A device without primitive_index keeps the G-buffer and says so.
+    #[arg(long, default_value = "gbuffer")]
+    pub attributes: relief_render::compute_path::Attributes,
 }
 
 /// Runs `relief render`.
@@ -44,6 +49,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let choice = args.path.resolve(&gpu)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     app.renderer.set_shading_path(choice.path);
+    app.renderer.set_compute_attributes(args.attributes);
     let mut warnings = Vec::new();
     let kind = if scene.is_some() {
         relief_app::FileKind::Scene
@@ -114,6 +120,10 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         "frames": args.frames,
         "path": format!("{:?}", choice.path),
         "path_reason": choice.reason,
+        // The compute path's raster attributes as asked for, and why the device cannot run the
+        // visibility buffer where it cannot (the passes say which ran).
+        "attributes": args.attributes.id(),
+        "visibility_unavailable": app.renderer.visibility_unavailable(),
         "draws": draws,
         "passes": report.passes,
         "culled": report.culled,

@@ -303,6 +303,36 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     assert_eq!(compute["gpu_bytes"], total);
     assert_eq!(compute["compiles"]["in_frame"], 0, "compiled at load");
 
+    // The visibility buffer, where lavapipe has primitive_index (it does): its 8-byte ids in place
+    // of the G-buffer's 32 bytes, and the passes name it.
+    let visibility = plan_json(&[
+        "--method",
+        "occlusion",
+        "--path",
+        "compute",
+        "--attributes",
+        "visibility",
+    ]);
+    assert_eq!(
+        names(&visibility["passes"]),
+        ["visibility", "shade", "blit"]
+    );
+    let transients = names(&visibility["transients"]);
+    assert!(
+        transients.contains(&"visibility ids".to_owned())
+            && !transients.contains(&"gbuffer a".to_owned()),
+        "{transients:?}"
+    );
+    let ids = visibility["transients"]
+        .as_array()
+        .expect("transients")
+        .iter()
+        .find(|t| t["name"] == "visibility ids")
+        .expect("the visibility buffer is listed");
+    assert_eq!(ids["bytes"], 64 * 64 * 8);
+    let (ok, _, stderr) = relief(&["plan", "--attributes", "barycentric", "--size", "64x64"]);
+    assert!(!ok && stderr.contains("barycentric"), "{stderr}");
+
     let forward = plan_json(&["--method", "flat", "--path", "forward"]);
     assert_eq!(names(&forward["passes"]), ["surface"]);
     assert!(names(&forward["not_planned"]).contains(&"reference records".to_owned()));

@@ -101,6 +101,31 @@ fn the_compute_path_precompiles_its_pipelines_too() {
         app.last_report().passes
     );
     cycle_keys_without_compiling(&mut app, &target, "compute");
+
+    // The visibility buffer's pipelines too, when asked for before the scene loads.
+    let Some(mut app) = empty_app() else { return };
+    app.renderer.set_shading_path(ShadingPath::Compute);
+    app.renderer
+        .set_compute_attributes(relief::render::compute_path::Attributes::Visibility);
+    app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())
+        .expect("bundled assets load");
+    let target = OffscreenTarget::new(&app.gpu, 128, 128).expect("offscreen target");
+    let at_load = app.renderer.pipeline_compiles();
+    frame(&mut app, &target);
+    assert_eq!(
+        app.renderer.pipeline_compiles(),
+        at_load,
+        "the first frame through the visibility buffer compiled a pipeline"
+    );
+    assert!(
+        app.last_report()
+            .passes
+            .iter()
+            .any(|pass| pass == "visibility"),
+        "the visibility buffer ran: {:?}",
+        app.last_report().passes
+    );
+    cycle_keys_without_compiling(&mut app, &target, "compute, visibility buffer");
 }
 
 #[test]

@@ -124,6 +124,7 @@ fn transient_bytes(name: &str, size: (u32, u32)) -> Option<u64> {
             pixels * 16
         }
         relief_render::compute_path::SHADED => pixels * 16,
+        relief_render::compute_path::VISIBILITY_IDS => pixels * 8,
         "shadow map" => shadow * 4,
         _ => return None,
     })
@@ -139,13 +140,17 @@ fn slot_id(slot: TextureSlot) -> &'static str {
 }
 
 fn pass_reason(pass: &str, draws: usize, path_reason: &str) -> String {
-    use relief_render::compute_path::{BLIT_PASS, GBUFFER_PASS, SHADE_PASS};
+    use relief_render::compute_path::{BLIT_PASS, GBUFFER_PASS, SHADE_PASS, VISIBILITY_PASS};
     match pass {
         "surface" => format!("draws the {draws} objects' forward variants"),
         "shadow" => {
             "the reference draws a self-shadowed material: its depth as the light sees it".into()
         }
         GBUFFER_PASS => format!("compute path ({path_reason}): the G-buffer of {draws} objects"),
+        VISIBILITY_PASS => format!(
+            "compute path ({path_reason}): the visibility buffer (draw and triangle) of {draws} \
+             objects"
+        ),
         SHADE_PASS => "compute path: each method per pixel in a compute pass".into(),
         BLIT_PASS => "compute path: the compute pass's result into the frame's format".into(),
         "overlay" => "a window draws the overlay".into(),
@@ -200,7 +205,9 @@ pub fn build(
                     .into(),
         });
     }
-    if !ran(relief_render::compute_path::GBUFFER_PASS) {
+    let computed = ran(relief_render::compute_path::GBUFFER_PASS)
+        || ran(relief_render::compute_path::VISIBILITY_PASS);
+    if !computed {
         not_planned.push(Reasoned {
             name: "gbuffer, shade, blit".into(),
             reason: match path.0 {
@@ -305,8 +312,13 @@ pub fn build(
         names.extend([
             relief_render::compute_path::GBUFFER_A,
             relief_render::compute_path::GBUFFER_B,
-            relief_render::compute_path::SHADED,
         ]);
+    }
+    if ran(relief_render::compute_path::VISIBILITY_PASS) {
+        names.push(relief_render::compute_path::VISIBILITY_IDS);
+    }
+    if computed {
+        names.push(relief_render::compute_path::SHADED);
     }
     if ran("shadow") {
         names.push("shadow map");

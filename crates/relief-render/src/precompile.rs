@@ -107,6 +107,14 @@ impl Renderer {
             keys.iter().partition(|key| compute(key));
         self.pipelines
             .prepare_parallel(&gpu.device, &self.layouts, &forward, threads);
+        if !computed.is_empty() {
+            // For the attributes the frames will use (a frame with a mesh past a storage
+            // binding falls back to the G-buffer and compiles it then).
+            self.pipelines.compute.attributes = match self.visibility_unavailable {
+                None => self.attributes,
+                Some(_) => crate::compute_path::Attributes::GBuffer,
+            };
+        }
         for &key in &computed {
             self.pipelines
                 .prepare_compute(&gpu.device, &self.layouts, key);
