@@ -9,7 +9,6 @@ struct GBufferTargets {
 
 @fragment
 fn fs_gbuffer(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> GBufferTargets {
-    // object.grid.w carries the draw's index in the frame (set by the renderer).
-    let packed = gbuffer_pack(input, front_facing, dpdx(input.uv), dpdy(input.uv), u32(max(object.grid.w, 0.0)));
+    let packed = gbuffer_pack(input, front_facing, dpdx(input.uv), dpdy(input.uv), draw_index(input));
     return GBufferTargets(packed[0], packed[1]);
 }

@@ -31,6 +31,9 @@ struct VertexOutput {
     @location(3) world_tangent: vec4<f32>,
     // The reference grid's displacement z = s·h + b at this point (UV units); 0 on flat surfaces.
     @location(4) displaced_z: f32,
+    // The surface stages' instance index (the draw's object slot; 0 elsewhere): in an instanced
+    // call of several draws, the compute path's raster pass tells them apart by it.
+    @location(5) @interpolate(flat) instance: u32,
 };
 
 // A unit vector even from a zero or non-finite input, so one bad vertex cannot spread NaN.

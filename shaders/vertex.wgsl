@@ -26,12 +26,23 @@ fn transform_vertex(position: vec3<f32>, normal: vec3<f32>, uv: vec2<f32>, tange
 
 @vertex
 fn vs_surface(input: VertexInput, @builtin(instance_index) slot: u32) -> VertexOutput {
-    return transform_vertex_by(slot_matrix(slot, 0u), slot_matrix(slot, 4u), input.position, input.normal, input.uv, vec4<f32>(0.0), 0.0);
+    var out = transform_vertex_by(slot_matrix(slot, 0u), slot_matrix(slot, 4u), input.position, input.normal, input.uv, vec4<f32>(0.0), 0.0);
+    out.instance = slot;
+    return out;
 }
 
 @vertex
 fn vs_surface_tangent(input: VertexInput, @location(3) tangent: vec4<f32>, @builtin(instance_index) slot: u32) -> VertexOutput {
-    return transform_vertex_by(slot_matrix(slot, 0u), slot_matrix(slot, 4u), input.position, input.normal, input.uv, tangent, 0.0);
+    var out = transform_vertex_by(slot_matrix(slot, 0u), slot_matrix(slot, 4u), input.position, input.normal, input.uv, tangent, 0.0);
+    out.instance = slot;
+    return out;
+}
+
+// The frame's index of the draw a surface fragment belongs to: object.grid.w is the index of the
+// instanced call's first draw and object.orientation.y its slot, and the call's draws have
+// consecutive slots and indices (set by the renderer).
+fn draw_index(input: VertexOutput) -> u32 {
+    return u32(max(object.grid.w, 0.0)) + input.instance - u32(max(object.orientation.y, 0.0));
 }
 
 struct GridVertex {

@@ -179,15 +179,26 @@ fn a_field_of_objects_draws_the_same_on_both_paths() {
         app.renderer.set_shading_path(ShadingPath::Forward);
         let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
         app.renderer.set_shading_path(ShadingPath::Compute);
-        let (compute, _) = render_to_pixels(&mut app, &target).expect("compute frame");
-        let passes = &app.last_report().passes;
-        assert!(passes.iter().any(|p| p == "shade"), "{passes:?}");
-        let (mean, p99) = flip_error(&forward, &compute);
-        println!("field at yaw {yaw}: FLIP mean {mean:.5}, p99 {p99:.4}");
-        assert!(
-            mean <= 0.01,
-            "yaw {yaw}: the paths differ (FLIP mean {mean:.4}, p99 {p99:.4})"
-        );
+        for attributes in [Attributes::GBuffer, Attributes::Visibility] {
+            app.renderer.set_compute_attributes(attributes);
+            let (compute, _) = render_to_pixels(&mut app, &target).expect("compute frame");
+            let report = app.last_report();
+            assert!(
+                report.passes.iter().any(|p| p == "shade"),
+                "{:?}",
+                report.passes
+            );
+            // Each grid of eight cubes is one instanced raster call: the fragment stage tells
+            // the cubes apart by their instance index.
+            assert_eq!(report.draw_calls, 2, "{attributes}: raster calls");
+            let (mean, p99) = flip_error(&forward, &compute);
+            println!("field at yaw {yaw}, {attributes}: FLIP mean {mean:.5}, p99 {p99:.4}");
+            assert!(
+                mean <= 0.01,
+                "yaw {yaw}, {attributes}: the paths differ (FLIP mean {mean:.4}, p99 {p99:.4})"
+            );
+        }
+        app.renderer.set_compute_attributes(Attributes::GBuffer);
     }
     app.renderer.set_shading_path(ShadingPath::Forward);
 }

@@ -750,7 +750,14 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for RasterPass {
             multiview_mask: None,
         });
         pass.set_bind_group(0, context.frame_bind_group, &[]);
-        for draw in context.draws.iter().filter(|draw| computed(draw)) {
+        // One instanced call per run of consecutive draws of one mesh, submesh, material and
+        // variant (`frame::batches`): the vertex stage reads each draw's transform at its
+        // instance index (its slot), and the fragment stage its index from it (`draw_index`).
+        for batch in crate::frame::batches(context.draws) {
+            let draw = &batch[0];
+            if !computed(draw) {
+                continue;
+            }
             let Some(pipeline) = context.pipelines.compute.raster(draw.key.layout) else {
                 continue;
             };
@@ -759,16 +766,15 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for RasterPass {
             pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            // The vertex stage reads the draw's transform at its instance index (its slot).
-            let instances = draw.slot()..draw.slot() + 1;
+            let instances = draw.slot()..draw.slot() + batch.len() as u32;
             match self.attributes {
                 Attributes::GBuffer => {
                     for range in mesh.index_ranges(draw.submesh) {
                         pass.draw_indexed(range, 0, instances.clone());
                     }
                 }
-                // One call over the draw's span, so the primitive index counts the triangles
-                // from its first (`ComputeDraw::tiles[2]`).
+                // One call over the draw's span, so the primitive index (which restarts at each
+                // instance) counts the triangles from its first (`ComputeDraw::tiles[2]`).
                 Attributes::Visibility => {
                     if let Some(span) = index_span(&mesh.index_ranges(draw.submesh)) {
                         pass.draw_indexed(span, 0, instances);

@@ -339,8 +339,8 @@ pub(crate) fn draw_calls(meshes: &[GpuMesh], draws: &[PreparedDraw], compute: bo
         let draw = &batch[0];
         let mesh = &meshes[draw.mesh];
         if compute && crate::compute_path::computed(draw) {
-            // The G-buffer pass draws each computed draw on its own.
-            calls += batch.len() * mesh.index_ranges(draw.submesh).len();
+            // The G-buffer pass draws each run as one instanced call per submesh range.
+            calls += mesh.index_ranges(draw.submesh).len();
             continue;
         }
         let ranges = mesh.index_ranges(draw.submesh);

@@ -1208,6 +1208,9 @@ impl Renderer {
                     // The draw's index, for the compute path's G-buffer (exact in f32 below
                     // 2²⁴ draws).
                     uniform.grid[3] = index as f32;
+                    // Its slot, so an instanced call of consecutive draws tells its draws apart
+                    // (`draw_index` in `vertex.wgsl`).
+                    uniform.orientation[1] = slot as f32;
                     let bytes = bytemuck::bytes_of(&uniform);
                     let at = slot * OBJECT_UNIFORM_STRIDE as usize;
                     transforms[at..at + bytes.len()].copy_from_slice(bytes);
