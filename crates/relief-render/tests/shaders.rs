@@ -33,19 +33,10 @@ fn textures_used(
     info: &naga::valid::ModuleInfo,
     entry: &str,
 ) -> BTreeSet<u32> {
-    let index = module
-        .entry_points
-        .iter()
-        .position(|e| e.name == entry)
-        .unwrap_or_else(|| panic!("no entry point {entry}"));
-    let function_info = info.get_entry_point(index);
-    module
-        .global_variables
-        .iter()
-        .filter(|(handle, _)| !function_info[*handle].is_empty())
-        .filter_map(|(_, variable)| variable.binding.as_ref())
-        .filter(|binding| binding.group == MATERIAL_GROUP)
-        .map(|binding| binding.binding)
+    bindings_used(module, info, entry)
+        .into_iter()
+        .filter(|&(group, _, _)| group == MATERIAL_GROUP)
+        .map(|(_, binding, _)| binding)
         .filter(|&binding| TextureSlot::ALL.map(texture_binding).contains(&binding))
         .collect()
 }
