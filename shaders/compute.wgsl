@@ -6,8 +6,11 @@
 // drawn, the G-buffer) once per pixel, writes the background where no draw covered it, and lists
 // per draw the 8×8 tiles holding its pixels;
 // cs_tile_args turns the lists' lengths into indirect dispatch sizes; then one cs_shade dispatch
-// per draw (its material, method and object are its bind groups; object.grid.w is its index)
-// runs over its own tiles only. A draw whose tile segment did not fit the frame's budget
+// per batch runs over the batch's tiles only. A batch is what the raster pass draws as one
+// instanced call (consecutive draws of one mesh, material and variant, frame::batches): its
+// material and method are the dispatch's bind groups, and its first draw's object block
+// (object.grid.w its index) holds what the method functions read of the object, the same for
+// every draw of the batch. A batch whose tile segment did not fit the frame's budget
 // (ComputeDraw.tiles.y == 0) is dispatched over its projected bounds instead.
 
 struct ComputeShade {
@@ -29,11 +32,13 @@ struct ComputeShade {
 @group(3) @binding(9) var<uniform> compute_shade: ComputeShade;
 // Per draw, by its index in the frame (the G-buffer's draw field − 1).
 struct ComputeDraw {
-    // The pixels the draw can cover, [x0, y0, x1, y1): its projected bounds.
+    // The pixels the draw's batch can cover, [x0, y0, x1, y1): the union of its draws'
+    // projected bounds.
     rect: vec4<u32>,
-    // x: the first entry of its segment of tile_list, y: the segment's capacity (0: no segment,
-    // dispatched over rect); z: the first triangle of its index range (the visibility buffer's
-    // triangle index counts from it); w: unused.
+    // x: the first entry of the batch's segment of tile_list, y: the segment's capacity (0: no
+    // segment, dispatched over rect); z: the first triangle of its index range (the visibility
+    // buffer's triangle index counts from it); w: the batch's first draw's index + 1, the
+    // dispatch that shades the draw (0: not shaded here).
     tiles: vec4<u32>,
 };
 
@@ -42,17 +47,18 @@ struct ComputeDraw {
 const TILE_ROW: u32 = 256u;
 
 @group(3) @binding(10) var<storage, read> compute_draws: array<ComputeDraw>;
-// Each draw's segment, two words per tile of its bounds: at 2·(first + n) its n-th covered tile,
+// Each batch's segment, two words per tile of its bounds: at 2·(first + n) its n-th covered tile,
 // packed x | y << 16 | TILE_LISTED (0: not listed, so the shading passes need not read the counts,
 // which leaves cs_shade_visibility's fourth storage buffer for the mesh); at 2·(first + slot) + 1
 // whether the tile at that slot of its bounds (row by row) is listed yet. Written by cs_tiles
 // after the frame's clear; atomics because of the flags (WebGPU allows four storage buffers a
 // stage).
 @group(3) @binding(11) var<storage, read_write> tile_list: array<atomic<u32>>;
-// Each draw's number of covered tiles (may exceed its capacity only if its bounds were wrong).
+// Each batch's number of covered tiles, at its first draw's index (may exceed its capacity only
+// if its bounds were wrong).
 @group(3) @binding(12) var<storage, read_write> tile_counts: array<atomic<u32>>;
-// Per draw the indirect dispatch size (x, y, z) of its cs_shade (bound to cs_tile_args only: a
-// dispatch may not read the buffer that sizes it).
+// Per draw the indirect dispatch size (x, y, z) of its batch's cs_shade, at the batch's first
+// draw (bound to cs_tile_args only: a dispatch may not read the buffer that sizes it).
 @group(3) @binding(13) var<storage, read_write> tile_args: array<u32>;
 
 // Marks a tile_list entry as written: a tile's column is below 2¹⁵ (textures are narrower than
@@ -68,13 +74,17 @@ fn gbuffer_draw(b: vec4<u32>) -> u32 {
     return b.z >> 16u;
 }
 
-// Lists `pixel`'s tile for draw `draw` (its index + 1) once: a flag per tile of the draw's bounds.
+// Lists `pixel`'s tile for draw `draw`'s (its index + 1) batch once: a flag per tile of the
+// batch's bounds.
 fn list_tile(pixel: vec2<u32>, draw: u32) {
     if draw == 0u || draw > arrayLength(&compute_draws) {
         return;
     }
-    let index = draw - 1u;
-    let entry = compute_draws[index];
+    let entry = compute_draws[draw - 1u];
+    if entry.tiles.w == 0u {
+        return;
+    }
+    let index = entry.tiles.w - 1u;
     // The tile's place among the tiles of the draw's bounds, row by row.
     let tile = pixel / 8u;
     let first = entry.rect.xy / 8u;
@@ -125,7 +135,8 @@ fn cs_tiles(@builtin(global_invocation_id) id: vec3<u32>) {
     }
 }
 
-// One invocation per draw: its listed tiles as an indirect dispatch of rows of TILE_ROW.
+// One invocation per draw: a batch's listed tiles (at its first draw; the others have none) as
+// an indirect dispatch of rows of TILE_ROW.
 @compute @workgroup_size(64)
 fn cs_tile_args(@builtin(global_invocation_id) id: vec3<u32>) {
     let index = id.x;
@@ -138,13 +149,14 @@ fn cs_tile_args(@builtin(global_invocation_id) id: vec3<u32>) {
     tile_args[index * 3u + 2u] = 1u;
 }
 
-// The pixel invocation `id` (of workgroup `group`, at `local` in it) of draw `index`'s dispatch
-// shades: xy, and z = 1 when there is one (z = 0: past the draw's tiles or the frame).
+// The pixel invocation `id` (of workgroup `group`, at `local` in it) of the dispatch of the batch
+// whose first draw is `index` shades: xy, and z = 1 when there is one (z = 0: past the batch's
+// tiles or the frame).
 fn draw_pixel(index: u32, id: vec3<u32>, group: vec3<u32>, local: vec3<u32>, size: vec2<u32>) -> vec3<u32> {
     let entry = compute_draws[min(index, arrayLength(&compute_draws) - 1u)];
     var xy: vec2<u32>;
     if entry.tiles.y > 0u {
-        // Over the draw's listed tiles (uniform per dispatch: the branch does not diverge). The
+        // Over the batch's listed tiles (uniform per dispatch: the branch does not diverge). The
         // dispatch has rows of TILE_ROW: entries past the listed ones are 0.
         let n = group.y * TILE_ROW + group.x;
         if n >= entry.tiles.y {
@@ -165,6 +177,12 @@ fn draw_pixel(index: u32, id: vec3<u32>, group: vec3<u32>, local: vec3<u32>, siz
         }
     }
     return vec3<u32>(xy, 1u);
+}
+
+// Whether the draw `draw` (its index + 1, from the raster pass) is one of the batch whose first
+// draw is `index`: otherwise the pixel is another batch's, or the background (cs_tiles wrote it).
+fn in_batch(draw: u32, index: u32) -> bool {
+    return draw != 0u && draw <= arrayLength(&compute_draws) && compute_draws[draw - 1u].tiles.w == index + 1u;
 }
 
 // The pixel centre `p` (pixels) in normalised device coordinates (wgpu: y up).
@@ -202,8 +220,7 @@ fn cs_shade(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id)
     let xy = at.xy;
     let pixel = vec2<i32>(xy);
     let b = textureLoad(gbuffer_b, pixel, 0);
-    // Another draw's pixel, or the background (cs_tiles wrote it).
-    if gbuffer_draw(b) != index + 1u {
+    if !in_batch(gbuffer_draw(b), index) {
         return;
     }
     let depth = textureLoad(gbuffer_depth, pixel, 0);
@@ -214,23 +231,26 @@ fn cs_shade(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id)
     shade_store(pixel, g.input, g.front_facing, g.ddx, g.ddy);
 }
 
-// The visibility buffer's compute pass: the draw's mesh as storage (three vec4 a vertex: position
+// The visibility buffer's compute pass: the batch's mesh as storage (three vec4 a vertex: position
 // and normal.x; normal.yz and uv; tangent — relief_mesh::Vertex; u32 indices), so each pixel
-// fetches its triangle again. cs_shade_visibility binds no tile_counts and no depth: WebGPU allows
-// four storage buffers a stage (compute_draws, tile_list and these two).
+// fetches its triangle again, and its draw's transform from object_slots. cs_shade_visibility
+// binds no tile_counts and no depth: with compute_draws, tile_list, these two and object_slots it
+// uses five storage buffers, one more than WebGPU's downlevel minimum (the renderer asks for
+// five where the adapter has them and keeps the G-buffer where it has not).
 @group(3) @binding(14) var<storage, read> mesh_vertices: array<vec4<f32>>;
 @group(3) @binding(15) var<storage, read> mesh_indices: array<u32>;
 // Whether the draw's vertex layout has tangents (vs_surface_tangent); without (vs_surface) the
 // stage is handed a zero tangent, and so is this pass.
 override visibility_tangents: bool = true;
 
-// Vertex `index` of the draw's mesh through the vertex stage's own transform.
-fn visibility_vertex(index: u32) -> VertexOutput {
+// Vertex `index` of the batch's mesh through the vertex stage's own transform, with the model
+// and normal matrices of object slot `slot` (the pixel's draw).
+fn visibility_vertex(index: u32, slot: u32) -> VertexOutput {
     let at = index * 3u;
     let a = mesh_vertices[at];
     let b = mesh_vertices[at + 1u];
     let tangent = select(vec4<f32>(0.0), mesh_vertices[at + 2u], visibility_tangents);
-    return transform_vertex_by(object.model, object.normal_matrix, a.xyz, vec3<f32>(a.w, b.xy), b.zw, tangent, 0.0);
+    return transform_vertex_by(slot_matrix(slot, 0u), slot_matrix(slot, 4u), a.xyz, vec3<f32>(a.w, b.xy), b.zw, tangent, 0.0);
 }
 
 // The barycentrics (of p1 and p2: y, z; x = 1 − y − z) where the ray through the pixel point `p`
@@ -288,15 +308,17 @@ fn cs_shade_visibility(@builtin(global_invocation_id) id: vec3<u32>, @builtin(wo
     let xy = at.xy;
     let pixel = vec2<i32>(xy);
     let ids = textureLoad(gbuffer_b, pixel, 0).xy;
-    // Another draw's pixel, or the background (cs_tiles wrote it).
-    if ids.x != index + 1u {
+    if !in_batch(ids.x, index) {
         return;
     }
-    let entry = compute_draws[min(index, arrayLength(&compute_draws) - 1u)];
+    let entry = compute_draws[ids.x - 1u];
     let first = 3u * (entry.tiles.z + ids.y);
-    let v0 = visibility_vertex(mesh_indices[first]);
-    let v1 = visibility_vertex(mesh_indices[first + 1u]);
-    let v2 = visibility_vertex(mesh_indices[first + 2u]);
+    // The batch's draws have consecutive indices and slots (frame::batches): the first one's slot
+    // is object.orientation.y.
+    let slot = u32(max(object.orientation.y, 0.0)) + (ids.x - 1u - index);
+    let v0 = visibility_vertex(mesh_indices[first], slot);
+    let v1 = visibility_vertex(mesh_indices[first + 1u], slot);
+    let v2 = visibility_vertex(mesh_indices[first + 2u], slot);
     let p0 = v0.world_position;
     let p1 = v1.world_position;
     let p2 = v2.world_position;

@@ -8,18 +8,6 @@ struct VertexInput {
     @location(2) uv: vec2<f32>,
 };
 
-// The object blocks again, as storage: one 256-byte slot per draw of the frame (the stride of
-// the dynamic uniform offsets, `OBJECT_UNIFORM_STRIDE`), read by the surface stages at their
-// instance index, so consecutive draws of one mesh, material and variant are one instanced draw
-// call. Each slot starts with the `Object` block's model and normal matrices (4 vec4 each).
-@group(1) @binding(1) var<storage, read> object_slots: array<vec4<f32>>;
-const OBJECT_SLOT_VEC4S: u32 = 16u;
-
-fn slot_matrix(slot: u32, first: u32) -> mat4x4<f32> {
-    let at = slot * OBJECT_SLOT_VEC4S + first;
-    return mat4x4<f32>(object_slots[at], object_slots[at + 1u], object_slots[at + 2u], object_slots[at + 3u]);
-}
-
 fn transform_vertex(position: vec3<f32>, normal: vec3<f32>, uv: vec2<f32>, tangent: vec4<f32>, displaced_z: f32) -> VertexOutput {
     return transform_vertex_by(object.model, object.normal_matrix, position, normal, uv, tangent, displaced_z);
 }

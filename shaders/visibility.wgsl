@@ -1,3 +1,17 @@
+// The object blocks again, as storage: one 256-byte slot per draw of the frame (the stride of
+// the dynamic uniform offsets, `OBJECT_UNIFORM_STRIDE`), read by the surface vertex stages at
+// their instance index, so consecutive draws of one mesh, material and variant are one instanced
+// draw call, and by the visibility buffer's compute pass at the pixel's draw, so one dispatch
+// shades such a batch. Each slot starts with the `Object` block's model and normal matrices
+// (4 vec4 each).
+@group(1) @binding(1) var<storage, read> object_slots: array<vec4<f32>>;
+const OBJECT_SLOT_VEC4S: u32 = 16u;
+
+fn slot_matrix(slot: u32, first: u32) -> mat4x4<f32> {
+    let at = slot * OBJECT_SLOT_VEC4S + first;
+    return mat4x4<f32>(object_slots[at], object_slots[at + 1u], object_slots[at + 2u], object_slots[at + 3u]);
+}
+
 // The vertex stage's transform of one surface vertex (vs_surface, vs_surface_tangent, the
 // reference's grid through transform_vertex), here among the shared functions because the
 // visibility buffer's compute pass (cs_shade_visibility) transforms the triangle's vertices with

@@ -6,10 +6,10 @@
 //!
 //! The fetches of the shade pass over a `W × H` frame: `cs_tiles` loads every pixel's depth and,
 //! where something was drawn, the G-buffer's draw field ([`TILES_FETCHES`] at a covered pixel);
-//! then each draw's dispatch, over the tiles it fills, reads the G-buffer at its own pixels
+//! then each batch's dispatch, over the tiles its draws fill, reads the G-buffer at its own pixels
 //! ([`COMPUTE_GBUFFER_FETCHES`]) and runs the method
 //! ([`MethodSpec::fetches_for_steps`](relief_render::method::MethodSpec::fetches_for_steps)).
-//! The pixels of a listed tile that its draw does not cover read one G-buffer texel more each;
+//! The pixels of a listed tile that its batch does not cover read one G-buffer texel more each;
 //! they are left out, so the floor stays a lower bound. The floor's pixels are the frame's,
 //! `W × H`, and its fetches per pixel the pass's total divided by them.
 

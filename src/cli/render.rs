@@ -133,11 +133,13 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             "used": f.used.id(),
             "why": f.why.to_string(),
         })).collect::<Vec<_>>(),
-        // The compute path's dispatches: over the tiles each draw covers, or over its bounds.
+        // The compute path's dispatches, one per batch: over the tiles its draws cover, or over
+        // its bounds; and the draws they shade.
         "compute_tiles": serde_json::json!({
             "listed": report.compute_tiles.listed,
             "by_bounds": report.compute_tiles.by_bounds,
             "capacity": report.compute_tiles.capacity,
+            "draws": report.compute_tiles.draws,
         }),
         "auto": relief_app::plan::auto_json(&app),
         "gpu_ms": gpu_ms,

@@ -154,9 +154,9 @@ fn visibility_available(app: &relief::app::App) -> bool {
     }
 }
 
-/// Many objects on the compute path: each draw's dispatch covers only its projected bounds, and
-/// the picture is still the forward path's (objects overlapping, at the frame's edges, partly
-/// behind the eye).
+/// Many objects on the compute path: each grid of cubes is one raster call and one shading
+/// dispatch over its tiles, and the picture is still the forward path's (objects overlapping, at
+/// the frame's edges, partly behind the eye).
 #[test]
 fn a_field_of_objects_draws_the_same_on_both_paths() {
     let Some(mut app) = super::support::empty_app() else {
@@ -191,6 +191,14 @@ fn a_field_of_objects_draws_the_same_on_both_paths() {
             // Each grid of eight cubes is one instanced raster call: the fragment stage tells
             // the cubes apart by their instance index.
             assert_eq!(report.draw_calls, 2, "{attributes}: raster calls");
+            // And one shading dispatch: each pixel finds its cube in the raster pass's draw
+            // index (the visibility buffer: its transform too).
+            let tiles = report.compute_tiles;
+            assert_eq!(
+                (tiles.listed + tiles.by_bounds, tiles.draws),
+                (2, 16),
+                "{attributes}: shading dispatches and the draws they shade ({tiles:?})"
+            );
             let (mean, p99) = flip_error(&forward, &compute);
             println!("field at yaw {yaw}, {attributes}: FLIP mean {mean:.5}, p99 {p99:.4}");
             assert!(

@@ -1,8 +1,8 @@
 //! The compute shading path: a thin raster pass writes a G-buffer (`shaders/visibility.wgsl`,
 //! `gbuffer.wgsl`) and depth, a compute pass runs every draw's method per pixel
-//! (`compute.wgsl`: the same method, effect and lighting functions as the fragment stage) over
-//! the 8×8 tiles the draw covers (`crate::compute_tiles`), and a blit brings the result into the
-//! frame's own format.
+//! (`compute.wgsl`: the same method, effect and lighting functions as the fragment stage), one
+//! dispatch per batch of instanced draws over the 8×8 tiles they cover (`crate::compute_tiles`),
+//! and a blit brings the result into the frame's own format.
 //!
 //! Why: on the data-centre GPUs relief is measured on, fragment work runs on a few of the chip's
 //! SMs while compute runs on all of them; the marching methods are loops of dependent fetches,
@@ -110,6 +110,29 @@ impl std::str::FromStr for Attributes {
             .find(|a| a.id() == text.trim())
             .ok_or_else(|| UnknownAttributes(text.to_owned()))
     }
+}
+
+/// The storage buffers `cs_shade_visibility` binds: the draws' entries, the tile lists, the
+/// mesh's vertices and indices, and the object slots (for each pixel's transform).
+pub const VISIBILITY_STORAGE_BUFFERS: u32 = 5;
+
+/// Why `device` cannot run the visibility buffer, if it cannot: it needs
+/// `@builtin(primitive_index)` and one storage buffer more than WebGPU's downlevel minimum.
+pub(crate) fn visibility_unavailable(device: &wgpu::Device) -> Option<String> {
+    if !device.features().contains(wgpu::Features::PRIMITIVE_INDEX) {
+        return Some(
+            "the device lacks wgpu's PRIMITIVE_INDEX feature (Vulkan: geometryShader), which the \
+             visibility buffer's @builtin(primitive_index) needs"
+                .to_owned(),
+        );
+    }
+    let storage = device.limits().max_storage_buffers_per_shader_stage;
+    (storage < VISIBILITY_STORAGE_BUFFERS).then(|| {
+        format!(
+            "the device allows {storage} storage buffers a shader stage; the visibility buffer's \
+             compute pass binds {VISIBILITY_STORAGE_BUFFERS}"
+        )
+    })
 }
 
 /// The compute pass's output: storable everywhere, exact for probe records.
@@ -229,9 +252,10 @@ pub(crate) fn compute_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
 }
 
 /// Group 3 of `cs_shade_visibility`: the visibility buffer (at the G-buffer's binding 4), the
-/// output, the parameters, the draws' entries, the tile lists, and the draw's mesh: its vertices
-/// and indices as storage (14, 15). No tile counts and no depth: with the mesh that is WebGPU's
-/// four storage buffers a stage.
+/// output, the parameters, the draws' entries, the tile lists, and the batch's mesh: its vertices
+/// and indices as storage (14, 15). No tile counts and no depth: with the mesh and the object
+/// slots (group 1) that is [`VISIBILITY_STORAGE_BUFFERS`] storage buffers a stage, the fewest the
+/// pass can work with.
 pub(crate) fn visibility_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     group3_layout(
         device,
@@ -596,8 +620,8 @@ pub(crate) struct ComputeBindGroups {
 /// What the compute path's passes share, beside the frame context.
 pub(crate) struct ComputeFrame<'a> {
     pub(crate) groups: &'a ComputeBindGroups,
-    /// Per draw (by its index in the frame) its bounds and tile segment (`compute_draws` in
-    /// `compute.wgsl`; [`crate::compute_tiles::plan`]).
+    /// Per draw (by its index in the frame) its batch's bounds and tile segment
+    /// (`compute_draws` in `compute.wgsl`; [`crate::compute_tiles::plan`]).
     pub(crate) draws: &'a [crate::compute_tiles::ComputeDraw],
     /// The tile lists' buffers (their counts are cleared and their dispatch sizes read here).
     pub(crate) tiles: &'a crate::compute_tiles::TileBuffers,
@@ -829,11 +853,14 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
             pass.set_bind_group(3, shade, &[]);
         }
         let visibility = frame.groups.attributes == Attributes::Visibility;
+        // One dispatch per batch, at its first draw: its object block is the one the method
+        // functions read (what they read of it is the batch's, `frame::batches`), and each pixel
+        // finds its own draw in the G-buffer or the visibility buffer.
         for (index, draw) in context.draws.iter().enumerate() {
             let Some(entry) = frame.draws.get(index) else {
                 continue;
             };
-            if !computed(draw) || entry.is_empty() {
+            if !computed(draw) || !entry.leads(index) || entry.is_empty() {
                 continue;
             }
             let (Some(pipeline), Some(material)) = (
@@ -843,7 +870,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
                 continue;
             };
             if visibility {
-                // The draw's mesh as storage.
+                // The batch's mesh as storage.
                 let Some(group) = frame.groups.visibility.get(&draw.mesh) else {
                     continue;
                 };

@@ -74,6 +74,15 @@ pub(crate) fn batches(draws: &[PreparedDraw]) -> impl Iterator<Item = &[Prepared
     draws.chunk_by(|a, b| a.batches_with(b))
 }
 
+/// [`batches`] as ranges of `draws`' indices.
+pub(crate) fn batch_ranges(draws: &[PreparedDraw]) -> impl Iterator<Item = std::ops::Range<usize>> {
+    batches(draws).scan(0, |start, batch| {
+        let range = *start..*start + batch.len();
+        *start = range.end;
+        Some(range)
+    })
+}
+
 /// What the frame's passes share while recording.
 pub(crate) struct FrameContext<'a, 'o> {
     pub(crate) pipelines: &'a PipelineCache,

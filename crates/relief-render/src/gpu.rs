@@ -59,10 +59,20 @@ impl GpuContext {
         // (`compute_path::Attributes::Visibility`); without it that path keeps the G-buffer.
         let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::PRIMITIVE_INDEX;
         let features = adapter.features() & wanted;
+        // Up to 8 storage buffers a stage where the adapter has them (WebGPU's default; the
+        // downlevel minimum is 4): the visibility buffer's compute pass binds
+        // `compute_path::VISIBILITY_STORAGE_BUFFERS`, and keeps the G-buffer where it cannot.
+        let limits = wgpu::Limits {
+            max_storage_buffers_per_shader_stage: adapter
+                .limits()
+                .max_storage_buffers_per_shader_stage
+                .clamp(4, 8),
+            ..wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits())
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("relief device"),
             required_features: features,
-            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+            required_limits: limits,
             ..Default::default()
         }))
         .map_err(|error| RenderError::NoDevice(error.to_string()))?;

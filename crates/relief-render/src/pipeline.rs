@@ -70,10 +70,11 @@ impl BindLayouts {
             entries: &[
                 uniform_entry(0, true),
                 // The same blocks as storage, every draw's slot at once: the surface vertex
-                // stages read theirs at the instance index, so a batch is one draw call.
+                // stages read theirs at the instance index, so a batch is one draw call, and the
+                // visibility buffer's compute pass its pixel's, so a batch is one dispatch.
                 wgpu::BindGroupLayoutEntry {
                     binding: 1,
-                    visibility: wgpu::ShaderStages::VERTEX,
+                    visibility: wgpu::ShaderStages::VERTEX.union(wgpu::ShaderStages::COMPUTE),
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Storage { read_only: true },
                         has_dynamic_offset: false,

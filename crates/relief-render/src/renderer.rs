@@ -72,8 +72,8 @@ pub struct FrameReport {
     pub cpu: CpuTimes,
     /// Draw calls recorded into the surface (or G-buffer) pass (single view only).
     pub draw_calls: usize,
-    /// On the compute path, how its draws' shading was dispatched: over listed tiles or over
-    /// their bounds (single view only).
+    /// On the compute path, how its draws' shading was dispatched, one dispatch per batch: over
+    /// listed tiles or over their bounds (single view only).
     pub compute_tiles: crate::compute_tiles::TileUse,
 }
 
@@ -168,14 +168,15 @@ pub(crate) struct ObjectInputs {
     batch_tag: [u32; 2],
 }
 
-// `vertex.wgsl` reads the model and normal matrices of draw slot `i` as vec4s 16·i … 16·i + 7
-// of the same buffer bound as storage: the slot stride and the two matrices leading the block
-// are part of that contract.
+// `slot_matrix` (`visibility.wgsl`) reads the model and normal matrices of draw slot `i` as vec4s
+// 16·i … 16·i + 7 of the same buffer bound as storage: the slot stride and the two matrices
+// leading the block are part of that contract.
 const _: () =
     assert!(OBJECT_UNIFORM_STRIDE == 16 * 16 && std::mem::size_of::<ObjectUniform>() <= 256);
 
 /// A uniform buffer holding one transform per draw at a dynamic offset, grown on demand; the
-/// same buffer is bound as storage for the surface vertex stages' instanced reads.
+/// same buffer is bound as storage for the surface vertex stages' instanced reads and the
+/// visibility buffer's per-pixel ones.
 pub(crate) struct ObjectUniforms {
     pub(crate) buffer: wgpu::Buffer,
     pub(crate) bind_group: wgpu::BindGroup,
@@ -301,12 +302,7 @@ impl Renderer {
             timing_readback: TimingReadback::default(),
             path: ShadingPath::Forward,
             attributes: Attributes::GBuffer,
-            visibility_unavailable: (!device.features().contains(wgpu::Features::PRIMITIVE_INDEX))
-                .then(|| {
-                    "the device lacks wgpu's PRIMITIVE_INDEX feature (Vulkan: geometryShader), \
-                 which the visibility buffer's @builtin(primitive_index) needs"
-                        .to_owned()
-                }),
+            visibility_unavailable: crate::compute_path::visibility_unavailable(device),
             max_storage_binding: device.limits().max_storage_buffer_binding_size,
             compute_uniform: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("compute shading params"),
@@ -826,9 +822,9 @@ impl Renderer {
         Ok(report)
     }
 
-    /// Each draw's bounds and tile segment for the compute pass ([`ComputeFrame::draws`]),
-    /// uploaded to `compute_draws`: the projected bounds of its mesh, nothing for draws the
-    /// compute pass does not shade.
+    /// Each draw's batch's bounds and tile segment for the compute pass
+    /// ([`ComputeFrame::draws`]), uploaded to `compute_draws`: from the projected bounds of the
+    /// batch's meshes, nothing for draws the compute pass does not shade.
     pub(crate) fn write_compute_draws(
         &mut self,
         gpu: &GpuContext,
@@ -856,7 +852,8 @@ impl Renderer {
                 })
             })
             .collect();
-        let mut planned = crate::compute_tiles::plan(&rects, size);
+        let batches = crate::frame::batch_ranges(draws);
+        let mut planned = crate::compute_tiles::plan(&rects, batches, size);
         // The first triangle of each draw's index span: the visibility buffer's triangle index
         // counts from it (`compute_path::index_span`).
         for (entry, draw) in planned.iter_mut().zip(draws) {

@@ -421,10 +421,11 @@ fn bindings_used(
 /// The visibility buffer: its raster module (`enable primitive_index;` first) validates with the
 /// surface vertex stages and `fs_visibility`, which reads nothing but the object block; every
 /// compute composition's `cs_shade_visibility` validates, binds exactly its layout's group 3
-/// (the visibility target, the output, the parameters, the tile lists, the mesh) and stays within
-/// WebGPU's four storage buffers a stage.
+/// (the visibility target, the output, the parameters, the tile lists, the mesh) and the object
+/// slots, and binds the storage buffers the renderer asks the device for
+/// (`VISIBILITY_STORAGE_BUFFERS`).
 #[test]
-fn the_visibility_buffers_entry_points_validate_within_four_storage_buffers() {
+fn the_visibility_buffers_entry_points_validate_within_their_storage_buffers() {
     let library = ShaderLibrary::bundled();
     let raster = library.compose_visibility_raster();
     assert!(raster.text.starts_with("enable primitive_index;"));
@@ -496,9 +497,15 @@ fn the_visibility_buffers_entry_points_validate_within_four_storage_buffers() {
                 BTreeSet::from([4, 6, 9, 10, 11, 14, 15]),
                 "{method}: cs_shade_visibility's group 3 differs from visibility_layout"
             );
-            let storage = used.iter().filter(|(_, _, storage)| *storage).count();
+            // Each pixel's transform comes from the object slots (one dispatch per batch).
             assert!(
-                storage <= 4,
+                used.contains(&(1, 1, true)),
+                "{method}: cs_shade_visibility does not read the object slots: {used:?}"
+            );
+            let storage = used.iter().filter(|(_, _, storage)| *storage).count();
+            assert_eq!(
+                storage,
+                relief_render::compute_path::VISIBILITY_STORAGE_BUFFERS as usize,
                 "{method}: cs_shade_visibility binds {storage} storage buffers: {used:?}"
             );
         }
