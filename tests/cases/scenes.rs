@@ -42,6 +42,7 @@ fn every_bundled_scene_renders_with_its_draws_and_variants() {
     let expected = [
         ("auto_sun", 4, 2),
         ("cube", 1, 1),
+        ("cube_grid", 400, 1),
         ("field", 16, 2),
         ("wall_and_floor", 2, 2),
     ];
