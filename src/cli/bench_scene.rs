@@ -53,6 +53,13 @@ pub struct BenchSceneArgs {
     /// Write the figures as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// The shading path: forward, compute, or auto (measure both once here). On the compute
+    /// path the table counts its shading dispatches too (one per batch of instanced draws).
+    #[arg(long, default_value = "forward", value_parser = super::path_parser())]
+    pub path: relief_render::path_choice::PathRequest,
+    /// What the compute path's raster pass keeps: gbuffer or visibility.
+    #[arg(long, default_value = "gbuffer")]
+    pub attributes: relief_render::compute_path::Attributes,
 }
 
 /// Statistics of one CPU stage over the measured frames, in milliseconds.
@@ -92,6 +99,8 @@ pub struct SceneFigures {
     pub draws: usize,
     /// Draw calls the renderer recorded per frame.
     pub draw_calls: usize,
+    /// The compute path's shading dispatches per frame (0 on the forward path).
+    pub dispatches: usize,
     /// Distinct pipeline variants the frame used.
     pub variants: usize,
     /// Frames measured.
@@ -205,6 +214,7 @@ pub fn measure(
         objects: app.world.query::<&relief_app::Renderable>().iter().count(),
         draws: 0,
         draw_calls: 0,
+        dispatches: 0,
         variants: 0,
         frames: frames as usize,
         extract_ms: Stat::default(),
@@ -238,6 +248,7 @@ pub fn measure(
         }
         figures.draws = scene.draws.len();
         figures.draw_calls = report.draw_calls;
+        figures.dispatches = report.compute_tiles.listed + report.compute_tiles.by_bounds;
         figures.variants = report.variants.len();
         let cpu = report.cpu;
         for (samples, value) in stages.iter_mut().zip([
@@ -269,7 +280,22 @@ pub fn run(args: &BenchSceneArgs) -> anyhow::Result<()> {
     }
     let gpu = GpuContext::headless()?;
     let adapter = gpu.adapter_description();
+    let choice = args.path.resolve(&gpu)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
+    app.renderer.set_shading_path(choice.path);
+    app.renderer.set_compute_attributes(args.attributes);
+    let shading = match choice.path {
+        relief_render::method::ShadingPath::Forward => "forward path".to_owned(),
+        relief_render::method::ShadingPath::Compute => {
+            let attributes = app
+                .renderer
+                .visibility_unavailable()
+                .map_or(args.attributes, |_| {
+                    relief_render::compute_path::Attributes::GBuffer
+                });
+            format!("compute path ({attributes})")
+        }
+    };
     let target = OffscreenTarget::new(&app.gpu, args.size.0, args.size.1)?;
     let dir = tempfile::Builder::new()
         .prefix("relief-bench-scene-")
@@ -281,10 +307,10 @@ pub fn run(args: &BenchSceneArgs) -> anyhow::Result<()> {
         "release"
     };
     let mut text = format!(
-        "{adapter}; {profile} build; {}x{} target; {} warm-up + {} measured frames; {}; methods {}\n\
+        "{adapter}; {profile} build; {shading}; {}x{} target; {} warm-up + {} measured frames; {}; methods {}\n\
          CPU ms per frame, median (p90)\n\n\
-         | objects | draw calls | variants | extract | prepare | record | submit | total | total/object |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+         | objects | draw calls | dispatches | variants | extract | prepare | record | submit | total | total/object |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
         args.size.0,
         args.size.1,
         args.warmup,
@@ -308,9 +334,10 @@ pub fn run(args: &BenchSceneArgs) -> anyhow::Result<()> {
         let figures = measure(&mut app, &target, args.warmup, args.frames, args.moving)?;
         let cell = |s: Stat| format!("{:.3} ({:.3})", s.median, s.p90);
         text.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} µs |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} µs |\n",
             figures.objects,
             figures.draw_calls,
+            figures.dispatches,
             figures.variants,
             cell(figures.extract_ms),
             cell(figures.prepare_ms),
@@ -325,6 +352,7 @@ pub fn run(args: &BenchSceneArgs) -> anyhow::Result<()> {
         let json = serde_json::json!({
             "adapter": adapter,
             "profile": profile,
+            "path": shading,
             "size": [args.size.0, args.size.1],
             "warmup": args.warmup,
             "frames": args.frames,

@@ -41,6 +41,7 @@ fn bench_scene_reports_the_objects_batched_draw_calls_and_finite_times() {
         assert_eq!(result["draws"], objects, "{result}");
         assert_eq!(result["variants"], 6, "{result}");
         assert_eq!(result["draw_calls"], 6, "{result}");
+        assert_eq!(result["dispatches"], 0, "the forward path: {result}");
         assert_eq!(result["frames"], 3, "{result}");
         for stage in [
             "extract_ms",
@@ -59,6 +60,42 @@ fn bench_scene_reports_the_objects_batched_draw_calls_and_finite_times() {
             }
         }
     }
+}
+
+/// On the compute path each method's grid is one raster call and one shading dispatch, whatever
+/// the number of cubes.
+#[test]
+fn bench_scene_on_the_compute_path_counts_one_dispatch_per_batch() {
+    if gpu().is_none() {
+        return;
+    }
+    let out = scratch("bench-scene-compute");
+    let json = out.join("scene.json");
+    let mut command = Command::new(env!("CARGO_BIN_EXE_relief"));
+    command.args([
+        "bench-scene",
+        "--objects",
+        "100",
+        "--frames",
+        "2",
+        "--warmup",
+        "1",
+        "--size",
+        "128x128",
+        "--path",
+        "compute",
+        "--json",
+    ]);
+    command.arg(&json);
+    let (status, stderr) = finish_within(command, 120, "relief bench-scene --path compute");
+    assert!(status.success(), "{stderr}");
+    let text = std::fs::read_to_string(&json).expect("the JSON was written");
+    let report: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+    assert_eq!(report["path"], "compute path (gbuffer)", "{text}");
+    let result = &report["results"][0];
+    assert_eq!(result["draws"], 100, "{result}");
+    assert_eq!(result["draw_calls"], 6, "{result}");
+    assert_eq!(result["dispatches"], 6, "{result}");
 }
 
 #[test]
