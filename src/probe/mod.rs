@@ -301,7 +301,7 @@ pub struct ProbeSetup {
     pub adapter: String,
     /// GPU time of the frame's passes together, if timestamps are supported.
     pub gpu_ms: Option<f64>,
-    /// GPU time of each pass (`surface`; or `gbuffer`, `shade`, `blit`).
+    /// GPU time of each pass (`surface`; or `gbuffer` or `visibility`, `shade`, `copy`).
     pub gpu_passes: Vec<(String, f64)>,
 }
 
@@ -366,8 +366,9 @@ impl Prober {
                 *texel = [0.0; 4];
             }
         }
-        // The frame's GPU time: the surface pass, or on the compute path its G-buffer, shading and
-        // blit passes together (each is in `gpu_passes`).
+        // The frame's GPU time: the surface pass, or on the compute path its raster, shading and
+        // copy passes together (each is in `gpu_passes`; the copy is timed where the device
+        // writes timestamps between passes).
         let gpu_ms = (!report.timings.is_empty()).then(|| {
             report
                 .timings

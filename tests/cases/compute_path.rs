@@ -424,3 +424,63 @@ fn a_scene_files_plan_lists_what_its_materials_need() {
         "{stderr}"
     );
 }
+
+/// Probe records (Rgba32Float, the compute pass's own format) reach the target by a plain copy,
+/// not the blit's full-screen fragment pass, and are the forward path's records: the same
+/// coverage, and UVs within a hundredth of a texel of the 1024² height map at nearly every
+/// covered pixel.
+#[test]
+fn probe_records_are_copied_into_a_target_of_their_own_format() {
+    use relief::material::{Effects, ParallaxParams};
+    let Some(mut cube) = super::support::CubeProbe::new(ParallaxParams::default(), 128) else {
+        return;
+    };
+    let forward = cube.render(ShadingMethod::Occlusion, Effects::NONE);
+    cube.renderer.set_shading_path(ShadingPath::Compute);
+    let compute = cube.render(ShadingMethod::Occlusion, Effects::NONE);
+    let report = cube.report.clone();
+    cube.renderer.set_shading_path(ShadingPath::Forward);
+    assert_eq!(report.passes, ["gbuffer", "shade", "copy"]);
+    println!("probe on the compute path: {:?}", report.timings);
+    // Where the device writes timestamps between passes, the copy is timed as a pass of its own.
+    if cube
+        .gpu
+        .device
+        .features()
+        .contains(wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS)
+        && !report.timings.is_empty()
+    {
+        assert!(
+            report.timings.iter().any(|t| t.pass == "copy"),
+            "{:?}",
+            report.timings
+        );
+    }
+    let covered = |t: &[f32; 4]| t[3] > 0.0;
+    let both = forward
+        .iter()
+        .zip(&compute)
+        .filter(|(f, c)| covered(f) && covered(c))
+        .count();
+    let either = forward
+        .iter()
+        .zip(&compute)
+        .filter(|(f, c)| covered(f) || covered(c))
+        .count();
+    assert!(both > 2000, "the cube covers {both} pixels");
+    assert!(
+        either - both < both / 100,
+        "coverage differs at {} of {either} pixels",
+        either - both
+    );
+    let close = forward
+        .iter()
+        .zip(&compute)
+        .filter(|(f, c)| covered(f) && covered(c))
+        .filter(|(f, c)| (f[0] - c[0]).abs().max((f[1] - c[1]).abs()) * 1024.0 < 0.01)
+        .count();
+    assert!(
+        close * 100 >= both * 99,
+        "{close} of {both} covered pixels agree within 0.01 texel"
+    );
+}

@@ -264,8 +264,10 @@ pub fn finish_within(
 /// The bundled rock cube drawn by a probe renderer (what each pixel's method computed: UV,
 /// height estimate, coverage and light), for tests of outlines and coverage.
 pub struct CubeProbe {
-    gpu: GpuContext,
-    renderer: relief::render::Renderer,
+    /// The device it draws on.
+    pub gpu: GpuContext,
+    /// Its renderer (a test may switch the shading path).
+    pub renderer: relief::render::Renderer,
     mesh: relief::render::MeshId,
     material: relief::render::MaterialId,
     target: relief::render::OffscreenTarget,

@@ -140,7 +140,9 @@ fn slot_id(slot: TextureSlot) -> &'static str {
 }
 
 fn pass_reason(pass: &str, draws: usize, path_reason: &str) -> String {
-    use relief_render::compute_path::{BLIT_PASS, GBUFFER_PASS, SHADE_PASS, VISIBILITY_PASS};
+    use relief_render::compute_path::{
+        BLIT_PASS, COPY_PASS, GBUFFER_PASS, SHADE_PASS, VISIBILITY_PASS,
+    };
     match pass {
         "surface" => format!("draws the {draws} objects' forward variants"),
         "shadow" => {
@@ -153,6 +155,9 @@ fn pass_reason(pass: &str, draws: usize, path_reason: &str) -> String {
         ),
         SHADE_PASS => "compute path: each method per pixel in a compute pass".into(),
         BLIT_PASS => "compute path: the compute pass's result into the frame's format".into(),
+        COPY_PASS => {
+            "compute path: the compute pass's result copied into the frame (the same format)".into()
+        }
         "overlay" => "a window draws the overlay".into(),
         other => other.to_owned(),
     }

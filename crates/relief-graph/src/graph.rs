@@ -48,6 +48,8 @@ pub enum PassKind {
     Render,
     /// Compute dispatches, e.g. per-pixel ray marching into a storage texture.
     Compute,
+    /// Texture-to-texture copies: no shader runs (a result already in the target's format).
+    Copy,
 }
 
 #[derive(Debug, Clone)]

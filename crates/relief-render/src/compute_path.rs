@@ -45,8 +45,10 @@ pub const SHADED: &str = "shaded";
 pub const GBUFFER_PASS: &str = "gbuffer";
 /// The compute shading pass.
 pub const SHADE_PASS: &str = "shade";
-/// The copy into the frame's format.
+/// The copy into the frame's format through a shader (the frame's format is not the result's).
 pub const BLIT_PASS: &str = "blit";
+/// The plain copy of the result into a frame of its own format (probe records).
+pub const COPY_PASS: &str = "copy";
 
 /// The G-buffer targets' format: 4 × 32-bit words each.
 pub const GBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
@@ -613,8 +615,8 @@ pub(crate) struct ComputeBindGroups {
     pub(crate) visibility: HashMap<usize, wgpu::BindGroup>,
     /// Group 3 of `cs_tiles` and `cs_tile_args`.
     pub(crate) tiles: wgpu::BindGroup,
-    /// The blit's source binding.
-    pub(crate) blit: wgpu::BindGroup,
+    /// The blit's source binding (none where the result is copied: [`copies_into`]).
+    pub(crate) blit: Option<wgpu::BindGroup>,
 }
 
 /// What the compute path's passes share, beside the frame context.
@@ -670,7 +672,9 @@ pub(crate) fn declare_passes(
         TextureInfo::new(
             size,
             SHADED_FORMAT,
-            wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+            wgpu::TextureUsages::STORAGE_BINDING
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
         )
         .with_label("shaded"),
     );
@@ -890,6 +894,45 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
     }
 }
 
+/// Whether the compute path's result reaches `target` by a plain copy, with no shader: it has the
+/// result's format and takes copies (probe and step records; the lit colour's sRGB targets need
+/// the blit's encode).
+pub(crate) fn copies_into(target: &wgpu::Texture) -> bool {
+    target.format() == SHADED_FORMAT
+        && target.usage().contains(wgpu::TextureUsages::COPY_DST)
+        && target.sample_count() == 1
+        && target.mip_level_count() == 1
+}
+
+/// The compute path's result copied into a frame of its own format ([`copies_into`]): a
+/// transfer, not a full-screen fragment pass, which matters where fragment work runs on a few
+/// of the chip's units. Timed where the device can write timestamps between passes.
+pub(crate) struct CopyPass;
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for CopyPass {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let source = resources.view(SHADED)?.texture();
+        let target = resources.view(FRAME)?.texture();
+        let end = context.timer.encoder_start(encoder, COPY_PASS);
+        encoder.copy_texture_to_texture(
+            source.as_image_copy(),
+            target.as_image_copy(),
+            wgpu::Extent3d {
+                width: source.width().min(target.width()),
+                height: source.height().min(target.height()),
+                depth_or_array_layers: 1,
+            },
+        );
+        context.timer.encoder_end(encoder, end);
+        Ok(())
+    }
+}
+
 /// A full-frame copy into the frame's format: of the compute path's result (`source: None`, its
 /// blit binding from the frame's [`ComputeFrame`]) or of a compare view's image.
 pub(crate) struct BlitPass<'b> {
@@ -907,7 +950,10 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for BlitPass<'a> {
         let format = context.pipelines.formats().color;
         let source = match (self.source, &context.compute) {
             (Some(source), _) => source,
-            (None, Some(frame)) => &frame.groups.blit,
+            (None, Some(frame)) => match &frame.groups.blit {
+                Some(blit) => blit,
+                None => return Ok(()),
+            },
             (None, None) => return Ok(()),
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {

@@ -57,7 +57,11 @@ impl GpuContext {
             .map_err(|error| RenderError::NoAdapter(error.to_string()))?;
         // PRIMITIVE_INDEX where the adapter has it, for the compute path's visibility buffer
         // (`compute_path::Attributes::Visibility`); without it that path keeps the G-buffer.
-        let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::PRIMITIVE_INDEX;
+        // TIMESTAMP_QUERY_INSIDE_ENCODERS times the compute path's copy, which runs outside any
+        // pass.
+        let wanted = wgpu::Features::TIMESTAMP_QUERY
+            | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS
+            | wgpu::Features::PRIMITIVE_INDEX;
         let features = adapter.features() & wanted;
         // Up to 8 storage buffers a stage where the adapter has them (WebGPU's default; the
         // downlevel minimum is 4): the visibility buffer's compute pass binds

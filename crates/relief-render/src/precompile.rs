@@ -119,8 +119,10 @@ impl Renderer {
             self.pipelines
                 .prepare_compute(&gpu.device, &self.layouts, key);
         }
-        if !computed.is_empty() {
-            let format = self.pipelines.formats().color;
+        // Frames of the result's own format copy it (`compute_path::copies_into`; offscreen
+        // targets take copies): only other formats need the blit.
+        let format = self.pipelines.formats().color;
+        if !computed.is_empty() && format != crate::compute_path::SHADED_FORMAT {
             self.pipelines.compute.prepare_blit(&gpu.device, format);
         }
         for key in keys.iter().filter(|key| key.uses_shadow_map()) {

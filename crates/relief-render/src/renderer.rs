@@ -7,8 +7,9 @@ use relief_mesh::displace::GridSteps;
 
 use crate::RenderError;
 use crate::compute_path::{
-    Attributes, BLIT_PASS, BlitPass, ComputeBindGroups, ComputeFrame, ComputeShadeUniform,
-    GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, ShadePass, VISIBILITY_IDS, computed,
+    Attributes, BLIT_PASS, BlitPass, COPY_PASS, ComputeBindGroups, ComputeFrame,
+    ComputeShadeUniform, CopyPass, GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, ShadePass,
+    VISIBILITY_IDS, computed,
 };
 use crate::frame::{
     DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SHADOW_MAP,
@@ -662,10 +663,14 @@ impl Renderer {
         // The compute path runs when chosen and some draw's method can take it.
         let compute = self.path == ShadingPath::Compute && draws.iter().any(computed);
         let forward_draws = !compute || draws.iter().any(|draw| !computed(draw));
+        // A target of the result's own format takes a copy; others need the blit's shader.
+        let copy = compute && crate::compute_path::copies_into(target.view.texture());
         let rects = if compute {
-            self.pipelines
-                .compute
-                .prepare_blit(&gpu.device, self.pipelines.formats().color);
+            if !copy {
+                self.pipelines
+                    .compute
+                    .prepare_blit(&gpu.device, self.pipelines.formats().color);
+            }
             let uniform = ComputeShadeUniform::new(
                 scene,
                 aspect,
@@ -694,10 +699,17 @@ impl Renderer {
                 target.size,
                 self.pipelines.compute.attributes,
             );
-            graph
-                .add_pass(BLIT_PASS, PassKind::Render)
-                .reads(SHADED)
-                .writes(FRAME);
+            if copy {
+                graph
+                    .add_pass(COPY_PASS, PassKind::Copy)
+                    .reads(SHADED)
+                    .writes(FRAME);
+            } else {
+                graph
+                    .add_pass(BLIT_PASS, PassKind::Render)
+                    .reads(SHADED)
+                    .writes(FRAME);
+            }
         }
         if shadowed {
             crate::shadow::declare_pass(&mut graph);
@@ -762,13 +774,17 @@ impl Renderer {
                     crate::compute_path::raster_node(self.pipelines.compute.attributes);
                 nodes.insert(name, node);
                 nodes.insert(SHADE_PASS.to_owned(), Box::new(ShadePass));
-                nodes.insert(
-                    BLIT_PASS.to_owned(),
-                    Box::new(BlitPass {
-                        name: BLIT_PASS,
-                        source: None,
-                    }),
-                );
+                if copy {
+                    nodes.insert(COPY_PASS.to_owned(), Box::new(CopyPass));
+                } else {
+                    nodes.insert(
+                        BLIT_PASS.to_owned(),
+                        Box::new(BlitPass {
+                            name: BLIT_PASS,
+                            source: None,
+                        }),
+                    );
+                }
             }
             if shadowed {
                 nodes.insert(SHADOW_PASS.to_owned(), Box::new(ShadowPass));
@@ -948,16 +964,18 @@ impl Renderer {
                 buffer(13, &tiles.args),
             ],
         });
-        let (_, blit_layout) = self
+        // Prepared by the frame unless its result is copied (`compute_path::copies_into`).
+        let blit = self
             .pipelines
             .compute
             .blit(self.pipelines.formats().color)
-            .ok_or_else(|| RenderError::Readback("the blit pipeline was not prepared".into()))?;
-        let blit = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("blit source"),
-            layout: blit_layout,
-            entries: &[view(0, shaded)],
-        });
+            .map(|(_, layout)| {
+                gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("blit source"),
+                    layout,
+                    entries: &[view(0, shaded)],
+                })
+            });
         Ok(ComputeBindGroups {
             attributes,
             shade,

@@ -30,6 +30,8 @@ pub enum TimingReadback {
 /// branch on support themselves.
 pub struct PassTimer {
     queries: Option<TimerQueries>,
+    /// Whether timestamps may be written between passes (`TIMESTAMP_QUERY_INSIDE_ENCODERS`).
+    inside_encoders: bool,
     passes: Vec<String>,
     latest: Vec<PassTiming>,
 }
@@ -93,6 +95,10 @@ impl PassTimer {
             }
         });
         Self {
+            inside_encoders: queries.is_some()
+                && device
+                    .features()
+                    .contains(wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS),
             queries,
             passes: Vec::new(),
             latest: Vec::new(),
@@ -120,6 +126,25 @@ impl PassTimer {
             beginning_of_pass_write_index: Some(start),
             end_of_pass_write_index: Some(start + 1),
         })
+    }
+
+    /// Writes the start timestamp of `pass`, work recorded on `encoder` outside any pass (a
+    /// copy), where the device has `TIMESTAMP_QUERY_INSIDE_ENCODERS`; returns the index of the
+    /// end one for [`encoder_end`](Self::encoder_end), or `None` (untimed).
+    pub fn encoder_start(&mut self, encoder: &mut wgpu::CommandEncoder, pass: &str) -> Option<u32> {
+        if !self.inside_encoders {
+            return None;
+        }
+        let (set, start) = self.reserve(pass)?;
+        encoder.write_timestamp(set, start);
+        Some(start + 1)
+    }
+
+    /// Writes the end timestamp that [`encoder_start`](Self::encoder_start) reserved.
+    pub fn encoder_end(&self, encoder: &mut wgpu::CommandEncoder, end: Option<u32>) {
+        if let (Some(queries), Some(end)) = (&self.queries, end) {
+            encoder.write_timestamp(&queries.set, end);
+        }
     }
 
     /// Reserves the start/end queries for a compute pass named `pass`.
