@@ -484,3 +484,88 @@ fn probe_records_are_copied_into_a_target_of_their_own_format() {
         "{close} of {both} covered pixels agree within 0.01 texel"
     );
 }
+
+/// The G-buffer's draw field holds a draw's index + 1 in 16 bits. A frame of 65,535 draws (the
+/// visible cube last, index 65,534; the rest outside the frustum) is shaded by the compute path
+/// and matches the forward path; one draw more, and the frame takes the forward path instead of
+/// losing its last draw's pixels (index + 1 = 65,536 would read as "no geometry").
+#[test]
+fn a_frame_past_the_gbuffers_draw_field_takes_the_forward_path() {
+    use relief::render::compute_path::GBUFFER_MAX_DRAWS;
+    use relief::render::{Camera, DrawItem, FrameScene, FrameTarget, LightKind, PointLight};
+    let Some(gpu) = super::support::gpu() else {
+        return;
+    };
+    let mut renderer =
+        relief::render::Renderer::new(&gpu, relief::render::OFFSCREEN_FORMAT).expect("renderer");
+    let assets = relief::app::scenes::DemoAssets::bundled();
+    let mesh = renderer.add_mesh(&gpu, &assets.cube_mesh().expect("cube"));
+    let textures =
+        relief::material::MaterialTextures::load(&assets.rock_material(), "rock").expect("rock");
+    let material = renderer.add_material_textures(
+        &gpu,
+        textures,
+        relief::material::ParallaxParams::default(),
+        relief::render::Specular::default(),
+    );
+    let target = OffscreenTarget::new(&gpu, 64, 64).expect("target");
+    let draw = |transform| DrawItem {
+        mesh,
+        material,
+        submesh: None,
+        transform,
+        method: ShadingMethod::NormalMapped,
+    };
+    // `draws` draws, the last one the visible cube turned by `turn` radians.
+    let mut draw_frame = |renderer: &mut relief::render::Renderer, draws: usize, turn: f32| {
+        // Far to the side of the view: nothing of them is drawn.
+        let hidden = glam::Mat4::from_translation(glam::Vec3::new(500.0, 0.0, 0.0));
+        let mut items = vec![draw(hidden); draws - 1];
+        items.push(draw(glam::Mat4::from_rotation_y(turn)));
+        let scene = FrameScene {
+            camera: Camera {
+                eye: glam::Vec3::new(1.4, 1.1, 1.7),
+                target: glam::Vec3::ZERO,
+                fov_y: 0.9,
+                near: 0.05,
+                far: 20.0,
+            },
+            light: PointLight {
+                position: glam::Vec3::splat(3.0),
+                color: glam::Vec3::ONE,
+                ambient: 0.1,
+                kind: LightKind::Point,
+            },
+            draws: items,
+            clear_color: [0.1, 0.1, 0.15],
+            view: relief_render::views::ViewMode::Single,
+        };
+        let report = renderer
+            .render(
+                &gpu,
+                &scene,
+                FrameTarget {
+                    view: &target.view,
+                    size: target.size,
+                },
+                None,
+            )
+            .expect("renders");
+        (report.passes, target.read(&gpu).expect("reads back"))
+    };
+    let (_, forward) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS, 0.0);
+    let (_, forward_past) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS + 1, 0.6);
+    renderer.set_shading_path(ShadingPath::Compute);
+    let (passes, at_limit) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS, 0.0);
+    assert_eq!(passes, ["gbuffer", "shade", "blit"]);
+    let (mean, _) = flip_error(&forward, &at_limit);
+    assert!(
+        mean <= 0.01,
+        "the last draw's cube differs (FLIP mean {mean:.4})"
+    );
+    // The cube turned, so a frame that lost its pixels would keep the last one's or none.
+    let (passes, past) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS + 1, 0.6);
+    let (mean, _) = flip_error(&forward_past, &past);
+    assert!(mean <= 0.01, "FLIP mean {mean:.4}");
+    assert_eq!(passes, ["surface"], "one draw past the field's range");
+}

@@ -114,6 +114,11 @@ impl std::str::FromStr for Attributes {
     }
 }
 
+/// The most draws a frame may have for the G-buffer: its draw field is the draw's index + 1 in
+/// 16 bits (`gbuffer_pack` in `shaders/visibility.wgsl`). A frame with more takes the forward
+/// path (the visibility buffer's draw field has 32 bits).
+pub const GBUFFER_MAX_DRAWS: usize = 0xFFFF;
+
 /// The storage buffers `cs_shade_visibility` binds: the draws' entries, the tile lists, the
 /// mesh's vertices and indices, and the object slots (for each pixel's transform).
 pub const VISIBILITY_STORAGE_BUFFERS: u32 = 5;

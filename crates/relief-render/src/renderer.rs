@@ -141,6 +141,8 @@ pub struct Renderer {
     pub(crate) attributes: Attributes,
     /// Why this device cannot run the visibility buffer, if it cannot.
     pub(crate) visibility_unavailable: Option<String>,
+    /// Whether the warning that a frame had too many draws for the G-buffer was given.
+    pub(crate) warned_gbuffer_draws: bool,
     /// The largest storage buffer binding, which a mesh must fit for the visibility buffer.
     pub(crate) max_storage_binding: u64,
     pub(crate) compute_uniform: wgpu::Buffer,
@@ -304,6 +306,7 @@ impl Renderer {
             path: ShadingPath::Forward,
             attributes: Attributes::GBuffer,
             visibility_unavailable: crate::compute_path::visibility_unavailable(device),
+            warned_gbuffer_draws: false,
             max_storage_binding: device.limits().max_storage_buffer_binding_size,
             compute_uniform: device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("compute shading params"),
@@ -395,6 +398,29 @@ impl Renderer {
     /// Why the visibility buffer cannot run on this device (`None`: it can).
     pub fn visibility_unavailable(&self) -> Option<&str> {
         self.visibility_unavailable.as_deref()
+    }
+
+    /// The path a frame of `items` takes: the one chosen, but forward where the compute path's
+    /// raster pass cannot tell its draws apart (more than
+    /// [`GBUFFER_MAX_DRAWS`](crate::compute_path::GBUFFER_MAX_DRAWS) on the G-buffer), with a
+    /// warning the first time.
+    pub(crate) fn frame_path(&mut self, items: &[DrawItem]) -> ShadingPath {
+        let too_many = items.len() > crate::compute_path::GBUFFER_MAX_DRAWS
+            && self.frame_attributes(items) == Attributes::GBuffer;
+        if self.path != ShadingPath::Compute || !too_many {
+            return self.path;
+        }
+        if !self.warned_gbuffer_draws {
+            self.warned_gbuffer_draws = true;
+            log::warn!(
+                "compute path: {} draws are more than the G-buffer's draw field holds ({}): these \
+                 frames take the forward path (the visibility buffer holds them: --attributes \
+                 visibility)",
+                items.len(),
+                crate::compute_path::GBUFFER_MAX_DRAWS
+            );
+        }
+        ShadingPath::Forward
     }
 
     /// The attributes a frame of `items` uses: the visibility buffer when asked for, the device
@@ -640,7 +666,7 @@ impl Renderer {
         let mut report = FrameReport::default();
         let started = std::time::Instant::now();
         self.reserve_objects(gpu, scene.draws.len());
-        let path = self.path;
+        let path = self.frame_path(&scene.draws);
         let draws = self.prepare_group(
             gpu,
             scene,
@@ -661,7 +687,7 @@ impl Renderer {
         }
 
         // The compute path runs when chosen and some draw's method can take it.
-        let compute = self.path == ShadingPath::Compute && draws.iter().any(computed);
+        let compute = path == ShadingPath::Compute && draws.iter().any(computed);
         let forward_draws = !compute || draws.iter().any(|draw| !computed(draw));
         // A target of the result's own format takes a copy; others need the blit's shader.
         let copy = compute && crate::compute_path::copies_into(target.view.texture());
