@@ -517,7 +517,7 @@ fn a_frame_past_the_gbuffers_draw_field_takes_the_forward_path() {
         method: ShadingMethod::NormalMapped,
     };
     // `draws` draws, the last one the visible cube turned by `turn` radians.
-    let mut draw_frame = |renderer: &mut relief::render::Renderer, draws: usize, turn: f32| {
+    let draw_frame = |renderer: &mut relief::render::Renderer, draws: usize, turn: f32| {
         // Far to the side of the view: nothing of them is drawn.
         let hidden = glam::Mat4::from_translation(glam::Vec3::new(500.0, 0.0, 0.0));
         let mut items = vec![draw(hidden); draws - 1];
