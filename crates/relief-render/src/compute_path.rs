@@ -22,7 +22,8 @@
 //! hole shows the background instead of the surface behind; the pixel depth offset is not
 //! written (the depth test ran in the raster pass); draws whose method has no compute entry in
 //! its row (the reference, whose work is geometry) are drawn by the forward pass on top, against
-//! the G-buffer's depth.
+//! the G-buffer's depth; a frame of more than [`GBUFFER_MAX_DRAWS`] draws on the G-buffer takes
+//! the forward path (its draw field has 16 bits).
 
 use std::collections::HashMap;
 
