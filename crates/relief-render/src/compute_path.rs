@@ -189,7 +189,7 @@ impl ComputeShadeUniform {
     }
 }
 
-/// The WGSL mirror of [`ComputeShadeUniform`], checked by a test against `compute.wgsl`.
+/// The WGSL mirror of `ComputeShadeUniform`, checked by a test against `compute.wgsl`.
 pub const COMPUTE_SHADE_FIELDS: [(&str, usize); 3] = [
     (
         "inverse_view_proj",

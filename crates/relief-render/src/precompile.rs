@@ -3,7 +3,7 @@
 //!
 //! wgpu compiles a pipeline synchronously inside `create_render_pipeline` /
 //! `create_compute_pipeline`, the driver's compiler included. The render pipelines are created on
-//! several threads at once ([`PipelineCache::prepare_parallel`](crate::pipeline::PipelineCache));
+//! several threads at once (`PipelineCache::prepare_parallel`);
 //! `docs/benchmarks.md` has what that saves on lavapipe.
 
 use relief_material::{Effects, ShadingMethod};

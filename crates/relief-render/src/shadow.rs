@@ -1,6 +1,6 @@
 //! The shadow map of the reference's self-shadowing: the light's view of the scene, its uniform
 //! buffers and the bind group the shaded pass reads it through. The pass itself is
-//! [`crate::frame::ShadowPass`], planned only when a draw reads the shadow map.
+//! `crate::frame::ShadowPass`, planned only when a draw reads the shadow map.
 
 use glam::{Mat4, Vec3};
 
