@@ -307,6 +307,18 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     assert_eq!(compute["path"]["name"], "compute");
     assert_eq!(compute["path"]["reason"], "compute: asked for with --path");
     assert_eq!(names(&compute["passes"]), ["gbuffer", "shade", "blit"]);
+    // The shading pass says how it was dispatched: 400 instanced cubes are one dispatch.
+    let grid =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/cube_grid.toml");
+    let grid = plan_json(&[grid.to_str().expect("utf-8 path"), "--path", "compute"]);
+    let shade = &grid["passes"][1];
+    assert_eq!(shade["name"], "shade");
+    assert!(
+        shade["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("1 dispatch for 400 draws")),
+        "{shade}"
+    );
     let transients = compute["transients"].as_array().expect("transients");
     let gbuffer = transients
         .iter()

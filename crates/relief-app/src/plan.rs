@@ -139,7 +139,7 @@ fn slot_id(slot: TextureSlot) -> &'static str {
     }
 }
 
-fn pass_reason(pass: &str, draws: usize, path_reason: &str) -> String {
+fn pass_reason(pass: &str, report: &FrameReport, draws: usize, path_reason: &str) -> String {
     use relief_render::compute_path::{
         BLIT_PASS, COPY_PASS, GBUFFER_PASS, SHADE_PASS, VISIBILITY_PASS,
     };
@@ -153,7 +153,20 @@ fn pass_reason(pass: &str, draws: usize, path_reason: &str) -> String {
             "compute path ({path_reason}): the visibility buffer (draw and triangle) of {draws} \
              objects"
         ),
-        SHADE_PASS => "compute path: each method per pixel in a compute pass".into(),
+        SHADE_PASS => {
+            let tiles = report.compute_tiles;
+            let dispatches = tiles.listed + tiles.by_bounds;
+            format!(
+                "compute path: each method per pixel in a compute pass, {dispatches} dispatch{} \
+                 for {} draw{} (one per batch of instanced draws; {} over listed tiles, {} over \
+                 their bounds)",
+                if dispatches == 1 { "" } else { "es" },
+                tiles.draws,
+                if tiles.draws == 1 { "" } else { "s" },
+                tiles.listed,
+                tiles.by_bounds
+            )
+        }
         BLIT_PASS => "compute path: the compute pass's result into the frame's format".into(),
         COPY_PASS => {
             "compute path: the compute pass's result copied into the frame (the same format)".into()
@@ -187,7 +200,7 @@ pub fn build(
         .iter()
         .map(|pass| Reasoned {
             name: pass.clone(),
-            reason: pass_reason(pass, scene.draws.len(), path.1),
+            reason: pass_reason(pass, report, scene.draws.len(), path.1),
         })
         .collect();
     let ran = |name: &str| report.passes.iter().any(|p| p == name);
