@@ -581,3 +581,63 @@ fn a_frame_past_the_gbuffers_draw_field_takes_the_forward_path() {
     assert!(mean <= 0.01, "FLIP mean {mean:.4}");
     assert_eq!(passes, ["surface"], "one draw past the field's range");
 }
+
+/// On a device with WebGPU's downlevel minimum of four storage buffers a stage, the visibility
+/// buffer (which binds five) is unavailable with the reason given, the compute path keeps the
+/// G-buffer, and every method's cube still draws the forward path's picture (any binding over
+/// the limit would be a validation error, which panics the test).
+#[test]
+fn a_device_with_four_storage_buffers_keeps_the_gbuffer() {
+    let Some(full) = super::support::gpu() else {
+        return;
+    };
+    let adapter = full.adapter.clone();
+    let features =
+        adapter.features() & (wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::PRIMITIVE_INDEX);
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("four storage buffers"),
+        required_features: features,
+        required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+        ..Default::default()
+    }))
+    .expect("a downlevel device");
+    assert_eq!(device.limits().max_storage_buffers_per_shader_stage, 4);
+    let gpu = relief::render::GpuContext {
+        instance: full.instance.clone(),
+        adapter,
+        device,
+        queue,
+        timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
+    };
+    let mut app = super::support::app_on(gpu);
+    app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())
+        .expect("bundled assets load");
+    let reason = app.renderer.visibility_unavailable().map(str::to_owned);
+    // Where the adapter has the primitive index, the storage buffers are what is missing.
+    let why = if features.contains(wgpu::Features::PRIMITIVE_INDEX) {
+        "storage buffers"
+    } else {
+        "PRIMITIVE_INDEX"
+    };
+    assert!(
+        reason.as_deref().is_some_and(|r| r.contains(why)),
+        "{reason:?}"
+    );
+    app.renderer.set_compute_attributes(Attributes::Visibility);
+    let target = OffscreenTarget::new(&app.gpu, 96, 96).expect("offscreen target");
+    for &method in ShadingMethod::ALL {
+        app.set_method(method);
+        app.update(0.0);
+        app.renderer.set_shading_path(ShadingPath::Forward);
+        let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
+        app.renderer.set_shading_path(ShadingPath::Compute);
+        let (compute, _) = render_to_pixels(&mut app, &target).expect("compute frame");
+        let passes = &app.last_report().passes;
+        assert!(
+            !passes.iter().any(|p| p == "visibility"),
+            "{method}: {passes:?}"
+        );
+        let (mean, _) = flip_error(&forward, &compute);
+        assert!(mean <= 0.01, "{method}: FLIP mean {mean:.4}");
+    }
+}
