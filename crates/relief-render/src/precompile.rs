@@ -119,7 +119,7 @@ impl Renderer {
             self.pipelines
                 .prepare_compute(&gpu.device, &self.layouts, key);
         }
-        // Frames of the result's own format copy it (`compute_path::copies_into`; offscreen
+        // Frames of the result's own format copy it (`compute_passes::copies_into`; offscreen
         // targets take copies): only other formats need the blit.
         let format = self.pipelines.formats().color;
         if !computed.is_empty() && format != crate::compute_path::SHADED_FORMAT {

@@ -6,10 +6,10 @@ use relief_mesh::Mesh;
 use relief_mesh::displace::GridSteps;
 
 use crate::RenderError;
+use crate::compute_passes::{BlitPass, CopyPass, ShadePass};
 use crate::compute_path::{
-    Attributes, BLIT_PASS, BlitPass, COPY_PASS, ComputeBindGroups, ComputeFrame,
-    ComputeShadeUniform, CopyPass, GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, ShadePass,
-    VISIBILITY_IDS, computed,
+    Attributes, BLIT_PASS, COPY_PASS, ComputeBindGroups, ComputeFrame, ComputeShadeUniform,
+    GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, VISIBILITY_IDS, computed,
 };
 use crate::frame::{
     DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SHADOW_MAP,
@@ -690,7 +690,7 @@ impl Renderer {
         let compute = path == ShadingPath::Compute && draws.iter().any(computed);
         let forward_draws = !compute || draws.iter().any(|draw| !computed(draw));
         // A target of the result's own format takes a copy; others need the blit's shader.
-        let copy = compute && crate::compute_path::copies_into(target.view.texture());
+        let copy = compute && crate::compute_passes::copies_into(target.view.texture());
         let rects = if compute {
             if !copy {
                 self.pipelines
@@ -797,7 +797,7 @@ impl Renderer {
             );
             if compute {
                 let (name, node) =
-                    crate::compute_path::raster_node(self.pipelines.compute.attributes);
+                    crate::compute_passes::raster_node(self.pipelines.compute.attributes);
                 nodes.insert(name, node);
                 nodes.insert(SHADE_PASS.to_owned(), Box::new(ShadePass));
                 if copy {
@@ -897,11 +897,11 @@ impl Renderer {
         let batches = crate::frame::batch_ranges(draws);
         let mut planned = crate::compute_tiles::plan(&rects, batches, size);
         // The first triangle of each draw's index span: the visibility buffer's triangle index
-        // counts from it (`compute_path::index_span`).
+        // counts from it (`compute_passes::index_span`).
         for (entry, draw) in planned.iter_mut().zip(draws) {
             let ranges = self.meshes[draw.mesh].index_ranges(draw.submesh);
             entry.tiles[2] =
-                crate::compute_path::index_span(&ranges).map_or(0, |span| span.start / 3);
+                crate::compute_passes::index_span(&ranges).map_or(0, |span| span.start / 3);
         }
         self.compute_tiles.write(&gpu.device, &gpu.queue, &planned);
         planned
@@ -990,7 +990,7 @@ impl Renderer {
                 buffer(13, &tiles.args),
             ],
         });
-        // Prepared by the frame unless its result is copied (`compute_path::copies_into`).
+        // Prepared by the frame unless its result is copied (`compute_passes::copies_into`).
         let blit = self
             .pipelines
             .compute

@@ -824,7 +824,7 @@ impl Renderer {
             if let Some(blit) = &blit_group {
                 nodes.insert(
                     VIEW_BLIT_PASS.to_owned(),
-                    Box::new(crate::compute_path::BlitPass {
+                    Box::new(crate::compute_passes::BlitPass {
                         name: VIEW_BLIT_PASS,
                         source: Some(blit),
                     }),
@@ -833,11 +833,11 @@ impl Renderer {
             nodes.insert(OVERLAY_PASS.to_owned(), Box::new(OverlayNode));
             if compute_steps {
                 let (name, node) =
-                    crate::compute_path::raster_node(self.pipelines.compute.attributes);
+                    crate::compute_passes::raster_node(self.pipelines.compute.attributes);
                 nodes.insert(name, node);
                 nodes.insert(
                     crate::compute_path::SHADE_PASS.to_owned(),
-                    Box::new(crate::compute_path::ShadePass),
+                    Box::new(crate::compute_passes::ShadePass),
                 );
             }
             let [r, g, b] = scene.clear_color;

@@ -1,0 +1,274 @@
+//! The compute shading path's render-graph nodes (declared by `compute_path::declare_passes`
+//! and the frame's graph): the thin raster pass (G-buffer or visibility buffer), the shading pass
+//! (`cs_tiles`, `cs_tile_args`, then one `cs_shade` dispatch per batch), and the pass that brings
+//! the result into the frame: a plain copy where the frame has the result's format, a blit
+//! otherwise. What the path is and why lives in `compute_path`; this file records its commands.
+
+use relief_graph::{GraphError, PassNode, Resources};
+
+use crate::compute_path::{
+    Attributes, COPY_PASS, GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, SHADED_FORMAT, VISIBILITY_IDS,
+    computed,
+};
+use crate::frame::{FRAME, FrameContext};
+
+/// The raster pass's name and node for `attributes` (the frame's and the steps view's graphs).
+pub(crate) fn raster_node<'a, 'o>(
+    attributes: Attributes,
+) -> (String, Box<dyn PassNode<FrameContext<'a, 'o>> + 'a>) {
+    (
+        attributes.raster_pass().to_owned(),
+        Box::new(RasterPass { attributes }),
+    )
+}
+
+/// The thin raster pass: the G-buffer or the visibility buffer, and depth.
+pub(crate) struct RasterPass {
+    pub(crate) attributes: Attributes,
+}
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for RasterPass {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let attachment = |view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    // Zero: draw index 0, no geometry.
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })
+        };
+        let targets = match self.attributes {
+            Attributes::GBuffer => vec![
+                attachment(resources.view(GBUFFER_A)?),
+                attachment(resources.view(GBUFFER_B)?),
+            ],
+            Attributes::Visibility => vec![attachment(resources.view(VISIBILITY_IDS)?)],
+        };
+        let name = self.attributes.raster_pass();
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(name),
+            color_attachments: &targets,
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: resources.view(crate::frame::DEPTH)?,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: context.timer.render_pass_writes(name),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, context.frame_bind_group, &[]);
+        // One instanced call per run of consecutive draws of one mesh, submesh, material and
+        // variant (`frame::batches`): the vertex stage reads each draw's transform at its
+        // instance index (its slot), and the fragment stage its index from it (`draw_index`).
+        for batch in crate::frame::batches(context.draws) {
+            let draw = &batch[0];
+            if !computed(draw) {
+                continue;
+            }
+            let Some(pipeline) = context.pipelines.compute.raster(draw.key.layout) else {
+                continue;
+            };
+            let mesh = &context.meshes[draw.mesh];
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            let instances = draw.slot()..draw.slot() + batch.len() as u32;
+            match self.attributes {
+                Attributes::GBuffer => {
+                    for range in mesh.index_ranges(draw.submesh) {
+                        pass.draw_indexed(range, 0, instances.clone());
+                    }
+                }
+                // One call over the draw's span, so the primitive index (which restarts at each
+                // instance) counts the triangles from its first (`ComputeDraw::tiles[2]`).
+                Attributes::Visibility => {
+                    if let Some(span) = index_span(&mesh.index_ranges(draw.submesh)) {
+                        pass.draw_indexed(span, 0, instances);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The one range holding `ranges` (a draw's submeshes). A mesh's submeshes cover its index list
+/// (`relief_mesh::Mesh::submeshes`), so a draw of every submesh is the whole list and a draw of
+/// one is its range: the span holds no index the draw does not draw.
+pub(crate) fn index_span(ranges: &[std::ops::Range<u32>]) -> Option<std::ops::Range<u32>> {
+    let start = ranges.iter().map(|r| r.start).min()?;
+    let end = ranges.iter().map(|r| r.end).max()?;
+    Some(start..end)
+}
+
+pub(crate) struct ShadePass;
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        _resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let Some(frame) = &context.compute else {
+            return Ok(());
+        };
+        encoder.clear_buffer(&frame.tiles.counts, 0, None);
+        encoder.clear_buffer(&frame.tiles.list, 0, None);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(SHADE_PASS),
+            timestamp_writes: context.timer.compute_pass_writes(SHADE_PASS),
+        });
+        // The background and each draw's tile list, then each list's dispatch size.
+        if let Some((tiles, args)) = &context.pipelines.compute.tiles {
+            pass.set_bind_group(3, &frame.groups.tiles, &[]);
+            pass.set_pipeline(tiles);
+            let tile = crate::compute_tiles::TILE;
+            // An invocation per tile row: 8 tile columns × 8 rows a workgroup.
+            let columns = frame.size.0.div_ceil(tile);
+            pass.dispatch_workgroups(columns.div_ceil(8), frame.size.1.div_ceil(8), 1);
+            pass.set_pipeline(args);
+            pass.dispatch_workgroups((frame.draws.len() as u32).div_ceil(64).max(1), 1, 1);
+        }
+        pass.set_bind_group(0, context.frame_bind_group, &[]);
+        if let Some(shade) = &frame.groups.shade {
+            pass.set_bind_group(3, shade, &[]);
+        }
+        let visibility = frame.groups.attributes == Attributes::Visibility;
+        // One dispatch per batch, at its first draw: its object block is the one the method
+        // functions read (what they read of it is the batch's, `frame::batches`), and each pixel
+        // finds its own draw in the G-buffer or the visibility buffer.
+        for (index, draw) in context.draws.iter().enumerate() {
+            let Some(entry) = frame.draws.get(index) else {
+                continue;
+            };
+            if !computed(draw) || !entry.leads(index) || entry.is_empty() {
+                continue;
+            }
+            let (Some(pipeline), Some(material)) = (
+                context.pipelines.compute.shade(draw.key),
+                context.materials[draw.material].bind_group(draw.key.method),
+            ) else {
+                continue;
+            };
+            if visibility {
+                // The batch's mesh as storage.
+                let Some(group) = frame.groups.visibility.get(&draw.mesh) else {
+                    continue;
+                };
+                pass.set_bind_group(3, group, &[]);
+            }
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(1, context.object_bind_group, &[draw.object_offset]);
+            pass.set_bind_group(2, material, &[]);
+            if entry.listed() {
+                pass.dispatch_workgroups_indirect(&frame.tiles.args, index as u64 * 12);
+            } else {
+                let [x0, y0, x1, y1] = entry.rect;
+                pass.dispatch_workgroups((x1 - x0).div_ceil(8), (y1 - y0).div_ceil(8), 1);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Whether the compute path's result reaches `target` by a plain copy, with no shader: it has the
+/// result's format and takes copies (probe and step records; the lit colour's sRGB targets need
+/// the blit's encode).
+pub(crate) fn copies_into(target: &wgpu::Texture) -> bool {
+    target.format() == SHADED_FORMAT
+        && target.usage().contains(wgpu::TextureUsages::COPY_DST)
+        && target.sample_count() == 1
+        && target.mip_level_count() == 1
+}
+
+/// The compute path's result copied into a frame of its own format ([`copies_into`]): a
+/// transfer, not a full-screen fragment pass, which matters where fragment work runs on a few
+/// of the chip's units. Timed where the device can write timestamps between passes.
+pub(crate) struct CopyPass;
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for CopyPass {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let source = resources.view(SHADED)?.texture();
+        let target = resources.view(FRAME)?.texture();
+        let end = context.timer.encoder_start(encoder, COPY_PASS);
+        encoder.copy_texture_to_texture(
+            source.as_image_copy(),
+            target.as_image_copy(),
+            wgpu::Extent3d {
+                width: source.width().min(target.width()),
+                height: source.height().min(target.height()),
+                depth_or_array_layers: 1,
+            },
+        );
+        context.timer.encoder_end(encoder, end);
+        Ok(())
+    }
+}
+
+/// A full-frame copy into the frame's format: of the compute path's result (`source: None`, its
+/// blit binding from the frame's [`ComputeFrame`]) or of a compare view's image.
+pub(crate) struct BlitPass<'b> {
+    pub(crate) name: &'static str,
+    pub(crate) source: Option<&'b wgpu::BindGroup>,
+}
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for BlitPass<'a> {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let format = context.pipelines.formats().color;
+        let source = match (self.source, &context.compute) {
+            (Some(source), _) => source,
+            (None, Some(frame)) => match &frame.groups.blit {
+                Some(blit) => blit,
+                None => return Ok(()),
+            },
+            (None, None) => return Ok(()),
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(self.name),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: resources.view(FRAME)?,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(context.clear_color),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: context.timer.render_pass_writes(self.name),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if let Some((pipeline, _)) = context.pipelines.compute.blit(format) {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, source, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        Ok(())
+    }
+}
