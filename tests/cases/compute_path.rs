@@ -10,18 +10,29 @@ use relief::render::method::ShadingPath;
 
 use super::support::{assert_matches_reference, demo_app, flip_error};
 
+/// `method`'s frame of `app`'s scene on the forward path, then on the compute path (left chosen
+/// after): the compute frame and the FLIP mean and 99th percentile between the two.
+fn on_both_paths(
+    app: &mut relief::app::App,
+    target: &OffscreenTarget,
+    method: ShadingMethod,
+) -> (relief::render::Pixels, f32, f32) {
+    app.set_method(method);
+    app.update(0.0);
+    app.renderer.set_shading_path(ShadingPath::Forward);
+    let (forward, _) = render_to_pixels(app, target).expect("forward frame");
+    app.renderer.set_shading_path(ShadingPath::Compute);
+    let (compute, _) = render_to_pixels(app, target).expect("compute frame");
+    let (mean, p99) = flip_error(&forward, &compute);
+    (compute, mean, p99)
+}
+
 #[test]
 fn every_method_draws_the_same_cube_on_both_paths() {
     let Some(mut app) = demo_app() else { return };
     let target = OffscreenTarget::new(&app.gpu, 192, 192).expect("offscreen target");
     for &method in ShadingMethod::ALL {
-        app.set_method(method);
-        app.update(0.0);
-        app.renderer.set_shading_path(ShadingPath::Forward);
-        let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
-        app.renderer.set_shading_path(ShadingPath::Compute);
-        let (compute, report) = render_to_pixels(&mut app, &target).expect("compute frame");
-        let (mean, p99) = flip_error(&forward, &compute);
+        let (compute, mean, p99) = on_both_paths(&mut app, &target, method);
         println!("{method}: forward vs compute FLIP mean {mean:.5}, p99 {p99:.4}");
         assert!(
             mean <= 0.01,
@@ -29,7 +40,6 @@ fn every_method_draws_the_same_cube_on_both_paths() {
         );
         // The golden image of the forward path holds for the compute path too.
         assert_matches_reference(&format!("cube_{}", method.id()), &compute, 0.02, 0.3);
-        let _ = report;
     }
     app.renderer.set_shading_path(ShadingPath::Forward);
 }
@@ -47,12 +57,7 @@ fn every_method_draws_the_same_cube_through_the_visibility_buffer() {
     let target = OffscreenTarget::new(&app.gpu, 160, 160).expect("offscreen target");
     app.renderer.set_compute_attributes(Attributes::Visibility);
     for &method in ShadingMethod::ALL {
-        app.set_method(method);
-        app.update(0.0);
-        app.renderer.set_shading_path(ShadingPath::Forward);
-        let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
-        app.renderer.set_shading_path(ShadingPath::Compute);
-        let (compute, _) = render_to_pixels(&mut app, &target).expect("visibility frame");
+        let (_, mean, p99) = on_both_paths(&mut app, &target, method);
         let report = app.last_report();
         if method != ShadingMethod::Reference {
             assert!(
@@ -62,7 +67,6 @@ fn every_method_draws_the_same_cube_through_the_visibility_buffer() {
                 report.passes
             );
         }
-        let (mean, p99) = flip_error(&forward, &compute);
         println!("{method}: forward vs visibility FLIP mean {mean:.5}, p99 {p99:.4}");
         assert!(
             mean <= 0.01,
@@ -503,8 +507,8 @@ fn probe_records_are_copied_into_a_target_of_their_own_format() {
 /// losing its last draw's pixels (index + 1 = 65,536 would read as "no geometry").
 #[test]
 fn a_frame_past_the_gbuffers_draw_field_takes_the_forward_path() {
+    use relief::render::DrawItem;
     use relief::render::compute_path::GBUFFER_MAX_DRAWS;
-    use relief::render::{Camera, DrawItem, FrameScene, FrameTarget, LightKind, PointLight};
     let Some(gpu) = super::support::gpu() else {
         return;
     };
@@ -534,35 +538,9 @@ fn a_frame_past_the_gbuffers_draw_field_takes_the_forward_path() {
         let hidden = glam::Mat4::from_translation(glam::Vec3::new(500.0, 0.0, 0.0));
         let mut items = vec![draw(hidden); draws - 1];
         items.push(draw(glam::Mat4::from_rotation_y(turn)));
-        let scene = FrameScene {
-            camera: Camera {
-                eye: glam::Vec3::new(1.4, 1.1, 1.7),
-                target: glam::Vec3::ZERO,
-                fov_y: 0.9,
-                near: 0.05,
-                far: 20.0,
-            },
-            light: PointLight {
-                position: glam::Vec3::splat(3.0),
-                color: glam::Vec3::ONE,
-                ambient: 0.1,
-                kind: LightKind::Point,
-            },
-            draws: items,
-            clear_color: [0.1, 0.1, 0.15],
-            view: relief_render::views::ViewMode::Single,
-        };
-        let report = renderer
-            .render(
-                &gpu,
-                &scene,
-                FrameTarget {
-                    view: &target.view,
-                    size: target.size,
-                },
-                None,
-            )
-            .expect("renders");
+        let scene =
+            super::support::cube_scene(glam::Vec3::new(1.4, 1.1, 1.7), items, [0.1, 0.1, 0.15]);
+        let report = super::support::render_into(renderer, &gpu, &scene, &target);
         (report.passes, target.read(&gpu).expect("reads back"))
     };
     let (_, forward) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS, 0.0);
@@ -626,18 +604,12 @@ fn a_device_with_four_storage_buffers_keeps_the_gbuffer() {
     app.renderer.set_compute_attributes(Attributes::Visibility);
     let target = OffscreenTarget::new(&app.gpu, 96, 96).expect("offscreen target");
     for &method in ShadingMethod::ALL {
-        app.set_method(method);
-        app.update(0.0);
-        app.renderer.set_shading_path(ShadingPath::Forward);
-        let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
-        app.renderer.set_shading_path(ShadingPath::Compute);
-        let (compute, _) = render_to_pixels(&mut app, &target).expect("compute frame");
+        let (_, mean, _) = on_both_paths(&mut app, &target, method);
         let passes = &app.last_report().passes;
         assert!(
             !passes.iter().any(|p| p == "visibility"),
             "{method}: {passes:?}"
         );
-        let (mean, _) = flip_error(&forward, &compute);
         assert!(mean <= 0.01, "{method}: FLIP mean {mean:.4}");
     }
 }

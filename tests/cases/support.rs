@@ -32,6 +32,54 @@ pub fn gpu() -> Option<GpuContext> {
     }
 }
 
+/// The cube probes' frame: `draws` seen from `eye` towards the origin, lit by a point light at
+/// (3, 3, 3), the single view.
+pub fn cube_scene(
+    eye: glam::Vec3,
+    draws: Vec<relief::render::DrawItem>,
+    clear_color: [f64; 3],
+) -> relief::render::FrameScene {
+    use relief::render::{Camera, FrameScene, LightKind, PointLight};
+    FrameScene {
+        camera: Camera {
+            eye,
+            target: glam::Vec3::ZERO,
+            fov_y: 0.9,
+            near: 0.05,
+            far: 20.0,
+        },
+        light: PointLight {
+            position: glam::Vec3::splat(3.0),
+            color: glam::Vec3::ONE,
+            ambient: 0.1,
+            kind: LightKind::Point,
+        },
+        draws,
+        clear_color,
+        view: relief_render::views::ViewMode::Single,
+    }
+}
+
+/// Draws `scene` with `renderer` into `target`.
+pub fn render_into(
+    renderer: &mut relief::render::Renderer,
+    gpu: &GpuContext,
+    scene: &relief::render::FrameScene,
+    target: &relief::render::OffscreenTarget,
+) -> relief::render::FrameReport {
+    renderer
+        .render(
+            gpu,
+            scene,
+            relief::render::FrameTarget {
+                view: &target.view,
+                size: target.size,
+            },
+            None,
+        )
+        .expect("renders")
+}
+
 /// An app with an empty world drawing offscreen on `gpu`.
 pub fn app_on(gpu: GpuContext) -> App {
     let keymap = load_keymap(None).expect("the bundled key map parses");
@@ -314,46 +362,18 @@ impl CubeProbe {
         method: relief::material::ShadingMethod,
         effects: relief::material::Effects,
     ) -> Vec<[f32; 4]> {
-        use relief::render::{Camera, DrawItem, FrameScene, FrameTarget, PointLight};
         self.renderer
             .set_effects(self.material, effects)
             .expect("material exists");
-        let scene = FrameScene {
-            camera: Camera {
-                eye: self.eye,
-                target: glam::Vec3::ZERO,
-                fov_y: 0.9,
-                near: 0.05,
-                far: 20.0,
-            },
-            light: PointLight {
-                position: glam::Vec3::splat(3.0),
-                color: glam::Vec3::ONE,
-                ambient: 0.1,
-                kind: relief::render::LightKind::Point,
-            },
-            draws: vec![DrawItem {
-                mesh: self.mesh,
-                material: self.material,
-                submesh: None,
-                transform: glam::Mat4::IDENTITY,
-                method,
-            }],
-            clear_color: [0.0; 3],
-            view: relief_render::views::ViewMode::Single,
+        let draw = relief::render::DrawItem {
+            mesh: self.mesh,
+            material: self.material,
+            submesh: None,
+            transform: glam::Mat4::IDENTITY,
+            method,
         };
-        self.report = self
-            .renderer
-            .render(
-                &self.gpu,
-                &scene,
-                FrameTarget {
-                    view: &self.target.view,
-                    size: self.target.size,
-                },
-                None,
-            )
-            .expect("renders");
+        let scene = cube_scene(self.eye, vec![draw], [0.0; 3]);
+        self.report = render_into(&mut self.renderer, &self.gpu, &scene, &self.target);
         self.target.read_rgba32f(&self.gpu).expect("reads back")
     }
 
