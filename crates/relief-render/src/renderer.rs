@@ -877,31 +877,57 @@ impl Renderer {
         let view_proj = scene
             .camera
             .view_projection(size.0 as f32 / size.1.max(1) as f32);
-        let rects: Vec<Option<[u32; 4]>> = draws
-            .iter()
-            .zip(&scene.draws)
-            .map(|(draw, item)| {
-                computed(draw).then(|| {
-                    let (lo, hi) = self.meshes[draw.mesh].bounds;
-                    let corners = (0..8).map(|c| {
-                        glam::Vec3::new(
-                            if c & 1 == 0 { lo.x } else { hi.x },
-                            if c & 2 == 0 { lo.y } else { hi.y },
-                            if c & 4 == 0 { lo.z } else { hi.z },
-                        )
-                    });
-                    crate::compute_path::pixel_rect(view_proj * item.transform, corners, size)
-                })
-            })
-            .collect();
-        let batches = crate::frame::batch_ranges(draws);
+        // A batch's draws share mesh, submesh and variant (`frame::batches`), and its dispatch
+        // covers the union of its draws' pixels: the batch's world bounds (each draw's mesh box
+        // transformed as centre and extents, a few operations a draw) are projected once. That
+        // rectangle holds every draw's own, a little wider where instances are rotated.
+        let batches: Vec<std::ops::Range<usize>> = crate::frame::batch_ranges(draws).collect();
+        let mut rects: Vec<Option<[u32; 4]>> = vec![None; draws.len()];
+        let mut first_triangles = vec![0; draws.len()];
+        for batch in &batches {
+            let lead = &draws[batch.start];
+            if !computed(lead) {
+                continue;
+            }
+            let mesh = &self.meshes[lead.mesh];
+            let (lo, hi) = mesh.bounds;
+            let (centre, extent) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+            let (mut world_lo, mut world_hi) = (
+                glam::Vec3::splat(f32::INFINITY),
+                glam::Vec3::splat(f32::NEG_INFINITY),
+            );
+            for item in &scene.draws[batch.clone()] {
+                let m = item.transform;
+                let at = m.transform_point3(centre);
+                let reach = m.x_axis.truncate().abs() * extent.x
+                    + m.y_axis.truncate().abs() * extent.y
+                    + m.z_axis.truncate().abs() * extent.z;
+                // NaN fails both comparisons: poison the box so the projection sees it.
+                if !(at.is_finite() && reach.is_finite()) {
+                    world_lo = glam::Vec3::NAN;
+                    break;
+                }
+                world_lo = world_lo.min(at - reach);
+                world_hi = world_hi.max(at + reach);
+            }
+            let corners: [glam::Vec3; 8] = std::array::from_fn(|c| {
+                glam::Vec3::new(
+                    if c & 1 == 0 { world_lo.x } else { world_hi.x },
+                    if c & 2 == 0 { world_lo.y } else { world_hi.y },
+                    if c & 4 == 0 { world_lo.z } else { world_hi.z },
+                )
+            });
+            let rect = crate::compute_path::pixel_rect(view_proj, corners, size);
+            // The first triangle of the draws' index span: the visibility buffer's triangle
+            // index counts from it (`compute_passes::index_span`).
+            let first = crate::compute_passes::index_span(&mesh.index_ranges(lead.submesh))
+                .map_or(0, |span| span.start / 3);
+            rects[batch.clone()].fill(Some(rect));
+            first_triangles[batch.clone()].fill(first);
+        }
         let mut planned = crate::compute_tiles::plan(&rects, batches, size);
-        // The first triangle of each draw's index span: the visibility buffer's triangle index
-        // counts from it (`compute_passes::index_span`).
-        for (entry, draw) in planned.iter_mut().zip(draws) {
-            let ranges = self.meshes[draw.mesh].index_ranges(draw.submesh);
-            entry.tiles[2] =
-                crate::compute_passes::index_span(&ranges).map_or(0, |span| span.start / 3);
+        for (entry, first) in planned.iter_mut().zip(first_triangles) {
+            entry.tiles[2] = first;
         }
         self.compute_tiles.write(&gpu.device, &gpu.queue, &planned);
         planned
