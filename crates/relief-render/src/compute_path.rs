@@ -687,6 +687,28 @@ pub(crate) fn declare_passes(
     );
 }
 
+/// The world box holding the mesh box `(lo, hi)` under every one of `transforms` (affine): each
+/// box carried as its centre and extents, a few operations a transform, so a batch of thousands
+/// of instances is projected once. `None` where a transform is not finite.
+pub(crate) fn world_bounds(
+    (lo, hi): (glam::Vec3, glam::Vec3),
+    transforms: impl IntoIterator<Item = glam::Mat4>,
+) -> Option<(glam::Vec3, glam::Vec3)> {
+    let (centre, extent) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+    let mut bounds = (glam::Vec3::INFINITY, glam::Vec3::NEG_INFINITY);
+    for m in transforms {
+        let at = m.transform_point3(centre);
+        let reach = m.x_axis.truncate().abs() * extent.x
+            + m.y_axis.truncate().abs() * extent.y
+            + m.z_axis.truncate().abs() * extent.z;
+        if !(at.is_finite() && reach.is_finite()) {
+            return None;
+        }
+        bounds = (bounds.0.min(at - reach), bounds.1.max(at + reach));
+    }
+    Some(bounds)
+}
+
 /// The pixels `corners` (object-space points) cover under `clip_from_object` in a `size` frame,
 /// `[x0, y0, x1, y1)`, one pixel wider each way for rasterisation's edges; the whole frame when a
 /// corner is at or behind the eye (its projection is unbounded).
@@ -725,4 +747,54 @@ pub(crate) fn pixel_rect(
         clamp(hi.x.ceil() + 1.0, size.0),
         clamp(hi.y.ceil() + 1.0, size.1),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{Mat4, Quat, Vec3};
+
+    use super::*;
+
+    #[test]
+    fn a_batchs_world_box_holds_each_of_its_draws_pixels() {
+        let mesh = (Vec3::splat(-0.5), Vec3::new(0.5, 1.0, 0.25));
+        let transforms: Vec<Mat4> = (0..6)
+            .map(|i| {
+                let i = i as f32;
+                Mat4::from_scale_rotation_translation(
+                    Vec3::new(0.4 + 0.1 * i, 0.6, 0.3 + 0.2 * i),
+                    Quat::from_euler(glam::EulerRot::XYZ, 0.3 * i, 0.7 * i, -0.2 * i),
+                    Vec3::new(1.3 * i - 3.0, 0.5 * i - 1.0, -0.8 * i),
+                )
+            })
+            .collect();
+        let view_proj = Mat4::perspective_rh(0.9, 1.5, 0.05, 50.0)
+            * Mat4::look_at_rh(Vec3::new(0.5, 2.0, 9.0), Vec3::ZERO, Vec3::Y);
+        let size = (300, 200);
+        let corners = |(lo, hi): (Vec3, Vec3)| -> [Vec3; 8] {
+            std::array::from_fn(|c| {
+                Vec3::new(
+                    if c & 1 == 0 { lo.x } else { hi.x },
+                    if c & 2 == 0 { lo.y } else { hi.y },
+                    if c & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+        };
+        let world = world_bounds(mesh, transforms.iter().copied()).expect("finite");
+        let batch = pixel_rect(view_proj, corners(world), size);
+        assert!(batch[2] > batch[0] && batch[3] > batch[1], "{batch:?}");
+        for transform in &transforms {
+            let own = pixel_rect(view_proj * *transform, corners(mesh), size);
+            assert!(
+                own[0] >= batch[0]
+                    && own[1] >= batch[1]
+                    && own[2] <= batch[2]
+                    && own[3] <= batch[3],
+                "{own:?} is not inside {batch:?}"
+            );
+        }
+        let mut broken = transforms.clone();
+        broken[3].w_axis.x = f32::NAN;
+        assert_eq!(world_bounds(mesh, broken), None);
+    }
 }

@@ -177,6 +177,17 @@ pub(crate) struct ObjectInputs {
 const _: () =
     assert!(OBJECT_UNIFORM_STRIDE == 16 * 16 && std::mem::size_of::<ObjectUniform>() <= 256);
 
+/// The 8 corners of the box `(lo, hi)`.
+fn box_corners((lo, hi): (glam::Vec3, glam::Vec3)) -> [glam::Vec3; 8] {
+    std::array::from_fn(|c| {
+        glam::Vec3::new(
+            if c & 1 == 0 { lo.x } else { hi.x },
+            if c & 2 == 0 { lo.y } else { hi.y },
+            if c & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
+}
+
 /// A uniform buffer holding one transform per draw at a dynamic offset, grown on demand; the
 /// same buffer is bound as storage for the surface vertex stages' instanced reads and the
 /// visibility buffer's per-pixel ones.
@@ -890,34 +901,12 @@ impl Renderer {
                 continue;
             }
             let mesh = &self.meshes[lead.mesh];
-            let (lo, hi) = mesh.bounds;
-            let (centre, extent) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
-            let (mut world_lo, mut world_hi) = (
-                glam::Vec3::splat(f32::INFINITY),
-                glam::Vec3::splat(f32::NEG_INFINITY),
-            );
-            for item in &scene.draws[batch.clone()] {
-                let m = item.transform;
-                let at = m.transform_point3(centre);
-                let reach = m.x_axis.truncate().abs() * extent.x
-                    + m.y_axis.truncate().abs() * extent.y
-                    + m.z_axis.truncate().abs() * extent.z;
-                // NaN fails both comparisons: poison the box so the projection sees it.
-                if !(at.is_finite() && reach.is_finite()) {
-                    world_lo = glam::Vec3::NAN;
-                    break;
-                }
-                world_lo = world_lo.min(at - reach);
-                world_hi = world_hi.max(at + reach);
-            }
-            let corners: [glam::Vec3; 8] = std::array::from_fn(|c| {
-                glam::Vec3::new(
-                    if c & 1 == 0 { world_lo.x } else { world_hi.x },
-                    if c & 2 == 0 { world_lo.y } else { world_hi.y },
-                    if c & 4 == 0 { world_lo.z } else { world_hi.z },
-                )
-            });
-            let rect = crate::compute_path::pixel_rect(view_proj, corners, size);
+            let transforms = scene.draws[batch.clone()].iter().map(|item| item.transform);
+            let rect = match crate::compute_path::world_bounds(mesh.bounds, transforms) {
+                Some(world) => crate::compute_path::pixel_rect(view_proj, box_corners(world), size),
+                // A transform that is not finite: its pixels could be anywhere.
+                None => [0, 0, size.0, size.1],
+            };
             // The first triangle of the draws' index span: the visibility buffer's triangle
             // index counts from it (`compute_passes::index_span`).
             let first = crate::compute_passes::index_span(&mesh.index_ranges(lead.submesh))
