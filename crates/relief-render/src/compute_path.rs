@@ -687,6 +687,17 @@ pub(crate) fn declare_passes(
     );
 }
 
+/// The 8 corners of the box `(lo, hi)`.
+pub(crate) fn box_corners((lo, hi): (glam::Vec3, glam::Vec3)) -> [glam::Vec3; 8] {
+    std::array::from_fn(|c| {
+        glam::Vec3::new(
+            if c & 1 == 0 { lo.x } else { hi.x },
+            if c & 2 == 0 { lo.y } else { hi.y },
+            if c & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
+}
+
 /// The world box holding the mesh box `(lo, hi)` under every one of `transforms` (affine): each
 /// box carried as its centre and extents, a few operations a transform, so a batch of thousands
 /// of instances is projected once. `None` where a transform is not finite.
@@ -771,20 +782,11 @@ mod tests {
         let view_proj = Mat4::perspective_rh(0.9, 1.5, 0.05, 50.0)
             * Mat4::look_at_rh(Vec3::new(0.5, 2.0, 9.0), Vec3::ZERO, Vec3::Y);
         let size = (300, 200);
-        let corners = |(lo, hi): (Vec3, Vec3)| -> [Vec3; 8] {
-            std::array::from_fn(|c| {
-                Vec3::new(
-                    if c & 1 == 0 { lo.x } else { hi.x },
-                    if c & 2 == 0 { lo.y } else { hi.y },
-                    if c & 4 == 0 { lo.z } else { hi.z },
-                )
-            })
-        };
         let world = world_bounds(mesh, transforms.iter().copied()).expect("finite");
-        let batch = pixel_rect(view_proj, corners(world), size);
+        let batch = pixel_rect(view_proj, box_corners(world), size);
         assert!(batch[2] > batch[0] && batch[3] > batch[1], "{batch:?}");
         for transform in &transforms {
-            let own = pixel_rect(view_proj * *transform, corners(mesh), size);
+            let own = pixel_rect(view_proj * *transform, box_corners(mesh), size);
             assert!(
                 own[0] >= batch[0]
                     && own[1] >= batch[1]

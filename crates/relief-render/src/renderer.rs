@@ -177,17 +177,6 @@ pub(crate) struct ObjectInputs {
 const _: () =
     assert!(OBJECT_UNIFORM_STRIDE == 16 * 16 && std::mem::size_of::<ObjectUniform>() <= 256);
 
-/// The 8 corners of the box `(lo, hi)`.
-fn box_corners((lo, hi): (glam::Vec3, glam::Vec3)) -> [glam::Vec3; 8] {
-    std::array::from_fn(|c| {
-        glam::Vec3::new(
-            if c & 1 == 0 { lo.x } else { hi.x },
-            if c & 2 == 0 { lo.y } else { hi.y },
-            if c & 4 == 0 { lo.z } else { hi.z },
-        )
-    })
-}
-
 /// A uniform buffer holding one transform per draw at a dynamic offset, grown on demand; the
 /// same buffer is bound as storage for the surface vertex stages' instanced reads and the
 /// visibility buffer's per-pixel ones.
@@ -903,7 +892,11 @@ impl Renderer {
             let mesh = &self.meshes[lead.mesh];
             let transforms = scene.draws[batch.clone()].iter().map(|item| item.transform);
             let rect = match crate::compute_path::world_bounds(mesh.bounds, transforms) {
-                Some(world) => crate::compute_path::pixel_rect(view_proj, box_corners(world), size),
+                Some(world) => crate::compute_path::pixel_rect(
+                    view_proj,
+                    crate::compute_path::box_corners(world),
+                    size,
+                ),
                 // A transform that is not finite: its pixels could be anywhere.
                 None => [0, 0, size.0, size.1],
             };
