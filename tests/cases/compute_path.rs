@@ -333,9 +333,30 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     let total: u64 = transients
         .iter()
         .chain(compute["textures"].as_array().expect("textures"))
+        .chain(compute["buffers"].as_array().expect("buffers"))
         .map(|t| t["bytes"].as_u64().expect("bytes"))
         .sum();
     assert_eq!(compute["gpu_bytes"], total);
+    // The buffers: a slot of object blocks per cube (256 bytes each), and on the compute path
+    // the tile lists (8 bytes a tile).
+    let buffer = |plan: &serde_json::Value, name: &str| {
+        plan["buffers"]
+            .as_array()
+            .expect("buffers")
+            .iter()
+            .find(|b| b["name"] == name)
+            .and_then(|b| b["bytes"].as_u64())
+    };
+    assert!(
+        buffer(&grid, "object blocks").is_some_and(|b| b >= 400 * 256),
+        "{}",
+        grid["buffers"]
+    );
+    assert!(
+        buffer(&grid, "tile lists").is_some_and(|b| b >= 8 * 1024),
+        "{}",
+        grid["buffers"]
+    );
     assert_eq!(compute["compiles"]["in_frame"], 0, "compiled at load");
 
     // The visibility buffer, where lavapipe has primitive_index (it does): its 8-byte ids in place
@@ -371,6 +392,12 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     let forward = plan_json(&["--method", "flat", "--path", "forward"]);
     assert_eq!(names(&forward["passes"]), ["surface"]);
     assert!(names(&forward["not_planned"]).contains(&"reference records".to_owned()));
+    // The forward path holds no tile lists.
+    assert!(
+        !names(&forward["buffers"]).contains(&"tile lists".to_owned()),
+        "{}",
+        forward["buffers"]
+    );
     // Flat shading samples only the albedo: nothing else is uploaded, and it says why.
     let textures = forward["textures"].as_array().expect("textures");
     assert_eq!(textures.len(), 1, "{textures:?}");

@@ -30,13 +30,15 @@ pub struct Plan {
     pub textures: Vec<TextureEntry>,
     /// The frame's transient targets.
     pub transients: Vec<Sized>,
+    /// The GPU buffers: the meshes, the object blocks, and on the compute path its tile lists.
+    pub buffers: Vec<Sized>,
     /// Methods a draw asked for and could not run, the method used instead and why.
     pub fallbacks: Vec<Fallback>,
     /// What `method = "auto"` chose, per auto object.
     pub auto: Vec<serde_json::Value>,
     /// Pipelines compiled at load, and compiles the frame added (0 when precompiling works).
     pub compiles: Compiles,
-    /// Textures and transients together, bytes.
+    /// Textures, transients and buffers together, bytes.
     pub gpu_bytes: u64,
 }
 
@@ -352,6 +354,17 @@ pub fn build(
             })
         })
         .collect();
+    let mut buffers = app.renderer.scene_buffers();
+    if computed {
+        buffers.extend(app.renderer.compute_buffers());
+    }
+    let buffers: Vec<Sized> = buffers
+        .into_iter()
+        .map(|(name, bytes)| {
+            gpu_bytes += bytes;
+            Sized { name, bytes }
+        })
+        .collect();
     let fallbacks = report
         .degraded
         .iter()
@@ -373,6 +386,7 @@ pub fn build(
         pipelines,
         textures,
         transients,
+        buffers,
         fallbacks,
         auto: auto_json(app),
         compiles: Compiles {
@@ -440,6 +454,10 @@ pub fn text(plan: &Plan) -> String {
     text.push_str("transient targets:\n");
     for target in &plan.transients {
         text.push_str(&format!("  {}: {}\n", target.name, megabytes(target.bytes)));
+    }
+    text.push_str("buffers:\n");
+    for buffer in &plan.buffers {
+        text.push_str(&format!("  {}: {}\n", buffer.name, megabytes(buffer.bytes)));
     }
     text.push_str(&format!(
         "GPU memory of the plan: {}\n",

@@ -32,6 +32,11 @@ pub(crate) struct GpuGrid {
 }
 
 impl GpuMesh {
+    /// The mesh's name (its OBJ object or the built-in shape).
+    pub(crate) fn name(&self) -> &str {
+        &self.source.name
+    }
+
     pub(crate) fn upload(device: &wgpu::Device, mesh: &Mesh) -> Self {
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(&format!("{} vertices", mesh.name)),

@@ -548,6 +548,38 @@ impl Renderer {
         self.meshes.get(mesh.0).map(|entry| entry.source())
     }
 
+    /// The GPU buffers the loaded scene holds, by what they are and their bytes: each mesh's
+    /// vertices and indices, and the object blocks (one 256-byte slot a draw, grown on demand).
+    pub fn scene_buffers(&self) -> Vec<(String, u64)> {
+        let mut buffers: Vec<(String, u64)> = self
+            .meshes
+            .iter()
+            .map(|mesh| {
+                (
+                    format!("mesh {}: vertices and indices", mesh.name()),
+                    mesh.vertices.size() + mesh.indices.size(),
+                )
+            })
+            .collect();
+        buffers.push(("object blocks".to_owned(), self.objects.buffer.size()));
+        buffers
+    }
+
+    /// The compute path's per-frame buffers as the last frame on that path left them (grown on
+    /// demand): the draws' entries, the tile lists, their counts and the dispatch sizes.
+    pub fn compute_buffers(&self) -> Vec<(String, u64)> {
+        let tiles = &self.compute_tiles;
+        [
+            ("compute draws", &tiles.draws),
+            ("tile lists", &tiles.list),
+            ("tile counts", &tiles.counts),
+            ("tile dispatch sizes", &tiles.args),
+        ]
+        .into_iter()
+        .map(|(name, buffer)| (name.to_owned(), buffer.size()))
+        .collect()
+    }
+
     /// The pipeline variants compiled so far.
     pub fn compiled_variants(&self) -> Vec<VariantKey> {
         self.pipelines.compiled()
