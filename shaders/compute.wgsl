@@ -19,8 +19,10 @@ struct ComputeShade {
     // The colour of pixels no draw covered (linear RGBA; probes: 0).
     background: vec4<f32>,
     // x: the raster pass's attributes (0 the G-buffer, 1 the visibility buffer: binding 4 holds
-    // the draw's index + 1 and the triangle, visibility_raster.wgsl); z: what to store (0 lit
-    // colour, 1 probe record, 2 loop iterations); y, w: unused.
+    // the draw's index + 1 and the triangle, visibility_raster.wgsl); y: 1 to encode the lit
+    // colour to sRGB before storing it (an 8-bit result copied into an sRGB frame, which a
+    // render pass would have encoded on write); z: what to store (0 lit colour, 1 probe record,
+    // 2 loop iterations); w: unused.
     control: vec4<u32>,
 };
 
@@ -28,7 +30,10 @@ struct ComputeShade {
 // The G-buffer's second target, or the visibility buffer (control.x == 1).
 @group(3) @binding(4) var gbuffer_b: texture_2d<u32>;
 @group(3) @binding(5) var gbuffer_depth: texture_depth_2d;
-@group(3) @binding(6) var shaded_out: texture_storage_2d<rgba32float, write>;
+// The result: Rgba32Float for records (and frames the blit converts), Rgba8Unorm for the lit
+// colour of 8-bit frames, which take a copy (ShadedOut is generated with the format:
+// compute_path::ShadedFormat).
+@group(3) @binding(6) var shaded_out: ShadedOut;
 @group(3) @binding(9) var<uniform> compute_shade: ComputeShade;
 // Per draw, by its index in the frame (the G-buffer's draw field − 1).
 struct ComputeDraw {
@@ -123,7 +128,7 @@ fn cs_tiles(@builtin(global_invocation_id) id: vec3<u32>) {
             // The depth test is Less against a clear of 1: only drawn pixels are nearer. Depth is
             // a quarter of the G-buffer texel, and most pixels of most frames are background.
             if textureLoad(gbuffer_depth, pixel, 0) >= 1.0 {
-                textureStore(shaded_out, pixel, compute_shade.background);
+                store_shaded(pixel, compute_shade.background);
             } else {
                 let draw = gbuffer_draw(textureLoad(gbuffer_b, pixel, 0));
                 if draw != last {
@@ -206,7 +211,21 @@ fn shade_store(pixel: vec2<i32>, input: VertexOutput, front_facing: bool, ddx: v
     } else {
         out = shaded(s, hit);
     }
-    textureStore(shaded_out, pixel, out);
+    store_shaded(pixel, out);
+}
+
+// sRGB's transfer function (IEC 61966-2-1), as an sRGB target applies it on write.
+fn srgb_encode(linear: vec3<f32>) -> vec3<f32> {
+    let c = clamp(linear, vec3<f32>(0.0), vec3<f32>(1.0));
+    return select(1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055, c * 12.92, c <= vec3<f32>(0.0031308));
+}
+
+fn store_shaded(pixel: vec2<i32>, value: vec4<f32>) {
+    if compute_shade.control.y == 1u {
+        textureStore(shaded_out, pixel, vec4<f32>(srgb_encode(value.rgb), value.a));
+    } else {
+        textureStore(shaded_out, pixel, value);
+    }
 }
 
 @compute @workgroup_size(8, 8)

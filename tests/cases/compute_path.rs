@@ -310,7 +310,8 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     let compute = plan_json(&["--method", "occlusion", "--path", "compute"]);
     assert_eq!(compute["path"]["name"], "compute");
     assert_eq!(compute["path"]["reason"], "compute: asked for with --path");
-    assert_eq!(names(&compute["passes"]), ["gbuffer", "shade", "blit"]);
+    // The offscreen frame is 8-bit sRGB: the lit colour is stored in its 8 bits and copied.
+    assert_eq!(names(&compute["passes"]), ["gbuffer", "shade", "copy"]);
     // The shading pass says how it was dispatched: 400 instanced cubes are one dispatch.
     let grid =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/cube_grid.toml");
@@ -329,6 +330,11 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
         .find(|t| t["name"] == "gbuffer a")
         .expect("the G-buffer is listed");
     assert_eq!(gbuffer["bytes"], 64 * 64 * 16);
+    let shaded = transients
+        .iter()
+        .find(|t| t["name"] == "shaded")
+        .expect("the result is listed");
+    assert_eq!(shaded["bytes"], 64 * 64 * 4, "8-bit RGBA");
     assert!(!transients.iter().any(|t| t["name"] == "shadow map"));
     let total: u64 = transients
         .iter()
@@ -371,7 +377,7 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     ]);
     assert_eq!(
         names(&visibility["passes"]),
-        ["visibility", "shade", "blit"]
+        ["visibility", "shade", "copy"]
     );
     let transients = names(&visibility["transients"]);
     assert!(
@@ -528,6 +534,77 @@ fn probe_records_are_copied_into_a_target_of_their_own_format() {
     );
 }
 
+/// A renderer into `format` frames holding the bundled rock cube's mesh and material.
+fn rock_cube_renderer(
+    gpu: &relief::render::GpuContext,
+    format: wgpu::TextureFormat,
+) -> (
+    relief::render::Renderer,
+    relief::render::MeshId,
+    relief::render::MaterialId,
+) {
+    let mut renderer = relief::render::Renderer::new(gpu, format).expect("renderer");
+    let assets = relief::app::scenes::DemoAssets::bundled();
+    let mesh = renderer.add_mesh(gpu, &assets.cube_mesh().expect("cube"));
+    let textures =
+        relief::material::MaterialTextures::load(&assets.rock_material(), "rock").expect("rock");
+    let material = renderer.add_material_textures(
+        gpu,
+        textures,
+        relief::material::ParallaxParams::default(),
+        relief::render::Specular::default(),
+    );
+    (renderer, mesh, material)
+}
+
+/// The lit colour reaches each 8-bit frame format as the forward path draws it. An RGBA frame,
+/// sRGB or not, takes the shading pass's 8-bit result by a copy (the shader encodes to sRGB
+/// where the frame is sRGB, as a render pass's write would); a BGRA frame (a typical swapchain)
+/// takes its float result through the blit.
+#[test]
+fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
+    use relief::render::DrawItem;
+    use wgpu::TextureFormat;
+    let Some(gpu) = super::support::gpu() else {
+        return;
+    };
+    for (format, delivery) in [
+        (TextureFormat::Rgba8UnormSrgb, "copy"),
+        (TextureFormat::Rgba8Unorm, "copy"),
+        (TextureFormat::Bgra8UnormSrgb, "blit"),
+    ] {
+        let (mut renderer, mesh, material) = rock_cube_renderer(&gpu, format);
+        let target = OffscreenTarget::with_format(&gpu, 96, 96, format).expect("target");
+        for method in [ShadingMethod::Flat, ShadingMethod::Occlusion] {
+            let item = DrawItem {
+                mesh,
+                material,
+                submesh: None,
+                transform: glam::Mat4::IDENTITY,
+                method,
+            };
+            let scene = super::support::cube_scene(
+                glam::Vec3::new(1.4, 1.1, 1.7),
+                vec![item],
+                [0.1, 0.1, 0.15],
+            );
+            let mut frame = |path| {
+                renderer.set_shading_path(path);
+                let report = super::support::render_into(&mut renderer, &gpu, &scene, &target);
+                (report.passes, target.read(&gpu).expect("reads back"))
+            };
+            let (_, forward) = frame(ShadingPath::Forward);
+            let (passes, compute) = frame(ShadingPath::Compute);
+            assert_eq!(passes, ["gbuffer", "shade", delivery], "{format:?}");
+            let (mean, p99) = flip_error(&forward, &compute);
+            assert!(
+                mean <= 0.01,
+                "{format:?}, {method}: FLIP mean {mean:.4} (p99 {p99:.4}) against forward"
+            );
+        }
+    }
+}
+
 /// The G-buffer's draw field holds a draw's index + 1 in 16 bits. A frame of 65,535 draws (the
 /// visible cube last, index 65,534; the rest outside the frustum) is shaded by the compute path
 /// and matches the forward path; one draw more, and the frame takes the forward path instead of
@@ -539,18 +616,7 @@ fn a_frame_past_the_gbuffers_draw_field_takes_the_forward_path() {
     let Some(gpu) = super::support::gpu() else {
         return;
     };
-    let mut renderer =
-        relief::render::Renderer::new(&gpu, relief::render::OFFSCREEN_FORMAT).expect("renderer");
-    let assets = relief::app::scenes::DemoAssets::bundled();
-    let mesh = renderer.add_mesh(&gpu, &assets.cube_mesh().expect("cube"));
-    let textures =
-        relief::material::MaterialTextures::load(&assets.rock_material(), "rock").expect("rock");
-    let material = renderer.add_material_textures(
-        &gpu,
-        textures,
-        relief::material::ParallaxParams::default(),
-        relief::render::Specular::default(),
-    );
+    let (mut renderer, mesh, material) = rock_cube_renderer(&gpu, relief::render::OFFSCREEN_FORMAT);
     let target = OffscreenTarget::new(&gpu, 64, 64).expect("target");
     let draw = |transform| DrawItem {
         mesh,
@@ -574,7 +640,7 @@ fn a_frame_past_the_gbuffers_draw_field_takes_the_forward_path() {
     let (_, forward_past) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS + 1, 0.6);
     renderer.set_shading_path(ShadingPath::Compute);
     let (passes, at_limit) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS, 0.0);
-    assert_eq!(passes, ["gbuffer", "shade", "blit"]);
+    assert_eq!(passes, ["gbuffer", "shade", "copy"]);
     let (mean, _) = flip_error(&forward, &at_limit);
     assert!(
         mean <= 0.01,

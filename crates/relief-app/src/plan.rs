@@ -5,6 +5,7 @@
 //! window's overlay shows it.
 
 use relief_material::{ShadingMethod, TextureSlot};
+use relief_render::compute_path::ShadedFormat;
 use relief_render::method::{ShadingPath, spec};
 use relief_render::{FrameReport, VariantKey};
 use serde::Serialize;
@@ -116,8 +117,9 @@ pub fn megabytes(bytes: u64) -> String {
     format!("{:.2} MB", bytes as f64 / (1024.0 * 1024.0))
 }
 
-/// Bytes of the frame's transient targets, by graph resource name.
-fn transient_bytes(name: &str, size: (u32, u32)) -> Option<u64> {
+/// Bytes of the frame's transient targets, by graph resource name (the shading pass's result
+/// stored as `shaded`).
+fn transient_bytes(name: &str, size: (u32, u32), shaded: ShadedFormat) -> Option<u64> {
     let pixels = u64::from(size.0) * u64::from(size.1);
     let shadow = u64::from(relief_render::shadow::SHADOW_MAP_SIZE).pow(2);
     Some(match name {
@@ -125,7 +127,7 @@ fn transient_bytes(name: &str, size: (u32, u32)) -> Option<u64> {
         relief_render::compute_path::GBUFFER_A | relief_render::compute_path::GBUFFER_B => {
             pixels * 16
         }
-        relief_render::compute_path::SHADED => pixels * 16,
+        relief_render::compute_path::SHADED => pixels * shaded.bytes(),
         relief_render::compute_path::VISIBILITY_IDS => pixels * 8,
         "shadow map" => shadow * 4,
         _ => return None,
@@ -169,10 +171,12 @@ fn pass_reason(pass: &str, report: &FrameReport, draws: usize, path_reason: &str
                 tiles.by_bounds
             )
         }
-        BLIT_PASS => "compute path: the compute pass's result into the frame's format".into(),
-        COPY_PASS => {
-            "compute path: the compute pass's result copied into the frame (the same format)".into()
-        }
+        BLIT_PASS => "compute path: the compute pass's result converted into the frame's format \
+                      by a full-screen shader (the frame is not 8-bit RGBA)"
+            .into(),
+        COPY_PASS => "compute path: the compute pass's result copied into the frame (the same \
+                      format up to sRGB: the shader encoded it)"
+            .into(),
         "overlay" => "a window draws the overlay".into(),
         other => other.to_owned(),
     }
@@ -229,7 +233,7 @@ pub fn build(
         || ran(relief_render::compute_path::VISIBILITY_PASS);
     if !computed {
         not_planned.push(Reasoned {
-            name: "gbuffer, shade, blit".into(),
+            name: "gbuffer, shade, copy".into(),
             reason: match path.0 {
                 ShadingPath::Forward => path.1.to_owned(),
                 ShadingPath::Compute => "no drawn method runs on the compute path".into(),
@@ -346,7 +350,7 @@ pub fn build(
     let transients: Vec<Sized> = names
         .into_iter()
         .filter_map(|name| {
-            let bytes = transient_bytes(name, size)?;
+            let bytes = transient_bytes(name, size, app.renderer.shaded_format())?;
             gpu_bytes += bytes;
             Some(Sized {
                 name: name.to_owned(),

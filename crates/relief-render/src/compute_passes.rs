@@ -7,7 +7,7 @@
 use relief_graph::{GraphError, PassNode, Resources};
 
 use crate::compute_path::{
-    Attributes, COPY_PASS, GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, SHADED_FORMAT, VISIBILITY_IDS,
+    Attributes, COPY_PASS, GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, ShadedFormat, VISIBILITY_IDS,
     computed,
 };
 use crate::frame::{FRAME, FrameContext};
@@ -134,7 +134,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
             timestamp_writes: context.timer.compute_pass_writes(SHADE_PASS),
         });
         // The background and each draw's tile list, then each list's dispatch size.
-        if let Some((tiles, args)) = &context.pipelines.compute.tiles {
+        if let Some((tiles, args)) = context.pipelines.compute.tiles() {
             pass.set_bind_group(3, &frame.groups.tiles, &[]);
             pass.set_pipeline(tiles);
             let tile = crate::compute_tiles::TILE;
@@ -186,11 +186,12 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
     }
 }
 
-/// Whether the compute path's result reaches `target` by a plain copy, with no shader: it has the
-/// result's format and takes copies (probe and step records; the lit colour's sRGB targets need
-/// the blit's encode).
-pub(crate) fn copies_into(target: &wgpu::Texture) -> bool {
-    target.format() == SHADED_FORMAT
+/// Whether the compute path's result, stored as `shaded`, reaches `target` by a plain copy, with
+/// no shader: it has the result's format up to sRGB-ness (the shader then encodes) and takes
+/// copies. Probe records copy into their Rgba32Float targets and the lit colour into 8-bit RGBA
+/// frames; other formats (a BGRA swapchain) need the blit.
+pub(crate) fn copies_into(target: &wgpu::Texture, shaded: ShadedFormat) -> bool {
+    shaded.copies_to(target.format())
         && target.usage().contains(wgpu::TextureUsages::COPY_DST)
         && target.sample_count() == 1
         && target.mip_level_count() == 1

@@ -2,8 +2,8 @@
 //! `gbuffer.wgsl`) and depth, a compute pass runs every draw's method per pixel
 //! (`compute.wgsl`: the same method, effect and lighting functions as the fragment stage), one
 //! dispatch per batch of instanced draws over the 8×8 tiles they cover (`crate::compute_tiles`),
-//! and a blit brings the result into the frame's own format (a plain copy where the frame has
-//! the result's format). The passes' nodes are in `crate::compute_passes`; this module holds what
+//! and a copy brings the result into the frame (a blit where the frame's format is not the
+//! result's: [`ShadedFormat`]). The passes' nodes are in `crate::compute_passes`; this module holds what
 //! they share: the attributes, formats, layouts, pipelines and per-frame bindings.
 //!
 //! Why: on the data-centre GPUs relief is measured on, fragment work runs on a few of the chip's
@@ -144,8 +144,76 @@ pub(crate) fn visibility_unavailable(device: &wgpu::Device) -> Option<String> {
     })
 }
 
-/// The compute pass's output: storable everywhere, exact for probe records.
-pub const SHADED_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+/// What the compute pass stores per pixel: the records' exact floats, or the lit colour in the
+/// frame's own 8 bits, so that the frame takes a plain copy instead of a full-screen fragment
+/// pass, and the pass stores a quarter of the bytes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ShadedFormat {
+    /// `Rgba32Float`: probe and step records, and the lit colour for frames of any other format
+    /// than 8-bit RGBA (a `Bgra8UnormSrgb` swapchain, say), which the blit then converts.
+    #[default]
+    Float,
+    /// `Rgba8Unorm`: the lit colour of an `Rgba8Unorm` or `Rgba8UnormSrgb` frame, encoded to sRGB
+    /// by the shader where the frame is sRGB (a storage texture cannot be sRGB, and a copy may go
+    /// between formats that differ only in that), then copied.
+    Unorm8,
+}
+
+impl ShadedFormat {
+    /// Both, in the order of their discriminants (layouts are kept by it).
+    pub const ALL: [ShadedFormat; 2] = [ShadedFormat::Float, ShadedFormat::Unorm8];
+
+    /// The storage texture's format.
+    pub fn texture_format(self) -> wgpu::TextureFormat {
+        match self {
+            ShadedFormat::Float => wgpu::TextureFormat::Rgba32Float,
+            ShadedFormat::Unorm8 => wgpu::TextureFormat::Rgba8Unorm,
+        }
+    }
+
+    /// The texel format's name in WGSL (`compute.wgsl`'s `ShadedOut` alias is generated from it).
+    pub fn wgsl(self) -> &'static str {
+        match self {
+            ShadedFormat::Float => "rgba32float",
+            ShadedFormat::Unorm8 => "rgba8unorm",
+        }
+    }
+
+    /// What a frame writing `output` into a `frame` target stores: the lit colour of an 8-bit
+    /// RGBA frame in 8 bits, everything else as floats.
+    pub fn for_frame(
+        output: crate::variant::FragmentOutput,
+        frame: wgpu::TextureFormat,
+    ) -> ShadedFormat {
+        if output == crate::variant::FragmentOutput::Shaded
+            && frame.remove_srgb_suffix() == wgpu::TextureFormat::Rgba8Unorm
+        {
+            ShadedFormat::Unorm8
+        } else {
+            ShadedFormat::Float
+        }
+    }
+
+    /// Whether the result reaches a `frame` target by a copy (it has the result's format, up to
+    /// sRGB-ness) rather than the blit's shader.
+    pub fn copies_to(self, frame: wgpu::TextureFormat) -> bool {
+        frame.remove_srgb_suffix() == self.texture_format()
+    }
+
+    /// Whether the shader encodes the lit colour to sRGB before storing it (an sRGB frame's copy
+    /// takes the bytes as they are, where a render pass would have encoded on write).
+    pub fn encodes_srgb(self, frame: wgpu::TextureFormat) -> bool {
+        self == ShadedFormat::Unorm8 && frame.is_srgb()
+    }
+
+    /// Bytes a pixel.
+    pub fn bytes(self) -> u64 {
+        match self {
+            ShadedFormat::Float => 16,
+            ShadedFormat::Unorm8 => 4,
+        }
+    }
+}
 
 /// The compute pass's parameters (`ComputeShade` in `shaders/compute.wgsl`).
 #[repr(C)]
@@ -158,12 +226,14 @@ pub(crate) struct ComputeShadeUniform {
 
 impl ComputeShadeUniform {
     /// The parameters of a frame of `scene` at `aspect` writing `output` (the lit colour, probe
-    /// records or step records; the background is "not covered" for records).
+    /// records or step records; the background is "not covered" for records), its lit colour
+    /// encoded to sRGB by the shader where `encode_srgb` ([`ShadedFormat::encodes_srgb`]).
     pub(crate) fn new(
         scene: &crate::scene::FrameScene,
         aspect: f32,
         output: crate::variant::FragmentOutput,
         attributes: Attributes,
+        encode_srgb: bool,
     ) -> Self {
         use crate::variant::FragmentOutput;
         let background = match output {
@@ -185,7 +255,12 @@ impl ComputeShadeUniform {
                 .inverse()
                 .to_cols_array_2d(),
             background,
-            control: [u32::from(attributes == Attributes::Visibility), 0, mode, 0],
+            control: [
+                u32::from(attributes == Attributes::Visibility),
+                u32::from(encode_srgb),
+                mode,
+                0,
+            ],
         }
     }
 }
@@ -210,7 +285,7 @@ pub const COMPUTE_SHADE_FIELDS: [(&str, usize); 3] = [
 /// binds it (3, 4 the G-buffer's targets or the visibility buffer; 5 depth; 6 the output; 9 the
 /// parameters; 10 the draws' entries; 11, 12, 13 the tile lists, counts and dispatch sizes; 14, 15
 /// the mesh's vertices and indices).
-fn group3_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+fn group3_entry(binding: u32, shaded: ShadedFormat) -> wgpu::BindGroupLayoutEntry {
     let texture = |sample_type| wgpu::BindingType::Texture {
         sample_type,
         view_dimension: wgpu::TextureViewDimension::D2,
@@ -227,7 +302,7 @@ fn group3_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
         5 => texture(wgpu::TextureSampleType::Depth),
         6 => wgpu::BindingType::StorageTexture {
             access: wgpu::StorageTextureAccess::WriteOnly,
-            format: SHADED_FORMAT,
+            format: shaded.texture_format(),
             view_dimension: wgpu::TextureViewDimension::D2,
         },
         9 => buffer(wgpu::BufferBindingType::Uniform),
@@ -242,46 +317,45 @@ fn group3_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
-fn group3_layout(device: &wgpu::Device, label: &str, bindings: &[u32]) -> wgpu::BindGroupLayout {
-    let entries: Vec<_> = bindings.iter().map(|&b| group3_entry(b)).collect();
+fn group3_layout(
+    device: &wgpu::Device,
+    label: &str,
+    bindings: &[u32],
+    shaded: ShadedFormat,
+) -> wgpu::BindGroupLayout {
+    let entries: Vec<_> = bindings.iter().map(|&b| group3_entry(b, shaded)).collect();
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some(label),
         entries: &entries,
     })
 }
 
-/// Group 3 of `cs_shade`: the G-buffer, depth, the output, the parameters, the draws' entries,
-/// the tile lists and counts.
-pub(crate) fn compute_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    group3_layout(
-        device,
-        "compute shading layout",
-        &[3, 4, 5, 6, 9, 10, 11, 12],
-    )
+/// Group 3 of the compute path's passes for one [`ShadedFormat`] (binding 6, the result, has it).
+pub struct ComputeLayouts {
+    /// `cs_shade`: the G-buffer, depth, the output, the parameters, the draws' entries, the tile
+    /// lists and counts.
+    pub shade: wgpu::BindGroupLayout,
+    /// `cs_shade_visibility`: the visibility buffer (at the G-buffer's binding 4), the output, the
+    /// parameters, the draws' entries, the tile lists, and the batch's mesh: its vertices and
+    /// indices as storage (14, 15). No tile counts and no depth: with the mesh and the object
+    /// slots (group 1) that is [`VISIBILITY_STORAGE_BUFFERS`] storage buffers a stage, the fewest
+    /// the pass can work with.
+    pub visibility: wgpu::BindGroupLayout,
+    /// `cs_tiles` and `cs_tile_args` (the only groups they use): the G-buffer's draw field (or the
+    /// visibility buffer) and depth, the output (for the background), the parameters, the draws'
+    /// entries and the tile lists (with their flags), counts and dispatch sizes.
+    pub tiles: wgpu::BindGroupLayout,
 }
 
-/// Group 3 of `cs_shade_visibility`: the visibility buffer (at the G-buffer's binding 4), the
-/// output, the parameters, the draws' entries, the tile lists, and the batch's mesh: its vertices
-/// and indices as storage (14, 15). No tile counts and no depth: with the mesh and the object
-/// slots (group 1) that is [`VISIBILITY_STORAGE_BUFFERS`] storage buffers a stage, the fewest the
-/// pass can work with.
-pub(crate) fn visibility_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    group3_layout(
-        device,
-        "visibility shading layout",
-        &[4, 6, 9, 10, 11, 14, 15],
-    )
-}
-
-/// Group 3 of `cs_tiles` and `cs_tile_args` (the only groups they use): the G-buffer's draw
-/// field (or the visibility buffer) and depth, the output (for the background), the parameters,
-/// the draws' entries and the tile lists (with their flags), counts and dispatch sizes.
-pub(crate) fn tiles_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    group3_layout(
-        device,
-        "compute tiles layout",
-        &[4, 5, 6, 9, 10, 11, 12, 13],
-    )
+impl ComputeLayouts {
+    pub(crate) fn new(device: &wgpu::Device, shaded: ShadedFormat) -> Self {
+        let layout = |label, bindings: &[u32]| group3_layout(device, label, bindings, shaded);
+        Self {
+            shade: layout("compute shading layout", &[3, 4, 5, 6, 9, 10, 11, 12]),
+            visibility: layout("visibility shading layout", &[4, 6, 9, 10, 11, 14, 15]),
+            tiles: layout("compute tiles layout", &[4, 5, 6, 9, 10, 11, 12, 13]),
+        }
+    }
 }
 
 const BLIT_SHADER: &str = include_str!("../../../shaders/blit.wgsl");
@@ -290,21 +364,26 @@ const BLIT_SHADER: &str = include_str!("../../../shaders/blit.wgsl");
 #[derive(Default)]
 pub(crate) struct ComputePipelines {
     gbuffer: HashMap<VertexLayout, wgpu::RenderPipeline>,
-    shade: HashMap<(ShadingMethod, Effects), wgpu::ComputePipeline>,
+    shade: HashMap<(ShadingMethod, Effects, ShadedFormat), wgpu::ComputePipeline>,
     /// `cs_tiles` and `cs_tile_args` (from the flat method's composition: they use no method).
-    pub(crate) tiles: Option<(wgpu::ComputePipeline, wgpu::ComputePipeline)>,
+    tiles: HashMap<ShadedFormat, (wgpu::ComputePipeline, wgpu::ComputePipeline)>,
     blit: HashMap<wgpu::TextureFormat, wgpu::RenderPipeline>,
     blit_layout: Option<wgpu::BindGroupLayout>,
     /// What [`prepare`](Self::prepare) compiles for and the frame's passes use (the renderer
     /// sets it per frame: the G-buffer wherever the visibility buffer cannot run).
     pub(crate) attributes: Attributes,
+    /// What the shading pass stores, set with the attributes: the frame's lit colour in 8 bits
+    /// or records as floats ([`ShadedFormat::for_frame`]; the steps view stores floats).
+    pub(crate) shaded: ShadedFormat,
     /// The visibility buffer's raster per vertex layout.
     visibility: HashMap<VertexLayout, wgpu::RenderPipeline>,
     visibility_module: Option<wgpu::ShaderModule>,
     /// `cs_shade_visibility` per method, effects and vertex layout.
-    visibility_shade: HashMap<(ShadingMethod, Effects, VertexLayout), wgpu::ComputePipeline>,
-    /// The compute compositions per method and effects (`cs_shade` and `cs_shade_visibility`).
-    modules: HashMap<(ShadingMethod, Effects), wgpu::ShaderModule>,
+    visibility_shade:
+        HashMap<(ShadingMethod, Effects, VertexLayout, ShadedFormat), wgpu::ComputePipeline>,
+    /// The compute compositions per method, effects and result format (`cs_shade` and
+    /// `cs_shade_visibility`).
+    modules: HashMap<(ShadingMethod, Effects, ShadedFormat), wgpu::ShaderModule>,
 }
 
 /// The effects the compute path runs for `key` (the depth offset is a raster-stage effect).
@@ -357,11 +436,13 @@ impl ComputePipelines {
         }
         let early = if early_exit { 1.0 } else { 0.0 };
         let constants = [("early_exit", early)];
-        if self.tiles.is_none() {
+        let shaded = self.shaded;
+        let group3 = layouts.compute(shaded);
+        if !self.tiles.contains_key(&shaded) {
             let module = self.module(device, library, ShadingMethod::Flat, Effects::NONE);
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("compute tiles"),
-                bind_group_layouts: &[None, None, None, Some(&layouts.tiles)],
+                bind_group_layouts: &[None, None, None, Some(&group3.tiles)],
                 immediate_size: 0,
             });
             let pipeline = |entry: &str| {
@@ -377,20 +458,23 @@ impl ComputePipelines {
                     cache: None,
                 })
             };
-            self.tiles = Some((pipeline("cs_tiles"), pipeline("cs_tile_args")));
+            self.tiles
+                .insert(shaded, (pipeline("cs_tiles"), pipeline("cs_tile_args")));
         }
         let effects = compute_effects(key);
         let (entry, group) = match attributes {
-            Attributes::GBuffer if self.shade.contains_key(&(key.method, effects)) => return,
+            Attributes::GBuffer if self.shade.contains_key(&(key.method, effects, shaded)) => {
+                return;
+            }
             Attributes::Visibility
                 if self
                     .visibility_shade
-                    .contains_key(&(key.method, effects, key.layout)) =>
+                    .contains_key(&(key.method, effects, key.layout, shaded)) =>
             {
                 return;
             }
-            Attributes::GBuffer => ("cs_shade", &layouts.compute),
-            Attributes::Visibility => ("cs_shade_visibility", &layouts.visibility),
+            Attributes::GBuffer => ("cs_shade", &group3.shade),
+            Attributes::Visibility => ("cs_shade_visibility", &group3.visibility),
         };
         let module = self.module(device, library, key.method, effects);
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -425,16 +509,17 @@ impl ComputePipelines {
         });
         match attributes {
             Attributes::GBuffer => {
-                self.shade.insert((key.method, effects), pipeline);
+                self.shade.insert((key.method, effects, shaded), pipeline);
             }
             Attributes::Visibility => {
                 self.visibility_shade
-                    .insert((key.method, effects, key.layout), pipeline);
+                    .insert((key.method, effects, key.layout, shaded), pipeline);
             }
         }
     }
 
-    /// The compute composition of `method` with `effects`, created on first use.
+    /// The compute composition of `method` with `effects` storing [`Self::shaded`], created on
+    /// first use.
     fn module(
         &mut self,
         device: &wgpu::Device,
@@ -442,10 +527,11 @@ impl ComputePipelines {
         method: ShadingMethod,
         effects: Effects,
     ) -> wgpu::ShaderModule {
+        let shaded = self.shaded;
         self.modules
-            .entry((method, effects))
+            .entry((method, effects, shaded))
             .or_insert_with(|| {
-                let composed = library.compose_compute(method, effects);
+                let composed = library.compose_compute(method, effects, shaded);
                 device.create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some(&format!("compute shading ({})", method.id())),
                     source: wgpu::ShaderSource::Wgsl(composed.text.into()),
@@ -461,7 +547,12 @@ impl ComputePipelines {
             + self.visibility.len()
             + self.visibility_shade.len()
             + self.blit.len()
-            + 2 * usize::from(self.tiles.is_some())
+            + 2 * self.tiles.len()
+    }
+
+    /// `cs_tiles` and `cs_tile_args` for the frame's result format.
+    pub(crate) fn tiles(&self) -> Option<&(wgpu::ComputePipeline, wgpu::ComputePipeline)> {
+        self.tiles.get(&self.shaded)
     }
 
     /// The raster pipeline of `layout` for the attributes the frame uses.
@@ -472,14 +563,15 @@ impl ComputePipelines {
         }
     }
 
-    /// The shading pipeline of `key` for the attributes the frame uses.
+    /// The shading pipeline of `key` for the attributes and result format the frame uses.
     pub(crate) fn shade(&self, key: VariantKey) -> Option<&wgpu::ComputePipeline> {
         let effects = compute_effects(key);
         match self.attributes {
-            Attributes::GBuffer => self.shade.get(&(key.method, effects)),
-            Attributes::Visibility => self
-                .visibility_shade
-                .get(&(key.method, effects, key.layout)),
+            Attributes::GBuffer => self.shade.get(&(key.method, effects, self.shaded)),
+            Attributes::Visibility => {
+                self.visibility_shade
+                    .get(&(key.method, effects, key.layout, self.shaded))
+            }
         }
     }
 
@@ -622,7 +714,8 @@ pub(crate) struct ComputeBindGroups {
     pub(crate) visibility: HashMap<usize, wgpu::BindGroup>,
     /// Group 3 of `cs_tiles` and `cs_tile_args`.
     pub(crate) tiles: wgpu::BindGroup,
-    /// The blit's source binding (none where the result is copied: [`copies_into`]).
+    /// The blit's source binding (none where the result is copied:
+    /// [`crate::compute_passes::copies_into`]).
     pub(crate) blit: Option<wgpu::BindGroup>,
 }
 
@@ -640,12 +733,14 @@ pub(crate) struct ComputeFrame<'a> {
 
 /// Declares the compute path's raster pass (creating its targets — both G-buffer targets, or the
 /// visibility buffer — and the depth buffer, which the compute pass reads) and its shading pass
-/// (creating [`SHADED`]) in a `size` frame's graph. The caller adds what reads [`SHADED`]: the
-/// frame's blit, or a compare view's pass; and the raster pass's node, [`raster_node`].
+/// (creating [`SHADED`] of `shaded`'s format) in a `size` frame's graph. The caller adds what
+/// reads [`SHADED`]: the frame's copy or blit, or a compare view's pass; and the raster pass's
+/// node, [`raster_node`].
 pub(crate) fn declare_passes(
     graph: &mut relief_graph::RenderGraph,
     size: (u32, u32),
     attributes: Attributes,
+    shaded: ShadedFormat,
 ) {
     use relief_graph::{PassKind, TextureInfo};
     let sampled = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
@@ -678,7 +773,7 @@ pub(crate) fn declare_passes(
         SHADED,
         TextureInfo::new(
             size,
-            SHADED_FORMAT,
+            shaded.texture_format(),
             wgpu::TextureUsages::STORAGE_BINDING
                 | wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,

@@ -31,13 +31,9 @@ pub struct BindLayouts {
     /// Group 3 of variants that read the shadow map: the depth texture, its comparison sampler
     /// and the light's view.
     pub shadow: wgpu::BindGroupLayout,
-    /// Group 3 of the compute shading pass: the G-buffer, depth, the output and its parameters.
-    pub compute: wgpu::BindGroupLayout,
-    /// Group 3 of the compute path's tile classification (`cs_tiles`, `cs_tile_args`).
-    pub tiles: wgpu::BindGroupLayout,
-    /// Group 3 of the visibility buffer's shading pass: its target, the output, the parameters,
-    /// the tile lists and the draw's mesh as storage.
-    pub visibility: wgpu::BindGroupLayout,
+    /// Group 3 of the compute path's passes, per format of the result they store
+    /// ([`crate::compute_path::ShadedFormat::ALL`]'s order).
+    compute: [crate::compute_path::ComputeLayouts; 2],
     materials: HashMap<ShadingMethod, wgpu::BindGroupLayout>,
 }
 
@@ -106,9 +102,8 @@ impl BindLayouts {
                 uniform_entry(2, false),
             ],
         });
-        let compute = crate::compute_path::compute_layout(device);
-        let tiles = crate::compute_path::tiles_layout(device);
-        let visibility = crate::compute_path::visibility_layout(device);
+        let compute = crate::compute_path::ShadedFormat::ALL
+            .map(|shaded| crate::compute_path::ComputeLayouts::new(device, shaded));
         let materials = ShadingMethod::ALL
             .iter()
             .map(|&method| {
@@ -152,8 +147,6 @@ impl BindLayouts {
             object,
             shadow,
             compute,
-            tiles,
-            visibility,
             materials,
         }
     }
@@ -162,6 +155,14 @@ impl BindLayouts {
     pub fn material(&self, method: ShadingMethod) -> &wgpu::BindGroupLayout {
         // Every method was inserted in `new`, so the lookup cannot miss.
         &self.materials[&method]
+    }
+
+    /// Group 3 of the compute path's passes storing `shaded`.
+    pub fn compute(
+        &self,
+        shaded: crate::compute_path::ShadedFormat,
+    ) -> &crate::compute_path::ComputeLayouts {
+        &self.compute[shaded as usize]
     }
 }
 

@@ -115,14 +115,17 @@ impl Renderer {
                 Some(_) => crate::compute_path::Attributes::GBuffer,
             };
         }
+        // For the result's format the frames will store (the lit colour of an 8-bit RGBA frame in
+        // 8 bits, else floats), which copies into frames of its format (`compute_passes::
+        // copies_into`; offscreen targets take copies): only other formats need the blit.
+        let format = self.pipelines.formats().color;
+        let shaded = crate::compute_path::ShadedFormat::for_frame(self.pipelines.output(), format);
+        self.pipelines.compute.shaded = shaded;
         for &key in &computed {
             self.pipelines
                 .prepare_compute(&gpu.device, &self.layouts, key);
         }
-        // Frames of the result's own format copy it (`compute_passes::copies_into`; offscreen
-        // targets take copies): only other formats need the blit.
-        let format = self.pipelines.formats().color;
-        if !computed.is_empty() && format != crate::compute_path::SHADED_FORMAT {
+        if !computed.is_empty() && !shaded.copies_to(format) {
             self.pipelines.compute.prepare_blit(&gpu.device, format);
         }
         for key in keys.iter().filter(|key| key.uses_shadow_map()) {

@@ -9,7 +9,7 @@ use crate::RenderError;
 use crate::compute_passes::{BlitPass, CopyPass, ShadePass};
 use crate::compute_path::{
     Attributes, BLIT_PASS, COPY_PASS, ComputeBindGroups, ComputeFrame, ComputeShadeUniform,
-    GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, VISIBILITY_IDS, computed,
+    GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, ShadedFormat, VISIBILITY_IDS, computed,
 };
 use crate::frame::{
     DEPTH, FRAME, FrameContext, OVERLAY_PASS, OverlayNode, OverlayPass, PreparedDraw, SHADOW_MAP,
@@ -395,6 +395,11 @@ impl Renderer {
         self.attributes
     }
 
+    /// What the last compute-path frame's shading pass stored ([`ShadedFormat::for_frame`]).
+    pub fn shaded_format(&self) -> ShadedFormat {
+        self.pipelines.compute.shaded
+    }
+
     /// Why the visibility buffer cannot run on this device (`None`: it can).
     pub fn visibility_unavailable(&self) -> Option<&str> {
         self.visibility_unavailable.as_deref()
@@ -699,6 +704,10 @@ impl Renderer {
         let started = std::time::Instant::now();
         self.reserve_objects(gpu, scene.draws.len());
         let path = self.frame_path(&scene.draws);
+        // Before the compute pipelines are prepared: they are compiled for the result's format.
+        let frame_format = target.view.texture().format();
+        let shaded = ShadedFormat::for_frame(self.pipelines.output(), frame_format);
+        self.pipelines.compute.shaded = shaded;
         let draws = self.prepare_group(
             gpu,
             scene,
@@ -722,7 +731,7 @@ impl Renderer {
         let compute = path == ShadingPath::Compute && draws.iter().any(computed);
         let forward_draws = !compute || draws.iter().any(|draw| !computed(draw));
         // A target of the result's own format takes a copy; others need the blit's shader.
-        let copy = compute && crate::compute_passes::copies_into(target.view.texture());
+        let copy = compute && crate::compute_passes::copies_into(target.view.texture(), shaded);
         let rects = if compute {
             if !copy {
                 self.pipelines
@@ -734,6 +743,7 @@ impl Renderer {
                 aspect,
                 self.pipelines.output(),
                 self.pipelines.compute.attributes,
+                copy && shaded.encodes_srgb(frame_format),
             );
             gpu.queue
                 .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
@@ -756,6 +766,7 @@ impl Renderer {
                 &mut graph,
                 target.size,
                 self.pipelines.compute.attributes,
+                shaded,
             );
             if copy {
                 graph
@@ -956,6 +967,7 @@ impl Renderer {
         draws: &[PreparedDraw],
     ) -> Result<ComputeBindGroups, RenderError> {
         let attributes = self.pipelines.compute.attributes;
+        let group3 = self.layouts.compute(self.pipelines.compute.shaded);
         let view = |binding, view| wgpu::BindGroupEntry {
             binding,
             resource: wgpu::BindingResource::TextureView(view),
@@ -973,7 +985,7 @@ impl Renderer {
             Attributes::GBuffer => {
                 shade = Some(gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("compute shading"),
-                    layout: &self.layouts.compute,
+                    layout: &group3.shade,
                     entries: &[
                         view(3, resources.view(GBUFFER_A)?),
                         view(4, resources.view(GBUFFER_B)?),
@@ -1000,7 +1012,7 @@ impl Renderer {
                     }
                     let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
                         label: Some("visibility shading"),
-                        layout: &self.layouts.visibility,
+                        layout: &group3.visibility,
                         entries: &[
                             view(4, ids),
                             view(6, shaded),
@@ -1018,7 +1030,7 @@ impl Renderer {
         };
         let tile_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("compute tiles"),
-            layout: &self.layouts.tiles,
+            layout: &group3.tiles,
             entries: &[
                 view(4, draw_target),
                 view(5, resources.view(DEPTH)?),

@@ -251,10 +251,23 @@ impl ShaderLibrary {
         self.named(&ENTRY_FILES)
     }
 
-    /// The compute shading path's module for `method` with `effects`:
-    /// [`compose_functions_with`](Self::compose_functions_with) and `compute.wgsl`'s `cs_shade`.
-    pub fn compose_compute(&self, method: ShadingMethod, effects: Effects) -> Composed {
+    /// The compute shading path's module for `method` with `effects` storing `shaded`:
+    /// [`compose_functions_with`](Self::compose_functions_with), `compute.wgsl`'s entry points,
+    /// and the `ShadedOut` alias naming the result's storage format.
+    pub fn compose_compute(
+        &self,
+        method: ShadingMethod,
+        effects: Effects,
+        shaded: crate::compute_path::ShadedFormat,
+    ) -> Composed {
         let mut composed = self.compose_functions_with(method, effects);
+        composed.push(
+            Path::new("crates/relief-render/src/shader.rs (generated)"),
+            &format!(
+                "alias ShadedOut = texture_storage_2d<{}, write>;",
+                shaded.wgsl()
+            ),
+        );
         for file in self.named(&COMPUTE_FILES) {
             composed.push(&file.path, &file.text);
         }
@@ -301,7 +314,10 @@ impl ShaderLibrary {
                     depth_offset: false,
                     ..effects
                 };
-                let module = self.compose_compute(method, compute).validate()?;
+                // The result's format changes one generated alias; the shader tests validate
+                // both.
+                let shaded = crate::compute_path::ShadedFormat::Float;
+                let module = self.compose_compute(method, compute, shaded).validate()?;
                 for (name, home) in COMPUTE_ENTRY_POINTS {
                     self.require_entry(&module, name, naga::ShaderStage::Compute, home, method)?;
                 }

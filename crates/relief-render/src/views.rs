@@ -465,6 +465,10 @@ impl Renderer {
         }
         let wanted = unique;
         self.reserve_objects(gpu, scene.draws.len() * wanted.len());
+        if compute_steps {
+            // The view pass reads the step records as floats.
+            self.pipelines.compute.shaded = crate::compute_path::ShadedFormat::Float;
+        }
         let mut groups = Vec::with_capacity(wanted.len());
         for (index, (method, output)) in wanted.into_iter().enumerate() {
             let items = with_method(&scene.draws, method);
@@ -554,6 +558,7 @@ impl Renderer {
                     &mut graph,
                     target.size,
                     self.pipelines.compute.attributes,
+                    crate::compute_path::ShadedFormat::Float,
                 );
                 continue;
             }
@@ -698,6 +703,7 @@ impl Renderer {
                 aspect,
                 FragmentOutput::Steps,
                 self.pipelines.compute.attributes,
+                false,
             );
             gpu.queue
                 .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));

@@ -8,6 +8,7 @@ use std::collections::BTreeSet;
 use std::path::Path;
 
 use relief_material::{Effects, ShadingMethod, TextureSlot};
+use relief_render::compute_path::ShadedFormat;
 use relief_render::method::{VertexStage, spec};
 use relief_render::shader::{ENTRY_POINTS, ShaderLibrary};
 use relief_render::variant::{DrawPart, VariantKey, texture_binding, vertex_entry};
@@ -326,8 +327,14 @@ fn the_compute_paths_module_validates_and_its_parameters_have_rusts_layout() {
         {
             continue;
         }
+        for shaded in ShadedFormat::ALL {
+            library
+                .compose_compute(method, Effects::NONE, shaded)
+                .validate()
+                .unwrap_or_else(|error| panic!("{method} storing {shaded:?}: {error}"));
+        }
         let module = library
-            .compose_compute(method, Effects::NONE)
+            .compose_compute(method, Effects::NONE, ShadedFormat::Unorm8)
             .validate()
             .unwrap_or_else(|error| panic!("{method}: {error}"));
         assert!(
@@ -477,7 +484,7 @@ fn the_visibility_buffers_entry_points_validate_within_their_storage_buffers() {
                 ..effects
             };
             let module = library
-                .compose_compute(method, effects)
+                .compose_compute(method, effects, ShadedFormat::Float)
                 .validate()
                 .unwrap_or_else(|error| panic!("{method}: {error}"));
             let info = naga::valid::Validator::new(
