@@ -16,7 +16,8 @@
 struct ComputeShade {
     // World ← clip, for the pixel's position from its depth.
     inverse_view_proj: mat4x4<f32>,
-    // The colour of pixels no draw covered (linear RGBA; probes: 0).
+    // The colour of pixels no draw covered, as stored (sRGB-encoded on the CPU where control.y
+    // says so: once, not per pixel; probes: 0).
     background: vec4<f32>,
     // x: the raster pass's attributes (0 the G-buffer, 1 the visibility buffer: binding 4 holds
     // the draw's index + 1 and the triangle, visibility_raster.wgsl); y: 1 to encode the lit
@@ -128,7 +129,7 @@ fn cs_tiles(@builtin(global_invocation_id) id: vec3<u32>) {
             // The depth test is Less against a clear of 1: only drawn pixels are nearer. Depth is
             // a quarter of the G-buffer texel, and most pixels of most frames are background.
             if textureLoad(gbuffer_depth, pixel, 0) >= 1.0 {
-                store_shaded(pixel, compute_shade.background);
+                textureStore(shaded_out, pixel, compute_shade.background);
             } else {
                 let draw = gbuffer_draw(textureLoad(gbuffer_b, pixel, 0));
                 if draw != last {
@@ -202,8 +203,9 @@ fn shade_store(pixel: vec2<i32>, input: VertexOutput, front_facing: bool, ddx: v
     var out: vec4<f32>;
     if !method_keep(s, hit) {
         // A silhouette's hole: this path keeps one surface a pixel, so what lies behind it shows
-        // as the background.
-        out = compute_shade.background;
+        // as the background (already in the stored encoding).
+        textureStore(shaded_out, pixel, compute_shade.background);
+        return;
     } else if compute_shade.control.z == 1u {
         out = probe_record(s, hit);
     } else if compute_shade.control.z == 2u {

@@ -560,7 +560,9 @@ fn rock_cube_renderer(
 /// The lit colour reaches each 8-bit frame format as the forward path draws it. An RGBA frame,
 /// sRGB or not, takes the shading pass's 8-bit result by a copy (the shader encodes to sRGB
 /// where the frame is sRGB, as a render pass's write would); a BGRA frame (a typical swapchain)
-/// takes its float result through the blit.
+/// takes its float result through the blit. The background the shading pass stores (where no
+/// draw covered a pixel, and in a silhouette's holes, which the forward path fills with the face
+/// behind instead) is encoded the same way: the copied and the blitted sRGB frames agree.
 #[test]
 fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
     use relief::render::DrawItem;
@@ -568,17 +570,36 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
     let Some(gpu) = super::support::gpu() else {
         return;
     };
-    for (format, delivery) in [
+    let silhouette = relief::material::Effects {
+        silhouette: true,
+        ..relief::material::Effects::NONE
+    };
+    let formats = [
         (TextureFormat::Rgba8UnormSrgb, "copy"),
         (TextureFormat::Rgba8Unorm, "copy"),
         (TextureFormat::Bgra8UnormSrgb, "blit"),
-    ] {
-        let (mut renderer, mesh, material) = rock_cube_renderer(&gpu, format);
+    ];
+    let mut frames = formats.map(|(format, _)| {
+        let (renderer, mesh, material) = rock_cube_renderer(&gpu, format);
         let target = OffscreenTarget::with_format(&gpu, 96, 96, format).expect("target");
-        for method in [ShadingMethod::Flat, ShadingMethod::Occlusion] {
+        (renderer, mesh, material, target)
+    });
+    for (method, effects) in [
+        (ShadingMethod::Flat, relief::material::Effects::NONE),
+        (ShadingMethod::Occlusion, relief::material::Effects::NONE),
+        // Relief with silhouettes cuts holes at the cube's outline.
+        (ShadingMethod::Relief, silhouette),
+    ] {
+        let mut computed = Vec::new();
+        for ((renderer, mesh, material, target), (format, delivery)) in
+            frames.iter_mut().zip(formats)
+        {
+            renderer
+                .set_effects(*material, effects)
+                .expect("the effects apply");
             let item = DrawItem {
-                mesh,
-                material,
+                mesh: *mesh,
+                material: *material,
                 submesh: None,
                 transform: glam::Mat4::IDENTITY,
                 method,
@@ -590,18 +611,47 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
             );
             let mut frame = |path| {
                 renderer.set_shading_path(path);
-                let report = super::support::render_into(&mut renderer, &gpu, &scene, &target);
+                let report = super::support::render_into(renderer, &gpu, &scene, target);
                 (report.passes, target.read(&gpu).expect("reads back"))
             };
             let (_, forward) = frame(ShadingPath::Forward);
-            let (passes, compute) = frame(ShadingPath::Compute);
+            let (passes, mut compute) = frame(ShadingPath::Compute);
             assert_eq!(passes, ["gbuffer", "shade", delivery], "{format:?}");
-            let (mean, p99) = flip_error(&forward, &compute);
-            assert!(
-                mean <= 0.01,
-                "{format:?}, {method}: FLIP mean {mean:.4} (p99 {p99:.4}) against forward"
-            );
+            if !effects.silhouette {
+                let (mean, p99) = flip_error(&forward, &compute);
+                assert!(
+                    mean <= 0.01,
+                    "{format:?}, {method}: FLIP mean {mean:.4} (p99 {p99:.4}) against forward"
+                );
+            }
+            if format == TextureFormat::Bgra8UnormSrgb {
+                for pixel in compute.rgba.chunks_exact_mut(4) {
+                    pixel.swap(0, 2);
+                }
+            }
+            computed.push((format, compute));
         }
+        let (_, copied) = &computed[0];
+        let (_, blitted) = &computed[2];
+        // The shader's encode and the blit target's own differ at most by their rounding.
+        let diffs: Vec<u8> = copied
+            .rgba
+            .iter()
+            .zip(&blitted.rgba)
+            .map(|(a, b)| a.abs_diff(*b))
+            .collect();
+        let worst = diffs.iter().copied().max().unwrap_or(0);
+        let off = diffs.iter().filter(|&&d| d > 0).count();
+        println!(
+            "{method}: copied against blitted sRGB: {off} of {} channels differ, by at most {worst}",
+            diffs.len()
+        );
+        assert!(
+            worst <= 1 && off * 20 <= diffs.len(),
+            "{method}: the copied sRGB frame differs from the blitted one: {off} of {} channels, \
+             by up to {worst} of 255",
+            diffs.len()
+        );
     }
 }
 
