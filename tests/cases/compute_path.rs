@@ -560,9 +560,11 @@ fn rock_cube_renderer(
 /// The lit colour reaches each 8-bit frame format as the forward path draws it. An RGBA frame,
 /// sRGB or not, takes the shading pass's 8-bit result by a copy (the shader encodes to sRGB
 /// where the frame is sRGB, as a render pass's write would); a BGRA frame (a typical swapchain)
-/// takes its float result through the blit. The background the shading pass stores (where no
-/// draw covered a pixel, and in a silhouette's holes, which the forward path fills with the face
-/// behind instead) is encoded the same way: the copied and the blitted sRGB frames agree.
+/// takes its float result through the blit, and so does an RGBA frame that takes no copies (a
+/// swapchain configured without `COPY_DST`: an 8-bit linear result blitted would lose dark
+/// tones). The background the shading pass stores (where no draw covered a pixel, and in a
+/// silhouette's holes, which the forward path fills with the face behind instead) is encoded the
+/// same way: the copied and the blitted sRGB frames agree.
 #[test]
 fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
     use relief::render::DrawItem;
@@ -574,14 +576,20 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
         silhouette: true,
         ..relief::material::Effects::NONE
     };
+    let copies = wgpu::TextureUsages::COPY_DST;
     let formats = [
-        (TextureFormat::Rgba8UnormSrgb, "copy"),
-        (TextureFormat::Rgba8Unorm, "copy"),
-        (TextureFormat::Bgra8UnormSrgb, "blit"),
+        (TextureFormat::Rgba8UnormSrgb, copies, "copy"),
+        (TextureFormat::Rgba8Unorm, copies, "copy"),
+        (TextureFormat::Bgra8UnormSrgb, copies, "blit"),
+        (
+            TextureFormat::Rgba8UnormSrgb,
+            wgpu::TextureUsages::empty(),
+            "blit",
+        ),
     ];
-    let mut frames = formats.map(|(format, _)| {
+    let mut frames = formats.map(|(format, usage, _)| {
         let (renderer, mesh, material) = rock_cube_renderer(&gpu, format);
-        let target = OffscreenTarget::with_format(&gpu, 96, 96, format).expect("target");
+        let target = OffscreenTarget::with_usage(&gpu, 96, 96, format, usage).expect("target");
         (renderer, mesh, material, target)
     });
     for (method, effects) in [
@@ -591,7 +599,7 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
         (ShadingMethod::Relief, silhouette),
     ] {
         let mut computed = Vec::new();
-        for ((renderer, mesh, material, target), (format, delivery)) in
+        for ((renderer, mesh, material, target), (format, _, delivery)) in
             frames.iter_mut().zip(formats)
         {
             renderer
@@ -632,26 +640,28 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
             computed.push((format, compute));
         }
         let (_, copied) = &computed[0];
-        let (_, blitted) = &computed[2];
         // The shader's encode and the blit target's own differ at most by their rounding.
-        let diffs: Vec<u8> = copied
-            .rgba
-            .iter()
-            .zip(&blitted.rgba)
-            .map(|(a, b)| a.abs_diff(*b))
-            .collect();
-        let worst = diffs.iter().copied().max().unwrap_or(0);
-        let off = diffs.iter().filter(|&&d| d > 0).count();
-        println!(
-            "{method}: copied against blitted sRGB: {off} of {} channels differ, by at most {worst}",
-            diffs.len()
-        );
-        assert!(
-            worst <= 1 && off * 20 <= diffs.len(),
-            "{method}: the copied sRGB frame differs from the blitted one: {off} of {} channels, \
-             by up to {worst} of 255",
-            diffs.len()
-        );
+        for (format, blitted) in &computed[2..] {
+            let diffs: Vec<u8> = copied
+                .rgba
+                .iter()
+                .zip(&blitted.rgba)
+                .map(|(a, b)| a.abs_diff(*b))
+                .collect();
+            let worst = diffs.iter().copied().max().unwrap_or(0);
+            let off = diffs.iter().filter(|&&d| d > 0).count();
+            println!(
+                "{method}: copied against blitted {format:?}: {off} of {} channels differ, by at \
+                 most {worst}",
+                diffs.len()
+            );
+            assert!(
+                worst <= 1 && off * 20 <= diffs.len(),
+                "{method}: the copied sRGB frame differs from the blitted {format:?} one: {off} of \
+                 {} channels, by up to {worst} of 255",
+                diffs.len()
+            );
+        }
     }
 }
 

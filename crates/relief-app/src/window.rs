@@ -153,8 +153,11 @@ impl Running {
             .or_else(|| capabilities.formats.first().copied())
             .ok_or_else(|| WindowError::Surface("the surface offers no formats".to_owned()))?;
         let size = window.inner_size();
+        // Where the surface allows, the compute path copies its 8-bit result into it instead of a
+        // full-screen blit (`compute_path::ShadedFormat`).
+        let copies = capabilities.usages & wgpu::TextureUsages::COPY_DST;
         let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | copies,
             format,
             width: size.width.max(1),
             height: size.height.max(1),

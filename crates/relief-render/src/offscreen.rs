@@ -40,6 +40,19 @@ impl OffscreenTarget {
         height: u32,
         format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
+        // COPY_DST: the compute path copies its result into a target of its own format.
+        Self::with_usage(gpu, width, height, format, wgpu::TextureUsages::COPY_DST)
+    }
+
+    /// Creates a target in `format` that is a render attachment, can be read back, and has
+    /// `usage` besides: without `COPY_DST` it stands for a swapchain that takes no copies.
+    pub fn with_usage(
+        gpu: &GpuContext,
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+        usage: wgpu::TextureUsages,
+    ) -> Result<Self, RenderError> {
         let max = gpu.device.limits().max_texture_dimension_2d;
         if width > max || height > max {
             return Err(RenderError::TooLarge { width, height, max });
@@ -55,10 +68,7 @@ impl OffscreenTarget {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
-            // COPY_DST: the compute path copies its result into a target of its own format.
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::COPY_SRC
-                | wgpu::TextureUsages::COPY_DST,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC | usage,
             view_formats: &[],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());

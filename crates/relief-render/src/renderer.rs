@@ -706,7 +706,8 @@ impl Renderer {
         let path = self.frame_path(&scene.draws);
         // Before the compute pipelines are prepared: they are compiled for the result's format.
         let frame_format = target.view.texture().format();
-        let shaded = ShadedFormat::for_frame(self.pipelines.output(), frame_format);
+        let shaded =
+            crate::compute_passes::shaded_for(self.pipelines.output(), target.view.texture());
         self.pipelines.compute.shaded = shaded;
         let draws = self.prepare_group(
             gpu,
