@@ -240,13 +240,9 @@ impl ComputeShadeUniform {
             FragmentOutput::Shaded => {
                 // Stored as it is (cs_tiles writes it to every uncovered pixel): encoded here
                 // once rather than per pixel.
-                let encode = |c: f64| {
-                    let c = c.clamp(0.0, 1.0) as f32;
-                    match encode_srgb {
-                        false => c,
-                        true if c <= 0.003_130_8 => c * 12.92,
-                        true => 1.055 * c.powf(1.0 / 2.4) - 0.055,
-                    }
+                let encode = |c: f64| match encode_srgb {
+                    false => c as f32,
+                    true => relief_material::texture::linear_to_srgb(c as f32),
                 };
                 let [r, g, b] = scene.clear_color.map(encode);
                 [r, g, b, 1.0]
