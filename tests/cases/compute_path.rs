@@ -559,10 +559,10 @@ fn rock_cube_renderer(
 
 /// The lit colour reaches each 8-bit frame format as the forward path draws it. An RGBA frame,
 /// sRGB or not, takes the shading pass's 8-bit result by a copy (the shader encodes to sRGB
-/// where the frame is sRGB, as a render pass's write would); a BGRA frame (a typical swapchain)
-/// takes its float result through the blit, and so does an RGBA frame that takes no copies (a
-/// swapchain configured without `COPY_DST`: an 8-bit linear result blitted would lose dark
-/// tones). The background the shading pass stores (where no draw covered a pixel, and in a
+/// where the frame is sRGB, as a render pass's write would), and so does a BGRA frame (a typical
+/// swapchain) where the device can store BGRA (lavapipe can). A frame that takes no copies (a
+/// swapchain configured without `COPY_DST`) gets the float result through the blit: an 8-bit
+/// linear result blitted would lose dark tones. The background the shading pass stores (where no draw covered a pixel, and in a
 /// silhouette's holes, which the forward path fills with the face behind instead) is encoded the
 /// same way: the copied and the blitted sRGB frames agree.
 #[test]
@@ -577,15 +577,21 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
         ..relief::material::Effects::NONE
     };
     let copies = wgpu::TextureUsages::COPY_DST;
+    let none = wgpu::TextureUsages::empty();
+    let bgra = match gpu
+        .device
+        .features()
+        .contains(wgpu::Features::BGRA8UNORM_STORAGE)
+    {
+        true => "copy",
+        false => "blit",
+    };
     let formats = [
         (TextureFormat::Rgba8UnormSrgb, copies, "copy"),
         (TextureFormat::Rgba8Unorm, copies, "copy"),
-        (TextureFormat::Bgra8UnormSrgb, copies, "blit"),
-        (
-            TextureFormat::Rgba8UnormSrgb,
-            wgpu::TextureUsages::empty(),
-            "blit",
-        ),
+        (TextureFormat::Bgra8UnormSrgb, copies, bgra),
+        (TextureFormat::Rgba8UnormSrgb, none, "blit"),
+        (TextureFormat::Bgra8UnormSrgb, none, "blit"),
     ];
     let mut frames = formats.map(|(format, usage, _)| {
         let (renderer, mesh, material) = rock_cube_renderer(&gpu, format);
@@ -637,28 +643,29 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
                     pixel.swap(0, 2);
                 }
             }
-            computed.push((format, compute));
+            computed.push((format, delivery, compute));
         }
-        let (_, copied) = &computed[0];
-        // The shader's encode and the blit target's own differ at most by their rounding.
-        for (format, blitted) in &computed[2..] {
+        let (_, _, copied) = &computed[0];
+        // The shader's encode and the blit target's own differ at most by their rounding (the
+        // BGRA frame, where it is copied, has the RGBA one's bytes).
+        for (format, delivery, other) in &computed[2..] {
             let diffs: Vec<u8> = copied
                 .rgba
                 .iter()
-                .zip(&blitted.rgba)
+                .zip(&other.rgba)
                 .map(|(a, b)| a.abs_diff(*b))
                 .collect();
             let worst = diffs.iter().copied().max().unwrap_or(0);
             let off = diffs.iter().filter(|&&d| d > 0).count();
             println!(
-                "{method}: copied against blitted {format:?}: {off} of {} channels differ, by at \
-                 most {worst}",
+                "{method}: the copied RGBA frame against {format:?} by {delivery}: {off} of {} \
+                 channels differ, by at most {worst}",
                 diffs.len()
             );
             assert!(
                 worst <= 1 && off * 20 <= diffs.len(),
-                "{method}: the copied sRGB frame differs from the blitted {format:?} one: {off} of \
-                 {} channels, by up to {worst} of 255",
+                "{method}: the copied RGBA frame differs from {format:?} by {delivery}: {off} of {} \
+                 channels, by up to {worst} of 255",
                 diffs.len()
             );
         }

@@ -172,7 +172,8 @@ fn pass_reason(pass: &str, report: &FrameReport, draws: usize, path_reason: &str
             )
         }
         BLIT_PASS => "compute path: the compute pass's result converted into the frame's format \
-                      by a full-screen shader (the frame is not 8-bit RGBA)"
+                      by a full-screen shader (the device cannot store that format, or the frame \
+                      takes no copies)"
             .into(),
         COPY_PASS => "compute path: the compute pass's result copied into the frame (the same \
                       format up to sRGB: the shader encoded it)"

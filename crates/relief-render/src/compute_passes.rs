@@ -209,9 +209,10 @@ pub(crate) fn takes_copies(target: &wgpu::Texture) -> bool {
 pub(crate) fn shaded_for(
     output: crate::variant::FragmentOutput,
     target: &wgpu::Texture,
+    features: wgpu::Features,
 ) -> ShadedFormat {
-    match ShadedFormat::for_frame(output, target.format()) {
-        ShadedFormat::Unorm8 if !takes_copies(target) => ShadedFormat::Float,
+    match ShadedFormat::for_frame(output, target.format(), features) {
+        ShadedFormat::Rgba8 | ShadedFormat::Bgra8 if !takes_copies(target) => ShadedFormat::Float,
         shaded => shaded,
     }
 }

@@ -2,8 +2,8 @@
 //! `gbuffer.wgsl`) and depth, a compute pass runs every draw's method per pixel
 //! (`compute.wgsl`: the same method, effect and lighting functions as the fragment stage), one
 //! dispatch per batch of instanced draws over the 8×8 tiles they cover (`crate::compute_tiles`),
-//! and a copy brings the result into the frame (a blit where the frame's format is not the
-//! result's: [`ShadedFormat`]). The passes' nodes are in `crate::compute_passes`; this module holds what
+//! and a copy brings the result into the frame (a blit where the frame's format cannot be
+//! stored to or the frame takes no copies: [`ShadedFormat`]). The passes' nodes are in `crate::compute_passes`; this module holds what
 //! they share: the attributes, formats, layouts, pipelines and per-frame bindings.
 //!
 //! Why: on the data-centre GPUs relief is measured on, fragment work runs on a few of the chip's
@@ -149,25 +149,33 @@ pub(crate) fn visibility_unavailable(device: &wgpu::Device) -> Option<String> {
 /// pass, and the pass stores a quarter of the bytes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum ShadedFormat {
-    /// `Rgba32Float`: probe and step records, and the lit colour for frames of any other format
-    /// than 8-bit RGBA (a `Bgra8UnormSrgb` swapchain, say), which the blit then converts.
+    /// `Rgba32Float`: probe and step records, and the lit colour for frames the 8-bit results do
+    /// not copy into (other formats, targets without `COPY_DST`), which the blit then converts.
     #[default]
     Float,
     /// `Rgba8Unorm`: the lit colour of an `Rgba8Unorm` or `Rgba8UnormSrgb` frame, encoded to sRGB
     /// by the shader where the frame is sRGB (a storage texture cannot be sRGB, and a copy may go
     /// between formats that differ only in that), then copied.
-    Unorm8,
+    Rgba8,
+    /// `Bgra8Unorm`: the same for a BGRA frame (the usual swapchain), where the device can store
+    /// to BGRA (wgpu's `BGRA8UNORM_STORAGE`).
+    Bgra8,
 }
 
 impl ShadedFormat {
-    /// Both, in the order of their discriminants (layouts are kept by it).
-    pub const ALL: [ShadedFormat; 2] = [ShadedFormat::Float, ShadedFormat::Unorm8];
+    /// All of them, in the order of their discriminants.
+    pub const ALL: [ShadedFormat; 3] = [
+        ShadedFormat::Float,
+        ShadedFormat::Rgba8,
+        ShadedFormat::Bgra8,
+    ];
 
     /// The storage texture's format.
     pub fn texture_format(self) -> wgpu::TextureFormat {
         match self {
             ShadedFormat::Float => wgpu::TextureFormat::Rgba32Float,
-            ShadedFormat::Unorm8 => wgpu::TextureFormat::Rgba8Unorm,
+            ShadedFormat::Rgba8 => wgpu::TextureFormat::Rgba8Unorm,
+            ShadedFormat::Bgra8 => wgpu::TextureFormat::Bgra8Unorm,
         }
     }
 
@@ -175,23 +183,31 @@ impl ShadedFormat {
     pub fn wgsl(self) -> &'static str {
         match self {
             ShadedFormat::Float => "rgba32float",
-            ShadedFormat::Unorm8 => "rgba8unorm",
+            ShadedFormat::Rgba8 => "rgba8unorm",
+            ShadedFormat::Bgra8 => "bgra8unorm",
         }
     }
 
-    /// What a frame writing `output` into a `frame` target stores: the lit colour of an 8-bit
-    /// RGBA frame in 8 bits, everything else as floats.
+    /// Whether a device with `features` can store this format.
+    pub fn storable(self, features: wgpu::Features) -> bool {
+        self != ShadedFormat::Bgra8 || features.contains(wgpu::Features::BGRA8UNORM_STORAGE)
+    }
+
+    /// What a frame writing `output` into a `frame` target on a device with `features` stores:
+    /// the lit colour of an 8-bit RGBA or BGRA frame in its 8 bits (BGRA where the device can
+    /// store it), everything else as floats.
     pub fn for_frame(
         output: crate::variant::FragmentOutput,
         frame: wgpu::TextureFormat,
+        features: wgpu::Features,
     ) -> ShadedFormat {
-        if output == crate::variant::FragmentOutput::Shaded
-            && frame.remove_srgb_suffix() == wgpu::TextureFormat::Rgba8Unorm
-        {
-            ShadedFormat::Unorm8
-        } else {
-            ShadedFormat::Float
+        if output != crate::variant::FragmentOutput::Shaded {
+            return ShadedFormat::Float;
         }
+        [ShadedFormat::Rgba8, ShadedFormat::Bgra8]
+            .into_iter()
+            .find(|shaded| shaded.copies_to(frame) && shaded.storable(features))
+            .unwrap_or(ShadedFormat::Float)
     }
 
     /// Whether the result reaches a `frame` target by a copy (it has the result's format, up to
@@ -203,14 +219,14 @@ impl ShadedFormat {
     /// Whether the shader encodes the lit colour to sRGB before storing it (an sRGB frame's copy
     /// takes the bytes as they are, where a render pass would have encoded on write).
     pub fn encodes_srgb(self, frame: wgpu::TextureFormat) -> bool {
-        self == ShadedFormat::Unorm8 && frame.is_srgb()
+        self != ShadedFormat::Float && frame.is_srgb()
     }
 
     /// Bytes a pixel.
     pub fn bytes(self) -> u64 {
         match self {
             ShadedFormat::Float => 16,
-            ShadedFormat::Unorm8 => 4,
+            ShadedFormat::Rgba8 | ShadedFormat::Bgra8 => 4,
         }
     }
 }
@@ -443,7 +459,10 @@ impl ComputePipelines {
         let early = if early_exit { 1.0 } else { 0.0 };
         let constants = [("early_exit", early)];
         let shaded = self.shaded;
-        let group3 = layouts.compute(shaded);
+        // No layout where the device cannot store the format (`for_frame` never picks it there).
+        let Some(group3) = layouts.compute(shaded) else {
+            return;
+        };
         if !self.tiles.contains_key(&shaded) {
             let module = self.module(device, library, ShadingMethod::Flat, Effects::NONE);
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

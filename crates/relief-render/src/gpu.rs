@@ -61,7 +61,9 @@ impl GpuContext {
         // pass.
         let wanted = wgpu::Features::TIMESTAMP_QUERY
             | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS
-            | wgpu::Features::PRIMITIVE_INDEX;
+            | wgpu::Features::PRIMITIVE_INDEX
+            // The compute path stores a BGRA frame's lit colour in its own format and copies it.
+            | wgpu::Features::BGRA8UNORM_STORAGE;
         let features = adapter.features() & wanted;
         // Up to 8 storage buffers a stage where the adapter has them (WebGPU's default; the
         // downlevel minimum is 4): the visibility buffer's compute pass binds

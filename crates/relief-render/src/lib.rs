@@ -95,4 +95,7 @@ pub enum RenderError {
     /// Reading pixels or timings back from the GPU failed.
     #[error("reading back from the GPU failed: {0}")]
     Readback(String),
+    /// The frame asked for what this device lacks.
+    #[error("this device cannot {0}")]
+    Unsupported(String),
 }

@@ -31,9 +31,9 @@ pub struct BindLayouts {
     /// Group 3 of variants that read the shadow map: the depth texture, its comparison sampler
     /// and the light's view.
     pub shadow: wgpu::BindGroupLayout,
-    /// Group 3 of the compute path's passes, per format of the result they store
-    /// ([`crate::compute_path::ShadedFormat::ALL`]'s order).
-    compute: [crate::compute_path::ComputeLayouts; 2],
+    /// Group 3 of the compute path's passes, per format of the result they store (those the
+    /// device can store).
+    compute: HashMap<crate::compute_path::ShadedFormat, crate::compute_path::ComputeLayouts>,
     materials: HashMap<ShadingMethod, wgpu::BindGroupLayout>,
 }
 
@@ -103,7 +103,15 @@ impl BindLayouts {
             ],
         });
         let compute = crate::compute_path::ShadedFormat::ALL
-            .map(|shaded| crate::compute_path::ComputeLayouts::new(device, shaded));
+            .into_iter()
+            .filter(|shaded| shaded.storable(device.features()))
+            .map(|shaded| {
+                (
+                    shaded,
+                    crate::compute_path::ComputeLayouts::new(device, shaded),
+                )
+            })
+            .collect();
         let materials = ShadingMethod::ALL
             .iter()
             .map(|&method| {
@@ -157,12 +165,13 @@ impl BindLayouts {
         &self.materials[&method]
     }
 
-    /// Group 3 of the compute path's passes storing `shaded`.
+    /// Group 3 of the compute path's passes storing `shaded` (none where the device cannot store
+    /// it: [`crate::compute_path::ShadedFormat::storable`]).
     pub fn compute(
         &self,
         shaded: crate::compute_path::ShadedFormat,
-    ) -> &crate::compute_path::ComputeLayouts {
-        &self.compute[shaded as usize]
+    ) -> Option<&crate::compute_path::ComputeLayouts> {
+        self.compute.get(&shaded)
     }
 }
 

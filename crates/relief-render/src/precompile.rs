@@ -119,7 +119,11 @@ impl Renderer {
         // 8 bits, else floats), which copies into frames of its format (`compute_passes::
         // copies_into`; offscreen targets take copies): only other formats need the blit.
         let format = self.pipelines.formats().color;
-        let shaded = crate::compute_path::ShadedFormat::for_frame(self.pipelines.output(), format);
+        let shaded = crate::compute_path::ShadedFormat::for_frame(
+            self.pipelines.output(),
+            format,
+            gpu.device.features(),
+        );
         self.pipelines.compute.shaded = shaded;
         for &key in &computed {
             self.pipelines

@@ -706,8 +706,11 @@ impl Renderer {
         let path = self.frame_path(&scene.draws);
         // Before the compute pipelines are prepared: they are compiled for the result's format.
         let frame_format = target.view.texture().format();
-        let shaded =
-            crate::compute_passes::shaded_for(self.pipelines.output(), target.view.texture());
+        let shaded = crate::compute_passes::shaded_for(
+            self.pipelines.output(),
+            target.view.texture(),
+            gpu.device.features(),
+        );
         self.pipelines.compute.shaded = shaded;
         let draws = self.prepare_group(
             gpu,
@@ -968,7 +971,12 @@ impl Renderer {
         draws: &[PreparedDraw],
     ) -> Result<ComputeBindGroups, RenderError> {
         let attributes = self.pipelines.compute.attributes;
-        let group3 = self.layouts.compute(self.pipelines.compute.shaded);
+        let shaded_format = self.pipelines.compute.shaded;
+        let group3 = self.layouts.compute(shaded_format).ok_or_else(|| {
+            RenderError::Unsupported(format!(
+                "store the compute path's result as {shaded_format:?}"
+            ))
+        })?;
         let view = |binding, view| wgpu::BindGroupEntry {
             binding,
             resource: wgpu::BindingResource::TextureView(view),

@@ -334,7 +334,7 @@ fn the_compute_paths_module_validates_and_its_parameters_have_rusts_layout() {
                 .unwrap_or_else(|error| panic!("{method} storing {shaded:?}: {error}"));
         }
         let module = library
-            .compose_compute(method, Effects::NONE, ShadedFormat::Unorm8)
+            .compose_compute(method, Effects::NONE, ShadedFormat::Rgba8)
             .validate()
             .unwrap_or_else(|error| panic!("{method}: {error}"));
         assert!(
