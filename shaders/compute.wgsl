@@ -31,9 +31,9 @@ struct ComputeShade {
 // The G-buffer's second target, or the visibility buffer (control.x == 1).
 @group(3) @binding(4) var gbuffer_b: texture_2d<u32>;
 @group(3) @binding(5) var gbuffer_depth: texture_depth_2d;
-// The result: Rgba32Float for records (and frames the blit converts), Rgba8Unorm for the lit
-// colour of 8-bit frames, which take a copy (ShadedOut is generated with the format:
-// compute_path::ShadedFormat).
+// The result: Rgba32Float for records (and frames the blit converts), Rgba8Unorm or Bgra8Unorm
+// for the lit colour of 8-bit frames of that layout, which take a copy (ShadedOut is generated
+// with the format: compute_path::ShadedFormat).
 @group(3) @binding(6) var shaded_out: ShadedOut;
 @group(3) @binding(9) var<uniform> compute_shade: ComputeShade;
 // Per draw, by its index in the frame (the G-buffer's draw field − 1).

@@ -189,7 +189,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
 /// Whether the compute path's result, stored as `shaded`, reaches `target` by a plain copy, with
 /// no shader: it has the result's format up to sRGB-ness (the shader then encodes) and takes
 /// copies. Probe records copy into their Rgba32Float targets and the lit colour into 8-bit RGBA
-/// frames; other formats (a BGRA swapchain) need the blit.
+/// (and, where the device stores BGRA, BGRA) frames; other formats need the blit.
 pub(crate) fn copies_into(target: &wgpu::Texture, shaded: ShadedFormat) -> bool {
     shaded.copies_to(target.format()) && takes_copies(target)
 }

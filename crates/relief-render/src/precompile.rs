@@ -115,9 +115,10 @@ impl Renderer {
                 Some(_) => crate::compute_path::Attributes::GBuffer,
             };
         }
-        // For the result's format the frames will store (the lit colour of an 8-bit RGBA frame in
-        // 8 bits, else floats), which copies into frames of its format (`compute_passes::
-        // copies_into`; offscreen targets take copies): only other formats need the blit.
+        // For the result's format the frames will store (the lit colour of an 8-bit RGBA or BGRA
+        // frame in its 8 bits, else floats), which copies into frames of its format
+        // (`compute_passes::copies_into`; offscreen targets take copies): only other formats need
+        // the blit.
         let format = self.pipelines.formats().color;
         let shaded = crate::compute_path::ShadedFormat::for_frame(
             self.pipelines.output(),
