@@ -191,30 +191,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
 /// copies. Probe records copy into their Rgba32Float targets and the lit colour into 8-bit RGBA
 /// (and, where the device stores BGRA, BGRA) frames; other formats need the blit.
 pub(crate) fn copies_into(target: &wgpu::Texture, shaded: ShadedFormat) -> bool {
-    shaded.copies_to(target.format()) && takes_copies(target)
-}
-
-/// Whether a whole-frame copy may write `target` (a swapchain texture configured without
-/// `COPY_DST` may not).
-pub(crate) fn takes_copies(target: &wgpu::Texture) -> bool {
-    target.usage().contains(wgpu::TextureUsages::COPY_DST)
-        && target.sample_count() == 1
-        && target.mip_level_count() == 1
-}
-
-/// What a frame writing `output` into `target` stores: [`ShadedFormat::for_frame`], except that
-/// an 8-bit result is kept only where it is copied. The blit would read it back as linear 8-bit
-/// values and lose the dark tones an sRGB encode keeps, so a target that takes no copies gets
-/// the float result.
-pub(crate) fn shaded_for(
-    output: crate::variant::FragmentOutput,
-    target: &wgpu::Texture,
-    features: wgpu::Features,
-) -> ShadedFormat {
-    match ShadedFormat::for_frame(output, target.format(), features) {
-        ShadedFormat::Rgba8 | ShadedFormat::Bgra8 if !takes_copies(target) => ShadedFormat::Float,
-        shaded => shaded,
-    }
+    shaded.copies_to(target.format()) && crate::compute_path::takes_copies(target)
 }
 
 /// The compute path's result copied into a frame of its own format ([`copies_into`]): a

@@ -210,6 +210,23 @@ impl ShadedFormat {
             .unwrap_or(ShadedFormat::Float)
     }
 
+    /// What a frame writing `output` into `target` stores: [`Self::for_frame`], except that an
+    /// 8-bit result is kept only where it is copied. The blit would read it back as linear 8-bit
+    /// values and lose the dark tones an sRGB encode keeps, so a target that takes no copies gets
+    /// the float result.
+    pub(crate) fn for_target(
+        output: crate::variant::FragmentOutput,
+        target: &wgpu::Texture,
+        features: wgpu::Features,
+    ) -> ShadedFormat {
+        match Self::for_frame(output, target.format(), features) {
+            ShadedFormat::Rgba8 | ShadedFormat::Bgra8 if !takes_copies(target) => {
+                ShadedFormat::Float
+            }
+            shaded => shaded,
+        }
+    }
+
     /// Whether the result reaches a `frame` target by a copy (it has the result's format, up to
     /// sRGB-ness) rather than the blit's shader.
     pub fn copies_to(self, frame: wgpu::TextureFormat) -> bool {
@@ -229,6 +246,14 @@ impl ShadedFormat {
             ShadedFormat::Rgba8 | ShadedFormat::Bgra8 => 4,
         }
     }
+}
+
+/// Whether a whole-frame copy may write `target` (a swapchain texture configured without
+/// `COPY_DST` may not).
+pub(crate) fn takes_copies(target: &wgpu::Texture) -> bool {
+    target.usage().contains(wgpu::TextureUsages::COPY_DST)
+        && target.sample_count() == 1
+        && target.mip_level_count() == 1
 }
 
 /// The compute pass's parameters (`ComputeShade` in `shaders/compute.wgsl`).

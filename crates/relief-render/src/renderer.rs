@@ -706,7 +706,7 @@ impl Renderer {
         let path = self.frame_path(&scene.draws);
         // Before the compute pipelines are prepared: they are compiled for the result's format.
         let frame_format = target.view.texture().format();
-        let shaded = crate::compute_passes::shaded_for(
+        let shaded = ShadedFormat::for_target(
             self.pipelines.output(),
             target.view.texture(),
             gpu.device.features(),
@@ -747,7 +747,7 @@ impl Renderer {
                 aspect,
                 self.pipelines.output(),
                 self.pipelines.compute.attributes,
-                copy && shaded.encodes_srgb(frame_format),
+                shaded.encodes_srgb(frame_format),
             );
             gpu.queue
                 .write_buffer(&self.compute_uniform, 0, bytemuck::bytes_of(&uniform));
@@ -830,7 +830,7 @@ impl Renderer {
             };
             let compute_groups = if compute {
                 let shaded = resources.view(SHADED)?;
-                Some(self.compute_bind_groups(gpu, &resources, shaded, &draws)?)
+                Some(self.compute_bind_groups(gpu, &resources, shaded, &draws, !copy)?)
             } else {
                 None
             };
@@ -962,13 +962,15 @@ impl Renderer {
         planned
     }
 
-    /// The compute path's bind groups for this frame's transients.
+    /// The compute path's bind groups for this frame's transients (the blit's source only where
+    /// the frame `blits` its result).
     pub(crate) fn compute_bind_groups(
         &self,
         gpu: &GpuContext,
         resources: &relief_graph::Resources<'_>,
         shaded: &wgpu::TextureView,
         draws: &[PreparedDraw],
+        blits: bool,
     ) -> Result<ComputeBindGroups, RenderError> {
         let attributes = self.pipelines.compute.attributes;
         let shaded_format = self.pipelines.compute.shaded;
@@ -1051,18 +1053,18 @@ impl Renderer {
                 buffer(13, &tiles.args),
             ],
         });
-        // Prepared by the frame unless its result is copied (`compute_passes::copies_into`).
-        let blit = self
-            .pipelines
-            .compute
-            .blit(self.pipelines.formats().color)
-            .map(|(_, layout)| {
-                gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("blit source"),
-                    layout,
-                    entries: &[view(0, shaded)],
-                })
-            });
+        // The pipeline was prepared by the frame that blits.
+        let blit = match blits {
+            true => self.pipelines.compute.blit(self.pipelines.formats().color),
+            false => None,
+        }
+        .map(|(_, layout)| {
+            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("blit source"),
+                layout,
+                entries: &[view(0, shaded)],
+            })
+        });
         Ok(ComputeBindGroups {
             attributes,
             shade,

@@ -558,7 +558,7 @@ impl Renderer {
                     &mut graph,
                     target.size,
                     self.pipelines.compute.attributes,
-                    crate::compute_path::ShadedFormat::Float,
+                    self.pipelines.compute.shaded,
                 );
                 continue;
             }
@@ -729,7 +729,8 @@ impl Renderer {
             let compute_groups = if compute_steps {
                 let shaded = resources.view(crate::compute_path::SHADED)?;
                 let draws = groups.first().map_or(&[][..], |g| &g.draws[..]);
-                Some(self.compute_bind_groups(gpu, &resources, shaded, draws)?)
+                // The view pass reads the records itself: no blit.
+                Some(self.compute_bind_groups(gpu, &resources, shaded, draws, false)?)
             } else {
                 None
             };
