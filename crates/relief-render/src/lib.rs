@@ -11,6 +11,7 @@
 //! [`FrameScene`] and may hand in an [`OverlayPass`] that records on top of the frame.
 
 pub mod calibrate;
+mod compute_frame;
 mod compute_passes;
 pub mod compute_path;
 pub mod compute_tiles;
