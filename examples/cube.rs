@@ -49,15 +49,13 @@ struct Args {
     /// (each method runs those it supports; headless images are named cube_EFFECTS_METHOD.png).
     #[arg(long, default_value = "")]
     effects: relief::material::Effects,
-    /// Shading path: forward (a fragment shader per pixel), compute (a G-buffer raster pass,
+    /// Shading path: forward (a fragment shader per pixel), compute (a thin raster pass,
     /// then the methods in a compute pass) or auto (measure both here once); the overlay says
     /// which and why.
     #[arg(long, default_value = "forward", value_parser = relief::cli::path_parser())]
     path: relief::render::path_choice::PathRequest,
-    /// What the compute path's raster pass keeps: gbuffer (the interpolated attributes, 32 bytes a
-    /// pixel) or visibility (the draw and triangle, 8 bytes a pixel; the compute pass fetches the
-    /// triangle again). A device without primitive_index keeps the G-buffer and says so.
-    #[arg(long, default_value = "gbuffer")]
+    /// The compute path's raster attributes.
+    #[arg(long, default_value = "gbuffer", help = relief::cli::ATTRIBUTES_HELP)]
     attributes: relief::render::compute_path::Attributes,
 }
 

@@ -67,6 +67,9 @@ pub struct BenchArgs {
     /// The shading path (`auto` measures both once on this adapter).
     #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
     pub path: relief_render::path_choice::PathRequest,
+    /// The compute path's raster attributes.
+    #[arg(long, default_value = "gbuffer", help = crate::cli::ATTRIBUTES_HELP)]
+    pub attributes: relief_render::compute_path::Attributes,
     /// A short sweep (steps 8,32; elevations 90,45; 128²; 3 frames after 1 warm-up); flags given
     /// explicitly still win.
     #[arg(long)]
@@ -104,6 +107,8 @@ pub struct Sweep {
     pub frames: u32,
     /// Warm-up frames.
     pub warmup: u32,
+    /// What the compute path's raster pass keeps (the forward path ignores it).
+    pub attributes: relief_render::compute_path::Attributes,
 }
 
 /// How a method takes the sweep's step settings.
@@ -254,6 +259,7 @@ impl Sweep {
                 .unwrap_or(if quick { (128, 128) } else { (256, 256) }),
             frames,
             warmup,
+            attributes: args.attributes,
         })
     }
 
@@ -343,12 +349,25 @@ pub struct Machine {
     pub date: String,
     /// The shading path.
     pub path: String,
+    /// The compute path's raster attributes that ran (`gbuffer` or `visibility`, the probes'
+    /// record of their passes); `None` on the forward path.
+    pub attributes: Option<String>,
     /// Timed frames per case.
     pub frames: u32,
     /// Warm-up frames per case.
     pub warmup: u32,
     /// `s` (b = −s).
     pub scale: f32,
+}
+
+impl Machine {
+    /// The path as the report and the plots name it: `forward`, or `compute (visibility)`.
+    pub fn path_label(&self) -> String {
+        match &self.attributes {
+            Some(attributes) => format!("{} ({attributes})", self.path),
+            None => self.path.clone(),
+        }
+    }
 }
 
 /// Everything `results.json` holds.
@@ -385,6 +404,7 @@ pub fn view(
     view.azimuth = AZIMUTH;
     view.size = sweep.size;
     view.path = path;
+    view.attributes = sweep.attributes;
     view
 }
 
@@ -469,7 +489,7 @@ fn timed(
 /// stderr.
 pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Result<Results> {
     let info = gpu.adapter.get_info();
-    let machine = Machine {
+    let mut machine = Machine {
         adapter: gpu.adapter_description(),
         driver: format!("{} {}", info.driver, info.driver_info)
             .trim()
@@ -479,6 +499,7 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
         height: sweep.size.1,
         date: report::today(),
         path: path.id().to_owned(),
+        attributes: None,
         frames: sweep.frames,
         warmup: sweep.warmup,
         scale: sweep.scale,
@@ -542,6 +563,12 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
                         (truth_times.clone(), truth.clone(), truth_shaded.clone())
                     } else {
                         let (times, probe) = timed(&mut prober, &case_view, sweep)?;
+                        // What the raster pass kept, as the frames ran it (a device without
+                        // primitive_index keeps the G-buffer when the visibility buffer was
+                        // asked for; the reference always draws forward).
+                        machine.attributes = machine
+                            .attributes
+                            .or_else(|| probe.setup.attributes.clone());
                         let shaded = prober.shaded(&case_view)?;
                         (times, probe, shaded)
                     };
@@ -676,11 +703,16 @@ mod tests {
             size: (16, 16),
             frames: 1,
             warmup: 0,
+            attributes: relief_render::compute_path::Attributes::Visibility,
         };
         let path = ShadingPath::Forward;
         let cone = view(&sweep, ShadingMethod::Cone, Some(8), 45.0, path);
         assert_eq!(cone.params.cone_steps, 8);
         assert_eq!(cone.params.max_layers, ParallaxParams::DEFAULT_MAX_LAYERS);
+        assert_eq!(
+            cone.attributes,
+            relief_render::compute_path::Attributes::Visibility
+        );
         let relief = view(&sweep, ShadingMethod::Relief, Some(8), 45.0, path);
         assert_eq!(relief.params.max_layers, 8);
         assert_eq!(relief.params.cone_steps, ParallaxParams::DEFAULT_CONE_STEPS);

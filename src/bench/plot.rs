@@ -195,7 +195,7 @@ fn draw(cases: &[&Case], machine: &Machine) -> anyhow::Result<image::RgbImage> {
             (
                 format!(
                     "{} path, {}×{} probe, median of {} frames after {} warm-up, {}",
-                    machine.path,
+                    machine.path_label(),
                     machine.width,
                     machine.height,
                     machine.frames,
@@ -440,6 +440,7 @@ mod tests {
             height: 192,
             date: "2026-12-16".to_owned(),
             path: "forward".to_owned(),
+            attributes: None,
             frames: 5,
             warmup: 1,
             scale: 0.04,

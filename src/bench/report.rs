@@ -134,7 +134,7 @@ pub fn markdown(results: &Results, plots: &[String]) -> String {
         m.height,
         m.frames,
         m.warmup,
-        m.path,
+        m.path_label(),
         m.scale,
         m.date,
         super::AZIMUTH,

@@ -57,8 +57,8 @@ pub struct BenchSceneArgs {
     /// path the table counts its shading dispatches too (one per batch of instanced draws).
     #[arg(long, default_value = "forward", value_parser = super::path_parser())]
     pub path: relief_render::path_choice::PathRequest,
-    /// What the compute path's raster pass keeps: gbuffer or visibility.
-    #[arg(long, default_value = "gbuffer")]
+    /// The compute path's raster attributes.
+    #[arg(long, default_value = "gbuffer", help = super::ATTRIBUTES_HELP)]
     pub attributes: relief_render::compute_path::Attributes,
 }
 

@@ -45,6 +45,12 @@ pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
     }
 }
 
+/// The help of `--attributes`, the same wherever `--path` takes it.
+pub const ATTRIBUTES_HELP: &str = "What the compute path's raster pass keeps: gbuffer (the \
+    interpolated attributes, 32 bytes a pixel) or visibility (the draw and triangle, 8 bytes a \
+    pixel; the compute pass fetches the triangle again). A device without primitive_index keeps \
+    the G-buffer and says so";
+
 /// The `--path` value parser: `forward`, `compute` or `auto` (measure both once on this adapter
 /// and take the faster).
 pub fn path_parser()
@@ -54,7 +60,8 @@ pub fn path_parser()
     use relief_render::path_choice::PathRequest;
     PossibleValuesParser::new([
         PossibleValue::new("forward").help("a fragment shader per pixel"),
-        PossibleValue::new("compute").help("a G-buffer raster pass, then the methods in compute"),
+        PossibleValue::new("compute")
+            .help("a thin raster pass (--attributes), then the methods in compute"),
         PossibleValue::new("auto").help("measure both once on this adapter, take the faster"),
     ])
     .map(|id| match id.as_str() {

@@ -26,10 +26,8 @@ pub struct RenderArgs {
     /// The shading path: forward, compute, or auto (measure both once here).
     #[arg(long, default_value = "forward", value_parser = super::path_parser())]
     pub path: PathRequest,
-    /// What the compute path's raster pass keeps: gbuffer (the interpolated attributes, 32 bytes a
-    /// pixel) or visibility (the draw and triangle, 8 bytes a pixel; the compute pass fetches the
-    /// triangle again). A device without primitive_index keeps the G-buffer and says so.
-    #[arg(long, default_value = "gbuffer")]
+    /// The compute path's raster attributes.
+    #[arg(long, default_value = "gbuffer", help = super::ATTRIBUTES_HELP)]
     pub attributes: relief_render::compute_path::Attributes,
 }
 

@@ -47,8 +47,10 @@ pub struct ProbeView {
     /// The light's direction from the face centre as (elevation, azimuth) in degrees, placed
     /// [`LIGHT_DISTANCE`] away (nearly parallel light); `None`: above and behind the camera.
     pub light: Option<(f32, f32)>,
-    /// The shading path: forward, or the G-buffer and compute pass.
+    /// The shading path: forward, or a raster pass and the compute pass.
     pub path: relief_render::method::ShadingPath,
+    /// What the compute path's raster pass keeps (the forward path ignores it).
+    pub attributes: relief_render::compute_path::Attributes,
 }
 
 /// How far a light given by direction sits from the face centre: 100 face widths, so its rays
@@ -69,6 +71,7 @@ impl ProbeView {
             effects: Effects::NONE,
             light: None,
             path: relief_render::method::ShadingPath::Forward,
+            attributes: relief_render::compute_path::Attributes::GBuffer,
         }
     }
 
@@ -297,6 +300,9 @@ pub struct ProbeSetup {
     pub light_position: [f32; 3],
     /// The shading path that drew it (`forward` or `compute`).
     pub path: String,
+    /// On the compute path, what its raster pass kept (`gbuffer` or `visibility`: the pass that
+    /// ran); `None` on the forward path.
+    pub attributes: Option<String>,
     /// The adapter that rendered it.
     pub adapter: String,
     /// GPU time of the frame's passes together, if timestamps are supported.
@@ -348,6 +354,7 @@ impl Prober {
         self.probe.set_parallax(&self.gpu, material, view.params)?;
         self.probe.set_effects(material, view.effects)?;
         self.probe.set_shading_path(view.path);
+        self.probe.set_compute_attributes(view.attributes);
         let target =
             OffscreenTarget::with_format(&self.gpu, view.size.0, view.size.1, PROBE_FORMAT)?;
         let report = self.probe.render(
@@ -422,6 +429,10 @@ impl Prober {
                     .unwrap_or_default(),
                 light_position: view.light_position().to_array(),
                 path: view.path.id().to_owned(),
+                attributes: relief_render::compute_path::Attributes::ALL
+                    .into_iter()
+                    .find(|a| report.passes.iter().any(|pass| pass == a.raster_pass()))
+                    .map(|a| a.id().to_owned()),
                 adapter: self.gpu.adapter_description(),
                 gpu_ms,
                 gpu_passes,
@@ -450,6 +461,7 @@ impl Prober {
         renderer.set_parallax(&self.gpu, *material, view.params)?;
         renderer.set_effects(*material, view.effects)?;
         renderer.set_shading_path(view.path);
+        renderer.set_compute_attributes(view.attributes);
         let target =
             OffscreenTarget::with_format(&self.gpu, view.size.0, view.size.1, PROBE_FORMAT)?;
         renderer.render(
@@ -481,6 +493,7 @@ impl Prober {
         renderer.set_parallax(&self.gpu, *material, view.params)?;
         renderer.set_effects(*material, view.effects)?;
         renderer.set_shading_path(view.path);
+        renderer.set_compute_attributes(view.attributes);
         let target = OffscreenTarget::new(&self.gpu, view.size.0, view.size.1)?;
         renderer.render(
             &self.gpu,
@@ -788,6 +801,9 @@ pub struct ProbeArgs {
     /// The shading path (`auto` measures both once on this adapter).
     #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
     pub path: relief_render::path_choice::PathRequest,
+    /// The compute path's raster attributes.
+    #[arg(long, default_value = "gbuffer", help = crate::cli::ATTRIBUTES_HELP)]
+    pub attributes: relief_render::compute_path::Attributes,
 }
 
 fn parse_direction(text: &str) -> Result<(f32, f32), String> {
@@ -911,6 +927,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
         },
         light: args.light,
         path: path.path,
+        attributes: args.attributes,
     };
     let probe = prober.probe(&view)?;
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {

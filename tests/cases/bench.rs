@@ -271,3 +271,68 @@ fn bench_rejects_bad_input_with_a_clear_error() {
         assert!(stderr.contains(expected), "{args:?}: {stderr}");
     }
 }
+
+/// `relief bench --path compute --attributes visibility` times the compute path through the
+/// visibility buffer and labels its results so: the machine record and the report name the raster
+/// pass that ran, and the errors match the G-buffer's sweep (the same picture, another pass).
+#[test]
+fn a_compute_bench_names_the_raster_pass_it_timed() {
+    if gpu().is_none() {
+        return;
+    }
+    let sweep = |attributes: &str| {
+        let out = scratch(&format!("bench-compute-{attributes}"));
+        let mut command = Command::new(env!("CARGO_BIN_EXE_relief"));
+        command.args([
+            "bench",
+            "--methods",
+            "occlusion",
+            "--steps",
+            "16",
+            "--elevations",
+            "40",
+            "--size",
+            "96x96",
+            "--frames",
+            "2",
+            "--warmup",
+            "0",
+            "--path",
+            "compute",
+            "--attributes",
+            attributes,
+            "--out",
+        ]);
+        command.arg(&out);
+        let (status, stderr) = finish_within(command, 60, "relief bench --path compute");
+        assert!(status.success(), "{stderr}");
+        let text = std::fs::read_to_string(out.join("results.json")).expect("results.json");
+        let results: serde_json::Value = serde_json::from_str(&text).expect("results.json parses");
+        let report = std::fs::read_to_string(out.join("report.md")).expect("report.md");
+        (results, report)
+    };
+    let (gbuffer, _) = sweep("gbuffer");
+    let (visibility, report) = sweep("visibility");
+    assert_eq!(visibility["machine"]["path"], "compute");
+    assert_eq!(gbuffer["machine"]["attributes"], "gbuffer");
+    assert_eq!(visibility["machine"]["attributes"], "visibility");
+    assert!(
+        report.contains("compute (visibility) shading path"),
+        "{report}"
+    );
+    let occlusion = |results: &serde_json::Value| {
+        let cases = results["cases"].as_array().expect("cases").clone();
+        cases
+            .into_iter()
+            .find(|c| c["method"] == "occlusion")
+            .expect("an occlusion case")
+    };
+    let (g, v) = (occlusion(&gbuffer), occlusion(&visibility));
+    for key in ["uv_err_median", "flip_mean"] {
+        let (a, b) = (number(&g, key), number(&v, key));
+        assert!(
+            (a - b).abs() <= 0.05 * a.max(b) + 0.01,
+            "{key}: G-buffer {a} against visibility buffer {b}"
+        );
+    }
+}

@@ -423,3 +423,60 @@ fn the_reference_cube_is_watertight_at_its_edges() {
         &holes[..holes.len().min(8)]
     );
 }
+
+/// `relief probe` and `relief bench` take the compute path through either raster pass
+/// (`--attributes`): the probe records agree with the forward path's, and each record names the
+/// raster pass that ran (what the GPU timings in `docs/gpu-timings.md` are labelled by).
+#[test]
+fn the_probe_runs_the_compute_path_through_either_raster_pass() {
+    use relief::render::compute_path::Attributes;
+    use relief::render::method::ShadingPath;
+    let Some(mut prober) = rock() else { return };
+    let mut at = |method, path, attributes| {
+        let mut v = view(method, 35.0);
+        v.path = path;
+        v.attributes = attributes;
+        prober.probe(&v).expect("probe")
+    };
+    for method in [ShadingMethod::NormalMapped, ShadingMethod::Relief] {
+        let forward = at(method, ShadingPath::Forward, Attributes::Visibility);
+        assert_eq!(
+            forward.setup.attributes, None,
+            "the forward path has no raster attributes"
+        );
+        for attributes in Attributes::ALL {
+            let compute = at(method, ShadingPath::Compute, attributes);
+            assert_eq!(compute.setup.path, "compute");
+            assert_eq!(
+                compute.setup.attributes.as_deref(),
+                Some(attributes.id()),
+                "{method} {attributes}: lavapipe has primitive_index, so the pass asked for runs"
+            );
+            if !compute.setup.gpu_passes.is_empty() {
+                let passes: Vec<&str> = compute
+                    .setup
+                    .gpu_passes
+                    .iter()
+                    .map(|(p, _)| p.as_str())
+                    .collect();
+                assert_eq!(passes[0], attributes.raster_pass(), "{passes:?}");
+            }
+            let error = uv_error(&compute, &forward, 256, 1).expect("same size");
+            println!(
+                "{method} {attributes}: UV error against forward median {:.4}, max {:.4} texels over {} pixels",
+                error.median, error.max, error.count
+            );
+            assert!(
+                error.count > 5_000,
+                "{method} {attributes}: {} pixels compared",
+                error.count
+            );
+            assert!(
+                error.median < 0.01 && error.p95 < 0.05,
+                "{method} {attributes}: the paths' UVs differ (median {}, p95 {} texels)",
+                error.median,
+                error.p95
+            );
+        }
+    }
+}

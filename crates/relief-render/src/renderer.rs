@@ -382,7 +382,9 @@ impl Renderer {
     /// ([`visibility_unavailable`](Self::visibility_unavailable)) the G-buffer is used, and a
     /// warning says why.
     pub fn set_compute_attributes(&mut self, attributes: Attributes) {
+        // Once per change, not per frame: probes and benches set it before every frame.
         if attributes == Attributes::Visibility
+            && attributes != self.attributes
             && let Some(why) = &self.visibility_unavailable
         {
             log::warn!("compute path: the G-buffer instead of the visibility buffer: {why}");
