@@ -88,13 +88,14 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     let path = args.path.resolve(&app.gpu)?;
     println!("path: {}", path.reason);
     app.renderer.set_shading_path(path.path);
-    app.renderer.set_compute_attributes(args.attributes);
+    let asked = path.attributes_or(args.attributes);
+    app.renderer.set_compute_attributes(asked);
     let attributes = match app.renderer.visibility_unavailable() {
-        Some(why) if args.attributes == relief::render::compute_path::Attributes::Visibility => {
+        Some(why) if asked == relief::render::compute_path::Attributes::Visibility => {
             println!("attributes: gbuffer, not visibility: {why}");
             relief::render::compute_path::Attributes::GBuffer
         }
-        _ => args.attributes,
+        _ => asked,
     };
     if path.path == relief::render::method::ShadingPath::Compute {
         println!("attributes: {attributes}");

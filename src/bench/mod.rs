@@ -636,7 +636,7 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
 
 /// Runs `relief bench`.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
-    let sweep = Sweep::from_args(args)?;
+    let mut sweep = Sweep::from_args(args)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let inputs: Vec<&Path> = sweep.heights.iter().map(|h| h.path.as_path()).collect();
@@ -646,6 +646,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     }
     let gpu = GpuContext::headless()?;
     let path = args.path.resolve(&gpu)?;
+    sweep.attributes = path.attributes_or(sweep.attributes);
     let results = measure(&sweep, gpu, path.path)?;
     let mut plots = plot::write_all(&results, &args.out)?;
     for (name, image) in &results.flip_maps {

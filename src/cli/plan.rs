@@ -60,7 +60,8 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<relief_app::plan::Plan> {
     // Path and effects before loading: loading compiles the pipelines they select.
     app.settings.effects = args.effects;
     app.renderer.set_shading_path(choice.path);
-    app.renderer.set_compute_attributes(args.attributes);
+    app.renderer
+        .set_compute_attributes(choice.attributes_or(args.attributes));
     match input {
         Some(path) => {
             let bar = super::progress::LoadBar::new();

@@ -47,7 +47,8 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let choice = args.path.resolve(&gpu)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     app.renderer.set_shading_path(choice.path);
-    app.renderer.set_compute_attributes(args.attributes);
+    let attributes = choice.attributes_or(args.attributes);
+    app.renderer.set_compute_attributes(attributes);
     let mut warnings = Vec::new();
     let kind = if scene.is_some() {
         relief_app::FileKind::Scene
@@ -118,9 +119,10 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         "frames": args.frames,
         "path": format!("{:?}", choice.path),
         "path_reason": choice.reason,
-        // The compute path's raster attributes as asked for, and why the device cannot run the
-        // visibility buffer where it cannot (the passes say which ran).
-        "attributes": args.attributes.id(),
+        // The compute path's raster attributes as asked for (or as `auto` measured faster), and
+        // why the device cannot run the visibility buffer where it cannot (the passes say which
+        // ran).
+        "attributes": attributes.id(),
         "visibility_unavailable": app.renderer.visibility_unavailable(),
         "draws": draws,
         "passes": report.passes,

@@ -927,7 +927,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
         },
         light: args.light,
         path: path.path,
-        attributes: args.attributes,
+        attributes: path.attributes_or(args.attributes),
     };
     let probe = prober.probe(&view)?;
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {

@@ -429,6 +429,24 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
         auto.contains("the occlusion probe took") || auto.contains("no timestamp queries"),
         "auto must say what it measured: {auto}"
     );
+    // Where it measures (lavapipe has timestamps and primitive_index), both raster passes are
+    // timed and named, and a compute choice names the pass it runs.
+    if auto.contains("the occlusion probe took") {
+        assert!(
+            auto.contains("through the G-buffer") && auto.contains("through the visibility buffer"),
+            "{auto}"
+        );
+        // A second measurement, so its choice is read from its own record.
+        let json = plan_json(&["--path", "auto"]);
+        let passes = names(&json["passes"]);
+        let reason = json["path"]["reason"].as_str().expect("the path's reason");
+        let expected = match reason.split(':').next() {
+            Some("compute (visibility)") => "visibility",
+            Some("compute (gbuffer)") => "gbuffer",
+            _ => "surface",
+        };
+        assert_eq!(passes[0], expected, "{reason}: {passes:?}");
+    }
     let (ok, _, stderr) = relief(&["plan", "--path", "sideways"]);
     assert!(!ok && stderr.contains("sideways"), "{stderr}");
 }
