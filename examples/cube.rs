@@ -55,7 +55,7 @@ struct Args {
     #[arg(long, default_value = "forward", value_parser = relief::cli::path_parser())]
     path: relief::render::path_choice::PathRequest,
     /// The compute path's raster attributes.
-    #[arg(long, default_value = "gbuffer", help = relief::cli::ATTRIBUTES_HELP)]
+    #[arg(long, default_value = "visibility", help = relief::cli::ATTRIBUTES_HELP)]
     attributes: relief::render::compute_path::Attributes,
 }
 

@@ -68,7 +68,7 @@ pub struct BenchArgs {
     #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
     pub path: relief_render::path_choice::PathRequest,
     /// The compute path's raster attributes.
-    #[arg(long, default_value = "gbuffer", help = crate::cli::ATTRIBUTES_HELP)]
+    #[arg(long, default_value = "visibility", help = crate::cli::ATTRIBUTES_HELP)]
     pub attributes: relief_render::compute_path::Attributes,
     /// A short sweep (steps 8,32; elevations 90,45; 128²; 3 frames after 1 warm-up); flags given
     /// explicitly still win.

@@ -58,7 +58,7 @@ pub struct BenchSceneArgs {
     #[arg(long, default_value = "forward", value_parser = super::path_parser())]
     pub path: relief_render::path_choice::PathRequest,
     /// The compute path's raster attributes.
-    #[arg(long, default_value = "gbuffer", help = super::ATTRIBUTES_HELP)]
+    #[arg(long, default_value = "visibility", help = super::ATTRIBUTES_HELP)]
     pub attributes: relief_render::compute_path::Attributes,
 }
 

@@ -34,7 +34,7 @@ pub struct PlanArgs {
     #[arg(long, default_value = "auto", value_parser = super::path_parser())]
     pub path: PathRequest,
     /// The compute path's raster attributes.
-    #[arg(long, default_value = "gbuffer", help = super::ATTRIBUTES_HELP)]
+    #[arg(long, default_value = "visibility", help = super::ATTRIBUTES_HELP)]
     pub attributes: relief_render::compute_path::Attributes,
     /// Frame size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = super::parse_size)]

@@ -71,7 +71,7 @@ impl ProbeView {
             effects: Effects::NONE,
             light: None,
             path: relief_render::method::ShadingPath::Forward,
-            attributes: relief_render::compute_path::Attributes::GBuffer,
+            attributes: relief_render::compute_path::Attributes::default(),
         }
     }
 
@@ -802,7 +802,7 @@ pub struct ProbeArgs {
     #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
     pub path: relief_render::path_choice::PathRequest,
     /// The compute path's raster attributes.
-    #[arg(long, default_value = "gbuffer", help = crate::cli::ATTRIBUTES_HELP)]
+    #[arg(long, default_value = "visibility", help = crate::cli::ATTRIBUTES_HELP)]
     pub attributes: relief_render::compute_path::Attributes,
 }
 

@@ -91,7 +91,8 @@ fn bench_scene_on_the_compute_path_counts_one_dispatch_per_batch() {
     assert!(status.success(), "{stderr}");
     let text = std::fs::read_to_string(&json).expect("the JSON was written");
     let report: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
-    assert_eq!(report["path"], "compute path (gbuffer)", "{text}");
+    // The default raster pass (lavapipe has primitive_index).
+    assert_eq!(report["path"], "compute path (visibility)", "{text}");
     let result = &report["results"][0];
     assert_eq!(result["draws"], 100, "{result}");
     assert_eq!(result["draw_calls"], 6, "{result}");

@@ -265,7 +265,8 @@ fn on_the_compute_path_the_steps_view_counts_the_compute_passs_own_loops() {
     let heat = ViewMode::Heat { scale_steps: 32.0 };
     let (on_forward, forward_pixels) = render(&mut forward, &gpu, &probe, heat.clone());
     let (on_compute, compute_pixels) = render(&mut compute, &gpu, &probe, heat);
-    for pass in ["gbuffer", "shade", "view", "view blit"] {
+    let raster = super::compute_path::default_raster(&compute);
+    for pass in [raster, "shade", "view", "view blit"] {
         assert!(
             on_compute.passes.iter().any(|p| p == pass),
             "{pass}: {:?}",

@@ -10,6 +10,15 @@ use relief::render::method::ShadingPath;
 
 use super::support::{assert_matches_reference, demo_app, flip_error};
 
+/// The raster pass `renderer`'s compute path runs by default: the visibility buffer where the
+/// device can run it (lavapipe can), else the G-buffer.
+pub(crate) fn default_raster(renderer: &relief::render::Renderer) -> &'static str {
+    match renderer.visibility_unavailable() {
+        None => Attributes::default().raster_pass(),
+        Some(_) => Attributes::GBuffer.raster_pass(),
+    }
+}
+
 /// `method`'s frame of `app`'s scene on the forward path, then on the compute path (left chosen
 /// after): the compute frame and the FLIP mean and 99th percentile between the two.
 fn on_both_paths(
@@ -31,6 +40,9 @@ fn on_both_paths(
 fn every_method_draws_the_same_cube_on_both_paths() {
     let Some(mut app) = demo_app() else { return };
     let target = OffscreenTarget::new(&app.gpu, 192, 192).expect("offscreen target");
+    // Through the G-buffer; the visibility buffer (the default where the device can run it) has
+    // the test below.
+    app.renderer.set_compute_attributes(Attributes::GBuffer);
     for &method in ShadingMethod::ALL {
         let (compute, mean, p99) = on_both_paths(&mut app, &target, method);
         println!("{method}: forward vs compute FLIP mean {mean:.5}, p99 {p99:.4}");
@@ -41,6 +53,7 @@ fn every_method_draws_the_same_cube_on_both_paths() {
         // The golden image of the forward path holds for the compute path too.
         assert_matches_reference(&format!("cube_{}", method.id()), &compute, 0.02, 0.3);
     }
+    app.renderer.set_compute_attributes(Attributes::default());
     app.renderer.set_shading_path(ShadingPath::Forward);
 }
 
@@ -73,7 +86,7 @@ fn every_method_draws_the_same_cube_through_the_visibility_buffer() {
             "{method}: the visibility buffer differs from the forward path (FLIP mean {mean:.4}, p99 {p99:.4})"
         );
     }
-    app.renderer.set_compute_attributes(Attributes::GBuffer);
+    app.renderer.set_compute_attributes(Attributes::default());
     app.renderer.set_shading_path(ShadingPath::Forward);
 }
 
@@ -139,7 +152,7 @@ fn a_mesh_without_tangents_draws_the_same_through_the_visibility_buffer() {
             "yaw {yaw}: the visibility buffer differs from the forward path (FLIP mean {mean:.4}, p99 {p99:.4})"
         );
     }
-    app.renderer.set_compute_attributes(Attributes::GBuffer);
+    app.renderer.set_compute_attributes(Attributes::default());
     app.renderer.set_shading_path(ShadingPath::Forward);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -210,7 +223,7 @@ fn a_field_of_objects_draws_the_same_on_both_paths() {
                 "yaw {yaw}, {attributes}: the paths differ (FLIP mean {mean:.4}, p99 {p99:.4})"
             );
         }
-        app.renderer.set_compute_attributes(Attributes::GBuffer);
+        app.renderer.set_compute_attributes(Attributes::default());
     }
     app.renderer.set_shading_path(ShadingPath::Forward);
 }
@@ -307,7 +320,17 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     if super::support::gpu().is_none() {
         return;
     }
-    let compute = plan_json(&["--method", "occlusion", "--path", "compute"]);
+    // The default raster pass is the visibility buffer (lavapipe has primitive_index).
+    let default = plan_json(&["--method", "occlusion", "--path", "compute"]);
+    assert_eq!(names(&default["passes"]), ["visibility", "shade", "copy"]);
+    let compute = plan_json(&[
+        "--method",
+        "occlusion",
+        "--path",
+        "compute",
+        "--attributes",
+        "gbuffer",
+    ]);
     assert_eq!(compute["path"]["name"], "compute");
     assert_eq!(compute["path"]["reason"], "compute: asked for with --path");
     // The offscreen frame is 8-bit sRGB: the lit colour is stored in its 8 bits and copied.
@@ -315,7 +338,13 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     // The shading pass says how it was dispatched: 400 instanced cubes are one dispatch.
     let grid =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/cube_grid.toml");
-    let grid = plan_json(&[grid.to_str().expect("utf-8 path"), "--path", "compute"]);
+    let grid = plan_json(&[
+        grid.to_str().expect("utf-8 path"),
+        "--path",
+        "compute",
+        "--attributes",
+        "gbuffer",
+    ]);
     let shade = &grid["passes"][1];
     assert_eq!(shade["name"], "shade");
     assert!(
@@ -504,6 +533,32 @@ fn probe_records_are_copied_into_a_target_of_their_own_format() {
     };
     let forward = cube.render(ShadingMethod::Occlusion, Effects::NONE);
     cube.renderer.set_shading_path(ShadingPath::Compute);
+    // The visibility buffer (the default) re-intersects each pixel's ray with its triangle, so
+    // its UVs differ from the rasteriser's interpolation by a few thousandths of a texel (on
+    // lavapipe 45 % within 0.01 texel, 98 % within 0.05, 99.7 % within 0.1): held to 99 % within
+    // 0.1 texel. The G-buffer stores the rasteriser's own, checked tighter below.
+    let visibility = cube.render(ShadingMethod::Occlusion, Effects::NONE);
+    assert_eq!(
+        cube.report.passes,
+        [default_raster(&cube.renderer), "shade", "copy"]
+    );
+    let within = |test: &[[f32; 4]], texels: f32| {
+        let pairs = forward
+            .iter()
+            .zip(test)
+            .filter(|(f, c)| f[3] > 0.0 && c[3] > 0.0);
+        let close = pairs
+            .clone()
+            .filter(|(f, c)| (f[0] - c[0]).abs().max((f[1] - c[1]).abs()) * 1024.0 < texels)
+            .count();
+        (close, pairs.count())
+    };
+    let (close, both) = within(&visibility, 0.1);
+    assert!(
+        close * 100 >= both * 99,
+        "visibility buffer: {close} of {both} covered pixels agree within 0.1 texel"
+    );
+    cube.renderer.set_compute_attributes(Attributes::GBuffer);
     let compute = cube.render(ShadingMethod::Occlusion, Effects::NONE);
     let report = cube.report.clone();
     cube.renderer.set_shading_path(ShadingPath::Forward);
@@ -648,7 +703,11 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
             };
             let (_, forward) = frame(ShadingPath::Forward);
             let (passes, mut compute) = frame(ShadingPath::Compute);
-            assert_eq!(passes, ["gbuffer", "shade", delivery], "{format:?}");
+            assert_eq!(
+                passes,
+                [default_raster(renderer), "shade", delivery],
+                "{format:?}"
+            );
             if !effects.silhouette {
                 let (mean, p99) = flip_error(&forward, &compute);
                 assert!(
@@ -724,6 +783,8 @@ fn a_frame_past_the_gbuffers_draw_field_takes_the_forward_path() {
     let (_, forward) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS, 0.0);
     let (_, forward_past) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS + 1, 0.6);
     renderer.set_shading_path(ShadingPath::Compute);
+    // The G-buffer's limit (the visibility buffer, the default, holds more draws).
+    renderer.set_compute_attributes(Attributes::GBuffer);
     let (passes, at_limit) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS, 0.0);
     assert_eq!(passes, ["gbuffer", "shade", "copy"]);
     let (mean, _) = flip_error(&forward, &at_limit);

@@ -233,8 +233,14 @@ pub fn build(
     let computed = ran(relief_render::compute_path::GBUFFER_PASS)
         || ran(relief_render::compute_path::VISIBILITY_PASS);
     if !computed {
+        // The raster pass the compute path would run here (the G-buffer where the device cannot
+        // run the visibility buffer).
+        let raster = match app.renderer.visibility_unavailable() {
+            Some(_) => relief_render::compute_path::Attributes::GBuffer,
+            None => app.renderer.compute_attributes(),
+        };
         not_planned.push(Reasoned {
-            name: "gbuffer, shade, copy".into(),
+            name: format!("{}, shade, copy", raster.raster_pass()),
             reason: match path.0 {
                 ShadingPath::Forward => path.1.to_owned(),
                 ShadingPath::Compute => "no drawn method runs on the compute path".into(),

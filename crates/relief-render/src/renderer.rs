@@ -304,7 +304,7 @@ impl Renderer {
             timer,
             timing_readback: TimingReadback::default(),
             path: ShadingPath::Forward,
-            attributes: Attributes::GBuffer,
+            attributes: Attributes::default(),
             visibility_unavailable: crate::compute_path::visibility_unavailable(device),
             warned_gbuffer_draws: false,
             max_storage_binding: device.limits().max_storage_buffer_binding_size,
