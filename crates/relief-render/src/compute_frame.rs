@@ -94,24 +94,33 @@ impl Renderer {
             }
         }
         let tiles = &self.compute_tiles;
+        // What every group-3 layout binds: the result, the uniform, the draws and the tile list.
+        let common = [
+            view(6, shaded),
+            buffer(9, &self.compute_uniform),
+            buffer(10, &tiles.draws),
+            buffer(11, &tiles.list),
+        ];
         let (mut shade, mut visibility) = (None, HashMap::new());
         // The target cs_tiles reads the draw from: the G-buffer's second, or the visibility buffer.
         let draw_target = match attributes {
             Attributes::GBuffer => {
-                shade = Some(gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("compute shading"),
-                    layout: &group3.shade,
-                    entries: &[
-                        view(3, resources.view(GBUFFER_A)?),
-                        view(4, resources.view(GBUFFER_B)?),
-                        view(5, resources.view(DEPTH)?),
-                        view(6, shaded),
-                        buffer(9, &self.compute_uniform),
-                        buffer(10, &tiles.draws),
-                        buffer(11, &tiles.list),
-                        buffer(12, &tiles.counts),
-                    ],
-                }));
+                shade = Some(
+                    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("compute shading"),
+                        layout: &group3.shade,
+                        entries: &[
+                            &common[..],
+                            &[
+                                view(3, resources.view(GBUFFER_A)?),
+                                view(4, resources.view(GBUFFER_B)?),
+                                view(5, resources.view(DEPTH)?),
+                                buffer(12, &tiles.counts),
+                            ],
+                        ]
+                        .concat(),
+                    }),
+                );
                 resources.view(GBUFFER_B)?
             }
             Attributes::Visibility => {
@@ -129,14 +138,14 @@ impl Renderer {
                         label: Some("visibility shading"),
                         layout: &group3.visibility,
                         entries: &[
-                            view(4, ids),
-                            view(6, shaded),
-                            buffer(9, &self.compute_uniform),
-                            buffer(10, &tiles.draws),
-                            buffer(11, &tiles.list),
-                            buffer(14, &mesh.vertices),
-                            buffer(15, &mesh.indices),
-                        ],
+                            &common[..],
+                            &[
+                                view(4, ids),
+                                buffer(14, &mesh.vertices),
+                                buffer(15, &mesh.indices),
+                            ],
+                        ]
+                        .concat(),
                     });
                     visibility.insert(draw.mesh, group);
                 }
@@ -147,15 +156,15 @@ impl Renderer {
             label: Some("compute tiles"),
             layout: &group3.tiles,
             entries: &[
-                view(4, draw_target),
-                view(5, resources.view(DEPTH)?),
-                view(6, shaded),
-                buffer(9, &self.compute_uniform),
-                buffer(10, &tiles.draws),
-                buffer(11, &tiles.list),
-                buffer(12, &tiles.counts),
-                buffer(13, &tiles.args),
-            ],
+                &common[..],
+                &[
+                    view(4, draw_target),
+                    view(5, resources.view(DEPTH)?),
+                    buffer(12, &tiles.counts),
+                    buffer(13, &tiles.args),
+                ],
+            ]
+            .concat(),
         });
         // The pipeline was prepared by the frame that blits.
         let blit = match blits {
