@@ -31,6 +31,8 @@ pub const MARGIN: f64 = 1e-3;
 /// between neighbouring texels whose normals differ by Δn the filtered normal can differ by up to
 /// Δn/256 (≈ 0.008 on the rock's steepest edges), which the Blinn–Phong terms pass on.
 pub const COLOR_TOLERANCE: f64 = 0.015;
+/// Largest difference allowed in the light visibility where the case is well conditioned.
+pub const LIGHT_TOLERANCE: f64 = 0.02;
 
 /// Running statistics of a set of results (one row of the report).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -49,6 +51,9 @@ pub struct Stats {
     pub max_color_error: f64,
     /// The largest UV offset seen relative to the method's bound (≤ 1 passes).
     pub max_offset_ratio: f64,
+    /// Compared records whose light (and colour) were not compared: the quantised filter alone
+    /// could move the self-shadow past [`LIGHT_TOLERANCE`] there.
+    pub light_ill_conditioned: usize,
 }
 
 impl Stats {
@@ -61,6 +66,7 @@ impl Stats {
         self.max_error_texels = self.max_error_texels.max(other.max_error_texels);
         self.max_color_error = self.max_color_error.max(other.max_color_error);
         self.max_offset_ratio = self.max_offset_ratio.max(other.max_offset_ratio);
+        self.light_ill_conditioned += other.light_ill_conditioned;
     }
 }
 
@@ -171,6 +177,13 @@ pub fn check(
             expected.uv
         ));
     }
+    // Where the quantised filter alone could move the light visibility past its tolerance (next
+    // to a step of a discontinuous map, a short first shadow sample), the light and the colour it
+    // scales are not compared.
+    if expected.light_error > LIGHT_TOLERANCE {
+        stats.light_ill_conditioned += 1;
+        return failures;
+    }
     let color_error = (0..3)
         .map(|i| (f64::from(gpu.color[i]) - expected.color[i]).abs())
         .fold(0.0, f64::max);
@@ -183,7 +196,7 @@ pub fn check(
         ));
     }
     let light_error = (f64::from(gpu.light[0]) - expected.light).abs();
-    if light_error > 0.02 {
+    if light_error > LIGHT_TOLERANCE {
         failures.push(format!(
             "{method}: light visibility {} against the reference's {:.4}",
             gpu.light[0], expected.light

@@ -56,6 +56,10 @@ const LIGHT_Z_GATE: f64 = 1e-4;
 const MIN_TRAVEL: f64 = 1e-6;
 /// A blocker rising 1/16 of the distance travelled above the shadow ray shadows fully.
 const SHADOW_SOFTNESS: f64 = 16.0;
+/// How far a GPU's linear filter may place a filtered value between its taps, as a share of
+/// their spread: its weights are quantised (Vulkan's `subTexelPrecisionBits`: lavapipe and
+/// NVIDIA have 8: a value rounds to within 1/512 of the spread).
+const FILTER_WEIGHT_STEP: f64 = 1.0 / 512.0;
 /// The harness's lighting (module documentation of `relief_render::harness`).
 const AMBIENT: f64 = 0.1;
 const SPECULAR_EXPONENT: f64 = 32.0;
@@ -142,6 +146,16 @@ impl ReferenceMaterial {
 
     fn height(&self, uv: DVec2) -> f64 {
         bilinear(&self.heights, [uv.x, uv.y])
+    }
+
+    /// The largest minus the smallest of the four texels a linear filter reads at `uv`.
+    fn height_spread(&self, uv: DVec2) -> f64 {
+        let field = &self.heights;
+        let values = taps(field.width, field.height, [uv.x, uv.y])
+            .map(|(index, _)| field.data.get(index).copied().map_or(0.0, f64::from));
+        let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let min = values.iter().copied().fold(f64::INFINITY, f64::min);
+        (max - min).max(0.0)
     }
 
     /// The cone ratio of the texel under `uv` (nearest texel, repeat addressing, never negative)
@@ -271,6 +285,13 @@ pub struct Expected {
     /// which divides the error of a clearance (visibility's error ≈ 16 · clearance error / it).
     /// `+∞` when the effect is off.
     pub shadow_margin: f64,
+    /// Self-shadowing: how far the GPU's light visibility may lie from [`Expected::light`]
+    /// because its filtered heights are quantised ([`FILTER_WEIGHT_STEP`] of the spread of each
+    /// sample's four texels, at the samples and at the hit), divided by the distance travelled
+    /// as visibility divides it. On a smooth map it is tiny; next to a step of a discontinuous
+    /// map (a checkerboard) with a short first sample it exceeds the light tolerance, and the
+    /// light and colour are not compared there. 0 when the effect is off.
+    pub light_error: f64,
 }
 
 /// Bilinear sample at texture-space `uv` with repeat addressing, texel centres at
@@ -787,16 +808,20 @@ fn soft_shadow(
     hit_uv: DVec2,
     block: &Block,
     material: &ReferenceMaterial,
-) -> (f64, f64) {
+) -> (f64, f64, f64) {
     let l = frame.to_tangent_space(safe_normalize(light_position - position, frame.normal));
     let gate_margin = (l.z - LIGHT_Z_GATE).abs();
     if l.z.is_nan() || l.z <= LIGHT_Z_GATE {
         // A light at or below the face's plane is blocked by the face.
-        return (0.0, gate_margin);
+        return (0.0, gate_margin, 0.0);
     }
     let z_top = block.z_top();
     // From the surface at the hit's UV: a steep layer below the surface must not shadow itself.
     let z0 = block.surface_z(material.height(hit_uv)).min(z_top);
+    // A filtered height's error on the GPU, in z: the filter's weight step times its taps' spread.
+    let z_error = |uv: DVec2| block.scale.abs() * material.height_spread(uv) * FILTER_WEIGHT_STEP;
+    let z0_error = z_error(hit_uv);
+    let mut light_error: f64 = 0.0;
     // The grazing guard applies to the light's direction as to the view's.
     let light_cos = l.z.max(block.floor_cos);
     let uv_per_z = DVec2::new(l.x, -l.y) / light_cos;
@@ -806,13 +831,15 @@ fn soft_shadow(
     let mut shortest = f64::INFINITY;
     for i in 1..=n {
         let rise = dz * f64::from(i);
-        let above = block.surface_z(material.height(hit_uv + rise * uv_per_z)) - (z0 + rise);
+        let sample = hit_uv + rise * uv_per_z;
+        let above = block.surface_z(material.height(sample)) - (z0 + rise);
         let travelled = (rise / light_cos).max(MIN_TRAVEL);
         shortest = shortest.min(travelled);
         blocked = blocked.max(above / travelled);
+        light_error = light_error.max(SHADOW_SOFTNESS * (z_error(sample) + z0_error) / travelled);
     }
     let visibility = 1.0 - (blocked * SHADOW_SOFTNESS).clamp(0.0, 1.0);
-    (visibility, gate_margin.min(shortest))
+    (visibility, gate_margin.min(shortest), light_error)
 }
 
 /// The normal map's normal at `uv` through the frame (the frame's normal when it degenerates).
@@ -868,14 +895,14 @@ pub fn expected(
         let [min_u, min_v, max_u, max_v] = params.uv_bounds.map(f64::from);
         hit.uv.x >= min_u && hit.uv.y >= min_v && hit.uv.x <= max_u && hit.uv.y <= max_v
     };
-    let (light, shadow_margin) = match (effects.self_shadow, row.vertex) {
-        (false, _) => (1.0, f64::INFINITY),
+    let (light, shadow_margin, light_error) = match (effects.self_shadow, row.vertex) {
+        (false, _) => (1.0, f64::INFINITY, 0.0),
         (true, VertexStage::Surface) => {
             soft_shadow(&frame, position, light_position, hit.uv, &block, material)
         }
         // The reference's shadows are a shadow map the harness does not have: nothing of the
         // height field to compare with.
-        (true, VertexStage::DisplacedGrid) => (1.0, f64::INFINITY),
+        (true, VertexStage::DisplacedGrid) => (1.0, f64::INFINITY, 0.0),
     };
     let shading_normal = match row.normal {
         NormalSource::Vertex => frame.normal,
@@ -901,6 +928,7 @@ pub fn expected(
         texel_margin: margins.texels,
         frame_margin,
         shadow_margin,
+        light_error,
     }
 }
 
