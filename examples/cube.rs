@@ -90,13 +90,10 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     app.renderer.set_shading_path(path.path);
     let asked = path.attributes_or(args.attributes);
     app.renderer.set_compute_attributes(asked);
-    let attributes = match app.renderer.visibility_unavailable() {
-        Some(why) if asked == relief::render::compute_path::Attributes::Visibility => {
-            println!("attributes: gbuffer, not visibility: {why}");
-            relief::render::compute_path::Attributes::GBuffer
-        }
-        _ => asked,
-    };
+    let attributes = app.renderer.runnable_attributes();
+    if let (Some(why), true) = (app.renderer.visibility_unavailable(), attributes != asked) {
+        println!("attributes: {attributes}, not {asked}: {why}");
+    }
     if path.path == relief::render::method::ShadingPath::Compute {
         println!("attributes: {attributes}");
     }

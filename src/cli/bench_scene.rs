@@ -283,16 +283,12 @@ pub fn run(args: &BenchSceneArgs) -> anyhow::Result<()> {
     let choice = args.path.resolve(&gpu)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     app.renderer.set_shading_path(choice.path);
-    let asked = choice.attributes_or(args.attributes);
-    app.renderer.set_compute_attributes(asked);
+    app.renderer
+        .set_compute_attributes(choice.attributes_or(args.attributes));
     let shading = match choice.path {
         relief_render::method::ShadingPath::Forward => "forward path".to_owned(),
         relief_render::method::ShadingPath::Compute => {
-            let attributes = app
-                .renderer
-                .visibility_unavailable()
-                .map_or(asked, |_| relief_render::compute_path::Attributes::GBuffer);
-            format!("compute path ({attributes})")
+            format!("compute path ({})", app.renderer.runnable_attributes())
         }
     };
     let target = OffscreenTarget::new(&app.gpu, args.size.0, args.size.1)?;

@@ -13,10 +13,8 @@ use super::support::{assert_matches_reference, demo_app, flip_error};
 /// The raster pass `renderer`'s compute path runs by default: the visibility buffer where the
 /// device can run it (lavapipe can), else the G-buffer.
 pub(crate) fn default_raster(renderer: &relief::render::Renderer) -> &'static str {
-    match renderer.visibility_unavailable() {
-        None => Attributes::default().raster_pass(),
-        Some(_) => Attributes::GBuffer.raster_pass(),
-    }
+    assert_eq!(renderer.compute_attributes(), Attributes::default());
+    renderer.runnable_attributes().raster_pass()
 }
 
 /// `method`'s frame of `app`'s scene on the forward path, then on the compute path (left chosen

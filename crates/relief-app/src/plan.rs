@@ -233,12 +233,8 @@ pub fn build(
     let computed = ran(relief_render::compute_path::GBUFFER_PASS)
         || ran(relief_render::compute_path::VISIBILITY_PASS);
     if !computed {
-        // The raster pass the compute path would run here (the G-buffer where the device cannot
-        // run the visibility buffer).
-        let raster = match app.renderer.visibility_unavailable() {
-            Some(_) => relief_render::compute_path::Attributes::GBuffer,
-            None => app.renderer.compute_attributes(),
-        };
+        // The raster pass the compute path would run on this device.
+        let raster = app.renderer.runnable_attributes();
         not_planned.push(Reasoned {
             name: format!("{}, shade, copy", raster.raster_pass()),
             reason: match path.0 {

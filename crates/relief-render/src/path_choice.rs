@@ -176,11 +176,11 @@ pub fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
 /// The choice from the probe's median times: `forward` ms, and ms on the compute path per raster
 /// pass measured; `note` ends the reason (what was not measured).
 fn decide(forward: Option<f64>, computes: &[(Attributes, f64)], note: &str) -> PathChoice {
-    let best = computes.iter().copied().min_by(|a, b| a.1.total_cmp(&b.1));
-    // The compute timings as a reason lists them: "0.512 ms through the visibility buffer and
-    // 0.731 ms through the G-buffer", fastest first.
+    // Fastest first: the first is the choice, and the reason lists them in that order ("0.512 ms
+    // through the visibility buffer and 0.731 ms through the G-buffer").
     let mut sorted = computes.to_vec();
     sorted.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let best = sorted.first().copied();
     let listed = sorted
         .iter()
         .map(|(attributes, ms)| format!("{ms:.3} ms through {}", pass_name(*attributes)))

@@ -110,10 +110,7 @@ impl Renderer {
         if !computed.is_empty() {
             // For the attributes the frames will use (a frame with a mesh past a storage
             // binding falls back to the G-buffer and compiles it then).
-            self.pipelines.compute.attributes = match self.visibility_unavailable {
-                None => self.attributes,
-                Some(_) => crate::compute_path::Attributes::GBuffer,
-            };
+            self.pipelines.compute.attributes = self.runnable_attributes();
         }
         // For the result's format the frames will store (the lit colour of an 8-bit RGBA or BGRA
         // frame in its 8 bits, else floats), which copies into frames of its format

@@ -397,6 +397,15 @@ impl Renderer {
         self.attributes
     }
 
+    /// The attributes this device runs of those asked for: the G-buffer where it cannot run the
+    /// visibility buffer (a frame whose mesh exceeds a storage binding also falls back, per frame).
+    pub fn runnable_attributes(&self) -> Attributes {
+        match self.visibility_unavailable {
+            Some(_) => Attributes::GBuffer,
+            None => self.attributes,
+        }
+    }
+
     /// What the last compute-path frame's shading pass stored ([`ShadedFormat::for_frame`]).
     pub fn shaded_format(&self) -> ShadedFormat {
         self.pipelines.compute.shaded
@@ -433,7 +442,7 @@ impl Renderer {
     /// The attributes a frame of `items` uses: the visibility buffer when asked for, the device
     /// can run it and every mesh's buffers fit a storage binding; the G-buffer otherwise.
     pub(crate) fn frame_attributes(&self, items: &[DrawItem]) -> Attributes {
-        if self.attributes == Attributes::GBuffer || self.visibility_unavailable.is_some() {
+        if self.runnable_attributes() == Attributes::GBuffer {
             return Attributes::GBuffer;
         }
         let fits = items.iter().all(|item| {
