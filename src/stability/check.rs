@@ -6,8 +6,10 @@
 //! moves in whole units); the light visibility lies in [0, 1]. Where the case is well
 //! conditioned, the GPU agrees with the f64 reference: the frame and view vector within
 //! [`FRAME_TOLERANCE`], the hit within [`UV_TOLERANCE_TEXELS`] — skipped where the reference's
-//! march came within [`MARGIN`] of a different decision (an f32 rounding can then pick the
-//! other layer; both answers are right to the method's own accuracy).
+//! march came close to a different decision (an f32 rounding can then take the other branch;
+//! both answers are right to the method's own accuracy): a clearance within [`MARGIN`], a layer
+//! count within [`LAYER_MARGIN`] of rounding the other way, or a cone step's UV within
+//! [`texel_margin`] of a texel with another cone ratio.
 
 use relief_material::ShadingMethod;
 use relief_render::harness::{HarnessOutput, HarnessParams, HarnessRecord};
@@ -26,10 +28,27 @@ pub const FRAME_TOLERANCE: f64 = 1e-4;
 pub const UV_TOLERANCE_TEXELS: f64 = 0.05;
 /// Decisions closer than this (height units of the relief, `s` = 1) are ill-conditioned.
 pub const MARGIN: f64 = 1e-3;
-/// Largest difference allowed in the lit colour where the case is well conditioned. What it
-/// covers: the GPU filters the 8-bit normal map with bilinear weights of 8 fractional bits, so
-/// between neighbouring texels whose normals differ by Δn the filtered normal can differ by up to
-/// Δn/256 (≈ 0.008 on the rock's steepest edges), which the Blinn–Phong terms pass on.
+/// A layer count `mix(max, min, v.z)` closer than this to a half-integer may round either way
+/// (f32 against f64: ulps of a number below 256, with the view cosine's own rounding).
+pub const LAYER_MARGIN: f64 = 1e-4;
+/// How many f32 ulps of the UV a cone step's sample position may differ by on the GPU (the ray's
+/// `uv₀ + z·d` and the step's accumulated `t`, a few roundings each).
+pub const TEXEL_MARGIN_ULPS: f64 = 16.0;
+
+/// The distance from a texel edge, in texels, within which a cone step at `uv` (as large as the
+/// record's UV) may sample the texel across it on the GPU: [`TEXEL_MARGIN_ULPS`] ulps of the UV in
+/// texels, at least 10⁻³ texel. A cone step that reads another texel's cone ratio steps another
+/// distance, and every later step and the secant move with it (on the 16-bit ramp a sample
+/// 10⁻⁴ texel from an edge ended 0.16 texel off).
+pub fn texel_margin(uv: [f32; 2], texels: f64) -> f64 {
+    let magnitude = f64::from(uv[0].abs().max(uv[1].abs()).max(1.0));
+    (TEXEL_MARGIN_ULPS * f64::from(f32::EPSILON) * magnitude * texels).max(1e-3)
+}
+/// Largest difference allowed in the lit colour where the case is well conditioned, on top of
+/// [`Expected::color_error`] (the bound of what the GPU's 8-bit filter weights do to the normal,
+/// passed on by Blinn–Phong: up to 0.02 on the rock's steepest edges under the highlight, 0 on a
+/// flat map). What it covers: the hit's own difference (up to [`UV_TOLERANCE_TEXELS`]) moving
+/// the normal sample, and f32 lighting.
 pub const COLOR_TOLERANCE: f64 = 0.015;
 /// Largest difference allowed in the light visibility where the case is well conditioned.
 pub const LIGHT_TOLERANCE: f64 = 0.02;
@@ -162,7 +181,10 @@ pub fn check(
             "{method}: frame or view vector off the reference by {frame_error:.2e}"
         ));
     }
-    if expected.margin < MARGIN {
+    if expected.margin < MARGIN
+        || expected.layer_margin < LAYER_MARGIN
+        || expected.texel_margin < texel_margin(record.uv, texels)
+    {
         return failures;
     }
     stats.compared += 1;
@@ -188,11 +210,12 @@ pub fn check(
         .map(|i| (f64::from(gpu.color[i]) - expected.color[i]).abs())
         .fold(0.0, f64::max);
     stats.max_color_error = stats.max_color_error.max(color_error);
-    if color_error > COLOR_TOLERANCE {
+    if color_error > COLOR_TOLERANCE + expected.color_error {
         failures.push(format!(
-            "{method}: colour {:?} is {color_error:.4} from the reference's {:?}",
+            "{method}: colour {:?} is {color_error:.4} from the reference's {:?} (allowed: {COLOR_TOLERANCE} + the filter's {:.4})",
             &gpu.color[..3],
-            &expected.color[..3]
+            &expected.color[..3],
+            expected.color_error
         ));
     }
     let light_error = (f64::from(gpu.light[0]) - expected.light).abs();

@@ -209,6 +209,30 @@ impl ReferenceMaterial {
         (f64::from(c), margin)
     }
 
+    /// The largest distance between two of the four normal texels a linear filter reads at `uv`
+    /// (0 for the neutral normal texture).
+    fn normal_spread(&self, uv: DVec2) -> f64 {
+        let Some((width, height, texels)) = &self.normals else {
+            return 0.0;
+        };
+        let normals = taps(*width, *height, [uv.x, uv.y]).map(|(index, _)| {
+            DVec3::from(
+                texels
+                    .get(index)
+                    .copied()
+                    .unwrap_or([0.0, 0.0, 1.0])
+                    .map(f64::from),
+            )
+        });
+        let mut spread: f64 = 0.0;
+        for a in &normals {
+            for b in &normals {
+                spread = spread.max(a.distance(*b));
+            }
+        }
+        spread
+    }
+
     fn normal(&self, uv: DVec2) -> DVec3 {
         let Some((width, height, texels)) = &self.normals else {
             return DVec3::from(NEUTRAL_NORMAL.map(f64::from));
@@ -292,6 +316,13 @@ pub struct Expected {
     /// map (a checkerboard) with a short first sample it exceeds the light tolerance, and the
     /// light and colour are not compared there. 0 when the effect is off.
     pub light_error: f64,
+    /// How far the GPU's colour may lie from [`Expected::color`] because its filtered normal is
+    /// quantised: each of the filter's two weights is off by up to [`FILTER_WEIGHT_STEP`], which
+    /// moves the filtered normal by up to twice that times the spread of its four texels, divided
+    /// by the filtered normal's length where it is normalised; Blinn–Phong passes a normal's
+    /// error on times `1 + 0.25 · 32 · (n·h)³¹`, and the light visibility scales both. 0 where the
+    /// shading normal is the vertex normal.
+    pub color_error: f64,
 }
 
 /// Bilinear sample at texture-space `uv` with repeat addressing, texel centres at
@@ -869,6 +900,24 @@ fn shade(normal: DVec3, position: DVec3, light_position: DVec3, visibility: f64)
     [lit, lit, lit, 1.0]
 }
 
+/// How much [`shade`]'s colour moves per unit of error in its (unit) normal, at most: the diffuse
+/// term by `|l|`, the highlight by its derivative `strength · exponent · (n·h)^(exponent − 1)`,
+/// both scaled by the visibility.
+fn shade_sensitivity(
+    normal: DVec3,
+    position: DVec3,
+    light_position: DVec3,
+    visibility: f64,
+) -> f64 {
+    let light_dir = safe_normalize(light_position - position, normal);
+    let view_dir = safe_normalize(-position, DVec3::Z);
+    let half_dir = safe_normalize(light_dir + view_dir, normal);
+    let highlight = SPECULAR_STRENGTH
+        * SPECULAR_EXPONENT
+        * normal.dot(half_dir).max(0.0).powf(SPECULAR_EXPONENT - 1.0);
+    (1.0 + highlight) * visibility.clamp(0.0, 1.0)
+}
+
 /// What the harness should output for `record` under `params` with `material`'s textures.
 pub fn expected(
     record: &HarnessRecord,
@@ -904,9 +953,19 @@ pub fn expected(
         // height field to compare with.
         (true, VertexStage::DisplacedGrid) => (1.0, f64::INFINITY, 0.0),
     };
-    let shading_normal = match row.normal {
-        NormalSource::Vertex => frame.normal,
-        NormalSource::NormalMap => mapped_normal(&frame, material, hit.uv),
+    let (shading_normal, color_error) = match row.normal {
+        NormalSource::Vertex => (frame.normal, 0.0),
+        NormalSource::NormalMap => {
+            let normal = mapped_normal(&frame, material, hit.uv);
+            let filtered = material.normal(hit.uv).length();
+            let normal_error = if filtered > 0.0 {
+                2.0 * FILTER_WEIGHT_STEP * material.normal_spread(hit.uv) / filtered
+            } else {
+                0.0
+            };
+            let error = normal_error * shade_sensitivity(normal, position, light_position, light);
+            (normal, error)
+        }
     };
     let color = shade(shading_normal, position, light_position, light);
     Expected {
@@ -929,6 +988,7 @@ pub fn expected(
         frame_margin,
         shadow_margin,
         light_error,
+        color_error,
     }
 }
 
@@ -1462,6 +1522,40 @@ mod tests {
         assert_close(margin, 0.02, 1e-12, "0.01 UV from the edge is 0.02 texels");
         let (c, margin) = material.cone(DVec2::new(-0.25, 1.25));
         assert_eq!((c, margin), (0.2f32 as f64, 0.5), "wraps to texel (1, 0)");
+    }
+
+    #[test]
+    fn colour_error_follows_the_normal_maps_spread_at_the_hit() {
+        // Two pairs of columns of normals, tilted ±0.3 in x: a frontal view at the first
+        // column's centre reads the first pair (one normal), one on the middle edge both.
+        let tilted = |x: f32| {
+            let n = (x * x + 1.0).sqrt();
+            [x / n, 0.0, 1.0 / n]
+        };
+        let material = ReferenceMaterial {
+            normals: Some((4, 1, [0.3, 0.3, -0.3, -0.3].map(tilted).to_vec())),
+            ..ReferenceMaterial::from_heights(HeightField::from_fn(4, 1, |_, _| 0.5))
+        };
+        let spread = f64::from(tilted(0.3)[0] - tilted(-0.3)[0]);
+        let mapped = params(ShadingMethod::NormalMapped);
+        let centre = expected(&frontal([0.125, 0.5]), &mapped, &material);
+        let edge = expected(&frontal([0.5, 0.5]), &mapped, &material);
+        assert_eq!(centre.color_error, 0.0, "one normal: nothing to blend");
+        // At least the diffuse term's share: twice the weight step times the spread over the
+        // blended normal's length (the z components, 1/√1.09), and at most 1 + 8 times that.
+        let least = 2.0 * FILTER_WEIGHT_STEP * spread * 1.09f64.sqrt();
+        assert!(
+            edge.color_error >= least * 0.99 && edge.color_error <= least * 9.01,
+            "{} against {least}",
+            edge.color_error
+        );
+        // The vertex normal has no filter to err.
+        let flat = expected(
+            &frontal([0.5, 0.5]),
+            &params(ShadingMethod::Flat),
+            &material,
+        );
+        assert_eq!(flat.color_error, 0.0);
     }
 
     #[test]

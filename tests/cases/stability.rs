@@ -86,6 +86,15 @@ fn run_batch(
     Ok(())
 }
 
+/// 80 batches, or `RELIEF_STABILITY_BATCHES` for a soak run (docs/stability.md): a condition
+/// that fails once in hundreds of runs shows in one.
+fn soak_batches() -> u32 {
+    std::env::var("RELIEF_STABILITY_BATCHES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(80)
+}
+
 /// 10,240 generated records (batches of 128, 80 batches), each batch on one of the maps in turn
 /// with every method; a failing batch is shrunk to the records that fail, printed as
 /// `HarnessRecord { .. }` values that can be pasted into `named_cases`.
@@ -100,7 +109,7 @@ fn generated_records_stay_finite_bounded_and_agree_with_the_reference() {
             .collect(),
     );
     let mut runner = TestRunner::new(Config {
-        cases: 80,
+        cases: soak_batches(),
         failure_persistence: None,
         ..Config::default()
     });
