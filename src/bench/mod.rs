@@ -297,6 +297,11 @@ pub struct Case {
     pub gpu_ms_p5: Option<f64>,
     /// 95th percentile.
     pub gpu_ms_p95: Option<f64>,
+    /// Median GPU time of each pass on its own, ms, in the frame's order: the surface pass
+    /// forward; the raster pass (`visibility` or `gbuffer`), `shade` and `copy` on the compute
+    /// path (empty without timestamp queries). Medians of each pass, so they need not add up to
+    /// [`Case::gpu_ms_median`] exactly.
+    pub gpu_pass_ms_median: Vec<(String, f64)>,
     /// Median UV error against the reference, texels (`None` when no interior pixel overlaps).
     pub uv_err_median: Option<f64>,
     /// 95th percentile.
@@ -463,26 +468,49 @@ pub fn image_error(truth: &relief_render::Pixels, test: &relief_render::Pixels) 
     }
 }
 
-/// Draws `view` `warmup + frames` times; the timed frames' GPU ms sorted, and the last probe.
+/// The timed frames of one case.
+#[derive(Clone)]
+struct Timed {
+    /// Each frame's GPU ms, sorted.
+    times: Vec<f64>,
+    /// Each pass's median GPU ms, in the frame's order.
+    passes: Vec<(String, f64)>,
+}
+
+/// Draws `view` `warmup + frames` times; the timed frames' GPU ms, and the last probe.
 fn timed(
     prober: &mut Prober,
     view: &ProbeView,
     sweep: &Sweep,
-) -> anyhow::Result<(Vec<f64>, ProbeImage)> {
+) -> anyhow::Result<(Timed, ProbeImage)> {
     for _ in 0..sweep.warmup {
         prober.probe(view)?;
     }
     let mut times = Vec::new();
+    let mut passes: Vec<(String, Vec<f64>)> = Vec::new();
     let mut last = None;
     for _ in 0..sweep.frames {
         let probe = prober.probe(view)?;
         times.extend(probe.setup.gpu_ms);
+        for (pass, ms) in &probe.setup.gpu_passes {
+            match passes.iter_mut().find(|(name, _)| name == pass) {
+                Some((_, all)) => all.push(*ms),
+                None => passes.push((pass.clone(), vec![*ms])),
+            }
+        }
         last = Some(probe);
     }
     times.sort_by(f64::total_cmp);
+    let passes = passes
+        .into_iter()
+        .filter_map(|(pass, mut all)| {
+            all.sort_by(f64::total_cmp);
+            quantile(&all, 0.5).map(|ms| (pass, ms))
+        })
+        .collect();
     // `frames` is at least 1 (checked in `Sweep::from_args`).
     let last = last.context("no frame was drawn")?;
-    Ok((times, last))
+    Ok((Timed { times, passes }, last))
 }
 
 /// Runs the sweep on `gpu` (and fresh contexts for further maps), printing a line per case to
@@ -597,9 +625,10 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
                         elevation,
                         azimuth: AZIMUTH,
                         height_map: name.clone(),
-                        gpu_ms_median: quantile(&times, 0.5),
-                        gpu_ms_p5: quantile(&times, 0.05),
-                        gpu_ms_p95: quantile(&times, 0.95),
+                        gpu_ms_median: quantile(&times.times, 0.5),
+                        gpu_ms_p5: quantile(&times.times, 0.05),
+                        gpu_ms_p95: quantile(&times.times, 0.95),
+                        gpu_pass_ms_median: times.passes.clone(),
                         uv_err_median: uv.map(|s| s.median),
                         uv_err_p95: uv.map(|s| s.p95),
                         uv_err_max: uv.map(|s| s.max),
@@ -612,10 +641,11 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
                     };
                     // `suspend` rather than `println`: the latter is dropped when the bar is hidden.
                     bar.suspend(|| eprintln!(
-                        "[{done}/{total}] {} {} {elevation}° {name}: {} ms, UV error median {} texels, FLIP {:.4}",
+                        "[{done}/{total}] {} {} {elevation}° {name}: {} ms ({}), UV error median {} texels, FLIP {:.4}",
                         case.method,
                         steps.map_or_else(|| "-".to_owned(), |n| n.to_string()),
                         report::fmt(case.gpu_ms_median, 3),
+                        report::pass_list(&case.gpu_pass_ms_median),
                         report::fmt(case.uv_err_median, 3),
                         case.flip_mean,
                     ));

@@ -461,6 +461,7 @@ mod tests {
                 gpu_ms_median: Some(ms),
                 gpu_ms_p5: Some(ms * 0.9),
                 gpu_ms_p95: Some(ms * 1.1),
+                gpu_pass_ms_median: vec![("surface".to_owned(), ms)],
                 uv_err_median: Some(error),
                 uv_err_p95: Some(error * 3.0),
                 uv_err_max: Some(error * 10.0),

@@ -35,7 +35,16 @@ pub fn civil_from_days(days: i64) -> (i64, u32, u32) {
 
 /// The CSV columns, in order.
 pub const CSV_HEADER: &str = "method,steps,elevation,azimuth,height_map,gpu_ms_median,gpu_ms_p5,gpu_ms_p95,\
-uv_err_median,uv_err_p95,uv_err_max,uv_err_pixels,flip_mean,flip_p95,psnr,steps_mean,steps_p95";
+uv_err_median,uv_err_p95,uv_err_max,uv_err_pixels,flip_mean,flip_p95,psnr,steps_mean,steps_p95,gpu_passes";
+
+/// Each pass's median as `pass=ms` joined by `;` (`visibility=1.2;shade=0.4;copy=0.05`).
+pub fn pass_list(passes: &[(String, f64)]) -> String {
+    passes
+        .iter()
+        .map(|(pass, ms)| format!("{pass}={ms:.3}"))
+        .collect::<Vec<_>>()
+        .join(";")
+}
 
 /// The CSV text: a header and one row per case; absent values are empty fields.
 pub fn csv(results: &Results) -> String {
@@ -45,7 +54,7 @@ pub fn csv(results: &Results) -> String {
         // Method ids and file names are quoted: a file name may hold a comma.
         let _ = writeln!(
             text,
-            "{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{}",
             c.method,
             c.steps.map_or_else(String::new, |n| n.to_string()),
             c.elevation,
@@ -63,6 +72,7 @@ pub fn csv(results: &Results) -> String {
             c.psnr,
             o(c.steps_mean),
             c.steps_p95.map_or_else(String::new, |n| n.to_string()),
+            pass_list(&c.gpu_pass_ms_median),
         );
     }
     text

@@ -104,6 +104,10 @@ fn a_quick_bench_writes_consistent_results_a_report_and_plots() {
             number(case, key);
         }
         assert!(number(case, "gpu_ms_p5") <= number(case, "gpu_ms_p95"));
+        // Forward, a frame is one timed pass.
+        let passes = case["gpu_pass_ms_median"].as_array().expect("passes");
+        assert_eq!(passes.len(), 1, "{passes:?}");
+        assert_eq!(passes[0][0], "surface");
         if case["method"] == "reference" {
             for key in ["uv_err_median", "uv_err_max", "flip_mean", "flip_p95"] {
                 assert_eq!(
@@ -328,6 +332,18 @@ fn a_compute_bench_names_the_raster_pass_it_timed() {
             .expect("an occlusion case")
     };
     let (g, v) = (occlusion(&gbuffer), occlusion(&visibility));
+    // Each pass timed on its own, in the frame's order, the raster pass named as it ran.
+    for (case, raster) in [(&g, "gbuffer"), (&v, "visibility")] {
+        let passes = case["gpu_pass_ms_median"].as_array().expect("passes");
+        let names: Vec<&str> = passes.iter().filter_map(|p| p[0].as_str()).collect();
+        assert_eq!(names, [raster, "shade", "copy"], "{passes:?}");
+        assert!(
+            passes
+                .iter()
+                .all(|p| p[1].as_f64().is_some_and(|ms| ms.is_finite() && ms >= 0.0)),
+            "{passes:?}"
+        );
+    }
     for key in ["uv_err_median", "flip_mean"] {
         let (a, b) = (number(&g, key), number(&v, key));
         assert!(
