@@ -46,8 +46,8 @@ pub fn texel_margin(uv: [f32; 2], texels: f64) -> f64 {
 }
 /// Largest difference allowed in the lit colour where the case is well conditioned, on top of
 /// [`Expected::color_error`] (the bound of what the GPU's 8-bit filter weights do to the normal,
-/// passed on by Blinn–Phong: up to 0.02 on the rock's steepest edges under the highlight, 0 on a
-/// flat map). What it covers: the hit's own difference (up to [`UV_TOLERANCE_TEXELS`]) moving
+/// passed on by Blinn–Phong: about 0.03 at most on the rock's steepest edges under the highlight,
+/// 0 on a flat map). What it covers: the hit's own difference (up to [`UV_TOLERANCE_TEXELS`]) moving
 /// the normal sample, and f32 lighting.
 pub const COLOR_TOLERANCE: f64 = 0.015;
 /// Largest difference allowed in the light visibility where the case is well conditioned.

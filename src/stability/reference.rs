@@ -885,9 +885,7 @@ fn mapped_normal(frame: &Frame, material: &ReferenceMaterial, uv: DVec2) -> DVec
 /// Blinn–Phong with the harness's white point light, white albedo and ambient 0.1; `visibility`
 /// scales the direct part.
 fn shade(normal: DVec3, position: DVec3, light_position: DVec3, visibility: f64) -> [f64; 4] {
-    let light_dir = safe_normalize(light_position - position, normal);
-    let view_dir = safe_normalize(-position, DVec3::Z);
-    let half_dir = safe_normalize(light_dir + view_dir, normal);
+    let (light_dir, half_dir) = light_and_half(normal, position, light_position);
     let visibility = visibility.clamp(0.0, 1.0);
     let diffuse = normal.dot(light_dir).max(0.0) * visibility;
     // No highlight where the light does not reach the surface.
@@ -900,6 +898,14 @@ fn shade(normal: DVec3, position: DVec3, light_position: DVec3, visibility: f64)
     [lit, lit, lit, 1.0]
 }
 
+/// Blinn–Phong's unit light and half vectors at `position` (the camera at the origin), falling
+/// back to `normal` where they degenerate.
+fn light_and_half(normal: DVec3, position: DVec3, light_position: DVec3) -> (DVec3, DVec3) {
+    let light_dir = safe_normalize(light_position - position, normal);
+    let view_dir = safe_normalize(-position, DVec3::Z);
+    (light_dir, safe_normalize(light_dir + view_dir, normal))
+}
+
 /// How much [`shade`]'s colour moves per unit of error in its (unit) normal, at most: the diffuse
 /// term by `|l|`, the highlight by its derivative `strength · exponent · (n·h)^(exponent − 1)`,
 /// both scaled by the visibility.
@@ -909,9 +915,7 @@ fn shade_sensitivity(
     light_position: DVec3,
     visibility: f64,
 ) -> f64 {
-    let light_dir = safe_normalize(light_position - position, normal);
-    let view_dir = safe_normalize(-position, DVec3::Z);
-    let half_dir = safe_normalize(light_dir + view_dir, normal);
+    let (_, half_dir) = light_and_half(normal, position, light_position);
     let highlight = SPECULAR_STRENGTH
         * SPECULAR_EXPONENT
         * normal.dot(half_dir).max(0.0).powf(SPECULAR_EXPONENT - 1.0);
