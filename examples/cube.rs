@@ -91,7 +91,11 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     let asked = path.attributes_or(args.attributes);
     app.renderer.set_compute_attributes(asked);
     let attributes = app.renderer.runnable_attributes();
-    if let (Some(why), true) = (app.renderer.visibility_unavailable(), attributes != asked) {
+    if let Some(why) = app
+        .renderer
+        .visibility_unavailable()
+        .filter(|_| attributes != asked)
+    {
         println!("attributes: {attributes}, not {asked}: {why}");
     }
     if path.path == relief::render::method::ShadingPath::Compute {

@@ -56,10 +56,17 @@ const LIGHT_Z_GATE: f64 = 1e-4;
 const MIN_TRAVEL: f64 = 1e-6;
 /// A blocker rising 1/16 of the distance travelled above the shadow ray shadows fully.
 const SHADOW_SOFTNESS: f64 = 16.0;
-/// How far a GPU's linear filter may place a filtered value between its taps, as a share of
-/// their spread: its weights are quantised (Vulkan's `subTexelPrecisionBits`: lavapipe and
-/// NVIDIA have 8: a value rounds to within 1/512 of the spread).
+/// How far a GPU's linear filter weight may lie from the exact one: weights are quantised
+/// (Vulkan's `subTexelPrecisionBits`: lavapipe and NVIDIA have 8, so a weight rounds to within
+/// 1/512).
 const FILTER_WEIGHT_STEP: f64 = 1.0 / 512.0;
+
+/// How far a GPU's bilinear value may lie from the exact one where its four taps span `spread`:
+/// each of the two weights is off by up to [`FILTER_WEIGHT_STEP`], and each moves the value by at
+/// most that times the spread. One bound for heights and normals alike.
+fn filter_error(spread: f64) -> f64 {
+    2.0 * FILTER_WEIGHT_STEP * spread
+}
 /// The harness's lighting (module documentation of `relief_render::harness`).
 const AMBIENT: f64 = 0.1;
 const SPECULAR_EXPONENT: f64 = 32.0;
@@ -310,16 +317,15 @@ pub struct Expected {
     /// `+∞` when the effect is off.
     pub shadow_margin: f64,
     /// Self-shadowing: how far the GPU's light visibility may lie from [`Expected::light`]
-    /// because its filtered heights are quantised ([`FILTER_WEIGHT_STEP`] of the spread of each
+    /// because its filtered heights are quantised ([`filter_error`] of the spread of each
     /// sample's four texels, at the samples and at the hit), divided by the distance travelled
     /// as visibility divides it. On a smooth map it is tiny; next to a step of a discontinuous
     /// map (a checkerboard) with a short first sample it exceeds the light tolerance, and the
     /// light and colour are not compared there. 0 when the effect is off.
     pub light_error: f64,
     /// How far the GPU's colour may lie from [`Expected::color`] because its filtered normal is
-    /// quantised: each of the filter's two weights is off by up to [`FILTER_WEIGHT_STEP`], which
-    /// moves the filtered normal by up to twice that times the spread of its four texels, divided
-    /// by the filtered normal's length where it is normalised; Blinn–Phong passes a normal's
+    /// quantised ([`filter_error`] of the spread of its four texels), divided by the filtered
+    /// normal's length where it is normalised; Blinn–Phong passes a normal's
     /// error on times `1 + 0.25 · 32 · (n·h)³¹`, and the light visibility scales both. 0 where the
     /// shading normal is the vertex normal.
     pub color_error: f64,
@@ -850,7 +856,7 @@ fn soft_shadow(
     // From the surface at the hit's UV: a steep layer below the surface must not shadow itself.
     let z0 = block.surface_z(material.height(hit_uv)).min(z_top);
     // A filtered height's error on the GPU, in z: the filter's weight step times its taps' spread.
-    let z_error = |uv: DVec2| block.scale.abs() * material.height_spread(uv) * FILTER_WEIGHT_STEP;
+    let z_error = |uv: DVec2| block.scale.abs() * filter_error(material.height_spread(uv));
     let z0_error = z_error(hit_uv);
     let mut light_error: f64 = 0.0;
     // The grazing guard applies to the light's direction as to the view's.
@@ -963,7 +969,7 @@ pub fn expected(
             let normal = mapped_normal(&frame, material, hit.uv);
             let filtered = material.normal(hit.uv).length();
             let normal_error = if filtered > 0.0 {
-                2.0 * FILTER_WEIGHT_STEP * material.normal_spread(hit.uv) / filtered
+                filter_error(material.normal_spread(hit.uv)) / filtered
             } else {
                 0.0
             };
