@@ -87,9 +87,8 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     app.settings.effects = args.effects;
     let path = args.path.resolve(&app.gpu)?;
     println!("path: {}", path.reason);
-    app.renderer.set_shading_path(path.path);
+    app.renderer.set_path_choice(&path, args.attributes);
     let asked = path.attributes_or(args.attributes);
-    app.renderer.set_compute_attributes(asked);
     let attributes = app.renderer.runnable_attributes();
     if let Some(why) = app
         .renderer

@@ -357,6 +357,9 @@ pub struct Machine {
     /// The compute path's raster attributes that ran (`gbuffer` or `visibility`, the probes'
     /// record of their passes); `None` on the forward path.
     pub attributes: Option<String>,
+    /// On the compute path, which methods it shaded (`every`, or `marching` where `--path auto`
+    /// measured those that do not march faster forward and drew them there).
+    pub compute_scope: Option<String>,
     /// Timed frames per case.
     pub frames: u32,
     /// Warm-up frames per case.
@@ -368,9 +371,15 @@ pub struct Machine {
 impl Machine {
     /// The path as the report and the plots name it: `forward`, or `compute (visibility)`.
     pub fn path_label(&self) -> String {
-        match &self.attributes {
-            Some(attributes) => format!("{} ({attributes})", self.path),
-            None => self.path.clone(),
+        match (&self.attributes, self.compute_scope.as_deref()) {
+            (Some(attributes), Some("marching")) => {
+                format!(
+                    "{} ({attributes}; methods that do not march forward)",
+                    self.path
+                )
+            }
+            (Some(attributes), _) => format!("{} ({attributes})", self.path),
+            (None, _) => self.path.clone(),
         }
     }
 }
@@ -515,7 +524,11 @@ fn timed(
 
 /// Runs the sweep on `gpu` (and fresh contexts for further maps), printing a line per case to
 /// stderr.
-pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Result<Results> {
+pub fn measure(
+    sweep: &Sweep,
+    gpu: GpuContext,
+    choice: &relief_render::path_choice::PathChoice,
+) -> anyhow::Result<Results> {
     let info = gpu.adapter.get_info();
     let mut machine = Machine {
         adapter: gpu.adapter_description(),
@@ -526,8 +539,9 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
         width: sweep.size.0,
         height: sweep.size.1,
         date: report::today(),
-        path: path.id().to_owned(),
+        path: choice.path.id().to_owned(),
         attributes: None,
+        compute_scope: (choice.path == ShadingPath::Compute).then(|| choice.scope.id().to_owned()),
         frames: sweep.frames,
         warmup: sweep.warmup,
         scale: sweep.scale,
@@ -568,7 +582,8 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
         };
         let mut prober = Prober::new(context, material)?;
         for &elevation in &sweep.elevations {
-            let truth_view = view(sweep, ShadingMethod::Reference, None, elevation, path);
+            let reference = ShadingMethod::Reference;
+            let truth_view = view(sweep, reference, None, elevation, choice.path_of(reference));
             let (truth_times, truth) = timed(&mut prober, &truth_view, sweep)?;
             let truth_shaded = prober.shaded(&truth_view)?;
             let mut fine_view = truth_view;
@@ -584,7 +599,9 @@ pub fn measure(sweep: &Sweep, gpu: GpuContext, path: ShadingPath) -> anyhow::Res
             for &method in &sweep.methods {
                 for steps in sweep.settings(method) {
                     done += 1;
-                    let case_view = view(sweep, method, steps, elevation, path);
+                    // Each method on the path the choice gives it (`auto` may draw those that do not
+                    // march forward; each case's record names its path).
+                    let case_view = view(sweep, method, steps, elevation, choice.path_of(method));
                     // The reference row is the truth compared with itself: a check that the
                     // error pipeline reads zero where nothing differs.
                     let (times, probe, shaded) = if method == ShadingMethod::Reference {
@@ -677,7 +694,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let gpu = GpuContext::headless()?;
     let path = args.path.resolve(&gpu)?;
     sweep.attributes = path.attributes_or(sweep.attributes);
-    let results = measure(&sweep, gpu, path.path)?;
+    let results = measure(&sweep, gpu, &path)?;
     let mut plots = plot::write_all(&results, &args.out)?;
     for (name, image) in &results.flip_maps {
         crate::cli::output::save_image(

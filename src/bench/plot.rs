@@ -441,6 +441,7 @@ mod tests {
             date: "2026-12-16".to_owned(),
             path: "forward".to_owned(),
             attributes: None,
+            compute_scope: None,
             frames: 5,
             warmup: 1,
             scale: 0.04,

@@ -282,9 +282,7 @@ pub fn run(args: &BenchSceneArgs) -> anyhow::Result<()> {
     let adapter = gpu.adapter_description();
     let choice = args.path.resolve(&gpu)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
-    app.renderer.set_shading_path(choice.path);
-    app.renderer
-        .set_compute_attributes(choice.attributes_or(args.attributes));
+    app.renderer.set_path_choice(&choice, args.attributes);
     let shading = match choice.path {
         relief_render::method::ShadingPath::Forward => "forward path".to_owned(),
         relief_render::method::ShadingPath::Compute => {

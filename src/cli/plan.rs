@@ -59,9 +59,7 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<relief_app::plan::Plan> {
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     // Path and effects before loading: loading compiles the pipelines they select.
     app.settings.effects = args.effects;
-    app.renderer.set_shading_path(choice.path);
-    app.renderer
-        .set_compute_attributes(choice.attributes_or(args.attributes));
+    app.renderer.set_path_choice(&choice, args.attributes);
     match input {
         Some(path) => {
             let bar = super::progress::LoadBar::new();

@@ -46,9 +46,8 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let gpu = GpuContext::headless()?;
     let choice = args.path.resolve(&gpu)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
-    app.renderer.set_shading_path(choice.path);
+    app.renderer.set_path_choice(&choice, args.attributes);
     let attributes = choice.attributes_or(args.attributes);
-    app.renderer.set_compute_attributes(attributes);
     let mut warnings = Vec::new();
     let kind = if scene.is_some() {
         relief_app::FileKind::Scene
@@ -110,6 +109,8 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
                 "method": key.method.id(),
                 "layout": format!("{:?}", key.layout),
                 "effects": key.effects.ids(),
+                // Where its draws were shaded: `auto` may leave methods that do not march forward.
+                "path": app.renderer.path_of(key.method).id(),
             })
         })
         .collect();
@@ -119,6 +120,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         "frames": args.frames,
         "path": format!("{:?}", choice.path),
         "path_reason": choice.reason,
+        "compute_scope": choice.scope.id(),
         // The compute path's raster attributes as asked for (or as `auto` measured faster), and
         // why the device cannot run the visibility buffer where it cannot (the passes say which
         // ran).

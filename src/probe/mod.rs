@@ -926,7 +926,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
             depth_offset: false,
         },
         light: args.light,
-        path: path.path,
+        path: path.path_of(args.method),
         attributes: path.attributes_or(args.attributes),
     };
     let probe = prober.probe(&view)?;

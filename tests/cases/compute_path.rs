@@ -226,6 +226,75 @@ fn a_field_of_objects_draws_the_same_on_both_paths() {
     app.renderer.set_shading_path(ShadingPath::Forward);
 }
 
+/// `--path auto`'s narrower choice ([`ComputeScope::Marching`]): on the compute path only the
+/// marching methods are computed, the others draw forward in the same frame against the raster
+/// pass's depth. `field.toml`'s normal-mapped grid then draws in a surface pass after the compute
+/// passes, its occlusion grid is the only one rasterised and shaded, and the picture is still the
+/// forward path's; a frame with no marching draw runs no compute pass at all.
+#[test]
+fn a_scope_of_marching_methods_draws_the_others_forward_in_the_same_frame() {
+    use relief::render::compute_path::ComputeScope;
+    let Some(mut app) = super::support::empty_app() else {
+        return;
+    };
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/field.toml");
+    app.load_scene(&scene).expect("field.toml loads");
+    let target = OffscreenTarget::new(&app.gpu, 160, 128).expect("offscreen target");
+    app.update(0.0);
+    app.renderer.set_shading_path(ShadingPath::Forward);
+    let (forward, _) = render_to_pixels(&mut app, &target).expect("forward frame");
+    app.renderer.set_shading_path(ShadingPath::Compute);
+    app.renderer.set_compute_scope(ComputeScope::Marching);
+    assert_eq!(
+        app.renderer.path_of(ShadingMethod::NormalMapped),
+        ShadingPath::Forward
+    );
+    assert_eq!(
+        app.renderer.path_of(ShadingMethod::Occlusion),
+        ShadingPath::Compute
+    );
+    let raster = default_raster(&app.renderer);
+    let (mixed, _) = render_to_pixels(&mut app, &target).expect("mixed frame");
+    let report = app.last_report();
+    assert_eq!(
+        report.passes,
+        [raster, "shade", "copy", "surface"],
+        "the computed grid's passes, then the forward grid's"
+    );
+    // One instanced raster call for the occlusion grid, one for the normal-mapped grid.
+    assert_eq!(report.draw_calls, 2);
+    let tiles = report.compute_tiles;
+    assert_eq!(
+        (tiles.listed + tiles.by_bounds, tiles.draws),
+        (1, 8),
+        "one dispatch shades the eight occlusion cubes only ({tiles:?})"
+    );
+    let (mean, p99) = flip_error(&forward, &mixed);
+    println!("field, marching methods computed: FLIP mean {mean:.5}, p99 {p99:.4}");
+    assert!(
+        mean <= 0.01,
+        "the paths differ (FLIP mean {mean:.4}, p99 {p99:.4})"
+    );
+
+    // The demo cube drawn flat: nothing to compute, so no compute pass runs.
+    let Some(mut cube) = super::support::demo_app() else {
+        return;
+    };
+    cube.renderer.set_shading_path(ShadingPath::Compute);
+    cube.renderer.set_compute_scope(ComputeScope::Marching);
+    cube.set_method(ShadingMethod::Flat);
+    cube.update(0.0);
+    let target = OffscreenTarget::new(&cube.gpu, 96, 96).expect("offscreen target");
+    render_to_pixels(&mut cube, &target).expect("flat frame");
+    assert_eq!(cube.last_report().passes, ["surface"]);
+    // Under the default scope the same frame is computed.
+    cube.renderer.set_compute_scope(ComputeScope::Every);
+    render_to_pixels(&mut cube, &target).expect("flat frame, every method computed");
+    assert_eq!(cube.last_report().passes, [raster, "shade", "copy"]);
+    app.renderer.set_compute_scope(ComputeScope::Every);
+    app.renderer.set_shading_path(ShadingPath::Forward);
+}
+
 /// Rails running from behind the eye into the distance: every rail's bounds have corners behind
 /// the eye, so each is the whole frame, and more of them than the tile lists' budget holds
 /// (4 frames of tiles) fall back to dispatches over their bounds. Both kinds of dispatch draw

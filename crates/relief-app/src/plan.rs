@@ -63,6 +63,9 @@ pub struct PipelineEntry {
     pub effects: Vec<String>,
     /// Whether this frame drew with it.
     pub drawn: bool,
+    /// The path its draws take (`forward` or `compute`): on the compute path `auto` may leave
+    /// methods that do not march forward ([`relief_render::compute_path::ComputeScope`]).
+    pub path: String,
     /// Why it exists.
     pub reason: String,
 }
@@ -270,6 +273,7 @@ pub fn build(
                 layout: format!("{:?}", key.layout),
                 effects: key_effects(key),
                 drawn,
+                path: app.renderer.path_of(key.method).id().to_owned(),
                 reason: if drawn {
                     let count = scene
                         .draws
@@ -428,11 +432,12 @@ pub fn text(plan: &Plan) -> String {
             format!(" · {}", entry.effects.join(", "))
         };
         text.push_str(&format!(
-            "  {}{} · {}{} — {}\n",
+            "  {}{} · {}{} · {} — {}\n",
             if entry.drawn { "* " } else { "" },
             entry.method,
             entry.layout,
             effects,
+            entry.path,
             entry.reason
         ));
     }

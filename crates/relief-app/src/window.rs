@@ -181,9 +181,7 @@ impl Running {
         // `auto` draws a small probe on both paths once, before the first frame.
         let path = options.path.resolve(&app.gpu).map_err(AppError::from)?;
         log::info!("shading path: {}", path.reason);
-        app.renderer.set_shading_path(path.path);
-        app.renderer
-            .set_compute_attributes(path.attributes_or(Default::default()));
+        app.renderer.set_path_choice(&path, Default::default());
         let mut loading = None;
         match &options.obj {
             // A scene or OBJ loads on a worker thread, as reloads and drops do, and is committed

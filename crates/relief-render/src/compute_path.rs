@@ -753,11 +753,40 @@ fn raster_pipeline(
     })
 }
 
-/// Whether `draw` is shaded by the compute pass (its row lists the compute path).
+/// Which methods the compute path shades when it is chosen; the others draw forward in the same
+/// frame, after the compute passes, against the raster pass's depth.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ComputeScope {
+    /// Every method whose row lists the compute path (`--path compute`).
+    #[default]
+    Every,
+    /// Only methods that march ([`MethodSpec::marches`](crate::method::MethodSpec::marches)):
+    /// what `--path auto` picks where its probe of a method that does not march measured the
+    /// forward path faster, so a one-fetch draw does not pay the compute path's fixed passes.
+    Marching,
+}
+
+impl ComputeScope {
+    /// Whether a draw of `method` is shaded by the compute pass on the compute path.
+    pub fn takes(self, method: relief_material::ShadingMethod) -> bool {
+        let row = crate::method::spec(method);
+        row.paths.contains(&crate::method::ShadingPath::Compute)
+            && (self == Self::Every || row.marches())
+    }
+
+    /// Stable id for reports and `relief plan`.
+    pub fn id(self) -> &'static str {
+        match self {
+            Self::Every => "every",
+            Self::Marching => "marching",
+        }
+    }
+}
+
+/// Whether `draw` is shaded by the compute pass (decided when it was prepared, by its frame's
+/// path and [`ComputeScope`]).
 pub(crate) fn computed(draw: &PreparedDraw) -> bool {
-    crate::method::spec(draw.key.method)
-        .paths
-        .contains(&crate::method::ShadingPath::Compute)
+    draw.computed
 }
 
 /// The compute path's bind groups for one frame's transients.

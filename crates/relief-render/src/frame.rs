@@ -45,6 +45,10 @@ pub(crate) struct PreparedDraw {
     /// (`orientation.x`, `grid.z`): draws batched into one instanced call share the first one's
     /// uniform block, so these must agree (the rest follows from mesh and material).
     pub(crate) batch_tag: [u32; 2],
+    /// Whether the compute pass shades it (its frame is on the compute path and the renderer's
+    /// [`ComputeScope`](crate::compute_path::ComputeScope) takes its method); else it draws
+    /// forward.
+    pub(crate) computed: bool,
 }
 
 impl PreparedDraw {

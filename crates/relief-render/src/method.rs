@@ -378,6 +378,15 @@ impl MethodSpec {
         1 + u32::from(self.normal == NormalSource::NormalMap)
     }
 
+    /// Whether its main loop marches: runs a number of steps its parameters set (layers or cone
+    /// steps), the per-pixel work the compute path exists for. Methods that do not march fetch a
+    /// fixed one to three texels a pixel; `--path auto` measures whether they gain from compute
+    /// shading separately ([`crate::compute_path::ComputeScope`]).
+    pub fn marches(&self) -> bool {
+        self.fetches_per_step > 0
+            && (self.params.contains(&Param::MaxLayers) || self.params.contains(&Param::ConeSteps))
+    }
+
     /// The refinement steps (one height fetch each, [`REFINE_FETCHES`]) a pixel of this method
     /// runs with `params`: `refine_steps` (at most the shader's bound) where the row shows it.
     pub fn refine_steps(&self, params: &ParallaxParams) -> u32 {

@@ -9,10 +9,16 @@
 //! whose pixel shaders run on a few SMs the smaller fragment stage matters), so it is measured
 //! where it runs rather than fixed. Without timestamp queries nothing can be measured and the
 //! forward path is kept, which says so.
+//!
+//! Where the compute path wins, a second probe — the same view drawn with offset limiting, a
+//! method that does not march (one height fetch) — is drawn on both paths too: methods like it
+//! gain nothing from compute shading and still pay its raster pass, so where this probe measures
+//! forward faster they draw forward in the same frame ([`ComputeScope::Marching`]), and only the
+//! marching methods take the compute path.
 
 use relief_material::{MaterialTextures, ParallaxParams, ShadingMethod, TextureImage};
 
-use crate::compute_path::Attributes;
+use crate::compute_path::{Attributes, ComputeScope};
 use crate::method::ShadingPath;
 use crate::scene::{Camera, DrawItem, FrameScene, PointLight};
 use crate::{
@@ -42,6 +48,7 @@ impl PathRequest {
             Self::Auto => choose_path(gpu),
             Self::Fixed(path) => Ok(PathChoice {
                 path,
+                scope: ComputeScope::Every,
                 attributes: None,
                 forward_ms: None,
                 compute_ms: None,
@@ -56,6 +63,8 @@ impl PathRequest {
 pub struct PathChoice {
     /// The path to take.
     pub path: ShadingPath,
+    /// On the compute path, which methods it shades (the others draw forward).
+    pub scope: ComputeScope,
     /// The compute path's raster pass measured faster (`auto` only; `None`: a fixed path, whose
     /// `--attributes` stands).
     pub attributes: Option<Attributes>,
@@ -72,6 +81,16 @@ impl PathChoice {
     /// The raster attributes to run: those `auto` measured faster, else `asked`.
     pub fn attributes_or(&self, asked: Attributes) -> Attributes {
         self.attributes.unwrap_or(asked)
+    }
+
+    /// The path a draw of `method` takes under this choice (as
+    /// [`Renderer::path_of`](crate::Renderer::path_of) decides it once the choice is set).
+    pub fn path_of(&self, method: ShadingMethod) -> ShadingPath {
+        if self.path == ShadingPath::Compute && self.scope.takes(method) {
+            ShadingPath::Compute
+        } else {
+            ShadingPath::Forward
+        }
     }
 }
 
@@ -91,6 +110,7 @@ pub fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
     if !gpu.timestamps {
         return Ok(PathChoice {
             path: ShadingPath::Forward,
+            scope: ComputeScope::Every,
             attributes: None,
             forward_ms: None,
             compute_ms: None,
@@ -110,7 +130,7 @@ pub fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
     let material = renderer.add_material_textures(gpu, textures, params, Specular::default());
     let target = OffscreenTarget::new(gpu, 256, 256)?;
     let eye = glam::Vec3::new(0.0, 1.4, 1.4);
-    let scene = FrameScene {
+    let mut scene = FrameScene {
         camera: Camera {
             eye,
             target: glam::Vec3::ZERO,
@@ -138,9 +158,10 @@ pub fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
     let unmeasured = renderer
         .visibility_unavailable()
         .map(|why| format!("; the visibility buffer cannot run here: {why}"));
-    let mut median = |path, attributes| -> Result<Option<f64>, RenderError> {
+    let mut median = |path, attributes, method| -> Result<Option<f64>, RenderError> {
         renderer.set_shading_path(path);
         renderer.set_compute_attributes(attributes);
+        scene.draws[0].method = method;
         let mut times = Vec::with_capacity(FRAMES);
         for frame in 0..=FRAMES {
             let report = renderer.render(
@@ -159,18 +180,53 @@ pub fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
         times.sort_by(f64::total_cmp);
         Ok(times.get(times.len() / 2).copied())
     };
-    let forward = median(ShadingPath::Forward, Attributes::GBuffer)?;
+    let marching = ShadingMethod::Occlusion;
+    let forward = median(ShadingPath::Forward, Attributes::GBuffer, marching)?;
     // Each raster pass the device can run; the visibility buffer needs primitive_index.
     let mut computes = Vec::new();
     for attributes in Attributes::ALL {
         if attributes == Attributes::Visibility && unmeasured.is_some() {
             continue;
         }
-        if let Some(ms) = median(ShadingPath::Compute, attributes)? {
+        if let Some(ms) = median(ShadingPath::Compute, attributes, marching)? {
             computes.push((attributes, ms));
         }
     }
-    Ok(decide(forward, &computes, &unmeasured.unwrap_or_default()))
+    let mut choice = decide(forward, &computes, &unmeasured.unwrap_or_default());
+    if let Some(attributes) = choice.attributes {
+        // The compute path won the marching probe: does a method that does not march gain too?
+        let cheap = ShadingMethod::ParallaxOffset;
+        let forward = median(ShadingPath::Forward, attributes, cheap)?;
+        let compute = median(ShadingPath::Compute, attributes, cheap)?;
+        if let (Some(forward), Some(compute)) = (forward, compute) {
+            scope_by(&mut choice, forward, compute);
+        }
+    }
+    Ok(choice)
+}
+
+/// Narrows a compute `choice` to the marching methods where the probe of a method that does not
+/// march took `forward` ms forward and `compute` ms in compute and forward was faster; says which
+/// either way.
+fn scope_by(choice: &mut PathChoice, forward: f64, compute: f64) {
+    let cheap: Vec<&str> = crate::method::all_specs()
+        .filter(|row| row.paths.contains(&ShadingPath::Compute) && !row.marches())
+        .map(|row| row.method.id())
+        .collect();
+    let methods = cheap.join(", ");
+    if forward <= compute {
+        choice.scope = ComputeScope::Marching;
+        choice.reason += &format!(
+            "; methods that do not march ({methods}) draw forward: the offset-limiting probe took \
+             {forward:.3} ms forward against {compute:.3} ms in compute"
+        );
+    } else {
+        choice.scope = ComputeScope::Every;
+        choice.reason += &format!(
+            "; methods that do not march ({methods}) are computed too: the offset-limiting probe \
+             took {compute:.3} ms in compute against {forward:.3} ms forward"
+        );
+    }
 }
 
 /// The choice from the probe's median times: `forward` ms, and ms on the compute path per raster
@@ -189,6 +245,7 @@ fn decide(forward: Option<f64>, computes: &[(Attributes, f64)], note: &str) -> P
     match (forward, best) {
         (Some(f), Some((attributes, c))) if c < f => PathChoice {
             path: ShadingPath::Compute,
+            scope: ComputeScope::Every,
             attributes: Some(attributes),
             forward_ms: forward,
             compute_ms: Some(c),
@@ -200,6 +257,7 @@ fn decide(forward: Option<f64>, computes: &[(Attributes, f64)], note: &str) -> P
         },
         (Some(f), Some((_, c))) => PathChoice {
             path: ShadingPath::Forward,
+            scope: ComputeScope::Every,
             attributes: None,
             forward_ms: forward,
             compute_ms: Some(c),
@@ -209,6 +267,7 @@ fn decide(forward: Option<f64>, computes: &[(Attributes, f64)], note: &str) -> P
         },
         _ => PathChoice {
             path: ShadingPath::Forward,
+            scope: ComputeScope::Every,
             attributes: None,
             forward_ms: forward,
             compute_ms: best.map(|(_, c)| c),
@@ -220,6 +279,63 @@ fn decide(forward: Option<f64>, computes: &[(Attributes, f64)], note: &str) -> P
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn methods_that_do_not_march_draw_forward_where_their_probe_says_so() {
+        let both = [(Attributes::Visibility, 2.0)];
+        let mut choice = decide(Some(8.0), &both, "");
+        assert_eq!(choice.scope, ComputeScope::Every);
+        scope_by(&mut choice, 0.5, 1.5);
+        assert_eq!(choice.scope, ComputeScope::Marching);
+        assert!(
+            choice.reason.ends_with(
+                "; methods that do not march (flat, normal_mapped, parallax_offset) draw forward: \
+                 the offset-limiting probe took 0.500 ms forward against 1.500 ms in compute"
+            ),
+            "{}",
+            choice.reason
+        );
+        assert_eq!(choice.path_of(ShadingMethod::Flat), ShadingPath::Forward);
+        assert_eq!(
+            choice.path_of(ShadingMethod::ParallaxOffset),
+            ShadingPath::Forward
+        );
+        assert_eq!(
+            choice.path_of(ShadingMethod::Occlusion),
+            ShadingPath::Compute
+        );
+        assert_eq!(choice.path_of(ShadingMethod::Cone), ShadingPath::Compute);
+        // The reference never takes the compute path.
+        assert_eq!(
+            choice.path_of(ShadingMethod::Reference),
+            ShadingPath::Forward
+        );
+
+        let mut faster = decide(Some(8.0), &both, "");
+        scope_by(&mut faster, 1.5, 0.5);
+        assert_eq!(faster.scope, ComputeScope::Every);
+        assert!(
+            faster.reason.contains("are computed too"),
+            "{}",
+            faster.reason
+        );
+        assert_eq!(faster.path_of(ShadingMethod::Flat), ShadingPath::Compute);
+    }
+
+    #[test]
+    fn the_marching_methods_are_those_whose_steps_are_set() {
+        let marching: Vec<&str> = crate::method::all_specs()
+            .filter(|row| row.marches())
+            .map(|row| row.method.id())
+            .collect();
+        assert_eq!(
+            marching,
+            ["steep", "occlusion", "relief", "cone", "cone_relief"]
+        );
+        assert!(!ComputeScope::Marching.takes(ShadingMethod::NormalMapped));
+        assert!(ComputeScope::Every.takes(ShadingMethod::NormalMapped));
+        assert!(!ComputeScope::Every.takes(ShadingMethod::Reference));
+    }
 
     #[test]
     fn the_fastest_path_and_raster_pass_win_and_the_reason_lists_each_time() {

@@ -9,7 +9,7 @@
 use relief_material::{Effects, ShadingMethod};
 
 use crate::gpu::GpuContext;
-use crate::method::{ShadingPath, spec};
+use crate::method::ShadingPath;
 use crate::renderer::Renderer;
 use crate::scene::{MaterialId, MeshId};
 use crate::variant::VariantKey;
@@ -99,10 +99,7 @@ impl Renderer {
     ) -> usize {
         let before = self.pipelines.compiles();
         let keys: Vec<VariantKey> = keys.into_iter().collect();
-        let compute = |key: &VariantKey| {
-            self.path == ShadingPath::Compute
-                && spec(key.method).paths.contains(&ShadingPath::Compute)
-        };
+        let compute = |key: &VariantKey| self.path_of(key.method) == ShadingPath::Compute;
         let (computed, forward): (Vec<VariantKey>, Vec<VariantKey>) =
             keys.iter().partition(|key| compute(key));
         self.pipelines

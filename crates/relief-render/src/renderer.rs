@@ -137,6 +137,8 @@ pub struct Renderer {
     pub(crate) timer: PassTimer,
     pub(crate) timing_readback: TimingReadback,
     pub(crate) path: ShadingPath,
+    /// Which methods the compute path shades ([`Renderer::set_compute_scope`]).
+    pub(crate) compute_scope: crate::compute_path::ComputeScope,
     /// The compute path's raster attributes as asked for ([`Renderer::set_compute_attributes`]).
     pub(crate) attributes: Attributes,
     /// Why this device cannot run the visibility buffer, if it cannot.
@@ -304,6 +306,7 @@ impl Renderer {
             timer,
             timing_readback: TimingReadback::default(),
             path: ShadingPath::Forward,
+            compute_scope: crate::compute_path::ComputeScope::default(),
             attributes: Attributes::default(),
             visibility_unavailable: crate::compute_path::visibility_unavailable(device),
             warned_gbuffer_draws: false,
@@ -375,6 +378,35 @@ impl Renderer {
     /// The shading path in use.
     pub fn shading_path(&self) -> ShadingPath {
         self.path
+    }
+
+    /// Chooses which methods the compute path shades (every method it can by default); the
+    /// others draw forward after its passes.
+    pub fn set_compute_scope(&mut self, scope: crate::compute_path::ComputeScope) {
+        self.compute_scope = scope;
+    }
+
+    /// Which methods the compute path shades.
+    pub fn compute_scope(&self) -> crate::compute_path::ComputeScope {
+        self.compute_scope
+    }
+
+    /// The path a draw of `method` takes: the compute path where it is chosen and its scope
+    /// takes the method, else forward.
+    pub fn path_of(&self, method: ShadingMethod) -> ShadingPath {
+        if self.path == ShadingPath::Compute && self.compute_scope.takes(method) {
+            ShadingPath::Compute
+        } else {
+            ShadingPath::Forward
+        }
+    }
+
+    /// Takes `choice` (of `--path`, measured by `auto`): its path, its scope, and its raster
+    /// attributes, or `asked` where it measured none.
+    pub fn set_path_choice(&mut self, choice: &crate::path_choice::PathChoice, asked: Attributes) {
+        self.set_shading_path(choice.path);
+        self.set_compute_scope(choice.scope);
+        self.set_compute_attributes(choice.attributes_or(asked));
     }
 
     /// Chooses what the compute path's raster pass keeps: the G-buffer (the default) or the
@@ -730,6 +762,7 @@ impl Renderer {
             0,
             FragmentOutput::Shaded,
             path,
+            self.compute_scope,
             &mut report,
         )?;
         let aspect = width as f32 / height as f32;
@@ -993,7 +1026,8 @@ impl Renderer {
 
     /// Resolves `items` to draws whose object uniforms start at slot `base`, uploading what their
     /// methods sample and compiling their pipelines for `output` (the frame's own pipelines on
-    /// `path` for shaded output, the compare views' record pipelines otherwise).
+    /// `path` for shaded output, the compare views' record pipelines otherwise); on the compute
+    /// path `scope` says which draws it shades.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn prepare_group(
         &mut self,
@@ -1003,6 +1037,7 @@ impl Renderer {
         base: usize,
         output: FragmentOutput,
         path: ShadingPath,
+        scope: crate::compute_path::ComputeScope,
         report: &mut FrameReport,
     ) -> Result<Vec<PreparedDraw>, RenderError> {
         if path == ShadingPath::Compute {
@@ -1108,8 +1143,7 @@ impl Renderer {
             match output {
                 _ if repeat.is_some() => {}
                 FragmentOutput::Shaded
-                    if path == ShadingPath::Compute
-                        && spec(key.method).paths.contains(&ShadingPath::Compute) =>
+                    if path == ShadingPath::Compute && scope.takes(key.method) =>
                 {
                     self.pipelines
                         .prepare_compute(&gpu.device, &self.layouts, key);
@@ -1184,6 +1218,7 @@ impl Renderer {
                 grid_steps,
                 grid_runs,
                 batch_tag,
+                computed: path == ShadingPath::Compute && scope.takes(key.method),
             });
         }
         if let Some(range) = dirty {

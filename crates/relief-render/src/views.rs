@@ -483,6 +483,8 @@ impl Renderer {
                 } else {
                     crate::method::ShadingPath::Forward
                 },
+                // The heat map is the compute pass's step records: every method it can shade.
+                crate::compute_path::ComputeScope::Every,
                 &mut report,
             )?;
             groups.push(DrawGroup {
