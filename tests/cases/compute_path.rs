@@ -269,6 +269,40 @@ fn a_scope_of_marching_methods_draws_the_others_forward_in_the_same_frame() {
         (1, 8),
         "one dispatch shades the eight occlusion cubes only ({tiles:?})"
     );
+    // The plan says which grid took which path.
+    let report = report.clone();
+    let plan =
+        relief::app::plan::build(&app, &report, (ShadingPath::Compute, "test"), (160, 128), 0);
+    let drawn: Vec<(&str, &str)> = plan
+        .pipelines
+        .iter()
+        .filter(|p| p.drawn)
+        .map(|p| (p.method.as_str(), p.path.as_str()))
+        .collect();
+    assert_eq!(
+        drawn,
+        [("normal_mapped", "forward"), ("occlusion", "compute")],
+        "{:?}",
+        plan.pipelines
+    );
+    let reason = |name: &str| {
+        plan.passes
+            .iter()
+            .find(|p| p.name == name)
+            .map(|p| p.reason.clone())
+            .unwrap_or_default()
+    };
+    assert!(
+        reason(raster).ends_with("of 8 objects"),
+        "{}",
+        reason(raster)
+    );
+    assert!(
+        reason("surface")
+            .starts_with("draws the 8 objects whose methods the compute path leaves forward"),
+        "{}",
+        reason("surface")
+    );
     let (mean, p99) = flip_error(&forward, &mixed);
     println!("field, marching methods computed: FLIP mean {mean:.5}, p99 {p99:.4}");
     assert!(

@@ -203,9 +203,10 @@ fn plan_panel(ui: &mut egui::Ui, plan: &crate::plan::Plan) {
         }
         for entry in plan.pipelines.iter().filter(|p| p.drawn) {
             ui.small(format!(
-                "pipeline {} {} — {}",
+                "pipeline {} {} ({}) — {}",
                 entry.method,
                 entry.effects.join("+"),
+                entry.path,
                 entry.reason
             ));
         }

@@ -146,18 +146,29 @@ fn slot_id(slot: TextureSlot) -> &'static str {
     }
 }
 
-fn pass_reason(pass: &str, report: &FrameReport, draws: usize, path_reason: &str) -> String {
+/// Why `pass` ran; `draws` is the frame's draws as (drawn forward, computed).
+fn pass_reason(
+    pass: &str,
+    report: &FrameReport,
+    draws: (usize, usize),
+    path_reason: &str,
+) -> String {
+    let (forward, computed) = draws;
     use relief_render::compute_path::{
         BLIT_PASS, COPY_PASS, GBUFFER_PASS, SHADE_PASS, VISIBILITY_PASS,
     };
     match pass {
-        "surface" => format!("draws the {draws} objects' forward variants"),
+        "surface" if computed > 0 => format!(
+            "draws the {forward} objects whose methods the compute path leaves forward, after \
+             its passes and against their depth"
+        ),
+        "surface" => format!("draws the {forward} objects' forward variants"),
         "shadow" => {
             "the reference draws a self-shadowed material: its depth as the light sees it".into()
         }
-        GBUFFER_PASS => format!("compute path ({path_reason}): the G-buffer of {draws} objects"),
+        GBUFFER_PASS => format!("compute path ({path_reason}): the G-buffer of {computed} objects"),
         VISIBILITY_PASS => format!(
-            "compute path ({path_reason}): the visibility buffer (draw and triangle) of {draws} \
+            "compute path ({path_reason}): the visibility buffer (draw and triangle) of {computed} \
              objects"
         ),
         SHADE_PASS => {
@@ -205,15 +216,27 @@ pub fn build(
 ) -> Plan {
     let scene = crate::systems::extract_system(&app.world, &app.settings);
 
+    let ran = |name: &str| report.passes.iter().any(|p| p == name);
+    // The draws the compute passes shaded: none where they did not run (a frame past the
+    // G-buffer's draw field draws forward whatever the path).
+    let computed = if ran(relief_render::compute_path::SHADE_PASS) {
+        scene
+            .draws
+            .iter()
+            .filter(|draw| app.renderer.path_of(draw.method) == ShadingPath::Compute)
+            .count()
+    } else {
+        0
+    };
+    let counts = (scene.draws.len() - computed, computed);
     let passes = report
         .passes
         .iter()
         .map(|pass| Reasoned {
             name: pass.clone(),
-            reason: pass_reason(pass, report, scene.draws.len(), path.1),
+            reason: pass_reason(pass, report, counts, path.1),
         })
         .collect();
-    let ran = |name: &str| report.passes.iter().any(|p| p == name);
     let mut not_planned = vec![
         Reasoned {
             name: relief_render::views::REFERENCE_PASS.into(),
