@@ -180,6 +180,27 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         report["calibration"] = serde_json::to_value(floor::CalibrationReport::from(&calibration))?;
         report["fetch_floor"] = serde_json::to_value(&floors)?;
     }
+    // What a frame-covering raster pass costs here with shaders that do nothing, per kind of
+    // output: the floor the raster pass of either path is read against (docs/gpu-timings.md).
+    if let Some(floor) = relief::render::raster_floor::raster_floor(&app.gpu, size, 9)? {
+        let listed: Vec<String> = floor
+            .median_ms
+            .iter()
+            .map(|(id, ms)| format!("{id} {ms:.3} ms"))
+            .collect();
+        println!(
+            "raster floor at {}x{}: {}",
+            size.0,
+            size.1,
+            listed.join(", ")
+        );
+        report["raster_floor_ms"] = floor
+            .median_ms
+            .iter()
+            .map(|(id, ms)| (id.clone(), serde_json::json!(ms)))
+            .collect::<serde_json::Map<_, _>>()
+            .into();
+    }
     let report_path = args.out.join("timings.json");
     std::fs::write(&report_path, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", report_path.display()))?;

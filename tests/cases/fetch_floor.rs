@@ -119,3 +119,26 @@ fn the_compute_shade_pass_is_held_to_the_floor_of_its_counted_fetches() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The raster floor times a frame-covering triangle for each kind of output the raster passes
+/// write; each pass covers every pixel, so each median is a positive, finite time, named in
+/// `FloorPass::ALL`'s order. A pass whose pipeline or attachments were wrong would fail here
+/// (wgpu validation) rather than time nothing.
+#[test]
+fn the_raster_floor_times_each_kind_of_output_over_the_frame() {
+    use relief::render::raster_floor::{FloorPass, raster_floor};
+    let Some(gpu) = gpu() else { return };
+    let floor = raster_floor(&gpu, (96, 64), 3).expect("the raster floor runs");
+    let Some(floor) = floor else {
+        assert!(!gpu.timestamps, "an adapter with timestamps measures it");
+        return;
+    };
+    assert_eq!(floor.size, (96, 64));
+    assert_eq!(floor.runs, 3);
+    let ids: Vec<&str> = floor.median_ms.iter().map(|(id, _)| id.as_str()).collect();
+    assert_eq!(ids, ["depth_only", "id32", "id64", "color8"]);
+    for pass in FloorPass::ALL {
+        let ms = floor.ms(pass).expect("each kind is measured");
+        assert!(ms.is_finite() && ms > 0.0, "{}: {ms} ms", pass.id());
+    }
+}

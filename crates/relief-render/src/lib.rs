@@ -25,6 +25,7 @@ mod offscreen;
 pub mod path_choice;
 mod pipeline;
 pub mod precompile;
+pub mod raster_floor;
 mod renderer;
 mod scene;
 pub mod shader;
