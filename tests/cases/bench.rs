@@ -332,11 +332,12 @@ fn a_compute_bench_names_the_raster_pass_it_timed() {
             .expect("an occlusion case")
     };
     let (g, v) = (occlusion(&gbuffer), occlusion(&visibility));
-    // Each pass timed on its own, in the frame's order, the raster pass named as it ran.
+    // Each pass timed on its own, in the frame's order, the raster pass named as it ran; the
+    // shading pass writes the probe's float records itself, so nothing is copied.
     for (case, raster) in [(&g, "gbuffer"), (&v, "visibility")] {
         let passes = case["gpu_pass_ms_median"].as_array().expect("passes");
         let names: Vec<&str> = passes.iter().filter_map(|p| p[0].as_str()).collect();
-        assert_eq!(names, [raster, "shade", "copy"], "{passes:?}");
+        assert_eq!(names, [raster, "shade"], "{passes:?}");
         assert!(
             passes
                 .iter()

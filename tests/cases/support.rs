@@ -318,7 +318,7 @@ pub struct CubeProbe {
     pub renderer: relief::render::Renderer,
     mesh: relief::render::MeshId,
     material: relief::render::MaterialId,
-    target: relief::render::OffscreenTarget,
+    target: std::rc::Rc<relief::render::OffscreenTarget>,
     /// Image side in pixels.
     pub size: u32,
     /// Where the camera sits (looking at the cube's centre).
@@ -343,7 +343,9 @@ impl CubeProbe {
             params,
             relief::render::Specular::default(),
         );
-        let target = OffscreenTarget::with_format(&gpu, size, size, PROBE_FORMAT).expect("target");
+        let target = std::rc::Rc::new(
+            OffscreenTarget::with_format(&gpu, size, size, PROBE_FORMAT).expect("target"),
+        );
         Some(Self {
             gpu,
             renderer,
@@ -362,6 +364,17 @@ impl CubeProbe {
         method: relief::material::ShadingMethod,
         effects: relief::material::Effects,
     ) -> Vec<[f32; 4]> {
+        let target = std::rc::Rc::clone(&self.target);
+        self.render_into(&target, method, effects)
+    }
+
+    /// [`render`](Self::render) into `target` (a probe-format target of the same size).
+    pub fn render_into(
+        &mut self,
+        target: &relief::render::OffscreenTarget,
+        method: relief::material::ShadingMethod,
+        effects: relief::material::Effects,
+    ) -> Vec<[f32; 4]> {
         self.renderer
             .set_effects(self.material, effects)
             .expect("material exists");
@@ -373,8 +386,8 @@ impl CubeProbe {
             method,
         };
         let scene = cube_scene(self.eye, vec![draw], [0.0; 3]);
-        self.report = render_into(&mut self.renderer, &self.gpu, &scene, &self.target);
-        self.target.read_rgba32f(&self.gpu).expect("reads back")
+        self.report = render_into(&mut self.renderer, &self.gpu, &scene, target);
+        target.read_rgba32f(&self.gpu).expect("reads back")
     }
 
     /// The pipeline variants compiled so far.

@@ -818,7 +818,8 @@ pub(crate) struct ComputeFrame<'a> {
 
 /// Declares the compute path's raster pass (creating its targets — both G-buffer targets, or the
 /// visibility buffer — and the depth buffer, which the compute pass reads) and its shading pass
-/// (creating [`SHADED`] of `shaded`'s format) in a `size` frame's graph. The caller adds what
+/// (creating [`SHADED`] of `shaded`'s format, or writing the frame itself where `into_frame`:
+/// [`crate::compute_passes::written_into`]) in a `size` frame's graph. The caller adds what
 /// reads [`SHADED`]: the frame's copy or blit, or a compare view's pass; and the raster pass's
 /// node, [`raster_node`].
 pub(crate) fn declare_passes(
@@ -826,6 +827,7 @@ pub(crate) fn declare_passes(
     size: (u32, u32),
     attributes: Attributes,
     shaded: ShadedFormat,
+    into_frame: bool,
 ) {
     use relief_graph::{PassKind, TextureInfo};
     let sampled = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
@@ -854,6 +856,10 @@ pub(crate) fn declare_passes(
         }
     };
     shade = shade.reads(crate::frame::DEPTH);
+    if into_frame {
+        shade.writes(crate::frame::FRAME);
+        return;
+    }
     shade.creates(
         SHADED,
         TextureInfo::new(

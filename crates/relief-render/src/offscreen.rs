@@ -40,8 +40,19 @@ impl OffscreenTarget {
         height: u32,
         format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
-        // COPY_DST: the compute path copies its result into a target of its own format.
-        Self::with_usage(gpu, width, height, format, wgpu::TextureUsages::COPY_DST)
+        // COPY_DST: the compute path copies its result into a target of its own format. Where
+        // the format takes storage writes (floats and linear 8-bit, not sRGB), the compute
+        // path's shading pass writes the target itself and nothing is copied.
+        let storage = format
+            .guaranteed_format_features(gpu.device.features())
+            .allowed_usages
+            .contains(wgpu::TextureUsages::STORAGE_BINDING);
+        let usage = if storage {
+            wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::STORAGE_BINDING
+        } else {
+            wgpu::TextureUsages::COPY_DST
+        };
+        Self::with_usage(gpu, width, height, format, usage)
     }
 
     /// Creates a target in `format` that is a render attachment, can be read back, and has

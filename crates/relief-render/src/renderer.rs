@@ -778,10 +778,14 @@ impl Renderer {
         // The compute path runs when chosen and some draw's method can take it.
         let compute = path == ShadingPath::Compute && draws.iter().any(computed);
         let forward_draws = !compute || draws.iter().any(|draw| !computed(draw));
-        // A target of the result's own format takes a copy; others need the blit's shader.
-        let copy = compute && crate::compute_passes::copies_into(target.view.texture(), shaded);
+        // A target that takes storage writes of the result's format is written by the shading
+        // pass itself; one of the result's format up to sRGB takes a copy; others need the
+        // blit's shader.
+        let direct = compute && crate::compute_passes::written_into(target.view.texture(), shaded);
+        let copy =
+            compute && !direct && crate::compute_passes::copies_into(target.view.texture(), shaded);
         let rects = if compute {
-            if !copy {
+            if !copy && !direct {
                 self.pipelines
                     .compute
                     .prepare_blit(&gpu.device, self.pipelines.formats().color);
@@ -815,8 +819,11 @@ impl Renderer {
                 target.size,
                 self.pipelines.compute.attributes,
                 shaded,
+                direct,
             );
-            if copy {
+            if direct {
+                // The shading pass wrote the frame.
+            } else if copy {
                 graph
                     .add_pass(COPY_PASS, PassKind::Copy)
                     .reads(SHADED)
@@ -873,8 +880,12 @@ impl Renderer {
                 false => None,
             };
             let compute_groups = if compute {
-                let shaded = resources.view(SHADED)?;
-                Some(self.compute_bind_groups(gpu, &resources, shaded, &draws, !copy)?)
+                let shaded = if direct {
+                    target.view
+                } else {
+                    resources.view(SHADED)?
+                };
+                Some(self.compute_bind_groups(gpu, &resources, shaded, &draws, !copy && !direct)?)
             } else {
                 None
             };
@@ -891,7 +902,9 @@ impl Renderer {
                     crate::compute_passes::raster_node(self.pipelines.compute.attributes);
                 nodes.insert(name, node);
                 nodes.insert(SHADE_PASS.to_owned(), Box::new(ShadePass));
-                if copy {
+                if direct {
+                    // Nothing to bring the result to the frame.
+                } else if copy {
                     nodes.insert(COPY_PASS.to_owned(), Box::new(CopyPass));
                 } else {
                     nodes.insert(

@@ -561,6 +561,7 @@ impl Renderer {
                     target.size,
                     self.pipelines.compute.attributes,
                     self.pipelines.compute.shaded,
+                    false,
                 );
                 continue;
             }
