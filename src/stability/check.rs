@@ -192,11 +192,15 @@ pub fn check(
         .hypot(f64::from(gpu.hit[1]) - expected.uv[1])
         * texels;
     stats.max_error_texels = stats.max_error_texels.max(error);
-    if error > UV_TOLERANCE_TEXELS {
+    // The tolerance, and how far the quantised filter may move the hit.
+    let allowed = UV_TOLERANCE_TEXELS + expected.hit_error * texels;
+    if error > allowed {
         failures.push(format!(
-            "{method}: hit {:?} is {error:.3} texels from the reference's {:?}",
+            "{method}: hit {:?} is {error:.3} texels from the reference's {:?} (allowed: \
+             {UV_TOLERANCE_TEXELS} + the filter's {:.3})",
             &gpu.hit[..2],
-            expected.uv
+            expected.uv,
+            expected.hit_error * texels
         ));
     }
     // Where the quantised filter alone could move the light visibility past its tolerance (next

@@ -305,6 +305,13 @@ pub struct Expected {
     /// Cone methods: the smallest distance, in texels, from the UV of a cone step that moved the
     /// ray to a texel edge (or corner) beyond which the cone ratio differs; `+∞` otherwise.
     pub texel_margin: f64,
+    /// How far the GPU's hit may lie from [`Expected::uv`] because its filtered heights are
+    /// quantised (UV units): offset limiting's shift moves with the height's [`filter_error`],
+    /// and the secants of `occlusion` and `cone` move with their two clearances' errors. On a
+    /// smooth map it is a small fraction of a texel, except where the ray meets the surface at a
+    /// grazing angle (the clearances nearly equal), where the secant amplifies it. 0 for methods
+    /// whose hit is a bracket's midpoint or the face itself.
+    pub hit_error: f64,
     /// The sine of the angle between the record's tangent and the frame's normal: near 0,
     /// Gram–Schmidt divides rounding error by it (in f32 the projection of a tangent along a
     /// normal that is not an axis leaves a residue of about 1e-8, above `safe_normalize`'s
@@ -497,6 +504,12 @@ impl Block {
         self.scale * h + self.bias
     }
 
+    /// How far the GPU's `surface_z` at `uv` may lie from the exact one: the quantised filter's
+    /// [`filter_error`] of the four texels' spread, scaled as `z` scales `h`.
+    fn z_error(&self, material: &ReferenceMaterial, uv: DVec2) -> f64 {
+        self.scale.abs() * filter_error(material.height_spread(uv))
+    }
+
     /// The relief slab's top and bottom.
     fn z_top(&self) -> f64 {
         self.bias.max(self.scale + self.bias)
@@ -580,13 +593,23 @@ struct Margins {
     bracket: f64,
     layers: f64,
     texels: f64,
+    /// How far the GPU's quantised filter may move the hit (UV units).
+    hit_error: f64,
 }
 
 impl Margins {
     /// A decision of the linear search or of a cone step: it can change the bracket.
     fn clearance(&mut self, value: f64) {
-        self.clearance = self.clearance.min(value.abs());
-        self.bracket = self.bracket.min(value.abs());
+        self.clearance_within(value, 0.0);
+    }
+
+    /// [`clearance`](Self::clearance) of a value the GPU knows only to within `uncertainty` (a
+    /// filtered height's [`filter_error`]): its distance from the decision's edge counts from
+    /// that band, so a decision inside it is ill-conditioned whatever its own size.
+    fn clearance_within(&mut self, value: f64, uncertainty: f64) {
+        let margin = value.abs() - uncertainty;
+        self.clearance = self.clearance.min(margin);
+        self.bracket = self.bracket.min(margin);
     }
 
     /// A binary-search decision: it moves the hit within the bracket only.
@@ -620,7 +643,8 @@ fn linear_search(
     loop {
         let t = f64::from(k) / f64::from(n);
         let z = ray.z(t);
-        let clearance = z - block.surface_z(material.height(ray.uv0 + z * ray.d));
+        let sample = ray.uv0 + z * ray.d;
+        let clearance = z - block.surface_z(material.height(sample));
         if k == n {
             // A hit by definition: its clearance decides nothing.
             return Bracket {
@@ -631,7 +655,7 @@ fn linear_search(
                 steps: k + 1,
             };
         }
-        m.clearance(clearance);
+        m.clearance_within(clearance, block.z_error(material, sample));
         if clearance <= 0.0 {
             if k == 0 {
                 // The ray meets the surface at the slab's top: the bracket is that one point.
@@ -663,6 +687,17 @@ fn secant_weight(clearance_above: f64, clearance_below: f64, m: &mut Margins) ->
     } else {
         0.0
     }
+}
+
+/// How far a secant's crossing `t` may move when each clearance is off by up to its error:
+/// `t = t_a + (t_b − t_a) · c_a / (c_a − c_b)`, so `|Δt| ≤ (t_b − t_a) · (|c_b| δ_a + |c_a| δ_b) /
+/// (c_a − c_b)²`. Zero for a (nearly) empty span, which the secant does not divide by.
+fn secant_error(t: (f64, f64), clearance: (f64, f64), error: (f64, f64)) -> f64 {
+    let span = clearance.0 - clearance.1;
+    if span <= SPAN_EPSILON {
+        return 0.0;
+    }
+    (t.1 - t.0).abs() * (clearance.1.abs() * error.0 + clearance.0.abs() * error.1) / (span * span)
 }
 
 /// `refine_steps` halvings of `[above, below]`, keeping the half whose ends straddle the surface;
@@ -727,7 +762,7 @@ fn cone_march(
         let h = material.height(uv);
         let clearance = (1.0 - t) - h;
         march.steps = i + 1;
-        m.clearance(clearance);
+        m.clearance_within(clearance, filter_error(material.height_spread(uv)));
         if clearance <= 0.0 {
             march.found = true;
             march.t_below = t;
@@ -772,6 +807,10 @@ fn method_hit(
         ShadingMethod::ParallaxOffset => {
             // One fetch, the shift not divided by v.z: bounded by |s·h + b| at any angle.
             let z = block.surface_z(material.height(uv0));
+            // The shift is z times v.xy: the filtered height's error moves it that much.
+            m.hit_error = m
+                .hit_error
+                .max(block.z_error(material, uv0) * view_ts.truncate().length());
             Hit {
                 uv: uv0 + z * DVec2::new(view_ts.x, -view_ts.y),
                 z,
@@ -788,6 +827,15 @@ fn method_hit(
             let b = linear_search(&ray, block, material, m);
             let t = if b.steps > 1 {
                 let w = secant_weight(b.clearance_above, b.clearance_below, m);
+                let error = |t: f64| block.z_error(material, ray.uv(t));
+                let dt = secant_error(
+                    (b.t_above, b.t_below),
+                    (b.clearance_above, b.clearance_below),
+                    (error(b.t_above), error(b.t_below)),
+                );
+                m.hit_error = m
+                    .hit_error
+                    .max(dt * (ray.z(1.0) - ray.z(0.0)).abs() * ray.d.length());
                 b.t_above + (b.t_below - b.t_above) * w
             } else {
                 b.t_below
@@ -818,6 +866,14 @@ fn method_hit(
             if method == ShadingMethod::Cone {
                 let t = if march.steps > 1 {
                     let w = secant_weight(march.clearance_above, march.clearance_below, m);
+                    let uv = |t: f64| ray.uv0 + (ray.z_top - t * block.scale) * ray.d;
+                    let error = |t: f64| filter_error(material.height_spread(uv(t)));
+                    let dt = secant_error(
+                        (march.t_above, march.t_below),
+                        (march.clearance_above, march.clearance_below),
+                        (error(march.t_above), error(march.t_below)),
+                    );
+                    m.hit_error = m.hit_error.max(dt * block.scale * ray.d.length());
                     march.t_above + (march.t_below - march.t_above) * w
                 } else {
                     march.t_below
@@ -948,6 +1004,7 @@ pub fn expected(
         bracket: f64::INFINITY,
         layers: f64::INFINITY,
         texels: f64::INFINITY,
+        hit_error: 0.0,
     };
     let hit = method_hit(params.method, uv0, view_ts, &block, material, &mut margins);
     let keep = !effects.silhouette || {
@@ -995,6 +1052,7 @@ pub fn expected(
         bracket_margin: margins.bracket,
         layer_margin: margins.layers,
         texel_margin: margins.texels,
+        hit_error: margins.hit_error,
         frame_margin,
         shadow_margin,
         light_error,
@@ -1566,6 +1624,51 @@ mod tests {
             &material,
         );
         assert_eq!(flat.color_error, 0.0);
+    }
+
+    #[test]
+    fn hit_error_follows_the_height_maps_spread_where_the_hit_moves_with_it() {
+        // A ramp along u: every filter footprint spans one texel's rise.
+        let ramp =
+            ReferenceMaterial::from_heights(HeightField::from_fn(64, 1, |x, _| x as f32 / 64.0));
+        // The camera at the origin sees the face at 45° (v.z = v.x = 1/√2).
+        let oblique = record(
+            [0.3, 0.5],
+            [1.0, 0.0, -1.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 1.0],
+        );
+        let offset = params(ShadingMethod::ParallaxOffset);
+        let e = expected(&oblique, &offset, &ramp);
+        let spread = ramp.height_spread(DVec2::new(0.3, 0.5));
+        assert!(spread > 0.0);
+        // The shift is z · v.xy: off by |s| · filter_error(spread) · |v.xy|.
+        let want = f64::from(offset.params.scale) * filter_error(spread) * 0.5f64.sqrt();
+        assert_close(e.hit_error, want, 1e-9, "offset limiting's hit error");
+        // The secant's error on the same ramp is positive and a small fraction of a texel.
+        let occlusion = expected(&oblique, &params(ShadingMethod::Occlusion), &ramp);
+        assert!(
+            occlusion.hit_error > 0.0 && occlusion.hit_error * 64.0 < 0.05,
+            "{}",
+            occlusion.hit_error
+        );
+        // A constant map has no spread: nothing for the filter to move.
+        let flat = expected(&oblique, &offset, &constant(0.3));
+        assert_eq!(flat.hit_error, 0.0);
+        // A decision inside the filter's band counts as ill-conditioned: on a checkerboard
+        // (spread 1 at its edges) a cone step near an edge has a margin under the harness's.
+        let checker = ReferenceMaterial::from_heights(HeightField::from_fn(8, 8, |x, y| {
+            ((x + y) % 2) as f32
+        }));
+        let exact = ReferenceMaterial::from_heights(HeightField::from_fn(8, 8, |_, _| 0.5));
+        let edge = record(
+            [0.25, 0.3],
+            [1.0, 0.0, -1.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 1.0],
+        );
+        let cone = params(ShadingMethod::Cone);
+        assert!(expected(&edge, &cone, &checker).margin < expected(&edge, &cone, &exact).margin);
     }
 
     #[test]
