@@ -1,16 +1,8 @@
 // The raster floor (relief_render::raster_floor): what a render pass over a whole frame costs
-// when its shaders do nothing, so the compute path's raster pass can be read against it. One
-// triangle covers the viewport; the fragment entries store a constant of each output's width
-// (the visibility buffer's 8-byte ids, a 4-byte id, 8-bit colour). The depth-only pipeline has
-// no fragment stage at all.
-
-@vertex
-fn vs_cover(@builtin(vertex_index) index: u32) -> @builtin(position) vec4<f32> {
-    // (-1,-1), (3,-1), (-1,3): a triangle whose clipped part is the whole viewport.
-    let x = f32((index << 1u) & 2u) * 2.0 - 1.0;
-    let y = f32(index & 2u) * 2.0 - 1.0;
-    return vec4<f32>(x, y, 0.5, 1.0);
-}
+// when its shaders do nothing, so the compute path's raster pass can be read against it. The
+// module is composed after blit.wgsl, whose vs_blit draws the triangle that covers the viewport;
+// the fragment entries store a value of each output's width (the visibility buffer's 8-byte ids,
+// a 4-byte id, 8-bit colour). The depth-only pipeline has no fragment stage at all.
 
 @fragment
 fn fs_id32(@builtin(position) position: vec4<f32>) -> @location(0) u32 {

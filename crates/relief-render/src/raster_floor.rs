@@ -20,7 +20,11 @@ use crate::RenderError;
 use crate::gpu::GpuContext;
 use crate::timing::{PassTimer, TimingReadback};
 
-const SHADER: &str = include_str!("../../../shaders/raster_floor.wgsl");
+/// The blit's frame-covering triangle (`vs_blit`), then the floor's fragment entries.
+const SHADER: [&str; 2] = [
+    include_str!("../../../shaders/blit.wgsl"),
+    include_str!("../../../shaders/raster_floor.wgsl"),
+];
 
 /// One kind of raster pass the floor times.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -115,7 +119,7 @@ pub fn raster_floor(
     let depth = target(crate::renderer::DEPTH_FORMAT, "raster floor depth");
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("raster floor"),
-        source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+        source: wgpu::ShaderSource::Wgsl(SHADER.concat().into()),
     });
     let passes: Vec<_> = FloorPass::ALL
         .iter()
@@ -133,7 +137,7 @@ pub fn raster_floor(
                 layout: None,
                 vertex: wgpu::VertexState {
                     module: &module,
-                    entry_point: Some("vs_cover"),
+                    entry_point: Some("vs_blit"),
                     compilation_options: wgpu::PipelineCompilationOptions::default(),
                     buffers: &[],
                 },
