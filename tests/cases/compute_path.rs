@@ -258,7 +258,7 @@ fn a_scope_of_marching_methods_draws_the_others_forward_in_the_same_frame() {
     let report = app.last_report();
     assert_eq!(
         report.passes,
-        [raster, "shade", "copy", "surface"],
+        [raster, "shade", "surface"],
         "the computed grid's passes, then the forward grid's"
     );
     // One instanced raster call for the occlusion grid, one for the normal-mapped grid.
@@ -324,7 +324,7 @@ fn a_scope_of_marching_methods_draws_the_others_forward_in_the_same_frame() {
     // Under the default scope the same frame is computed.
     cube.renderer.set_compute_scope(ComputeScope::Every);
     render_to_pixels(&mut cube, &target).expect("flat frame, every method computed");
-    assert_eq!(cube.last_report().passes, [raster, "shade", "copy"]);
+    assert_eq!(cube.last_report().passes, [raster, "shade"]);
     app.renderer.set_compute_scope(ComputeScope::Every);
     app.renderer.set_shading_path(ShadingPath::Forward);
 }
@@ -423,7 +423,7 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     }
     // The default raster pass is the visibility buffer (lavapipe has primitive_index).
     let default = plan_json(&["--method", "occlusion", "--path", "compute"]);
-    assert_eq!(names(&default["passes"]), ["visibility", "shade", "copy"]);
+    assert_eq!(names(&default["passes"]), ["visibility", "shade"]);
     let compute = plan_json(&[
         "--method",
         "occlusion",
@@ -434,8 +434,9 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
     ]);
     assert_eq!(compute["path"]["name"], "compute");
     assert_eq!(compute["path"]["reason"], "compute: asked for with --path");
-    // The offscreen frame is 8-bit sRGB: the lit colour is stored in its 8 bits and copied.
-    assert_eq!(names(&compute["passes"]), ["gbuffer", "shade", "copy"]);
+    // The offscreen frame is 8-bit sRGB, its texture stored as linear 8-bit RGBA and viewed as
+    // sRGB: the shading pass sRGB-encodes the lit colour into it itself, with no copy.
+    assert_eq!(names(&compute["passes"]), ["gbuffer", "shade"]);
     // The shading pass says how it was dispatched: 400 instanced cubes are one dispatch.
     let grid =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/cube_grid.toml");
@@ -460,11 +461,10 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
         .find(|t| t["name"] == "gbuffer a")
         .expect("the G-buffer is listed");
     assert_eq!(gbuffer["bytes"], 64 * 64 * 16);
-    let shaded = transients
-        .iter()
-        .find(|t| t["name"] == "shaded")
-        .expect("the result is listed");
-    assert_eq!(shaded["bytes"], 64 * 64 * 4, "8-bit RGBA");
+    assert!(
+        !transients.iter().any(|t| t["name"] == "shaded"),
+        "no result target beside the frame: {transients:?}"
+    );
     assert!(!transients.iter().any(|t| t["name"] == "shadow map"));
     let total: u64 = transients
         .iter()
@@ -505,10 +505,7 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
         "--attributes",
         "visibility",
     ]);
-    assert_eq!(
-        names(&visibility["passes"]),
-        ["visibility", "shade", "copy"]
-    );
+    assert_eq!(names(&visibility["passes"]), ["visibility", "shade"]);
     let transients = names(&visibility["transients"]);
     assert!(
         transients.contains(&"visibility ids".to_owned())
@@ -780,7 +777,9 @@ fn rock_cube_renderer(
     (renderer, mesh, material)
 }
 
-/// The lit colour reaches each 8-bit frame format as the forward path draws it. An RGBA frame,
+/// The lit colour reaches each 8-bit frame format as the forward path draws it. An offscreen
+/// target made by `OffscreenTarget::new` (an 8-bit RGBA texture viewed as sRGB) is written by the
+/// shading pass itself, the shader encoding to sRGB. An RGBA frame that takes no storage writes,
 /// sRGB or not, takes the shading pass's 8-bit result by a copy (the shader encodes to sRGB
 /// where the frame is sRGB, as a render pass's write would), and so does a BGRA frame (a typical
 /// swapchain) where the device can store BGRA (lavapipe can). A frame that takes no copies (a
@@ -809,16 +808,24 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
         true => "copy",
         false => "blit",
     };
+    // `None`: nothing after the shading pass, which wrote the frame (`OffscreenTarget::new`).
+    let direct = wgpu::TextureUsages::STORAGE_BINDING;
     let formats = [
-        (TextureFormat::Rgba8UnormSrgb, copies, "copy"),
-        (TextureFormat::Rgba8Unorm, copies, "copy"),
-        (TextureFormat::Bgra8UnormSrgb, copies, bgra),
-        (TextureFormat::Rgba8UnormSrgb, none, "blit"),
-        (TextureFormat::Bgra8UnormSrgb, none, "blit"),
+        (TextureFormat::Rgba8UnormSrgb, copies, Some("copy")),
+        (TextureFormat::Rgba8Unorm, copies, Some("copy")),
+        (TextureFormat::Bgra8UnormSrgb, copies, Some(bgra)),
+        (TextureFormat::Rgba8UnormSrgb, none, Some("blit")),
+        (TextureFormat::Bgra8UnormSrgb, none, Some("blit")),
+        (TextureFormat::Rgba8UnormSrgb, direct, None),
     ];
     let mut frames = formats.map(|(format, usage, _)| {
         let (renderer, mesh, material) = rock_cube_renderer(&gpu, format);
-        let target = OffscreenTarget::with_usage(&gpu, 96, 96, format, usage).expect("target");
+        let target = if usage == direct {
+            OffscreenTarget::new(&gpu, 96, 96)
+        } else {
+            OffscreenTarget::with_usage(&gpu, 96, 96, format, usage)
+        }
+        .expect("target");
         (renderer, mesh, material, target)
     });
     for (method, effects) in [
@@ -853,11 +860,9 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
             };
             let (_, forward) = frame(ShadingPath::Forward);
             let (passes, mut compute) = frame(ShadingPath::Compute);
-            assert_eq!(
-                passes,
-                [default_raster(renderer), "shade", delivery],
-                "{format:?}"
-            );
+            let mut expected = vec![default_raster(renderer), "shade"];
+            expected.extend(delivery);
+            assert_eq!(passes, expected, "{format:?}");
             if !effects.silhouette {
                 let (mean, p99) = flip_error(&forward, &compute);
                 assert!(
@@ -876,6 +881,14 @@ fn the_lit_colour_reaches_each_frame_format_by_a_copy_or_the_blit() {
         // The shader's encode and the blit target's own differ at most by their rounding (the
         // BGRA frame, where it is copied, has the RGBA one's bytes).
         for (format, delivery, other) in &computed[2..] {
+            let delivery = delivery.unwrap_or("the shading pass's own write");
+            if delivery != "blit" {
+                // The same bytes, encoded by the same shader: a copy moves them as they are.
+                assert_eq!(
+                    copied.rgba, other.rgba,
+                    "{method}: {format:?} by {delivery} against the copy"
+                );
+            }
             let diffs: Vec<u8> = copied
                 .rgba
                 .iter()
@@ -936,7 +949,7 @@ fn a_frame_past_the_gbuffers_draw_field_takes_the_forward_path() {
     // The G-buffer's limit (the visibility buffer, the default, holds more draws).
     renderer.set_compute_attributes(Attributes::GBuffer);
     let (passes, at_limit) = draw_frame(&mut renderer, GBUFFER_MAX_DRAWS, 0.0);
-    assert_eq!(passes, ["gbuffer", "shade", "copy"]);
+    assert_eq!(passes, ["gbuffer", "shade"]);
     let (mean, _) = flip_error(&forward, &at_limit);
     assert!(
         mean <= 0.01,

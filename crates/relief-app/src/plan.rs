@@ -177,12 +177,21 @@ fn pass_reason(
             format!(
                 "compute path: each method per pixel in a compute pass, {dispatches} dispatch{} \
                  for {} draw{} (one per batch of instanced draws; {} over listed tiles, {} over \
-                 their bounds)",
+                 their bounds){}",
                 if dispatches == 1 { "" } else { "es" },
                 tiles.draws,
                 if tiles.draws == 1 { "" } else { "s" },
                 tiles.listed,
-                tiles.by_bounds
+                tiles.by_bounds,
+                if report
+                    .passes
+                    .iter()
+                    .any(|p| p == COPY_PASS || p == BLIT_PASS)
+                {
+                    ""
+                } else {
+                    "; it writes the frame itself, whose texture takes storage writes of its format"
+                }
             )
         }
         BLIT_PASS => "compute path: the compute pass's result converted into the frame's format \
@@ -262,7 +271,7 @@ pub fn build(
         // The raster pass the compute path would run on this device.
         let raster = app.renderer.runnable_attributes();
         not_planned.push(Reasoned {
-            name: format!("{}, shade, copy", raster.raster_pass()),
+            name: format!("{}, shade", raster.raster_pass()),
             reason: match path.0 {
                 ShadingPath::Forward => path.1.to_owned(),
                 ShadingPath::Compute => "no drawn method runs on the compute path".into(),
@@ -371,7 +380,9 @@ pub fn build(
     if ran(relief_render::compute_path::VISIBILITY_PASS) {
         names.push(relief_render::compute_path::VISIBILITY_IDS);
     }
-    if computed {
+    // The result has a target of its own only where a copy or the blit brings it to the frame
+    // (a frame that takes storage writes is written by the shading pass itself).
+    if ran(relief_render::compute_path::COPY_PASS) || ran(relief_render::compute_path::BLIT_PASS) {
         names.push(relief_render::compute_path::SHADED);
     }
     if ran("shadow") {

@@ -41,18 +41,32 @@ impl OffscreenTarget {
         format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
         // COPY_DST: the compute path copies its result into a target of its own format. Where
-        // the format takes storage writes (floats and linear 8-bit, not sRGB), the compute
-        // path's shading pass writes the target itself and nothing is copied.
-        let storage = format
-            .guaranteed_format_features(gpu.device.features())
-            .allowed_usages
-            .contains(wgpu::TextureUsages::STORAGE_BINDING);
-        let usage = if storage {
-            wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::STORAGE_BINDING
-        } else {
-            wgpu::TextureUsages::COPY_DST
-        };
-        Self::with_usage(gpu, width, height, format, usage)
+        // the format without its sRGB suffix takes storage writes (floats, 8-bit RGBA), the
+        // texture is made in that format and viewed in `format` for rendering, so the compute
+        // path's shading pass writes it itself (the shader sRGB-encodes what it stores) and
+        // nothing is copied.
+        let storage = format.remove_srgb_suffix();
+        // Viewing a texture in another format (its sRGB twin) is a downlevel feature: GL lacks it.
+        let views_other_formats = storage == format
+            || gpu
+                .adapter
+                .get_downlevel_capabilities()
+                .flags
+                .contains(wgpu::DownlevelFlags::VIEW_FORMATS);
+        let storable = views_other_formats
+            && storage
+                .guaranteed_format_features(gpu.device.features())
+                .allowed_usages
+                .contains(wgpu::TextureUsages::STORAGE_BINDING);
+        if !storable {
+            return Self::with_usage(gpu, width, height, format, wgpu::TextureUsages::COPY_DST);
+        }
+        Self::create(
+            gpu,
+            (width, height),
+            (storage, format),
+            wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::STORAGE_BINDING,
+        )
     }
 
     /// Creates a target in `format` that is a render attachment, can be read back, and has
@@ -62,6 +76,16 @@ impl OffscreenTarget {
         width: u32,
         height: u32,
         format: wgpu::TextureFormat,
+        usage: wgpu::TextureUsages,
+    ) -> Result<Self, RenderError> {
+        Self::create(gpu, (width, height), (format, format), usage)
+    }
+
+    /// A texture of `formats.0` viewed in `formats.1` (the same format up to sRGB-ness).
+    fn create(
+        gpu: &GpuContext,
+        (width, height): (u32, u32),
+        (texture_format, view_format): (wgpu::TextureFormat, wgpu::TextureFormat),
         usage: wgpu::TextureUsages,
     ) -> Result<Self, RenderError> {
         let max = gpu.device.limits().max_texture_dimension_2d;
@@ -78,11 +102,21 @@ impl OffscreenTarget {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format,
+            format: texture_format,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC | usage,
-            view_formats: &[],
+            view_formats: if view_format == texture_format {
+                &[]
+            } else {
+                std::slice::from_ref(&view_format)
+            },
         });
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        // An sRGB view of a storage texture is for rendering only (sRGB takes no storage writes).
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(view_format),
+            usage: (view_format != texture_format)
+                .then_some(wgpu::TextureUsages::RENDER_ATTACHMENT),
+            ..Default::default()
+        });
         Ok(Self {
             texture,
             view,

@@ -748,7 +748,9 @@ impl Renderer {
         self.reserve_objects(gpu, scene.draws.len());
         let path = self.frame_path(&scene.draws);
         // Before the compute pipelines are prepared: they are compiled for the result's format.
-        let frame_format = target.view.texture().format();
+        // The format the frame is drawn in: its view's (an offscreen texture may be stored
+        // without the sRGB suffix for the compute pass's writes and viewed with it).
+        let frame_format = self.pipelines.formats().color;
         let shaded = ShadedFormat::for_target(
             self.pipelines.output(),
             target.view.texture(),
@@ -879,9 +881,17 @@ impl Renderer {
                 )),
                 false => None,
             };
+            let mut direct_view = None;
             let compute_groups = if compute {
                 let shaded = if direct {
-                    target.view
+                    // The frame's texture in the result's own format (its view may be sRGB).
+                    direct_view.insert(target.view.texture().create_view(
+                        &wgpu::TextureViewDescriptor {
+                            label: Some("frame as the shading pass's storage"),
+                            format: Some(shaded.texture_format()),
+                            ..Default::default()
+                        },
+                    ))
                 } else {
                     resources.view(SHADED)?
                 };
