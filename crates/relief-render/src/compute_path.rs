@@ -774,6 +774,20 @@ impl ComputeScope {
             && (self == Self::Every || row.marches())
     }
 
+    /// The path a draw of `method` takes where `path` is chosen with this scope.
+    pub fn path_of(
+        self,
+        path: crate::method::ShadingPath,
+        method: relief_material::ShadingMethod,
+    ) -> crate::method::ShadingPath {
+        use crate::method::ShadingPath;
+        if path == ShadingPath::Compute && self.takes(method) {
+            ShadingPath::Compute
+        } else {
+            ShadingPath::Forward
+        }
+    }
+
     /// Stable id for reports and `relief plan`.
     pub fn id(self) -> &'static str {
         match self {

@@ -86,11 +86,7 @@ impl PathChoice {
     /// The path a draw of `method` takes under this choice (as
     /// [`Renderer::path_of`](crate::Renderer::path_of) decides it once the choice is set).
     pub fn path_of(&self, method: ShadingMethod) -> ShadingPath {
-        if self.path == ShadingPath::Compute && self.scope.takes(method) {
-            ShadingPath::Compute
-        } else {
-            ShadingPath::Forward
-        }
+        self.scope.path_of(self.path, method)
     }
 }
 

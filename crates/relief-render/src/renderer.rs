@@ -394,11 +394,7 @@ impl Renderer {
     /// The path a draw of `method` takes: the compute path where it is chosen and its scope
     /// takes the method, else forward.
     pub fn path_of(&self, method: ShadingMethod) -> ShadingPath {
-        if self.path == ShadingPath::Compute && self.compute_scope.takes(method) {
-            ShadingPath::Compute
-        } else {
-            ShadingPath::Forward
-        }
+        self.compute_scope.path_of(self.path, method)
     }
 
     /// Takes `choice` (of `--path`, measured by `auto`): its path, its scope, and its raster
@@ -1241,7 +1237,7 @@ impl Renderer {
                 grid_steps,
                 grid_runs,
                 batch_tag,
-                computed: path == ShadingPath::Compute && scope.takes(key.method),
+                computed: scope.path_of(path, key.method) == ShadingPath::Compute,
             });
         }
         if let Some(range) = dirty {
