@@ -589,12 +589,14 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
         };
         assert_eq!(drawn_path(&json), Some(on.into()), "{reason}");
         // Where compute won, the reason says where the methods that do not march go, and a
-        // plan of one of them follows it: forward passes only where they draw forward.
+        // plan of one of them follows its own measurement (a new process measures anew; on
+        // lavapipe the two paths are close, so it may choose either): forward passes only where
+        // it draws them forward, whether the whole path or only their scope.
         if expected != "surface" {
             assert!(reason.contains("methods that do not march"), "{reason}");
             let flat = plan_json(&["--method", "flat", "--path", "auto"]);
             let reason = flat["path"]["reason"].as_str().expect("the path's reason");
-            let forward = reason.contains("draw forward");
+            let forward = reason.starts_with("forward") || reason.contains("draw forward");
             assert_eq!(
                 drawn_path(&flat),
                 Some(if forward { "forward" } else { "compute" }.into()),
