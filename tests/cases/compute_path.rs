@@ -321,6 +321,17 @@ fn a_scope_of_marching_methods_draws_the_others_forward_in_the_same_frame() {
     let target = OffscreenTarget::new(&cube.gpu, 96, 96).expect("offscreen target");
     render_to_pixels(&mut cube, &target).expect("flat frame");
     assert_eq!(cube.last_report().passes, ["surface"]);
+    let report = cube.last_report().clone();
+    let plan =
+        relief::app::plan::build(&cube, &report, (ShadingPath::Compute, "test"), (96, 96), 0);
+    assert!(
+        plan.not_planned
+            .iter()
+            .any(|p| p.name == format!("{raster}, shade")
+                && p.reason.starts_with("no drawn method marches")),
+        "{:?}",
+        plan.not_planned
+    );
     // Under the default scope the same frame is computed.
     cube.renderer.set_compute_scope(ComputeScope::Every);
     render_to_pixels(&mut cube, &target).expect("flat frame, every method computed");
@@ -604,6 +615,16 @@ fn the_plan_shows_the_path_its_passes_and_their_memory() {
             );
             if forward {
                 assert_eq!(names(&flat["passes"]), ["surface"], "{reason}");
+            }
+            if forward && reason.starts_with("compute") {
+                // The compute passes are left out, and the plan says why.
+                let left_out = flat["not_planned"].as_array().expect("not planned");
+                assert!(
+                    left_out.iter().any(|p| p["reason"]
+                        .as_str()
+                        .is_some_and(|r| r.starts_with("no drawn method marches"))),
+                    "{left_out:?}"
+                );
             }
         }
     }

@@ -274,6 +274,16 @@ pub fn build(
             name: format!("{}, shade", raster.raster_pass()),
             reason: match path.0 {
                 ShadingPath::Forward => path.1.to_owned(),
+                ShadingPath::Compute
+                    if app.renderer.compute_scope()
+                        == relief_render::compute_path::ComputeScope::Marching =>
+                {
+                    format!(
+                        "no drawn method marches, and methods that do not march draw forward \
+                         ({})",
+                        path.1
+                    )
+                }
                 ShadingPath::Compute => "no drawn method runs on the compute path".into(),
             },
         });
