@@ -689,6 +689,23 @@ fn secant_weight(clearance_above: f64, clearance_below: f64, m: &mut Margins) ->
     }
 }
 
+/// The secant's crossing between `t.0` (above the surface, clearance `clearance.0`) and `t.1`
+/// (at or below it), recording its margin and how far the clearances' `error`s move the hit
+/// ([`secant_error`], times `uv_per_t`, the UV the ray moves per unit of `t`).
+fn secant(
+    t: (f64, f64),
+    clearance: (f64, f64),
+    error: (f64, f64),
+    uv_per_t: f64,
+    m: &mut Margins,
+) -> f64 {
+    let w = secant_weight(clearance.0, clearance.1, m);
+    m.hit_error = m
+        .hit_error
+        .max(secant_error(t, clearance, error) * uv_per_t);
+    t.0 + (t.1 - t.0) * w
+}
+
 /// How far a secant's crossing `t` may move when each clearance is off by up to its error:
 /// `t = t_a + (t_b − t_a) · c_a / (c_a − c_b)`, so `|Δt| ≤ (t_b − t_a) · (|c_b| δ_a + |c_a| δ_b) /
 /// (c_a − c_b)²`. Zero for a (nearly) empty span, which the secant does not divide by.
@@ -826,17 +843,14 @@ fn method_hit(
             let ray = Ray::new(uv0, view_ts, block);
             let b = linear_search(&ray, block, material, m);
             let t = if b.steps > 1 {
-                let w = secant_weight(b.clearance_above, b.clearance_below, m);
                 let error = |t: f64| block.z_error(material, ray.uv(t));
-                let dt = secant_error(
+                secant(
                     (b.t_above, b.t_below),
                     (b.clearance_above, b.clearance_below),
                     (error(b.t_above), error(b.t_below)),
-                );
-                m.hit_error = m
-                    .hit_error
-                    .max(dt * (ray.z(1.0) - ray.z(0.0)).abs() * ray.d.length());
-                b.t_above + (b.t_below - b.t_above) * w
+                    (ray.z(1.0) - ray.z(0.0)).abs() * ray.d.length(),
+                    m,
+                )
             } else {
                 b.t_below
             };
@@ -865,16 +879,15 @@ fn method_hit(
             }
             if method == ShadingMethod::Cone {
                 let t = if march.steps > 1 {
-                    let w = secant_weight(march.clearance_above, march.clearance_below, m);
                     let uv = |t: f64| ray.uv0 + (ray.z_top - t * block.scale) * ray.d;
                     let error = |t: f64| filter_error(material.height_spread(uv(t)));
-                    let dt = secant_error(
+                    secant(
                         (march.t_above, march.t_below),
                         (march.clearance_above, march.clearance_below),
                         (error(march.t_above), error(march.t_below)),
-                    );
-                    m.hit_error = m.hit_error.max(dt * block.scale * ray.d.length());
-                    march.t_above + (march.t_below - march.t_above) * w
+                        block.scale * ray.d.length(),
+                        m,
+                    )
                 } else {
                     march.t_below
                 };

@@ -198,12 +198,8 @@ pub(crate) fn copies_into(target: &wgpu::Texture, shaded: ShadedFormat) -> bool 
 /// blit: the target takes storage writes of the result's exact format (a probe's `Rgba32Float`
 /// records; an sRGB frame never does, as sRGB formats take no storage writes).
 pub(crate) fn written_into(target: &wgpu::Texture, shaded: ShadedFormat) -> bool {
-    target
-        .usage()
-        .contains(wgpu::TextureUsages::STORAGE_BINDING)
+    crate::compute_path::takes_whole_frame(target, wgpu::TextureUsages::STORAGE_BINDING)
         && target.format() == shaded.texture_format()
-        && target.sample_count() == 1
-        && target.mip_level_count() == 1
 }
 
 /// The compute path's result copied into a frame of its own format ([`copies_into`]): a

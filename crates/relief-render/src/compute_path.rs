@@ -257,9 +257,13 @@ impl ShadedFormat {
 /// Whether a whole-frame copy may write `target` (a swapchain texture configured without
 /// `COPY_DST` may not).
 pub(crate) fn takes_copies(target: &wgpu::Texture) -> bool {
-    target.usage().contains(wgpu::TextureUsages::COPY_DST)
-        && target.sample_count() == 1
-        && target.mip_level_count() == 1
+    takes_whole_frame(target, wgpu::TextureUsages::COPY_DST)
+}
+
+/// Whether `target` is one single-sampled level that `usage` may write whole (a copy, or the
+/// shading pass's storage writes).
+pub(crate) fn takes_whole_frame(target: &wgpu::Texture, usage: wgpu::TextureUsages) -> bool {
+    target.usage().contains(usage) && target.sample_count() == 1 && target.mip_level_count() == 1
 }
 
 /// The compute pass's parameters (`ComputeShade` in `shaders/compute.wgsl`).
