@@ -9,6 +9,7 @@ mod compute_path;
 mod effects;
 mod fetch_floor;
 mod grazing_frames;
+mod house;
 mod hard_cases;
 mod hot_reload;
 mod input_switch;
