@@ -469,13 +469,15 @@ fn comments_name_no_issue_numbers_or_commits() {
             let commit = comment
                 .split(|c: char| !c.is_ascii_alphanumeric())
                 .find(|w| looks_like_commit(w));
-            if mentions_issue(comment) || commit.is_some() {
+            // A figure from a borrowed machine is a measurement with a date: docs/results/.
+            let lent = comment.to_lowercase().contains("the lent ");
+            if mentions_issue(comment) || commit.is_some() || lent {
                 let rel = file.strip_prefix(root).unwrap_or(&file).display();
                 let _ = write!(report, "\n  {rel}:{line}: {}", comment.trim());
             }
         }
     }
-    assert!(report.is_empty(), "comments say why, not when (history lives in git log):{report}");
+    assert!(report.is_empty(), "comments say why, not when (history lives in git log, measurements in docs/results/):{report}");
 }
 
 /// Prose paragraphs of a Markdown file: runs of non-blank lines outside code fences and tables,
@@ -495,7 +497,8 @@ fn paragraphs(text: &str) -> Vec<(usize, usize)> {
             out.extend(current.take());
         }
         if prose {
-            let words = t.split_whitespace().count();
+            // A list item's marker is not a word.
+            let words = t.split_whitespace().count() - usize::from(item);
             current = Some(match current {
                 Some((start, n)) => (start, n + words),
                 None => (i + 1, words),
