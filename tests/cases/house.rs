@@ -23,7 +23,11 @@ fn crate_sources() -> Vec<(String, PathBuf)> {
         .collect();
     crates.sort();
     for dir in crates {
-        let name = dir.file_name().expect("a crate folder has a name").to_string_lossy().into_owned();
+        let name = dir
+            .file_name()
+            .expect("a crate folder has a name")
+            .to_string_lossy()
+            .into_owned();
         out.push((name, dir.join("src")));
     }
     out
@@ -33,7 +37,10 @@ fn rust_files(dir: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).expect("source folder is readable").flatten() {
+        for e in std::fs::read_dir(&d)
+            .expect("source folder is readable")
+            .flatten()
+        {
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
@@ -50,7 +57,10 @@ fn rust_files(dir: &Path) -> Vec<PathBuf> {
 /// Binaries under `src/bin` are crates of their own and are left out (`None`).
 fn module_of(src: &Path, file: &Path) -> Option<Vec<String>> {
     let rel = file.strip_prefix(src).ok()?;
-    let mut parts: Vec<String> = rel.iter().map(|s| s.to_string_lossy().into_owned()).collect();
+    let mut parts: Vec<String> = rel
+        .iter()
+        .map(|s| s.to_string_lossy().into_owned())
+        .collect();
     if parts.first().is_some_and(|p| p == "bin") {
         return None;
     }
@@ -71,7 +81,9 @@ fn is_cfg_test(attrs: &[syn::Attribute]) -> bool {
     attrs.iter().any(|a| {
         a.path().is_ident("test")
             || (a.path().is_ident("cfg")
-                && a.meta.require_list().is_ok_and(|l| l.tokens.to_string().contains("test")))
+                && a.meta
+                    .require_list()
+                    .is_ok_and(|l| l.tokens.to_string().contains("test")))
     })
 }
 
@@ -87,7 +99,12 @@ impl Refs<'_> {
         let Some(first) = segs.first() else { return };
         let abs = match first.as_str() {
             "crate" => segs[1..].to_vec(),
-            "self" => self.here.iter().cloned().chain(segs[1..].iter().cloned()).collect(),
+            "self" => self
+                .here
+                .iter()
+                .cloned()
+                .chain(segs[1..].iter().cloned())
+                .collect(),
             "super" => {
                 let mut base = self.here.to_vec();
                 let mut rest = &segs[..];
@@ -97,9 +114,12 @@ impl Refs<'_> {
                 }
                 base.into_iter().chain(rest.iter().cloned()).collect()
             }
-            name if self.children.contains(name) => {
-                self.here.iter().cloned().chain(segs.iter().cloned()).collect()
-            }
+            name if self.children.contains(name) => self
+                .here
+                .iter()
+                .cloned()
+                .chain(segs.iter().cloned())
+                .collect(),
             _ => return,
         };
         self.found.push((abs, line));
@@ -172,11 +192,37 @@ fn module_graph(src: &Path) -> BTreeMap<Vec<String>, BTreeMap<Vec<String>, Strin
         .into_iter()
         .filter_map(|f| module_of(src, &f).map(|m| (m, f)))
         .collect();
+    let asts: Vec<syn::File> = files.iter().map(|(_, f)| parse(f)).collect();
+    // Test modules in files of their own (`#[cfg(test)] mod tests;`) are left out like inline ones.
+    let tests: BTreeSet<Vec<String>> = files
+        .iter()
+        .zip(&asts)
+        .flat_map(|((module, _), ast)| {
+            ast.items.iter().filter_map(move |i| match i {
+                syn::Item::Mod(m) if m.content.is_none() && is_cfg_test(&m.attrs) => Some(
+                    module
+                        .iter()
+                        .cloned()
+                        .chain([m.ident.to_string()])
+                        .collect(),
+                ),
+                _ => None,
+            })
+        })
+        .collect();
+    let (files, asts): (Vec<_>, Vec<_>) = files
+        .into_iter()
+        .zip(asts)
+        .filter(|((module, _), _)| !tests.iter().any(|t| module.starts_with(t)))
+        .unzip();
     let modules: BTreeSet<Vec<String>> = files.iter().map(|(m, _)| m.clone()).collect();
     let mut graph: BTreeMap<Vec<String>, BTreeMap<Vec<String>, String>> = BTreeMap::new();
-    for (module, file) in &files {
-        let ast = parse(file);
-        let mut refs = Refs { here: module, children: child_modules(&ast), found: Vec::new() };
+    for ((module, file), ast) in files.iter().zip(asts) {
+        let mut refs = Refs {
+            here: module,
+            children: child_modules(&ast),
+            found: Vec::new(),
+        };
         refs.visit_file(&ast);
         let edges = graph.entry(module.clone()).or_default();
         for (path, line) in refs.found {
@@ -189,15 +235,25 @@ fn module_graph(src: &Path) -> BTreeMap<Vec<String>, BTreeMap<Vec<String>, Strin
             if target.starts_with(module) {
                 continue;
             }
-            let rel = file.strip_prefix(ROOT).unwrap_or(file).display().to_string();
-            edges.entry(target).or_insert_with(|| format!("{rel}:{line}"));
+            let rel = file
+                .strip_prefix(ROOT)
+                .unwrap_or(file)
+                .display()
+                .to_string();
+            edges
+                .entry(target)
+                .or_insert_with(|| format!("{rel}:{line}"));
         }
     }
     graph
 }
 
 fn name(m: &[String]) -> String {
-    if m.is_empty() { "crate".to_owned() } else { m.join("::") }
+    if m.is_empty() {
+        "crate".to_owned()
+    } else {
+        m.join("::")
+    }
 }
 
 /// Strongly connected components with more than one module (Tarjan's algorithm).
@@ -218,7 +274,9 @@ fn cycles(graph: &BTreeMap<Vec<String>, BTreeMap<Vec<String>, String>>) -> Vec<V
         s.on_stack.insert(v);
         if let Some(edges) = s.graph.get(v) {
             for w in edges.keys() {
-                let Some((w, _)) = s.graph.get_key_value(w) else { continue };
+                let Some((w, _)) = s.graph.get_key_value(w) else {
+                    continue;
+                };
                 if !s.index.contains_key(w) {
                     visit(s, w);
                     let lw = s.low[w];
@@ -320,7 +378,10 @@ fn no_crate_has_an_import_cycle_between_its_modules() {
             );
         }
     }
-    assert!(report.is_empty(), "import cycles (a module may use its descendants and anything that does not lead back to it):{report}");
+    assert!(
+        report.is_empty(),
+        "import cycles (a module may use its descendants and anything that does not lead back to it):{report}"
+    );
 }
 
 /// Non-test functions and methods, with their first line, length in lines and parameter count.
@@ -369,7 +430,10 @@ impl<'ast> Visit<'ast> for Functions<'_> {
 
 /// The library and binary sources and the examples: everything but tests.
 fn shipped_files() -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = crate_sources().into_iter().flat_map(|(_, s)| rust_files(&s)).collect();
+    let mut files: Vec<PathBuf> = crate_sources()
+        .into_iter()
+        .flat_map(|(_, s)| rust_files(&s))
+        .collect();
     files.extend(rust_files(&Path::new(ROOT).join("examples")));
     files
 }
@@ -381,15 +445,28 @@ const MAX_PARAMETERS: usize = 7;
 fn no_function_is_over_150_lines_or_takes_over_seven_parameters() {
     let mut report = String::new();
     for file in shipped_files() {
-        let rel = file.strip_prefix(ROOT).unwrap_or(&file).display().to_string();
-        let mut f = Functions { file: &rel, found: Vec::new() };
+        let rel = file
+            .strip_prefix(ROOT)
+            .unwrap_or(&file)
+            .display()
+            .to_string();
+        let mut f = Functions {
+            file: &rel,
+            found: Vec::new(),
+        };
         f.visit_file(&parse(&file));
         for (at, _, lines, params) in f.found {
             if lines > MAX_FUNCTION_LINES {
-                let _ = write!(report, "\n  {at}: {lines} lines (at most {MAX_FUNCTION_LINES})");
+                let _ = write!(
+                    report,
+                    "\n  {at}: {lines} lines (at most {MAX_FUNCTION_LINES})"
+                );
             }
             if params > MAX_PARAMETERS {
-                let _ = write!(report, "\n  {at}: {params} parameters (at most {MAX_PARAMETERS})");
+                let _ = write!(
+                    report,
+                    "\n  {at}: {params} parameters (at most {MAX_PARAMETERS})"
+                );
             }
         }
     }
@@ -397,7 +474,10 @@ fn no_function_is_over_150_lines_or_takes_over_seven_parameters() {
 }
 
 fn lines_of(file: &Path) -> usize {
-    std::fs::read_to_string(file).expect("source is readable").lines().count()
+    std::fs::read_to_string(file)
+        .expect("source is readable")
+        .lines()
+        .count()
 }
 
 #[test]
@@ -407,12 +487,22 @@ fn the_renderer_has_no_file_over_800_lines_and_the_facade_stays_small() {
     for file in rust_files(&root.join("crates/relief-render/src")) {
         let n = lines_of(&file);
         if n > 800 {
-            let _ = write!(report, "\n  {}: {n} lines (at most 800)", file.strip_prefix(root).unwrap_or(&file).display());
+            let _ = write!(
+                report,
+                "\n  {}: {n} lines (at most 800)",
+                file.strip_prefix(root).unwrap_or(&file).display()
+            );
         }
     }
-    let facade: usize = rust_files(&root.join("src")).iter().map(|f| lines_of(f)).sum();
+    let facade: usize = rust_files(&root.join("src"))
+        .iter()
+        .map(|f| lines_of(f))
+        .sum();
     if facade > 2500 {
-        let _ = write!(report, "\n  src/: {facade} lines in all (at most 2 500: measurement belongs in relief-lab)");
+        let _ = write!(
+            report,
+            "\n  src/: {facade} lines in all (at most 2 500: measurement belongs in relief-lab)"
+        );
     }
     assert!(report.is_empty(), "files too large:{report}");
 }
@@ -433,7 +523,9 @@ fn comments(text: &str) -> impl Iterator<Item = (usize, &str)> {
 /// A word of 7–40 hex digits with at least one digit and one letter: how a commit is named.
 fn looks_like_commit(word: &str) -> bool {
     (7..=40).contains(&word.len())
-        && word.chars().all(|c| c.is_ascii_hexdigit() && !c.is_ascii_uppercase())
+        && word
+            .chars()
+            .all(|c| c.is_ascii_hexdigit() && !c.is_ascii_uppercase())
         && word.chars().any(|c| c.is_ascii_digit())
         && word.chars().any(|c| c.is_ascii_alphabetic())
 }
@@ -444,10 +536,11 @@ fn mentions_issue(comment: &str) -> bool {
     lower.match_indices("issue").any(|(at, _)| {
         let rest = &lower[at + 5..];
         let rest = rest.trim_start_matches([' ', '#']);
-        rest.starts_with(|c: char| c.is_ascii_digit()) && (at == 0 || !bytes[at - 1].is_ascii_alphabetic())
-    }) || lower.split(|c: char| !(c.is_ascii_alphanumeric() || c == '#')).any(|w| {
-        w.len() > 1 && w.starts_with('#') && w[1..].chars().all(|c| c.is_ascii_digit())
-    })
+        rest.starts_with(|c: char| c.is_ascii_digit())
+            && (at == 0 || !bytes[at - 1].is_ascii_alphabetic())
+    }) || lower
+        .split(|c: char| !(c.is_ascii_alphanumeric() || c == '#'))
+        .any(|w| w.len() > 1 && w.starts_with('#') && w[1..].chars().all(|c| c.is_ascii_digit()))
 }
 
 #[test]
@@ -477,7 +570,10 @@ fn comments_name_no_issue_numbers_or_commits() {
             }
         }
     }
-    assert!(report.is_empty(), "comments say why, not when (history lives in git log, measurements in docs/results/):{report}");
+    assert!(
+        report.is_empty(),
+        "comments say why, not when (history lives in git log, measurements in docs/results/):{report}"
+    );
 }
 
 /// Prose paragraphs of a Markdown file: runs of non-blank lines outside code fences and tables,
@@ -491,8 +587,15 @@ fn paragraphs(text: &str) -> Vec<(usize, usize)> {
         if t.starts_with("```") {
             fenced = !fenced;
         }
-        let item = t.starts_with("- ") || t.starts_with("* ") || t.split_once(". ").is_some_and(|(n, _)| !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()));
-        let prose = !fenced && !t.is_empty() && !t.starts_with('|') && !t.starts_with('#') && !t.starts_with("```");
+        let item = t.starts_with("- ")
+            || t.starts_with("* ")
+            || t.split_once(". ")
+                .is_some_and(|(n, _)| !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()));
+        let prose = !fenced
+            && !t.is_empty()
+            && !t.starts_with('|')
+            && !t.starts_with('#')
+            && !t.starts_with("```");
         if !prose || item {
             out.extend(current.take());
         }
@@ -522,7 +625,10 @@ fn readme_and_architecture_read_as_a_guide() {
         let text = std::fs::read_to_string(root.join(doc)).expect("doc is readable");
         for (line, words) in paragraphs(&text) {
             if words > 120 {
-                let _ = write!(report, "\n  {doc}:{line}: a paragraph of {words} words (at most 120)");
+                let _ = write!(
+                    report,
+                    "\n  {doc}:{line}: a paragraph of {words} words (at most 120)"
+                );
             }
         }
     }
@@ -537,9 +643,16 @@ fn the_house_checks_find_what_they_look_for() {
     assert!(!mentions_issue("// the issue is the bracket"));
     assert!(looks_like_commit("b761430"));
     assert!(!looks_like_commit("deadbeef") && !looks_like_commit("1234567"));
-    assert_eq!(paragraphs("a b\nc\n\n- d e\n- f\n| g h |\n```\ni j k\n```\nl"), vec![(1, 3), (4, 2), (5, 1), (10, 1)]);
+    assert_eq!(
+        paragraphs("a b\nc\n\n- d e\n- f\n| g h |\n```\ni j k\n```\nl"),
+        vec![(1, 3), (4, 2), (5, 1), (10, 1)]
+    );
     let mut graph = BTreeMap::new();
-    let (a, b, c) = (vec!["a".to_owned()], vec!["b".to_owned()], vec!["c".to_owned()]);
+    let (a, b, c) = (
+        vec!["a".to_owned()],
+        vec!["b".to_owned()],
+        vec!["c".to_owned()],
+    );
     graph.insert(a.clone(), BTreeMap::from([(b.clone(), "x:1".to_owned())]));
     graph.insert(b.clone(), BTreeMap::from([(a.clone(), "y:2".to_owned())]));
     graph.insert(c.clone(), BTreeMap::from([(a.clone(), "z:3".to_owned())]));

@@ -5,33 +5,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 use thiserror::Error;
-use winit::keyboard::KeyCode;
 
-use crate::event::MouseButton;
-use crate::names::{parse_trigger, trigger_name};
-
-/// Something that can trigger an action.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Trigger {
-    /// A keyboard key.
-    Key(KeyCode),
-    /// A mouse button.
-    Mouse(MouseButton),
-}
-
-impl Trigger {
-    /// Parses a key map name such as `"Space"`, `"1"`, `"KeyA"`, `"esc"` or `"MouseLeft"`,
-    /// ignoring case.
-    pub fn parse(name: &str) -> Option<Self> {
-        parse_trigger(name)
-    }
-}
-
-impl std::fmt::Display for Trigger {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&trigger_name(*self))
-    }
-}
+use crate::names::Trigger;
 
 /// Why a key map could not be loaded.
 #[derive(Debug, Error)]

@@ -13,5 +13,6 @@ mod state;
 mod tests;
 
 pub use event::{InputEvent, MouseButton};
-pub use keymap::{KeyMap, KeyMapError, Trigger};
+pub use keymap::{KeyMap, KeyMapError};
+pub use names::Trigger;
 pub use state::InputState;

@@ -1,9 +1,31 @@
-//! Key and button names as they appear in key map files.
+//! What can trigger an action, and the names keys and buttons have in key map files.
 
 use winit::keyboard::KeyCode;
 
 use crate::event::MouseButton;
-use crate::keymap::Trigger;
+
+/// Something that can trigger an action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Trigger {
+    /// A keyboard key.
+    Key(KeyCode),
+    /// A mouse button.
+    Mouse(MouseButton),
+}
+
+impl Trigger {
+    /// Parses a key map name such as `"Space"`, `"1"`, `"KeyA"`, `"esc"` or `"MouseLeft"`,
+    /// ignoring case.
+    pub fn parse(name: &str) -> Option<Self> {
+        parse_trigger(name)
+    }
+}
+
+impl std::fmt::Display for Trigger {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&trigger_name(*self))
+    }
+}
 
 /// Every `KeyCode` a key map may name; its `Debug` form is the canonical name, so the table
 /// cannot drift from winit's spelling.

@@ -3,7 +3,8 @@
 use std::collections::{HashMap, HashSet};
 
 use crate::event::InputEvent;
-use crate::keymap::{KeyMap, Trigger};
+use crate::keymap::KeyMap;
+use crate::names::Trigger;
 
 #[derive(Debug, Default, Clone, Copy)]
 struct Drag {

@@ -85,9 +85,9 @@ use rayon::prelude::*;
 use crate::texture::decode_image;
 use crate::{HeightConvention, HeightField, MaterialError};
 
-/// The widest cone stored: ratios are clamped to `C_MAX` UV units per unit height (a ray that
-/// moves a whole tile while descending the full relief), and the 16-bit encoding spans `0..=C_MAX`.
-pub const C_MAX: f32 = 1.0;
+/// The widest cone stored; it is part of the cone slot's texel format, so it lives with the
+/// other formats in [`crate::texture`].
+pub use crate::texture::C_MAX;
 
 /// Bumped whenever the definition or the encoding changes, so cached files of an older
 /// definition are never mistaken for current ones (it is part of the cache file's hash).

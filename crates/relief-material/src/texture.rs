@@ -25,6 +25,10 @@ use image::DynamicImage;
 
 use crate::{HeightConvention, HeightField, MaterialError, TextureSlot};
 
+/// The widest cone stored: ratios are clamped to `C_MAX` UV units per unit height (a ray that
+/// moves a whole tile while descending the full relief), and the 16-bit encoding spans `0..=C_MAX`.
+pub const C_MAX: f32 = 1.0;
+
 /// The texel format of a [`TextureImage`] (the renderer maps it to a GPU format).
 // Not `#[non_exhaustive]`: the renderer maps every format to a GPU format exhaustively.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -486,10 +490,7 @@ impl TextureImage {
             TextureSlot::Normal => (TexelFormat::Rgba8Unorm, vec![128, 128, 255, 255]),
             TextureSlot::Height => (TexelFormat::R16Float, f16::ZERO.to_le_bytes().to_vec()),
             // A flat height field has nothing above it: the widest cone.
-            TextureSlot::Cone => (
-                TexelFormat::R32Float,
-                crate::cone::C_MAX.to_le_bytes().to_vec(),
-            ),
+            TextureSlot::Cone => (TexelFormat::R32Float, C_MAX.to_le_bytes().to_vec()),
         };
         Self {
             width: 1,

@@ -8,14 +8,15 @@
 //! otherwise hide (which corners had `vt`/`vn`, the smoothing group, the source line).
 //!
 //! The code is split by concern: [`lines`] decodes text and reads logical lines, [`prepass`]
-//! holds the OBJ pre-pass (its general, diagnosing code) and the MTL normalisation, and
-//! [`fast`] the one-pass fast path for plain `v`/`vt`/`vn`/`f` lines that the pre-pass tries
+//! holds the OBJ pre-pass (its general, diagnosing code) and the MTL normalisation, [`face`] parses
+//! plain face corners for both, and [`fast`] the one-pass fast path for plain `v`/`vt`/`vn`/`f` lines that the pre-pass tries
 //! first.
 
+mod face;
 mod fast;
 mod lines;
 mod prepass;
 #[cfg(test)]
 mod tests;
 
-pub(crate) use prepass::{FaceInfo, normalise_mtl, preprocess_obj};
+pub(crate) use prepass::{FaceInfo, PreObj, PreStats, normalise_mtl, preprocess_obj};

@@ -5,7 +5,7 @@ use std::borrow::Cow;
 use std::ops::Range;
 use std::path::Path;
 
-use super::fast::fast_face;
+use super::face::fast_face;
 use super::lines::{LineReader, TextFixes, decode, logical_lines, strip_bom, strip_comment};
 use crate::error::MeshError;
 
@@ -319,7 +319,27 @@ pub(super) struct Pre<'s, 'p> {
     fast: bool,
 }
 
+/// One logical line as the general code sees it: `raw` as read, `line` without its comment and
+/// outer blanks, `key` and `rest` split at the first blank, and where `raw` lies in the input
+/// when the fast path may keep it as it is.
+struct Logical<'l> {
+    no: usize,
+    raw: &'l str,
+    line: &'l str,
+    key: &'l str,
+    rest: &'l str,
+    span: Option<Range<usize>>,
+}
+
 impl Pre<'_, '_> {
+    fn syntax(&self, line: usize, message: String) -> MeshError {
+        MeshError::Syntax {
+            path: self.path.to_path_buf(),
+            line,
+            message,
+        }
+    }
+
     /// The general handling of one logical line.
     fn line(
         &mut self,
@@ -327,12 +347,6 @@ impl Pre<'_, '_> {
         raw: &str,
         span: Option<Range<usize>>,
     ) -> Result<(), MeshError> {
-        let path = self.path;
-        let syntax = |line: usize, message: String| MeshError::Syntax {
-            path: path.to_path_buf(),
-            line,
-            message,
-        };
         let span = if self.fast { span } else { None };
         let has_hash = raw.as_bytes().contains(&b'#');
         let line = if has_hash { strip_comment(raw) } else { raw }.trim();
@@ -343,147 +357,17 @@ impl Pre<'_, '_> {
             Some(i) => (&line[..i], line[i..].trim_start()),
             None => (line, ""),
         };
+        let l = Logical {
+            no: line_no,
+            raw,
+            line,
+            key,
+            rest,
+            span,
+        };
         match key {
-            "v" | "vt" | "vn" => {
-                let n = {
-                    let mut n = 0usize;
-                    for tok in rest.split_ascii_whitespace() {
-                        if !tok.contains('#') && tok.parse::<f32>().is_err() {
-                            // tobj would say "position parse error", naming no line.
-                            return Err(syntax(
-                                line_no,
-                                format!("coordinate '{tok}' is not a number"),
-                            ));
-                        }
-                        if tok.contains('#') {
-                            return Err(syntax(
-                                line_no,
-                                format!(
-                                    "coordinate '{tok}' is not a number (MSVC-style NaN/infinity \
-                                 spellings like 1.#IND are not supported)"
-                                ),
-                            ));
-                        }
-                        n += 1;
-                    }
-                    n
-                };
-                match key {
-                    "v" => {
-                        if n < 3 {
-                            return Err(syntax(
-                                line_no,
-                                format!("a position needs 3 numbers, found {n}"),
-                            ));
-                        }
-                        if n == 5 || n > 6 {
-                            // tobj would call this a "color parse error", naming no line.
-                            return Err(syntax(
-                                line_no,
-                                format!(
-                                    "a position takes 3 numbers (x y z), 4 (x y z w) or 6 (x y z r g b), found {n}"
-                                ),
-                            ));
-                        }
-                        self.st.positions += 1;
-                        if n == 4 {
-                            // `v x y z w`: tobj would divide xyz by w; a rational weight has
-                            // no meaning for a polygon mesh, so it is dropped.
-                            self.st.w_components_stripped += 1;
-                            let out = self.em.buf();
-                            out.push('v');
-                            for tok in rest.split_ascii_whitespace().take(3) {
-                                out.push(' ');
-                                out.push_str(tok);
-                            }
-                            out.push('\n');
-                            return Ok(());
-                        }
-                    }
-                    "vt" => {
-                        if n == 0 {
-                            return Err(syntax(
-                                line_no,
-                                "a texture coordinate needs 2 numbers, found 0".into(),
-                            ));
-                        }
-                        self.st.texcoords += 1;
-                        if n == 1 {
-                            self.st.short_vt_padded += 1;
-                            let out = self.em.buf();
-                            out.push_str(line);
-                            out.push_str(" 0\n");
-                            return Ok(());
-                        }
-                    }
-                    _ => {
-                        if n < 3 {
-                            return Err(syntax(
-                                line_no,
-                                format!("a normal needs 3 numbers, found {n}"),
-                            ));
-                        }
-                        self.st.normals += 1;
-                    }
-                }
-                self.em.line(span, raw, line);
-            }
-            "f" => {
-                let counts = [self.st.positions, self.st.texcoords, self.st.normals];
-                let quick = if self.fast {
-                    fast_face(rest.as_bytes(), counts, &mut self.corners)
-                } else {
-                    None
-                };
-                if quick.is_none() {
-                    parse_face(rest, counts, line_no, path, &mut self.st, &mut self.corners)?;
-                }
-                if self.corners.is_empty() {
-                    self.st.empty_faces += 1;
-                    return Ok(());
-                }
-                let with_vt = self.corners.iter().filter(|c| c[1] != 0).count();
-                let with_vn = self.corners.iter().filter(|c| c[2] != 0).count();
-                let has_vt = with_vt == self.corners.len();
-                let has_vn = with_vn == self.corners.len();
-                if with_vt != 0 && !has_vt {
-                    self.st.mixed_vt_faces += 1;
-                }
-                if with_vn != 0 && !has_vn {
-                    self.st.mixed_vn_faces += 1;
-                }
-                // The canonical form is `f` and the corners, one space apart: a line already
-                // in it goes through as it is.
-                let canonical = quick.is_some_and(|q| q.shape.is_some())
-                    && line.len() == raw.len()
-                    && line.len() == rest.len() + 2
-                    && line.as_bytes()[1] == b' ';
-                match span {
-                    Some(sp) if canonical => self.em.keep(sp),
-                    _ => {
-                        let out = self.em.buf();
-                        out.push('f');
-                        for c in &self.corners {
-                            out.push(' ');
-                            push_uint(out, c[0]);
-                            if has_vt {
-                                out.push('/');
-                                push_uint(out, c[1]);
-                            }
-                            if has_vn {
-                                out.push_str(if has_vt { "/" } else { "//" });
-                                push_uint(out, c[2]);
-                            }
-                        }
-                        out.push('\n');
-                    }
-                }
-                self.faces.push(FaceInfo {
-                    smoothing: self.smoothing,
-                    has_vt,
-                    has_vn,
-                });
-            }
+            "v" | "vt" | "vn" => self.vertex_line(l)?,
+            "f" => self.face_line(l)?,
             "l" => self.st.lines_stripped += 1,
             "p" => self.st.points_stripped += 1,
             "s" => {
@@ -494,43 +378,196 @@ impl Pre<'_, '_> {
                     arg.parse::<u32>().unwrap_or(1)
                 };
             }
-            "usemtl" => {
-                if rest.is_empty() {
-                    self.st.empty_usemtl += 1;
-                    self.st
-                        .warnings
-                        .push(format!("line {line_no}: empty 'usemtl' ignored"));
-                } else {
-                    let canonical = line.len() == raw.len()
-                        && line.len() == rest.len() + 7
-                        && line.as_bytes()[6] == b' ';
-                    match span {
-                        Some(sp) if canonical => self.em.keep(sp),
-                        _ => {
-                            let out = self.em.buf();
-                            out.push_str("usemtl ");
-                            out.push_str(rest);
-                            out.push('\n');
-                        }
-                    }
-                }
-            }
-            "mtllib" => {
-                let names = split_mtllib(rest, self.base_dir);
-                if let [name] = names.as_slice() {
-                    self.em.text(span, raw, &format!("mtllib {name}"));
-                } else {
-                    let out = self.em.buf();
-                    for name in names {
-                        out.push_str("mtllib ");
-                        out.push_str(&name);
-                        out.push('\n');
-                    }
-                }
-            }
-            _ => self.em.line(span, raw, line),
+            "usemtl" => self.usemtl_line(l),
+            "mtllib" => self.mtllib_line(l),
+            _ => self.em.line(l.span, raw, line),
         }
         Ok(())
+    }
+
+    /// How many numbers a `v`/`vt`/`vn` line has, refusing one that is not a number.
+    fn coordinates(&self, l: &Logical<'_>) -> Result<usize, MeshError> {
+        let mut n = 0usize;
+        for tok in l.rest.split_ascii_whitespace() {
+            if !tok.contains('#') && tok.parse::<f32>().is_err() {
+                // tobj would say "position parse error", naming no line.
+                return Err(self.syntax(l.no, format!("coordinate '{tok}' is not a number")));
+            }
+            if tok.contains('#') {
+                return Err(self.syntax(
+                    l.no,
+                    format!(
+                        "coordinate '{tok}' is not a number (MSVC-style NaN/infinity \
+                     spellings like 1.#IND are not supported)"
+                    ),
+                ));
+            }
+            n += 1;
+        }
+        Ok(n)
+    }
+
+    /// A `v`, `vt` or `vn` line: counted, checked, and rewritten where tobj would misread it.
+    fn vertex_line(&mut self, l: Logical<'_>) -> Result<(), MeshError> {
+        let n = self.coordinates(&l)?;
+        match l.key {
+            "v" => {
+                if n < 3 {
+                    return Err(self.syntax(l.no, format!("a position needs 3 numbers, found {n}")));
+                }
+                if n == 5 || n > 6 {
+                    // tobj would call this a "color parse error", naming no line.
+                    return Err(self.syntax(
+                        l.no,
+                        format!(
+                            "a position takes 3 numbers (x y z), 4 (x y z w) or 6 (x y z r g b), found {n}"
+                        ),
+                    ));
+                }
+                self.st.positions += 1;
+                if n == 4 {
+                    // `v x y z w`: tobj would divide xyz by w; a rational weight has
+                    // no meaning for a polygon mesh, so it is dropped.
+                    self.st.w_components_stripped += 1;
+                    let out = self.em.buf();
+                    out.push('v');
+                    for tok in l.rest.split_ascii_whitespace().take(3) {
+                        out.push(' ');
+                        out.push_str(tok);
+                    }
+                    out.push('\n');
+                    return Ok(());
+                }
+            }
+            "vt" => {
+                if n == 0 {
+                    return Err(
+                        self.syntax(l.no, "a texture coordinate needs 2 numbers, found 0".into())
+                    );
+                }
+                self.st.texcoords += 1;
+                if n == 1 {
+                    self.st.short_vt_padded += 1;
+                    let out = self.em.buf();
+                    out.push_str(l.line);
+                    out.push_str(" 0\n");
+                    return Ok(());
+                }
+            }
+            _ => {
+                if n < 3 {
+                    return Err(self.syntax(l.no, format!("a normal needs 3 numbers, found {n}")));
+                }
+                self.st.normals += 1;
+            }
+        }
+        self.em.line(l.span, l.raw, l.line);
+        Ok(())
+    }
+
+    /// An `f` line: its corners validated and written absolute, and what tobj would hide about
+    /// the face recorded.
+    fn face_line(&mut self, l: Logical<'_>) -> Result<(), MeshError> {
+        let counts = [self.st.positions, self.st.texcoords, self.st.normals];
+        let quick = if self.fast {
+            fast_face(l.rest.as_bytes(), counts, &mut self.corners)
+        } else {
+            None
+        };
+        if quick.is_none() {
+            parse_face(
+                l.rest,
+                counts,
+                l.no,
+                self.path,
+                &mut self.st,
+                &mut self.corners,
+            )?;
+        }
+        if self.corners.is_empty() {
+            self.st.empty_faces += 1;
+            return Ok(());
+        }
+        let with_vt = self.corners.iter().filter(|c| c[1] != 0).count();
+        let with_vn = self.corners.iter().filter(|c| c[2] != 0).count();
+        let has_vt = with_vt == self.corners.len();
+        let has_vn = with_vn == self.corners.len();
+        if with_vt != 0 && !has_vt {
+            self.st.mixed_vt_faces += 1;
+        }
+        if with_vn != 0 && !has_vn {
+            self.st.mixed_vn_faces += 1;
+        }
+        // The canonical form is `f` and the corners, one space apart: a line already
+        // in it goes through as it is.
+        let canonical = quick.is_some_and(|q| q.shape.is_some())
+            && l.line.len() == l.raw.len()
+            && l.line.len() == l.rest.len() + 2
+            && l.line.as_bytes()[1] == b' ';
+        match l.span {
+            Some(sp) if canonical => self.em.keep(sp),
+            _ => {
+                let out = self.em.buf();
+                out.push('f');
+                for c in &self.corners {
+                    out.push(' ');
+                    push_uint(out, c[0]);
+                    if has_vt {
+                        out.push('/');
+                        push_uint(out, c[1]);
+                    }
+                    if has_vn {
+                        out.push_str(if has_vt { "/" } else { "//" });
+                        push_uint(out, c[2]);
+                    }
+                }
+                out.push('\n');
+            }
+        }
+        self.faces.push(FaceInfo {
+            smoothing: self.smoothing,
+            has_vt,
+            has_vn,
+        });
+        Ok(())
+    }
+
+    /// A `usemtl` line: an empty one is dropped with a warning (tobj would refuse the file).
+    fn usemtl_line(&mut self, l: Logical<'_>) {
+        if l.rest.is_empty() {
+            self.st.empty_usemtl += 1;
+            self.st
+                .warnings
+                .push(format!("line {}: empty 'usemtl' ignored", l.no));
+            return;
+        }
+        let canonical = l.line.len() == l.raw.len()
+            && l.line.len() == l.rest.len() + 7
+            && l.line.as_bytes()[6] == b' ';
+        match l.span {
+            Some(sp) if canonical => self.em.keep(sp),
+            _ => {
+                let out = self.em.buf();
+                out.push_str("usemtl ");
+                out.push_str(l.rest);
+                out.push('\n');
+            }
+        }
+    }
+
+    /// An `mtllib` line: one `mtllib` per library, so names with spaces survive tobj.
+    fn mtllib_line(&mut self, l: Logical<'_>) {
+        let names = split_mtllib(l.rest, self.base_dir);
+        if let [name] = names.as_slice() {
+            self.em.text(l.span, l.raw, &format!("mtllib {name}"));
+        } else {
+            let out = self.em.buf();
+            for name in names {
+                out.push_str("mtllib ");
+                out.push_str(&name);
+                out.push('\n');
+            }
+        }
     }
 }
 
