@@ -57,6 +57,15 @@ fn corner_angle(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     }
 }
 
+/// One model's faces as triangles of corner indices, the face each came from, and whether its
+/// texture coordinates and normals can be taken from the file.
+struct Faces {
+    tris: Vec<[u32; 3]>,
+    tri_face: Vec<u32>,
+    has_uvs: bool,
+    file_normals: bool,
+}
+
 /// Builds one model. `infos` are the pre-pass face records for this model's faces, if they
 /// could be matched up.
 pub(crate) fn build_part(
@@ -64,6 +73,39 @@ pub(crate) fn build_part(
     infos: Option<&[FaceInfo]>,
     st: &mut BuildStats,
 ) -> Part {
+    let m = &model.mesh;
+    let faces = triangulate_faces(model, infos, st);
+    let (nid, nnid) = normal_ids(m, &faces, infos);
+    let normals = normal_values(m, &faces, &nid, nnid, st);
+    let (verts, indices, colors) = weld(m, &faces, &nid, &normals, st);
+    for t in indices.chunks_exact(3) {
+        let p = |k: usize| DVec3::from(verts[t[k] as usize].position.map(f64::from));
+        let cr = (p(1) - p(0)).cross(p(2) - p(0));
+        if cr.length_squared() == 0.0 {
+            st.zero_area_triangles += 1;
+        }
+    }
+    Part {
+        name: model.name.clone(),
+        material: model.mesh.material_id,
+        verts,
+        indices,
+        colors,
+        has_uvs: faces.has_uvs,
+        normals: if faces.file_normals {
+            NormalSource::File
+        } else {
+            NormalSource::Generated
+        },
+    }
+}
+
+/// Every face with at least three finite corners, triangulated (polygons by ear clipping).
+fn triangulate_faces(
+    model: &tobj::Model,
+    infos: Option<&[FaceInfo]>,
+    st: &mut BuildStats,
+) -> Faces {
     let m = &model.mesh;
     let npos = m.positions.len() / 3;
     let ntex = m.texcoords.len() / 2;
@@ -158,11 +200,29 @@ pub(crate) fn build_part(
         ));
     }
 
-    // Normal id per corner.
+    Faces {
+        tris,
+        tri_face,
+        has_uvs,
+        file_normals,
+    }
+}
+
+/// A normal id per corner: the file's normal index, or one id per (position, smoothing group)
+/// for smooth faces and one per face for flat ones. Returns the ids and how many there are.
+fn normal_ids(m: &tobj::Mesh, faces: &Faces, infos: Option<&[FaceInfo]>) -> (Vec<u32>, u32) {
+    let npos = m.positions.len() / 3;
+    let nnrm = m.normals.len() / 3;
+    let corners = m.indices.len();
+    let (tris, tri_face, file_normals) = (
+        faces.tris.as_slice(),
+        faces.tri_face.as_slice(),
+        faces.file_normals,
+    );
     let mut nid: Vec<u32> = vec![NONE; corners];
     let mut nnid = 0u32;
     if file_normals {
-        for t in &tris {
+        for t in tris {
             for &c in t {
                 nid[c as usize] = m.normal_indices[c as usize];
             }
@@ -176,7 +236,7 @@ pub(crate) fn build_part(
         let mut chain_group: Vec<u32> = Vec::new();
         let mut last_face = NONE;
         let mut flat_id = NONE;
-        for (t, &f) in tris.iter().zip(&tri_face) {
+        for (t, &f) in tris.iter().zip(tri_face) {
             let group = infos.map_or(0, |i| i[f as usize].smoothing);
             if group == 0 && f != last_face {
                 flat_id = nnid;
@@ -215,7 +275,19 @@ pub(crate) fn build_part(
             }
         }
     }
-    // Normal values per id.
+    (nid, nnid)
+}
+
+/// The normal of each id: the file's where it is usable, else the angle-weighted average of
+/// the faces around it.
+fn normal_values(
+    m: &tobj::Mesh,
+    faces: &Faces,
+    nid: &[u32],
+    nnid: u32,
+    st: &mut BuildStats,
+) -> Vec<Vec3> {
+    let (tris, file_normals) = (faces.tris.as_slice(), faces.file_normals);
     let mut normals: Vec<Vec3> = vec![Vec3::ZERO; nnid as usize];
     let mut need_acc = !file_normals;
     if file_normals {
@@ -229,7 +301,7 @@ pub(crate) fn build_part(
     }
     if need_acc {
         let mut acc: Vec<DVec3> = vec![DVec3::ZERO; nnid as usize];
-        for t in &tris {
+        for t in tris {
             let p = t.map(|c| {
                 DVec3::from(p3(&m.positions, m.indices[c as usize] as usize).map(f64::from))
             });
@@ -256,7 +328,22 @@ pub(crate) fn build_part(
         }
     }
 
-    // Weld (position, texcoord, normal id) into vertices.
+    normals
+}
+
+/// Vertices welded from each corner's (position, texcoord, normal id), the triangles' indices
+/// into them, and the vertex colours where the file has them.
+type Welded = (Vec<Vertex>, Vec<u32>, Option<Vec<[f32; 3]>>);
+
+fn weld(
+    m: &tobj::Mesh,
+    faces: &Faces,
+    nid: &[u32],
+    normals: &[Vec3],
+    st: &mut BuildStats,
+) -> Welded {
+    let npos = m.positions.len() / 3;
+    let (tris, has_uvs) = (faces.tris.as_slice(), faces.has_uvs);
     let mut head: Vec<u32> = vec![NONE; npos];
     let mut next: Vec<u32> = Vec::with_capacity(npos + npos / 2);
     let mut key_vt: Vec<u32> = Vec::with_capacity(npos + npos / 2);
@@ -265,7 +352,7 @@ pub(crate) fn build_part(
     let has_colors = m.vertex_color.len() >= npos * 3 && npos > 0;
     let mut colors: Vec<[f32; 3]> = Vec::new();
     let mut indices: Vec<u32> = Vec::with_capacity(tris.len() * 3);
-    for t in &tris {
+    for t in tris {
         for &c in t {
             let c = c as usize;
             let v = m.indices[c];
@@ -320,19 +407,7 @@ pub(crate) fn build_part(
             st.zero_area_triangles += 1;
         }
     }
-    Part {
-        name: model.name.clone(),
-        material: model.mesh.material_id,
-        verts,
-        indices,
-        colors: has_colors.then_some(colors),
-        has_uvs,
-        normals: if file_normals {
-            NormalSource::File
-        } else {
-            NormalSource::Generated
-        },
-    }
+    (verts, indices, has_colors.then_some(colors))
 }
 
 /// Groups consecutive parts of the same object (tobj splits an object at every `usemtl`)
