@@ -335,8 +335,8 @@ fn from_window_event_translates_mouse_cursor_wheel_and_focus() {
     );
 }
 
-/// A hang guard, not a benchmark: 20,000 actions once took 87 s to build (each one re-indexed
-/// the whole map). Building is linear now; the limit only catches a return of the quadratic.
+/// A hang guard, not a benchmark: building is linear in the actions, and the limit catches a
+/// build that re-indexes the whole map for each action (quadratic: over a minute for 20,000).
 #[test]
 fn a_huge_key_map_builds_in_linear_time() {
     let mut text = String::from("[bindings]\n");

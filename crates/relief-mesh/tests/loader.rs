@@ -954,8 +954,8 @@ proptest! {
     }
 }
 
-/// 200 repeats of one `mtllib` line used to read the library 200 times and give 200 copies of
-/// every material (and so 200 decodes of every texture: 51 s and 3.2 GB). Each library is read once.
+/// Each library is read once however often `mtllib` names it: 200 repeats of one line would
+/// otherwise give 200 copies of every material, and so 200 decodes of every texture.
 #[test]
 fn a_repeated_mtllib_line_reads_the_library_once() {
     let dir = std::env::temp_dir().join(format!("relief-mtllib-{}", std::process::id()));
@@ -1030,8 +1030,8 @@ fn huge_and_repetitive_faces_load_in_bounded_time_and_are_reported() {
     );
 }
 
-/// A UTF-16 OBJ used to load as "the file has no faces", and a NUL byte gave a bad-index message;
-/// both now say what the file is, and where.
+/// A UTF-16 OBJ and a file with NUL bytes say what the file is, and where, rather than reporting
+/// "no faces" or a bad index that would send the user looking in the wrong place.
 #[test]
 fn utf16_and_binary_files_say_what_they_are() {
     let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
@@ -1063,7 +1063,7 @@ fn utf16_and_binary_files_say_what_they_are() {
     );
 }
 
-/// An over-long `v` line used to be a "color parse error" without a line number.
+/// An over-long `v` line is reported as such, at its line, not as tobj's "color parse error".
 #[test]
 fn an_over_long_position_line_says_so_with_its_line() {
     for (line, n) in [
@@ -1086,8 +1086,8 @@ fn an_over_long_position_line_says_so_with_its_line() {
     );
 }
 
-/// A coordinate that is not a number used to reach tobj and come back as "position parse
-/// error" without a line; it is now reported at its line, naming the token.
+/// A coordinate that is not a number is reported at its line, naming the token, before tobj
+/// would turn it into a "position parse error" without a line.
 #[test]
 fn a_non_numeric_coordinate_is_reported_at_its_line() {
     for (line, token) in [
