@@ -100,6 +100,66 @@ fn the_docs_embed_the_current_method_table() {
     assert_eq!(String::from_utf8_lossy(&output.stdout), table);
 }
 
+/// The method ids as code spans, comma-separated, in the method table's order.
+fn markdown_ids() -> String {
+    let ids: Vec<String> = relief::render::method::all_specs()
+        .map(|row| format!("`{}`", row.method.id()))
+        .collect();
+    ids.join(", ") + "\n"
+}
+
+/// Table rows of `docs/images/{prefix}_{id}.png`, five methods a row under their labels.
+fn markdown_images(prefix: &str) -> String {
+    let rows: Vec<_> = relief::render::method::all_specs().collect();
+    let mut text = String::new();
+    for (i, chunk) in rows.chunks(5).enumerate() {
+        let pad = "| ".repeat(5 - chunk.len());
+        let bold = if i == 0 { "" } else { "**" };
+        for row in chunk {
+            text += &format!("| {bold}{}{bold} ", row.label);
+        }
+        text += &format!("{pad}|\n");
+        if i == 0 {
+            text += "|---|---|---|---|---|\n";
+        }
+        for row in chunk {
+            text += &format!("| ![{0}](docs/images/{prefix}_{0}.png) ", row.method.id());
+        }
+        text += &format!("{pad}|\n");
+    }
+    text
+}
+
+/// The text of `doc` between `<!-- NAME:begin -->` and `<!-- NAME:end -->`.
+fn embedded(doc: &str, name: &str) -> String {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(doc);
+    let text = std::fs::read_to_string(&path).expect("the doc exists");
+    let begin = format!("<!-- {name}:begin -->\n");
+    let start = text.find(&begin).map(|i| i + begin.len());
+    let start = start.unwrap_or_else(|| panic!("{doc} has no {begin}"));
+    let end = text[start..].find(&format!("<!-- {name}:end -->"));
+    let end = end.unwrap_or_else(|| panic!("{doc} has no end marker for {name}"));
+    text[start..start + end].to_owned()
+}
+
+/// The lists of methods in the docs (scene-file ids, the README's pictures) are generated from the
+/// method table, so a new method fails here until its rows, and then its pictures, exist.
+#[test]
+fn the_docs_embed_the_current_method_lists() {
+    let lists = [
+        ("docs/scenes.md", "method-ids", markdown_ids()),
+        ("README.md", "probe-images", markdown_images("probe")),
+        ("README.md", "cube-images", markdown_images("cube")),
+    ];
+    for (doc, name, expected) in lists {
+        assert_eq!(
+            embedded(doc, name),
+            expected,
+            "{doc} is stale: put this between its {name} markers:\n{expected}"
+        );
+    }
+}
+
 /// `bake-normal in.png --out in.png` used to overwrite the height map with its normal map.
 #[test]
 fn an_output_that_is_the_input_is_refused_and_the_input_kept() {

@@ -495,7 +495,8 @@ fn paragraphs(text: &str) -> Vec<(usize, usize)> {
             out.extend(current.take());
         }
         if prose {
-            let words = t.split_whitespace().count();
+            // A list item's marker is not a word.
+            let words = t.split_whitespace().count() - usize::from(item);
             current = Some(match current {
                 Some((start, n)) => (start, n + words),
                 None => (i + 1, words),
@@ -543,4 +544,64 @@ fn the_house_checks_find_what_they_look_for() {
     let found = cycles(&graph);
     assert_eq!(found, vec![vec![a.clone(), b.clone()]]);
     assert!(one_cycle(&graph, &found[0]).contains("a → b (x:1)"));
+}
+
+/// The relative link targets of a Markdown text: `](target)` outside code fences, without an
+/// `#anchor`, leaving out web addresses and links within the page.
+fn relative_links(text: &str) -> Vec<(usize, String)> {
+    let mut out = Vec::new();
+    let mut fenced = false;
+    for (i, line) in text.lines().enumerate() {
+        if line.trim_start().starts_with("```") {
+            fenced = !fenced;
+        }
+        if fenced {
+            continue;
+        }
+        for (at, _) in line.match_indices("](") {
+            let rest = &line[at + 2..];
+            let Some(end) = rest.find(')') else { continue };
+            let target = rest[..end].split('#').next().unwrap_or_default();
+            if !target.is_empty() && !target.contains("://") && !target.starts_with("mailto:") {
+                out.push((i + 1, target.to_owned()));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_relative_link_in_the_docs_points_at_a_file() {
+    let root = Path::new(ROOT);
+    let mut docs = vec![root.join("README.md"), root.join("ARCHITECTURE.md")];
+    let mut stack = vec![root.join("docs")];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir)
+            .expect("docs/ is readable")
+            .flatten()
+        {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "md") {
+                docs.push(p);
+            }
+        }
+    }
+    docs.sort();
+    let mut report = String::new();
+    for doc in docs {
+        let text = std::fs::read_to_string(&doc).expect("doc is readable");
+        let dir = doc.parent().expect("a doc has a folder");
+        for (line, target) in relative_links(&text) {
+            if !dir.join(&target).exists() {
+                let rel = doc.strip_prefix(root).unwrap_or(&doc).display();
+                let _ = write!(report, "\n  {rel}:{line}: {target}");
+            }
+        }
+    }
+    assert!(
+        report.is_empty(),
+        "links to files that do not exist:{report}"
+    );
 }
