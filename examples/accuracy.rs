@@ -8,10 +8,10 @@
 use std::path::{Path, PathBuf};
 
 use clap::Parser;
-use relief::material::{HeightConvention, ShadingMethod};
-use relief::probe::{
+use relief::lab::probe::{
     ProbeMaterial, ProbeView, Prober, StepStats, coverage_mismatch, shadow_agreement, uv_error,
 };
+use relief::material::{HeightConvention, ShadingMethod};
 use relief::render::GpuContext;
 
 #[derive(Parser)]

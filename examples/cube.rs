@@ -13,7 +13,7 @@ use relief::app::headless::render_methods;
 use relief::app::scenes::DemoAssets;
 use relief::app::window::{WindowError, WindowOptions};
 use relief::app::{App, load_keymap};
-use relief::bench::floor;
+use relief::floor;
 use relief::material::ShadingMethod;
 use relief::render::compute_path::SHADE_PASS;
 use relief::render::{GpuContext, OFFSCREEN_FORMAT};
@@ -156,8 +156,8 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         "methods": summary,
     });
     if path.path == relief::render::method::ShadingPath::Compute {
-        // The shade pass against the texel-fetch floor (relief::bench::floor).
-        let calibration = relief::render::calibrate::calibrate(&app.gpu, Default::default())?;
+        // The shade pass against the texel-fetch floor (relief::floor).
+        let calibration = relief::lab::calibrate::calibrate(&app.gpu, Default::default())?;
         let steps = floor::step_counts(&app, &|app| load(app, args), methods, size)?;
         let shade: Vec<_> = shots
             .iter()
@@ -182,7 +182,7 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     }
     // What a frame-covering raster pass costs here with shaders that do nothing, per kind of
     // output: the floor the raster pass of either path is read against (docs/gpu-timings.md).
-    if let Some(floor) = relief::render::raster_floor::raster_floor(&app.gpu, size, 9)? {
+    if let Some(floor) = relief::lab::raster_floor::raster_floor(&app.gpu, size, 9)? {
         let listed: Vec<String> = floor
             .median_ms
             .iter()

@@ -1,4 +1,4 @@
-//! Runs the stability harness (`relief::stability`) on this machine's adapter and prints the
+//! Runs the stability harness (`relief::lab::stability`) on this machine's adapter and prints the
 //! Markdown tables of `docs/stability.md`: per named hard case, over every height map, method
 //! and effect, the records run, non-finite outputs, the most loop iterations, the records
 //! compared with the f64 reference and the largest difference, and the UV offset against its
@@ -7,9 +7,9 @@
 //! `cargo run --release --example stability -- [--random 10240] [--seed 7]`
 
 use clap::Parser;
-use relief::stability::cases::{maps, named_cases, random_records};
-use relief::stability::check::{COLOR_TOLERANCE, MARGIN, Stats, UV_TOLERANCE_TEXELS};
-use relief::stability::run::run_all;
+use relief::lab::stability::cases::{maps, named_cases, random_records};
+use relief::lab::stability::check::{COLOR_TOLERANCE, MARGIN, Stats, UV_TOLERANCE_TEXELS};
+use relief::lab::stability::run::run_all;
 
 #[derive(Parser)]
 struct Args {

@@ -25,10 +25,10 @@ enum Command {
     GenAssets(relief::cli::bake::GenAssetsArgs),
     /// Render one square face with one method and write what it computed per pixel (UV, height
     /// estimate, coverage) as OpenEXR, with the view's setup as JSON.
-    Probe(Box<relief::probe::ProbeArgs>),
+    Probe(Box<relief::cli::probe::ProbeArgs>),
     /// Sweep methods × steps × elevations × height maps: GPU time beside the error against the
     /// reference; writes results.csv, results.json, report.md and Pareto plots.
-    Bench(Box<relief::bench::BenchArgs>),
+    Bench(Box<relief::cli::bench::BenchArgs>),
     /// List the shading methods (the method table).
     Methods(relief::cli::methods::MethodsArgs),
     /// Open a scene file or an OBJ in the window (orbit camera, overlay, method keys).
@@ -68,8 +68,8 @@ fn run(command: Command) -> anyhow::Result<()> {
         Command::BakeNormal(args) => relief::cli::bake::run_bake_normal(&args),
         Command::BakeCone(args) => relief::cli::cone::run(&args),
         Command::GenAssets(args) => relief::cli::bake::run_gen_assets(&args),
-        Command::Probe(args) => relief::probe::run(&args),
-        Command::Bench(args) => relief::bench::run(&args),
+        Command::Probe(args) => relief::cli::probe::run(&args),
+        Command::Bench(args) => relief::cli::bench::run(&args),
         Command::Methods(args) => relief::cli::methods::run(&args),
         Command::Plan(args) => relief::cli::plan::run(&args),
         Command::View(args) => relief::cli::view::run(&args),

@@ -1,12 +1,14 @@
 //! Subcommands of the `relief` binary, each in its own module so the binary stays a thin shell.
 
 pub mod bake;
+pub mod bench;
 pub mod bench_scene;
 pub mod cone;
 pub mod inspect;
 pub mod methods;
 pub mod output;
 pub mod plan;
+pub mod probe;
 pub mod progress;
 pub mod render;
 pub mod soak;

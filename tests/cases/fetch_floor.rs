@@ -1,11 +1,11 @@
 //! The texel-fetch calibration pass measures a rate on this adapter, and the compute shade pass
-//! is held against the floor it gives (issue 12): fetches counted from the `Steps` render of the
+//! is held against the floor it gives: fetches counted from the `Steps` render of the
 //! same view through the method table's fetches per step.
 
 use relief::app::headless::render_methods;
-use relief::bench::floor::{self, COMPUTE_GBUFFER_FETCHES, TILES_FETCHES};
+use relief::floor::{self, COMPUTE_GBUFFER_FETCHES, TILES_FETCHES};
+use relief::lab::calibrate::{CalibrationClock, CalibrationSettings, calibrate, floor_ms};
 use relief::material::ShadingMethod;
-use relief::render::calibrate::{CalibrationClock, CalibrationSettings, calibrate, floor_ms};
 use relief::render::compute_path::SHADE_PASS;
 use relief::render::method::{ShadingPath, spec};
 
@@ -126,7 +126,7 @@ fn the_compute_shade_pass_is_held_to_the_floor_of_its_counted_fetches() {
 /// (wgpu validation) rather than time nothing.
 #[test]
 fn the_raster_floor_times_each_kind_of_output_over_the_frame() {
-    use relief::render::raster_floor::{FloorPass, raster_floor};
+    use relief::lab::raster_floor::{FloorPass, raster_floor};
     let Some(gpu) = gpu() else { return };
     let floor = raster_floor(&gpu, (96, 64), 3).expect("the raster floor runs");
     let Some(floor) = floor else {

@@ -5,8 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
+use relief::lab::probe::{ProbeImage, ProbeMaterial, ProbeView, Prober, raycast, uv_error};
 use relief::material::{HeightConvention, HeightField, ShadingMethod};
-use relief::probe::{ProbeImage, ProbeMaterial, ProbeView, Prober, raycast, uv_error};
 use relief::render::method::{VertexStage, spec};
 use relief::render::uniforms::MIN_VIEW_COS;
 
@@ -232,7 +232,7 @@ fn the_reference_converges_and_agrees_with_an_independent_ray_cast() {
             errors.push((du * du + dv * dv).sqrt() * 1024.0);
         }
     }
-    let agreement = relief::probe::ErrorStats::of(errors).expect("hits");
+    let agreement = relief::lab::probe::ErrorStats::of(errors).expect("hits");
     println!(
         "reference vs CPU ray cast: median {:.4}, p95 {:.4} texels",
         agreement.median, agreement.p95
@@ -255,7 +255,7 @@ fn grazing_and_back_facing_views_stay_finite_and_bounded() {
         for &method in ShadingMethod::ALL {
             let probe = prober.probe(&view(method, elevation)).expect("probe");
             let path = out.join(format!("{}_{elevation}.exr", method.id()));
-            probe.write_exr(&path).expect("exr");
+            relief::cli::probe::write_exr(&probe, &path).expect("exr");
             let read = image::open(&path).expect("reads back").to_rgba32f();
             assert!(
                 read.pixels().all(|p| p.0.iter().all(|v| v.is_finite())),

@@ -1,15 +1,15 @@
 //! The stability harness: the shading functions themselves, run on the GPU from a compute entry
 //! point over the same WGSL the fragment shaders are built from, on inputs chosen to break them,
-//! against an independent f64 reference (`relief::stability`). Every named hard case and at
+//! against an independent f64 reference (`relief::lab::stability`). Every named hard case and at
 //! least 10,000 property-generated records, on every height map, with every method of the
 //! method table and every effect its row supports.
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
+use relief::lab::stability::cases::{Map, base_params, maps, named_cases, random_records, record};
+use relief::lab::stability::check::Stats;
+use relief::lab::stability::run::{run_all, run_records};
 use relief::render::harness::HarnessRecord;
-use relief::stability::cases::{Map, base_params, maps, named_cases, random_records, record};
-use relief::stability::check::Stats;
-use relief::stability::run::{run_all, run_records};
 
 use super::support::gpu;
 

@@ -10,7 +10,6 @@
 //! and probes. It must not know about windows, the ECS world, input or egui: the app extracts a
 //! [`FrameScene`] and may hand in an [`OverlayPass`] that records on top of the frame.
 
-pub mod calibrate;
 mod compute_frame;
 mod compute_passes;
 pub mod compute_path;
@@ -25,7 +24,6 @@ mod offscreen;
 pub mod path_choice;
 mod pipeline;
 pub mod precompile;
-pub mod raster_floor;
 mod renderer;
 mod scene;
 pub mod shader;

@@ -449,6 +449,13 @@ impl MethodSpec {
         self.fetches_for_steps(f64::from(steps), params, effects)
     }
 
+    /// Whether finding its hit moves the UV away from the pixel's: every method that reads the
+    /// height to find it does (offset limiting once, the marches along the view ray); the others
+    /// shade at the pixel's UV, and the reference moves geometry instead.
+    pub fn offsets_uv(&self) -> bool {
+        self.fetches_per_step > 0
+    }
+
     /// Whether the method reads `slot` in the vertex stage (the reference reads heights there).
     pub fn samples_in_vertex_stage(&self, slot: TextureSlot) -> bool {
         self.vertex == VertexStage::DisplacedGrid && slot == TextureSlot::Height

@@ -1,7 +1,7 @@
-//! `relief probe`: one square face seen from a chosen direction, drawn by one method, writing
-//! what the method computed per pixel (the UV it shaded with, its height estimate, coverage) so
-//! accuracy can be measured in texels against the true-displacement reference, or against the
-//! independent CPU ray caster in [`raycast`].
+//! The probe (what `relief probe` runs): one square face seen from a chosen direction, drawn by
+//! one method, returning what the method computed per pixel (the UV it shaded with, its height
+//! estimate, coverage) so accuracy can be measured in texels against the true-displacement
+//! reference, or against the independent CPU ray caster in [`raycast`].
 //!
 //! The face is `relief_mesh::shapes::plane(1.0)`: the XZ square of side 1 centred at the origin,
 //! facing +Y, with texture u along +X and texture v along +Z (UV 0,0 at (−½, 0, −½)), so one UV
@@ -12,15 +12,14 @@ pub mod raycast;
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context as _;
 use glam::Vec3;
 use relief_material::{
-    Effects, HeightConvention, HeightField, MaterialTextures, ParallaxParams, ShadingMethod,
-    TextureImage,
+    Effects, HeightConvention, HeightField, MaterialError, MaterialTextures, ParallaxParams,
+    ShadingMethod, TextureImage,
 };
 use relief_render::{
     Camera, DrawItem, FrameScene, FrameTarget, GpuContext, MaterialId, MeshId, OffscreenTarget,
-    PROBE_FORMAT, Pixels, PointLight, Renderer, Specular,
+    PROBE_FORMAT, Pixels, PointLight, RenderError, Renderer, Specular,
 };
 use serde::Serialize;
 
@@ -135,7 +134,7 @@ impl ProbeMaterial {
         normal: Option<&Path>,
         scale: f32,
         convention: HeightConvention,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, MaterialError> {
         Self::load_with_albedo(height, normal, None, scale, convention)
     }
 
@@ -146,7 +145,7 @@ impl ProbeMaterial {
         albedo: Option<&Path>,
         scale: f32,
         convention: HeightConvention,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, MaterialError> {
         let image = relief_material::decode_image(height)?;
         let bit_depth =
             u32::from(image.color().bits_per_pixel()) / u32::from(image.color().channel_count());
@@ -179,7 +178,7 @@ impl ProbeMaterial {
     }
 
     /// A probe material from heights in memory (tests), with a normal map baked at `scale`.
-    pub fn from_field(field: HeightField, scale: f32) -> anyhow::Result<Self> {
+    pub fn from_field(field: HeightField, scale: f32) -> Result<Self, MaterialError> {
         let normal = TextureImage::normal_from_image(&image::DynamicImage::ImageRgb8(
             relief_material::bake::normal_from_height(&field, scale, true),
         ))?;
@@ -322,7 +321,7 @@ pub struct ProbeImage {
 
 impl Prober {
     /// A prober drawing `material` on `gpu`.
-    pub fn new(gpu: GpuContext, material: ProbeMaterial) -> anyhow::Result<Self> {
+    pub fn new(gpu: GpuContext, material: ProbeMaterial) -> Result<Self, RenderError> {
         let mut probe = Renderer::new_probe(&gpu)?;
         let probe_ids = add_face(&mut probe, &gpu, material.textures.clone());
         let (width, height) = (material.heights.width, material.heights.height);
@@ -349,7 +348,7 @@ impl Prober {
     }
 
     /// Renders the probe of `view`.
-    pub fn probe(&mut self, view: &ProbeView) -> anyhow::Result<ProbeImage> {
+    pub fn probe(&mut self, view: &ProbeView) -> Result<ProbeImage, RenderError> {
         let (mesh, material) = self.probe_ids;
         self.probe.set_parallax(&self.gpu, material, view.params)?;
         self.probe.set_effects(material, view.effects)?;
@@ -443,21 +442,21 @@ impl Prober {
 
     /// The loop iterations each covered pixel's method took in the same view (layers, cone steps
     /// and refinements as the shader counted them), row-major; `None` where nothing is covered.
-    pub fn steps(&mut self, view: &ProbeView) -> anyhow::Result<Vec<Option<u32>>> {
-        if self.steps.is_none() {
-            let renderer = Renderer::with_library(
-                &self.gpu,
-                PROBE_FORMAT,
-                relief_render::shader::ShaderLibrary::bundled(),
-                relief_render::variant::FragmentOutput::Steps,
-            )?;
-            let mut renderer = renderer;
-            let (mesh, material) = add_face(&mut renderer, &self.gpu, self.textures.clone());
-            self.steps = Some((renderer, mesh, material));
-        }
-        let Some((renderer, mesh, material)) = self.steps.as_mut() else {
-            anyhow::bail!("the step-counting renderer could not be created");
+    pub fn steps(&mut self, view: &ProbeView) -> Result<Vec<Option<u32>>, RenderError> {
+        let counter = match self.steps.take() {
+            Some(counter) => counter,
+            None => {
+                let mut renderer = Renderer::with_library(
+                    &self.gpu,
+                    PROBE_FORMAT,
+                    relief_render::shader::ShaderLibrary::bundled(),
+                    relief_render::variant::FragmentOutput::Steps,
+                )?;
+                let (mesh, material) = add_face(&mut renderer, &self.gpu, self.textures.clone());
+                (renderer, mesh, material)
+            }
         };
+        let (renderer, mesh, material) = self.steps.insert(counter);
         renderer.set_parallax(&self.gpu, *material, view.params)?;
         renderer.set_effects(*material, view.effects)?;
         renderer.set_shading_path(view.path);
@@ -473,23 +472,20 @@ impl Prober {
             },
             None,
         )?;
-        Ok(target
-            .read_rgba32f(&self.gpu)?
-            .into_iter()
-            .map(|t| (t[3] > 0.0 && t[0].is_finite()).then(|| t[0].max(0.0).round() as u32))
-            .collect())
+        Ok(step_counts(target.read_rgba32f(&self.gpu)?))
     }
 
     /// The lit image of the same view (checker albedo, light above and behind the camera).
-    pub fn shaded(&mut self, view: &ProbeView) -> anyhow::Result<Pixels> {
-        if self.shaded.is_none() {
-            let mut renderer = Renderer::new(&self.gpu, relief_render::OFFSCREEN_FORMAT)?;
-            let (mesh, material) = add_face(&mut renderer, &self.gpu, self.textures.clone());
-            self.shaded = Some((renderer, mesh, material));
-        }
-        let Some((renderer, mesh, material)) = self.shaded.as_mut() else {
-            anyhow::bail!("the shaded renderer could not be created");
+    pub fn shaded(&mut self, view: &ProbeView) -> Result<Pixels, RenderError> {
+        let shader = match self.shaded.take() {
+            Some(shader) => shader,
+            None => {
+                let mut renderer = Renderer::new(&self.gpu, relief_render::OFFSCREEN_FORMAT)?;
+                let (mesh, material) = add_face(&mut renderer, &self.gpu, self.textures.clone());
+                (renderer, mesh, material)
+            }
         };
+        let (renderer, mesh, material) = self.shaded.insert(shader);
         renderer.set_parallax(&self.gpu, *material, view.params)?;
         renderer.set_effects(*material, view.effects)?;
         renderer.set_shading_path(view.path);
@@ -506,6 +502,15 @@ impl Prober {
         )?;
         Ok(target.read(&self.gpu)?)
     }
+}
+
+/// The loop iterations of a `Steps` render's texels, row-major: the count in red where something
+/// is covered, `None` elsewhere.
+pub fn step_counts(texels: Vec<[f32; 4]>) -> Vec<Option<u32>> {
+    texels
+        .into_iter()
+        .map(|t| (t[3] > 0.0 && t[0].is_finite()).then(|| t[0].max(0.0).round() as u32))
+        .collect()
 }
 
 /// Adds the probe face (a unit plane facing +Y, UV along X and Z) with `textures` to `renderer`.
@@ -550,25 +555,16 @@ pub fn scene(view: &ProbeView, mesh: MeshId, material: MaterialId) -> FrameScene
 }
 
 impl ProbeImage {
-    /// Writes the probe as an RGBA 32-bit float OpenEXR file.
-    pub fn write_exr(&self, path: &Path) -> anyhow::Result<()> {
+    /// The probe as an RGBA 32-bit float image (what `relief probe` writes as OpenEXR); `None`
+    /// when the texels do not match the setup's size.
+    pub fn exr_image(&self) -> Option<image::Rgba32FImage> {
         let data: Vec<f32> = self.texels.iter().flatten().copied().collect();
-        let image = image::Rgba32FImage::from_raw(self.setup.width, self.setup.height, data)
-            .context("probe texels do not match the image size")?;
-        crate::cli::output::save_image(
-            &image::DynamicImage::ImageRgba32F(image),
-            path,
-            image::ImageFormat::OpenExr,
-        )
+        image::Rgba32FImage::from_raw(self.setup.width, self.setup.height, data)
     }
 
-    /// Writes the setup as JSON.
-    pub fn write_json(&self, path: &Path) -> anyhow::Result<()> {
-        let text = serde_json::to_string_pretty(&self.setup)?;
-        crate::cli::output::write_atomic(path, |writer| {
-            std::io::Write::write_all(writer, text.as_bytes())?;
-            Ok(())
-        })
+    /// The setup as the JSON `relief probe` writes beside the image.
+    pub fn setup_json(&self) -> Result<String, serde_json::Error> {
+        serde_json::to_string_pretty(&self.setup)
     }
 
     /// The texel at pixel `(x, y)`.
@@ -727,265 +723,11 @@ pub fn shadow_agreement(test: &ProbeImage, truth: &ProbeImage) -> Option<(f64, f
     (both > 0).then(|| (agree as f64 / both as f64, shadowed as f64 / both as f64))
 }
 
-/// Arguments of `relief probe`.
-#[derive(clap::Args, Debug)]
-pub struct ProbeArgs {
-    /// The height map (white = high), 8- or 16-bit greyscale.
-    #[arg(long)]
-    pub height: PathBuf,
-    /// Its tangent-space normal map (OpenGL convention); baked from the heights when absent.
-    #[arg(long)]
-    pub normal: Option<PathBuf>,
-    /// An albedo for the lit image (default: a UV checker of 8 × 8 squares).
-    #[arg(long)]
-    pub albedo: Option<PathBuf>,
-    /// The map is a depth map (white = deep, like Bevy's `cube_depth.png`): height = 1 − depth.
-    #[arg(long)]
-    pub depth: bool,
-    /// The method, by id (the method table; `relief methods` explains each).
-    #[arg(long, value_parser = crate::cli::method_parser())]
-    pub method: ShadingMethod,
-    /// The method's maximum layer count.
-    #[arg(long, default_value_t = 32)]
-    pub steps: u32,
-    /// Binary refinement steps (relief mapping).
-    #[arg(long, default_value_t = ParallaxParams::DEFAULT_REFINE_STEPS)]
-    pub refine: u32,
-    /// Relief depth s in UV units.
-    #[arg(long, allow_negative_numbers = true)]
-    pub scale: f32,
-    /// Height of h = 0 in UV units (default −s: the face is the top of the relief).
-    #[arg(long, allow_negative_numbers = true)]
-    pub bias: Option<f32>,
-    /// Degrees above the face (90 = straight down).
-    #[arg(long, allow_negative_numbers = true)]
-    pub elevation: f32,
-    /// Degrees around the face normal.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub azimuth: f32,
-    /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "512x512", value_parser = crate::cli::parse_size)]
-    pub size: (u32, u32),
-    /// Vertical field of view in degrees.
-    #[arg(long, default_value_t = 30.0)]
-    pub fov: f32,
-    /// Camera distance from the face centre (default: the face fills the frame from above).
-    #[arg(long)]
-    pub distance: Option<f32>,
-    /// Where to write the probe (RGBA 32-bit float OpenEXR); PATH.json is written beside it.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Also write the lit image of the same view.
-    #[arg(long)]
-    pub shaded: Option<PathBuf>,
-    /// Cone steps of the cone methods.
-    #[arg(long, default_value_t = ParallaxParams::DEFAULT_CONE_STEPS)]
-    pub cone_steps: u32,
-    /// Self-shadowing: the probe's alpha becomes 0.5 + 0.5 · light visibility.
-    #[arg(long)]
-    pub shadow: bool,
-    /// Self-shadow samples.
-    #[arg(long, default_value_t = ParallaxParams::DEFAULT_SHADOW_STEPS)]
-    pub shadow_steps: u32,
-    /// Silhouettes: pixels whose marched UV leaves the face are not covered.
-    #[arg(long)]
-    pub silhouette: bool,
-    /// The light's direction as ELEVATION,AZIMUTH in degrees (a distant light); default: above
-    /// and behind the camera.
-    #[arg(long, value_parser = parse_direction, allow_negative_numbers = true)]
-    pub light: Option<(f32, f32)>,
-    /// Also write a heat map of each pixel's loop iterations (PNG; the legend along the bottom runs
-    /// from 0 to the method's loop budget).
-    #[arg(long)]
-    pub heat: Option<PathBuf>,
-    /// The shading path (`auto` measures both once on this adapter).
-    #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
-    pub path: relief_render::path_choice::PathRequest,
-    /// The compute path's raster attributes.
-    #[arg(long, default_value = "visibility", help = crate::cli::ATTRIBUTES_HELP)]
-    pub attributes: relief_render::compute_path::Attributes,
-}
-
-fn parse_direction(text: &str) -> Result<(f32, f32), String> {
-    let (e, a) = text
-        .split_once(',')
-        .ok_or_else(|| format!("expected ELEVATION,AZIMUTH in degrees, not `{text}`"))?;
-    let parse = |part: &str| -> Result<f32, String> {
-        part.trim()
-            .parse::<f32>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("`{part}` is not a finite number of degrees"))
-    };
-    Ok((parse(e)?, parse(a)?))
-}
-
-/// Runs `relief probe`.
-pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
-    for (name, value) in [
-        ("--scale", args.scale),
-        ("--elevation", args.elevation),
-        ("--azimuth", args.azimuth),
-        ("--fov", args.fov),
-    ] {
-        anyhow::ensure!(
-            value.is_finite(),
-            "{name} must be a finite number, not {value}"
-        );
-    }
-    anyhow::ensure!(
-        args.fov > 0.0 && args.fov < 180.0,
-        "--fov must lie between 0 and 180 degrees, not {}",
-        args.fov
-    );
-    if let Some(bias) = args.bias {
-        anyhow::ensure!(
-            bias.is_finite(),
-            "--bias must be a finite number, not {bias}"
-        );
-    }
-    anyhow::ensure!(
-        (1..=relief_render::uniforms::MAX_LAYERS).contains(&args.steps),
-        "--steps must be from 1 to {} (the shader's loop bound), not {}",
-        relief_render::uniforms::MAX_LAYERS,
-        args.steps
-    );
-    anyhow::ensure!(
-        args.refine <= relief_render::uniforms::MAX_REFINE_STEPS,
-        "--refine must be at most {}, not {}",
-        relief_render::uniforms::MAX_REFINE_STEPS,
-        args.refine
-    );
-    if let Some(distance) = args.distance {
-        crate::cli::output::checked("--distance", distance, 1e-3..=1e6)?;
-    }
-    for (name, value, max) in [
-        (
-            "--cone-steps",
-            args.cone_steps,
-            relief_render::uniforms::MAX_CONE_STEPS,
-        ),
-        (
-            "--shadow-steps",
-            args.shadow_steps,
-            relief_render::uniforms::MAX_SHADOW_STEPS,
-        ),
-    ] {
-        anyhow::ensure!(
-            (1..=max).contains(&value),
-            "{name} must be from 1 to {max} (the shader's loop bound), not {value}"
-        );
-    }
-    let json = args.out.with_extension("json");
-    let mut inputs: Vec<&Path> = vec![&args.height];
-    inputs.extend(args.normal.as_deref());
-    inputs.extend(args.albedo.as_deref());
-    for output in [
-        Some(args.out.as_path()),
-        Some(json.as_path()),
-        args.shaded.as_deref(),
-        args.heat.as_deref(),
-    ]
-    .into_iter()
-    .flatten()
-    {
-        crate::cli::output::ensure_not_an_input(output, &inputs)?;
-    }
-    let convention = if args.depth {
-        HeightConvention::Depth
-    } else {
-        HeightConvention::Height
-    };
-    let material = ProbeMaterial::load_with_albedo(
-        &args.height,
-        args.normal.as_deref(),
-        args.albedo.as_deref(),
-        args.scale,
-        convention,
-    )
-    .with_context(|| format!("reading {}", args.height.display()))?;
-    let gpu = GpuContext::headless()?;
-    let path = args.path.resolve(&gpu)?;
-    let mut prober = Prober::new(gpu, material)?;
-    let mut params = ParallaxParams::with_scale_bias(args.scale, args.bias.unwrap_or(-args.scale))
-        .with_steps(args.steps);
-    params.refine_steps = args.refine;
-    params.cone_steps = args.cone_steps;
-    params.shadow_steps = args.shadow_steps;
-    let view = ProbeView {
-        method: args.method,
-        params,
-        elevation: args.elevation,
-        azimuth: args.azimuth,
-        size: args.size,
-        fov: args.fov,
-        distance: args.distance,
-        effects: Effects {
-            self_shadow: args.shadow,
-            silhouette: args.silhouette,
-            depth_offset: false,
-        },
-        light: args.light,
-        path: path.path_of(args.method),
-        attributes: path.attributes_or(args.attributes),
-    };
-    let probe = prober.probe(&view)?;
-    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("creating {}", parent.display()))?;
-    }
-    probe.write_exr(&args.out)?;
-    probe.write_json(&json)?;
-    let covered = probe.texels.iter().filter(|t| t[3] > 0.0).count();
-    crate::cli::output::print(&format!(
-        "{} at {}° elevation: {covered} of {} pixels covered; {} and {}{}\n",
-        args.method.id(),
-        args.elevation,
-        probe.texels.len(),
-        args.out.display(),
-        json.display(),
-        probe.setup.gpu_ms.map_or_else(String::new, |ms| format!(
-            "; shading pass {ms:.3} ms on {}",
-            probe.setup.adapter
-        )),
-    ))?;
-    if let Some(path) = &args.shaded {
-        let pixels = prober.shaded(&view)?;
-        let image = image::RgbaImage::from_raw(pixels.width, pixels.height, pixels.rgba)
-            .context("the lit image does not match its size")?;
-        crate::cli::output::save_image(&image.into(), path, image::ImageFormat::Png)?;
-        crate::cli::output::print(&format!("lit image: {}\n", path.display()))?;
-    }
-    if let Some(path) = &args.heat {
-        let steps = prober.steps(&view)?;
-        let stats = StepStats::of(&steps);
-        let image = heat_map(&steps, view.size, loop_scale(view.method, &view.params));
-        crate::cli::output::save_image(&image.into(), path, image::ImageFormat::Png)?;
-        crate::cli::output::print(&format!(
-            "heat map of loop iterations: {}{}\n",
-            path.display(),
-            stats.map_or_else(String::new, |s| format!(
-                " (mean {:.1}, p95 {}, max {} of {} pixels)",
-                s.mean, s.p95, s.max, s.count
-            ))
-        ))?;
-    }
-    Ok(())
-}
-
 /// The iteration count a heat map's hottest colour stands for: the method's loop budget with
 /// these parameters (so maps of one method compare across views), at least 1.
 pub fn loop_scale(method: ShadingMethod, params: &ParallaxParams) -> u32 {
-    use ShadingMethod as M;
-    let layers = params.max_layers.max(params.min_layers) + 1;
-    match method {
-        M::Flat | M::NormalMapped | M::Reference | M::ParallaxOffset => 1,
-        M::Steep | M::Occlusion => layers,
-        M::Relief => layers + params.refine_steps,
-        M::Cone => params.cone_steps,
-        M::ConeRelief => params.cone_steps + params.refine_steps,
-    }
-    .max(1)
+    let row = relief_render::method::spec(method);
+    (row.loop_bound(params) + row.refine_steps(params)).max(1)
 }
 
 /// Loop iterations per pixel as a colour ramp (black → blue → green → yellow → white at

@@ -1,7 +1,6 @@
-//! The sweep's files: `results.csv`, `results.json` and `report.md`.
+//! The sweep's texts: `results.csv`, `results.json` and `report.md`.
 
 use std::fmt::Write as _;
-use std::path::Path;
 
 use super::{Case, Results, THRESHOLDS};
 
@@ -229,18 +228,17 @@ pub fn markdown(results: &Results, plots: &[String]) -> String {
     text
 }
 
-/// Writes `results.csv`, `results.json` and `report.md` (naming `plots`, file names in `dir`)
-/// into `dir`.
-pub fn write_all(results: &Results, dir: &Path, plots: &[String]) -> anyhow::Result<()> {
-    let write = |name: &str, text: String| {
-        crate::cli::output::write_atomic(&dir.join(name), |writer| {
-            std::io::Write::write_all(writer, text.as_bytes())?;
-            Ok(())
-        })
-    };
-    write("results.csv", csv(results))?;
-    write("results.json", serde_json::to_string_pretty(results)?)?;
-    write("report.md", markdown(results, plots))
+/// The names and texts of `results.csv`, `results.json` and `report.md` (naming `plots`, file
+/// names beside them), in that order.
+pub fn files(
+    results: &Results,
+    plots: &[String],
+) -> Result<[(&'static str, String); 3], serde_json::Error> {
+    Ok([
+        ("results.csv", csv(results)),
+        ("results.json", serde_json::to_string_pretty(results)?),
+        ("report.md", markdown(results, plots)),
+    ])
 }
 
 #[cfg(test)]

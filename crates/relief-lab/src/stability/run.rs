@@ -1,8 +1,8 @@
 //! Running the harness over maps, methods and records, checking every result.
 
 use relief_material::ShadingMethod;
-use relief_render::GpuContext;
 use relief_render::harness::{Harness, HarnessParams, HarnessRecord};
+use relief_render::{GpuContext, RenderError};
 
 use super::cases::{Case, Map};
 use super::check::{Stats, check};
@@ -42,7 +42,7 @@ pub fn run_records(
     records: &[HarnessRecord],
     conditioned: bool,
     stats: &mut Stats,
-) -> anyhow::Result<Vec<String>> {
+) -> Result<Vec<String>, RenderError> {
     let texels = f64::from(
         map.reference
             .heights
@@ -55,16 +55,7 @@ pub fn run_records(
         let outputs = harness.run(&params, records)?;
         for (record, gpu) in records.iter().zip(&outputs) {
             let expected = expected(record, &params, &map.reference);
-            for failure in check(
-                method,
-                &params,
-                record,
-                texels,
-                conditioned,
-                gpu,
-                &expected,
-                stats,
-            ) {
+            for failure in check(&params, record, texels, conditioned, gpu, &expected, stats) {
                 failures.push(format!(
                     "{} · {failure} · record {record:?} · params {params:?}",
                     map.name
@@ -81,7 +72,7 @@ pub fn run_all(
     maps: &[Map],
     cases: &[Case],
     random: &[HarnessRecord],
-) -> anyhow::Result<Findings> {
+) -> Result<Findings, RenderError> {
     let mut findings = Findings {
         cases: cases
             .iter()

@@ -1,8 +1,8 @@
-//! The compute shading pass against the texel-fetch floor (issue 12): for each method, the shade
+//! The compute shading pass against the texel-fetch floor: for each method, the shade
 //! pass's GPU time, the fetches its pixels issue (measured: a `Steps` render of the same view
 //! on the compute path, turned into fetches by the method table's `fetches_per_step`), the floor
 //! `pixels × fetches per pixel / texel rate` with the rate from the calibration pass
-//! ([`relief_render::calibrate`]) of the same run, and the ratio.
+//! ([`crate::calibrate`]) of the same run, and the ratio.
 //!
 //! The fetches of the shade pass over a `W × H` frame: `cs_tiles` loads every pixel's depth and,
 //! where something was drawn, the G-buffer's draw field ([`TILES_FETCHES`] at a covered pixel);
@@ -13,14 +13,11 @@
 //! they are left out, so the floor stays a lower bound. The floor's pixels are the frame's,
 //! `W × H`, and its fetches per pixel the pass's total divided by them.
 
-use relief_app::App;
-use relief_material::ShadingMethod;
-use relief_render::calibrate::{Calibration, FetchFloor};
-use relief_render::method::{ShadingPath, spec};
-use relief_render::shader::ShaderLibrary;
-use relief_render::variant::FragmentOutput;
-use relief_render::{FrameTarget, GpuContext, OffscreenTarget, PROBE_FORMAT, Renderer};
+use relief_material::{Effects, ParallaxParams, ShadingMethod};
+use relief_render::method::spec;
 use serde::Serialize;
+
+use crate::calibrate::{Calibration, FetchFloor};
 
 use crate::probe::StepStats;
 
@@ -122,69 +119,34 @@ pub fn shade_pass_fetches(pixels: u64, covered: u64, method_fetches: f64) -> f64
     covered as f64 * covered_pixel_fetches(method_fetches) + pixels.saturating_sub(covered) as f64
 }
 
-/// The per-pixel loop iterations of `app`'s current scene with `method`, on the compute path, at
-/// `size`: a second app on the same device with a `Steps` renderer, loaded by `load` as `app`
-/// was and given its settings, so the view and the parameters are the same.
-pub fn step_counts(
-    app: &App,
-    load: &dyn Fn(&mut App) -> anyhow::Result<()>,
-    methods: &[ShadingMethod],
-    size: (u32, u32),
-) -> anyhow::Result<Vec<Vec<Option<u32>>>> {
-    let gpu = GpuContext {
-        instance: app.gpu.instance.clone(),
-        adapter: app.gpu.adapter.clone(),
-        device: app.gpu.device.clone(),
-        queue: app.gpu.queue.clone(),
-        timestamps: app.gpu.timestamps,
-    };
-    let mut counter = App::new(gpu, PROBE_FORMAT, relief_app::load_keymap(None)?)?;
-    counter.renderer = Renderer::with_library(
-        &counter.gpu,
-        PROBE_FORMAT,
-        ShaderLibrary::bundled(),
-        FragmentOutput::Steps,
-    )?;
-    counter.renderer.set_shading_path(ShadingPath::Compute);
-    // The settings first: loading gives the materials their parameters.
-    counter.settings = app.settings.clone();
-    load(&mut counter)?;
-    let target = OffscreenTarget::with_format(&counter.gpu, size.0, size.1, PROBE_FORMAT)?;
-    let mut counts = Vec::with_capacity(methods.len());
-    for &method in methods {
-        counter.set_method(method);
-        counter.update(0.0);
-        counter.render(
-            FrameTarget {
-                view: &target.view,
-                size: target.size,
-            },
-            None,
-        )?;
-        counts.push(
-            target
-                .read_rgba32f(&counter.gpu)?
-                .into_iter()
-                .map(|t| (t[3] > 0.0 && t[0].is_finite()).then(|| t[0].max(0.0).round() as u32))
-                .collect(),
-        );
-    }
-    Ok(counts)
+/// What the frame being measured ran with: the parameters and effects of its materials, and
+/// whether its loops leave early (`Renderer::early_exit`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameSettings {
+    /// The materials' parallax parameters.
+    pub params: ParallaxParams,
+    /// The effects drawn.
+    pub effects: Effects,
+    /// Whether marching loops leave early (off on lavapipe, where they run to their bound).
+    pub early_exit: bool,
 }
 
 /// Each method's shade pass (`shade_ms`, from the run being reported) against the floor at
-/// `calibration`'s rate; `steps` are [`step_counts`] of the same methods.
+/// `calibration`'s rate; `steps` are the per-pixel loop iterations of the same methods in the
+/// same view (a `Steps` render on the compute path, [`crate::probe::step_counts`]).
 pub fn method_floors(
-    app: &App,
+    frame: &FrameSettings,
     calibration: &Calibration,
     size: (u32, u32),
     shots: &[(ShadingMethod, Option<f64>)],
     steps: &[Vec<Option<u32>>],
 ) -> Vec<MethodFloor> {
     let pixels = u64::from(size.0) * u64::from(size.1);
-    let params = app.settings.parallax;
-    let effects = app.settings.effects;
-    let early_exit = app.renderer.early_exit();
+    let FrameSettings {
+        params,
+        effects,
+        early_exit,
+    } = *frame;
     shots
         .iter()
         .zip(steps)
@@ -245,7 +207,7 @@ mod tests {
 
     /// The texture loads in the body of entry point `name` of `compute.wgsl`.
     fn loads_in(name: &str) -> u32 {
-        let text = include_str!("../../shaders/compute.wgsl");
+        let text = include_str!("../../../../shaders/compute.wgsl");
         let start = text.find(&format!("fn {name}(")).expect(name);
         let body = &text[start..];
         let body = &body[..body.find("\n}\n").expect("the function's end")];

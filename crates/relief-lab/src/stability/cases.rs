@@ -410,25 +410,25 @@ pub fn random_records(seed: u64, n: usize) -> Vec<HarnessRecord> {
         .collect()
 }
 
-/// The most loop iterations a method's hit may report (its compile-time bounds).
+/// The most loop iterations a method's hit may report: its row's loop bound and refinements
+/// with every count at the shader's compile-time bound, so no parameters can exceed it.
 pub fn loop_bound(method: relief_material::ShadingMethod) -> u32 {
-    use relief_material::ShadingMethod as M;
-    match method {
-        M::Flat | M::NormalMapped | M::Reference => 0,
-        M::ParallaxOffset => 1,
-        M::Steep | M::Occlusion => MAX_LAYERS + 1,
-        M::Relief => MAX_LAYERS + 1 + MAX_REFINE_STEPS,
-        M::Cone => MAX_CONE_STEPS,
-        M::ConeRelief => MAX_CONE_STEPS + MAX_REFINE_STEPS,
-    }
+    let most = ParallaxParams {
+        max_layers: MAX_LAYERS,
+        min_layers: MAX_LAYERS,
+        cone_steps: MAX_CONE_STEPS,
+        refine_steps: MAX_REFINE_STEPS,
+        ..ParallaxParams::default()
+    };
+    let row = relief_render::method::spec(method);
+    row.loop_bound(&most) + row.refine_steps(&most)
 }
 
 /// The largest UV offset a method may produce for `params` (UV units): offset limiting moves at
 /// most `max(|b|, |s + b|)` (the largest `|s·h + b|`), marching methods that over the grazing
 /// guard's `v.z`, with non-finite `s` and `b` read as 0 and the guard clamped to `[1e-3, 1]` as
-/// the shader does.
+/// the shader does. Which of the three a method is comes from its row.
 pub fn offset_bound(method: relief_material::ShadingMethod, params: &HarnessParams) -> f64 {
-    use relief_material::ShadingMethod as M;
     // The shader reads non-finite s and b as 0 and clamps them to ±1000 UV units.
     let finite = |v: f32| {
         if v.is_finite() {
@@ -437,17 +437,20 @@ pub fn offset_bound(method: relief_material::ShadingMethod, params: &HarnessPara
             0.0
         }
     };
+    let row = relief_render::method::spec(method);
     let scale = finite(params.params.scale);
-    let bias = finite(relief_render::method::spec(method).bias(&params.params));
+    let bias = finite(row.bias(&params.params));
     let reach = bias.abs().max((scale + bias).abs());
     let guard = if params.min_view_cos.is_finite() {
         f64::from(params.min_view_cos).clamp(1e-3, 1.0)
     } else {
         f64::from(MIN_VIEW_COS)
     };
-    match method {
-        M::Flat | M::NormalMapped | M::Reference => 0.0,
-        M::ParallaxOffset => reach,
-        M::Steep | M::Occlusion | M::Relief | M::Cone | M::ConeRelief => reach / guard,
+    if !row.offsets_uv() {
+        0.0
+    } else if row.marches() {
+        reach / guard
+    } else {
+        reach
     }
 }

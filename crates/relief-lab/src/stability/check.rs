@@ -11,7 +11,6 @@
 //! count within [`LAYER_MARGIN`] of rounding the other way, or a cone step's UV within
 //! [`texel_margin`] of a texel with another cone ratio.
 
-use relief_material::ShadingMethod;
 use relief_render::harness::{HarnessOutput, HarnessParams, HarnessRecord};
 
 use super::cases::{loop_bound, offset_bound};
@@ -90,10 +89,8 @@ impl Stats {
 }
 
 /// Everything about one result that is wrong, as sentences naming the input (empty: passed),
-/// and its contribution to `stats`.
-#[allow(clippy::too_many_arguments)]
+/// and its contribution to `stats`. The method checked is `params.method`.
 pub fn check(
-    method: ShadingMethod,
     params: &HarnessParams,
     record: &HarnessRecord,
     texels: f64,
@@ -102,6 +99,7 @@ pub fn check(
     expected: &Expected,
     stats: &mut Stats,
 ) -> Vec<String> {
+    let method = params.method;
     let mut failures = Vec::new();
     stats.records += 1;
     let values: Vec<f32> =

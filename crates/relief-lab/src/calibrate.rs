@@ -1,6 +1,6 @@
 //! The texel-fetch calibration pass, and the fetch floor the compute shading pass is held to.
 //!
-//! Issue 12 asks that the compute shading pass be reported against the texel-fetch floor:
+//! The compute shading pass is reported against the texel-fetch floor:
 //! `floor_ms = pixels × fetches per pixel / texel rate`, with the rate measured on the same
 //! adapter in the same run. [`calibrate`] measures that rate: a compute pass
 //! (`shaders/calibrate.wgsl`) that issues a known number of bilinear `textureSampleLevel`
@@ -20,9 +20,7 @@ use std::time::Instant;
 
 use relief_material::{HeightField, TextureImage};
 
-use crate::RenderError;
-use crate::gpu::GpuContext;
-use crate::timing::{PassTimer, TimingReadback};
+use relief_render::{GpuContext, PassTimer, RenderError, TimingReadback};
 
 /// The calibration pass's name in timings.
 pub const CALIBRATION_PASS: &str = "calibrate";
@@ -165,7 +163,7 @@ pub fn calibrate(
     let device = &gpu.device;
     let size = settings.texture_size.max(1);
     let heights = HeightField::from_fn(size, size, calibration_height);
-    let texture = crate::texture::upload(
+    let texture = relief_render::upload_texture(
         &TextureImage::from_height_field(&heights),
         device,
         &gpu.queue,

@@ -4,21 +4,20 @@
 //! The compute path's first pass is a raster pass (the visibility buffer's 8-byte ids or the
 //! G-buffer); the forward path's is the whole method in a fragment shader. On GPUs whose pixel
 //! shaders run on a few SMs (`docs/gpu-timings.md`) that pass, not the compute shading, can
-//! bound the compute path: issue 12's 10× goal needs it small beside the forward march. The
-//! floor says how small it can be: one triangle covering the frame, drawn
+//! bound the compute path, which beats the forward march by a wide margin only where that pass
+//! is small beside it. The floor says how small it can be: one triangle covering the frame,
+//! drawn
 //!
 //! - depth-only (no fragment stage: what a depth pre-pass costs),
 //! - writing a 4-byte id (`R32Uint`: a visibility buffer packing draw and triangle in 32 bits),
-//! - writing 8-byte ids (`Rg32Uint`: today's visibility buffer),
+//! - writing 8-byte ids (`Rg32Uint`: the visibility buffer as the renderer writes it),
 //! - writing 8-bit colour (`Rgba8Unorm`: a forward pass with a free shader),
 //!
 //! each with a `Depth32Float` depth test and write, timed by timestamp queries, several times,
 //! the median kept. A raster pass far above its floor spends its time in its vertex or fragment
 //! work; one near it can only shrink by writing less or not rasterising at all.
 
-use crate::RenderError;
-use crate::gpu::GpuContext;
-use crate::timing::{PassTimer, TimingReadback};
+use relief_render::{GpuContext, PassTimer, RenderError, TimingReadback};
 
 /// The blit's frame-covering triangle (`vs_blit`), then the floor's fragment entries.
 const SHADER: [&str; 2] = [
@@ -116,7 +115,7 @@ pub fn raster_floor(
             })
             .create_view(&wgpu::TextureViewDescriptor::default())
     };
-    let depth = target(crate::renderer::DEPTH_FORMAT, "raster floor depth");
+    let depth = target(relief_render::DEPTH_FORMAT, "raster floor depth");
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("raster floor"),
         source: wgpu::ShaderSource::Wgsl(SHADER.concat().into()),
@@ -143,7 +142,7 @@ pub fn raster_floor(
                 },
                 primitive: wgpu::PrimitiveState::default(),
                 depth_stencil: Some(wgpu::DepthStencilState {
-                    format: crate::renderer::DEPTH_FORMAT,
+                    format: relief_render::DEPTH_FORMAT,
                     depth_write_enabled: Some(true),
                     depth_compare: Some(wgpu::CompareFunction::Less),
                     stencil: wgpu::StencilState::default(),

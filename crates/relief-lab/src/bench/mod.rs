@@ -1,21 +1,24 @@
-//! `relief bench`: what accuracy costs in time. Every method × step setting × elevation × height
-//! map is drawn by the probe machinery ([`crate::probe`]) and measured twice: its GPU time (all
+//! The sweep (what `relief bench` runs): what accuracy costs in time. Every method × step
+//! setting × elevation × height map is drawn by the probe machinery ([`crate::probe`]) and
+//! measured twice: its GPU time (all
 //! passes of the frame, over several frames) and its error against the true-displacement
 //! reference at the same view (UV error in texels, the lit image's FLIP and PSNR, loop steps).
 //!
-//! The results go to `results.csv`, `results.json`, `report.md` (the cheapest setting under each
-//! error threshold, in sentences) and one Pareto plot per elevation ([`plot`]).
+//! The results become the texts of `results.csv`, `results.json` and `report.md` (the cheapest
+//! setting under each error threshold, in sentences; [`report`]) and one Pareto plot per
+//! elevation ([`plot`]); the caller writes them. Options and errors name the `relief bench`
+//! flags they come from, so a message reads the same from the command line and from code.
 
 pub mod floor;
 pub mod plot;
 pub mod report;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::Context as _;
-use relief_material::{HeightConvention, ParallaxParams, ShadingMethod};
-use relief_render::GpuContext;
+use relief_material::{HeightConvention, MaterialError, ParallaxParams, ShadingMethod};
 use relief_render::method::{Param, ShadingPath};
+use relief_render::path_choice::PathChoice;
+use relief_render::{GpuContext, Pixels, RenderError};
 use serde::Serialize;
 
 use crate::probe::{ErrorStats, ProbeImage, ProbeMaterial, ProbeView, Prober, StepStats, uv_error};
@@ -34,49 +37,85 @@ pub const PSNR_CAP: f64 = 100.0;
 /// The median UV errors (texels) the report finds the cheapest setting under.
 pub const THRESHOLDS: [f64; 3] = [1.0, 0.5, 0.25];
 
-/// Arguments of `relief bench`.
-#[derive(clap::Args, Debug)]
-pub struct BenchArgs {
-    /// Methods by id, comma-separated, or `all`. The reference (the truth every error is measured
-    /// against) and `normal_mapped` (the cost baseline of the report) are always added.
-    #[arg(long, default_value = "all")]
+/// What can go wrong setting up or running a sweep; the messages name the flag at fault.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BenchError {
+    /// A method id that is not in the method table.
+    #[error("--methods: unknown method `{id}` (known: all, {known})")]
+    UnknownMethod {
+        /// The id given.
+        id: String,
+        /// The table's ids, comma-separated.
+        known: String,
+    },
+    /// A list option that holds nothing.
+    #[error("{0}: the list is empty")]
+    EmptyList(&'static str),
+    /// A step setting beyond the shaders' loop bound.
+    #[error("--steps: {steps} is outside 1 to {max} (the shaders' loop bound{})", if *.cones { " for cone steps" } else { "" })]
+    StepsOutOfRange {
+        /// The setting.
+        steps: u32,
+        /// The bound.
+        max: u32,
+        /// Whether the bound is the cone steps' (a cone method is swept).
+        cones: bool,
+    },
+    /// An elevation outside (0°, 90°].
+    #[error("--elevations: {0} is not a number of degrees above 0 and at most 90")]
+    Elevation(f32),
+    /// A height map that is not a file.
+    #[error("--heights: {} does not exist or is not a file", .0.display())]
+    MissingHeight(PathBuf),
+    /// A relief depth that is not a positive number.
+    #[error("--scale must be a finite number above 0, not {0}")]
+    Scale(f32),
+    /// No timed frames.
+    #[error("--frames must be at least 1, not {0}")]
+    Frames(u32),
+    /// A height map that could not be read.
+    #[error("reading {}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: MaterialError,
+    },
+    /// Drawing or reading back failed.
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    /// A case drew no timed frame.
+    #[error("no frame was drawn")]
+    NoFrame,
+}
+
+/// The sweep as asked for, before it is checked; `None` takes the default (or the `quick`
+/// default) each field names.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepOptions {
+    /// Methods by id, comma-separated, or `all`; the reference and `normal_mapped` are always
+    /// added.
     pub methods: String,
-    /// Step settings: max layers of steep/occlusion/relief, cone steps of the cone methods;
-    /// methods without a step count get one row [default: 4,8,16,32,64; --quick: 8,32].
-    #[arg(long, value_delimiter = ',')]
+    /// Step settings [default: 4,8,16,32,64; quick: 8,32].
     pub steps: Option<Vec<u32>>,
-    /// Elevations in degrees above the face [default: 90,60,45,30,15,5; --quick: 90,45].
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    /// Elevations in degrees [default: 90,60,45,30,15,5; quick: 90,45].
     pub elevations: Option<Vec<f32>>,
-    /// Height maps, comma-separated; append `:depth` for depth maps (white = deep).
-    /// Default: the bundled rock height map.
-    #[arg(long, value_delimiter = ',')]
-    pub heights: Vec<String>,
-    /// Relief depth s in UV units (b = −s: the face is the top of the relief).
-    #[arg(long, default_value_t = ParallaxParams::DEFAULT_SCALE, allow_negative_numbers = true)]
+    /// Height maps (at least one).
+    pub heights: Vec<HeightSpec>,
+    /// Relief depth `s` (b = −s).
     pub scale: f32,
-    /// Image size, WIDTHxHEIGHT [default: 256x256; --quick: 128x128].
-    #[arg(long, value_parser = crate::cli::parse_size)]
+    /// Image size [default: 256×256; quick: 128×128].
     pub size: Option<(u32, u32)>,
-    /// Timed frames per case [default: 20; --quick: 3].
-    #[arg(long)]
+    /// Timed frames per case [default: 20; quick: 3].
     pub frames: Option<u32>,
-    /// Untimed frames before them [default: 3; --quick: 1].
-    #[arg(long)]
+    /// Untimed frames before them [default: 3; quick: 1].
     pub warmup: Option<u32>,
-    /// The shading path (`auto` measures both once on this adapter).
-    #[arg(long, default_value = "forward", value_parser = crate::cli::path_parser())]
-    pub path: relief_render::path_choice::PathRequest,
-    /// The compute path's raster attributes.
-    #[arg(long, default_value = "visibility", help = crate::cli::ATTRIBUTES_HELP)]
+    /// What the compute path's raster pass keeps.
     pub attributes: relief_render::compute_path::Attributes,
-    /// A short sweep (steps 8,32; elevations 90,45; 128²; 3 frames after 1 warm-up); flags given
-    /// explicitly still win.
-    #[arg(long)]
+    /// The short sweep's defaults.
     pub quick: bool,
-    /// The folder the results are written to (created if missing).
-    #[arg(long)]
-    pub out: PathBuf,
 }
 
 /// One height map of the sweep.
@@ -138,18 +177,18 @@ impl StepKind {
 
 /// Parses `--methods`: `all` or comma-separated ids; the reference and `normal_mapped` are added
 /// first when missing, duplicates dropped.
-pub fn parse_methods(text: &str) -> anyhow::Result<Vec<ShadingMethod>> {
+pub fn parse_methods(text: &str) -> Result<Vec<ShadingMethod>, BenchError> {
     let mut methods = vec![ShadingMethod::Reference, ShadingMethod::NormalMapped];
     if text.trim() == "all" {
         methods.extend(ShadingMethod::ALL.iter().copied());
     } else {
         for id in text.split(',').map(str::trim) {
-            let method = ShadingMethod::from_id(id).with_context(|| {
+            let method = ShadingMethod::from_id(id).ok_or_else(|| {
                 let known: Vec<&str> = ShadingMethod::ALL.iter().map(|m| m.id()).collect();
-                format!(
-                    "--methods: unknown method `{id}` (known: all, {})",
-                    known.join(", ")
-                )
+                BenchError::UnknownMethod {
+                    id: id.to_owned(),
+                    known: known.join(", "),
+                }
             })?;
             methods.push(method);
         }
@@ -178,11 +217,11 @@ pub fn parse_height(text: &str) -> HeightSpec {
 }
 
 impl Sweep {
-    /// The sweep `args` ask for, or an error naming the bad flag.
-    pub fn from_args(args: &BenchArgs) -> anyhow::Result<Self> {
-        let quick = args.quick;
-        let methods = parse_methods(&args.methods)?;
-        let mut steps = args.steps.clone().unwrap_or_else(|| {
+    /// The sweep `options` ask for, or an error naming the bad flag.
+    pub fn new(options: &SweepOptions) -> Result<Self, BenchError> {
+        let quick = options.quick;
+        let methods = parse_methods(&options.methods)?;
+        let mut steps = options.steps.clone().unwrap_or_else(|| {
             if quick {
                 vec![8, 32]
             } else {
@@ -192,74 +231,61 @@ impl Sweep {
         // Ascending and once each: the plot's lines and the report's rows follow the step order.
         steps.sort_unstable();
         steps.dedup();
-        anyhow::ensure!(!steps.is_empty(), "--steps: the list is empty");
+        if steps.is_empty() {
+            return Err(BenchError::EmptyList("--steps"));
+        }
         let cones = methods
             .iter()
             .any(|&m| StepKind::of(m) == StepKind::ConeSteps);
-        for &n in &steps {
-            let max = if cones {
-                relief_render::uniforms::MAX_CONE_STEPS
-            } else {
-                relief_render::uniforms::MAX_LAYERS
-            };
-            anyhow::ensure!(
-                (1..=max).contains(&n),
-                "--steps: {n} is outside 1 to {max} (the shaders' loop bound{})",
-                if cones { " for cone steps" } else { "" }
-            );
+        let max = if cones {
+            relief_render::uniforms::MAX_CONE_STEPS
+        } else {
+            relief_render::uniforms::MAX_LAYERS
+        };
+        if let Some(&steps) = steps.iter().find(|n| !(1..=max).contains(*n)) {
+            return Err(BenchError::StepsOutOfRange { steps, max, cones });
         }
-        let elevations = args.elevations.clone().unwrap_or_else(|| {
+        let elevations = options.elevations.clone().unwrap_or_else(|| {
             if quick {
                 vec![90.0, 45.0]
             } else {
                 vec![90.0, 60.0, 45.0, 30.0, 15.0, 5.0]
             }
         });
-        anyhow::ensure!(!elevations.is_empty(), "--elevations: the list is empty");
-        for &e in &elevations {
-            anyhow::ensure!(
-                e.is_finite() && e > 0.0 && e <= 90.0,
-                "--elevations: {e} is not a number of degrees above 0 and at most 90"
-            );
+        if elevations.is_empty() {
+            return Err(BenchError::EmptyList("--elevations"));
         }
-        let heights: Vec<HeightSpec> = if args.heights.is_empty() {
-            vec![HeightSpec {
-                path: PathBuf::from(concat!(
-                    env!("CARGO_MANIFEST_DIR"),
-                    "/assets/rock_height.png"
-                )),
-                convention: HeightConvention::Height,
-            }]
-        } else {
-            args.heights.iter().map(|h| parse_height(h)).collect()
-        };
-        for height in &heights {
-            anyhow::ensure!(
-                height.path.is_file(),
-                "--heights: {} does not exist or is not a file",
-                height.path.display()
-            );
+        if let Some(&e) = elevations
+            .iter()
+            .find(|e| !(e.is_finite() && **e > 0.0 && **e <= 90.0))
+        {
+            return Err(BenchError::Elevation(e));
         }
-        anyhow::ensure!(
-            args.scale.is_finite() && args.scale > 0.0,
-            "--scale must be a finite number above 0, not {}",
-            args.scale
-        );
-        let frames = args.frames.unwrap_or(if quick { 3 } else { 20 });
-        anyhow::ensure!(frames >= 1, "--frames must be at least 1, not {frames}");
-        let warmup = args.warmup.unwrap_or(if quick { 1 } else { 3 });
+        if options.heights.is_empty() {
+            return Err(BenchError::EmptyList("--heights"));
+        }
+        if let Some(height) = options.heights.iter().find(|h| !h.path.is_file()) {
+            return Err(BenchError::MissingHeight(height.path.clone()));
+        }
+        if !(options.scale.is_finite() && options.scale > 0.0) {
+            return Err(BenchError::Scale(options.scale));
+        }
+        let frames = options.frames.unwrap_or(if quick { 3 } else { 20 });
+        if frames < 1 {
+            return Err(BenchError::Frames(frames));
+        }
         Ok(Self {
             methods,
             steps,
             elevations,
-            heights,
-            scale: args.scale,
-            size: args
+            heights: options.heights.clone(),
+            scale: options.scale,
+            size: options
                 .size
                 .unwrap_or(if quick { (128, 128) } else { (256, 256) }),
             frames,
-            warmup,
-            attributes: args.attributes,
+            warmup: options.warmup.unwrap_or(if quick { 1 } else { 3 }),
+            attributes: options.attributes,
         })
     }
 
@@ -491,7 +517,7 @@ fn timed(
     prober: &mut Prober,
     view: &ProbeView,
     sweep: &Sweep,
-) -> anyhow::Result<(Timed, ProbeImage)> {
+) -> Result<(Timed, ProbeImage), BenchError> {
     for _ in 0..sweep.warmup {
         prober.probe(view)?;
     }
@@ -517,20 +543,46 @@ fn timed(
             quantile(&all, 0.5).map(|ms| (pass, ms))
         })
         .collect();
-    // `frames` is at least 1 (checked in `Sweep::from_args`).
-    let last = last.context("no frame was drawn")?;
+    // `frames` is at least 1 (checked in `Sweep::new`).
+    let last = last.ok_or(BenchError::NoFrame)?;
     Ok((Timed { times, passes }, last))
 }
 
-/// Runs the sweep on `gpu` (and fresh contexts for further maps), printing a line per case to
-/// stderr.
-pub fn measure(
-    sweep: &Sweep,
-    gpu: GpuContext,
-    choice: &relief_render::path_choice::PathChoice,
-) -> anyhow::Result<Results> {
+/// One finished case, as the sweep hands it to its caller's progress sink.
+#[derive(Clone, Copy, Debug)]
+pub struct CaseDone<'a> {
+    /// Cases finished, this one included.
+    pub done: usize,
+    /// Cases in the sweep.
+    pub total: usize,
+    /// The case.
+    pub case: &'a Case,
+}
+
+impl CaseDone<'_> {
+    /// The progress line `relief bench` prints to stderr for it.
+    pub fn line(&self) -> String {
+        let case = self.case;
+        format!(
+            "[{}/{}] {} {} {}° {}: {} ms ({}), UV error median {} texels, FLIP {:.4}",
+            self.done,
+            self.total,
+            case.method,
+            case.steps.map_or_else(|| "-".to_owned(), |n| n.to_string()),
+            case.elevation,
+            case.height_map,
+            report::fmt(case.gpu_ms_median, 3),
+            report::pass_list(&case.gpu_pass_ms_median),
+            report::fmt(case.uv_err_median, 3),
+            case.flip_mean,
+        )
+    }
+}
+
+/// The machine `gpu` is, as the results name it, before any case ran.
+fn machine(sweep: &Sweep, gpu: &GpuContext, choice: &PathChoice) -> Machine {
     let info = gpu.adapter.get_info();
-    let mut machine = Machine {
+    Machine {
         adapter: gpu.adapter_description(),
         driver: format!("{} {}", info.driver, info.driver_info)
             .trim()
@@ -545,32 +597,202 @@ pub fn measure(
         frames: sweep.frames,
         warmup: sweep.warmup,
         scale: sweep.scale,
+    }
+}
+
+/// The reference at one view: the truth every case of the view is measured against.
+struct Truth {
+    times: Timed,
+    probe: ProbeImage,
+    shaded: Pixels,
+}
+
+/// One height map being swept: its prober and what identifies its cases.
+struct MapRun<'a> {
+    prober: Prober,
+    /// The map's file name.
+    name: String,
+    /// Its larger side in texels: the unit of the UV errors.
+    texels: u32,
+    sweep: &'a Sweep,
+    choice: &'a PathChoice,
+}
+
+/// What the sweep has gathered so far, and where its progress goes.
+struct Gathered<'a> {
+    results: Results,
+    done: usize,
+    total: usize,
+    /// The swept elevation nearest 45°, where the FLIP maps are drawn.
+    heat_elevation: f32,
+    progress: &'a mut dyn FnMut(CaseDone<'_>),
+}
+
+impl MapRun<'_> {
+    /// The reference at `elevation`, and its convergence against twice the grid density.
+    fn truth(&mut self, elevation: f32) -> Result<(Truth, Convergence), BenchError> {
+        let reference = ShadingMethod::Reference;
+        let path = self.choice.path_of(reference);
+        let truth_view = view(self.sweep, reference, None, elevation, path);
+        let (times, probe) = timed(&mut self.prober, &truth_view, self.sweep)?;
+        let shaded = self.prober.shaded(&truth_view)?;
+        let mut fine_view = truth_view;
+        fine_view.params.grid_density = 2.0;
+        let fine = self.prober.probe(&fine_view)?;
+        let convergence = Convergence {
+            height_map: self.name.clone(),
+            elevation,
+            grid_steps: probe.setup.grid_steps,
+            fine_grid_steps: fine.setup.grid_steps,
+            uv_err: uv_error(&probe, &fine, self.texels, MARGIN),
+        };
+        Ok((
+            Truth {
+                times,
+                probe,
+                shaded,
+            },
+            convergence,
+        ))
+    }
+
+    /// Measures `method` at `steps` and `elevation` against `truth`; its FLIP map comes back
+    /// where `keep_map` asks for it.
+    fn case(
+        &mut self,
+        truth: &Truth,
+        (method, steps, elevation): (ShadingMethod, Option<u32>, f32),
+        machine: &mut Machine,
+        keep_map: bool,
+    ) -> Result<(Case, Option<(String, image::RgbImage)>), BenchError> {
+        // Each method on the path the choice gives it (`auto` may draw those that do not march
+        // forward; each case's record names its path).
+        let case_view = view(
+            self.sweep,
+            method,
+            steps,
+            elevation,
+            self.choice.path_of(method),
+        );
+        // The reference row is the truth compared with itself: a check that the error pipeline
+        // reads zero where nothing differs.
+        let (times, probe, shaded) = if method == ShadingMethod::Reference {
+            (
+                truth.times.clone(),
+                truth.probe.clone(),
+                truth.shaded.clone(),
+            )
+        } else {
+            let (times, probe) = timed(&mut self.prober, &case_view, self.sweep)?;
+            // What the raster pass kept, as the frames ran it (a device without primitive_index
+            // keeps the G-buffer when the visibility buffer was asked for; the reference always
+            // draws forward).
+            machine.attributes = machine
+                .attributes
+                .take()
+                .or_else(|| probe.setup.attributes.clone());
+            let shaded = self.prober.shaded(&case_view)?;
+            (times, probe, shaded)
+        };
+        let uv = uv_error(&probe, &truth.probe, self.texels, MARGIN);
+        let ImageError {
+            flip_mean,
+            flip_p95,
+            psnr,
+            map,
+        } = image_error(&truth.shaded, &shaded);
+        let map = keep_map.then(|| {
+            let stem = std::path::Path::new(&self.name)
+                .file_stem()
+                .map_or_else(|| "map".to_owned(), |s| s.to_string_lossy().into_owned());
+            (format!("flip-{stem}-{}-{elevation}.png", method.id()), map)
+        });
+        let loops = StepStats::of(&self.prober.steps(&case_view)?);
+        let case = Case {
+            method: method.id().to_owned(),
+            steps,
+            elevation,
+            azimuth: AZIMUTH,
+            height_map: self.name.clone(),
+            gpu_ms_median: quantile(&times.times, 0.5),
+            gpu_ms_p5: quantile(&times.times, 0.05),
+            gpu_ms_p95: quantile(&times.times, 0.95),
+            gpu_pass_ms_median: times.passes.clone(),
+            uv_err_median: uv.map(|s| s.median),
+            uv_err_p95: uv.map(|s| s.p95),
+            uv_err_max: uv.map(|s| s.max),
+            uv_err_pixels: uv.map_or(0, |s| s.count),
+            flip_mean,
+            flip_p95,
+            psnr,
+            steps_mean: loops.map(|s| s.mean),
+            steps_p95: loops.map(|s| s.p95),
+        };
+        Ok((case, map))
+    }
+
+    /// Every method and setting at `elevation`, gathered into `into`.
+    fn elevation(&mut self, elevation: f32, into: &mut Gathered<'_>) -> Result<(), BenchError> {
+        let (truth, convergence) = self.truth(elevation)?;
+        into.results.reference_convergence.push(convergence);
+        for &method in &self.sweep.methods {
+            let settings = self.sweep.settings(method);
+            for &steps in &settings {
+                let keep_map = elevation == into.heat_elevation
+                    && settings.last() == Some(&steps)
+                    && method != ShadingMethod::Reference;
+                let (case, map) = self.case(
+                    &truth,
+                    (method, steps, elevation),
+                    &mut into.results.machine,
+                    keep_map,
+                )?;
+                into.results.flip_maps.extend(map);
+                into.done += 1;
+                (into.progress)(CaseDone {
+                    done: into.done,
+                    total: into.total,
+                    case: &case,
+                });
+                into.results.cases.push(case);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Runs the sweep on `gpu` (and fresh contexts for further maps), handing each finished case to
+/// `progress`.
+pub fn measure(
+    sweep: &Sweep,
+    gpu: GpuContext,
+    choice: &PathChoice,
+    progress: &mut dyn FnMut(CaseDone<'_>),
+) -> Result<Results, BenchError> {
+    let mut gathered = Gathered {
+        results: Results {
+            machine: machine(sweep, &gpu, choice),
+            reference_convergence: Vec::new(),
+            cases: Vec::new(),
+            flip_maps: Vec::new(),
+        },
+        done: 0,
+        total: sweep.case_count(),
+        heat_elevation: sweep
+            .elevations
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - 45.0).abs().total_cmp(&(b - 45.0).abs()))
+            .unwrap_or(45.0),
+        progress,
     };
-    let total = sweep.case_count();
-    // A bar on a terminal; hidden when stderr is a file or pipe, where the per-case lines below
-    // are the progress.
-    let bar = indicatif::ProgressBar::new(total as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} cases, {elapsed} elapsed, ~{eta} left",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let mut done = 0;
-    let mut cases = Vec::new();
-    let mut convergence = Vec::new();
-    let mut flip_maps = Vec::new();
-    // The FLIP maps are drawn at the swept elevation nearest 45°.
-    let heat_elevation = sweep
-        .elevations
-        .iter()
-        .copied()
-        .min_by(|a, b| (a - 45.0).abs().total_cmp(&(b - 45.0).abs()))
-        .unwrap_or(45.0);
     let mut gpu = Some(gpu);
     for height in &sweep.heights {
         let material = ProbeMaterial::load(&height.path, None, sweep.scale, height.convention)
-            .with_context(|| format!("reading {}", height.path.display()))?;
+            .map_err(|source| BenchError::Read {
+                path: height.path.clone(),
+                source,
+            })?;
         let texels = material.heights.width.max(material.heights.height);
         let name = height.path.file_name().map_or_else(
             || height.path.display().to_string(),
@@ -580,143 +802,18 @@ pub fn measure(
             Some(gpu) => gpu,
             None => GpuContext::headless()?,
         };
-        let mut prober = Prober::new(context, material)?;
+        let mut run = MapRun {
+            prober: Prober::new(context, material)?,
+            name,
+            texels,
+            sweep,
+            choice,
+        };
         for &elevation in &sweep.elevations {
-            let reference = ShadingMethod::Reference;
-            let truth_view = view(sweep, reference, None, elevation, choice.path_of(reference));
-            let (truth_times, truth) = timed(&mut prober, &truth_view, sweep)?;
-            let truth_shaded = prober.shaded(&truth_view)?;
-            let mut fine_view = truth_view;
-            fine_view.params.grid_density = 2.0;
-            let fine = prober.probe(&fine_view)?;
-            convergence.push(Convergence {
-                height_map: name.clone(),
-                elevation,
-                grid_steps: truth.setup.grid_steps,
-                fine_grid_steps: fine.setup.grid_steps,
-                uv_err: uv_error(&truth, &fine, texels, MARGIN),
-            });
-            for &method in &sweep.methods {
-                for steps in sweep.settings(method) {
-                    done += 1;
-                    // Each method on the path the choice gives it (`auto` may draw those that do not
-                    // march forward; each case's record names its path).
-                    let case_view = view(sweep, method, steps, elevation, choice.path_of(method));
-                    // The reference row is the truth compared with itself: a check that the
-                    // error pipeline reads zero where nothing differs.
-                    let (times, probe, shaded) = if method == ShadingMethod::Reference {
-                        (truth_times.clone(), truth.clone(), truth_shaded.clone())
-                    } else {
-                        let (times, probe) = timed(&mut prober, &case_view, sweep)?;
-                        // What the raster pass kept, as the frames ran it (a device without
-                        // primitive_index keeps the G-buffer when the visibility buffer was
-                        // asked for; the reference always draws forward).
-                        machine.attributes = machine
-                            .attributes
-                            .or_else(|| probe.setup.attributes.clone());
-                        let shaded = prober.shaded(&case_view)?;
-                        (times, probe, shaded)
-                    };
-                    let uv = uv_error(&probe, &truth, texels, MARGIN);
-                    let ImageError {
-                        flip_mean,
-                        flip_p95,
-                        psnr,
-                        map,
-                    } = image_error(&truth_shaded, &shaded);
-                    let last_setting = sweep.settings(method).last() == Some(&steps);
-                    if elevation == heat_elevation
-                        && last_setting
-                        && method != ShadingMethod::Reference
-                    {
-                        let stem = std::path::Path::new(&name)
-                            .file_stem()
-                            .map_or_else(|| "map".to_owned(), |s| s.to_string_lossy().into_owned());
-                        flip_maps
-                            .push((format!("flip-{stem}-{}-{elevation}.png", method.id()), map));
-                    }
-                    let loops = StepStats::of(&prober.steps(&case_view)?);
-                    let case = Case {
-                        method: method.id().to_owned(),
-                        steps,
-                        elevation,
-                        azimuth: AZIMUTH,
-                        height_map: name.clone(),
-                        gpu_ms_median: quantile(&times.times, 0.5),
-                        gpu_ms_p5: quantile(&times.times, 0.05),
-                        gpu_ms_p95: quantile(&times.times, 0.95),
-                        gpu_pass_ms_median: times.passes.clone(),
-                        uv_err_median: uv.map(|s| s.median),
-                        uv_err_p95: uv.map(|s| s.p95),
-                        uv_err_max: uv.map(|s| s.max),
-                        uv_err_pixels: uv.map_or(0, |s| s.count),
-                        flip_mean,
-                        flip_p95,
-                        psnr,
-                        steps_mean: loops.map(|s| s.mean),
-                        steps_p95: loops.map(|s| s.p95),
-                    };
-                    // `suspend` rather than `println`: the latter is dropped when the bar is hidden.
-                    bar.suspend(|| eprintln!(
-                        "[{done}/{total}] {} {} {elevation}° {name}: {} ms ({}), UV error median {} texels, FLIP {:.4}",
-                        case.method,
-                        steps.map_or_else(|| "-".to_owned(), |n| n.to_string()),
-                        report::fmt(case.gpu_ms_median, 3),
-                        report::pass_list(&case.gpu_pass_ms_median),
-                        report::fmt(case.uv_err_median, 3),
-                        case.flip_mean,
-                    ));
-                    bar.inc(1);
-                    cases.push(case);
-                }
-            }
+            run.elevation(elevation, &mut gathered)?;
         }
     }
-    bar.finish_and_clear();
-    Ok(Results {
-        machine,
-        reference_convergence: convergence,
-        cases,
-        flip_maps,
-    })
-}
-
-/// Runs `relief bench`.
-pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
-    let mut sweep = Sweep::from_args(args)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    let inputs: Vec<&Path> = sweep.heights.iter().map(|h| h.path.as_path()).collect();
-    let outputs = ["results.csv", "results.json", "report.md"].map(|n| args.out.join(n));
-    for output in &outputs {
-        crate::cli::output::ensure_not_an_input(output, &inputs)?;
-    }
-    let gpu = GpuContext::headless()?;
-    let path = args.path.resolve(&gpu)?;
-    sweep.attributes = path.attributes_or(sweep.attributes);
-    let results = measure(&sweep, gpu, &path)?;
-    let mut plots = plot::write_all(&results, &args.out)?;
-    for (name, image) in &results.flip_maps {
-        crate::cli::output::save_image(
-            &image::DynamicImage::ImageRgb8(image.clone()),
-            &args.out.join(name),
-            image::ImageFormat::Png,
-        )?;
-        plots.push(name.clone());
-    }
-    report::write_all(&results, &args.out, &plots)?;
-    crate::cli::output::print(&format!(
-        "{} cases on {}: {}, {}, {}{}\n",
-        results.cases.len(),
-        results.machine.adapter,
-        outputs[0].display(),
-        outputs[1].display(),
-        outputs[2].display(),
-        plots
-            .iter()
-            .map(|p| format!(", {}", args.out.join(p).display()))
-            .collect::<String>(),
-    ))
+    Ok(gathered.results)
 }
 
 #[cfg(test)]

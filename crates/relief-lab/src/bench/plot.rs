@@ -11,6 +11,7 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use relief_material::ShadingMethod;
@@ -66,7 +67,7 @@ fn light(colour: RGBColor) -> RGBColor {
 
 /// Registers the plots' font with plotters, once per process; later calls return the first
 /// call's outcome.
-fn register_font() -> anyhow::Result<()> {
+fn register_font() -> Result<(), String> {
     static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
     REGISTERED
         .get_or_init(|| {
@@ -78,7 +79,6 @@ fn register_font() -> anyhow::Result<()> {
             .map_err(|_| "the bundled font Ubuntu Light does not parse".to_owned())
         })
         .clone()
-        .map_err(anyhow::Error::msg)
 }
 
 /// The cases on the Pareto front of `points` (x: ms, y: error): none other is both faster and
@@ -144,35 +144,183 @@ fn place(at: (i32, i32), size: (i32, i32), bounds: Rect, taken: &[Rect]) -> Opti
     })
 }
 
-/// The plot of one view's `cases`: title, axes, one line per method, the step counts beside its
-/// points, the Pareto front and a legend.
-fn draw(cases: &[&Case], machine: &Machine) -> anyhow::Result<image::RgbImage> {
-    register_font()?;
-    let point = |c: &Case| Some((c.gpu_ms_median?, c.uv_err_median?.max(FLOOR)));
-    let all: Vec<(f64, f64)> = cases.iter().filter_map(|c| point(c)).collect();
-    anyhow::ensure!(!all.is_empty(), "nothing to plot");
-    let x_max = all.iter().map(|p| p.0).fold(0.0, f64::max) * 1.1 + 1e-6;
-    let y_max = all.iter().map(|p| p.1).fold(FLOOR, f64::max) * 2.0;
-    let y_min = FLOOR * 0.5;
-    let plotting = |e: DrawingAreaErrorKind<_>| anyhow::anyhow!("drawing the plot: {e}");
-    let font = |size: f64, colour: RGBColor| (FAMILY, size).into_font().color(&colour);
+/// A drawing error as the plot's error message.
+fn plotting<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {
+    format!("drawing the plot: {e}")
+}
 
+/// The plots' text style at `size` in `colour`.
+fn font(size: f64, colour: RGBColor) -> TextStyle<'static> {
+    (FAMILY, size).into_font().color(&colour)
+}
+
+/// The methods with a point to plot: the table's in its order, then ids this build does not know.
+fn methods_of<'a>(cases: &[&'a Case]) -> Vec<&'a str> {
+    let plotted = |c: &Case| c.gpu_ms_median.is_some() && c.uv_err_median.is_some();
     let mut methods: Vec<&str> = Vec::new();
     for m in ShadingMethod::ALL {
-        if cases
-            .iter()
-            .any(|c| c.method == m.id() && point(c).is_some())
-        {
+        if cases.iter().any(|c| c.method == m.id() && plotted(c)) {
             methods.push(m.id());
         }
     }
     // Cases of methods this build does not know (a results file from another version) still
     // get a line, after the known ones.
     for c in cases {
-        if !methods.contains(&c.method.as_str()) && point(c).is_some() {
+        if !methods.contains(&c.method.as_str()) && plotted(c) {
             methods.push(&c.method);
         }
     }
+    methods
+}
+
+/// The title band: the view, the adapter, and how it was measured.
+fn draw_header<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    cases: &[&Case],
+    machine: &Machine,
+) -> Result<(), String> {
+    let map = cases.first().map_or("", |c| c.height_map.as_str());
+    let elevation = cases.first().map_or(0.0, |c| c.elevation);
+    root.draw_text(
+        &format!("{map} at {elevation}°: GPU time against error"),
+        &font(24.0, TEXT),
+        (20, 10),
+    )
+    .map_err(plotting)?;
+    // The adapter's name is long (it carries the driver): a line of its own.
+    for (line, y) in [
+        (machine.adapter.clone(), 40),
+        (
+            format!(
+                "{} path, {}×{} probe, median of {} frames after {} warm-up, {}",
+                machine.path_label(),
+                machine.width,
+                machine.height,
+                machine.frames,
+                machine.warmup,
+                machine.date
+            ),
+            60,
+        ),
+    ] {
+        root.draw_text(&line, &font(16.0, DIM_TEXT), (20, y))
+            .map_err(plotting)?;
+    }
+    Ok(())
+}
+
+/// The step counts beside each line's points, placed clear of `taken` (the points and the
+/// front's rings) within `bounds`: the line ends' labels first (they must show), the middle
+/// ones only where they fit. `coord` maps a point to its pixel.
+fn draw_step_labels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    lines: &[Line],
+    bounds: Rect,
+    mut taken: Vec<Rect>,
+    coord: &dyn Fn(&(f64, f64)) -> (i32, i32),
+) -> Result<(), String> {
+    let label_font = font(15.0, TEXT);
+    for ends in [true, false] {
+        for (method, points) in lines {
+            let last = points.len().saturating_sub(1);
+            for (i, (steps, p)) in points.iter().enumerate() {
+                let Some(steps) = steps else { continue };
+                if (i == 0 || i == last) != ends {
+                    continue;
+                }
+                let text = steps.to_string();
+                let (w, h) = root
+                    .estimate_text_size(&text, &label_font)
+                    .map_err(plotting)?;
+                let at = coord(p);
+                let size = (w as i32 + 2, h as i32 + 2);
+                let spot = place(at, size, bounds, &taken).or_else(|| {
+                    ends.then_some((
+                        at.0 + 8,
+                        at.1 - size.1 / 2,
+                        at.0 + 8 + size.0,
+                        at.1 + size.1 / 2,
+                    ))
+                });
+                let Some(spot) = spot else { continue };
+                taken.push(spot);
+                // On a patch of background, so that no line runs through the digits.
+                root.draw(&Rectangle::new(
+                    [(spot.0, spot.1), (spot.2, spot.3)],
+                    BACKGROUND.filled(),
+                ))
+                .map_err(plotting)?;
+                root.draw_text(
+                    &text,
+                    &font(15.0, light(colour(method))),
+                    (spot.0 + 1, spot.1 + 1),
+                )
+                .map_err(plotting)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The legend: one swatch per method, the front's ring, and what the numbers are.
+fn draw_legend<DB: DrawingBackend>(
+    legend_area: &DrawingArea<DB, Shift>,
+    methods: &[&str],
+) -> Result<(), String> {
+    let mut y = 24;
+    legend_area
+        .draw_text("method", &font(18.0, TEXT), (12, y))
+        .map_err(plotting)?;
+    y += 30;
+    for &method in methods {
+        let style = colour(method);
+        legend_area
+            .draw(&PathElement::new(
+                vec![(12, y + 9), (40, y + 9)],
+                style.stroke_width(2),
+            ))
+            .map_err(plotting)?;
+        legend_area
+            .draw(&Circle::new((26, y + 9), 5, style.filled()))
+            .map_err(plotting)?;
+        legend_area
+            .draw_text(method, &font(17.0, TEXT), (50, y))
+            .map_err(plotting)?;
+        y += 26;
+    }
+    legend_area
+        .draw(&Circle::new((26, y + 9), 9, WHITE.stroke_width(2)))
+        .map_err(plotting)?;
+    legend_area
+        .draw_text("Pareto front", &font(17.0, TEXT), (50, y))
+        .map_err(plotting)?;
+    y += 40;
+    for line in [
+        "numbers beside points:",
+        "step counts (layers",
+        "or cone steps)",
+    ] {
+        legend_area
+            .draw_text(line, &font(15.0, DIM_TEXT), (12, y))
+            .map_err(plotting)?;
+        y += 20;
+    }
+    Ok(())
+}
+
+/// The plot of one view's `cases`: title, axes, one line per method, the step counts beside its
+/// points, the Pareto front and a legend.
+fn draw(cases: &[&Case], machine: &Machine) -> Result<image::RgbImage, String> {
+    register_font()?;
+    let point = |c: &Case| Some((c.gpu_ms_median?, c.uv_err_median?.max(FLOOR)));
+    let all: Vec<(f64, f64)> = cases.iter().filter_map(|c| point(c)).collect();
+    if all.is_empty() {
+        return Err("nothing to plot".to_owned());
+    }
+    let x_max = all.iter().map(|p| p.0).fold(0.0, f64::max) * 1.1 + 1e-6;
+    let y_max = all.iter().map(|p| p.1).fold(FLOOR, f64::max) * 2.0;
+    let y_min = FLOOR * 0.5;
+    let methods = methods_of(cases);
 
     // Drawn into memory and encoded with the project's `image` crate: plotters' own file output
     // would pull in a second version of it.
@@ -181,33 +329,7 @@ fn draw(cases: &[&Case], machine: &Machine) -> anyhow::Result<image::RgbImage> {
     {
         let root = BitMapBackend::with_buffer(&mut buffer, (width, height)).into_drawing_area();
         root.fill(&BACKGROUND).map_err(plotting)?;
-        let map = cases.first().map_or("", |c| c.height_map.as_str());
-        let elevation = cases.first().map_or(0.0, |c| c.elevation);
-        root.draw_text(
-            &format!("{map} at {elevation}°: GPU time against error"),
-            &font(24.0, TEXT),
-            (20, 10),
-        )
-        .map_err(plotting)?;
-        // The adapter's name is long (it carries the driver): a line of its own.
-        for (line, y) in [
-            (machine.adapter.clone(), 40),
-            (
-                format!(
-                    "{} path, {}×{} probe, median of {} frames after {} warm-up, {}",
-                    machine.path_label(),
-                    machine.width,
-                    machine.height,
-                    machine.frames,
-                    machine.warmup,
-                    machine.date
-                ),
-                60,
-            ),
-        ] {
-            root.draw_text(&line, &font(16.0, DIM_TEXT), (20, y))
-                .map_err(plotting)?;
-        }
+        draw_header(&root, cases, machine)?;
 
         let (_, body) = root.split_vertically(HEADER);
         let (chart_area, legend_area) = body.split_horizontally(width - LEGEND);
@@ -258,8 +380,7 @@ fn draw(cases: &[&Case], machine: &Machine) -> anyhow::Result<image::RgbImage> {
             )
             .map_err(plotting)?;
 
-        // Each method's points, by steps; the line ends' labels are placed first (they must
-        // show), the middle ones only where they fit.
+        // Each method's points, by steps.
         let mut lines: Vec<Line> = Vec::new();
         for &method in &methods {
             let mut points: Vec<(Option<u32>, (f64, f64))> = cases
@@ -297,94 +418,27 @@ fn draw(cases: &[&Case], machine: &Machine) -> anyhow::Result<image::RgbImage> {
             let (x, y) = chart.backend_coord(&p);
             taken.push((x - r, y - r, x + r, y + r));
         }
-        let label_font = font(15.0, TEXT);
-        for ends in [true, false] {
-            for (method, points) in &lines {
-                let last = points.len().saturating_sub(1);
-                for (i, (steps, p)) in points.iter().enumerate() {
-                    let Some(steps) = steps else { continue };
-                    if (i == 0 || i == last) != ends {
-                        continue;
-                    }
-                    let text = steps.to_string();
-                    let (w, h) = root
-                        .estimate_text_size(&text, &label_font)
-                        .map_err(plotting)?;
-                    let at = chart.backend_coord(p);
-                    let size = (w as i32 + 2, h as i32 + 2);
-                    let spot = place(at, size, bounds, &taken).or_else(|| {
-                        ends.then_some((
-                            at.0 + 8,
-                            at.1 - size.1 / 2,
-                            at.0 + 8 + size.0,
-                            at.1 + size.1 / 2,
-                        ))
-                    });
-                    let Some(spot) = spot else { continue };
-                    taken.push(spot);
-                    // On a patch of background, so that no line runs through the digits.
-                    root.draw(&Rectangle::new(
-                        [(spot.0, spot.1), (spot.2, spot.3)],
-                        BACKGROUND.filled(),
-                    ))
-                    .map_err(plotting)?;
-                    root.draw_text(
-                        &text,
-                        &font(15.0, light(colour(method))),
-                        (spot.0 + 1, spot.1 + 1),
-                    )
-                    .map_err(plotting)?;
-                }
-            }
-        }
-
-        // The legend: one swatch per method, the front's ring, and what the numbers are.
-        let mut y = 24;
-        legend_area
-            .draw_text("method", &font(18.0, TEXT), (12, y))
-            .map_err(plotting)?;
-        y += 30;
-        for &method in &methods {
-            let style = colour(method);
-            legend_area
-                .draw(&PathElement::new(
-                    vec![(12, y + 9), (40, y + 9)],
-                    style.stroke_width(2),
-                ))
-                .map_err(plotting)?;
-            legend_area
-                .draw(&Circle::new((26, y + 9), 5, style.filled()))
-                .map_err(plotting)?;
-            legend_area
-                .draw_text(method, &font(17.0, TEXT), (50, y))
-                .map_err(plotting)?;
-            y += 26;
-        }
-        legend_area
-            .draw(&Circle::new((26, y + 9), 9, WHITE.stroke_width(2)))
-            .map_err(plotting)?;
-        legend_area
-            .draw_text("Pareto front", &font(17.0, TEXT), (50, y))
-            .map_err(plotting)?;
-        y += 40;
-        for line in [
-            "numbers beside points:",
-            "step counts (layers",
-            "or cone steps)",
-        ] {
-            legend_area
-                .draw_text(line, &font(15.0, DIM_TEXT), (12, y))
-                .map_err(plotting)?;
-            y += 20;
-        }
+        draw_step_labels(&root, &lines, bounds, taken, &|p| chart.backend_coord(p))?;
+        draw_legend(&legend_area, &methods)?;
         root.present().map_err(plotting)?;
     }
     image::RgbImage::from_raw(width, height, buffer)
-        .ok_or_else(|| anyhow::anyhow!("the plot buffer does not match its size"))
+        .ok_or_else(|| "the plot buffer does not match its size".to_owned())
 }
 
-/// Draws one plot per map and elevation into `dir`; returns the file names written.
-pub fn write_all(results: &Results, dir: &Path) -> anyhow::Result<Vec<String>> {
+/// A plot that could not be drawn: its file name and why.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+#[error("{file}: {message}")]
+pub struct PlotError {
+    /// The plot's file name.
+    pub file: String,
+    /// What went wrong.
+    pub message: String,
+}
+
+/// Draws one plot per map and elevation; returns each plot's file name and image.
+pub fn draw_all(results: &Results) -> Result<Vec<(String, image::RgbImage)>, PlotError> {
     let mut views: Vec<(String, f32)> = Vec::new();
     for c in &results.cases {
         if !views
@@ -394,7 +448,7 @@ pub fn write_all(results: &Results, dir: &Path) -> anyhow::Result<Vec<String>> {
             views.push((c.height_map.clone(), c.elevation));
         }
     }
-    let mut names = Vec::new();
+    let mut plots = Vec::new();
     for (map, elevation) in views {
         let cases: Vec<&Case> = results
             .cases
@@ -418,13 +472,13 @@ pub fn write_all(results: &Results, dir: &Path) -> anyhow::Result<Vec<String>> {
                 "_",
             );
         let name = format!("pareto-{stem}-{elevation}.png");
-        let path = dir.join(&name);
-        let image = draw(&cases, &results.machine)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        crate::cli::output::save_image(&image.into(), &path, image::ImageFormat::Png)?;
-        names.push(name);
+        let image = draw(&cases, &results.machine).map_err(|message| PlotError {
+            file: name.clone(),
+            message,
+        })?;
+        plots.push((name, image));
     }
-    Ok(names)
+    Ok(plots)
 }
 
 #[cfg(test)]
