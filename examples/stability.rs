@@ -1,5 +1,5 @@
-//! Runs the stability harness (`relief::lab::stability`) on this machine's adapter and prints the
-//! Markdown tables of `docs/stability.md`: per named hard case, over every height map, method
+//! Runs the stability harness (`relief::lab::stability`) on this machine's adapter and prints
+//! the Markdown tables of `docs/stability.md`: per named hard case, over every height map, method
 //! and effect, the records run, non-finite outputs, the most loop iterations, the records
 //! compared with the f64 reference and the largest difference, and the UV offset against its
 //! bound; then the seeded random records.

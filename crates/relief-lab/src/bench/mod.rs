@@ -53,7 +53,10 @@ pub enum BenchError {
     #[error("{0}: the list is empty")]
     EmptyList(&'static str),
     /// A step setting beyond the shaders' loop bound.
-    #[error("--steps: {steps} is outside 1 to {max} (the shaders' loop bound{})", if *.cones { " for cone steps" } else { "" })]
+    #[error(
+        "--steps: {steps} is outside 1 to {max} (the shaders' loop bound{})",
+        if *.cones { " for cone steps" } else { "" }
+    )]
     StepsOutOfRange {
         /// The setting.
         steps: u32,
