@@ -97,6 +97,33 @@ pub fn resident_kib() -> Option<u64> {
         .and_then(|rest| rest.trim().trim_end_matches("kB").trim().parse().ok())
 }
 
+/// Writes the soak's field of `objects` cubes with `methods` into a fresh folder, opens it in
+/// `app` and selects half the cubes; the folder lives as long as the returned handle.
+fn load_field(
+    app: &mut relief_app::App,
+    objects: u64,
+    methods: &[relief_material::ShadingMethod],
+) -> anyhow::Result<tempfile::TempDir> {
+    let dir = tempfile::Builder::new()
+        .prefix("relief-soak-")
+        .tempdir()
+        .context("creating a folder for the generated scene")?;
+    let scene = super::bench_scene::write_field_scene(dir.path(), objects, methods)?;
+    app.open(&scene).context("loading the soak scene")?;
+    let entities: Vec<_> = app
+        .world
+        .iter()
+        .filter(|entity| entity.has::<relief_app::Renderable>())
+        .map(|entity| entity.entity())
+        .collect();
+    for &entity in entities.iter().step_by(2) {
+        app.world
+            .insert_one(entity, relief_app::Selected)
+            .context("selecting half the cubes")?;
+    }
+    Ok(dir)
+}
+
 /// Runs `relief soak`.
 pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
@@ -117,23 +144,7 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     // A window's setting: blocking readback would make every frame wait for the GPU's times.
     app.renderer.set_timing_readback(TimingReadback::Latest);
-    let dir = tempfile::Builder::new()
-        .prefix("relief-soak-")
-        .tempdir()
-        .context("creating a folder for the generated scene")?;
-    let scene = super::bench_scene::write_field_scene(dir.path(), args.objects, &methods)?;
-    app.open(&scene).context("loading the soak scene")?;
-    let entities: Vec<_> = app
-        .world
-        .iter()
-        .filter(|entity| entity.has::<relief_app::Renderable>())
-        .map(|entity| entity.entity())
-        .collect();
-    for &entity in entities.iter().step_by(2) {
-        app.world
-            .insert_one(entity, relief_app::Selected)
-            .context("selecting half the cubes")?;
-    }
+    let _dir = load_field(&mut app, args.objects, &methods)?;
     let target = OffscreenTarget::new(&app.gpu, args.size.0, args.size.1)?;
     let started = std::time::Instant::now();
     let sample = |app: &relief_app::App, frame: u64| Sample {

@@ -84,6 +84,52 @@ impl RasterFloor {
     }
 }
 
+/// The pipeline of `pass`: the frame-covering triangle with a depth test and write, and the
+/// pass's fragment entry and colour target where it has one.
+fn pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    pass: FloorPass,
+) -> wgpu::RenderPipeline {
+    let output = pass.output();
+    let targets = output.map(|(_, format)| {
+        [Some(wgpu::ColorTargetState {
+            format,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        })]
+    });
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(pass.id()),
+        layout: None,
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_blit"),
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+            buffers: &[],
+        },
+        primitive: wgpu::PrimitiveState::default(),
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: relief_render::DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: wgpu::StencilState::default(),
+            bias: wgpu::DepthBiasState::default(),
+        }),
+        multisample: wgpu::MultisampleState::default(),
+        fragment: output
+            .zip(targets.as_ref())
+            .map(|((entry, _), targets)| wgpu::FragmentState {
+                module,
+                entry_point: Some(entry),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                targets,
+            }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
 /// Times each [`FloorPass`] over a `size` frame `runs` times (after one untimed frame that pays
 /// for compilation and first touches). `None` where the adapter has no timestamp queries: a
 /// render pass this short cannot be told from submission overhead by the wall clock.
@@ -124,42 +170,7 @@ pub fn raster_floor(
         .iter()
         .map(|&pass| {
             let output = pass.output();
-            let targets = output.map(|(_, format)| {
-                [Some(wgpu::ColorTargetState {
-                    format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })]
-            });
-            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(pass.id()),
-                layout: None,
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_blit"),
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                    buffers: &[],
-                },
-                primitive: wgpu::PrimitiveState::default(),
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: relief_render::DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: wgpu::StencilState::default(),
-                    bias: wgpu::DepthBiasState::default(),
-                }),
-                multisample: wgpu::MultisampleState::default(),
-                fragment: output.zip(targets.as_ref()).map(|((entry, _), targets)| {
-                    wgpu::FragmentState {
-                        module: &module,
-                        entry_point: Some(entry),
-                        compilation_options: wgpu::PipelineCompilationOptions::default(),
-                        targets,
-                    }
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
+            let pipeline = pipeline(device, &module, pass);
             let view = output.map(|(_, format)| target(format, pass.id()));
             (pass, pipeline, view)
         })

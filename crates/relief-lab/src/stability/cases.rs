@@ -145,9 +145,11 @@ fn with(params: impl FnOnce(&mut ParallaxParams)) -> HarnessParams {
     base
 }
 
+/// The UV the named cases start from.
+const BASE_UV: [f32; 2] = [0.3, 0.7];
+
 /// The named hard cases, one factor at a time from the base (45° view at UV (0.3, 0.7)).
 pub fn named_cases() -> Vec<Case> {
-    let base_uv = [0.3, 0.7];
     let mut cases = Vec::new();
     let mut push = |group, name: String, params: HarnessParams, record, conditioned| {
         cases.push(Case {
@@ -158,6 +160,16 @@ pub fn named_cases() -> Vec<Case> {
             conditioned,
         });
     };
+    view_cases(&mut push);
+    frame_cases(&mut push);
+    parameter_cases(&mut push);
+    uv_cases(&mut push);
+    cases
+}
+
+/// Views, from straight down to grazing, back-facing and not a direction at all.
+fn view_cases(push: &mut impl FnMut(&'static str, String, HarnessParams, HarnessRecord, bool)) {
+    let base_uv = BASE_UV;
     // Views: well-conditioned while v.z is above the grazing guard.
     for elevation in [90.0, 45.0, 80.0, 10.0, 89.9] {
         push(
@@ -187,6 +199,11 @@ pub fn named_cases() -> Vec<Case> {
             false,
         );
     }
+}
+
+/// Tangent frames: degenerate, non-finite, scaled, mirrored, back-facing.
+fn frame_cases(push: &mut impl FnMut(&'static str, String, HarnessParams, HarnessRecord, bool)) {
+    let base_uv = BASE_UV;
     // Tangent frames.
     let frames: [(&str, [f32; 4], [f32; 4], bool); 9] = [
         (
@@ -262,6 +279,13 @@ pub fn named_cases() -> Vec<Case> {
     let mut back = record(base_uv, view_at(45.0));
     back.flags[0] = 0;
     push("frame", "back face".to_owned(), base_params(), back, false);
+}
+
+/// Scales, biases, step counts and grazing guards at and beyond their bounds.
+fn parameter_cases(
+    push: &mut impl FnMut(&'static str, String, HarnessParams, HarnessRecord, bool),
+) {
+    let base_uv = BASE_UV;
     // Parameters.
     let scales: [(&str, f32, bool); 9] = [
         ("s = 0", 0.0, true),
@@ -330,6 +354,10 @@ pub fn named_cases() -> Vec<Case> {
             true,
         );
     }
+}
+
+/// UVs: huge, negative, on texel centres and edges, at the ends of the unit square.
+fn uv_cases(push: &mut impl FnMut(&'static str, String, HarnessParams, HarnessRecord, bool)) {
     // UVs.
     let uvs: [(&str, [f32; 2], bool); 6] = [
         ("huge UV 1e7 (a far tiled floor)", [1e7, 1e7], false),
@@ -348,7 +376,6 @@ pub fn named_cases() -> Vec<Case> {
             conditioned,
         );
     }
-    cases
 }
 
 /// A small deterministic generator (SplitMix64): the example and the docs must reproduce the
