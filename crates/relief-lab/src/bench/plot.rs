@@ -109,6 +109,9 @@ fn tick(value: f64) -> String {
 /// One method's points on a plot, by step setting: its id and `(steps, (ms, error))`.
 type Line<'a> = (&'a str, Vec<(Option<u32>, (f64, f64))>);
 
+/// Where a chart point `(ms, error)` lands in pixels.
+type PixelOf<'a> = dyn Fn(&(f64, f64)) -> (i32, i32) + 'a;
+
 /// A pixel rectangle `(x0, y0, x1, y1)`, for keeping step labels off each other and the points.
 type Rect = (i32, i32, i32, i32);
 
@@ -217,7 +220,7 @@ fn draw_step_labels<DB: DrawingBackend>(
     lines: &[Line],
     bounds: Rect,
     mut taken: Vec<Rect>,
-    coord: &dyn Fn(&(f64, f64)) -> (i32, i32),
+    coord: &PixelOf,
 ) -> Result<(), String> {
     let label_font = font(15.0, TEXT);
     for ends in [true, false] {

@@ -500,7 +500,7 @@ impl Prober {
             },
             None,
         )?;
-        Ok(target.read(&self.gpu)?)
+        target.read(&self.gpu)
     }
 }
 
