@@ -145,9 +145,11 @@ fn with(params: impl FnOnce(&mut ParallaxParams)) -> HarnessParams {
     base
 }
 
+/// The UV the named cases start from.
+const BASE_UV: [f32; 2] = [0.3, 0.7];
+
 /// The named hard cases, one factor at a time from the base (45° view at UV (0.3, 0.7)).
 pub fn named_cases() -> Vec<Case> {
-    let base_uv = [0.3, 0.7];
     let mut cases = Vec::new();
     let mut push = |group, name: String, params: HarnessParams, record, conditioned| {
         cases.push(Case {
@@ -158,6 +160,16 @@ pub fn named_cases() -> Vec<Case> {
             conditioned,
         });
     };
+    view_cases(&mut push);
+    frame_cases(&mut push);
+    parameter_cases(&mut push);
+    uv_cases(&mut push);
+    cases
+}
+
+/// Views, from straight down to grazing, back-facing and not a direction at all.
+fn view_cases(push: &mut impl FnMut(&'static str, String, HarnessParams, HarnessRecord, bool)) {
+    let base_uv = BASE_UV;
     // Views: well-conditioned while v.z is above the grazing guard.
     for elevation in [90.0, 45.0, 80.0, 10.0, 89.9] {
         push(
@@ -187,6 +199,11 @@ pub fn named_cases() -> Vec<Case> {
             false,
         );
     }
+}
+
+/// Tangent frames: degenerate, non-finite, scaled, mirrored, back-facing.
+fn frame_cases(push: &mut impl FnMut(&'static str, String, HarnessParams, HarnessRecord, bool)) {
+    let base_uv = BASE_UV;
     // Tangent frames.
     let frames: [(&str, [f32; 4], [f32; 4], bool); 9] = [
         (
@@ -262,6 +279,13 @@ pub fn named_cases() -> Vec<Case> {
     let mut back = record(base_uv, view_at(45.0));
     back.flags[0] = 0;
     push("frame", "back face".to_owned(), base_params(), back, false);
+}
+
+/// Scales, biases, step counts and grazing guards at and beyond their bounds.
+fn parameter_cases(
+    push: &mut impl FnMut(&'static str, String, HarnessParams, HarnessRecord, bool),
+) {
+    let base_uv = BASE_UV;
     // Parameters.
     let scales: [(&str, f32, bool); 9] = [
         ("s = 0", 0.0, true),
@@ -330,6 +354,10 @@ pub fn named_cases() -> Vec<Case> {
             true,
         );
     }
+}
+
+/// UVs: huge, negative, on texel centres and edges, at the ends of the unit square.
+fn uv_cases(push: &mut impl FnMut(&'static str, String, HarnessParams, HarnessRecord, bool)) {
     // UVs.
     let uvs: [(&str, [f32; 2], bool); 6] = [
         ("huge UV 1e7 (a far tiled floor)", [1e7, 1e7], false),
@@ -348,7 +376,6 @@ pub fn named_cases() -> Vec<Case> {
             conditioned,
         );
     }
-    cases
 }
 
 /// A small deterministic generator (SplitMix64): the example and the docs must reproduce the
@@ -410,25 +437,25 @@ pub fn random_records(seed: u64, n: usize) -> Vec<HarnessRecord> {
         .collect()
 }
 
-/// The most loop iterations a method's hit may report (its compile-time bounds).
+/// The most loop iterations a method's hit may report: its row's loop bound and refinements
+/// with every count at the shader's compile-time bound, so no parameters can exceed it.
 pub fn loop_bound(method: relief_material::ShadingMethod) -> u32 {
-    use relief_material::ShadingMethod as M;
-    match method {
-        M::Flat | M::NormalMapped | M::Reference => 0,
-        M::ParallaxOffset => 1,
-        M::Steep | M::Occlusion => MAX_LAYERS + 1,
-        M::Relief => MAX_LAYERS + 1 + MAX_REFINE_STEPS,
-        M::Cone => MAX_CONE_STEPS,
-        M::ConeRelief => MAX_CONE_STEPS + MAX_REFINE_STEPS,
-    }
+    let most = ParallaxParams {
+        max_layers: MAX_LAYERS,
+        min_layers: MAX_LAYERS,
+        cone_steps: MAX_CONE_STEPS,
+        refine_steps: MAX_REFINE_STEPS,
+        ..ParallaxParams::default()
+    };
+    let row = relief_render::method::spec(method);
+    row.loop_bound(&most) + row.refine_steps(&most)
 }
 
 /// The largest UV offset a method may produce for `params` (UV units): offset limiting moves at
 /// most `max(|b|, |s + b|)` (the largest `|s·h + b|`), marching methods that over the grazing
 /// guard's `v.z`, with non-finite `s` and `b` read as 0 and the guard clamped to `[1e-3, 1]` as
-/// the shader does.
+/// the shader does. Which of the three a method is comes from its row.
 pub fn offset_bound(method: relief_material::ShadingMethod, params: &HarnessParams) -> f64 {
-    use relief_material::ShadingMethod as M;
     // The shader reads non-finite s and b as 0 and clamps them to ±1000 UV units.
     let finite = |v: f32| {
         if v.is_finite() {
@@ -437,17 +464,20 @@ pub fn offset_bound(method: relief_material::ShadingMethod, params: &HarnessPara
             0.0
         }
     };
+    let row = relief_render::method::spec(method);
     let scale = finite(params.params.scale);
-    let bias = finite(relief_render::method::spec(method).bias(&params.params));
+    let bias = finite(row.bias(&params.params));
     let reach = bias.abs().max((scale + bias).abs());
     let guard = if params.min_view_cos.is_finite() {
         f64::from(params.min_view_cos).clamp(1e-3, 1.0)
     } else {
         f64::from(MIN_VIEW_COS)
     };
-    match method {
-        M::Flat | M::NormalMapped | M::Reference => 0.0,
-        M::ParallaxOffset => reach,
-        M::Steep | M::Occlusion | M::Relief | M::Cone | M::ConeRelief => reach / guard,
+    if !row.offsets_uv() {
+        0.0
+    } else if row.marches() {
+        reach / guard
+    } else {
+        reach
     }
 }
