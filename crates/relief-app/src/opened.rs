@@ -1,0 +1,88 @@
+//! What opening a file takes and gives: the kinds of file the app opens, told by the
+//! extension, and the report of what was opened. The loaders, the app and the window all speak
+//! these types; this module knows nothing of how a file is read or drawn.
+
+use std::path::{Path, PathBuf};
+
+use relief_material::ShadingMethod;
+use relief_mesh::MeshReport;
+
+use crate::AppError;
+
+/// What [`App::open`] opened.
+#[derive(Clone, Debug)]
+pub enum Opened {
+    /// A scene file.
+    Scene(SceneReport),
+    /// An OBJ file.
+    Obj(Box<MeshReport>),
+}
+
+/// The kinds of file [`App::open`] takes, told by the extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileKind {
+    /// `.toml`: a scene file (`docs/scenes.md`).
+    Scene,
+    /// `.obj`: an OBJ file with its MTL materials.
+    Obj,
+}
+
+impl FileKind {
+    /// What the error for any other file says is accepted.
+    pub const ACCEPTED: &'static str = "a scene file (.toml) or an OBJ file (.obj)";
+
+    /// The kind of `path` by its extension (any case), or an error naming the file and what is
+    /// accepted.
+    pub fn of(path: &Path) -> Result<Self, AppError> {
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match extension.as_deref() {
+            Some("toml") => Ok(Self::Scene),
+            Some("obj") => Ok(Self::Obj),
+            _ => Err(AppError::Unsupported {
+                path: path.to_owned(),
+                accepted: Self::ACCEPTED,
+            }),
+        }
+    }
+}
+
+/// Every file an OBJ load read or looked for: the OBJ, its MTL libraries and their textures.
+pub(crate) fn obj_files(report: &MeshReport) -> Vec<PathBuf> {
+    let mut files = vec![report.file.clone()];
+    files.extend(report.mtl_files.iter().cloned());
+    for material in &report.materials {
+        for texture in [
+            &material.albedo_map,
+            &material.normal_map,
+            &material.height_map,
+        ]
+        .into_iter()
+        .flatten()
+        {
+            files.push(texture.path.clone());
+        }
+    }
+    files
+}
+
+/// What [`App::load_scene`] built.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneReport {
+    /// Objects in the file.
+    pub objects: usize,
+    /// Entities spawned (one per object, instance and OBJ submesh).
+    pub draws: usize,
+    /// Distinct methods the scene's objects start with.
+    pub methods: Vec<ShadingMethod>,
+    /// Materials whose parameters or effects the scene sets (they ignore the global settings).
+    pub scene_owned_materials: usize,
+    /// Things the file asks for that are not drawn as written.
+    pub warnings: Vec<String>,
+    /// Every file the scene was built from or looked for: the scene file, its OBJs, their MTL
+    /// libraries and textures, and the bundled rock's textures when a shape uses them (what hot
+    /// reload watches).
+    pub files: Vec<PathBuf>,
+}
