@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
 use relief_material::{MaterialTextures, ShadingMethod, TextureSlot};
-use relief_render::method::spec;
+use relief_render::method::{Param, spec};
 use serde::Deserialize;
 
 /// The bundled table: `relief bench --out DIR` on lavapipe (see `docs/scenes.md` to regenerate).
@@ -131,6 +131,16 @@ impl Runnable {
             TextureSlot::Height | TextureSlot::Cone => self.height,
         })
     }
+}
+
+/// The parameter the table's `steps` column sets for `method`: the one its row's loop bound
+/// reads ([`relief_render::method::MethodSpec::loop_bound`]: cone steps where the row has them,
+/// else the layer count); `None` where the row has no loop parameter.
+pub fn step_param(method: ShadingMethod) -> Option<Param> {
+    let row = spec(method);
+    [Param::ConeSteps, Param::MaxLayers]
+        .into_iter()
+        .find(|param| row.params.contains(param))
 }
 
 /// The method chosen for an object.
@@ -510,6 +520,27 @@ pub fn view_of(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_table_steps_set_the_parameter_the_row_loop_bound_reads() {
+        let defaults = relief_material::ParallaxParams::default();
+        for &method in ShadingMethod::ALL {
+            let row = spec(method);
+            let mut params = defaults;
+            match step_param(method) {
+                Some(Param::ConeSteps) => params.cone_steps = 5,
+                Some(_) => params = params.with_steps(5),
+                None => {}
+            }
+            let moved = row.loop_bound(&params) != row.loop_bound(&defaults);
+            assert_eq!(
+                moved,
+                step_param(method).is_some(),
+                "{}: the table's steps must move its loop bound exactly when it has a step parameter",
+                method.id()
+            );
+        }
+    }
 
     fn table() -> MethodTable {
         MethodTable::bundled().expect("the bundled table parses")

@@ -1,21 +1,34 @@
 //! The app: an ECS world (`hecs`), the systems that run each frame, the window with its egui
 //! overlay, and headless rendering to PNG.
 //!
-//! It owns the loop input → update → extract → render and the glue between crates: key-map
-//! actions become [`Settings`] changes, components become a [`relief_render::FrameScene`]. It
-//! must not know how meshes are parsed, how textures are encoded, how passes are ordered or
-//! which shader entry point a method uses; those belong to `relief-mesh`, `relief-material`,
-//! `relief-graph` and `relief-render`.
+//! It owns the frame loop input → update → extract → render ([`systems`]), loading files in a
+//! CPU half that may run on a worker thread ([`load`], reporting through [`progress`]) and a GPU
+//! half that swaps the scene in all or nothing ([`App::commit`]), the scene-file format
+//! ([`scene_file`]), `method = "auto"` ([`auto_method`]), picking, hot reload and the render
+//! plan. It is the glue between crates: key-map actions become [`Settings`] changes, components
+//! become a [`relief_render::FrameScene`].
+//!
+//! It must never know how meshes are parsed, how textures are encoded, how passes are ordered
+//! or which shader entry point a method uses; those belong to `relief-mesh`,
+//! `relief-material`, `relief-graph` and `relief-render`. Per-method figures (textures,
+//! parameters, loop bounds) come from the method's row in `relief_render::method`.
+//!
+//! Modules import one way: the leaves ([`components`], [`progress`], the file kinds and
+//! reports, [`scene_file`], [`auto_method`]) know nothing of the app; the loaders know the
+//! leaves; the app knows the loaders; the window, headless runs, the plan and hot reload know
+//! the app.
 
 mod app;
 pub mod auto_method;
 pub mod components;
 pub mod headless;
+mod keymap;
 pub mod load;
+mod opened;
 pub mod overlay;
 pub mod pick;
 pub mod plan;
-mod precompile;
+pub mod progress;
 pub mod scene_file;
 pub mod scenes;
 mod settings;
@@ -25,8 +38,10 @@ pub mod window;
 
 use std::path::PathBuf;
 
-pub use app::{App, DEFAULT_KEYMAP, FileKind, Opened, SceneReport, load_keymap};
+pub use app::App;
 pub use components::{Light, OrbitCamera, Renderable, Selected, Shading, Spin, Transform};
+pub use keymap::{DEFAULT_KEYMAP, load_keymap};
+pub use opened::{FileKind, Opened, SceneReport};
 pub use settings::Settings;
 
 /// Everything that can stop the app from starting or drawing.

@@ -9,7 +9,7 @@ use relief_mesh::MeshReport;
 
 use crate::AppError;
 
-/// What [`App::open`] opened.
+/// What [`App::open`](crate::App::open) opened.
 #[derive(Clone, Debug)]
 pub enum Opened {
     /// A scene file.
@@ -18,7 +18,7 @@ pub enum Opened {
     Obj(Box<MeshReport>),
 }
 
-/// The kinds of file [`App::open`] takes, told by the extension.
+/// The kinds of file [`App::open`](crate::App::open) takes, told by the extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FileKind {
     /// `.toml`: a scene file (`docs/scenes.md`).
@@ -68,7 +68,7 @@ pub(crate) fn obj_files(report: &MeshReport) -> Vec<PathBuf> {
     files
 }
 
-/// What [`App::load_scene`] built.
+/// What [`App::load_scene`](crate::App::load_scene) built.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SceneReport {
     /// Objects in the file.

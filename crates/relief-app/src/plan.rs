@@ -289,7 +289,7 @@ pub fn build(
         });
     }
 
-    // Every variant a method key can switch to was compiled at load (issue 8).
+    // Every variant a method key can switch to was compiled at load.
     let draws: Vec<_> = app
         .world
         .query::<&crate::Renderable>()

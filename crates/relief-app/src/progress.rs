@@ -174,4 +174,3 @@ pub fn mesh_stage_span(stage: relief_mesh::LoadStage) -> (f32, f32) {
         relief_mesh::LoadStage::Tangents => (0.32, 1.0),
     }
 }
-

@@ -10,6 +10,7 @@ use relief_render::{GpuContext, MaterialId, Renderer, Specular};
 
 use crate::AppError;
 use crate::components::{Light, OrbitCamera, Renderable, Shading, Spin, Transform};
+use crate::progress::{ProgressSink, Stage, mesh_stage_span};
 use crate::settings::Settings;
 
 /// The files the demo cube uses, under the `assets/` folder.
@@ -148,7 +149,7 @@ pub fn spawn_obj_scene(
         path,
         settings.parallax,
         &mut cache,
-        &mut crate::load::ProgressSink::silent(),
+        &mut ProgressSink::silent(),
     )?;
     Ok(spawn_prepared_obj(world, renderer, gpu, prepared, settings))
 }
@@ -230,13 +231,12 @@ pub fn prepare_obj(
     path: &Path,
     parallax: ParallaxParams,
     cache: &mut relief_material::TextureCache,
-    progress: &mut crate::load::ProgressSink<'_>,
+    progress: &mut ProgressSink<'_>,
 ) -> Result<PreparedObj, AppError> {
-    use crate::load::Stage;
     progress.check()?;
     let mut scene = progress.within(0.0, MESH_SHARE, |sink| {
         relief_mesh::load_obj_with_progress(path, &LoadOptions::default(), &mut |p| {
-            let (lo, hi) = crate::load::mesh_stage_span(p.stage);
+            let (lo, hi) = mesh_stage_span(p.stage);
             sink.report(
                 path,
                 Stage::Mesh(p.stage),

@@ -1,4 +1,9 @@
-//! The systems of one frame, run in this order: input → update → extract (→ render).
+//! The systems of one frame and their order: input → update → extract → render.
+//!
+//! [`update_stage`] runs the input system, the method system (a method a key, a click or the
+//! overlay asked for) and the update system; [`extract_stage`] runs the auto-method system and
+//! then the extract system, whose [`FrameScene`] the renderer draws. Each system runs once a
+//! frame, in this order; the app calls the two stages and nothing else.
 
 use glam::{Quat, Vec3};
 use hecs::World;
@@ -60,7 +65,29 @@ const ORBIT_RADIANS_PER_PIXEL: f32 = 0.008;
 /// Zoom factor per wheel line.
 const ZOOM_PER_LINE: f32 = 0.9;
 
-/// Turns this frame's actions into setting changes and camera moves.
+/// The first half of a frame, for a frame `dt` seconds long: this frame's input, then the
+/// method it asked for (or the overlay did in the frame before), then animation.
+pub fn update_stage(world: &mut World, input: &InputState, settings: &mut Settings, dt: f32) {
+    input_system(world, input, settings);
+    method_system(world, settings);
+    update_system(world, settings, dt);
+}
+
+/// The second half before drawing, for a target `height_px` pixels tall: the auto-method
+/// choices (they set the methods and step counts extract copies), then the extract.
+pub fn extract_stage(
+    world: &mut World,
+    renderer: &mut relief_render::Renderer,
+    gpu: &relief_render::GpuContext,
+    settings: &Settings,
+    height_px: u32,
+) -> FrameScene {
+    auto_method_system(world, renderer, gpu, height_px);
+    extract_system(world, settings)
+}
+
+/// Turns this frame's actions into setting changes (a requested method among them, which
+/// [`method_system`] applies) and camera moves.
 pub fn input_system(world: &mut World, input: &InputState, settings: &mut Settings) {
     for &method in ShadingMethod::ALL {
         if input.just_pressed(&format!("{}{}", actions::SHADING_PREFIX, method.id())) {
@@ -101,7 +128,6 @@ pub fn input_system(world: &mut World, input: &InputState, settings: &mut Settin
                 .clamp(OrbitCamera::MIN_DISTANCE, OrbitCamera::MAX_DISTANCE);
         }
     }
-    method_system(world, settings);
 }
 
 /// Applies a requested method (a key, a click, the overlay) to the entities the user is looking
@@ -228,10 +254,10 @@ pub fn auto_method_system(
     gpu: &relief_render::GpuContext,
     height_px: u32,
 ) {
-    use crate::auto_method::{AutoQuery, Facings, Runnable, view_of};
+    use crate::auto_method::{AutoQuery, Facings, Runnable, step_param, view_of};
     use crate::components::{AutoChosen, AutoMethod, AutoMethodTable};
     use relief_material::TextureSlot;
-    use relief_render::method::{Param, spec};
+    use relief_render::method::Param;
 
     let Some(orbit) = world.query::<&OrbitCamera>().iter().next().copied() else {
         return;
@@ -300,13 +326,11 @@ pub fn auto_method_system(
                 steps.len() - 1
             }
         };
-        let params = spec(choice.method).params;
-        if let Some(n) = choice.steps {
+        if let (Some(n), Some(param)) = (choice.steps, step_param(choice.method)) {
             let entry = &mut steps[index];
-            if params.contains(&Param::ConeSteps) {
-                entry.2 = entry.2.max(Some(n));
-            } else if params.contains(&Param::MaxLayers) {
-                entry.1 = entry.1.max(Some(n));
+            match param {
+                Param::ConeSteps => entry.2 = entry.2.max(Some(n)),
+                _ => entry.1 = entry.1.max(Some(n)),
             }
         }
     }
@@ -354,6 +378,7 @@ mod tests {
             pressed: true,
         });
         input_system(&mut world, &state, &mut settings);
+        method_system(&mut world, &mut settings);
         let method = |e| world.get::<&Shading>(e).expect("shading").0;
         assert_eq!(method(a), ShadingMethod::Relief, "key 6 is relief mapping");
         assert_eq!(
@@ -433,8 +458,7 @@ mod tests {
             key: KeyCode::Digit2,
             pressed: true,
         });
-        input_system(&mut world, &state, &mut settings);
-        update_system(&mut world, &settings, 0.5);
+        update_stage(&mut world, &state, &mut settings, 0.5);
         let turned = world.get::<&Transform>(entity).expect("transform").rotation;
         assert!(
             (turned.angle_between(Quat::IDENTITY) - 0.5).abs() < 1e-4,
@@ -453,7 +477,7 @@ mod tests {
         // Without a new request the entity keeps its own method, whatever the settings say.
         world.get::<&mut Shading>(entity).expect("shading").0 = ShadingMethod::Relief;
         state.end_frame();
-        input_system(&mut world, &state, &mut settings);
+        update_stage(&mut world, &state, &mut settings, 0.0);
         assert_eq!(
             world.get::<&Shading>(entity).expect("shading").0,
             ShadingMethod::Relief

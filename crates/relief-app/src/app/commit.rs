@@ -1,3 +1,46 @@
+//! The GPU half of opening a file, on the main thread: uploads what the CPU half
+//! ([`crate::load`]) prepared, spawns its entities, light and camera into a fresh world,
+//! compiles the pipelines and swaps the scene in all or nothing.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use relief_material::{Effects, MaterialTextures, ShadingMethod};
+use relief_mesh::Mesh;
+use relief_render::{MaterialId, MeshId, Specular};
+
+use super::App;
+use crate::AppError;
+use crate::components::{AutoMethod, DirectionalLight, Light, OrbitCamera, Renderable, Shading};
+use crate::load::{
+    CPU_SHARE, Content, LoadProgress, Loading, PreparedScene, PreparedSceneFile, ProgressSink,
+    Stage,
+};
+use crate::opened::{FileKind, Opened, SceneReport, obj_files};
+use crate::scene_file::{Overrides, SceneCamera, SceneLight, SceneObject, Source};
+use crate::scenes::{PreparedObj, spawn_prepared_obj, upload_obj};
+
+/// The resources a scene's objects share while it is committed: the prepared shapes and their
+/// uploaded meshes (with each mesh's local bounding sphere), the rock's textures and the one
+/// material the objects that follow the settings share, and the OBJs still to upload.
+struct SceneUploads {
+    shapes: Vec<(String, Mesh)>,
+    shape_meshes: Vec<(String, MeshId, Vec3, f32)>,
+    rock: Option<(MaterialTextures, Effects)>,
+    shared_rock: Option<MaterialId>,
+    /// Per distinct OBJ path: the prepared OBJ, and how many objects still use it.
+    objs: Vec<(PathBuf, PreparedObj, usize)>,
+}
+
+/// One object's geometry on the GPU: (mesh, material, submesh) of each draw, the materials that
+/// take the object's overrides, and its local bounding sphere.
+struct ObjectParts {
+    draws: Vec<(MeshId, MaterialId, Option<usize>)>,
+    materials: Vec<MaterialId>,
+    centre: Vec3,
+    radius: f32,
+}
+
 impl App {
     /// Starts the CPU half of opening `path` as `kind` on a worker thread, with the current
     /// parallax settings; poll it once a frame and [`App::commit`] what it gives.
@@ -27,8 +70,7 @@ impl App {
     /// were. On success the previous scene's meshes and materials are freed; committing the file
     /// shown again (a reload) keeps the user's orbit unless the file's camera changed.
     pub fn commit(&mut self, prepared: PreparedScene) -> Result<Opened, AppError> {
-        let path = prepared.path.clone();
-        let kind = prepared.kind;
+        let (path, kind, content) = prepared.into_parts();
         let reopening = self
             .source
             .as_ref()
@@ -39,7 +81,7 @@ impl App {
         let old_settings = self.settings.clone();
         let old_background = self.background;
         let old_spec = self.camera_spec.take();
-        let loaded = self.commit_into_world(prepared.content).map(|opened| {
+        let loaded = self.commit_into_world(content).map(|opened| {
             let files = match &opened {
                 Opened::Scene(report) => report.files.clone(),
                 Opened::Obj(report) => obj_files(report),
@@ -77,7 +119,7 @@ impl App {
     fn commit_into_world(&mut self, content: Content) -> Result<Opened, AppError> {
         let opened = match content {
             Content::Obj(obj) => {
-                let (materials, report) = crate::scenes::spawn_prepared_obj(
+                let (materials, report) = spawn_prepared_obj(
                     &mut self.world,
                     &mut self.renderer,
                     &self.gpu,
@@ -96,21 +138,18 @@ impl App {
     /// Adds the CPU half of [`App::open`] to the current world, without the all-or-nothing swap
     /// (what [`App::load_scene`] and [`App::load_obj`] do).
     pub(crate) fn add_prepared(&mut self, prepared: PreparedScene) -> Result<Opened, AppError> {
-        self.commit_into_world(prepared.content)
+        self.commit_into_world(prepared.into_parts().2)
     }
 
     /// Spawns a prepared scene file: objects (each OBJ object's meshes and materials uploaded
     /// for it, shapes once per scene, the rock material once for every object that follows the
     /// global settings), the light, the camera and the auto method table.
-    ///
-    /// A material an object sets parameters or effects for is the scene's: it is kept out of
-    /// the list the global settings are applied to each frame, so the override survives.
     fn commit_scene(&mut self, prepared: PreparedSceneFile) -> Result<SceneReport, AppError> {
         let PreparedSceneFile {
             scene,
             shapes,
             rock,
-            mut objs,
+            objs,
             method_table,
             files,
             warnings,
@@ -121,180 +160,216 @@ impl App {
             warnings,
             ..SceneReport::default()
         };
-        let mut shape_meshes: Vec<(String, MeshId, glam::Vec3, f32)> = Vec::new();
-        let mut shared_rock: Option<MaterialId> = None;
+        let mut uploads = SceneUploads {
+            shapes,
+            shape_meshes: Vec::new(),
+            rock,
+            shared_rock: None,
+            objs,
+        };
         // Bounding spheres of every drawn copy, for `camera = "auto"` and the light's reach.
-        let mut spheres: Vec<(glam::Vec3, f32)> = Vec::new();
+        let mut spheres: Vec<(Vec3, f32)> = Vec::new();
         for object in &scene.objects {
-            // An auto object starts normal mapped; its first frame chooses before it is drawn.
-            let method = match object.overrides.auto_budget_px {
-                Some(_) => ShadingMethod::NormalMapped,
-                None => object.overrides.method.unwrap_or(self.settings.method),
-            };
-            if !report.methods.contains(&method) {
-                report.methods.push(method);
-            }
-            let owned = object.overrides.owns_material();
-            // (mesh, material, submesh) parts of the object, its materials that take the
-            // overrides, and its local bounding sphere.
-            let (parts, materials, centre, radius) = match &object.source {
-                Source::Shape(name) => {
-                    let (mesh, centre, radius) = match shape_meshes.iter().find(|m| &m.0 == name) {
-                        Some(&(_, mesh, centre, radius)) => (mesh, centre, radius),
-                        None => {
-                            // Prepared for every shape name the scene uses.
-                            let Some((_, shape)) = shapes.iter().find(|(n, _)| n == name) else {
-                                continue;
-                            };
-                            let bounds = shape.bounds();
-                            let (min, max) =
-                                (glam::Vec3::from(bounds.min), glam::Vec3::from(bounds.max));
-                            let entry = (
-                                self.renderer.add_mesh(&self.gpu, shape),
-                                (min + max) * 0.5,
-                                (max - min).length() * 0.5,
-                            );
-                            shape_meshes.push((name.clone(), entry.0, entry.1, entry.2));
-                            entry
-                        }
-                    };
-                    let material = match shared_rock.filter(|_| !owned) {
-                        Some(material) => material,
-                        None => {
-                            let Some((textures, effects)) = &rock else {
-                                continue;
-                            };
-                            let material = self.renderer.add_material_textures(
-                                &self.gpu,
-                                textures.clone(),
-                                self.settings.parallax,
-                                Specular::default(),
-                            );
-                            self.renderer.set_effects(material, *effects)?;
-                            if !owned {
-                                shared_rock = Some(material);
-                                self.materials.push(material);
-                            }
-                            material
-                        }
-                    };
-                    // The shared material is in the settings' list already; only an owned one
-                    // goes through the override step below.
-                    let materials = if owned { vec![material] } else { Vec::new() };
-                    (vec![(mesh, material, None)], materials, centre, radius)
-                }
-                Source::Obj(file) => {
-                    let Some(at) = objs.iter().position(|(p, _, _)| p == file) else {
-                        continue;
-                    };
-                    // The last object using an OBJ takes it; earlier ones upload a copy (each
-                    // object owns its GPU materials, as overrides may differ).
-                    let obj = if objs[at].2 <= 1 {
-                        objs.swap_remove(at).1
-                    } else {
-                        objs[at].2 -= 1;
-                        objs[at].1.clone()
-                    };
-                    let uploaded =
-                        upload_obj(&mut self.renderer, &self.gpu, obj, self.settings.parallax);
-                    (
-                        uploaded.parts,
-                        uploaded.materials,
-                        uploaded.centre,
-                        uploaded.radius,
-                    )
-                }
-            };
-            for &material in &materials {
-                if owned {
-                    let overrides = &object.overrides;
-                    let mut params = self.settings.parallax;
-                    if let Some(scale) = overrides.scale {
-                        params.scale = scale;
-                    }
-                    if overrides.bias.is_some() {
-                        params.bias = overrides.bias;
-                    }
-                    if let Some(steps) = overrides.steps {
-                        params = params.with_steps(steps);
-                        params.cone_steps = steps;
-                    }
-                    self.renderer.set_parallax(&self.gpu, material, params)?;
-                    self.renderer.set_effects(
-                        material,
-                        overrides.effects.unwrap_or(self.settings.effects),
-                    )?;
-                    report.scene_owned_materials += 1;
-                } else {
-                    self.materials.push(material);
-                }
-            }
-            for transform in object.copy_transforms() {
-                let max_scale = transform.scale.abs().max_element();
-                spheres.push((
-                    transform.matrix().transform_point3(centre),
-                    radius * max_scale,
-                ));
-                for &(mesh, material, submesh) in &parts {
-                    let entity = self.world.spawn((
-                        transform,
-                        Renderable {
-                            mesh,
-                            material,
-                            submesh,
-                        },
-                        Shading(method),
-                    ));
-                    if let Some(budget_px) = object.overrides.auto_budget_px {
-                        let _ = self
-                            .world
-                            .insert_one(entity, crate::components::AutoMethod { budget_px });
-                    }
-                    report.draws += 1;
-                }
+            self.spawn_scene_object(object, &mut uploads, &mut spheres, &mut report)?;
+        }
+        let (centre, radius) = enclosing_sphere(&spheres);
+        let camera = orbit_camera(scene.camera, centre, radius);
+        self.replace_light(scene.light, scene.ambient, camera.target, radius);
+        self.set_camera(camera);
+        self.spawn_method_table(method_table);
+        self.background = Some(scene.background);
+        self.camera_spec = Some(scene.camera);
+        for warning in &report.warnings {
+            log::warn!("{warning}");
+        }
+        Ok(report)
+    }
+
+    /// Uploads one object of a scene file and spawns an entity per draw of each of its copies.
+    ///
+    /// A material an object sets parameters or effects for is the scene's: it is kept out of
+    /// the list the global settings are applied to each frame, so the override survives.
+    fn spawn_scene_object(
+        &mut self,
+        object: &SceneObject,
+        uploads: &mut SceneUploads,
+        spheres: &mut Vec<(Vec3, f32)>,
+        report: &mut SceneReport,
+    ) -> Result<(), AppError> {
+        // An auto object starts normal mapped; its first frame chooses before it is drawn.
+        let method = match object.overrides.auto_budget_px {
+            Some(_) => ShadingMethod::NormalMapped,
+            None => object.overrides.method.unwrap_or(self.settings.method),
+        };
+        if !report.methods.contains(&method) {
+            report.methods.push(method);
+        }
+        let owned = object.overrides.owns_material();
+        let parts = match &object.source {
+            Source::Shape(name) => self.upload_shape(name, owned, uploads)?,
+            Source::Obj(file) => self.upload_scene_obj(file, uploads),
+        };
+        let Some(parts) = parts else {
+            return Ok(());
+        };
+        for &material in &parts.materials {
+            if owned {
+                self.apply_overrides(material, &object.overrides)?;
+                report.scene_owned_materials += 1;
+            } else {
+                self.materials.push(material);
             }
         }
-        let (min, max) = spheres.iter().fold(
-            (
-                glam::Vec3::splat(f32::INFINITY),
-                glam::Vec3::splat(f32::NEG_INFINITY),
-            ),
-            |(min, max), &(c, r)| (min.min(c - r), max.max(c + r)),
-        );
-        let (centre, radius) = if min.is_finite() && max.is_finite() {
-            ((min + max) * 0.5, ((max - min).length() * 0.5).max(1e-3))
+        self.spawn_copies(object, method, &parts, spheres, report);
+        Ok(())
+    }
+
+    /// A shape object's mesh (uploaded once per scene) and material: the shared rock material
+    /// when the object follows the settings, a rock material of its own when it overrides them.
+    /// `None` when the shape or the rock was not prepared.
+    fn upload_shape(
+        &mut self,
+        name: &str,
+        owned: bool,
+        uploads: &mut SceneUploads,
+    ) -> Result<Option<ObjectParts>, AppError> {
+        let (mesh, centre, radius) = match uploads.shape_meshes.iter().find(|m| m.0 == name) {
+            Some(&(_, mesh, centre, radius)) => (mesh, centre, radius),
+            None => {
+                // Prepared for every shape name the scene uses.
+                let Some((_, shape)) = uploads.shapes.iter().find(|(n, _)| n == name) else {
+                    return Ok(None);
+                };
+                let bounds = shape.bounds();
+                let (min, max) = (Vec3::from(bounds.min), Vec3::from(bounds.max));
+                let entry = (
+                    self.renderer.add_mesh(&self.gpu, shape),
+                    (min + max) * 0.5,
+                    (max - min).length() * 0.5,
+                );
+                uploads
+                    .shape_meshes
+                    .push((name.to_owned(), entry.0, entry.1, entry.2));
+                entry
+            }
+        };
+        let material = match uploads.shared_rock.filter(|_| !owned) {
+            Some(material) => material,
+            None => {
+                let Some((textures, effects)) = &uploads.rock else {
+                    return Ok(None);
+                };
+                let material = self.renderer.add_material_textures(
+                    &self.gpu,
+                    textures.clone(),
+                    self.settings.parallax,
+                    Specular::default(),
+                );
+                self.renderer.set_effects(material, *effects)?;
+                if !owned {
+                    uploads.shared_rock = Some(material);
+                    self.materials.push(material);
+                }
+                material
+            }
+        };
+        // The shared material is in the settings' list already; only an owned one goes
+        // through the override step.
+        let materials = if owned { vec![material] } else { Vec::new() };
+        Ok(Some(ObjectParts {
+            draws: vec![(mesh, material, None)],
+            materials,
+            centre,
+            radius,
+        }))
+    }
+
+    /// An OBJ object's meshes and materials, uploaded for it. The last object using an OBJ takes
+    /// the prepared file; earlier ones upload a copy (each object owns its GPU materials, as
+    /// overrides may differ). `None` when the OBJ was not prepared.
+    fn upload_scene_obj(&mut self, file: &Path, uploads: &mut SceneUploads) -> Option<ObjectParts> {
+        let at = uploads.objs.iter().position(|(p, _, _)| p == file)?;
+        let obj = if uploads.objs[at].2 <= 1 {
+            uploads.objs.swap_remove(at).1
         } else {
-            (glam::Vec3::ZERO, 1.0)
+            uploads.objs[at].2 -= 1;
+            uploads.objs[at].1.clone()
         };
-        let camera = match scene.camera {
-            SceneCamera::Auto => {
-                let fov_y = 45f32.to_radians();
-                // The bounding sphere fits the vertical field of view (and a wider image's
-                // horizontal one), with a margin.
-                OrbitCamera {
-                    target: centre,
-                    distance: radius / (fov_y * 0.5).sin() * 1.05,
-                    yaw: 0.55,
-                    pitch: 0.42,
-                    fov_y,
+        let uploaded = upload_obj(&mut self.renderer, &self.gpu, obj, self.settings.parallax);
+        Some(ObjectParts {
+            draws: uploaded.parts,
+            materials: uploaded.materials,
+            centre: uploaded.centre,
+            radius: uploaded.radius,
+        })
+    }
+
+    /// Gives a scene-owned material the object's parameters and effects, the settings' where
+    /// the object leaves one out.
+    fn apply_overrides(
+        &mut self,
+        material: MaterialId,
+        overrides: &Overrides,
+    ) -> Result<(), AppError> {
+        let mut params = self.settings.parallax;
+        if let Some(scale) = overrides.scale {
+            params.scale = scale;
+        }
+        if overrides.bias.is_some() {
+            params.bias = overrides.bias;
+        }
+        if let Some(steps) = overrides.steps {
+            params = params.with_steps(steps);
+            params.cone_steps = steps;
+        }
+        self.renderer.set_parallax(&self.gpu, material, params)?;
+        self.renderer
+            .set_effects(material, overrides.effects.unwrap_or(self.settings.effects))?;
+        Ok(())
+    }
+
+    /// Spawns every draw of every copy of `object`, and records each copy's bounding sphere.
+    fn spawn_copies(
+        &mut self,
+        object: &SceneObject,
+        method: ShadingMethod,
+        parts: &ObjectParts,
+        spheres: &mut Vec<(Vec3, f32)>,
+        report: &mut SceneReport,
+    ) {
+        for transform in object.copy_transforms() {
+            let max_scale = transform.scale.abs().max_element();
+            spheres.push((
+                transform.matrix().transform_point3(parts.centre),
+                parts.radius * max_scale,
+            ));
+            for &(mesh, material, submesh) in &parts.draws {
+                let entity = self.world.spawn((
+                    transform,
+                    Renderable {
+                        mesh,
+                        material,
+                        submesh,
+                    },
+                    Shading(method),
+                ));
+                if let Some(budget_px) = object.overrides.auto_budget_px {
+                    let _ = self.world.insert_one(entity, AutoMethod { budget_px });
                 }
+                report.draws += 1;
             }
-            SceneCamera::Explicit {
-                position,
-                target,
-                fov_y,
-            } => {
-                let d = position - target;
-                let distance = d.length();
-                OrbitCamera {
-                    target,
-                    distance,
-                    yaw: d.x.atan2(d.z),
-                    pitch: (d.y / distance).clamp(-1.0, 1.0).asin(),
-                    fov_y,
-                }
-            }
-        };
+        }
+    }
+
+    /// Replaces the world's lights with the scene's light, or with a white point light at the
+    /// camera's target when the scene has none.
+    fn replace_light(
+        &mut self,
+        light: Option<SceneLight>,
+        ambient: f32,
+        target: Vec3,
+        radius: f32,
+    ) {
         let lights: Vec<hecs::Entity> = self
             .world
             .query::<(hecs::Entity, &Light)>()
@@ -304,45 +379,79 @@ impl App {
         for entity in lights {
             let _ = self.world.despawn(entity);
         }
-        match scene.light {
-            Some(light) => {
-                // The extract system places the light at `target + reach · offset(settings)`:
-                // with a reach of 1, these settings put it exactly where the file says. A
-                // directional light shines along −offset: only the direction matters, and three
-                // scene radii keep the overlay's height slider in range.
-                let (offset, reach) = match light.direction {
-                    Some(direction) => (-direction * 3.0, radius),
-                    None => (light.position - camera.target, 1.0),
-                };
-                self.settings.light_radius = offset.x.hypot(offset.z);
-                self.settings.light_angle = offset.x.atan2(offset.z);
-                self.settings.light_height = offset.y;
-                let entity = self.world.spawn((Light {
-                    color: light.color,
-                    ambient: scene.ambient,
-                    reach,
-                },));
-                if light.direction.is_some() {
-                    let _ = self
-                        .world
-                        .insert_one(entity, crate::components::DirectionalLight);
-                }
-            }
-            None => {
-                self.world.spawn((Light {
-                    color: glam::Vec3::ONE,
-                    ambient: scene.ambient,
-                    reach: radius,
-                },));
+        let Some(light) = light else {
+            self.world.spawn((Light {
+                color: Vec3::ONE,
+                ambient,
+                reach: radius,
+            },));
+            return;
+        };
+        // The extract system places the light at `target + reach · offset(settings)`: with a
+        // reach of 1, these settings put it exactly where the file says. A directional light
+        // shines along −offset: only the direction matters, and three scene radii keep the
+        // overlay's height slider in range.
+        let (offset, reach) = match light.direction {
+            Some(direction) => (-direction * 3.0, radius),
+            None => (light.position - target, 1.0),
+        };
+        self.settings.light_radius = offset.x.hypot(offset.z);
+        self.settings.light_angle = offset.x.atan2(offset.z);
+        self.settings.light_height = offset.y;
+        let entity = self.world.spawn((Light {
+            color: light.color,
+            ambient,
+            reach,
+        },));
+        if light.direction.is_some() {
+            let _ = self.world.insert_one(entity, DirectionalLight);
+        }
+    }
+}
+
+/// The sphere around every copy's bounding sphere (a unit sphere at the origin when nothing is
+/// drawn), kept above a millimetre so a camera can frame it.
+fn enclosing_sphere(spheres: &[(Vec3, f32)]) -> (Vec3, f32) {
+    let (min, max) = spheres.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(min, max), &(c, r)| (min.min(c - r), max.max(c + r)),
+    );
+    if min.is_finite() && max.is_finite() {
+        ((min + max) * 0.5, ((max - min).length() * 0.5).max(1e-3))
+    } else {
+        (Vec3::ZERO, 1.0)
+    }
+}
+
+/// The orbit camera of a scene file's camera; `auto` frames the sphere at `centre`.
+fn orbit_camera(camera: SceneCamera, centre: Vec3, radius: f32) -> OrbitCamera {
+    match camera {
+        SceneCamera::Auto => {
+            let fov_y = 45f32.to_radians();
+            // The bounding sphere fits the vertical field of view (and a wider image's
+            // horizontal one), with a margin.
+            OrbitCamera {
+                target: centre,
+                distance: radius / (fov_y * 0.5).sin() * 1.05,
+                yaw: 0.55,
+                pitch: 0.42,
+                fov_y,
             }
         }
-        self.set_camera(camera);
-        self.spawn_method_table(method_table);
-        self.background = Some(scene.background);
-        self.camera_spec = Some(scene.camera);
-        for warning in &report.warnings {
-            log::warn!("{warning}");
+        SceneCamera::Explicit {
+            position,
+            target,
+            fov_y,
+        } => {
+            let d = position - target;
+            let distance = d.length();
+            OrbitCamera {
+                target,
+                distance,
+                yaw: d.x.atan2(d.z),
+                pitch: (d.y / distance).clamp(-1.0, 1.0).asin(),
+                fov_y,
+            }
         }
-        Ok(report)
     }
 }

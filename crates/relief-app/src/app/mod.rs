@@ -1,5 +1,8 @@
 //! The app: one ECS world, its systems, and the renderer, shared by the window and headless runs.
 
+mod commit;
+mod precompile;
+
 use std::path::{Path, PathBuf};
 
 use hecs::World;
@@ -12,54 +15,11 @@ use relief_render::{
 
 use crate::AppError;
 use crate::components::{Light, OrbitCamera, Renderable, Shading, Transform};
+use crate::load::{PreparedScene, ProgressSink};
+use crate::opened::{FileKind, Opened, SceneReport};
 use crate::scenes::{DemoAssets, spawn_demo_cube};
-
 use crate::settings::Settings;
-use crate::systems::{extract_system, input_system, method_system, update_system};
-
-/// The default key map, kept as data in `assets/keymap.toml`.
-pub const DEFAULT_KEYMAP: &str = include_str!("../../../assets/keymap.toml");
-
-/// The method keys of the default key map, generated from the method table's `key` column.
-pub fn method_key_defaults() -> String {
-    let mut text = String::from("[bindings]\n");
-    for row in relief_render::method::all_specs() {
-        text.push_str(&format!(
-            "\"{}{}\" = [\"{}\"]\n",
-            crate::systems::actions::SHADING_PREFIX,
-            row.method.id(),
-            row.key
-        ));
-    }
-    text
-}
-
-/// Builds the default key map (the method keys from the method table, the rest from
-/// `assets/keymap.toml`), with `user_file`'s bindings replacing those actions' defaults.
-pub fn load_keymap(user_file: Option<&Path>) -> Result<KeyMap, AppError> {
-    let mut map = KeyMap::from_toml_str(&method_key_defaults(), "the method table's keys")?;
-    map.merge(&KeyMap::from_toml_str(
-        DEFAULT_KEYMAP,
-        "assets/keymap.toml",
-    )?);
-    if let Some(path) = user_file {
-        let user = KeyMap::load(path)?;
-        let known = crate::systems::actions::known();
-        // A misspelt action would otherwise bind a key to nothing, silently.
-        if let Some(unknown) = user
-            .actions()
-            .find(|action| !known.iter().any(|k| k == action))
-        {
-            return Err(AppError::UnknownAction {
-                path: path.to_owned(),
-                action: unknown.to_owned(),
-                known,
-            });
-        }
-        map.merge(&user);
-    }
-    Ok(map)
-}
+use crate::systems::{extract_stage, method_system, update_stage};
 
 /// The world, its systems and the renderer.
 pub struct App {
@@ -85,84 +45,6 @@ pub struct App {
     /// Why the last shader reload failed, and why the last scene (re)load failed; shown together.
     shader_failure: Option<String>,
     scene_failure: Option<String>,
-}
-
-/// What [`App::open`] opened.
-#[derive(Clone, Debug)]
-pub enum Opened {
-    /// A scene file.
-    Scene(SceneReport),
-    /// An OBJ file.
-    Obj(Box<MeshReport>),
-}
-
-/// The kinds of file [`App::open`] takes, told by the extension.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FileKind {
-    /// `.toml`: a scene file (`docs/scenes.md`).
-    Scene,
-    /// `.obj`: an OBJ file with its MTL materials.
-    Obj,
-}
-
-impl FileKind {
-    /// What the error for any other file says is accepted.
-    pub const ACCEPTED: &'static str = "a scene file (.toml) or an OBJ file (.obj)";
-
-    /// The kind of `path` by its extension (any case), or an error naming the file and what is
-    /// accepted.
-    pub fn of(path: &Path) -> Result<Self, AppError> {
-        let extension = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        match extension.as_deref() {
-            Some("toml") => Ok(Self::Scene),
-            Some("obj") => Ok(Self::Obj),
-            _ => Err(AppError::Unsupported {
-                path: path.to_owned(),
-                accepted: Self::ACCEPTED,
-            }),
-        }
-    }
-}
-
-/// Every file an OBJ load read or looked for: the OBJ, its MTL libraries and their textures.
-pub(crate) fn obj_files(report: &MeshReport) -> Vec<PathBuf> {
-    let mut files = vec![report.file.clone()];
-    files.extend(report.mtl_files.iter().cloned());
-    for material in &report.materials {
-        for texture in [
-            &material.albedo_map,
-            &material.normal_map,
-            &material.height_map,
-        ]
-        .into_iter()
-        .flatten()
-        {
-            files.push(texture.path.clone());
-        }
-    }
-    files
-}
-
-/// What [`App::load_scene`] built.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct SceneReport {
-    /// Objects in the file.
-    pub objects: usize,
-    /// Entities spawned (one per object, instance and OBJ submesh).
-    pub draws: usize,
-    /// Distinct methods the scene's objects start with.
-    pub methods: Vec<ShadingMethod>,
-    /// Materials whose parameters or effects the scene sets (they ignore the global settings).
-    pub scene_owned_materials: usize,
-    /// Things the file asks for that are not drawn as written.
-    pub warnings: Vec<String>,
-    /// Every file the scene was built from or looked for: the scene file, its OBJs, their MTL
-    /// libraries and textures, and the bundled rock's textures when a shape uses them (what hot
-    /// reload watches).
-    pub files: Vec<PathBuf>,
 }
 
 impl App {
@@ -206,11 +88,11 @@ impl App {
 
     /// Adds every mesh of an OBJ file with its materials and returns the mesh report.
     pub fn load_obj(&mut self, path: &Path) -> Result<MeshReport, AppError> {
-        let prepared = crate::load::PreparedScene::load(
+        let prepared = PreparedScene::load(
             path,
             FileKind::Obj,
             self.settings.parallax,
-            &mut crate::load::ProgressSink::silent(),
+            &mut ProgressSink::silent(),
         )?;
         match self.add_prepared(prepared)? {
             Opened::Obj(report) => Ok(*report),
@@ -251,13 +133,13 @@ impl App {
     /// Objects with a `shape` get the bundled rock material, objects with an `obj` their MTL
     /// materials. A material an object sets parameters or effects for is the scene's: it is kept
     /// out of the list the global settings are applied to each frame, so the override survives.
-    /// The CPU work is [`crate::load::PreparedScene::load`], shared with [`App::open`].
+    /// The CPU work is [`PreparedScene::load`], shared with [`App::open`].
     pub fn load_scene(&mut self, path: &Path) -> Result<SceneReport, AppError> {
-        let prepared = crate::load::PreparedScene::load(
+        let prepared = PreparedScene::load(
             path,
             FileKind::Scene,
             self.settings.parallax,
-            &mut crate::load::ProgressSink::silent(),
+            &mut ProgressSink::silent(),
         )?;
         match self.add_prepared(prepared)? {
             Opened::Scene(report) => Ok(report),
@@ -288,11 +170,11 @@ impl App {
     /// any file that is not `.toml` as an OBJ).
     pub fn open_as(&mut self, path: &Path, kind: FileKind) -> Result<Opened, AppError> {
         // The CPU half fails before anything changed; the commit restores what it changed.
-        let prepared = crate::load::PreparedScene::load(
+        let prepared = PreparedScene::load(
             path,
             kind,
             self.settings.parallax,
-            &mut crate::load::ProgressSink::silent(),
+            &mut ProgressSink::silent(),
         )?;
         self.commit(prepared)
     }
@@ -415,16 +297,14 @@ impl App {
     /// method key would.
     pub fn set_method(&mut self, method: ShadingMethod) {
         self.settings.requested_method = Some(method);
-        crate::systems::method_system(&mut self.world, &mut self.settings);
+        method_system(&mut self.world, &mut self.settings);
     }
 
-    /// Runs the input and update systems for a frame `dt` seconds long.
+    /// Runs the update stage ([`update_stage`]: input, method, update) for a frame `dt` seconds
+    /// long, then applies the settings to the materials and compiles what they newly need.
     pub fn update(&mut self, dt: f32) {
-        input_system(&mut self.world, &self.input, &mut self.settings);
+        update_stage(&mut self.world, &self.input, &mut self.settings, dt);
         self.input.end_frame();
-        // The overlay may have asked for a method since the input system ran.
-        method_system(&mut self.world, &mut self.settings);
-        update_system(&mut self.world, &self.settings, dt);
         // New effects (the overlay's toggles) are new variants for every method key: compiled
         // now, once, rather than at each key's first use.
         let effects_changed = self
@@ -523,19 +403,20 @@ impl App {
         crate::pick::select(&mut self.world, &together);
     }
 
-    /// Extracts the frame from the world and draws it, with `overlay` on top when given.
+    /// Runs the extract stage ([`extract_stage`]: auto methods, extract) for `target` and draws
+    /// the frame, with `overlay` on top when given.
     pub fn render(
         &mut self,
         target: FrameTarget<'_>,
         overlay: Option<&mut dyn OverlayPass>,
     ) -> Result<&FrameReport, AppError> {
-        crate::systems::auto_method_system(
+        let mut scene = extract_stage(
             &mut self.world,
             &mut self.renderer,
             &self.gpu,
+            &self.settings,
             target.size.1,
         );
-        let mut scene = extract_system(&self.world, &self.settings);
         if let Some(cursor) = self.settings.pick_requested.take() {
             self.pick_at(&scene.camera, cursor, target.size);
         }
@@ -549,60 +430,5 @@ impl App {
     /// What the last rendered frame did.
     pub fn last_report(&self) -> &FrameReport {
         &self.last_report
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use crate::{AppError, load_keymap};
-
-    #[test]
-    fn every_method_has_its_table_key_in_the_default_map() {
-        let map = load_keymap(None).expect("defaults");
-        for row in relief_render::method::all_specs() {
-            let action = format!("shading.{}", row.method.id());
-            let triggers = map.triggers_for(&action);
-            assert_eq!(triggers.len(), 1, "{action}");
-            assert_eq!(
-                triggers[0],
-                relief_input::Trigger::parse(row.key).expect("a key name"),
-                "{action}"
-            );
-        }
-        assert!(
-            !map.triggers_for("pause").is_empty(),
-            "the file's bindings stay"
-        );
-    }
-
-    #[test]
-    fn a_user_key_map_overrides_defaults_and_a_misspelt_action_is_named() {
-        let dir = std::env::temp_dir().join(format!("relief-keymap-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        let good = dir.join("good.toml");
-        std::fs::write(&good, "[bindings]\n\"pause\" = [\"P\"]\n").expect("write");
-        let map = load_keymap(Some(&good)).expect("a valid user map loads");
-        assert_eq!(map.triggers_for("pause").len(), 1);
-        assert_eq!(
-            map.triggers_for("pause")[0].to_string().to_lowercase(),
-            "keyp"
-        );
-        assert!(
-            !map.triggers_for("quit").is_empty(),
-            "unlisted actions keep their defaults"
-        );
-
-        let typo = dir.join("typo.toml");
-        std::fs::write(&typo, "[bindings]\n\"pasue\" = [\"P\"]\n").expect("write");
-        let error = load_keymap(Some(&typo)).expect_err("a misspelt action is an error");
-        assert!(matches!(error, AppError::UnknownAction { .. }));
-        let message = error.to_string();
-        assert!(
-            message.contains("typo.toml")
-                && message.contains("\"pasue\"")
-                && message.contains("pause"),
-            "{message}"
-        );
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }

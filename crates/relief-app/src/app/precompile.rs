@@ -1,11 +1,11 @@
-//! Compiling the loaded scene's pipelines before its first frame (issue 8), so a method key
-//! never compiles or stalls: see [`App::precompile_pipelines`].
+//! Compiling the loaded scene's pipelines before its first frame, so a method key never
+//! compiles or stalls: see [`App::precompile_pipelines`].
 
 use std::time::Instant;
 
 use relief_render::precompile::EffectVariants;
 
-use crate::App;
+use super::App;
 use crate::components::Renderable;
 
 impl App {
