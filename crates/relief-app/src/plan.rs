@@ -7,7 +7,7 @@
 use relief_material::{ShadingMethod, TextureSlot};
 use relief_render::compute_path::ShadedFormat;
 use relief_render::method::{ShadingPath, spec};
-use relief_render::{FrameReport, VariantKey};
+use relief_render::{FrameReport, FrameScene, VariantKey};
 use serde::Serialize;
 
 use crate::App;
@@ -224,11 +224,65 @@ pub fn build(
     at_load: usize,
 ) -> Plan {
     let scene = crate::systems::extract_system(&app.world, &app.settings);
+    let (textures, texture_bytes) = texture_entries(app, &scene);
+    let transients = transient_entries(app, report, size);
+    let buffers = buffer_entries(app, report);
+    let gpu_bytes = texture_bytes
+        + transients.iter().map(|t| t.bytes).sum::<u64>()
+        + buffers.iter().map(|b| b.bytes).sum::<u64>();
+    let fallbacks = report
+        .degraded
+        .iter()
+        .map(|fallback| Fallback {
+            requested: fallback.requested.id().to_owned(),
+            used: fallback.used.id().to_owned(),
+            why: fallback.why.to_string(),
+        })
+        .collect();
+    Plan {
+        adapter: app.gpu.adapter_description(),
+        size,
+        path: Reasoned {
+            name: path.0.id().to_owned(),
+            reason: path.1.to_owned(),
+        },
+        passes: pass_entries(app, report, &scene, path.1),
+        not_planned: not_planned(app, report, path),
+        pipelines: pipeline_entries(app, report, &scene),
+        textures,
+        transients,
+        buffers,
+        fallbacks,
+        auto: auto_json(app),
+        compiles: Compiles {
+            at_load,
+            in_frame: app.renderer.pipeline_compiles().saturating_sub(at_load),
+        },
+        gpu_bytes,
+    }
+}
 
-    let ran = |name: &str| report.passes.iter().any(|p| p == name);
+/// Whether the frame ran the pass `name`.
+fn ran(report: &FrameReport, name: &str) -> bool {
+    report.passes.iter().any(|p| p == name)
+}
+
+/// Whether the frame ran the compute path's raster pass (G-buffer or visibility buffer).
+fn ran_compute(report: &FrameReport) -> bool {
+    ran(report, relief_render::compute_path::GBUFFER_PASS)
+        || ran(report, relief_render::compute_path::VISIBILITY_PASS)
+}
+
+/// The passes the frame ran, each with why.
+fn pass_entries(
+    app: &App,
+    report: &FrameReport,
+    scene: &FrameScene,
+    path_reason: &str,
+) -> Vec<Reasoned> {
     // The draws the compute passes shaded: none where they did not run (a frame past the
     // G-buffer's draw field draws forward whatever the path).
-    let computed = if ran(relief_render::compute_path::SHADE_PASS) {
+    let computed = if ran(report, relief_render::compute_path::SHADE_PASS) {
         scene
             .draws
             .iter()
@@ -238,14 +292,18 @@ pub fn build(
         0
     };
     let counts = (scene.draws.len() - computed, computed);
-    let passes = report
+    report
         .passes
         .iter()
         .map(|pass| Reasoned {
             name: pass.clone(),
-            reason: pass_reason(pass, report, counts, path.1),
+            reason: pass_reason(pass, report, counts, path_reason),
         })
-        .collect();
+        .collect()
+}
+
+/// The passes the renderer can plan but this frame left out, each with why.
+fn not_planned(app: &App, report: &FrameReport, path: (ShadingPath, &str)) -> Vec<Reasoned> {
     let mut not_planned = vec![
         Reasoned {
             name: relief_render::views::REFERENCE_PASS.into(),
@@ -256,7 +314,7 @@ pub fn build(
             reason: "only a window draws the overlay".into(),
         },
     ];
-    if !ran("shadow") {
+    if !ran(report, "shadow") {
         not_planned.push(Reasoned {
             name: "shadow".into(),
             reason:
@@ -265,9 +323,7 @@ pub fn build(
                     .into(),
         });
     }
-    let computed = ran(relief_render::compute_path::GBUFFER_PASS)
-        || ran(relief_render::compute_path::VISIBILITY_PASS);
-    if !computed {
+    if !ran_compute(report) {
         // The raster pass the compute path would run on this device.
         let raster = app.renderer.runnable_attributes();
         not_planned.push(Reasoned {
@@ -288,7 +344,11 @@ pub fn build(
             },
         });
     }
+    not_planned
+}
 
+/// The pipelines the frame drew with, then those a method key can switch to.
+fn pipeline_entries(app: &App, report: &FrameReport, scene: &FrameScene) -> Vec<PipelineEntry> {
     // Every variant a method key can switch to was compiled at load.
     let draws: Vec<_> = app
         .world
@@ -334,7 +394,12 @@ pub fn build(
         .collect();
     pipelines
         .dedup_by(|a, b| a.method == b.method && a.layout == b.layout && a.effects == b.effects);
+    pipelines
+}
 
+/// Every uploaded texture with the drawn methods that sample it, and the bytes of those not
+/// shared with an earlier material.
+fn texture_entries(app: &App, scene: &FrameScene) -> (Vec<TextureEntry>, u64) {
     let mut gpu_bytes = 0u64;
     let mut textures = Vec::new();
     for material in app.renderer.material_ids() {
@@ -380,76 +445,53 @@ pub fn build(
             });
         }
     }
+    (textures, gpu_bytes)
+}
+
+/// The frame's transient targets.
+fn transient_entries(app: &App, report: &FrameReport, size: (u32, u32)) -> Vec<Sized> {
     let mut names: Vec<&str> = vec!["depth"];
-    if ran(relief_render::compute_path::GBUFFER_PASS) {
+    if ran(report, relief_render::compute_path::GBUFFER_PASS) {
         names.extend([
             relief_render::compute_path::GBUFFER_A,
             relief_render::compute_path::GBUFFER_B,
         ]);
     }
-    if ran(relief_render::compute_path::VISIBILITY_PASS) {
+    if ran(report, relief_render::compute_path::VISIBILITY_PASS) {
         names.push(relief_render::compute_path::VISIBILITY_IDS);
     }
     // The result has a target of its own only where a copy or the blit brings it to the frame
     // (a frame that takes storage writes is written by the shading pass itself).
-    if ran(relief_render::compute_path::COPY_PASS) || ran(relief_render::compute_path::BLIT_PASS) {
+    if ran(report, relief_render::compute_path::COPY_PASS)
+        || ran(report, relief_render::compute_path::BLIT_PASS)
+    {
         names.push(relief_render::compute_path::SHADED);
     }
-    if ran("shadow") {
+    if ran(report, "shadow") {
         names.push("shadow map");
     }
-    let transients: Vec<Sized> = names
+    names
         .into_iter()
         .filter_map(|name| {
             let bytes = transient_bytes(name, size, app.renderer.shaded_format())?;
-            gpu_bytes += bytes;
             Some(Sized {
                 name: name.to_owned(),
                 bytes,
             })
         })
-        .collect();
+        .collect()
+}
+
+/// The GPU buffers: the meshes, the object blocks, and on the compute path its tile lists.
+fn buffer_entries(app: &App, report: &FrameReport) -> Vec<Sized> {
     let mut buffers = app.renderer.scene_buffers();
-    if computed {
+    if ran_compute(report) {
         buffers.extend(app.renderer.compute_buffers());
     }
-    let buffers: Vec<Sized> = buffers
+    buffers
         .into_iter()
-        .map(|(name, bytes)| {
-            gpu_bytes += bytes;
-            Sized { name, bytes }
-        })
-        .collect();
-    let fallbacks = report
-        .degraded
-        .iter()
-        .map(|fallback| Fallback {
-            requested: fallback.requested.id().to_owned(),
-            used: fallback.used.id().to_owned(),
-            why: fallback.why.to_string(),
-        })
-        .collect();
-    Plan {
-        adapter: app.gpu.adapter_description(),
-        size,
-        path: Reasoned {
-            name: path.0.id().to_owned(),
-            reason: path.1.to_owned(),
-        },
-        passes,
-        not_planned,
-        pipelines,
-        textures,
-        transients,
-        buffers,
-        fallbacks,
-        auto: auto_json(app),
-        compiles: Compiles {
-            at_load,
-            in_frame: app.renderer.pipeline_compiles().saturating_sub(at_load),
-        },
-        gpu_bytes,
-    }
+        .map(|(name, bytes)| Sized { name, bytes })
+        .collect()
 }
 
 /// The plan as the terminal shows it.
