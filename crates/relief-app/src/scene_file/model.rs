@@ -1,5 +1,6 @@
 //! The scene file as written: the TOML tables and keys `serde` reads, with their defaults.
-//! Unknown keys are refused here; what the values mean is checked in [`super::check`].
+//! Unknown keys are refused here; what the values mean is checked by the validation step
+//! (`check.rs`).
 
 use std::path::PathBuf;
 
