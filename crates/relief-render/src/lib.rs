@@ -1,56 +1,58 @@
 //! The renderer: turns an extracted [`FrameScene`] into pixels with wgpu.
 //!
-//! It owns the method table ([`method`]: one row per shading method, from which bindings,
-//! pipelines, shader glue, overlay lists, key defaults and docs tables are generated), GPU
-//! meshes (and the reference's displaced-grid instances) and materials (textures uploaded per
-//! slot on first use), the pipeline-variant cache ([`variant::VariantKey`], compiled on first
-//! use), the shader library from `shaders/` composed per method ([`shader`]), the uniform blocks
-//! mirrored into WGSL ([`uniforms`]), the frame's render graph (surface pass, optional overlay
-//! pass), GPU pass timing with timestamp queries, and offscreen targets for headless rendering
-//! and probes. It must not know about windows, the ECS world, input or egui: the app extracts a
-//! [`FrameScene`] and may hand in an [`OverlayPass`] that records on top of the frame.
+//! It owns the GPU core ([`core`]: device, meshes, materials and textures, the method table and
+//! the pipeline variants it derives, the shader library composed per method, the uniform blocks
+//! mirrored into WGSL, bind layouts and the pipeline cache, the object buffer, pass timing,
+//! offscreen targets), the two shading paths ([`forward`]: the surface and shadow passes;
+//! [`compute`]: the raster pass, the compute shading pass and its tiles, and the path choice),
+//! the compare views ([`views`]), and the [`Renderer`] composing them into one frame graph per
+//! frame. Shared names, formats and limits are in [`names`], which imports nothing. It must not
+//! know about windows, the ECS world, input or egui: the app extracts a [`FrameScene`] and may
+//! hand in an [`OverlayPass`] that records on top of the frame.
+//!
+//! Imports point down: `names` ← `core` ← `forward`, `compute` ← `views` ← `renderer`; the
+//! house test fails on any cycle. The old module paths (`relief_render::method`,
+//! `relief_render::compute_path`, ...) are re-exported below.
+
+pub mod compute;
+pub mod core;
+pub mod forward;
+pub mod names;
+mod renderer;
+pub mod views;
 
 pub mod calibrate;
-mod compute_frame;
-mod compute_passes;
-pub mod compute_path;
-pub mod compute_tiles;
-mod frame;
-mod gpu;
 pub mod harness;
-mod material;
-mod mesh;
-pub mod method;
-mod offscreen;
-pub mod path_choice;
-mod pipeline;
-pub mod precompile;
 pub mod raster_floor;
-mod renderer;
-mod scene;
-pub mod shader;
-pub mod shadow;
-mod texture;
-mod timing;
-pub mod uniforms;
-pub mod variant;
-pub mod views;
 
 use std::path::PathBuf;
 
-pub use frame::{FRAME, OVERLAY_PASS, OverlayPass, SURFACE_PASS};
-pub use gpu::GpuContext;
-pub use material::Specular;
-pub use offscreen::{OFFSCREEN_FORMAT, OffscreenTarget, Pixels};
-pub use pipeline::TargetFormats;
-pub use renderer::{
-    CpuTimes, DEPTH_FORMAT, FrameReport, FrameTarget, PROBE_FORMAT, REFERENCE_TRIANGLE_BUDGET,
-    Renderer, ResourceRemap,
+pub use crate::compute::choice as path_choice;
+pub use crate::compute::path as compute_path;
+pub use crate::compute::tiles as compute_tiles;
+pub use crate::core::{
+    gpu, method, offscreen, pipeline, scene, shader, texture, timing, uniforms, variant,
 };
-pub use scene::{Camera, DrawItem, FrameScene, LightKind, MaterialId, MeshId, PointLight};
-pub use texture::{GpuTexture, upload as upload_texture, wgpu_format};
-pub use timing::{PassTimer, PassTiming, TimingReadback};
-pub use variant::{VariantKey, VertexLayout};
+pub use crate::forward::shadow;
+pub use crate::renderer::precompile;
+
+pub use crate::core::draw::OverlayPass;
+pub use crate::core::gpu::GpuContext;
+pub use crate::core::material::Specular;
+pub use crate::core::offscreen::{OffscreenTarget, Pixels};
+pub use crate::core::pipeline::TargetFormats;
+pub use crate::core::report::{CpuTimes, FrameReport, FrameTarget};
+pub use crate::core::scene::{
+    Camera, DrawItem, FrameScene, LightKind, MaterialId, MeshId, PointLight,
+};
+pub use crate::core::texture::{GpuTexture, upload as upload_texture, wgpu_format};
+pub use crate::core::timing::{PassTimer, PassTiming, TimingReadback};
+pub use crate::core::variant::{VariantKey, VertexLayout};
+pub use crate::names::{
+    DEPTH_FORMAT, FRAME, OFFSCREEN_FORMAT, OVERLAY_PASS, PROBE_FORMAT, REFERENCE_TRIANGLE_BUDGET,
+    SURFACE_PASS,
+};
+pub use crate::renderer::{Renderer, ResourceRemap};
 
 /// Everything that can go wrong while setting up or drawing.
 #[derive(Debug, thiserror::Error)]

@@ -116,7 +116,7 @@ pub fn raster_floor(
             })
             .create_view(&wgpu::TextureViewDescriptor::default())
     };
-    let depth = target(crate::renderer::DEPTH_FORMAT, "raster floor depth");
+    let depth = target(crate::DEPTH_FORMAT, "raster floor depth");
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("raster floor"),
         source: wgpu::ShaderSource::Wgsl(SHADER.concat().into()),
@@ -143,7 +143,7 @@ pub fn raster_floor(
                 },
                 primitive: wgpu::PrimitiveState::default(),
                 depth_stencil: Some(wgpu::DepthStencilState {
-                    format: crate::renderer::DEPTH_FORMAT,
+                    format: crate::DEPTH_FORMAT,
                     depth_write_enabled: Some(true),
                     depth_compare: Some(wgpu::CompareFunction::Less),
                     stencil: wgpu::StencilState::default(),

@@ -1,15 +1,19 @@
+//! GPU materials: a material's textures (uploaded per slot on first use), its parameter blocks
+//! and one bind group per method that samples it; the clamps every parameter goes through.
+
 use std::collections::HashMap;
 
 use relief_material::{Effects, MaterialTextures, ParallaxParams, ShadingMethod};
 
-use crate::method::spec;
-use crate::pipeline::BindLayouts;
-use crate::texture::GpuTextures;
-use crate::uniforms::{
-    MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SCALE, MAX_SHADOW_STEPS, MaterialUniform,
-    MethodUniform, clamp_finite,
+use crate::core::method::spec;
+use crate::core::pipeline::BindLayouts;
+use crate::core::texture::GpuTextures;
+use crate::core::uniforms::{MaterialUniform, MethodUniform};
+use crate::core::variant::{METHOD_PARAMS_BINDING, texture_binding};
+use crate::names::{
+    MAX_CONE_STEPS, MAX_INTENSITY, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SCALE, MAX_SHADOW_STEPS,
+    MAX_SPECULAR_EXPONENT, MIN_VIEW_COS, clamp_finite,
 };
-use crate::variant::{METHOD_PARAMS_BINDING, texture_binding};
 
 /// Specular look of a surface; an OBJ material's `Ns` exponent feeds `exponent`. Uploads clamp
 /// the exponent to `[1, 1e4]` and the strength to `[0, 1e3]` (`uniforms::MAX_SPECULAR_EXPONENT`,
@@ -127,7 +131,7 @@ impl GpuMaterial {
         layouts: &BindLayouts,
         sampler: &wgpu::Sampler,
         method: ShadingMethod,
-        share: &mut crate::texture::TextureShare,
+        share: &mut crate::core::texture::TextureShare,
     ) {
         if self.methods.contains_key(&method) {
             return;
@@ -203,5 +207,60 @@ impl GpuMaterial {
         self.textures
             .image(relief_material::TextureSlot::Height)
             .map_or(1, |image| image.width.max(image.height))
+    }
+}
+impl MaterialUniform {
+    /// The per-material colour block, every value finite.
+    ///
+    /// - `base_color` rgb: NaN → 1 (the albedo texture's own colour), subnormal → 0, clamped to
+    ///   `[0, MAX_INTENSITY]`; alpha: NaN → 1, clamped to `[0, 1]`.
+    /// - `specular.x` (exponent): NaN → 32 ([`Specular::default`]), clamped to
+    ///   `[1, MAX_SPECULAR_EXPONENT]` (the shader takes `max(x, 1)` too, so OBJ's `Ns 0` is 1).
+    /// - `specular.y` (strength): NaN → 0 (no highlight), subnormal → 0, clamped to
+    ///   `[0, MAX_INTENSITY]`.
+    pub(crate) fn new(base_color: [f32; 4], specular: Specular) -> Self {
+        let [r, g, b, a] = base_color;
+        let channel = |x: f32| clamp_finite(x, 1.0, 0.0, MAX_INTENSITY);
+        Self {
+            base_color: [
+                channel(r),
+                channel(g),
+                channel(b),
+                clamp_finite(a, 1.0, 0.0, 1.0),
+            ],
+            specular: [
+                clamp_finite(
+                    specular.exponent,
+                    Specular::default().exponent,
+                    1.0,
+                    MAX_SPECULAR_EXPONENT,
+                ),
+                clamp_finite(specular.strength, 0.0, 0.0, MAX_INTENSITY),
+                0.0,
+                0.0,
+            ],
+        }
+    }
+}
+
+impl MethodUniform {
+    /// The parameter block of `method`, from `params` through [`sanitize`], so every value is
+    /// finite and every count within its loop bound (`sanitize` lists the clamps: `s` and `b`
+    /// non-finite → 0 and clamped to ±[`MAX_SCALE`], layers to `[1, MAX_LAYERS]`, refinement to
+    /// `[0, MAX_REFINE_STEPS]`, cone and shadow steps to `[1, MAX_CONE_STEPS]` and
+    /// `[1, MAX_SHADOW_STEPS]`). An unset bias takes the method's default from the sanitised
+    /// scale; the grazing guard is always [`MIN_VIEW_COS`].
+    pub(crate) fn new(method: ShadingMethod, params: &ParallaxParams) -> Self {
+        let params = sanitize(*params);
+        Self {
+            scale: params.scale,
+            bias: spec(method).bias(&params),
+            min_layers: params.min_layers,
+            max_layers: params.max_layers,
+            refine_steps: params.refine_steps,
+            min_view_cos: MIN_VIEW_COS,
+            cone_steps: params.cone_steps,
+            shadow_steps: params.shadow_steps,
+        }
     }
 }

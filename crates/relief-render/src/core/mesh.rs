@@ -1,3 +1,6 @@
+//! GPU meshes: a [`relief_mesh::Mesh`]'s vertex and index buffers, its UV extent and bounds, and
+//! (made on first use) the reference's displaced-grid instances and their index patterns.
+
 use std::ops::Range;
 
 use relief_mesh::Mesh;

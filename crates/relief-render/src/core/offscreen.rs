@@ -1,7 +1,10 @@
+//! Offscreen targets for headless rendering and probes, and reading their pixels back.
+
 use std::sync::mpsc;
 
 use crate::RenderError;
-use crate::gpu::GpuContext;
+use crate::core::gpu::GpuContext;
+use crate::names::OFFSCREEN_FORMAT;
 
 /// Pixels read back from the GPU: tightly packed RGBA8 rows, top row first.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -22,9 +25,6 @@ pub struct OffscreenTarget {
     /// Size in pixels.
     pub size: (u32, u32),
 }
-
-/// The colour format of offscreen targets: 8-bit sRGB, like a typical swapchain.
-pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 
 impl OffscreenTarget {
     /// Creates a `width × height` target in [`OFFSCREEN_FORMAT`]; zero is taken as one, and a

@@ -1,16 +1,98 @@
-//! The compute shading path's render-graph nodes (declared by `compute_path::declare_passes`
-//! and the frame's graph): the thin raster pass (G-buffer or visibility buffer), the shading pass
-//! (`cs_tiles`, `cs_tile_args`, then one `cs_shade` dispatch per batch), and the pass that brings
-//! the result into the frame: a plain copy where the frame has the result's format, a blit
-//! otherwise. What the path is and why lives in `compute_path`; this file records its commands.
+//! The compute shading path's render-graph nodes (declared by
+//! [`declare_passes`](crate::compute::path::declare_passes) and the frame's graph): the thin
+//! raster pass (G-buffer or visibility buffer), the shading pass (`cs_tiles`, `cs_tile_args`,
+//! then one `cs_shade` dispatch per batch), and the pass that brings the result into the frame: a
+//! plain copy where the frame has the result's format, a blit otherwise. What the path is and why
+//! lives in [`crate::compute::path`]; this file records its commands.
 
 use relief_graph::{GraphError, PassNode, Resources};
 
-use crate::compute_path::{
-    Attributes, COPY_PASS, GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, ShadedFormat, VISIBILITY_IDS,
-    computed,
+use relief_graph::{PassKind, RenderGraph};
+
+use crate::compute::path::{ComputeFrame, declare_passes};
+use crate::core::draw::{FrameContext, batches, begin_render_pass};
+use crate::core::formats::{Attributes, ShadedFormat, takes_copies, takes_whole_frame};
+use crate::names::{
+    BLIT_PASS, COPY_PASS, DEPTH, FRAME, GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, VISIBILITY_IDS,
 };
-use crate::frame::{FRAME, FrameContext};
+
+/// How the compute path's result reaches the frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Delivery {
+    /// The shading pass writes the frame itself ([`written_into`]).
+    Direct,
+    /// A plain copy ([`copies_into`]).
+    Copy,
+    /// The blit's shader (every other frame format).
+    Blit,
+    /// Not at all: another pass (a compare view's) reads [`SHADED`].
+    Kept,
+}
+
+impl Delivery {
+    /// How a result stored as `shaded` reaches `target`: a target that takes storage writes of
+    /// the result's format is written by the shading pass itself; one of the result's format up
+    /// to sRGB takes a copy; others need the blit's shader.
+    pub(crate) fn into(target: &wgpu::Texture, shaded: ShadedFormat) -> Self {
+        if written_into(target, shaded) {
+            Delivery::Direct
+        } else if copies_into(target, shaded) {
+            Delivery::Copy
+        } else {
+            Delivery::Blit
+        }
+    }
+}
+
+/// The compute path's passes in one frame graph: the raster pass, the shading pass and what
+/// brings the result to the frame. Declares them with their resources and gives their nodes.
+pub(crate) struct ComputePasses {
+    pub(crate) attributes: Attributes,
+    pub(crate) shaded: ShadedFormat,
+    pub(crate) delivery: Delivery,
+}
+
+impl ComputePasses {
+    /// Declares the passes in a `size` frame's graph ([`declare_passes`], then the copy or
+    /// blit into the frame).
+    pub(crate) fn declare(&self, graph: &mut RenderGraph, size: (u32, u32)) {
+        let direct = self.delivery == Delivery::Direct;
+        declare_passes(graph, size, self.attributes, self.shaded, direct);
+        let delivery = match self.delivery {
+            Delivery::Direct | Delivery::Kept => return,
+            Delivery::Copy => graph.add_pass(COPY_PASS, PassKind::Copy),
+            Delivery::Blit => graph.add_pass(BLIT_PASS, PassKind::Render),
+        };
+        delivery.reads(SHADED).writes(FRAME);
+    }
+
+    /// The passes' nodes, by pass name, recording with `frame`'s bindings.
+    pub(crate) fn nodes<'a, 'o>(
+        &self,
+        frame: ComputeFrame<'a>,
+    ) -> Vec<(String, Box<dyn PassNode<FrameContext<'a, 'o>> + 'a>)> {
+        let blit = frame.groups.blit.as_ref();
+        let mut nodes = vec![
+            raster_node(self.attributes),
+            (
+                SHADE_PASS.to_owned(),
+                Box::new(ShadePass { frame }) as Box<_>,
+            ),
+        ];
+        match self.delivery {
+            Delivery::Direct | Delivery::Kept => {}
+            Delivery::Copy => nodes.push((COPY_PASS.to_owned(), Box::new(CopyPass))),
+            Delivery::Blit => nodes.push((
+                BLIT_PASS.to_owned(),
+                Box::new(BlitPass {
+                    name: BLIT_PASS,
+                    source: blit,
+                }),
+            )),
+        }
+        nodes
+    }
+}
 
 /// The raster pass's name and node for `attributes` (the frame's and the steps view's graphs).
 pub(crate) fn raster_node<'a, 'o>(
@@ -34,48 +116,34 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for RasterPass {
         resources: &Resources<'_>,
         context: &mut FrameContext<'a, 'o>,
     ) -> Result<(), GraphError> {
-        let attachment = |view| {
-            Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    // Zero: draw index 0, no geometry.
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            })
-        };
+        // Zero: draw index 0, no geometry.
+        let clear = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
         let targets = match self.attributes {
             Attributes::GBuffer => vec![
-                attachment(resources.view(GBUFFER_A)?),
-                attachment(resources.view(GBUFFER_B)?),
+                (resources.view(GBUFFER_A)?, clear),
+                (resources.view(GBUFFER_B)?, clear),
             ],
-            Attributes::Visibility => vec![attachment(resources.view(VISIBILITY_IDS)?)],
+            Attributes::Visibility => vec![(resources.view(VISIBILITY_IDS)?, clear)],
         };
         let name = self.attributes.raster_pass();
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(name),
-            color_attachments: &targets,
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: resources.view(crate::frame::DEPTH)?,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: context.timer.render_pass_writes(name),
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
+        let mut pass = begin_render_pass(
+            encoder,
+            name,
+            &targets,
+            Some((
+                resources.view(DEPTH)?,
+                wgpu::LoadOp::Clear(1.0),
+                wgpu::StoreOp::Store,
+            )),
+            context.timer.render_pass_writes(name),
+        );
         pass.set_bind_group(0, context.frame_bind_group, &[]);
         // One instanced call per run of consecutive draws of one mesh, submesh, material and
         // variant (`frame::batches`): the vertex stage reads each draw's transform at its
         // instance index (its slot), and the fragment stage its index from it (`draw_index`).
-        for batch in crate::frame::batches(context.draws) {
+        for batch in batches(context.draws) {
             let draw = &batch[0];
-            if !computed(draw) {
+            if !draw.computed {
                 continue;
             }
             let Some(pipeline) = context.pipelines.compute.raster(draw.key.layout) else {
@@ -115,18 +183,20 @@ pub(crate) fn index_span(ranges: &[std::ops::Range<u32>]) -> Option<std::ops::Ra
     Some(start..end)
 }
 
-pub(crate) struct ShadePass;
+/// The shading pass: the tile lists, then one dispatch per batch of computed draws, with the
+/// frame's compute bindings.
+pub(crate) struct ShadePass<'a> {
+    pub(crate) frame: ComputeFrame<'a>,
+}
 
-impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass<'a> {
     fn record(
         &mut self,
         encoder: &mut wgpu::CommandEncoder,
         _resources: &Resources<'_>,
         context: &mut FrameContext<'a, 'o>,
     ) -> Result<(), GraphError> {
-        let Some(frame) = &context.compute else {
-            return Ok(());
-        };
+        let frame = &self.frame;
         encoder.clear_buffer(&frame.tiles.counts, 0, None);
         encoder.clear_buffer(&frame.tiles.list, 0, None);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -137,7 +207,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
         if let Some((tiles, args)) = context.pipelines.compute.tiles() {
             pass.set_bind_group(3, &frame.groups.tiles, &[]);
             pass.set_pipeline(tiles);
-            let tile = crate::compute_tiles::TILE;
+            let tile = crate::compute::tiles::TILE;
             // An invocation per tile row: 8 tile columns × 8 rows a workgroup.
             let columns = frame.size.0.div_ceil(tile);
             pass.dispatch_workgroups(columns.div_ceil(8), frame.size.1.div_ceil(8), 1);
@@ -156,7 +226,7 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
             let Some(entry) = frame.draws.get(index) else {
                 continue;
             };
-            if !computed(draw) || !entry.leads(index) || entry.is_empty() {
+            if !draw.computed || !entry.leads(index) || entry.is_empty() {
                 continue;
             }
             let (Some(pipeline), Some(material)) = (
@@ -191,14 +261,14 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadePass {
 /// copies. Probe records copy into their Rgba32Float targets and the lit colour into 8-bit RGBA
 /// (and, where the device stores BGRA, BGRA) frames; other formats need the blit.
 pub(crate) fn copies_into(target: &wgpu::Texture, shaded: ShadedFormat) -> bool {
-    shaded.copies_to(target.format()) && crate::compute_path::takes_copies(target)
+    shaded.copies_to(target.format()) && takes_copies(target)
 }
 
 /// Whether the shading pass can write `target` itself, so its result needs neither copy nor
 /// blit: the target takes storage writes of the result's exact format (a probe's `Rgba32Float`
 /// records; an sRGB frame never does, as sRGB formats take no storage writes).
 pub(crate) fn written_into(target: &wgpu::Texture, shaded: ShadedFormat) -> bool {
-    crate::compute_path::takes_whole_frame(target, wgpu::TextureUsages::STORAGE_BINDING)
+    takes_whole_frame(target, wgpu::TextureUsages::STORAGE_BINDING)
         && target.format() == shaded.texture_format()
 }
 
@@ -231,8 +301,8 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for CopyPass {
     }
 }
 
-/// A full-frame copy into the frame's format: of the compute path's result (`source: None`, its
-/// blit binding from the frame's [`ComputeFrame`]) or of a compare view's image.
+/// A full-frame copy into the frame's format: of the compute path's result or of a compare view's
+/// image, through `source` (none: nothing to copy, the pass records nothing).
 pub(crate) struct BlitPass<'b> {
     pub(crate) name: &'static str,
     pub(crate) source: Option<&'b wgpu::BindGroup>,
@@ -246,30 +316,19 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for BlitPass<'a> {
         context: &mut FrameContext<'a, 'o>,
     ) -> Result<(), GraphError> {
         let format = context.pipelines.formats().color;
-        let source = match (self.source, &context.compute) {
-            (Some(source), _) => source,
-            (None, Some(frame)) => match &frame.groups.blit {
-                Some(blit) => blit,
-                None => return Ok(()),
-            },
-            (None, None) => return Ok(()),
+        let Some(source) = self.source else {
+            return Ok(());
         };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(self.name),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: resources.view(FRAME)?,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(context.clear_color),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: context.timer.render_pass_writes(self.name),
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
+        let mut pass = begin_render_pass(
+            encoder,
+            self.name,
+            &[(
+                resources.view(FRAME)?,
+                wgpu::LoadOp::Clear(context.clear_color),
+            )],
+            None,
+            context.timer.render_pass_writes(self.name),
+        );
         if let Some((pipeline, _)) = context.pipelines.compute.blit(format) {
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, source, &[]);

@@ -16,14 +16,10 @@
 //! forward faster they draw forward in the same frame ([`ComputeScope::Marching`]), and only the
 //! marching methods take the compute path.
 
-use relief_material::{MaterialTextures, ParallaxParams, ShadingMethod, TextureImage};
+use relief_material::ShadingMethod;
 
-use crate::compute_path::{Attributes, ComputeScope};
-use crate::method::ShadingPath;
-use crate::scene::{Camera, DrawItem, FrameScene, PointLight};
-use crate::{
-    FrameTarget, GpuContext, OFFSCREEN_FORMAT, OffscreenTarget, RenderError, Renderer, Specular,
-};
+use crate::compute::path::{Attributes, ComputeScope};
+use crate::core::method::ShadingPath;
 
 /// What a user asks for with `--path`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,24 +37,7 @@ impl Default for PathRequest {
     }
 }
 
-impl PathRequest {
-    /// The path to take on `gpu` and why (`auto` measures; a fixed path says it was asked for).
-    pub fn resolve(self, gpu: &GpuContext) -> Result<PathChoice, RenderError> {
-        match self {
-            Self::Auto => choose_path(gpu),
-            Self::Fixed(path) => Ok(PathChoice {
-                path,
-                scope: ComputeScope::Every,
-                attributes: None,
-                forward_ms: None,
-                compute_ms: None,
-                reason: format!("{}: asked for with --path", path.id()),
-            }),
-        }
-    }
-}
-
-/// The outcome of [`choose_path`].
+/// The outcome of [`PathRequest::resolve`] (`auto` measures it: `crate::renderer::choose_path`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PathChoice {
     /// The path to take.
@@ -98,114 +77,11 @@ fn pass_name(attributes: Attributes) -> &'static str {
     }
 }
 
-/// Frames measured per path, after one warm-up frame (which also compiles the pipelines).
-const FRAMES: usize = 5;
-
-/// Measures the probe on both paths on `gpu` and picks the faster.
-pub fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
-    if !gpu.timestamps {
-        return Ok(PathChoice {
-            path: ShadingPath::Forward,
-            scope: ComputeScope::Every,
-            attributes: None,
-            forward_ms: None,
-            compute_ms: None,
-            reason:
-                "forward: this adapter has no timestamp queries, so the paths cannot be compared"
-                    .to_owned(),
-        });
-    }
-    let mut renderer = Renderer::new(gpu, OFFSCREEN_FORMAT)?;
-    let mesh = renderer.add_mesh(gpu, &relief_mesh::shapes::plane(1.0));
-    let field = relief_material::procedural::rock_height(256, 7);
-    let textures = MaterialTextures::from_images(
-        "path probe",
-        [None, None, Some(TextureImage::from_height_field(&field))],
-    );
-    let params = ParallaxParams::with_scale_bias(0.04, -0.04).with_steps(32);
-    let material = renderer.add_material_textures(gpu, textures, params, Specular::default());
-    let target = OffscreenTarget::new(gpu, 256, 256)?;
-    let eye = glam::Vec3::new(0.0, 1.4, 1.4);
-    let mut scene = FrameScene {
-        camera: Camera {
-            eye,
-            target: glam::Vec3::ZERO,
-            fov_y: 0.7,
-            near: 0.05,
-            far: 10.0,
-        },
-        light: PointLight {
-            position: glam::Vec3::new(1.0, 3.0, 2.0),
-            color: glam::Vec3::ONE,
-            ambient: 0.1,
-            kind: crate::scene::LightKind::Point,
-        },
-        draws: vec![DrawItem {
-            mesh,
-            material,
-            submesh: None,
-            transform: glam::Mat4::IDENTITY,
-            method: ShadingMethod::Occlusion,
-        }],
-        clear_color: [0.0; 3],
-        view: crate::views::ViewMode::Single,
-    };
-    // Read before the closure borrows the renderer.
-    let unmeasured = renderer
-        .visibility_unavailable()
-        .map(|why| format!("; the visibility buffer cannot run here: {why}"));
-    let mut median = |path, attributes, method| -> Result<Option<f64>, RenderError> {
-        renderer.set_shading_path(path);
-        renderer.set_compute_attributes(attributes);
-        scene.draws[0].method = method;
-        let mut times = Vec::with_capacity(FRAMES);
-        for frame in 0..=FRAMES {
-            let report = renderer.render(
-                gpu,
-                &scene,
-                FrameTarget {
-                    view: &target.view,
-                    size: target.size,
-                },
-                None,
-            )?;
-            if frame > 0 && !report.timings.is_empty() {
-                times.push(report.timings.iter().map(|t| t.milliseconds).sum::<f64>());
-            }
-        }
-        times.sort_by(f64::total_cmp);
-        Ok(times.get(times.len() / 2).copied())
-    };
-    let marching = ShadingMethod::Occlusion;
-    let forward = median(ShadingPath::Forward, Attributes::GBuffer, marching)?;
-    // Each raster pass the device can run; the visibility buffer needs primitive_index.
-    let mut computes = Vec::new();
-    for attributes in Attributes::ALL {
-        if attributes == Attributes::Visibility && unmeasured.is_some() {
-            continue;
-        }
-        if let Some(ms) = median(ShadingPath::Compute, attributes, marching)? {
-            computes.push((attributes, ms));
-        }
-    }
-    let mut choice = decide(forward, &computes, &unmeasured.unwrap_or_default());
-    if let Some(attributes) = choice.attributes {
-        // The compute path won the marching probe: does a method that does not march gain too?
-        let cheap = ShadingMethod::ParallaxOffset;
-        let forward = median(ShadingPath::Forward, attributes, cheap)?;
-        let compute = median(ShadingPath::Compute, attributes, cheap)?;
-        if let (Some(forward), Some(compute)) = (forward, compute) {
-            scope_by(&mut choice, forward, compute);
-        }
-    }
-    Ok(choice)
-}
-
 /// Narrows a compute `choice` to the marching methods where the probe of a method that does not
 /// march took `forward` ms forward and `compute` ms in compute and forward was faster; says which
 /// either way.
-fn scope_by(choice: &mut PathChoice, forward: f64, compute: f64) {
-    let cheap: Vec<&str> = crate::method::all_specs()
+pub(crate) fn scope_by(choice: &mut PathChoice, forward: f64, compute: f64) {
+    let cheap: Vec<&str> = crate::core::method::all_specs()
         .filter(|row| row.paths.contains(&ShadingPath::Compute) && !row.marches())
         .map(|row| row.method.id())
         .collect();
@@ -227,7 +103,11 @@ fn scope_by(choice: &mut PathChoice, forward: f64, compute: f64) {
 
 /// The choice from the probe's median times: `forward` ms, and ms on the compute path per raster
 /// pass measured; `note` ends the reason (what was not measured).
-fn decide(forward: Option<f64>, computes: &[(Attributes, f64)], note: &str) -> PathChoice {
+pub(crate) fn decide(
+    forward: Option<f64>,
+    computes: &[(Attributes, f64)],
+    note: &str,
+) -> PathChoice {
     // Fastest first: the first is the choice, and the reason lists them in that order ("0.512 ms
     // through the visibility buffer and 0.731 ms through the G-buffer").
     let mut sorted = computes.to_vec();
@@ -320,7 +200,7 @@ mod tests {
 
     #[test]
     fn the_marching_methods_are_those_whose_steps_are_set() {
-        let marching: Vec<&str> = crate::method::all_specs()
+        let marching: Vec<&str> = crate::core::method::all_specs()
             .filter(|row| row.marches())
             .map(|row| row.method.id())
             .collect();

@@ -1,12 +1,18 @@
 //! The shadow map of the reference's self-shadowing: the light's view of the scene, its uniform
-//! buffers and the bind group the shaded pass reads it through. The pass itself is
-//! `crate::frame::ShadowPass`, planned only when a draw reads the shadow map.
+//! buffers, the bind group the shaded pass reads it through, and the depth pass from the light
+//! ([`ShadowPass`]), planned only when a draw reads the shadow map.
 
 use glam::{Mat4, Vec3};
+use relief_graph::{GraphError, PassNode, Resources};
 
-use crate::pipeline::BindLayouts;
-use crate::scene::{Camera, PointLight};
-use crate::uniforms::{FrameUniform, ShadowUniform};
+use crate::core::draw::{FrameContext, PreparedDraw, begin_render_pass, record_draw};
+use crate::core::material::GpuMaterial;
+use crate::core::mesh::GpuMesh;
+use crate::core::method::spec;
+use crate::core::pipeline::BindLayouts;
+use crate::core::scene::{Camera, FrameScene, PointLight};
+use crate::core::uniforms::{FrameUniform, ShadowUniform};
+use crate::names::{DEPTH_FORMAT, SHADOW_MAP, SHADOW_PASS};
 
 /// The shadow map's size in texels (square). 2048² over the probe face is a texel of 1/2048 of
 /// the face: about the height map's own texel.
@@ -148,16 +154,95 @@ impl ShadowResources {
 /// Declares the shadow pass, creating the shadow map the passes that read it name.
 pub(crate) fn declare_pass(graph: &mut relief_graph::RenderGraph) {
     graph
-        .add_pass(crate::frame::SHADOW_PASS, relief_graph::PassKind::Render)
+        .add_pass(SHADOW_PASS, relief_graph::PassKind::Render)
         .creates(
-            crate::frame::SHADOW_MAP,
+            SHADOW_MAP,
             relief_graph::TextureInfo::new(
                 (SHADOW_MAP_SIZE, SHADOW_MAP_SIZE),
-                crate::renderer::DEPTH_FORMAT,
+                DEPTH_FORMAT,
                 wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
             )
             .with_label("shadow map"),
         );
+}
+
+/// The depth pass from the light: every draw that reads the shadow map, into it.
+pub(crate) struct ShadowPass;
+
+impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadowPass {
+    fn record(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &Resources<'_>,
+        context: &mut FrameContext<'a, 'o>,
+    ) -> Result<(), GraphError> {
+        let depth = resources.view(SHADOW_MAP)?;
+        let mut pass = begin_render_pass(
+            encoder,
+            SHADOW_PASS,
+            &[],
+            Some((depth, wgpu::LoadOp::Clear(1.0), wgpu::StoreOp::Store)),
+            context.timer.render_pass_writes(SHADOW_PASS),
+        );
+        pass.set_bind_group(0, context.shadow_frame_bind_group, &[]);
+        for draw in context
+            .draws
+            .iter()
+            .filter(|draw| draw.key.uses_shadow_map())
+        {
+            // Faces hidden from the eye can still cast shadows: every grid instance of the
+            // draw's triangles is drawn (one instance per triangle).
+            let mesh = &context.meshes[draw.mesh];
+            let runs: Vec<std::ops::Range<u32>> = mesh
+                .index_ranges(draw.submesh)
+                .into_iter()
+                .map(|range| range.start / 3..range.end / 3)
+                .collect();
+            record_draw(&mut pass, context, draw, &runs, |key, part| {
+                context.pipelines.shadow_pipeline(key, part)
+            });
+        }
+        Ok(())
+    }
+}
+
+/// World bounds of the draws that cast into the shadow map, grown by their relief's depth.
+pub(crate) fn shadow_bounds(
+    meshes: &[GpuMesh],
+    materials: &[GpuMaterial],
+    scene: &FrameScene,
+    draws: &[PreparedDraw],
+) -> (Vec3, Vec3) {
+    let mut min = Vec3::splat(f32::INFINITY);
+    let mut max = Vec3::splat(f32::NEG_INFINITY);
+    for (draw, item) in draws.iter().zip(&scene.draws) {
+        if !draw.key.uses_shadow_map() {
+            continue;
+        }
+        let mesh = &meshes[draw.mesh];
+        let material = &materials[draw.material];
+        let params = &material.params;
+        let bias = spec(draw.key.method).bias(params);
+        let depth = bias.abs().max((params.scale + bias).abs()) * mesh.uv.uv_length;
+        let (lo, hi) = (mesh.bounds.0 - depth, mesh.bounds.1 + depth);
+        for corner in 0..8 {
+            let p = Vec3::new(
+                if corner & 1 == 0 { lo.x } else { hi.x },
+                if corner & 2 == 0 { lo.y } else { hi.y },
+                if corner & 4 == 0 { lo.z } else { hi.z },
+            );
+            let world = item.transform.transform_point3(p);
+            if world.is_finite() {
+                min = min.min(world);
+                max = max.max(world);
+            }
+        }
+    }
+    if min.cmple(max).all() {
+        (min, max)
+    } else {
+        (Vec3::ZERO, Vec3::ZERO)
+    }
 }
 
 #[cfg(test)]
@@ -170,17 +255,17 @@ mod tests {
             position: Vec3::new(2.0, 3.0, 1.0),
             color: Vec3::ONE,
             ambient: 0.1,
-            kind: crate::scene::LightKind::Point,
+            kind: crate::core::scene::LightKind::Point,
         };
         let bounds = (Vec3::new(-0.5, -0.1, -0.5), Vec3::new(0.5, 0.1, 0.5));
         let directional = PointLight {
-            kind: crate::scene::LightKind::Directional {
+            kind: crate::core::scene::LightKind::Directional {
                 direction: Vec3::new(-0.3, -1.0, 0.2),
             },
             ..light
         };
         let straight_down = PointLight {
-            kind: crate::scene::LightKind::Directional {
+            kind: crate::core::scene::LightKind::Directional {
                 direction: Vec3::NEG_Y,
             },
             ..light

@@ -1,3 +1,6 @@
+//! What the app hands the renderer each frame: the camera, the light, the draws and what the
+//! frame shows ([`ViewMode`]). Plain data; it must never know how it is drawn.
+
 use glam::{Mat4, Vec3};
 use relief_material::ShadingMethod;
 
@@ -25,19 +28,19 @@ impl Camera {
     /// The camera with every value in the range the projection is finite on:
     ///
     /// - `eye`, `target`: per component NaN → 0, subnormal → 0, clamped to
-    ///   ±[`MAX_COORDINATE`](crate::uniforms::MAX_COORDINATE) (so ±∞ → ±10⁶).
+    ///   ±[`MAX_COORDINATE`](crate::names::MAX_COORDINATE) (so ±∞ → ±10⁶).
     /// - `fov_y`: NaN → [`Self::DEFAULT_FOV_Y`], clamped to `[MIN_FOV_Y, π − MIN_FOV_Y]`
-    ///   ([`MIN_FOV_Y`](crate::uniforms::MIN_FOV_Y) = 10⁻³ rad).
+    ///   ([`MIN_FOV_Y`](crate::names::MIN_FOV_Y) = 10⁻³ rad).
     /// - `near`: NaN → [`Self::DEFAULT_NEAR`], clamped to `[MIN_NEAR, MAX_COORDINATE]`
-    ///   (zero and negative near planes → [`MIN_NEAR`](crate::uniforms::MIN_NEAR) = 10⁻⁶).
-    /// - `far`: NaN → [`MAX_FAR`](crate::uniforms::MAX_FAR), clamped to
+    ///   (zero and negative near planes → [`MIN_NEAR`](crate::names::MIN_NEAR) = 10⁻⁶).
+    /// - `far`: NaN → [`MAX_FAR`](crate::names::MAX_FAR), clamped to
     ///   `[near · (1 + 10⁻³), MAX_FAR]`: never at or before the near plane, which would divide by
     ///   zero.
     ///
     /// `eye == target` is left alone: [`Self::view_projection`] then looks along −Z.
     #[must_use]
     pub fn sanitized(&self) -> Self {
-        use crate::uniforms::{MAX_COORDINATE, MAX_FAR, MIN_FOV_Y, MIN_NEAR, clamp_finite};
+        use crate::names::{MAX_COORDINATE, MAX_FAR, MIN_FOV_Y, MIN_NEAR, clamp_finite};
         let position = |p: Vec3| p.map(|x| clamp_finite(x, 0.0, -MAX_COORDINATE, MAX_COORDINATE));
         let near = clamp_finite(self.near, Self::DEFAULT_NEAR, MIN_NEAR, MAX_COORDINATE);
         Self {
@@ -111,14 +114,14 @@ impl PointLight {
     /// The light with every value finite:
     ///
     /// - `position`: per component NaN → 0, subnormal → 0, clamped to
-    ///   ±[`MAX_COORDINATE`](crate::uniforms::MAX_COORDINATE).
+    ///   ±[`MAX_COORDINATE`](crate::names::MAX_COORDINATE).
     /// - `color` (per channel) and `ambient`: NaN → 0 (a broken light adds nothing rather than
     ///   washing the scene out), subnormal → 0, clamped to
-    ///   `[0, MAX_INTENSITY]` ([`MAX_INTENSITY`](crate::uniforms::MAX_INTENSITY) = 10³):
+    ///   `[0, MAX_INTENSITY]` ([`MAX_INTENSITY`](crate::names::MAX_INTENSITY) = 10³):
     ///   negative light does not exist.
     #[must_use]
     pub fn sanitized(&self) -> Self {
-        use crate::uniforms::{MAX_COORDINATE, MAX_INTENSITY, clamp_finite};
+        use crate::names::{MAX_COORDINATE, MAX_INTENSITY, clamp_finite};
         let intensity = |x: f32| clamp_finite(x, 0.0, 0.0, MAX_INTENSITY);
         Self {
             position: self
@@ -148,7 +151,7 @@ impl PointLight {
 /// `direction` as a unit vector, finite: NaN and subnormal components → 0, ±∞ → ±`f32::MAX`,
 /// then a zero vector → straight down (−Y), the light a scene most often means.
 fn unit_direction(direction: Vec3) -> Vec3 {
-    use crate::uniforms::clamp_finite;
+    use crate::names::clamp_finite;
     let v = direction.map(|x| clamp_finite(x, 0.0, -f32::MAX, f32::MAX));
     // Divided by its largest component first, so a huge vector's length does not overflow.
     let largest = v.abs().max_element();
@@ -194,5 +197,50 @@ pub struct FrameScene {
     /// Colour the target is cleared to (linear RGB).
     pub clear_color: [f64; 3],
     /// What the frame shows: the scene, or one of the compare views.
-    pub view: crate::views::ViewMode,
+    pub view: ViewMode,
+}
+
+/// What a frame shows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum ViewMode {
+    /// The scene, each object with its own method.
+    #[default]
+    Single,
+    /// Vertical strips of equal width, strip `i` drawn with `methods[i]` on every object (at most
+    /// [`MAX_STRIPS`](crate::views::MAX_STRIPS); more are dropped).
+    Split {
+        /// One method per strip, left to right.
+        methods: Vec<ShadingMethod>,
+    },
+    /// Each object's method's UV error against the reference, `0..=scale_texels` on the ramp.
+    Error {
+        /// The error in texels at the ramp's red end (larger errors saturate).
+        scale_texels: f32,
+    },
+    /// Each object's method's loop iterations per pixel, `0..=scale_steps` on the ramp.
+    Heat {
+        /// The iteration count at the ramp's red end.
+        scale_steps: f32,
+    },
+}
+
+impl ViewMode {
+    /// A short name for overlays and reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Single => "single",
+            Self::Split { .. } => "split",
+            Self::Error { .. } => "error",
+            Self::Heat { .. } => "heat",
+        }
+    }
+
+    /// The ramp's full scale and its unit, for views that show one.
+    pub fn legend(&self) -> Option<(f32, &'static str)> {
+        match self {
+            Self::Error { scale_texels } => Some((*scale_texels, "texels")),
+            Self::Heat { scale_steps } => Some((*scale_steps, "steps")),
+            Self::Single | Self::Split { .. } => None,
+        }
+    }
 }

@@ -1,4 +1,4 @@
-//! Compiling a scene's pipelines when it loads (issue 8): every variant its draws use and every
+//! Compiling a scene's pipelines when it loads: every variant its draws use and every
 //! variant a method key can switch them to, so that switching never compiles or stalls.
 //!
 //! wgpu compiles a pipeline synchronously inside `create_render_pipeline` /
@@ -8,11 +8,12 @@
 
 use relief_material::{Effects, ShadingMethod};
 
-use crate::gpu::GpuContext;
-use crate::method::ShadingPath;
+use crate::core::formats::ShadedFormat;
+use crate::core::gpu::GpuContext;
+use crate::core::method::ShadingPath;
+use crate::core::scene::{MaterialId, MeshId};
+use crate::core::variant::VariantKey;
 use crate::renderer::Renderer;
-use crate::scene::{MaterialId, MeshId};
-use crate::variant::VariantKey;
 
 /// Which effect sets [`Renderer::switchable_variants`] covers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,13 +32,13 @@ impl Renderer {
     /// Pipelines (render and compute) this renderer has created since it was made, shader
     /// reloads included. A frame that compiles nothing leaves it unchanged.
     pub fn pipeline_compiles(&self) -> usize {
-        self.pipelines.compiles()
+        self.core.pipelines.compiles()
     }
 
     /// Whether marching loops leave as soon as a pixel has its hit on this adapter (not on
     /// lavapipe, where every pixel runs them to their bound).
     pub fn early_exit(&self) -> bool {
-        self.pipelines.early_exit()
+        self.core.pipelines.early_exit()
     }
 
     /// The variants the draws `(mesh, material)` use or can be switched to by a method key:
@@ -51,9 +52,10 @@ impl Renderer {
     ) -> Vec<VariantKey> {
         let mut keys = Vec::new();
         for (mesh, material) in draws {
-            let (Some(mesh), Some(material)) =
-                (self.meshes.get(mesh.0), self.materials.get(material.0))
-            else {
+            let (Some(mesh), Some(material)) = (
+                self.core.meshes.get(mesh.0),
+                self.core.materials.get(material.0),
+            ) else {
                 continue;
             };
             let sets: Vec<Effects> = match effects {
@@ -64,7 +66,7 @@ impl Renderer {
             for &method in ShadingMethod::ALL {
                 // A key for a method the material lacks maps for draws its fallback.
                 let (method, _) =
-                    crate::method::runnable(method, |slot| material.textures.has(slot));
+                    crate::core::method::runnable(method, |slot| material.textures.has(slot));
                 for &set in &sets {
                     keys.push(VariantKey::new(method, mesh.has_tangents).with_effects(set));
                 }
@@ -97,41 +99,44 @@ impl Renderer {
         keys: impl IntoIterator<Item = VariantKey>,
         threads: usize,
     ) -> usize {
-        let before = self.pipelines.compiles();
+        let before = self.core.pipelines.compiles();
         let keys: Vec<VariantKey> = keys.into_iter().collect();
         let compute = |key: &VariantKey| self.path_of(key.method) == ShadingPath::Compute;
         let (computed, forward): (Vec<VariantKey>, Vec<VariantKey>) =
             keys.iter().partition(|key| compute(key));
-        self.pipelines
-            .prepare_parallel(&gpu.device, &self.layouts, &forward, threads);
+        self.core
+            .pipelines
+            .prepare_parallel(&gpu.device, &self.core.layouts, &forward, threads);
         if !computed.is_empty() {
             // For the attributes the frames will use (a frame with a mesh past a storage
             // binding falls back to the G-buffer and compiles it then).
-            self.pipelines.compute.attributes = self.runnable_attributes();
+            self.core.pipelines.compute.attributes = self.runnable_attributes();
         }
         // For the result's format the frames will store (the lit colour of an 8-bit RGBA or BGRA
         // frame in its 8 bits, else floats), which copies into frames of its format
         // (`compute_passes::copies_into`; offscreen targets take copies): only other formats need
         // the blit.
-        let format = self.pipelines.formats().color;
-        let shaded = crate::compute_path::ShadedFormat::for_frame(
-            self.pipelines.output(),
-            format,
-            gpu.device.features(),
-        );
-        self.pipelines.compute.shaded = shaded;
+        let format = self.core.pipelines.formats().color;
+        let shaded =
+            ShadedFormat::for_frame(self.core.pipelines.output(), format, gpu.device.features());
+        self.core.pipelines.compute.shaded = shaded;
         for &key in &computed {
-            self.pipelines
-                .prepare_compute(&gpu.device, &self.layouts, key);
+            self.core
+                .pipelines
+                .prepare_compute(&gpu.device, &self.core.layouts, key);
         }
         if !computed.is_empty() && !shaded.copies_to(format) {
-            self.pipelines.compute.prepare_blit(&gpu.device, format);
+            self.core
+                .pipelines
+                .compute
+                .prepare_blit(&gpu.device, format);
         }
         for key in keys.iter().filter(|key| key.uses_shadow_map()) {
-            self.pipelines
-                .prepare_shadow(&gpu.device, &self.layouts, *key);
+            self.core
+                .pipelines
+                .prepare_shadow(&gpu.device, &self.core.layouts, *key);
         }
-        self.pipelines.compiles() - before
+        self.core.pipelines.compiles() - before
     }
 }
 

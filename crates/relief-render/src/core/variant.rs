@@ -4,7 +4,7 @@
 use relief_material::{Effects, ShadingMethod, TextureSlot};
 use relief_mesh::Vertex;
 
-use crate::method::{VertexStage, spec};
+use crate::core::method::{VertexStage, spec};
 
 /// The vertex attributes a mesh provides to the pipeline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use relief_material::{Effects, ShadingMethod};
 
 use crate::RenderError;
-use crate::method::{NormalSource, VertexStage, spec};
+use crate::core::method::{NormalSource, VertexStage, spec};
 
 /// One WGSL file with the path it came from, so errors can name it.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -92,7 +92,7 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage, &str); 10] = [
 
 macro_rules! bundled {
     ($($name:literal),+) => {
-        [$(($name, include_str!(concat!("../../../shaders/", $name)))),+]
+        [$(($name, include_str!(concat!("../../../../shaders/", $name)))),+]
     };
 }
 
@@ -190,7 +190,7 @@ impl ShaderLibrary {
         let row = spec(method);
         composed.push(
             Path::new("crates/relief-render/src/uniforms.rs (generated)"),
-            &crate::uniforms::wgsl_declarations(),
+            &crate::core::uniforms::wgsl_declarations(),
         );
         for file in self.definition_files() {
             composed.push(&file.path, &file.text);
@@ -258,7 +258,7 @@ impl ShaderLibrary {
         &self,
         method: ShadingMethod,
         effects: Effects,
-        shaded: crate::compute_path::ShadedFormat,
+        shaded: crate::core::formats::ShadedFormat,
     ) -> Composed {
         let mut composed = self.compose_functions_with(method, effects);
         composed.push(
@@ -308,7 +308,7 @@ impl ShaderLibrary {
         for (method, effects) in variants {
             if spec(method)
                 .paths
-                .contains(&crate::method::ShadingPath::Compute)
+                .contains(&crate::core::method::ShadingPath::Compute)
             {
                 let compute = Effects {
                     depth_offset: false,
@@ -316,7 +316,7 @@ impl ShaderLibrary {
                 };
                 // The result's format changes one generated alias; the shader tests validate
                 // both.
-                let shaded = crate::compute_path::ShadedFormat::Float;
+                let shaded = crate::core::formats::ShadedFormat::Float;
                 let module = self.compose_compute(method, compute, shaded).validate()?;
                 for (name, home) in COMPUTE_ENTRY_POINTS {
                     self.require_entry(&module, name, naga::ShaderStage::Compute, home, method)?;

@@ -63,18 +63,7 @@ impl ComputeDraw {
     }
 }
 
-/// How a frame's computed draws were dispatched ([`crate::FrameReport::compute_tiles`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct TileUse {
-    /// Dispatches (batches) over their listed tiles.
-    pub listed: usize,
-    /// Dispatches (batches) over their projected bounds (their segment did not fit the budget).
-    pub by_bounds: usize,
-    /// Tile entries the segments hold in all.
-    pub capacity: u32,
-    /// The draws those dispatches shade.
-    pub draws: usize,
-}
+pub use crate::core::report::TileUse;
 
 impl TileUse {
     /// The use of `draws` (batches without pixels are not dispatched and not counted).

@@ -1,3 +1,6 @@
+//! The device: instance, adapter, device and queue, the features relief asks for and the
+//! limits it reads. Every other part borrows a [`GpuContext`]; it must never know what is drawn.
+
 use crate::RenderError;
 
 /// The wgpu objects every other part of the renderer borrows.

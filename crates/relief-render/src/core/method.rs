@@ -381,7 +381,7 @@ impl MethodSpec {
     /// Whether its main loop marches: runs a number of steps its parameters set (layers or cone
     /// steps), the per-pixel work the compute path exists for. Methods that do not march fetch a
     /// fixed one to three texels a pixel; `--path auto` measures whether they gain from compute
-    /// shading separately ([`crate::compute_path::ComputeScope`]).
+    /// shading separately ([`crate::compute::path::ComputeScope`]).
     pub fn marches(&self) -> bool {
         self.fetches_per_step > 0
             && (self.params.contains(&Param::MaxLayers) || self.params.contains(&Param::ConeSteps))
@@ -391,7 +391,7 @@ impl MethodSpec {
     /// runs with `params`: `refine_steps` (at most the shader's bound) where the row shows it.
     pub fn refine_steps(&self, params: &ParallaxParams) -> u32 {
         if self.params.contains(&Param::RefineSteps) {
-            params.refine_steps.min(crate::uniforms::MAX_REFINE_STEPS)
+            params.refine_steps.min(crate::names::MAX_REFINE_STEPS)
         } else {
             0
         }
@@ -403,9 +403,7 @@ impl MethodSpec {
     pub fn shadow_fetches(&self, params: &ParallaxParams, effects: Effects) -> u32 {
         if effects.self_shadow && self.effects.self_shadow && self.vertex == VertexStage::Surface {
             1 + SHADOW_FETCHES_PER_STEP
-                * params
-                    .shadow_steps
-                    .clamp(1, crate::uniforms::MAX_SHADOW_STEPS)
+                * params.shadow_steps.clamp(1, crate::names::MAX_SHADOW_STEPS)
         } else {
             0
         }
@@ -434,9 +432,9 @@ impl MethodSpec {
         if self.fetches_per_step == 0 {
             0
         } else if self.params.contains(&Param::ConeSteps) {
-            params.cone_steps.clamp(1, crate::uniforms::MAX_CONE_STEPS)
+            params.cone_steps.clamp(1, crate::names::MAX_CONE_STEPS)
         } else if self.params.contains(&Param::MaxLayers) {
-            let bound = |n: u32| n.clamp(1, crate::uniforms::MAX_LAYERS);
+            let bound = |n: u32| n.clamp(1, crate::names::MAX_LAYERS);
             bound(params.max_layers).max(bound(params.min_layers)) + 1
         } else {
             1
@@ -516,7 +514,7 @@ mod tests {
     /// The shader library's functions by name, with comments removed: `name → body` (the text
     /// between the braces).
     fn wgsl_functions() -> std::collections::HashMap<String, String> {
-        let library = crate::shader::ShaderLibrary::bundled();
+        let library = crate::core::shader::ShaderLibrary::bundled();
         let mut functions = std::collections::HashMap::new();
         for file in &library.files {
             let text: String = file

@@ -1,5 +1,7 @@
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU8, Ordering};
+//! GPU pass timing with timestamp queries, read back through a ring of mapped buffers so that
+//! a window never waits for them ([`TimingReadback`] says whether a frame does).
+
+use crate::core::readback::ReadbackRing;
 
 /// GPU time spent in one pass of one frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -39,24 +41,14 @@ pub struct PassTimer {
 struct TimerQueries {
     set: wgpu::QuerySet,
     resolve: wgpu::Buffer,
-    slots: Vec<ReadbackSlot>,
-    current: usize,
+    /// The readback buffers, each tagged with the passes whose timestamps it holds.
+    ring: ReadbackRing<Vec<String>>,
     period_ns: f64,
     capacity: u32,
 }
 
-const IDLE: u8 = 0;
-const PENDING: u8 = 1;
-const MAPPED: u8 = 2;
-const FAILED: u8 = 3;
 /// Frames that may be in flight before timing skips one rather than wait.
 const SLOTS: usize = 3;
-
-struct ReadbackSlot {
-    buffer: wgpu::Buffer,
-    passes: Vec<String>,
-    state: Arc<AtomicU8>,
-}
 
 impl PassTimer {
     /// Creates a timer for up to `max_passes` passes per frame; `enabled` is false without support.
@@ -64,18 +56,6 @@ impl PassTimer {
         let queries = enabled.then(|| {
             let capacity = max_passes * 2;
             let bytes = u64::from(capacity) * std::mem::size_of::<u64>() as u64;
-            let slots = (0..SLOTS)
-                .map(|_| ReadbackSlot {
-                    buffer: device.create_buffer(&wgpu::BufferDescriptor {
-                        label: Some("timestamp readback"),
-                        size: bytes,
-                        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                        mapped_at_creation: false,
-                    }),
-                    passes: Vec::new(),
-                    state: Arc::new(AtomicU8::new(IDLE)),
-                })
-                .collect();
             TimerQueries {
                 set: device.create_query_set(&wgpu::QuerySetDescriptor {
                     label: Some("pass timestamps"),
@@ -88,8 +68,7 @@ impl PassTimer {
                     usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
                     mapped_at_creation: false,
                 }),
-                slots,
-                current: 0,
+                ring: ReadbackRing::new(device, "timestamp readback", bytes, SLOTS),
                 period_ns: f64::from(queue.get_timestamp_period()),
                 capacity,
             }
@@ -163,7 +142,7 @@ impl PassTimer {
     fn reserve(&mut self, pass: &str) -> Option<(&wgpu::QuerySet, u32)> {
         let queries = self.queries.as_ref()?;
         // While every readback buffer is still in flight this frame goes untimed.
-        if queries.slots[queries.current].state.load(Ordering::Acquire) != IDLE {
+        if !queries.ring.current_is_idle() {
             return None;
         }
         let start = u32::try_from(self.passes.len()).ok()? * 2;
@@ -186,9 +165,9 @@ impl PassTimer {
         }
         encoder.resolve_query_set(&queries.set, 0..used, &queries.resolve, 0);
         let bytes = u64::from(used) * std::mem::size_of::<u64>() as u64;
-        let slot = &mut queries.slots[queries.current];
+        let slot = queries.ring.current();
         encoder.copy_buffer_to_buffer(&queries.resolve, 0, &slot.buffer, 0, bytes);
-        slot.passes = self.passes.clone();
+        slot.tag = self.passes.clone();
     }
 
     /// After the frame was submitted: starts reading its timestamps back and returns the newest
@@ -202,57 +181,29 @@ impl PassTimer {
             return Vec::new();
         };
         if !self.passes.is_empty() {
-            let slot = &queries.slots[queries.current];
-            let bytes = slot.passes.len() as u64 * 2 * std::mem::size_of::<u64>() as u64;
-            slot.state.store(PENDING, Ordering::Release);
-            let state = slot.state.clone();
-            slot.buffer
-                .slice(..bytes)
-                .map_async(wgpu::MapMode::Read, move |result| {
-                    state.store(
-                        if result.is_ok() { MAPPED } else { FAILED },
-                        Ordering::Release,
-                    );
-                });
-            queries.current = (queries.current + 1) % queries.slots.len();
+            let bytes =
+                queries.ring.current().tag.len() as u64 * 2 * std::mem::size_of::<u64>() as u64;
+            queries.ring.start(bytes);
         }
-        let poll = match readback {
-            TimingReadback::Blocking => wgpu::PollType::wait_indefinitely(),
-            TimingReadback::Latest => wgpu::PollType::Poll,
-        };
-        if let Err(error) = device.poll(poll) {
-            log::warn!("waiting for timestamps failed: {error}");
-        }
-        // Slots finish in submission order, so the last mapped one in that order is the newest.
-        let count = queries.slots.len();
-        for offset in 0..count {
-            let index = (queries.current + offset) % count;
-            let slot = &queries.slots[index];
-            match slot.state.load(Ordering::Acquire) {
-                MAPPED => {
-                    self.latest = read_slot(slot, queries.period_ns);
-                    slot.buffer.unmap();
-                    slot.state.store(IDLE, Ordering::Release);
-                }
-                FAILED => {
-                    log::warn!("timestamp readback could not be mapped");
-                    slot.state.store(IDLE, Ordering::Release);
-                }
-                _ => {}
-            }
-        }
+        let period_ns = queries.period_ns;
+        let latest = &mut self.latest;
+        queries.ring.finished(
+            device,
+            readback,
+            ("timestamps", "timestamp readback could not be mapped"),
+            |passes, data| *latest = read_slot(passes, data, period_ns),
+        );
         self.latest.clone()
     }
 }
 
-fn read_slot(slot: &ReadbackSlot, period_ns: f64) -> Vec<PassTiming> {
-    let bytes = slot.passes.len() as u64 * 2 * std::mem::size_of::<u64>() as u64;
-    let Ok(data) = slot.buffer.slice(..bytes).get_mapped_range() else {
+fn read_slot(passes: &[String], data: Option<&[u8]>, period_ns: f64) -> Vec<PassTiming> {
+    let Some(data) = data else {
         log::warn!("timestamp readback range could not be read");
         return Vec::new();
     };
-    let ticks: &[u64] = bytemuck::cast_slice(&data);
-    slot.passes
+    let ticks: &[u64] = bytemuck::cast_slice(data);
+    passes
         .iter()
         .enumerate()
         .map(|(index, pass)| {

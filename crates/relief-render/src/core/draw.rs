@@ -1,23 +1,18 @@
-//! The passes of one frame, as render-graph nodes.
+//! A frame's draws as the passes record them: each [`PreparedDraw`] resolved to GPU objects
+//! before recording, runs of them batched into instanced calls, the [`FrameContext`] every pass
+//! of a frame graph shares, and the recording of one draw's parts with whichever pipelines a pass
+//! uses. Every path records through here; this module must never know which passes a frame has.
 
 use std::collections::HashMap;
 
-use relief_graph::{GraphError, PassNode, Resources};
+use relief_graph::{GraphError, PassKind, PassNode, RenderGraph, Resources};
 
-use crate::material::GpuMaterial;
-use crate::mesh::{GpuMesh, GridPattern};
-use crate::pipeline::PipelineCache;
-use crate::timing::PassTimer;
-use crate::variant::{DrawPart, VariantKey};
-
-/// The graph resource every frame renders into (imported: a swapchain or offscreen view).
-pub const FRAME: &str = "frame";
-/// The depth buffer, a transient the surface pass creates.
-pub const DEPTH: &str = "depth";
-/// The pass that draws every mesh with its variant's pipeline.
-pub const SURFACE_PASS: &str = "surface";
-/// The pass that draws the user interface on top of the frame.
-pub const OVERLAY_PASS: &str = "overlay";
+use crate::core::material::GpuMaterial;
+use crate::core::mesh::{GpuMesh, GridPattern};
+use crate::core::pipeline::PipelineCache;
+use crate::core::timing::PassTimer;
+use crate::core::variant::{DrawPart, VariantKey};
+use crate::names::{FRAME, OBJECT_UNIFORM_STRIDE, OVERLAY_PASS};
 
 /// Something drawn on top of the finished frame, such as the egui overlay.
 pub trait OverlayPass {
@@ -46,7 +41,7 @@ pub(crate) struct PreparedDraw {
     /// uniform block, so these must agree (the rest follows from mesh and material).
     pub(crate) batch_tag: [u32; 2],
     /// Whether the compute pass shades it (its frame is on the compute path and the renderer's
-    /// [`ComputeScope`](crate::compute_path::ComputeScope) takes its method); else it draws
+    /// `ComputeScope` takes its method); else it draws
     /// forward.
     pub(crate) computed: bool,
 }
@@ -55,7 +50,7 @@ impl PreparedDraw {
     /// The draw's slot in the object buffer: its uniform block's index, and the instance index
     /// the surface vertex stages read its transform at.
     pub(crate) fn slot(&self) -> u32 {
-        self.object_offset / crate::uniforms::OBJECT_UNIFORM_STRIDE as u32
+        self.object_offset / OBJECT_UNIFORM_STRIDE as u32
     }
 
     /// Whether `next` can join this draw's instanced call: the same surface variant, mesh,
@@ -103,127 +98,6 @@ pub(crate) struct FrameContext<'a, 'o> {
     pub(crate) timer: &'a mut PassTimer,
     pub(crate) overlay: Option<&'a mut (dyn OverlayPass + 'o)>,
     pub(crate) clear_color: wgpu::Color,
-    /// The compute path's per-frame bindings, when the frame takes that path.
-    pub(crate) compute: Option<crate::compute_path::ComputeFrame<'a>>,
-}
-
-/// The forward pass. On the compute path it draws only the draws the compute pass does not
-/// shade, on top of the blit, against the G-buffer pass's depth.
-pub(crate) struct SurfacePass {
-    /// Whether the frame already holds the compute path's picture and depth.
-    pub(crate) after_compute: bool,
-}
-
-impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
-    fn record(
-        &mut self,
-        encoder: &mut wgpu::CommandEncoder,
-        resources: &Resources<'_>,
-        context: &mut FrameContext<'a, 'o>,
-    ) -> Result<(), GraphError> {
-        let frame = resources.view(FRAME)?;
-        let depth = resources.view(DEPTH)?;
-        let (color_load, depth_load) = if self.after_compute {
-            (wgpu::LoadOp::Load, wgpu::LoadOp::Load)
-        } else {
-            (
-                wgpu::LoadOp::Clear(context.clear_color),
-                wgpu::LoadOp::Clear(1.0),
-            )
-        };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(SURFACE_PASS),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: frame,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: color_load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: depth,
-                depth_ops: Some(wgpu::Operations {
-                    load: depth_load,
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: context.timer.render_pass_writes(SURFACE_PASS),
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_bind_group(0, context.frame_bind_group, &[]);
-        for batch in batches(context.draws) {
-            let draw = &batch[0];
-            if self.after_compute && crate::compute_path::computed(draw) {
-                continue;
-            }
-            if draw.key.uses_shadow_map() {
-                let Some(shadow) = context.shadow_bind_group else {
-                    continue;
-                };
-                pass.set_bind_group(3, shadow, &[]);
-            }
-            record_batch(&mut pass, context, batch, &draw.grid_runs, |key, part| {
-                context.pipelines.compiled_pipeline(key, part)
-            });
-        }
-        Ok(())
-    }
-}
-
-/// The shadow map, a transient the shadow pass creates and the surface pass reads.
-pub const SHADOW_MAP: &str = "shadow map";
-/// The depth pass from the light, planned only when a draw reads the shadow map.
-pub const SHADOW_PASS: &str = "shadow";
-
-pub(crate) struct ShadowPass;
-
-impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for ShadowPass {
-    fn record(
-        &mut self,
-        encoder: &mut wgpu::CommandEncoder,
-        resources: &Resources<'_>,
-        context: &mut FrameContext<'a, 'o>,
-    ) -> Result<(), GraphError> {
-        let depth = resources.view(SHADOW_MAP)?;
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(SHADOW_PASS),
-            color_attachments: &[],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: depth,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: context.timer.render_pass_writes(SHADOW_PASS),
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_bind_group(0, context.shadow_frame_bind_group, &[]);
-        for draw in context
-            .draws
-            .iter()
-            .filter(|draw| draw.key.uses_shadow_map())
-        {
-            // Faces hidden from the eye can still cast shadows: every grid instance of the
-            // draw's triangles is drawn (one instance per triangle).
-            let mesh = &context.meshes[draw.mesh];
-            let runs: Vec<std::ops::Range<u32>> = mesh
-                .index_ranges(draw.submesh)
-                .into_iter()
-                .map(|range| range.start / 3..range.end / 3)
-                .collect();
-            record_draw(&mut pass, context, draw, &runs, |key, part| {
-                context.pipelines.shadow_pipeline(key, part)
-            });
-        }
-        Ok(())
-    }
 }
 
 /// Records one draw's parts with the pipelines `pipeline_of` gives (the surface pass's or the
@@ -321,6 +195,15 @@ pub(crate) fn record_batch<'p>(
     }
 }
 
+/// Declares the overlay pass on top of the frame (where the app hands one in).
+pub(crate) fn declare_overlay(graph: &mut RenderGraph) {
+    graph
+        .add_pass(OVERLAY_PASS, PassKind::Render)
+        .reads(FRAME)
+        .writes(FRAME);
+}
+
+/// The app's overlay (an [`OverlayPass`]) as a graph node, recorded on top of the frame.
 pub(crate) struct OverlayNode;
 
 impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for OverlayNode {
@@ -342,52 +225,41 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for OverlayNode {
     }
 }
 
-/// How many draw calls a frame's passes record for `draws`: as [`record_batch`] and the
-/// G-buffer pass issue them (one per submesh range of a surface batch; one per visible run, and
-/// per range with seams or caps, of a reference grid), plus the shadow pass's for draws that cast
-/// shadows.
-pub(crate) fn draw_calls(meshes: &[GpuMesh], draws: &[PreparedDraw], compute: bool) -> usize {
-    let mut calls = 0;
-    for batch in batches(draws) {
-        let draw = &batch[0];
-        let mesh = &meshes[draw.mesh];
-        if compute && crate::compute_path::computed(draw) {
-            // The G-buffer pass draws each run as one instanced call per submesh range.
-            calls += mesh.index_ranges(draw.submesh).len();
-            continue;
-        }
-        let ranges = mesh.index_ranges(draw.submesh);
-        let grid_calls = |runs: usize| {
-            let Some(grid) = mesh.grid.as_ref() else {
-                return 0;
-            };
-            let triangles = |range: &std::ops::Range<u32>| range.start / 3..range.end / 3;
-            let seams = match &grid.seams {
-                Some(_) => ranges
-                    .iter()
-                    .filter(|range| !grid.data.seams_of(triangles(range)).is_empty())
-                    .count(),
-                None => 0,
-            };
-            let caps = match &grid.caps {
-                Some(_) => ranges
-                    .iter()
-                    .filter(|range| !grid.data.caps_of(triangles(range)).is_empty())
-                    .count(),
-                None => 0,
-            };
-            runs + seams + caps
-        };
-        calls += match draw.key.parts() {
-            [DrawPart::Surface] => ranges.len(),
-            _ => grid_calls(draw.grid_runs.len()),
-        };
-        if draw.key.uses_shadow_map() {
-            calls += match draw.key.parts() {
-                [DrawPart::Surface] => ranges.len(),
-                _ => grid_calls(ranges.len()),
-            };
-        }
-    }
-    calls
+/// Begins the render pass `label` into `colors` (each loaded as given and stored) and, where
+/// given, `depth` (loaded and stored as given): the one attachment setup every pass shares.
+pub(crate) fn begin_render_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    colors: &[(&wgpu::TextureView, wgpu::LoadOp<wgpu::Color>)],
+    depth: Option<(&wgpu::TextureView, wgpu::LoadOp<f32>, wgpu::StoreOp)>,
+    timestamp_writes: Option<wgpu::RenderPassTimestampWrites<'_>>,
+) -> wgpu::RenderPass<'e> {
+    let color_attachments: Vec<Option<wgpu::RenderPassColorAttachment<'_>>> = colors
+        .iter()
+        .map(|&(view, load)| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })
+        })
+        .collect();
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &color_attachments,
+        depth_stencil_attachment: depth.map(|(view, load, store)| {
+            wgpu::RenderPassDepthStencilAttachment {
+                view,
+                depth_ops: Some(wgpu::Operations { load, store }),
+                stencil_ops: None,
+            }
+        }),
+        timestamp_writes,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
 }

@@ -4,9 +4,15 @@ use std::collections::{BTreeMap, HashMap};
 
 use relief_material::{Effects, ShadingMethod, TextureSlot};
 
-use crate::method::spec;
-use crate::shader::ShaderLibrary;
-use crate::variant::{
+mod compute;
+
+pub use compute::ComputeLayouts;
+pub(crate) use compute::ComputePipelines;
+
+use crate::core::formats::ShadedFormat;
+use crate::core::method::spec;
+use crate::core::shader::ShaderLibrary;
+use crate::core::variant::{
     DrawPart, FragmentOutput, METHOD_PARAMS_BINDING, VariantKey, texture_binding,
     vertex_buffer_layout, vertex_entry,
 };
@@ -33,7 +39,7 @@ pub struct BindLayouts {
     pub shadow: wgpu::BindGroupLayout,
     /// Group 3 of the compute path's passes, per format of the result they store (those the
     /// device can store).
-    compute: HashMap<crate::compute_path::ShadedFormat, crate::compute_path::ComputeLayouts>,
+    compute: HashMap<ShadedFormat, ComputeLayouts>,
     materials: HashMap<ShadingMethod, wgpu::BindGroupLayout>,
 }
 
@@ -102,15 +108,10 @@ impl BindLayouts {
                 uniform_entry(2, false),
             ],
         });
-        let compute = crate::compute_path::ShadedFormat::ALL
+        let compute = ShadedFormat::ALL
             .into_iter()
             .filter(|shaded| shaded.storable(device.features()))
-            .map(|shaded| {
-                (
-                    shaded,
-                    crate::compute_path::ComputeLayouts::new(device, shaded),
-                )
-            })
+            .map(|shaded| (shaded, ComputeLayouts::new(device, shaded)))
             .collect();
         let materials = ShadingMethod::ALL
             .iter()
@@ -166,11 +167,8 @@ impl BindLayouts {
     }
 
     /// Group 3 of the compute path's passes storing `shaded` (none where the device cannot store
-    /// it: [`crate::compute_path::ShadedFormat::storable`]).
-    pub fn compute(
-        &self,
-        shaded: crate::compute_path::ShadedFormat,
-    ) -> Option<&crate::compute_path::ComputeLayouts> {
+    /// it: [`ShadedFormat::storable`]).
+    pub fn compute(&self, shaded: ShadedFormat) -> Option<&ComputeLayouts> {
         self.compute.get(&shaded)
     }
 }
@@ -187,7 +185,7 @@ pub struct PipelineCache {
     shadow_pipelines: BTreeMap<(VariantKey, DrawPart), wgpu::RenderPipeline>,
     /// The compute shading path's pipelines: its G-buffer raster per vertex layout, its shading
     /// per method and effects, and the blit per target.
-    pub(crate) compute: crate::compute_path::ComputePipelines,
+    pub(crate) compute: ComputePipelines,
     /// Render pipelines this cache (and the caches it replaced) created, beside the compute
     /// path's, which [`PipelineCache::compiles`] adds.
     compiles: usize,
@@ -217,7 +215,7 @@ impl PipelineCache {
             early_exit,
             pipelines: BTreeMap::new(),
             shadow_pipelines: BTreeMap::new(),
-            compute: crate::compute_path::ComputePipelines::default(),
+            compute: ComputePipelines::default(),
             compiles: 0,
         }
     }
@@ -266,7 +264,7 @@ impl PipelineCache {
         let depth = self.formats.depth;
         let gbuffer_key = VariantKey::new(
             ShadingMethod::Flat,
-            key.layout == crate::variant::VertexLayout::PositionNormalUvTangent,
+            key.layout == crate::core::variant::VertexLayout::PositionNormalUvTangent,
         );
         let gbuffer_module = self.module(device, gbuffer_key).clone();
         self.compute.prepare(

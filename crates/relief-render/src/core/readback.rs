@@ -1,0 +1,115 @@
+//! A ring of mapped readback buffers: each frame copies its figures into one slot and starts
+//! mapping it after the submit, and the newest slot the GPU has finished is read, so a window
+//! never waits for its figures (a headless run polls until they are there). Pass timings and
+//! the compare views' figures come back through it; it must never know what the bytes mean.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU8, Ordering};
+
+use crate::core::timing::TimingReadback;
+
+const IDLE: u8 = 0;
+const PENDING: u8 = 1;
+const MAPPED: u8 = 2;
+const FAILED: u8 = 3;
+
+/// One buffer of the ring, with what its bytes describe (`tag`).
+pub(crate) struct RingSlot<T> {
+    pub(crate) buffer: wgpu::Buffer,
+    pub(crate) tag: T,
+    /// The bytes the last [`ReadbackRing::start`] mapped.
+    mapped: u64,
+    state: Arc<AtomicU8>,
+}
+
+/// `count` readback buffers of `bytes` each, used in turn.
+pub(crate) struct ReadbackRing<T> {
+    slots: Vec<RingSlot<T>>,
+    current: usize,
+}
+
+impl<T: Default> ReadbackRing<T> {
+    pub(crate) fn new(device: &wgpu::Device, label: &str, bytes: u64, count: usize) -> Self {
+        let slots = (0..count)
+            .map(|_| RingSlot {
+                buffer: device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size: bytes,
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                }),
+                tag: T::default(),
+                mapped: 0,
+                state: Arc::new(AtomicU8::new(IDLE)),
+            })
+            .collect();
+        Self { slots, current: 0 }
+    }
+
+    /// The slot this frame writes.
+    pub(crate) fn current(&mut self) -> &mut RingSlot<T> {
+        &mut self.slots[self.current]
+    }
+
+    /// Whether this frame's slot is neither in flight nor mapped (free to take a copy).
+    pub(crate) fn current_is_idle(&self) -> bool {
+        self.slots[self.current].state.load(Ordering::Acquire) == IDLE
+    }
+
+    /// After the submit: starts mapping the first `bytes` of this frame's slot and moves on to
+    /// the next slot.
+    pub(crate) fn start(&mut self, bytes: u64) {
+        let slot = &mut self.slots[self.current];
+        slot.mapped = bytes;
+        slot.state.store(PENDING, Ordering::Release);
+        let state = slot.state.clone();
+        slot.buffer
+            .slice(..bytes)
+            .map_async(wgpu::MapMode::Read, move |result| {
+                state.store(
+                    if result.is_ok() { MAPPED } else { FAILED },
+                    Ordering::Release,
+                );
+            });
+        self.current = (self.current + 1) % self.slots.len();
+    }
+
+    /// Polls the device (waiting where `readback` blocks) and hands every slot the GPU has
+    /// finished to `read`, oldest first, so the last call is the newest; `None` where its range
+    /// could not be read. `waiting` and `unmapped` name the figures in warnings.
+    pub(crate) fn finished(
+        &mut self,
+        device: &wgpu::Device,
+        readback: TimingReadback,
+        (waiting, unmapped): (&str, &str),
+        mut read: impl FnMut(&T, Option<&[u8]>),
+    ) {
+        let poll = match readback {
+            TimingReadback::Blocking => wgpu::PollType::wait_indefinitely(),
+            TimingReadback::Latest => wgpu::PollType::Poll,
+        };
+        if let Err(error) = device.poll(poll) {
+            log::warn!("waiting for {waiting} failed: {error}");
+        }
+        // Slots finish in submission order, so the last mapped one in that order is the newest.
+        let count = self.slots.len();
+        for offset in 0..count {
+            let slot = &self.slots[(self.current + offset) % count];
+            match slot.state.load(Ordering::Acquire) {
+                MAPPED => {
+                    match slot.buffer.slice(..slot.mapped).get_mapped_range() {
+                        Ok(data) => read(&slot.tag, Some(&data)),
+                        Err(_) => read(&slot.tag, None),
+                    }
+                    slot.buffer.unmap();
+                    slot.state.store(IDLE, Ordering::Release);
+                }
+                FAILED => {
+                    log::warn!("{unmapped}");
+                    slot.state.store(IDLE, Ordering::Release);
+                }
+                _ => {}
+            }
+        }
+    }
+}

@@ -1,0 +1,137 @@
+//! Measuring `--path auto` (the decision itself is [`crate::compute::choice`]): a fixed probe is
+//! drawn with a renderer of its own on both paths, and the faster wins. It renders whole frames,
+//! so it sits above the renderer rather than inside the compute path.
+
+use relief_material::{MaterialTextures, ParallaxParams, ShadingMethod, TextureImage};
+
+use crate::RenderError;
+use crate::compute::choice::{PathChoice, PathRequest, decide, scope_by};
+use crate::compute::path::{Attributes, ComputeScope};
+use crate::core::gpu::GpuContext;
+use crate::core::material::Specular;
+use crate::core::method::ShadingPath;
+use crate::core::offscreen::OffscreenTarget;
+use crate::core::report::FrameTarget;
+use crate::core::scene::{Camera, DrawItem, FrameScene, PointLight};
+use crate::names::OFFSCREEN_FORMAT;
+use crate::renderer::Renderer;
+
+impl PathRequest {
+    /// The path to take on `gpu` and why (`auto` measures; a fixed path says it was asked for).
+    pub fn resolve(self, gpu: &GpuContext) -> Result<PathChoice, RenderError> {
+        match self {
+            Self::Auto => choose_path(gpu),
+            Self::Fixed(path) => Ok(PathChoice {
+                path,
+                scope: ComputeScope::Every,
+                attributes: None,
+                forward_ms: None,
+                compute_ms: None,
+                reason: format!("{}: asked for with --path", path.id()),
+            }),
+        }
+    }
+}
+
+/// Frames measured per path, after one warm-up frame (which also compiles the pipelines).
+const FRAMES: usize = 5;
+
+/// Measures the probe on both paths on `gpu` and picks the faster.
+pub(crate) fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
+    if !gpu.timestamps {
+        return Ok(PathChoice {
+            path: ShadingPath::Forward,
+            scope: ComputeScope::Every,
+            attributes: None,
+            forward_ms: None,
+            compute_ms: None,
+            reason:
+                "forward: this adapter has no timestamp queries, so the paths cannot be compared"
+                    .to_owned(),
+        });
+    }
+    let mut renderer = Renderer::new(gpu, OFFSCREEN_FORMAT)?;
+    let mesh = renderer.add_mesh(gpu, &relief_mesh::shapes::plane(1.0));
+    let field = relief_material::procedural::rock_height(256, 7);
+    let textures = MaterialTextures::from_images(
+        "path probe",
+        [None, None, Some(TextureImage::from_height_field(&field))],
+    );
+    let params = ParallaxParams::with_scale_bias(0.04, -0.04).with_steps(32);
+    let material = renderer.add_material_textures(gpu, textures, params, Specular::default());
+    let target = OffscreenTarget::new(gpu, 256, 256)?;
+    let eye = glam::Vec3::new(0.0, 1.4, 1.4);
+    let mut scene = FrameScene {
+        camera: Camera {
+            eye,
+            target: glam::Vec3::ZERO,
+            fov_y: 0.7,
+            near: 0.05,
+            far: 10.0,
+        },
+        light: PointLight {
+            position: glam::Vec3::new(1.0, 3.0, 2.0),
+            color: glam::Vec3::ONE,
+            ambient: 0.1,
+            kind: crate::core::scene::LightKind::Point,
+        },
+        draws: vec![DrawItem {
+            mesh,
+            material,
+            submesh: None,
+            transform: glam::Mat4::IDENTITY,
+            method: ShadingMethod::Occlusion,
+        }],
+        clear_color: [0.0; 3],
+        view: crate::core::scene::ViewMode::Single,
+    };
+    // Read before the closure borrows the renderer.
+    let unmeasured = renderer
+        .visibility_unavailable()
+        .map(|why| format!("; the visibility buffer cannot run here: {why}"));
+    let mut median = |path, attributes, method| -> Result<Option<f64>, RenderError> {
+        renderer.set_shading_path(path);
+        renderer.set_compute_attributes(attributes);
+        scene.draws[0].method = method;
+        let mut times = Vec::with_capacity(FRAMES);
+        for frame in 0..=FRAMES {
+            let report = renderer.render(
+                gpu,
+                &scene,
+                FrameTarget {
+                    view: &target.view,
+                    size: target.size,
+                },
+                None,
+            )?;
+            if frame > 0 && !report.timings.is_empty() {
+                times.push(report.timings.iter().map(|t| t.milliseconds).sum::<f64>());
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        Ok(times.get(times.len() / 2).copied())
+    };
+    let marching = ShadingMethod::Occlusion;
+    let forward = median(ShadingPath::Forward, Attributes::GBuffer, marching)?;
+    // Each raster pass the device can run; the visibility buffer needs primitive_index.
+    let mut computes = Vec::new();
+    for attributes in Attributes::ALL {
+        if attributes == Attributes::Visibility && unmeasured.is_some() {
+            continue;
+        }
+        if let Some(ms) = median(ShadingPath::Compute, attributes, marching)? {
+            computes.push((attributes, ms));
+        }
+    }
+    let mut choice = decide(forward, &computes, &unmeasured.unwrap_or_default());
+    if let Some(attributes) = choice.attributes {
+        // The compute path won the marching probe: does a method that does not march gain too?
+        let cheap = ShadingMethod::ParallaxOffset;
+        let forward = median(ShadingPath::Forward, attributes, cheap)?;
+        let compute = median(ShadingPath::Compute, attributes, cheap)?;
+        if let (Some(forward), Some(compute)) = (forward, compute) {
+            scope_by(&mut choice, forward, compute);
+        }
+    }
+    Ok(choice)
+}
