@@ -164,7 +164,7 @@ impl ComputePath {
                 None => [0, 0, size.0, size.1],
             };
             // The first triangle of the draws' index span: the visibility buffer's triangle
-            // index counts from it (`compute_passes::index_span`).
+            // index counts from it (`crate::compute::passes::index_span`).
             let first = crate::compute::passes::index_span(&mesh.index_ranges(lead.submesh))
                 .map_or(0, |span| span.start / 3);
             rects[batch.clone()].fill(Some(rect));

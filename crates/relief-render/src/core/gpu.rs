@@ -59,7 +59,7 @@ impl GpuContext {
             )
             .map_err(|error| RenderError::NoAdapter(error.to_string()))?;
         // PRIMITIVE_INDEX where the adapter has it, for the compute path's visibility buffer
-        // (`compute_path::Attributes::Visibility`); without it that path keeps the G-buffer.
+        // (`crate::core::formats::Attributes::Visibility`); without it that path keeps the G-buffer.
         // TIMESTAMP_QUERY_INSIDE_ENCODERS times the compute path's copy, which runs outside any
         // pass.
         let wanted = wgpu::Features::TIMESTAMP_QUERY
@@ -70,7 +70,7 @@ impl GpuContext {
         let features = adapter.features() & wanted;
         // Up to 8 storage buffers a stage where the adapter has them (WebGPU's default; the
         // downlevel minimum is 4): the visibility buffer's compute pass binds
-        // `compute_path::VISIBILITY_STORAGE_BUFFERS`, and keeps the G-buffer where it cannot.
+        // `crate::names::VISIBILITY_STORAGE_BUFFERS`, and keeps the G-buffer where it cannot.
         let limits = wgpu::Limits {
             max_storage_buffers_per_shader_stage: adapter
                 .limits()

@@ -218,7 +218,7 @@ impl MaterialUniform {
     ///   `[1, MAX_SPECULAR_EXPONENT]` (the shader takes `max(x, 1)` too, so OBJ's `Ns 0` is 1).
     /// - `specular.y` (strength): NaN → 0 (no highlight), subnormal → 0, clamped to
     ///   `[0, MAX_INTENSITY]`.
-    pub(crate) fn new(base_color: [f32; 4], specular: Specular) -> Self {
+    pub fn new(base_color: [f32; 4], specular: Specular) -> Self {
         let [r, g, b, a] = base_color;
         let channel = |x: f32| clamp_finite(x, 1.0, 0.0, MAX_INTENSITY);
         Self {
@@ -250,7 +250,7 @@ impl MethodUniform {
     /// `[0, MAX_REFINE_STEPS]`, cone and shadow steps to `[1, MAX_CONE_STEPS]` and
     /// `[1, MAX_SHADOW_STEPS]`). An unset bias takes the method's default from the sanitised
     /// scale; the grazing guard is always [`MIN_VIEW_COS`].
-    pub(crate) fn new(method: ShadingMethod, params: &ParallaxParams) -> Self {
+    pub fn new(method: ShadingMethod, params: &ParallaxParams) -> Self {
         let params = sanitize(*params);
         Self {
             scale: params.scale,

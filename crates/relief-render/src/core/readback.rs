@@ -6,7 +6,18 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU8, Ordering};
 
-use crate::core::timing::TimingReadback;
+/// When figures read back through the ring (pass timings, the compare views' figures) are
+/// taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TimingReadback {
+    /// Wait for each frame's timestamps: exact per-frame numbers, but the CPU waits for the GPU
+    /// (headless measurement).
+    #[default]
+    Blocking,
+    /// Return the newest timings the GPU has finished, usually from a frame or two ago, without
+    /// waiting (an interactive window).
+    Latest,
+}
 
 const IDLE: u8 = 0;
 const PENDING: u8 = 1;

@@ -1,7 +1,7 @@
 //! The shader library: WGSL files under `shaders/`, composed into one module per shading method
 //! and validated with naga before wgpu sees them.
 //!
-//! A composed module is: the uniform structs generated from Rust (`uniforms.rs`), the prelude,
+//! A composed module is: the uniform structs generated from Rust (`core/uniforms`), the prelude,
 //! every method family file, two glue functions from the method's row of the method table
 //! (`method_hit` calls the method's function, `method_normal` picks its normal source), then the
 //! vertex and fragment entry points. Errors are reported against the file and line the user
@@ -189,7 +189,7 @@ impl ShaderLibrary {
     fn push_functions(&self, composed: &mut Composed, method: ShadingMethod, effects: Effects) {
         let row = spec(method);
         composed.push(
-            Path::new("crates/relief-render/src/uniforms.rs (generated)"),
+            Path::new("crates/relief-render/src/core/uniforms/mod.rs (generated)"),
             &crate::core::uniforms::wgsl_declarations(),
         );
         for file in self.definition_files() {

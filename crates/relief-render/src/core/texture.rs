@@ -116,7 +116,7 @@ pub fn upload(
 /// for its slot, and a 1×1 neutral texture ([`TextureImage::neutral`]) for slots the material
 /// lacks, also uploaded once. Slots nobody asks for are never uploaded.
 #[derive(Debug, Default)]
-pub(crate) struct GpuTextures {
+pub struct GpuTextures {
     own: [Option<Arc<GpuTexture>>; 4],
     defaults: [Option<Arc<GpuTexture>>; 4],
     uploads: usize,
@@ -128,7 +128,7 @@ pub(crate) struct GpuTextures {
 ///
 /// It holds weak references: a texture lives as long as a material uses it.
 #[derive(Debug, Default)]
-pub(crate) struct TextureShare {
+pub struct TextureShare {
     by_content: HashMap<Fingerprint, Weak<GpuTexture>>,
 }
 
@@ -187,7 +187,7 @@ impl GpuTextures {
     ///
     /// An image some other material already uploaded (the same content in the same slot) is
     /// shared through `share`, not uploaded again; only real uploads count.
-    pub(crate) fn get(
+    pub fn get(
         &mut self,
         textures: &MaterialTextures,
         slot: TextureSlot,
@@ -219,7 +219,7 @@ impl GpuTextures {
     }
 
     /// The slots whose own image is on the GPU, in slot order (neutral defaults not included).
-    pub(crate) fn uploaded_slots(&self) -> Vec<TextureSlot> {
+    pub fn uploaded_slots(&self) -> Vec<TextureSlot> {
         TextureSlot::ALL
             .into_iter()
             .filter(|slot| self.own[slot.index()].is_some())
@@ -227,7 +227,7 @@ impl GpuTextures {
     }
 
     /// How many textures (own images and neutral defaults) have been uploaded in total.
-    pub(crate) fn upload_count(&self) -> usize {
+    pub fn upload_count(&self) -> usize {
         self.uploads
     }
 }

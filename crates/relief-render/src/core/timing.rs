@@ -2,6 +2,7 @@
 //! a window never waits for them ([`TimingReadback`] says whether a frame does).
 
 use crate::core::readback::ReadbackRing;
+pub use crate::core::readback::TimingReadback;
 
 /// GPU time spent in one pass of one frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -10,18 +11,6 @@ pub struct PassTiming {
     pub pass: String,
     /// Milliseconds between the pass's first and last GPU timestamp.
     pub milliseconds: f64,
-}
-
-/// When pass timings are read back.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum TimingReadback {
-    /// Wait for each frame's timestamps: exact per-frame numbers, but the CPU waits for the GPU
-    /// (headless measurement).
-    #[default]
-    Blocking,
-    /// Return the newest timings the GPU has finished, usually from a frame or two ago, without
-    /// waiting (an interactive window).
-    Latest,
 }
 
 /// Measures each pass of a frame with timestamp queries written at the pass's start and end.

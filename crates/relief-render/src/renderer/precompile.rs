@@ -114,7 +114,7 @@ impl Renderer {
         }
         // For the result's format the frames will store (the lit colour of an 8-bit RGBA or BGRA
         // frame in its 8 bits, else floats), which copies into frames of its format
-        // (`compute_passes::copies_into`; offscreen targets take copies): only other formats need
+        // (`crate::compute::passes::copies_into`; offscreen targets take copies): only other formats need
         // the blit.
         let format = self.core.pipelines.formats().color;
         let shaded =

@@ -55,12 +55,12 @@ macro_rules! uniform_struct {
         #[repr(C)]
         #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
         $vis struct $name {
-            $($(#[$fdoc])* pub(crate) $field: $ty,)+
+            $($(#[$fdoc])* pub $field: $ty,)+
         }
 
         impl $name {
             /// The WGSL mirror of this struct.
-            pub(crate) const LAYOUT: UniformLayout = UniformLayout {
+            pub const LAYOUT: UniformLayout = UniformLayout {
                 name: $wgsl_name,
                 fields: &[$(UniformField {
                     name: stringify!($field),
@@ -75,8 +75,10 @@ macro_rules! uniform_struct {
 
 uniform_struct! {
     /// Per frame: camera and light.
-    pub(crate) struct FrameUniform as "Frame" {
+    pub struct FrameUniform as "Frame" {
+        /// World → clip space of the camera.
         view_proj: [[f32; 4]; 4] => "mat4x4<f32>",
+        /// The camera's world position (w = 1).
         camera_position: [f32; 4] => "vec4<f32>",
         /// w = 1: xyz is the world position of a point light; w = 0: xyz is the unit vector
         /// towards a directional light. `xyz − world_position · w` points at the light either way.
@@ -88,7 +90,8 @@ uniform_struct! {
 
 uniform_struct! {
     /// Per draw, at a dynamic offset.
-    pub(crate) struct ObjectUniform as "Object" {
+    pub struct ObjectUniform as "Object" {
+        /// Object → world.
         model: [[f32; 4]; 4] => "mat4x4<f32>",
         /// Inverse-transpose of the model matrix, so normals stay perpendicular under non-uniform
         /// scale (up to a positive factor, which the shader normalises away: `ObjectUniform::new`).
@@ -107,7 +110,8 @@ uniform_struct! {
 
 uniform_struct! {
     /// Per material: colour and specular look.
-    pub(crate) struct MaterialUniform as "MaterialParams" {
+    pub struct MaterialUniform as "MaterialParams" {
+        /// The albedo's tint, linear RGB and alpha.
         base_color: [f32; 4] => "vec4<f32>",
         /// x: Blinn–Phong exponent, y: specular strength.
         specular: [f32; 4] => "vec4<f32>",
@@ -116,7 +120,7 @@ uniform_struct! {
 
 uniform_struct! {
     /// Per material and method: the method's parameter block.
-    pub(crate) struct MethodUniform as "MethodParams" {
+    pub struct MethodUniform as "MethodParams" {
         /// s, UV units.
         scale: f32 => "f32",
         /// b, UV units (the method's default already applied).
@@ -139,7 +143,7 @@ uniform_struct! {
 uniform_struct! {
     /// The shadow map's view from the light, for variants that read it (the reference with
     /// self-shadowing).
-    pub(crate) struct ShadowUniform as "ShadowParams" {
+    pub struct ShadowUniform as "ShadowParams" {
         /// World → the light's clip space (the shadow pass's `view_proj`).
         light_view_proj: [[f32; 4]; 4] => "mat4x4<f32>",
         /// x: depth bias subtracted before the comparison; yzw: unused.
@@ -150,7 +154,7 @@ uniform_struct! {
 /// Every uniform block and shared constant, as WGSL: the head of every composed shader.
 pub fn wgsl_declarations() -> String {
     let mut text =
-        String::from("// Generated from crates/relief-render/src/uniforms.rs: edit the Rust.\n");
+        String::from("// Generated from crates/relief-render/src/core/uniforms: edit the Rust.\n");
     for layout in [
         FrameUniform::LAYOUT,
         ObjectUniform::LAYOUT,
@@ -189,7 +193,7 @@ impl FrameUniform {
     /// when it is not a finite positive number, else clamped to `[1e-4, 1e4]`
     /// ([`Camera::view_projection`]). With those bounds every element of `view_proj` is finite
     /// (below 10¹⁴ in magnitude).
-    pub(crate) fn new(camera: &Camera, light: &PointLight, aspect: f32) -> Self {
+    pub fn new(camera: &Camera, light: &PointLight, aspect: f32) -> Self {
         let camera = camera.sanitized();
         let light = light.sanitized();
         Self {
@@ -206,7 +210,7 @@ impl FrameUniform {
 
     /// The frame block of a view given by its matrix (the orthographic shadow view of a
     /// directional light), with `eye` as the camera position; the light as in [`Self::new`].
-    pub(crate) fn with_view_proj(view_proj: Mat4, eye: Vec3, light: &PointLight) -> Self {
+    pub fn with_view_proj(view_proj: Mat4, eye: Vec3, light: &PointLight) -> Self {
         let camera = Camera {
             eye,
             target: eye + Vec3::NEG_Z,
@@ -223,7 +227,7 @@ impl FrameUniform {
 impl FrameUniform {
     /// The stability harness's frame: camera at the origin (its view-projection unused), a
     /// white point light at `light` with ambient 0.1.
-    pub(crate) fn harness(light: [f32; 3]) -> Self {
+    pub fn harness(light: [f32; 3]) -> Self {
         Self {
             view_proj: Mat4::IDENTITY.to_cols_array_2d(),
             camera_position: [0.0, 0.0, 0.0, 1.0],
@@ -308,7 +312,7 @@ impl ObjectUniform {
     /// - `uv_bounds`: NaN in a minimum → −[`MAX_UV`], in a maximum → +[`MAX_UV`] (that side
     ///   unbounded), subnormal → 0, each clamped to ±`MAX_UV`. The order is kept: inverted bounds
     ///   discard every silhouette pixel, as they describe no UV at all.
-    pub(crate) fn new(model: Mat4, grid_steps: u32, uv_length: f32, uv_bounds: [f32; 4]) -> Self {
+    pub fn new(model: Mat4, grid_steps: u32, uv_length: f32, uv_bounds: [f32; 4]) -> Self {
         let model = sanitized_model(model);
         let (normal, det) = normal_matrix(glam::Mat3::from_mat4(model));
         let uv_length = clamp_finite(uv_length, 1.0, 0.0, MAX_COORDINATE);

@@ -1,9 +1,11 @@
 //! The method table: one row per [`ShadingMethod`], from which pipelines, bind-group layouts,
 //! the shader glue, the overlay, key-map defaults, `--help` and the docs tables are generated.
 //!
-//! Adding a method is one enum line in `relief-material`, one row here (the exhaustive `match`
-//! in [`spec`] does not compile without it), one WGSL function in its family file, and its tests
+//! Adding a method is one enum line in `relief-material`, one row in `rows.rs` and its arm in [`spec`] (the exhaustive `match`
+//! does not compile without it), one WGSL function in its family file, and its tests
 //! (golden image, probe checks); `tests/shaders.rs` fails when the function is missing.
+
+mod rows;
 
 use relief_material::{Effects, ParallaxParams, ShadingMethod, TextureSlot};
 
@@ -172,185 +174,20 @@ pub const REFINE_FETCHES: u32 = 1;
 /// Height fetches per step of the soft self-shadow's march towards the light (`effects.wgsl`).
 pub const SHADOW_FETCHES_PER_STEP: u32 = 1;
 
-/// The row of `method`.
+/// The row of `method`: each is a constant in [`rows`], one per method, so the table reads as rows
+/// and the exhaustive `match` still fails to compile for a method without one.
 pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
+    use rows::*;
     match method {
-        ShadingMethod::Flat => &MethodSpec {
-            method: ShadingMethod::Flat,
-            label: "(a) no bump, no parallax",
-            summary: "The albedo at the pixel's UV, lit with the interpolated vertex normal: one fetch. \
-                      The stones are only painted on.",
-            textures: ALBEDO,
-            params: &[],
-            default_bias: DefaultBias::HalfScale,
-            vertex: VertexStage::Surface,
-            normal: NormalSource::Vertex,
-            function: "flat_hit",
-            family: "flat.wgsl",
-            paths: BOTH_PATHS,
-            fetches_per_step: 0,
-            key: "1",
-            effects: Effects::NONE,
-        },
-        ShadingMethod::NormalMapped => &MethodSpec {
-            method: ShadingMethod::NormalMapped,
-            label: "(b) normal mapping",
-            summary: "The normal map's normal through the tangent frame: light catches every stone's \
-                      edge, but nothing moves as the view turns (two fetches).",
-            textures: ALBEDO_NORMAL,
-            params: &[],
-            default_bias: DefaultBias::HalfScale,
-            vertex: VertexStage::Surface,
-            normal: NormalSource::NormalMap,
-            function: "flat_hit",
-            family: "flat.wgsl",
-            paths: BOTH_PATHS,
-            fetches_per_step: 0,
-            key: "2",
-            effects: Effects::NONE,
-        },
-        ShadingMethod::ParallaxOffset => &MethodSpec {
-            method: ShadingMethod::ParallaxOffset,
-            label: "(c) normal + parallax (offset limiting)",
-            summary: "One height fetch shifts the UV by (h·s + b)·v.xy, without dividing by v.z: \
-                      cheap and bounded, but it swims at grazing views and never occludes.",
-            textures: ALL_MAPS,
-            params: &[Param::Scale, Param::Bias],
-            default_bias: DefaultBias::HalfScale,
-            vertex: VertexStage::Surface,
-            normal: NormalSource::NormalMap,
-            function: "parallax_offset_hit",
-            family: "flat.wgsl",
-            paths: BOTH_PATHS,
-            fetches_per_step: 1,
-            key: "3",
-            effects: HEIGHT_EFFECTS,
-        },
-        ShadingMethod::Steep => &MethodSpec {
-            method: ShadingMethod::Steep,
-            label: "steep parallax",
-            summary: "Marches the view ray down through 8–32 layers of the relief and stops at the \
-                      first layer below the surface: occlusion appears, with staircase bands.",
-            textures: ALL_MAPS,
-            params: MARCH_PARAMS,
-            default_bias: DefaultBias::FullScale,
-            vertex: VertexStage::Surface,
-            normal: NormalSource::NormalMap,
-            function: "steep_hit",
-            family: "march.wgsl",
-            paths: BOTH_PATHS,
-            fetches_per_step: 1,
-            key: "4",
-            effects: HEIGHT_EFFECTS,
-        },
-        ShadingMethod::Occlusion => &MethodSpec {
-            method: ShadingMethod::Occlusion,
-            label: "parallax occlusion mapping",
-            summary: "Steep's march, then the straight line between the last two layers is \
-                      intersected with the surface: smooth at the same cost; thin features can \
-                      still fall between layers.",
-            textures: ALL_MAPS,
-            params: MARCH_PARAMS,
-            default_bias: DefaultBias::FullScale,
-            vertex: VertexStage::Surface,
-            normal: NormalSource::NormalMap,
-            function: "occlusion_hit",
-            family: "march.wgsl",
-            paths: BOTH_PATHS,
-            fetches_per_step: 1,
-            key: "5",
-            effects: HEIGHT_EFFECTS,
-        },
-        ShadingMethod::Relief => &MethodSpec {
-            method: ShadingMethod::Relief,
-            label: "relief mapping",
-            summary: "Steep's march, then a binary search between the last two layers (6 more \
-                      fetches): converges on the intersection the linear search bracketed.",
-            textures: ALL_MAPS,
-            params: &[
-                Param::Scale,
-                Param::Bias,
-                Param::MinLayers,
-                Param::MaxLayers,
-                Param::RefineSteps,
-            ],
-            default_bias: DefaultBias::FullScale,
-            vertex: VertexStage::Surface,
-            normal: NormalSource::NormalMap,
-            function: "relief_hit",
-            family: "march.wgsl",
-            paths: BOTH_PATHS,
-            fetches_per_step: 1,
-            key: "6",
-            effects: HEIGHT_EFFECTS,
-        },
-        ShadingMethod::Cone => &MethodSpec {
-            method: ShadingMethod::Cone,
-            label: "cone-step mapping",
-            summary: "Relaxed cone stepping: each step goes as far as the cone of space above the \
-                      texel allows (baked from the height map), never less than one layer, then \
-                      the secant between the last two points: strides over open ground.",
-            textures: CONE_MAPS,
-            params: &[
-                Param::Scale,
-                Param::Bias,
-                Param::MinLayers,
-                Param::MaxLayers,
-                Param::ConeSteps,
-            ],
-            default_bias: DefaultBias::FullScale,
-            vertex: VertexStage::Surface,
-            normal: NormalSource::NormalMap,
-            function: "cone_hit",
-            family: "cone.wgsl",
-            paths: BOTH_PATHS,
-            fetches_per_step: 2,
-            key: "8",
-            effects: HEIGHT_EFFECTS,
-        },
-        ShadingMethod::ConeRelief => &MethodSpec {
-            method: ShadingMethod::ConeRelief,
-            label: "cone stepping + binary search",
-            summary: "Relaxed cone steps until the ray is inside the relief (a relaxed cone never \
-                      lets it pass through a wall), then relief mapping's binary search between \
-                      the last two points.",
-            textures: CONE_MAPS,
-            params: &[
-                Param::Scale,
-                Param::Bias,
-                Param::MinLayers,
-                Param::MaxLayers,
-                Param::ConeSteps,
-                Param::RefineSteps,
-            ],
-            default_bias: DefaultBias::FullScale,
-            vertex: VertexStage::Surface,
-            normal: NormalSource::NormalMap,
-            function: "cone_relief_hit",
-            family: "cone.wgsl",
-            paths: BOTH_PATHS,
-            fetches_per_step: 2,
-            key: "9",
-            effects: HEIGHT_EFFECTS,
-        },
-        ShadingMethod::Reference => &MethodSpec {
-            method: ShadingMethod::Reference,
-            label: "true displacement (reference)",
-            summary: "Every face becomes a grid with one quad per height texel, displaced along the \
-                      normal in the vertex stage: real geometry and real silhouettes, the truth \
-                      the others approximate, at millions of triangles.",
-            textures: ALL_MAPS,
-            params: &[Param::Scale, Param::Bias, Param::GridDensity],
-            default_bias: DefaultBias::FullScale,
-            vertex: VertexStage::DisplacedGrid,
-            normal: NormalSource::NormalMap,
-            function: "reference_hit",
-            family: "reference.wgsl",
-            paths: FORWARD,
-            fetches_per_step: 0,
-            key: "7",
-            effects: REFERENCE_EFFECTS,
-        },
+        ShadingMethod::Flat => &FLAT,
+        ShadingMethod::NormalMapped => &NORMAL_MAPPED,
+        ShadingMethod::ParallaxOffset => &PARALLAX_OFFSET,
+        ShadingMethod::Steep => &STEEP,
+        ShadingMethod::Occlusion => &OCCLUSION,
+        ShadingMethod::Relief => &RELIEF,
+        ShadingMethod::Cone => &CONE,
+        ShadingMethod::ConeRelief => &CONE_RELIEF,
+        ShadingMethod::Reference => &REFERENCE,
     }
 }
 
