@@ -1,8 +1,9 @@
 //! The method table: one row per [`ShadingMethod`], from which pipelines, bind-group layouts,
 //! the shader glue, the overlay, key-map defaults, `--help` and the docs tables are generated.
 //!
-//! Adding a method is one enum line in `relief-material`, one row in `rows.rs` and its arm in [`spec`] (the exhaustive `match`
-//! does not compile without it), one WGSL function in its family file, and its tests
+//! Adding a method is one enum line in `relief-material`, one row in `rows.rs` and its arm in
+//! [`spec`] (the exhaustive `match` does not compile without it), one WGSL function in its
+//! family file, and its tests
 //! (golden image, probe checks); `tests/shaders.rs` fails when the function is missing.
 
 mod rows;
