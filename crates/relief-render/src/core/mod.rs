@@ -4,8 +4,9 @@
 //! ([`shader`]), the uniform blocks mirrored into WGSL ([`uniforms`]), bind layouts and the
 //! pipeline cache ([`pipeline`], with the compute kernels' formats in [`formats`]), the object
 //! buffer's per-draw slots ([`objects`]), a frame's prepared draws and the recording of them
-//! ([`draw`]), pass timing ([`timing`]), offscreen targets ([`offscreen`]), what a frame is given
-//! and reports ([`scene`], [`report`]), and all of it held together ([`resources`]).
+//! ([`draw`]), pass timing ([`timing`]) and the readback ring it shares ([`readback`]),
+//! offscreen targets ([`offscreen`]), what a frame is given and reports ([`scene`],
+//! [`report`]), and all of it held together ([`resources`]).
 //!
 //! Nothing here imports the path folders (`forward`, `compute`, `views`) or the renderer: paths
 //! take what they need from the core.
