@@ -8,8 +8,8 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use relief::lab::stability::cases::{Map, base_params, maps, named_cases, random_records, record};
 use relief::lab::stability::check::Stats;
+use relief::lab::stability::harness::HarnessRecord;
 use relief::lab::stability::run::{run_all, run_records};
-use relief::render::harness::HarnessRecord;
 
 use super::support::gpu;
 
@@ -75,7 +75,7 @@ fn any_record() -> impl Strategy<Value = HarnessRecord> {
 }
 
 fn run_batch(
-    harness: &mut relief::render::harness::Harness<'_>,
+    harness: &mut relief::lab::stability::harness::Harness<'_>,
     map: &Map,
     records: &[HarnessRecord],
     stats: &mut Stats,
@@ -105,7 +105,7 @@ fn generated_records_stay_finite_bounded_and_agree_with_the_reference() {
     // The runner takes an `Fn`: the harnesses, the batch counter and the statistics live in cells.
     let harnesses: std::cell::RefCell<Vec<_>> = std::cell::RefCell::new(
         maps.iter()
-            .map(|map| relief::render::harness::Harness::new(&gpu, map.textures.clone()))
+            .map(|map| relief::lab::stability::harness::Harness::new(&gpu, map.textures.clone()))
             .collect(),
     );
     let mut runner = TestRunner::new(Config {
@@ -151,7 +151,7 @@ fn a_march_without_its_grazing_guard_is_caught() {
     let maps = maps();
     let map = &maps[2];
     let mut harness =
-        relief::render::harness::Harness::with_library(&gpu, map.textures.clone(), library);
+        relief::lab::stability::harness::Harness::with_library(&gpu, map.textures.clone(), library);
     let tangent = named_cases()
         .into_iter()
         .find(|case| case.name.starts_with("exactly tangent"))

@@ -1,7 +1,7 @@
 //! The lab: everything relief measures, as a library.
 //!
 //! It owns the numerical stability harness's checks and its independent f64 reference
-//! ([`stability`]; the GPU half runs through `relief_render::harness`), the probe of one face
+//! ([`stability`]: the GPU harness and its f64 reference together), the probe of one face
 //! with its CPU ray caster ([`probe`]), the accuracy and cost sweep with its report and plots
 //! ([`bench`]), the texel-fetch calibration ([`calibrate`]) and the raster floor
 //! ([`raster_floor`]). Every per-method figure it needs (loop bounds, offset bounds, fetches)

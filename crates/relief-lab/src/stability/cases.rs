@@ -4,10 +4,10 @@
 //! Every case runs every method of the method table with every effect its row supports, so a
 //! new method is exercised (and needs its reference, an exhaustive `match`) the day it is added.
 
+use crate::stability::harness::{HarnessParams, HarnessRecord};
 use relief_material::{
     Effects, HeightField, MaterialTextures, ParallaxParams, TextureImage, TextureSlot,
 };
-use relief_render::harness::{HarnessParams, HarnessRecord};
 use relief_render::uniforms::{MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MIN_VIEW_COS};
 
 use super::reference::ReferenceMaterial;

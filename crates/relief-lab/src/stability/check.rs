@@ -11,7 +11,7 @@
 //! count within [`LAYER_MARGIN`] of rounding the other way, or a cone step's UV within
 //! [`texel_margin`] of a texel with another cone ratio.
 
-use relief_render::harness::{HarnessOutput, HarnessParams, HarnessRecord};
+use crate::stability::harness::{HarnessOutput, HarnessParams, HarnessRecord};
 
 use super::cases::{loop_bound, offset_bound};
 use super::reference::Expected;

@@ -4,5 +4,6 @@
 
 pub mod cases;
 pub mod check;
+pub mod harness;
 pub mod reference;
 pub mod run;

@@ -1,4 +1,4 @@
-//! The f64 reference of the stability harness ([`relief_render::harness`]): for one
+//! The f64 reference of the stability harness ([`super::harness`]): for one
 //! [`HarnessRecord`] and its batch's [`HarnessParams`], what every output of the harness's
 //! compute entry point should be.
 //!
@@ -24,17 +24,17 @@
 //! - [`Expected::frame_margin`]: how well conditioned Gram–Schmidt was;
 //! - [`Expected::shadow_margin`]: how well conditioned the self-shadow ratio was.
 //!
-//! Harness conventions assumed (the module documentation of [`relief_render::harness`]): the
+//! Harness conventions assumed (the module documentation of [`super::harness`]): the
 //! camera at the origin, zero UV derivatives (every fetch reads mip 0 with the linear filter and
 //! repeat addressing), white albedo, a white point light with ambient 0.1, Blinn–Phong exponent
 //! 32 and strength 0.25, and no displaced geometry (`displaced_z = 0`).
 
+use crate::stability::harness::{HarnessParams, HarnessRecord};
 use glam::{DVec2, DVec3};
 use relief_material::cone::C_MAX;
 use relief_material::{
     HeightField, MaterialTextures, ShadingMethod, TexelFormat, TextureImage, TextureSlot,
 };
-use relief_render::harness::{HarnessParams, HarnessRecord};
 use relief_render::method::{NormalSource, VertexStage, spec};
 use relief_render::uniforms::{MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SHADOW_STEPS};
 
@@ -67,7 +67,7 @@ const FILTER_WEIGHT_STEP: f64 = 1.0 / 512.0;
 fn filter_error(spread: f64) -> f64 {
     2.0 * FILTER_WEIGHT_STEP * spread
 }
-/// The harness's lighting (module documentation of `relief_render::harness`).
+/// The harness's lighting (module documentation of `super::harness`).
 const AMBIENT: f64 = 0.1;
 const SPECULAR_EXPONENT: f64 = 32.0;
 const SPECULAR_STRENGTH: f64 = 0.25;

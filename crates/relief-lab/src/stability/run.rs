@@ -1,7 +1,7 @@
 //! Running the harness over maps, methods and records, checking every result.
 
+use crate::stability::harness::{Harness, HarnessParams, HarnessRecord};
 use relief_material::ShadingMethod;
-use relief_render::harness::{Harness, HarnessParams, HarnessRecord};
 use relief_render::{GpuContext, RenderError};
 
 use super::cases::{Case, Map};
