@@ -23,8 +23,19 @@ pub struct ShaderFile {
     pub text: String,
 }
 
-/// The files of the shader library, in composition order.
-pub const LIBRARY_FILES: [&str; 13] = [
+/// The shader library's files, written once: `LIBRARY_FILES` names them in composition order and
+/// `BUNDLED` holds their text as built into the binary, so the two cannot disagree.
+macro_rules! library {
+    ($($name:literal),+ $(,)?) => {
+        /// The files of the shader library, in composition order.
+        pub const LIBRARY_FILES: [&str; [$($name),+].len()] = [$($name),+];
+        /// Each library file's name and its text as bundled at build time from `shaders/`.
+        const BUNDLED: [(&str, &str); [$($name),+].len()] =
+            [$(($name, include_str!(concat!("../../../../shaders/", $name)))),+];
+    };
+}
+
+library!(
     "prelude.wgsl",
     "flat.wgsl",
     "march.wgsl",
@@ -38,7 +49,7 @@ pub const LIBRARY_FILES: [&str; 13] = [
     "gbuffer.wgsl",
     "compute.wgsl",
     "visibility_raster.wgsl",
-];
+);
 
 /// The files with the raster pipelines' entry points (the rest, but [`COMPUTE_FILES`], define
 /// the shared functions).
@@ -90,32 +101,11 @@ pub const ENTRY_POINTS: [(&str, naga::ShaderStage, &str); 10] = [
     ("fs_gbuffer", naga::ShaderStage::Fragment, "gbuffer.wgsl"),
 ];
 
-macro_rules! bundled {
-    ($($name:literal),+) => {
-        [$(($name, include_str!(concat!("../../../../shaders/", $name)))),+]
-    };
-}
-
 impl ShaderLibrary {
     /// The library as bundled at build time from `shaders/`.
     pub fn bundled() -> Self {
-        let texts = bundled!(
-            "prelude.wgsl",
-            "flat.wgsl",
-            "march.wgsl",
-            "cone.wgsl",
-            "effects.wgsl",
-            "shadow_map.wgsl",
-            "visibility.wgsl",
-            "reference.wgsl",
-            "vertex.wgsl",
-            "fragment.wgsl",
-            "gbuffer.wgsl",
-            "compute.wgsl",
-            "visibility_raster.wgsl"
-        );
         Self {
-            files: texts
+            files: BUNDLED
                 .iter()
                 .map(|(name, text)| ShaderFile {
                     path: Path::new("shaders").join(name),
