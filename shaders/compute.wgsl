@@ -9,7 +9,7 @@
 // per batch runs over the batch's tiles only. A batch is what the raster pass draws as one
 // instanced call (consecutive draws of one mesh, material and variant, frame::batches): its
 // material and method are the dispatch's bind groups, and its first draw's object block
-// (object.grid.w its index) holds what the method functions read of the object, the same for
+// (object.draw_index its index) holds what the method functions read of the object, the same for
 // every draw of the batch. A batch whose tile segment did not fit the frame's budget
 // (ComputeDraw.tiles.y == 0) is dispatched over its projected bounds instead.
 
@@ -233,7 +233,7 @@ fn store_shaded(pixel: vec2<i32>, value: vec4<f32>) {
 @compute @workgroup_size(8, 8)
 fn cs_shade(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
     let size = textureDimensions(gbuffer_depth);
-    let index = u32(max(object.grid.w, 0.0));
+    let index = object.draw_index;
     let at = draw_pixel(index, id, group, local, size);
     if at.z == 0u {
         return;
@@ -321,7 +321,7 @@ fn interpolate_uv(v0: VertexOutput, v1: VertexOutput, v2: VertexOutput, b: vec4<
 @compute @workgroup_size(8, 8)
 fn cs_shade_visibility(@builtin(global_invocation_id) id: vec3<u32>, @builtin(workgroup_id) group: vec3<u32>, @builtin(local_invocation_id) local: vec3<u32>) {
     let size = textureDimensions(gbuffer_b);
-    let index = u32(max(object.grid.w, 0.0));
+    let index = object.draw_index;
     let at = draw_pixel(index, id, group, local, size);
     if at.z == 0u {
         return;
@@ -335,8 +335,8 @@ fn cs_shade_visibility(@builtin(global_invocation_id) id: vec3<u32>, @builtin(wo
     let entry = compute_draws[ids.x - 1u];
     let first = 3u * (entry.tiles.z + ids.y);
     // The batch's draws have consecutive indices and slots (frame::batches): the first one's slot
-    // is object.orientation.y.
-    let slot = u32(max(object.orientation.y, 0.0)) + (ids.x - 1u - index);
+    // is object.slot.
+    let slot = object.slot + (ids.x - 1u - index);
     let v0 = visibility_vertex(mesh_indices[first], slot);
     let v1 = visibility_vertex(mesh_indices[first + 1u], slot);
     let v2 = visibility_vertex(mesh_indices[first + 2u], slot);

@@ -55,11 +55,11 @@ fn inside_silhouette(s: Surface, hit: Hit) -> bool {
 }
 
 // Pixel depth offset: the depth of the marched point. The eye ray meets the face at the pixel and
-// reaches height z (UV units) after z / v.z along the view vector; object.grid.z is the world
+// reaches height z (UV units) after z / v.z along the view vector; object.world_uv_length is the world
 // length of one UV unit.
 fn marched_depth(s: Surface, hit: Hit, raster_depth: f32) -> f32 {
     let floor_cos = clamp(finite_or(method.min_view_cos, 0.05), 1e-3, 1.0);
-    let along = finite_or(hit.z, 0.0) / max(s.view_ts.z, floor_cos) * object.grid.z;
+    let along = finite_or(hit.z, 0.0) / max(s.view_ts.z, floor_cos) * object.world_uv_length;
     let point = s.world_position + view_direction(s.world_position) * along;
     let clip = frame.view_proj * vec4<f32>(point, 1.0);
     let depth = clip.z / clip.w;

@@ -61,7 +61,7 @@ struct TangentFrame {
 // two-sided, so an open OBJ (a Cornell box seen from outside) shades its inner walls correctly.
 fn surface_normal(input: VertexOutput, front_facing: bool) -> vec3<f32> {
     let normal = safe_normalize(input.world_normal, vec3<f32>(0.0, 0.0, 1.0));
-    let mirrored = object.orientation.x < 0.0;
+    let mirrored = object.handedness < 0.0;
     return select(-normal, normal, front_facing != mirrored);
 }
 
@@ -78,7 +78,7 @@ fn tangent_frame(input: VertexOutput, front_facing: bool) -> TangentFrame {
     // 1e-4 of the tangent's length (0.006°) the fallback is taken.
     let usable = dot(projected, projected) > 1e-8 * dot(t, t);
     let tangent = select(fallback, safe_normalize(projected, fallback), usable);
-    let handedness = select(1.0, -1.0, input.world_tangent.w < 0.0) * select(1.0, -1.0, object.orientation.x < 0.0);
+    let handedness = select(1.0, -1.0, input.world_tangent.w < 0.0) * select(1.0, -1.0, object.handedness < 0.0);
     frame_out.normal = normal;
     frame_out.tangent = tangent;
     frame_out.bitangent = handedness * cross(normal, tangent);

@@ -26,11 +26,11 @@ fn vs_surface_tangent(input: VertexInput, @location(3) tangent: vec4<f32>, @buil
     return out;
 }
 
-// The frame's index of the draw a surface fragment belongs to: object.grid.w is the index of the
-// instanced call's first draw and object.orientation.y its slot, and the call's draws have
+// The frame's index of the draw a surface fragment belongs to: object.draw_index is the index of the
+// instanced call's first draw and object.slot its slot, and the call's draws have
 // consecutive slots and indices (set by the renderer).
 fn draw_index(input: VertexOutput) -> u32 {
-    return u32(max(object.grid.w, 0.0)) + input.instance - u32(max(object.orientation.y, 0.0));
+    return object.draw_index + input.instance - object.slot;
 }
 
 struct GridVertex {
@@ -82,12 +82,12 @@ fn displace(v: GridVertex) -> VertexOutput {
     let h = textureSampleLevel(height_map, material_sampler, v.uv, 0.0).r;
     let z = height_scale() * h + height_bias();
     let n = safe_normalize(v.normal, vec3<f32>(0.0, 0.0, 1.0));
-    let uv_length = object.grid.y;
+    let uv_length = object.uv_length;
     return transform_vertex(v.position + n * (z * uv_length), v.normal, v.uv, v.tangent, z);
 }
 
 fn grid_steps() -> u32 {
-    return max(u32(object.grid.x), 1u);
+    return max(object.grid_steps, 1u);
 }
 
 struct TriangleInstance {

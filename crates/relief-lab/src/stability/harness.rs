@@ -77,7 +77,7 @@ pub struct HarnessParams {
     pub params: ParallaxParams,
     /// The grazing guard written to the block.
     pub min_view_cos: f32,
-    /// Whether the object's transform mirrors (orientation −1).
+    /// Whether the object's transform mirrors (handedness −1).
     pub mirrored: bool,
     /// The light's world position.
     pub light_position: [f32; 3],
@@ -444,7 +444,7 @@ impl<'g> Harness<'g> {
             wgpu::BufferUsages::UNIFORM,
         );
         let mut object = ObjectUniform::new(glam::Mat4::IDENTITY, 0, 1.0, params.uv_bounds);
-        object.orientation[0] = if params.mirrored { -1.0 } else { 1.0 };
+        object.handedness = if params.mirrored { -1.0 } else { 1.0 };
         let object = buffer(
             "harness object",
             bytemuck::bytes_of(&object),

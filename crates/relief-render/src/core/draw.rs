@@ -37,7 +37,7 @@ pub(crate) struct PreparedDraw {
     /// The reference grid's triangle instances to draw (hidden faces of closed meshes culled).
     pub(crate) grid_runs: Vec<std::ops::Range<u32>>,
     /// The bits of the object block's values the fragment stages read that vary per transform
-    /// (`orientation.x`, `grid.z`): draws batched into one instanced call share the first one's
+    /// (`handedness`, `world_uv_length`): draws batched into one instanced call share the first one's
     /// uniform block, so these must agree (the rest follows from mesh and material).
     pub(crate) batch_tag: [u32; 2],
     /// Whether the compute pass shades it (its frame is on the compute path and the renderer's

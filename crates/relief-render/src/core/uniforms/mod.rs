@@ -96,12 +96,24 @@ uniform_struct! {
         /// Inverse-transpose of the model matrix, so normals stay perpendicular under non-uniform
         /// scale (up to a positive factor, which the shader normalises away: `ObjectUniform::new`).
         normal_matrix: [[f32; 4]; 4] => "mat4x4<f32>",
-        /// x: +1, or −1 when the model matrix mirrors (negative determinant): a mirror flips the
+        /// +1, or −1 when the model matrix mirrors (negative determinant): a mirror flips the
         /// screen winding of every triangle and the sign of cross(N, T).
-        orientation: [f32; 4] => "vec4<f32>",
-        /// The reference grid: x = steps per triangle side, y = object length of one UV unit;
-        /// z = world length of one UV unit.
-        grid: [f32; 4] => "vec4<f32>",
+        handedness: f32 => "f32",
+        /// The index in the frame of this block's draw (`ObjectUniform::place`).
+        draw_index: u32 => "u32",
+        /// This block's slot in the object buffer, the `instance_index` its draw starts at: an
+        /// instanced call of consecutive draws shares its first block and tells its draws apart
+        /// by `draw_index + instance_index − slot`.
+        slot: u32 => "u32",
+        /// The reference grid's steps per triangle side.
+        grid_steps: u32 => "u32",
+        /// The object length of one UV unit: how far the reference displaces per unit of height.
+        uv_length: f32 => "f32",
+        /// The world length of one UV unit (the model's mean scale times `uv_length`), for depth
+        /// offsets.
+        world_uv_length: f32 => "f32",
+        /// Pads `uv_bounds` to the 16-byte alignment WGSL gives a `vec4`.
+        pad: [u32; 2] => "vec2<u32>",
         /// The mesh's UV bounds (min u, min v, max u, max v): silhouettes discard marched UVs
         /// outside them.
         uv_bounds: [f32; 4] => "vec4<f32>",
@@ -303,11 +315,11 @@ impl ObjectUniform {
     /// - `normal_matrix`: `|det|·M⁻ᵀ` of the upper 3×3, scaled so its largest element is 1:
     ///   the inverse-transpose's directions, also for singular transforms (a plane scaled flat
     ///   keeps its normal); the identity for a matrix of rank ≤ 1 or the collapsed draw.
-    /// - `orientation.x`: −1 when det < 0, else +1 (a singular transform counts as unmirrored).
-    /// - `grid.x`: `min(grid_steps, MAX_GRID_STEPS)`.
-    /// - `grid.y` (`uv_length`): NaN → 1 (one object unit per UV unit), subnormal → 0, clamped
+    /// - `handedness`: −1 when det < 0, else +1 (a singular transform counts as unmirrored).
+    /// - `grid_steps`: `min(grid_steps, MAX_GRID_STEPS)`.
+    /// - `uv_length`: NaN → 1 (one object unit per UV unit), subnormal → 0, clamped
     ///   to `[0, MAX_COORDINATE]` (so −∞ → 0, +∞ → 10⁶).
-    /// - `grid.z`: `grid.y · cbrt|det|`, clamped to `[0, MAX_COORDINATE]` (0 for a singular
+    /// - `world_uv_length`: `uv_length · cbrt|det|`, clamped to `[0, MAX_COORDINATE]` (0 for a singular
     ///   transform: its depth offsets vanish).
     /// - `uv_bounds`: NaN in a minimum → −[`MAX_UV`], in a maximum → +[`MAX_UV`] (that side
     ///   unbounded), subnormal → 0, each clamped to ±`MAX_UV`. The order is kept: inverted bounds
@@ -316,7 +328,7 @@ impl ObjectUniform {
         let model = sanitized_model(model);
         let (normal, det) = normal_matrix(glam::Mat3::from_mat4(model));
         let uv_length = clamp_finite(uv_length, 1.0, 0.0, MAX_COORDINATE);
-        // z: the world length of one UV unit (the model's mean scale), for depth offsets.
+        // The world length of one UV unit (the model's mean scale), for depth offsets.
         let world_uv_length = (f64::from(uv_length) * det.abs().cbrt()) as f32;
         let [min_u, min_v, max_u, max_v] = uv_bounds;
         let lower = |x: f32| clamp_finite(x, -MAX_UV, -MAX_UV, MAX_UV);
@@ -324,32 +336,32 @@ impl ObjectUniform {
         Self {
             model: model.to_cols_array_2d(),
             normal_matrix: Mat4::from_mat3(normal).to_cols_array_2d(),
-            orientation: [if det < 0.0 { -1.0 } else { 1.0 }, 0.0, 0.0, 0.0],
-            grid: [
-                grid_steps.min(MAX_GRID_STEPS) as f32,
-                uv_length,
-                clamp_finite(world_uv_length, 0.0, 0.0, MAX_COORDINATE),
-                0.0,
-            ],
+            handedness: if det < 0.0 { -1.0 } else { 1.0 },
+            draw_index: 0,
+            slot: 0,
+            grid_steps: grid_steps.min(MAX_GRID_STEPS),
+            uv_length,
+            world_uv_length: clamp_finite(world_uv_length, 0.0, 0.0, MAX_COORDINATE),
+            pad: [0; 2],
             uv_bounds: [lower(min_u), lower(min_v), upper(max_u), upper(max_v)],
         }
     }
 }
 
 impl ObjectUniform {
-    /// Stores where the block's draw sits: its index in the frame in `grid.w` (the G-buffer's
-    /// draw field and `draw_index` in `vertex.wgsl`; exact in f32 below 2²⁴ draws) and its
-    /// slot in `orientation.y`, so an instanced call of consecutive draws tells its draws apart.
+    /// Stores where the block's draw sits: its index in the frame (the G-buffer's draw field and
+    /// `draw_index` in `vertex.wgsl`) and its slot, so an instanced call of consecutive draws
+    /// tells its draws apart.
     pub(crate) fn place(&mut self, index: u32, slot: usize) {
-        self.grid[3] = index as f32;
-        self.orientation[1] = slot as f32;
+        self.draw_index = index;
+        self.slot = slot as u32;
     }
 
-    /// The bits of the values the fragment stages read that vary per transform
-    /// (`orientation.x`, `grid.z`): draws batched into one instanced call share the first one's
-    /// block, so these must agree.
+    /// The bits of the values the fragment stages read that vary per transform (`handedness`,
+    /// `world_uv_length`): draws batched into one instanced call share the first one's block,
+    /// so these must agree.
     pub(crate) fn batch_tag(&self) -> [u32; 2] {
-        [self.orientation[0].to_bits(), self.grid[2].to_bits()]
+        [self.handedness.to_bits(), self.world_uv_length.to_bits()]
     }
 }
 

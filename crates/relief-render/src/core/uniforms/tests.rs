@@ -326,8 +326,11 @@ fn model_elements_are_clamped_or_collapse_the_draw_as_documented() {
             if !v.is_finite() {
                 // Collapsed: a point, identity normals, unmirrored, no depth offset.
                 assert_eq!(block.normal_matrix, Mat4::IDENTITY.to_cols_array_2d());
-                assert_eq!(block.orientation, [1.0, 0.0, 0.0, 0.0]);
-                assert_eq!(block.grid, [7.0, 1.0, 0.0, 0.0]);
+                assert_eq!(block.handedness, 1.0);
+                assert_eq!(
+                    (block.grid_steps, block.uv_length, block.world_uv_length),
+                    (7, 1.0, 0.0)
+                );
             }
         }
     }
@@ -359,7 +362,14 @@ fn the_normal_matrix_has_the_inverse_transposes_directions_at_every_scale() {
     // The identity stays exactly the identity (the harness and most draws use it).
     let identity = ObjectUniform::new(Mat4::IDENTITY, 0, 1.0, [0.0; 4]);
     assert_eq!(identity.normal_matrix, Mat4::IDENTITY.to_cols_array_2d());
-    assert_eq!(identity.grid, [0.0, 1.0, 1.0, 0.0]);
+    assert_eq!(
+        (
+            identity.grid_steps,
+            identity.uv_length,
+            identity.world_uv_length
+        ),
+        (0, 1.0, 1.0)
+    );
     // A mirror keeps outward normals (as M⁻ᵀ does) and says it mirrors.
     let mirror = ObjectUniform::new(
         Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
@@ -367,7 +377,7 @@ fn the_normal_matrix_has_the_inverse_transposes_directions_at_every_scale() {
         1.0,
         [0.0; 4],
     );
-    assert_eq!(mirror.orientation[0], -1.0);
+    assert_eq!(mirror.handedness, -1.0);
     assert_eq!(
         Mat3::from_mat4(Mat4::from_cols_array_2d(&mirror.normal_matrix)) * Vec3::X,
         Vec3::NEG_X
@@ -381,8 +391,8 @@ fn a_flattened_transform_keeps_the_normal_of_its_surviving_faces() {
     assert_finite(&flat, "scale (2, 0, 3)");
     let normals = Mat3::from_mat4(Mat4::from_cols_array_2d(&flat.normal_matrix));
     assert_eq!((normals * Vec3::Y).normalize(), Vec3::Y);
-    assert_eq!(flat.orientation[0], 1.0);
-    assert_eq!(flat.grid[2], 0.0, "no volume, no depth offset");
+    assert_eq!(flat.handedness, 1.0);
+    assert_eq!(flat.world_uv_length, 0.0, "no volume, no depth offset");
     // Squashed onto a line or a point (subnormal scales flush to 0): identity normals.
     for scale in [Vec3::new(2.0, 0.0, 0.0), Vec3::splat(SUBNORMAL)] {
         let block = ObjectUniform::new(Mat4::from_scale(scale), 0, 1.0, [0.0; 4]);
@@ -404,10 +414,10 @@ fn object_grid_and_uv_bounds_are_clamped_as_documented() {
         } else {
             v.clamp(0.0, 1e6)
         };
-        assert_eq!(block.grid[1], uv_length, "uv_length = {v}");
+        assert_eq!(block.uv_length, uv_length, "uv_length = {v}");
         let world = (f64::from(uv_length) * det.cbrt()).clamp(0.0, 1e6) as f32;
         assert!(
-            (block.grid[2] - world).abs() <= world * 1e-6,
+            (block.world_uv_length - world).abs() <= world * 1e-6,
             "uv_length = {v}"
         );
 
@@ -426,9 +436,9 @@ fn object_grid_and_uv_bounds_are_clamped_as_documented() {
             assert_eq!(block.uv_bounds[side], expected, "uv_bounds[{side}] = {v}");
         }
     }
-    for (steps, expected) in [(0, 0.0), (1, 1.0), (65_535, 65_535.0), (u32::MAX, 65_535.0)] {
+    for (steps, expected) in [(0, 0), (1, 1), (65_535, 65_535), (u32::MAX, 65_535)] {
         let block = ObjectUniform::new(model(), steps, 1.0, [0.0; 4]);
-        assert_eq!(block.grid[0], expected, "grid steps {steps}");
+        assert_eq!(block.grid_steps, expected, "grid steps {steps}");
     }
     // Everything hostile at once.
     let mut state = 5;
