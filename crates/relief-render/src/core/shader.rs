@@ -200,7 +200,7 @@ impl ShaderLibrary {
             "true"
         };
         composed.push(
-            Path::new("crates/relief-render/src/method.rs (generated glue)"),
+            Path::new("crates/relief-render/src/core/shader.rs (glue from the method row)"),
             &format!(
                 "// The `{id}` row of the method table, effects: [{effects}].\n\
                  fn method_hit(s: Surface) -> Hit {{\n    return {function}(s);\n}}\n\
@@ -252,7 +252,7 @@ impl ShaderLibrary {
     ) -> Composed {
         let mut composed = self.compose_functions_with(method, effects);
         composed.push(
-            Path::new("crates/relief-render/src/shader.rs (generated)"),
+            Path::new("crates/relief-render/src/core/shader.rs (generated)"),
             &format!(
                 "alias ShadedOut = texture_storage_2d<{}, write>;",
                 shaded.wgsl()
@@ -271,7 +271,7 @@ impl ShaderLibrary {
         let mut composed = Composed::default();
         // Enable directives must precede every declaration.
         composed.push(
-            Path::new("crates/relief-render/src/shader.rs (generated)"),
+            Path::new("crates/relief-render/src/core/shader.rs (generated)"),
             "enable primitive_index;",
         );
         self.push_functions(&mut composed, ShadingMethod::Flat, Effects::NONE);
