@@ -8,11 +8,9 @@ use std::collections::HashMap;
 use relief_material::{Effects, ShadingMethod};
 
 use crate::core::formats::{Attributes, ShadedFormat};
-use crate::core::pipeline::BindLayouts;
+use crate::core::pipeline::{BindLayouts, SurfaceStage, surface_pipeline};
 use crate::core::shader::ShaderLibrary;
-use crate::core::variant::{
-    DrawPart, VariantKey, VertexLayout, vertex_buffer_layout, vertex_entry,
-};
+use crate::core::variant::{DrawPart, VariantKey, VertexLayout};
 use crate::names::{GBUFFER_FORMAT, VISIBILITY_FORMAT};
 
 /// Binding `binding` of group 3 in `compute.wgsl`: each number has one type whichever entry point
@@ -402,34 +400,25 @@ fn raster_pipeline(
         write_mask: wgpu::ColorWrites::ALL,
     });
     let targets = vec![target; targets];
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(&format!("{fragment} / {layout:?}")),
-        layout: Some(&pipeline_layout),
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some(vertex_entry(key, DrawPart::Surface)),
-            compilation_options: wgpu::PipelineCompilationOptions::default(),
-            buffers: &[Some(vertex_buffer_layout(key, DrawPart::Surface))],
-        },
-        primitive: wgpu::PrimitiveState {
-            cull_mode: None,
-            ..Default::default()
-        },
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: depth,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Less),
-            stencil: wgpu::StencilState::default(),
-            bias: wgpu::DepthBiasState::default(),
-        }),
-        multisample: wgpu::MultisampleState::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(fragment),
-            compilation_options: wgpu::PipelineCompilationOptions::default(),
-            targets: &targets,
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
+    let stage = SurfaceStage {
+        module,
+        key,
+        part: DrawPart::Surface,
+        depth,
+        bias: wgpu::DepthBiasState::default(),
+    };
+    let fragment_state = wgpu::FragmentState {
+        module,
+        entry_point: Some(fragment),
+        compilation_options: wgpu::PipelineCompilationOptions::default(),
+        targets: &targets,
+    };
+    let label = format!("{fragment} / {layout:?}");
+    surface_pipeline(
+        device,
+        &label,
+        &pipeline_layout,
+        stage,
+        Some(fragment_state),
+    )
 }

@@ -463,14 +463,59 @@ fn create_pipeline(
         ],
         immediate_size: 0,
     });
+    let stage = SurfaceStage {
+        module,
+        key,
+        part,
+        depth: formats.depth,
+        bias: wgpu::DepthBiasState::default(),
+    };
+    let targets = [Some(wgpu::ColorTargetState {
+        format: formats.color,
+        blend: None,
+        write_mask: wgpu::ColorWrites::ALL,
+    })];
+    let fragment = wgpu::FragmentState {
+        module,
+        entry_point: Some(output.entry(key)),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants,
+            ..Default::default()
+        },
+        targets: &targets,
+    };
+    surface_pipeline(device, &label, &layout, stage, Some(fragment))
+}
+
+/// What the pipelines that rasterise a mesh surface share (the frame's, the shadow map's and the
+/// compute path's raster pass): the variant's vertex stage for `part`, and a depth test that
+/// writes into `depth` with `bias`.
+pub(crate) struct SurfaceStage<'a> {
+    pub(crate) module: &'a wgpu::ShaderModule,
+    pub(crate) key: VariantKey,
+    pub(crate) part: DrawPart,
+    pub(crate) depth: wgpu::TextureFormat,
+    pub(crate) bias: wgpu::DepthBiasState,
+}
+
+/// A surface pipeline: `stage`'s vertex stage and depth test, drawn two-sided, with `fragment`
+/// (none for depth only).
+pub(crate) fn surface_pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::PipelineLayout,
+    stage: SurfaceStage<'_>,
+    fragment: Option<wgpu::FragmentState<'_>>,
+) -> wgpu::RenderPipeline {
+    let buffers = [Some(vertex_buffer_layout(stage.key, stage.part))];
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(&label),
-        layout: Some(&layout),
+        label: Some(label),
+        layout: Some(layout),
         vertex: wgpu::VertexState {
-            module,
-            entry_point: Some(vertex_entry(key, part)),
+            module: stage.module,
+            entry_point: Some(vertex_entry(stage.key, stage.part)),
             compilation_options: wgpu::PipelineCompilationOptions::default(),
-            buffers: &[Some(vertex_buffer_layout(key, part))],
+            buffers: &buffers,
         },
         primitive: wgpu::PrimitiveState {
             // Two-sided: OBJ scenes are often open (walls seen from behind); the shader turns
@@ -479,26 +524,14 @@ fn create_pipeline(
             ..Default::default()
         },
         depth_stencil: Some(wgpu::DepthStencilState {
-            format: formats.depth,
+            format: stage.depth,
             depth_write_enabled: Some(true),
             depth_compare: Some(wgpu::CompareFunction::Less),
             stencil: wgpu::StencilState::default(),
-            bias: wgpu::DepthBiasState::default(),
+            bias: stage.bias,
         }),
         multisample: wgpu::MultisampleState::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(output.entry(key)),
-            compilation_options: wgpu::PipelineCompilationOptions {
-                constants,
-                ..Default::default()
-            },
-            targets: &[Some(wgpu::ColorTargetState {
-                format: formats.color,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
-        }),
+        fragment,
         multiview_mask: None,
         cache: None,
     })
@@ -530,30 +563,13 @@ fn create_shadow_pipeline(
         ],
         immediate_size: 0,
     });
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(&label),
-        layout: Some(&layout),
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some(vertex_entry(key, part)),
-            compilation_options: wgpu::PipelineCompilationOptions::default(),
-            buffers: &[Some(vertex_buffer_layout(key, part))],
-        },
-        primitive: wgpu::PrimitiveState {
-            cull_mode: None,
-            ..Default::default()
-        },
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: depth,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::Less),
-            stencil: wgpu::StencilState::default(),
-            bias: SHADOW_DEPTH_BIAS,
-        }),
-        multisample: wgpu::MultisampleState::default(),
-        // Depth only: nothing but the rasteriser runs per pixel.
-        fragment: None,
-        multiview_mask: None,
-        cache: None,
-    })
+    let stage = SurfaceStage {
+        module,
+        key,
+        part,
+        depth,
+        bias: SHADOW_DEPTH_BIAS,
+    };
+    // Depth only: nothing but the rasteriser runs per pixel.
+    surface_pipeline(device, &label, &layout, stage, None)
 }
