@@ -284,9 +284,12 @@ impl MaterialTextures {
 
     /// Whether the material has its own image for `slot` (a cone map whenever it has heights).
     pub fn has(&self, slot: TextureSlot) -> bool {
+        // Every slot named: a new slot derived from another must say where it comes from here.
         match slot {
             TextureSlot::Cone => self.cpu[TextureSlot::Height.index()].is_some(),
-            _ => self.cpu[slot.index()].is_some(),
+            TextureSlot::Albedo | TextureSlot::Normal | TextureSlot::Height => {
+                self.cpu[slot.index()].is_some()
+            }
         }
     }
 
@@ -294,7 +297,9 @@ impl MaterialTextures {
     pub fn image(&self, slot: TextureSlot) -> Option<&TextureImage> {
         match slot {
             TextureSlot::Cone => self.cone.get_or_init(|| self.derive_cone()).as_ref(),
-            _ => self.cpu[slot.index()].as_ref(),
+            TextureSlot::Albedo | TextureSlot::Normal | TextureSlot::Height => {
+                self.cpu[slot.index()].as_ref()
+            }
         }
     }
 
