@@ -169,15 +169,7 @@ pub fn calibrate(
         &gpu.queue,
         "calibration heights",
     );
-    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-        label: Some("calibration sampler"),
-        address_mode_u: wgpu::AddressMode::Repeat,
-        address_mode_v: wgpu::AddressMode::Repeat,
-        mag_filter: wgpu::FilterMode::Linear,
-        min_filter: wgpu::FilterMode::Linear,
-        mipmap_filter: wgpu::MipmapFilterMode::Linear,
-        ..Default::default()
-    });
+    let sampler = relief_render::texture::material_sampler(device);
     let uniform = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("calibration grid"),
         size: 16,

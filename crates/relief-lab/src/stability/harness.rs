@@ -250,16 +250,8 @@ impl<'g> Harness<'g> {
         textures: MaterialTextures,
         library: ShaderLibrary,
     ) -> Self {
-        // The renderer's sampler: repeat addressing, linear filtering.
-        let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("harness sampler"),
-            address_mode_u: wgpu::AddressMode::Repeat,
-            address_mode_v: wgpu::AddressMode::Repeat,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
+        // The renderer's own sampler, so the harness filters as the frame does.
+        let sampler = relief_render::texture::material_sampler(&gpu.device);
         let device = &gpu.device;
         let layout = |label: &str, entries: &[wgpu::BindGroupLayoutEntry]| {
             device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -539,27 +531,9 @@ impl<'g> Harness<'g> {
 
     /// The outputs of the last submitted run, mapped and copied out.
     fn read_back(&self, readback: &wgpu::Buffer) -> Result<Vec<HarnessOutput>, RenderError> {
-        let device = &self.gpu.device;
-        let slice = readback.slice(..);
-        let (sender, receiver) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |result| {
-            let _ = sender.send(result);
-        });
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|error| RenderError::Readback(error.to_string()))?;
-        receiver
-            .recv()
-            .map_err(|error| RenderError::Readback(error.to_string()))?
-            .map_err(|error| RenderError::Readback(error.to_string()))?;
-        let out = {
-            let data = slice
-                .get_mapped_range()
-                .map_err(|error| RenderError::Readback(error.to_string()))?;
-            bytemuck::cast_slice::<u8, HarnessOutput>(&data).to_vec()
-        };
-        readback.unmap();
-        Ok(out)
+        relief_render::core::readback::read_mapped(&self.gpu.device, readback, |data| {
+            bytemuck::cast_slice::<u8, HarnessOutput>(data).to_vec()
+        })
     }
 
     /// The library the harness composes from.

@@ -20,7 +20,7 @@ pub mod method;
 pub(crate) mod objects;
 pub mod offscreen;
 pub mod pipeline;
-pub(crate) mod readback;
+pub mod readback;
 pub mod report;
 pub(crate) mod resources;
 pub mod scene;

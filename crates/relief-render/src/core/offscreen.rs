@@ -1,9 +1,8 @@
 //! Offscreen targets for headless rendering and probes, and reading their pixels back.
 
-use std::sync::mpsc;
-
 use crate::RenderError;
 use crate::core::gpu::GpuContext;
+use crate::core::readback::read_mapped;
 use crate::names::OFFSCREEN_FORMAT;
 
 /// Pixels read back from the GPU: tightly packed RGBA8 rows, top row first.
@@ -183,28 +182,12 @@ impl OffscreenTarget {
             },
         );
         gpu.queue.submit([encoder.finish()]);
-        let slice = buffer.slice(..);
-        let (sender, receiver) = mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |result| {
-            let _ = sender.send(result);
-        });
-        gpu.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|error| RenderError::Readback(error.to_string()))?;
-        receiver
-            .recv()
-            .map_err(|error| RenderError::Readback(error.to_string()))?
-            .map_err(|error| RenderError::Readback(error.to_string()))?;
-        let mut rgba = Vec::with_capacity((unpadded * height) as usize);
-        {
-            let data = slice
-                .get_mapped_range()
-                .map_err(|error| RenderError::Readback(error.to_string()))?;
+        read_mapped(&gpu.device, &buffer, |data| {
+            let mut rgba = Vec::with_capacity((unpadded * height) as usize);
             for row in data.chunks(padded as usize) {
                 rgba.extend_from_slice(&row[..unpadded as usize]);
             }
-        }
-        buffer.unmap();
-        Ok(rgba)
+            rgba
+        })
     }
 }

@@ -6,6 +6,34 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU8, Ordering};
 
+use crate::RenderError;
+
+/// Maps all of `buffer` for reading, waits for the device to finish it and hands its bytes to
+/// `read`, then unmaps it. For one-off reads (offscreen pixels, the stability harness's
+/// outputs), where the ring's not waiting would buy nothing.
+pub fn read_mapped<T>(
+    device: &wgpu::Device,
+    buffer: &wgpu::Buffer,
+    read: impl FnOnce(&[u8]) -> T,
+) -> Result<T, RenderError> {
+    let failed = |error: &dyn std::fmt::Display| RenderError::Readback(error.to_string());
+    let slice = buffer.slice(..);
+    let (sender, receiver) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |result| {
+        let _ = sender.send(result);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| failed(&e))?;
+    receiver
+        .recv()
+        .map_err(|e| failed(&e))?
+        .map_err(|e| failed(&e))?;
+    let out = read(&slice.get_mapped_range().map_err(|e| failed(&e))?);
+    buffer.unmap();
+    Ok(out)
+}
+
 /// When figures read back through the ring (pass timings, the compare views' figures) are
 /// taken.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

@@ -19,7 +19,7 @@ use crate::core::objects::{ObjectInputs, ObjectSlots};
 use crate::core::pipeline::{BindLayouts, PipelineCache};
 use crate::core::report::FrameReport;
 use crate::core::scene::{DrawItem, FrameScene};
-use crate::core::texture::TextureShare;
+use crate::core::texture::{TextureShare, material_sampler};
 use crate::core::timing::{PassTimer, TimingReadback};
 use crate::core::uniforms::FrameUniform;
 use crate::core::variant::VariantKey;
@@ -54,15 +54,7 @@ impl GpuCore {
     /// material yet.
     pub(crate) fn new(gpu: &GpuContext, layouts: BindLayouts, pipelines: PipelineCache) -> Self {
         let device = &gpu.device;
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("material sampler"),
-            address_mode_u: wgpu::AddressMode::Repeat,
-            address_mode_v: wgpu::AddressMode::Repeat,
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
+        let sampler = material_sampler(device);
         let frame_uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame uniform"),
             size: std::mem::size_of::<FrameUniform>() as u64,

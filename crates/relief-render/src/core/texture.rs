@@ -8,6 +8,21 @@ use std::sync::{Arc, Weak};
 
 use relief_material::{MaterialTextures, TexelFormat, TextureImage, TextureSlot};
 
+/// The sampler every material texture is read with: repeat addressing (tiling UVs) and
+/// trilinear filtering. The stability harness and the fetch calibration use it too, so they
+/// filter as the frame does.
+pub fn material_sampler(device: &wgpu::Device) -> wgpu::Sampler {
+    device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("material sampler"),
+        address_mode_u: wgpu::AddressMode::Repeat,
+        address_mode_v: wgpu::AddressMode::Repeat,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        ..Default::default()
+    })
+}
+
 /// The wgpu format a texel format uploads to. 16-bit heights are `R16Float`: filterable in core
 /// WebGPU, unlike the native-only `R16Unorm`; it keeps 11 significant bits.
 pub fn wgpu_format(format: TexelFormat) -> wgpu::TextureFormat {
