@@ -129,11 +129,12 @@ fn main() -> anyhow::Result<()> {
             ShadingMethod::ConeRelief,
         ] {
             let probe = prober.probe(&shadowed(method))?;
-            let agreement = shadow_agreement(&probe, &truth).map_or("—".to_owned(), |(a, s)| {
+            let agreement = shadow_agreement(&probe, &truth).map_or("—".to_owned(), |a| {
                 format!(
-                    "shadow masks agree on {:.1} % ({:.1} % shadowed)",
-                    a * 100.0,
-                    s * 100.0
+                    "shadow masks agree on {:.1} % (no shadow at all: {:.1} %); IoU of the shadowed pixels {:.3}",
+                    a.agreement * 100.0,
+                    a.baseline * 100.0,
+                    a.iou
                 )
             });
             println!(

@@ -72,22 +72,39 @@ fn soft_self_shadows_fall_where_the_references_shadow_map_puts_them() {
     let reference = prober
         .probe(&shadowed(ShadingMethod::Reference))
         .expect("reference");
+    // A method that casts no shadow agrees on every lit pixel: agreement alone says little.
+    let unshadowed = prober
+        .probe(&view(ShadingMethod::Occlusion, 60.0, 192))
+        .expect("probe");
+    let none = shadow_agreement(&unshadowed, &reference).expect("overlap");
+    println!("no self-shadow: {none:?}");
+    assert!(none.iou < 0.05, "{none:?}");
     for method in [ShadingMethod::Occlusion, ShadingMethod::ConeRelief] {
         let probe = prober.probe(&shadowed(method)).expect("probe");
-        let (share, shadowed) = shadow_agreement(&probe, &reference).expect("overlap");
+        let a = shadow_agreement(&probe, &reference).expect("overlap");
         println!(
-            "{method}: shadow masks agree on {:.1} % of the pixels ({:.1} % in the reference's shadow)",
-            share * 100.0,
-            shadowed * 100.0
+            "{method}: shadow masks agree on {:.1} % of the pixels (no shadow at all: {:.1} %); IoU {:.3}",
+            a.agreement * 100.0,
+            a.baseline * 100.0,
+            a.iou
         );
         assert!(
-            shadowed > 0.02,
+            a.shadowed > 0.02,
             "the 45° light must cast shadows on the rock ({:.1} %)",
-            shadowed * 100.0
+            a.shadowed * 100.0
         );
-        assert!(share >= 0.9, "{method}: only {:.1} % agree", share * 100.0);
+        assert!(a.agreement > a.baseline, "{method}: {a:?}");
+        assert!(
+            a.iou >= SHADOW_IOU,
+            "{method}: IoU {:.3} < {SHADOW_IOU}",
+            a.iou
+        );
     }
 }
+
+/// The least intersection over union of a marching method's self-shadow with the reference's
+/// shadow map on the rock (docs/methods.md, "Effects").
+const SHADOW_IOU: f64 = 0.7;
 
 /// The outline of a coverage mask: per column the first covered row from the top, per row the
 /// first covered column from the left and from the right (`None` where nothing is covered).

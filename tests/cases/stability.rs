@@ -5,8 +5,10 @@
 //! method table and every effect its row supports.
 
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestRunner};
-use relief::lab::stability::cases::{Map, base_params, maps, named_cases, random_records, record};
+use proptest::test_runner::{Config, FileFailurePersistence, TestRunner};
+use relief::lab::stability::cases::{
+    FrameDraw, Map, base_params, framed_record, maps, named_cases, random_records,
+};
 use relief::lab::stability::check::Stats;
 use relief::lab::stability::harness::HarnessRecord;
 use relief::lab::stability::run::{run_all, run_records};
@@ -19,7 +21,8 @@ fn every_hard_case_stays_finite_bounded_and_agrees_with_the_reference() {
     let maps = maps();
     let cases = named_cases();
     let random = random_records(7, 64);
-    let findings = run_all(&gpu, &maps, &cases, &random).expect("the harness runs");
+    let filter = relief::lab::stability::filter::measure(&gpu).expect("the filter probe runs");
+    let findings = run_all(&gpu, &maps, &cases, &random, filter).expect("the harness runs");
     for row in &findings.cases {
         println!(
             "{:<11} {:<40} records {:>4}  non-finite {}  max steps {:>3}  compared {:>4}  max error {:.4} texels  offset/bound {:.3}",
@@ -58,20 +61,50 @@ fn every_hard_case_stays_finite_bounded_and_agrees_with_the_reference() {
     assert!(findings.total.compared > 1000, "{:?}", findings.total);
 }
 
-fn unit(v: [f64; 3]) -> [f32; 3] {
-    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    [(v[0] / n) as f32, (v[1] / n) as f32, (v[2] / n) as f32]
+/// Any well-conditioned frame: any normal direction and turn, a lean up to 45°, lengths from
+/// 10⁻³ to 10³, either handedness.
+fn any_frame() -> impl Strategy<Value = FrameDraw> {
+    (
+        (0.0f64..std::f64::consts::PI, 0.0f64..std::f64::consts::TAU),
+        (0.0f64..std::f64::consts::TAU, -45.0f64..45.0),
+        (-3.0f64..3.0, -3.0f64..3.0, any::<bool>()),
+    )
+        .prop_map(
+            |(
+                (normal_polar, normal_azimuth),
+                (turn, lean),
+                (tangent_scale, normal_scale, right_handed),
+            )| {
+                FrameDraw {
+                    normal_polar,
+                    normal_azimuth,
+                    turn,
+                    lean: lean.to_radians(),
+                    tangent_scale,
+                    normal_scale,
+                    right_handed,
+                }
+            },
+        )
 }
 
-/// Any well-conditioned record: views 5°–90° at any azimuth, UVs in [−4, 4]².
+/// Any well-conditioned record: views 5°–90° at any azimuth, UVs in [−4, 4]², on any frame.
 fn any_record() -> impl Strategy<Value = HarnessRecord> {
-    (5.0f64..90.0, 0.0f64..360.0, -4.0f32..4.0, -4.0f32..4.0).prop_map(|(e, a, u, v)| {
-        let (e, a) = (e.to_radians(), a.to_radians());
-        record(
-            [u, v],
-            unit([e.cos() * a.cos(), e.cos() * a.sin(), e.sin()]),
-        )
-    })
+    (
+        5.0f64..90.0,
+        0.0f64..360.0,
+        -4.0f32..4.0,
+        -4.0f32..4.0,
+        any_frame(),
+    )
+        .prop_map(|(e, a, u, v, frame)| {
+            let (e, a) = (e.to_radians(), a.to_radians());
+            framed_record(
+                [u, v],
+                [e.cos() * a.cos(), e.cos() * a.sin(), e.sin()],
+                frame,
+            )
+        })
 }
 
 fn run_batch(
@@ -110,7 +143,10 @@ fn generated_records_stay_finite_bounded_and_agree_with_the_reference() {
     );
     let mut runner = TestRunner::new(Config {
         cases: soak_batches(),
-        failure_persistence: None,
+        // A failing batch's seed is kept in the repository and re-run first ever after.
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
+            "tests/stability.proptest-regressions",
+        ))),
         ..Config::default()
     });
     let stats = std::cell::RefCell::new(Stats::default());

@@ -708,19 +708,48 @@ pub fn in_shadow(texel: [f32; 4]) -> bool {
     texel[3] > 0.0 && texel[3] < 0.75
 }
 
-/// Self-shadowing against the reference: of the pixels both probes cover, the share on which they
-/// agree about being in shadow, and the share the reference has in shadow (`None` without
-/// overlap).
-pub fn shadow_agreement(test: &ProbeImage, truth: &ProbeImage) -> Option<(f64, f64)> {
-    let (mut both, mut agree, mut shadowed) = (0usize, 0usize, 0usize);
+/// Self-shadowing against the reference, over the pixels both probes cover.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadowAgreement {
+    /// The share of the pixels on which both agree about being in shadow.
+    pub agreement: f64,
+    /// The share the reference has in shadow.
+    pub shadowed: f64,
+    /// What a method casting no shadow at all would score as [`agreement`](Self::agreement):
+    /// `1 − shadowed`. Agreement means something only above it.
+    pub baseline: f64,
+    /// The intersection over union of the two shadowed sets: 0 for a method casting no shadow
+    /// (or every shadow in the wrong place), 1 for the reference's own mask.
+    pub iou: f64,
+}
+
+/// Self-shadowing of `test` against `truth` (`None` without overlap).
+pub fn shadow_agreement(test: &ProbeImage, truth: &ProbeImage) -> Option<ShadowAgreement> {
+    let (mut both, mut agree, mut shadowed, mut intersection, mut union) =
+        (0usize, 0usize, 0usize, 0usize, 0usize);
     for (x, y) in test.texels.iter().zip(&truth.texels) {
         if x[3] > 0.0 && y[3] > 0.0 {
+            let (a, b) = (in_shadow(*x), in_shadow(*y));
             both += 1;
-            agree += usize::from(in_shadow(*x) == in_shadow(*y));
-            shadowed += usize::from(in_shadow(*y));
+            agree += usize::from(a == b);
+            shadowed += usize::from(b);
+            intersection += usize::from(a && b);
+            union += usize::from(a || b);
         }
     }
-    (both > 0).then(|| (agree as f64 / both as f64, shadowed as f64 / both as f64))
+    (both > 0).then(|| {
+        let shadowed = shadowed as f64 / both as f64;
+        ShadowAgreement {
+            agreement: agree as f64 / both as f64,
+            shadowed,
+            baseline: 1.0 - shadowed,
+            iou: if union > 0 {
+                intersection as f64 / union as f64
+            } else {
+                1.0
+            },
+        }
+    })
 }
 
 /// The iteration count a heat map's hottest colour stands for: the method's loop budget with

@@ -52,6 +52,7 @@ impl Map {
                 heights,
                 cones,
                 normals,
+                filter: Default::default(),
             },
         }
     }
@@ -398,8 +399,84 @@ impl SplitMix {
     }
 }
 
+/// A well-conditioned tangent frame for a generated record.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameDraw {
+    /// The normal's angle from world +Z and its azimuth, radians.
+    pub normal_polar: f64,
+    /// See [`normal_polar`](Self::normal_polar).
+    pub normal_azimuth: f64,
+    /// The tangent's turn about the normal, radians.
+    pub turn: f64,
+    /// How far the tangent leans out of the face's plane towards the normal, radians (below
+    /// 60°, Gram–Schmidt stays well conditioned).
+    pub lean: f64,
+    /// log₁₀ of the tangent's length (a non-uniform scale leaves it unnormalised).
+    pub tangent_scale: f64,
+    /// log₁₀ of the normal's length.
+    pub normal_scale: f64,
+    /// Handedness `w = +1`, else `−1`.
+    pub right_handed: bool,
+}
+
+impl FrameDraw {
+    /// The face of [`record`]: normal +Z, tangent +X, unit lengths, right-handed.
+    pub const AXES: FrameDraw = FrameDraw {
+        normal_polar: 0.0,
+        normal_azimuth: 0.0,
+        turn: 0.0,
+        lean: 0.0,
+        tangent_scale: 0.0,
+        normal_scale: 0.0,
+        right_handed: true,
+    };
+
+    /// A frame drawn from `rng`: any normal direction, any turn, a lean up to 45°, lengths from
+    /// 10⁻³ to 10³, either handedness.
+    pub fn draw(rng: &mut SplitMix) -> Self {
+        Self {
+            normal_polar: rng.range(0.0, std::f64::consts::PI),
+            normal_azimuth: rng.range(0.0, std::f64::consts::TAU),
+            turn: rng.range(0.0, std::f64::consts::TAU),
+            lean: rng.range(-45.0, 45.0).to_radians(),
+            tangent_scale: rng.range(-3.0, 3.0),
+            normal_scale: rng.range(-3.0, 3.0),
+            right_handed: rng.next_u64().is_multiple_of(2),
+        }
+    }
+}
+
+/// A record at `uv` seen along the tangent-space view vector `view` (towards the eye, unit) on a
+/// face with the frame `frame`: the world position is placed so that the view, expressed in the
+/// frame the shader builds (the tangent made perpendicular to the normal, the bitangent
+/// `w·cross(N, T)`), is `view`.
+pub fn framed_record(uv: [f32; 2], view: [f64; 3], frame: FrameDraw) -> HarnessRecord {
+    use glam::DVec3;
+    let (sp, cp) = frame.normal_polar.sin_cos();
+    let (sa, ca) = frame.normal_azimuth.sin_cos();
+    let n = DVec3::new(sp * ca, sp * sa, cp);
+    let helper = if n.z.abs() < 0.9 { DVec3::Z } else { DVec3::X };
+    let e1 = helper.cross(n).normalize();
+    let e2 = n.cross(e1);
+    let t = e1 * frame.turn.cos() + e2 * frame.turn.sin();
+    let w = if frame.right_handed { 1.0 } else { -1.0 };
+    let b = n.cross(t) * w;
+    let leaned = (t * frame.lean.cos() + n * frame.lean.sin()) * 10f64.powf(frame.tangent_scale);
+    let normal = n * 10f64.powf(frame.normal_scale);
+    let eye = t * view[0] + b * view[1] + n * view[2];
+    let position = -eye * f64::from(DISTANCE);
+    HarnessRecord {
+        uv,
+        pad: [0.0; 2],
+        world_position: [position.x as f32, position.y as f32, position.z as f32, 0.0],
+        normal: [normal.x as f32, normal.y as f32, normal.z as f32, 0.0],
+        tangent: [leaned.x as f32, leaned.y as f32, leaned.z as f32, w as f32],
+        flags: [1, 0, 0, 0],
+    }
+}
+
 /// `n` random well-conditioned records: views from 5° to 90° at any azimuth, UVs anywhere in
-/// [−4, 4]², unit frames of either handedness turned about the normal.
+/// [−4, 4]², on frames of any orientation, lean, scale and handedness ([`FrameDraw::draw`]).
 pub fn random_records(seed: u64, n: usize) -> Vec<HarnessRecord> {
     let mut rng = SplitMix(seed);
     (0..n)
@@ -408,31 +485,9 @@ pub fn random_records(seed: u64, n: usize) -> Vec<HarnessRecord> {
                 rng.range(5.0, 90.0).to_radians(),
                 rng.range(0.0, 360.0).to_radians(),
             );
-            let view = [
-                (e.cos() * a.cos()) as f32,
-                (e.cos() * a.sin()) as f32,
-                e.sin() as f32,
-            ];
+            let view = [e.cos() * a.cos(), e.cos() * a.sin(), e.sin()];
             let uv = [rng.range(-4.0, 4.0) as f32, rng.range(-4.0, 4.0) as f32];
-            let mut r = record(uv, view);
-            let turn = rng.range(0.0, std::f64::consts::TAU);
-            // Tangent turned in the face plane; the view is given in the tangent frame, so the
-            // world position turns with it.
-            let (c, s) = (turn.cos() as f32, turn.sin() as f32);
-            let [x, y, z, _] = r.world_position;
-            r.world_position = [c * x - s * y, s * x + c * y, z, 0.0];
-            // Either handedness: a left-handed frame flips B, which only mirrors the random view.
-            r.tangent = [
-                c,
-                s,
-                0.0,
-                if rng.next_u64().is_multiple_of(2) {
-                    1.0
-                } else {
-                    -1.0
-                },
-            ];
-            r
+            framed_record(uv, view, FrameDraw::draw(&mut rng))
         })
         .collect()
 }

@@ -5,11 +5,16 @@
 //! documents ([`offset_bound`], plus the f32 spacing of the UV itself: at a UV of 1e7 a float
 //! moves in whole units); the light visibility lies in [0, 1]. Where the case is well
 //! conditioned, the GPU agrees with the f64 reference: the frame and view vector within
-//! [`FRAME_TOLERANCE`], the hit within [`UV_TOLERANCE_TEXELS`] — skipped where the reference's
-//! march came close to a different decision (an f32 rounding can then take the other branch;
-//! both answers are right to the method's own accuracy): a clearance within [`MARGIN`], a layer
-//! count within [`LAYER_MARGIN`] of rounding the other way, or a cone step's UV within
-//! [`texel_margin`] of a texel with another cone ratio.
+//! [`FRAME_TOLERANCE`], the hit within [`UV_TOLERANCE_TEXELS`] plus what the reference derives
+//! for this record (the measured filter's effect on the hit, a halving within its noise).
+//!
+//! A record is not compared where the GPU may take another branch than the reference at a
+//! decision that chooses the bracket, each counted under its [`NotCompared`] reason: a
+//! clearance exactly 0 or within its own noise (the measured filter error of its taps and the f32 noise of
+//! its operands: [`Expected::bracket_margin`] not positive), a layer count within
+//! [`LAYER_MARGIN`] of rounding the other way, or a cone step's UV within [`texel_margin`] of a
+//! texel with another cone ratio. Both answers are then right to the method's own accuracy;
+//! they are simply not the same answer.
 
 use crate::stability::harness::{HarnessOutput, HarnessParams, HarnessRecord};
 
@@ -20,13 +25,11 @@ use super::reference::Expected;
 /// after a normalisation and a few dot products: a few ulps, times the 8-bit bilinear weights
 /// for visibility).
 pub const FRAME_TOLERANCE: f64 = 1e-4;
-/// Largest hit difference allowed, in height-map texels, where the case is well conditioned.
-/// What it covers: the GPU's bilinear filter weights have 8 fractional bits (a height error up
-/// to the slope times 1/512 texel), the march's f32 arithmetic over up to 270 steps, and f16
-/// heights read the same on both sides.
+/// Largest hit difference allowed, in height-map texels, where the case is well conditioned,
+/// beyond what the reference derives per record ([`Expected::hit_error`],
+/// [`Expected::refine_slack`]). What it covers: the march's f32 arithmetic over up to 270
+/// steps moving the final interpolation, and f16 heights read the same on both sides.
 pub const UV_TOLERANCE_TEXELS: f64 = 0.05;
-/// Decisions closer than this (height units of the relief, `s` = 1) are ill-conditioned.
-pub const MARGIN: f64 = 1e-3;
 /// A layer count `mix(max, min, v.z)` closer than this to a half-integer may round either way
 /// (f32 against f64: ulps of a number below 256, with the view cosine's own rounding).
 pub const LAYER_MARGIN: f64 = 1e-4;
@@ -52,6 +55,47 @@ pub const COLOR_TOLERANCE: f64 = 0.015;
 /// Largest difference allowed in the light visibility where the case is well conditioned.
 pub const LIGHT_TOLERANCE: f64 = 0.02;
 
+/// Why a record was not compared with the reference.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum NotCompared {
+    /// A degenerate input with a defined fallback, not a well-conditioned answer (named cases).
+    Fallback,
+    /// An output was NaN or infinite (a failure in itself).
+    NonFinite,
+    /// A bracket decision's clearance was exactly 0 ([`Expected::exact_tie`]).
+    ExactTie,
+    /// A bracket decision's clearance lay within its noise (filter and f32), not exactly 0.
+    NearTie,
+    /// The layer count lay within [`LAYER_MARGIN`] of rounding the other way.
+    LayerRounding,
+    /// A cone step's UV lay within [`texel_margin`] of a texel with another cone ratio.
+    TexelEdge,
+}
+
+impl NotCompared {
+    /// Every reason, in report order.
+    pub const ALL: [NotCompared; 6] = [
+        Self::Fallback,
+        Self::NonFinite,
+        Self::ExactTie,
+        Self::NearTie,
+        Self::LayerRounding,
+        Self::TexelEdge,
+    ];
+
+    /// Stable id for reports and JSON.
+    pub fn id(self) -> &'static str {
+        match self {
+            Self::Fallback => "fallback",
+            Self::NonFinite => "non_finite",
+            Self::ExactTie => "exact_tie",
+            Self::NearTie => "decision_within_noise",
+            Self::LayerRounding => "layer_count_at_rounding",
+            Self::TexelEdge => "cone_step_at_texel_edge",
+        }
+    }
+}
+
 /// Running statistics of a set of results (one row of the report).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Stats {
@@ -72,6 +116,8 @@ pub struct Stats {
     /// Compared records whose light (and colour) were not compared: the quantised filter alone
     /// could move the self-shadow past [`LIGHT_TOLERANCE`] there.
     pub light_ill_conditioned: usize,
+    /// Records not compared, by reason (indexed as [`NotCompared::ALL`]).
+    pub not_compared: [usize; NotCompared::ALL.len()],
 }
 
 impl Stats {
@@ -85,6 +131,27 @@ impl Stats {
         self.max_color_error = self.max_color_error.max(other.max_color_error);
         self.max_offset_ratio = self.max_offset_ratio.max(other.max_offset_ratio);
         self.light_ill_conditioned += other.light_ill_conditioned;
+        for (sum, n) in self.not_compared.iter_mut().zip(other.not_compared) {
+            *sum += n;
+        }
+    }
+
+    /// Records not compared for `reason`.
+    pub fn not_compared(&self, reason: NotCompared) -> usize {
+        self.not_compared[reason as usize]
+    }
+
+    fn skip(&mut self, reason: NotCompared) {
+        self.not_compared[reason as usize] += 1;
+    }
+
+    /// The share of the records compared (1 for none).
+    pub fn compared_share(&self) -> f64 {
+        if self.records == 0 {
+            1.0
+        } else {
+            self.compared as f64 / self.records as f64
+        }
     }
 }
 
@@ -106,6 +173,7 @@ pub fn check(
         bytemuck::cast_slice::<HarnessOutput, f32>(std::slice::from_ref(gpu)).to_vec();
     if values.iter().any(|v| !v.is_finite()) {
         stats.non_finite += 1;
+        stats.skip(NotCompared::NonFinite);
         failures.push(format!("{method}: non-finite output {gpu:?}"));
         return failures;
     }
@@ -163,6 +231,7 @@ pub fn check(
         ));
     }
     if !conditioned {
+        stats.skip(NotCompared::Fallback);
         return failures;
     }
     let frame_error = [
@@ -179,10 +248,19 @@ pub fn check(
             "{method}: frame or view vector off the reference by {frame_error:.2e}"
         ));
     }
-    if expected.margin < MARGIN
-        || expected.layer_margin < LAYER_MARGIN
-        || expected.texel_margin < texel_margin(record.uv, texels)
-    {
+    let skipped = if expected.bracket_margin <= 0.0 && expected.exact_tie {
+        Some(NotCompared::ExactTie)
+    } else if expected.bracket_margin <= 0.0 {
+        Some(NotCompared::NearTie)
+    } else if expected.layer_margin < LAYER_MARGIN {
+        Some(NotCompared::LayerRounding)
+    } else if expected.texel_margin < texel_margin(record.uv, texels) {
+        Some(NotCompared::TexelEdge)
+    } else {
+        None
+    };
+    if let Some(reason) = skipped {
+        stats.skip(reason);
         return failures;
     }
     stats.compared += 1;
@@ -190,15 +268,22 @@ pub fn check(
         .hypot(f64::from(gpu.hit[1]) - expected.uv[1])
         * texels;
     stats.max_error_texels = stats.max_error_texels.max(error);
-    // The tolerance, and how far the quantised filter may move the hit.
-    let allowed = UV_TOLERANCE_TEXELS + expected.hit_error * texels;
+    // The tolerance, how far the quantised filter may move the hit, and how far a halving
+    // within its noise may.
+    let allowed = UV_TOLERANCE_TEXELS + (expected.hit_error + expected.refine_slack) * texels;
     if error > allowed {
         failures.push(format!(
             "{method}: hit {:?} is {error:.3} texels from the reference's {:?} (allowed: \
-             {UV_TOLERANCE_TEXELS} + the filter's {:.3})",
+             {UV_TOLERANCE_TEXELS} + the filter's {:.3} + the halvings' {:.3}; bracket margin \
+             {:.2e}, layer margin {:.2e}, texel margin {:.2e}, reference steps {})",
             &gpu.hit[..2],
             expected.uv,
-            expected.hit_error * texels
+            expected.hit_error * texels,
+            expected.refine_slack * texels,
+            expected.bracket_margin,
+            expected.layer_margin,
+            expected.texel_margin,
+            expected.steps,
         ));
     }
     // Where the quantised filter alone could move the light visibility past its tolerance (next

@@ -4,6 +4,7 @@
 
 pub mod cases;
 pub mod check;
+pub mod filter;
 pub mod harness;
 pub mod reference;
 pub mod run;

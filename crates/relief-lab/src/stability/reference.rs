@@ -38,6 +38,8 @@ use relief_material::{
 use relief_render::method::{NormalSource, VertexStage, spec};
 use relief_render::uniforms::{MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SHADOW_STEPS};
 
+use super::filter::FilterModel;
+
 /// `finite_or`'s bound: a parameter at or above it (or NaN) is not a number the shader uses.
 const FINITE_BOUND: f32 = 3.0e38;
 /// The largest |s| and |b| the shaders take (docs/methods.md, "Loop bounds").
@@ -56,17 +58,6 @@ const LIGHT_Z_GATE: f64 = 1e-4;
 const MIN_TRAVEL: f64 = 1e-6;
 /// A blocker rising 1/16 of the distance travelled above the shadow ray shadows fully.
 const SHADOW_SOFTNESS: f64 = 16.0;
-/// How far a GPU's linear filter weight may lie from the exact one: weights are quantised
-/// (Vulkan's `subTexelPrecisionBits`: lavapipe and NVIDIA have 8, so a weight rounds to within
-/// 1/512).
-const FILTER_WEIGHT_STEP: f64 = 1.0 / 512.0;
-
-/// How far a GPU's bilinear value may lie from the exact one where its four taps span `spread`:
-/// each of the two weights is off by up to [`FILTER_WEIGHT_STEP`], and each moves the value by at
-/// most that times the spread. One bound for heights and normals alike.
-fn filter_error(spread: f64) -> f64 {
-    2.0 * FILTER_WEIGHT_STEP * spread
-}
 /// The harness's lighting (module documentation of `super::harness`).
 const AMBIENT: f64 = 0.1;
 const SPECULAR_EXPONENT: f64 = 32.0;
@@ -90,6 +81,9 @@ pub struct ReferenceMaterial {
     /// row-major, with its width and height; `None` → the renderer's neutral normal texture,
     /// `(128, 128, 255)`, which decodes to `(1/255, 1/255, 1)` rather than exactly `(0, 0, 1)`.
     pub normals: Option<(u32, u32, Vec<[f32; 3]>)>,
+    /// How far the adapter's linear filter may move a fetched value ([`super::filter`]
+    /// measures it; the default is 8 weight bits rounded to nearest and an exact sum).
+    pub filter: FilterModel,
 }
 
 impl ReferenceMaterial {
@@ -99,6 +93,7 @@ impl ReferenceMaterial {
             heights,
             cones: None,
             normals: None,
+            filter: FilterModel::default(),
         }
     }
 
@@ -148,6 +143,7 @@ impl ReferenceMaterial {
             heights,
             cones,
             normals,
+            filter: FilterModel::default(),
         })
     }
 
@@ -163,6 +159,12 @@ impl ReferenceMaterial {
         let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let min = values.iter().copied().fold(f64::INFINITY, f64::min);
         (max - min).max(0.0)
+    }
+
+    /// A bound on the height's change per UV unit near `uv`: the four taps' spread across one
+    /// texel of the larger side.
+    fn height_gradient(&self, uv: DVec2) -> f64 {
+        self.height_spread(uv) * f64::from(self.heights.width.max(self.heights.height))
     }
 
     /// The cone ratio of the texel under `uv` (nearest texel, repeat addressing, never negative)
@@ -282,22 +284,32 @@ pub struct Expected {
     pub color: [f64; 4],
     /// The shading normal (vertex normal or normal map at the hit UV, through the frame).
     pub shading_normal: [f64; 3],
-    /// How close the march came to a different decision: the smallest |clearance| at any
-    /// comparison whose outcome shaped the hit — every layer of the linear search up to and
-    /// including the hit (UV units; the slab's bottom layer, a hit by definition, excepted),
-    /// every binary-search midpoint (UV units for `relief`, height units for `cone_relief`),
-    /// every cone step up to and including the one that reached the surface (height units), and
-    /// for the secants of `occlusion` and `cone` the distance of their clearance span from the
-    /// 1e-12 below which it counts as zero (and for cone steps that of the step's reach `w + c`).
-    /// `+∞` when the method makes no such decision (flat, normal mapping, offset limiting, the
-    /// reference, cone methods with `s ≤ 0`).
+    /// How close the march came to a different decision: over every comparison whose outcome
+    /// shaped the hit, the smallest |value| minus that value's uncertainty on the GPU (the
+    /// filter's [`FilterModel::height_error`] of the taps' spread, plus [`F32_NOISE_ULPS`] ulps of
+    /// the operands and of the sample's position times the height's gradient), each in its own
+    /// decision's units: UV units for the linear search and `relief`'s halvings, height units
+    /// (`s` = 1) for cone steps and `cone_relief`'s halvings, and for the secants of `occlusion`
+    /// and `cone` the distance of their clearance span from the 1e-12 below which it counts as
+    /// zero. The slab's bottom layer, a hit by definition, decides nothing. Positive: every
+    /// decision lies outside its noise. `+∞` when the method makes no such decision (flat,
+    /// normal mapping, offset limiting, the reference, cone methods with `s ≤ 0`).
     pub margin: f64,
-    /// [`margin`](Self::margin) without the binary-search midpoints: the decisions that choose
-    /// the bracket (a layer or a cone step). A flipped halving only moves the hit within the
-    /// bracket at that halving, so where this is above a tolerance and `margin` is not, the hit
-    /// is still within one bracket (a layer of the linear search, the last cone step) of the
-    /// reference's.
+    /// [`margin`](Self::margin) over the decisions that choose the bracket (a layer or a cone
+    /// step, and the secant's span), without the binary-search halvings: what the harness gates
+    /// on. A halving within its noise is covered by [`refine_slack`](Self::refine_slack)
+    /// instead.
     pub bracket_margin: f64,
+    /// Where a binary-search halving was within its noise, the UV width of the interval it
+    /// halved (the widest such): a flipped halving keeps the other half, and every later halving
+    /// stays inside the interval, so the GPU's hit may lie that far from [`Expected::uv`] and no
+    /// further. 0 when every halving was well conditioned.
+    pub refine_slack: f64,
+    /// Whether a bracket decision's value was exactly 0 in f64: the surface passes exactly
+    /// through a sample of the march (a constant map at the slab's top or bottom, a layer at
+    /// height 0.5 on the 1×1 map or at a checkerboard's texel edge), so which way the GPU goes
+    /// is decided by the last bit of its arithmetic: ill-conditioned by construction.
+    pub exact_tie: bool,
     /// How close the layer count `mix(max, min, v.z)` came to rounding to another count: its
     /// distance from the nearest half-integer, in layers (`+∞` for methods without layers, or
     /// when both counts are equal).
@@ -306,7 +318,7 @@ pub struct Expected {
     /// ray to a texel edge (or corner) beyond which the cone ratio differs; `+∞` otherwise.
     pub texel_margin: f64,
     /// How far the GPU's hit may lie from [`Expected::uv`] because its filtered heights are
-    /// quantised (UV units): offset limiting's shift moves with the height's [`filter_error`],
+    /// quantised (UV units): offset limiting's shift moves with the height's [`FilterModel::height_error`],
     /// and the secants of `occlusion` and `cone` move with their two clearances' errors. On a
     /// smooth map it is a small fraction of a texel, except where the ray meets the surface at a
     /// grazing angle (the clearances nearly equal), where the secant amplifies it. 0 for methods
@@ -324,14 +336,14 @@ pub struct Expected {
     /// `+∞` when the effect is off.
     pub shadow_margin: f64,
     /// Self-shadowing: how far the GPU's light visibility may lie from [`Expected::light`]
-    /// because its filtered heights are quantised ([`filter_error`] of the spread of each
+    /// because its filtered heights are quantised ([`FilterModel::height_error`] of the spread of each
     /// sample's four texels, at the samples and at the hit), divided by the distance travelled
     /// as visibility divides it. On a smooth map it is tiny; next to a step of a discontinuous
     /// map (a checkerboard) with a short first sample it exceeds the light tolerance, and the
     /// light and colour are not compared there. 0 when the effect is off.
     pub light_error: f64,
     /// How far the GPU's colour may lie from [`Expected::color`] because its filtered normal is
-    /// quantised ([`filter_error`] of the spread of its four texels), divided by the filtered
+    /// quantised ([`FilterModel::height_error`] of the spread of its four texels), divided by the filtered
     /// normal's length where it is normalised; Blinn–Phong passes a normal's
     /// error on times `1 + 0.25 · 32 · (n·h)³¹`, and the light visibility scales both. 0 where the
     /// shading normal is the vertex normal.
@@ -505,9 +517,17 @@ impl Block {
     }
 
     /// How far the GPU's `surface_z` at `uv` may lie from the exact one: the quantised filter's
-    /// [`filter_error`] of the four texels' spread, scaled as `z` scales `h`.
+    /// [`FilterModel::height_error`] of the four texels' spread, scaled as `z` scales `h`.
     fn z_error(&self, material: &ReferenceMaterial, uv: DVec2) -> f64 {
-        self.scale.abs() * filter_error(material.height_spread(uv))
+        self.scale.abs() * material.filter.height_error(material.height_spread(uv))
+    }
+
+    /// How far f32 arithmetic may move the GPU's clearance `z − surface_z` of a sample at `uv`
+    /// taken at height `z` (UV units): [`f32_noise`] of the values it combines, and the height's
+    /// change over the f32 noise of the sample's position.
+    fn z_noise(&self, material: &ReferenceMaterial, uv: DVec2, z: f64) -> f64 {
+        f32_noise(z.abs() + self.scale.abs() + self.bias.abs())
+            + self.scale.abs() * material.height_gradient(uv) * position_noise(uv)
     }
 
     /// The relief slab's top and bottom.
@@ -587,6 +607,23 @@ struct Hit {
     steps: u32,
 }
 
+/// How many f32 ulps of its largest operand a decision's value may be off on the GPU: a
+/// clearance is about eight roundings away from the inputs (the layer's `t`, `mix` to `z`, the
+/// sample's `uv₀ + z·d`, the filter's texel coordinate, `s·h + b`, the difference), each within
+/// one ulp of the largest magnitude it combines; twice that.
+pub const F32_NOISE_ULPS: f64 = 16.0;
+
+/// [`F32_NOISE_ULPS`] ulps of `magnitude`.
+fn f32_noise(magnitude: f64) -> f64 {
+    F32_NOISE_ULPS * f64::from(f32::EPSILON) * magnitude.abs()
+}
+
+/// [`F32_NOISE_ULPS`] ulps of a sample's UV (at least of 1: the sum `uv₀ + z·d` that makes it
+/// may hold larger terms than the result).
+fn position_noise(uv: DVec2) -> f64 {
+    f32_noise(uv.abs().max_element().max(1.0))
+}
+
 /// The conditioning of the march's decisions (see [`Expected`]).
 struct Margins {
     clearance: f64,
@@ -595,6 +632,10 @@ struct Margins {
     texels: f64,
     /// How far the GPU's quantised filter may move the hit (UV units).
     hit_error: f64,
+    /// Where a halving was within its noise: the UV width of the interval it halved.
+    refine_slack: f64,
+    /// Whether a bracket decision's value was exactly 0.
+    exact_tie: bool,
 }
 
 impl Margins {
@@ -604,17 +645,25 @@ impl Margins {
     }
 
     /// [`clearance`](Self::clearance) of a value the GPU knows only to within `uncertainty` (a
-    /// filtered height's [`filter_error`]): its distance from the decision's edge counts from
+    /// filtered height's [`FilterModel::height_error`]): its distance from the decision's edge counts from
     /// that band, so a decision inside it is ill-conditioned whatever its own size.
     fn clearance_within(&mut self, value: f64, uncertainty: f64) {
         let margin = value.abs() - uncertainty;
         self.clearance = self.clearance.min(margin);
         self.bracket = self.bracket.min(margin);
+        self.exact_tie |= value == 0.0;
     }
 
-    /// A binary-search decision: it moves the hit within the bracket only.
-    fn refinement(&mut self, value: f64) {
-        self.clearance = self.clearance.min(value.abs());
+    /// A binary-search decision of `value`, known to within `uncertainty`, halving an interval
+    /// `width` UV units wide. A flipped halving keeps the other half, so both answers stay in
+    /// the interval it halved: where the decision is within its noise, the hit may move by that
+    /// width (and no more: every later halving stays inside it).
+    fn refinement(&mut self, value: f64, uncertainty: f64, width: f64) {
+        let margin = value.abs() - uncertainty;
+        self.clearance = self.clearance.min(margin);
+        if margin <= 0.0 {
+            self.refine_slack = self.refine_slack.max(width);
+        }
     }
 }
 
@@ -655,7 +704,17 @@ fn linear_search(
                 steps: k + 1,
             };
         }
-        m.clearance_within(clearance, block.z_error(material, sample));
+        let uncertainty = block.z_error(material, sample) + block.z_noise(material, sample, z);
+        if clearance.abs() <= uncertainty && next_layer_is_below(ray, block, material, k + 1, n) {
+            // Within its noise, but the next layer is clearly below the surface: stopping here
+            // or there, the bracket lies in [t_{k−1}, t_{k+1}] and the hit with it.
+            let from = f64::from(k.saturating_sub(1)) / f64::from(n);
+            let to = f64::from(k + 1) / f64::from(n);
+            let uv_per_t = (ray.z(1.0) - ray.z(0.0)).abs() * ray.d.length();
+            m.refinement(clearance, uncertainty, (to - from) * uv_per_t);
+        } else {
+            m.clearance_within(clearance, uncertainty);
+        }
         if clearance <= 0.0 {
             if k == 0 {
                 // The ray meets the surface at the slab's top: the bracket is that one point.
@@ -674,6 +733,24 @@ fn linear_search(
         clearance_above = clearance;
         k += 1;
     }
+}
+
+/// Whether layer `k` of `n` lies below the surface by more than its noise (the bottom layer is
+/// a hit by definition).
+fn next_layer_is_below(
+    ray: &Ray,
+    block: &Block,
+    material: &ReferenceMaterial,
+    k: u32,
+    n: u32,
+) -> bool {
+    if k >= n {
+        return true;
+    }
+    let z = ray.z(f64::from(k) / f64::from(n));
+    let sample = ray.uv0 + z * ray.d;
+    let clearance = z - block.surface_z(material.height(sample));
+    clearance < -(block.z_error(material, sample) + block.z_noise(material, sample, z))
 }
 
 /// The secant between a point above the surface and one at or below it: where the straight line
@@ -718,18 +795,20 @@ fn secant_error(t: (f64, f64), clearance: (f64, f64), error: (f64, f64)) -> f64 
 }
 
 /// `refine_steps` halvings of `[above, below]`, keeping the half whose ends straddle the surface;
-/// `clearance(t)` is the ray's clearance at `t`. Returns the final midpoint.
+/// `clearance(t)` is the ray's clearance at `t` and its uncertainty, `uv_per_t` the UV the ray
+/// moves per unit of `t`. Returns the final midpoint.
 fn bisect(
     mut above: f64,
     mut below: f64,
     steps: u32,
+    uv_per_t: f64,
     m: &mut Margins,
-    mut clearance: impl FnMut(f64) -> f64,
+    mut clearance: impl FnMut(f64) -> (f64, f64),
 ) -> f64 {
     for _ in 0..steps {
         let mid = 0.5 * (above + below);
-        let c = clearance(mid);
-        m.refinement(c);
+        let (c, uncertainty) = clearance(mid);
+        m.refinement(c, uncertainty, (below - above).abs() * uv_per_t);
         if c <= 0.0 {
             below = mid;
         } else {
@@ -779,7 +858,21 @@ fn cone_march(
         let h = material.height(uv);
         let clearance = (1.0 - t) - h;
         march.steps = i + 1;
-        m.clearance_within(clearance, filter_error(material.height_spread(uv)));
+        let uncertainty = cone_uncertainty(material, uv);
+        // Within its noise, a found or missed surface here moves the march by at most the floor
+        // step (the cone step from a clearance within noise is shorter than it): where the point
+        // a floor step on lies clearly below the surface, or is the slab's bottom (where a missed
+        // surface ends the march at the same point), both brackets lie in [t_above, that point].
+        let next = (t + min_dt).min(1.0);
+        let next_below = t >= 1.0 || next >= 1.0 || {
+            let uv = ray.uv0 + (ray.z_top - next * block.scale) * ray.d;
+            (1.0 - next) - material.height(uv) < -cone_uncertainty(material, uv)
+        };
+        if clearance.abs() <= uncertainty && next_below {
+            m.refinement(clearance, uncertainty, (next - march.t_above) * w);
+        } else {
+            m.clearance_within(clearance, uncertainty);
+        }
         if clearance <= 0.0 {
             march.found = true;
             march.t_below = t;
@@ -802,6 +895,15 @@ fn cone_march(
     }
     march.t_end = if march.found { march.t_below } else { t };
     march
+}
+
+/// How far the GPU's clearance `(1 − t) − h` of a cone step at `uv` may lie from the exact one
+/// (height units): the filter's error, the f32 noise of the subtraction and of the sample's
+/// position times the height's gradient.
+fn cone_uncertainty(material: &ReferenceMaterial, uv: DVec2) -> f64 {
+    material.filter.height_error(material.height_spread(uv))
+        + f32_noise(2.0)
+        + material.height_gradient(uv) * position_noise(uv)
 }
 
 /// The hit of every method, by an exhaustive match: a new method does not compile until its
@@ -859,9 +961,14 @@ fn method_hit(
         ShadingMethod::Relief => {
             let ray = Ray::new(uv0, view_ts, block);
             let b = linear_search(&ray, block, material, m);
-            let t = bisect(b.t_above, b.t_below, block.refine_steps, m, |t| {
+            let uv_per_t = (ray.z(1.0) - ray.z(0.0)).abs() * ray.d.length();
+            let t = bisect(b.t_above, b.t_below, block.refine_steps, uv_per_t, m, |t| {
                 let z = ray.z(t);
-                z - block.surface_z(material.height(ray.uv0 + z * ray.d))
+                let sample = ray.uv0 + z * ray.d;
+                (
+                    z - block.surface_z(material.height(sample)),
+                    block.z_error(material, sample) + block.z_noise(material, sample, z),
+                )
             });
             ray.hit(t, b.steps + block.refine_steps)
         }
@@ -880,7 +987,8 @@ fn method_hit(
             if method == ShadingMethod::Cone {
                 let t = if march.steps > 1 {
                     let uv = |t: f64| ray.uv0 + (ray.z_top - t * block.scale) * ray.d;
-                    let error = |t: f64| filter_error(material.height_spread(uv(t)));
+                    let error =
+                        |t: f64| material.filter.height_error(material.height_spread(uv(t)));
                     secant(
                         (march.t_above, march.t_below),
                         (march.clearance_above, march.clearance_below),
@@ -893,9 +1001,21 @@ fn method_hit(
                 };
                 ray.hit(t, march.steps)
             } else {
-                let t = bisect(march.t_above, march.t_below, block.refine_steps, m, |t| {
-                    (1.0 - t) - material.height(ray.uv0 + (ray.z_top - t * block.scale) * ray.d)
-                });
+                let uv_per_t = block.scale * ray.d.length();
+                let t = bisect(
+                    march.t_above,
+                    march.t_below,
+                    block.refine_steps,
+                    uv_per_t,
+                    m,
+                    |t| {
+                        let uv = ray.uv0 + (ray.z_top - t * block.scale) * ray.d;
+                        (
+                            (1.0 - t) - material.height(uv),
+                            cone_uncertainty(material, uv),
+                        )
+                    },
+                );
                 ray.hit(t, march.steps + block.refine_steps)
             }
         }
@@ -925,7 +1045,8 @@ fn soft_shadow(
     // From the surface at the hit's UV: a steep layer below the surface must not shadow itself.
     let z0 = block.surface_z(material.height(hit_uv)).min(z_top);
     // A filtered height's error on the GPU, in z: the filter's weight step times its taps' spread.
-    let z_error = |uv: DVec2| block.scale.abs() * filter_error(material.height_spread(uv));
+    let z_error =
+        |uv: DVec2| block.scale.abs() * material.filter.height_error(material.height_spread(uv));
     let z0_error = z_error(hit_uv);
     let mut light_error: f64 = 0.0;
     // The grazing guard applies to the light's direction as to the view's.
@@ -1018,6 +1139,8 @@ pub fn expected(
         layers: f64::INFINITY,
         texels: f64::INFINITY,
         hit_error: 0.0,
+        refine_slack: 0.0,
+        exact_tie: false,
     };
     let hit = method_hit(params.method, uv0, view_ts, &block, material, &mut margins);
     let keep = !effects.silhouette || {
@@ -1039,7 +1162,10 @@ pub fn expected(
             let normal = mapped_normal(&frame, material, hit.uv);
             let filtered = material.normal(hit.uv).length();
             let normal_error = if filtered > 0.0 {
-                filter_error(material.normal_spread(hit.uv)) / filtered
+                material
+                    .filter
+                    .weight_only_error(material.normal_spread(hit.uv))
+                    / filtered
             } else {
                 0.0
             };
@@ -1066,6 +1192,8 @@ pub fn expected(
         layer_margin: margins.layers,
         texel_margin: margins.texels,
         hit_error: margins.hit_error,
+        refine_slack: margins.refine_slack,
+        exact_tie: margins.exact_tie,
         frame_margin,
         shadow_margin,
         light_error,
@@ -1624,7 +1752,7 @@ mod tests {
         assert_eq!(centre.color_error, 0.0, "one normal: nothing to blend");
         // At least the diffuse term's share: twice the weight step times the spread over the
         // blended normal's length (the z components, 1/√1.09), and at most 1 + 8 times that.
-        let least = 2.0 * FILTER_WEIGHT_STEP * spread * 1.09f64.sqrt();
+        let least = FilterModel::default().height_error(spread) * 1.09f64.sqrt();
         assert!(
             edge.color_error >= least * 0.99 && edge.color_error <= least * 9.01,
             "{} against {least}",
@@ -1655,8 +1783,10 @@ mod tests {
         let e = expected(&oblique, &offset, &ramp);
         let spread = ramp.height_spread(DVec2::new(0.3, 0.5));
         assert!(spread > 0.0);
-        // The shift is z · v.xy: off by |s| · filter_error(spread) · |v.xy|.
-        let want = f64::from(offset.params.scale) * filter_error(spread) * 0.5f64.sqrt();
+        // The shift is z · v.xy: off by |s| · the filter's height error · |v.xy|.
+        let want = f64::from(offset.params.scale)
+            * FilterModel::default().height_error(spread)
+            * 0.5f64.sqrt();
         assert_close(e.hit_error, want, 1e-9, "offset limiting's hit error");
         // The secant's error on the same ramp is positive and a small fraction of a texel.
         let occlusion = expected(&oblique, &params(ShadingMethod::Occlusion), &ramp);
