@@ -5,7 +5,9 @@
 
 use std::path::{Path, PathBuf};
 
-use relief::lab::probe::{ProbeImage, ProbeMaterial, ProbeView, Prober, raycast, uv_error};
+use relief::lab::probe::{
+    ProbeImage, ProbeMaterial, ProbeView, Prober, raycast_error, raycast_errors, uv_error,
+};
 use relief::material::{HeightConvention, HeightField, ShadingMethod};
 use relief::render::method::{VertexStage, spec};
 use relief::render::uniforms::MIN_VIEW_COS;
@@ -218,30 +220,34 @@ fn the_reference_converges_and_agrees_with_an_independent_ray_cast() {
     );
     assert!(convergence.median < 0.1, "{convergence:?}");
 
-    let heights = raycast::Heights {
-        width: prober.heights.width,
-        height: prober.heights.height,
-        data: prober.heights.data.clone(),
-    };
-    let cast = raycast::cast_all(&coarse.raycast_setup(), &heights);
-    let mut errors = Vec::new();
-    for (texel, hit) in coarse.texels.iter().zip(&cast) {
-        if let (true, Some(hit)) = (texel[3] > 0.0, hit) {
-            let du = f64::from(texel[0]) - hit.u;
-            let dv = f64::from(texel[1]) - hit.v;
-            errors.push((du * du + dv * dv).sqrt() * 1024.0);
-        }
-    }
-    let agreement = relief::lab::probe::ErrorStats::of(errors).expect("hits");
+    // The ray cast intersects the bilinear surface, the reference draws it as triangles
+    // between grid vertices: on the rock at 45° they agree to a hundredth of a texel at the
+    // median (docs/methods.md, "The reference against the ray cast").
+    let agreement = raycast_error(&coarse, &prober.heights, 2).expect("hits");
     println!(
-        "reference vs CPU ray cast: median {:.4}, p95 {:.4} texels",
-        agreement.median, agreement.p95
+        "reference vs CPU ray cast: median {:.4}, p95 {:.4}, max {:.3} texels",
+        agreement.median, agreement.p95, agreement.max
     );
     assert!(
-        agreement.median < 0.25,
+        agreement.median < REFERENCE_MEDIAN && agreement.p95 < REFERENCE_P95,
         "the reference disagrees with the ray cast: {agreement:?}"
     );
+    let doubled = raycast_error(&fine, &prober.heights, 2).expect("hits");
+    println!(
+        "at twice the density: median {:.4}, p95 {:.4} texels",
+        doubled.median, doubled.p95
+    );
+    assert!(
+        doubled.median <= agreement.median && doubled.p95 < agreement.p95,
+        "a denser grid must come closer to the surface: {doubled:?} against {agreement:?}"
+    );
 }
+
+/// The reference's agreement with the ray cast on the bundled rock at 45°, one grid vertex per
+/// texel, 128²: measured 0.0078 median and 0.044 p95 on lavapipe; the bounds leave room for
+/// another driver's rasteriser, not for another surface.
+const REFERENCE_MEDIAN: f64 = 0.02;
+const REFERENCE_P95: f64 = 0.08;
 
 #[test]
 fn grazing_and_back_facing_views_stay_finite_and_bounded() {
@@ -479,4 +485,133 @@ fn the_probe_runs_the_compute_path_through_either_raster_pass() {
             );
         }
     }
+}
+
+/// Each marching method's fingerprint on the procedural rock of [`small_rock`] (128², 32 layers,
+/// 6 halvings, azimuth 20°) at 45° and 25°: the first quartile and the median of its UV error
+/// against the f64 ray cast of the bilinear surface (texels), and its mean loop iterations, as
+/// measured on lavapipe. A method's band is ±[`BAND`] of each error (at least [`BAND_FLOOR`])
+/// and ±[`STEP_BAND`] of its steps: every method falls outside its neighbours' bands, so a
+/// method swapped for another, or relief mapping with half its halvings, fails.
+const PINNED: [(ShadingMethod, [Fingerprint; 2]); 5] = [
+    (
+        ShadingMethod::Steep,
+        [
+            (45.0, 0.04119, 0.07944, 6.927),
+            (25.0, 0.07040, 0.1375, 9.040),
+        ],
+    ),
+    (
+        ShadingMethod::Occlusion,
+        [
+            (45.0, 0.00002314, 0.0001108, 6.927),
+            (25.0, 0.0003919, 0.004854, 9.040),
+        ],
+    ),
+    (
+        ShadingMethod::Relief,
+        [
+            (45.0, 0.0003258, 0.0006567, 12.93),
+            (25.0, 0.0008362, 0.001742, 15.04),
+        ],
+    ),
+    (
+        ShadingMethod::Cone,
+        [
+            (45.0, 0.00002429, 0.0001127, 5.526),
+            (25.0, 0.0004103, 0.004818, 7.638),
+        ],
+    ),
+    (
+        ShadingMethod::ConeRelief,
+        [
+            (45.0, 0.0003266, 0.0006438, 11.53),
+            (25.0, 0.0008045, 0.001701, 13.64),
+        ],
+    ),
+];
+/// (elevation, first quartile, median, mean steps).
+type Fingerprint = (f32, f64, f64, f64);
+/// How far a measured error may lie from its pinned value, relative…
+const BAND: f64 = 0.2;
+/// …and at least this much, in texels (ten times the f32 spacing of a UV in texels of a 64²
+/// map is 4e-5).
+const BAND_FLOOR: f64 = 1e-4;
+/// How far the mean loop iterations may lie from the pinned value, relative.
+const STEP_BAND: f64 = 0.03;
+
+fn matches(got: Fingerprint, pinned: Fingerprint) -> bool {
+    let near = |a: f64, b: f64| (a - b).abs() <= (b * BAND).max(BAND_FLOOR);
+    near(got.1, pinned.1)
+        && near(got.2, pinned.2)
+        && (got.3 - pinned.3).abs() <= pinned.3 * STEP_BAND
+}
+
+/// `method`'s fingerprint at `elevation`.
+fn fingerprint(
+    prober: &mut Prober,
+    method: ShadingMethod,
+    elevation: f32,
+    refine_steps: u32,
+) -> Fingerprint {
+    let mut v = view(method, elevation);
+    v.params.refine_steps = refine_steps;
+    let probe = prober.probe(&v).expect("probe");
+    let mut errors = raycast_errors(&probe, &prober.heights, 2);
+    assert!(errors.len() > 4000, "{method}: {} pixels", errors.len());
+    errors.sort_by(f64::total_cmp);
+    let at = |q: f64| errors[((errors.len() - 1) as f64 * q).round() as usize];
+    let steps =
+        relief::lab::probe::StepStats::of(&prober.steps(&v).expect("steps")).expect("covered");
+    (elevation, at(0.25), at(0.5), steps.mean)
+}
+
+#[test]
+fn each_marching_method_keeps_its_pinned_accuracy_and_no_neighbours() {
+    let Some(mut prober) = small_rock() else {
+        return;
+    };
+    let mut measured = Vec::new();
+    for (method, views) in PINNED {
+        for pinned in views {
+            let got = fingerprint(&mut prober, method, pinned.0, 6);
+            println!("{method}: measured {got:?}, pinned {pinned:?}");
+            measured.push((method, got));
+        }
+    }
+    let halved = fingerprint(&mut prober, ShadingMethod::Relief, 45.0, 3);
+    println!("relief with 3 halvings: {halved:?}");
+    for (i, (method, got)) in measured.iter().enumerate() {
+        let pinned = PINNED[i / 2].1[i % 2];
+        assert!(
+            matches(*got, pinned),
+            "{method}: {got:?} against pinned {pinned:?}"
+        );
+        // Every other method's fingerprint at this view falls outside this method's band.
+        for (other, theirs) in &measured {
+            if other != method && theirs.0 == got.0 {
+                assert!(
+                    !matches(*theirs, pinned),
+                    "{other} passes for {method}: {theirs:?} against {pinned:?}"
+                );
+            }
+        }
+    }
+    assert!(
+        !matches(halved, PINNED[2].1[0]),
+        "relief with half its halvings passes for relief: {halved:?}"
+    );
+}
+
+/// A procedural rock of 64² texels: on the 128² probe a texel covers about two pixels, so every
+/// fetch reads mip 0 and the methods' own refinement, not minification, sets their error.
+fn small_rock() -> Option<Prober> {
+    let field = relief::material::procedural::rock_height(64, 1);
+    Some(
+        Prober::new(
+            gpu()?,
+            ProbeMaterial::from_field(field, SCALE).expect("material"),
+        )
+        .expect("prober"),
+    )
 }

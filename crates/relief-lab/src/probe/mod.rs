@@ -664,23 +664,10 @@ pub fn uv_error(
     if (w, h) != (truth.setup.width, truth.setup.height) {
         return None;
     }
-    let interior = |image: &ProbeImage, x: u32, y: u32| {
-        let m = margin as i64;
-        (-m..=m).all(|dy| {
-            (-m..=m).all(|dx| {
-                let (px, py) = (x as i64 + dx, y as i64 + dy);
-                px >= 0
-                    && py >= 0
-                    && px < w as i64
-                    && py < h as i64
-                    && image.at(px as u32, py as u32)[3] > 0.0
-            })
-        })
-    };
     let mut errors = Vec::new();
     for y in 0..h {
         for x in 0..w {
-            if interior(test, x, y) && interior(truth, x, y) {
+            if interior(test, x, y, margin) && interior(truth, x, y, margin) {
                 let (a, b) = (test.at(x, y), truth.at(x, y));
                 let du = f64::from(a[0] - b[0]);
                 let dv = f64::from(a[1] - b[1]);
@@ -689,6 +676,56 @@ pub fn uv_error(
         }
     }
     ErrorStats::of(errors)
+}
+
+/// Whether every pixel within `margin` of `(x, y)` is covered by `image`.
+fn interior(image: &ProbeImage, x: u32, y: u32, margin: u32) -> bool {
+    let (w, h) = (image.setup.width, image.setup.height);
+    let m = i64::from(margin);
+    (-m..=m).all(|dy| {
+        (-m..=m).all(|dx| {
+            let (px, py) = (i64::from(x) + dx, i64::from(y) + dy);
+            px >= 0
+                && py >= 0
+                && px < i64::from(w)
+                && py < i64::from(h)
+                && image.at(px as u32, py as u32)[3] > 0.0
+        })
+    })
+}
+
+/// UV error in texels of `image` against the f64 CPU ray cast ([`raycast`]) of its own setup
+/// over `heights`, over the pixels both hit, at least `margin` pixels inside the image's
+/// silhouette. The ray cast intersects the bilinear surface; the true-displacement reference
+/// draws a triangulation of it, so this is how far that triangulation (and the GPU's f32 and
+/// filter) lies from the surface every method describes.
+pub fn raycast_error(image: &ProbeImage, heights: &HeightField, margin: u32) -> Option<ErrorStats> {
+    ErrorStats::of(raycast_errors(image, heights, margin))
+}
+
+/// The per-pixel errors of [`raycast_error`], in texels, in pixel order.
+pub fn raycast_errors(image: &ProbeImage, heights: &HeightField, margin: u32) -> Vec<f64> {
+    let field = raycast::Heights {
+        width: heights.width,
+        height: heights.height,
+        data: heights.data.clone(),
+    };
+    let cast = raycast::cast_all(&image.raycast_setup(), &field);
+    let texels = f64::from(heights.width.max(heights.height));
+    let mut errors = Vec::new();
+    for (index, hit) in cast.iter().enumerate() {
+        let (x, y) = (
+            index as u32 % image.setup.width,
+            index as u32 / image.setup.width,
+        );
+        if let (true, Some(hit)) = (interior(image, x, y, margin), hit) {
+            let texel = image.at(x, y);
+            let du = f64::from(texel[0]) - hit.u;
+            let dv = f64::from(texel[1]) - hit.v;
+            errors.push(du.hypot(dv) * texels);
+        }
+    }
+    errors
 }
 
 /// The fraction of pixels covered by exactly one of the two probes.
