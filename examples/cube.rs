@@ -85,7 +85,8 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     let mut app = App::new(gpu, OFFSCREEN_FORMAT, load_keymap(args.keymap.as_deref())?)?;
     // Path and effects before loading: loading compiles the pipelines they select.
     app.settings.effects = args.effects;
-    let path = args.path.resolve(&app.gpu)?;
+    let size = args.size.unwrap_or((512, 512));
+    let path = args.path.resolve(&app.gpu, size)?;
     println!("path: {}", path.reason);
     app.renderer.set_path_choice(&path, args.attributes);
     let asked = path.attributes_or(args.attributes);
@@ -101,7 +102,6 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         println!("attributes: {attributes}");
     }
     load(&mut app, args)?;
-    let size = args.size.unwrap_or((512, 512));
     let methods = if args.methods.is_empty() {
         ShadingMethod::ALL
     } else {
@@ -208,7 +208,10 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
 }
 
 fn main() -> anyhow::Result<()> {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    env_logger::Builder::from_env(
+        env_logger::Env::default().default_filter_or("warn,relief_app::device_table=info"),
+    )
+    .init();
     let args = Args::parse();
     if args.headless {
         return run_headless(&args);

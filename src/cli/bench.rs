@@ -119,7 +119,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         output::ensure_not_an_input(file, &inputs)?;
     }
     let gpu = GpuContext::headless()?;
-    let path = args.path.resolve(&gpu)?;
+    let path = args.path.resolve(&gpu, sweep.size)?;
     sweep.attributes = path.attributes_or(sweep.attributes);
     let results = measure_with_progress(&sweep, gpu, &path)?;
     let drawn = plot::draw_all(&results).map_err(|error| {

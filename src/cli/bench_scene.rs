@@ -280,7 +280,7 @@ pub fn run(args: &BenchSceneArgs) -> anyhow::Result<()> {
     }
     let gpu = GpuContext::headless()?;
     let adapter = gpu.adapter_description();
-    let choice = args.path.resolve(&gpu)?;
+    let choice = args.path.resolve(&gpu, args.size)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     app.renderer.set_path_choice(&choice, args.attributes);
     let shading = match choice.path {

@@ -55,7 +55,7 @@ pub fn plan(args: &PlanArgs) -> anyhow::Result<relief_app::plan::Plan> {
         relief_app::scene_file::load(path)?;
     }
     let gpu = GpuContext::headless()?;
-    let choice = args.path.resolve(&gpu)?;
+    let choice = args.path.resolve(&gpu, args.size)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     // Path and effects before loading: loading compiles the pipelines they select.
     app.settings.effects = args.effects;

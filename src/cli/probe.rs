@@ -196,7 +196,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     )
     .with_context(|| format!("reading {}", args.height.display()))?;
     let gpu = GpuContext::headless()?;
-    let path = args.path.resolve(&gpu)?;
+    let path = args.path.resolve(&gpu, args.size)?;
     let mut prober = Prober::new(gpu, material)?;
     let mut params = ParallaxParams::with_scale_bias(args.scale, args.bias.unwrap_or(-args.scale))
         .with_steps(args.steps);

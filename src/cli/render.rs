@@ -44,7 +44,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         Some(relief_app::scene_file::load(&args.input)?)
     };
     let gpu = GpuContext::headless()?;
-    let choice = args.path.resolve(&gpu)?;
+    let choice = args.path.resolve(&gpu, args.size)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     app.renderer.set_path_choice(&choice, args.attributes);
     let attributes = choice.attributes_or(args.attributes);

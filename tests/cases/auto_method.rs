@@ -119,8 +119,8 @@ fn a_scene_may_name_its_own_table_and_a_broken_one_is_named() {
     let dir = scratch("auto-method-table");
     // A table with one method only: whatever the view, auto can only choose it.
     let table = "{\"cases\": [\
-        {\"method\": \"occlusion\", \"steps\": 8, \"elevation\": 90.0, \"height_map\": \"h.png\", \"gpu_ms_median\": 1.0, \"uv_err_median\": 0.1},\
-        {\"method\": \"occlusion\", \"steps\": 8, \"elevation\": 5.0, \"height_map\": \"h.png\", \"gpu_ms_median\": 1.0, \"uv_err_median\": 3.0}]}";
+        {\"method\": \"occlusion\", \"steps\": 8, \"elevation\": 90.0, \"height_map\": \"h.png\", \"gpu_ms_median\": 1.0, \"uv_err_p95\": 0.1},\
+        {\"method\": \"occlusion\", \"steps\": 8, \"elevation\": 5.0, \"height_map\": \"h.png\", \"gpu_ms_median\": 1.0, \"uv_err_p95\": 3.0}]}";
     std::fs::write(dir.join("mine.json"), table).expect("write");
     std::fs::write(dir.join("broken.json"), "{\"cases\": [").expect("write");
     let scene = |table: &str| {
@@ -153,4 +153,79 @@ fn a_scene_may_name_its_own_table_and_a_broken_one_is_named() {
         error.contains("broken.json") && error.contains("results.json"),
         "{error}"
     );
+}
+
+/// The table's promise checked on a height map it was not measured on (Bevy's parallax depth
+/// map, 348²; the table holds procedural rock, pillars and sine maps): wherever the bundled
+/// table says a choice keeps the budget, the method it chose, drawn at that view on the new map,
+/// keeps its 95th-percentile error against the true-displacement reference under the budget.
+#[test]
+fn a_choice_within_budget_keeps_its_p95_on_a_map_the_table_has_not_seen() {
+    use relief::app::auto_method::{AutoQuery, Runnable, step_param};
+    use relief::lab::probe::{ProbeMaterial, ProbeView, Prober, uv_error};
+    use relief::material::HeightConvention;
+    use relief::render::method::Param;
+
+    let Some(depth) =
+        super::obj_scenes::testdata("bevy/assets/textures/parallax_example/cube_depth.png")
+    else {
+        return;
+    };
+    let Some(gpu) = super::support::gpu() else {
+        return;
+    };
+    let table = MethodTable::bundled().expect("the bundled table");
+    let material =
+        ProbeMaterial::load(&depth, None, 0.04, HeightConvention::Depth).expect("Bevy's map");
+    let texels = material.heights.width.max(material.heights.height);
+    let mut prober = Prober::new(gpu, material).expect("prober");
+    let side = 128u32;
+    // The face fills the image height seen straight down: pixels per texel along it.
+    let pixels_per_texel = side as f32 / texels as f32;
+    let runnable = Runnable {
+        normal: true,
+        height: true,
+    };
+    let mut checked = 0;
+    for elevation in [60.0f32, 30.0] {
+        let mut reference_view = ProbeView::new(ShadingMethod::Reference, 0.04, elevation);
+        reference_view.size = (side, side);
+        reference_view.azimuth = 20.0;
+        let reference = prober.probe(&reference_view).expect("reference");
+        for budget_px in [0.5f32, 1.0, 2.0, 4.0] {
+            let query = AutoQuery {
+                elevation,
+                pixels_per_texel,
+                relief_scale: 0.04,
+                budget_px,
+            };
+            let choice = table.choose(&query, runnable).expect("a choice");
+            if !choice.within_budget {
+                continue;
+            }
+            let mut view = reference_view;
+            view.method = choice.method;
+            if let (Some(n), Some(param)) = (choice.steps, step_param(choice.method)) {
+                match param {
+                    Param::ConeSteps => view.params.cone_steps = n,
+                    _ => view.params = view.params.with_steps(n),
+                }
+            }
+            let probe = prober.probe(&view).expect("probe");
+            let error = uv_error(&probe, &reference, texels, 2).expect("overlap");
+            let p95_px = error.p95 * f64::from(pixels_per_texel);
+            println!(
+                "{elevation}°, budget {budget_px} px: {} {:?} predicted {:.2} px, measured p95 {p95_px:.2} px on Bevy's map",
+                choice.method, choice.steps, choice.error_px
+            );
+            assert!(
+                p95_px <= f64::from(budget_px),
+                "{} {:?} at {elevation}°: p95 {p95_px:.2} px over the budget {budget_px} on a map the table has not seen",
+                choice.method,
+                choice.steps
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 3, "only {checked} choices were within budget");
 }

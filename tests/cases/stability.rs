@@ -9,9 +9,11 @@ use proptest::test_runner::{Config, FileFailurePersistence, TestRunner};
 use relief::lab::stability::cases::{
     FrameDraw, Map, base_params, framed_record, maps, named_cases, random_records,
 };
-use relief::lab::stability::check::Stats;
+use relief::lab::stability::check::{NotCompared, Stats};
+use relief::lab::stability::filter::{FilterModel, measure};
 use relief::lab::stability::harness::HarnessRecord;
-use relief::lab::stability::run::{run_all, run_records};
+use relief::lab::stability::reference::ReferenceMaterial;
+use relief::lab::stability::run::{MethodRow, run_all, run_records, run_records_per_method};
 
 use super::support::gpu;
 
@@ -21,7 +23,7 @@ fn every_hard_case_stays_finite_bounded_and_agrees_with_the_reference() {
     let maps = maps();
     let cases = named_cases();
     let random = random_records(7, 64);
-    let filter = relief::lab::stability::filter::measure(&gpu).expect("the filter probe runs");
+    let filter = measure(&gpu).expect("the filter probe runs");
     let findings = run_all(&gpu, &maps, &cases, &random, filter).expect("the harness runs");
     for row in &findings.cases {
         println!(
@@ -58,8 +60,40 @@ fn every_hard_case_stays_finite_bounded_and_agrees_with_the_reference() {
     );
     // The cases are meant to bite: grazing views and degenerate parameters reach the bounds.
     assert!(findings.total.max_steps > relief::render::uniforms::MAX_LAYERS);
-    assert!(findings.total.compared > 1000, "{:?}", findings.total);
+    assert_compared(&findings.methods);
 }
+
+/// Every method compares most of its random records with the reference: a method whose records
+/// all fell out of the comparison (a margin gone wrong, a reason that swallows everything)
+/// fails here, not silently in a table.
+fn assert_compared(methods: &[MethodRow]) {
+    for row in methods {
+        let share = row.random.compared_share();
+        println!(
+            "{}: {} of {} random records compared ({:.1} %), not compared {:?}",
+            row.method,
+            row.random.compared,
+            row.random.records,
+            share * 100.0,
+            NotCompared::ALL
+                .iter()
+                .map(|&r| (r.id(), row.random.not_compared(r)))
+                .filter(|(_, n)| *n > 0)
+                .collect::<Vec<_>>()
+        );
+        assert!(row.random.records > 0, "{}: no random records", row.method);
+        assert!(
+            share >= MIN_COMPARED_SHARE,
+            "{}: only {:.1} % of its random records were compared",
+            row.method,
+            share * 100.0
+        );
+    }
+}
+
+/// The least share of each method's random records compared with the reference (docs/stability.md
+/// measures 97.9 % for the cone methods on lavapipe and the H100, 99.9 % for the others).
+const MIN_COMPARED_SHARE: f64 = 0.9;
 
 /// Any well-conditioned frame: any normal direction and turn, a lean up to 45°, lengths from
 /// 10⁻³ to 10³, either handedness.
@@ -110,11 +144,36 @@ fn any_record() -> impl Strategy<Value = HarnessRecord> {
 fn run_batch(
     harness: &mut relief::lab::stability::harness::Harness<'_>,
     map: &Map,
+    filter: FilterModel,
     records: &[HarnessRecord],
-    stats: &mut Stats,
+    methods: &mut [MethodRow],
 ) -> Result<(), TestCaseError> {
-    let failures = run_records(harness, map, &base_params(), records, true, stats)
-        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let reference = ReferenceMaterial {
+        filter,
+        ..map.reference.clone()
+    };
+    let mut batch: Vec<MethodRow> = methods
+        .iter()
+        .map(|row| MethodRow {
+            method: row.method,
+            random: Stats::default(),
+            all: Stats::default(),
+        })
+        .collect();
+    let failures = run_records_per_method(
+        harness,
+        &reference,
+        map.name,
+        &base_params(),
+        records,
+        true,
+        &mut batch,
+    )
+    .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    for (total, row) in methods.iter_mut().zip(&batch) {
+        total.random.merge(&row.all);
+        total.all.merge(&row.all);
+    }
     prop_assert!(failures.is_empty(), "{}", failures.join("\n"));
     Ok(())
 }
@@ -149,7 +208,17 @@ fn generated_records_stay_finite_bounded_and_agree_with_the_reference() {
         ))),
         ..Config::default()
     });
-    let stats = std::cell::RefCell::new(Stats::default());
+    let filter = measure(&gpu).expect("the filter probe runs");
+    let methods = std::cell::RefCell::new(
+        relief::material::ShadingMethod::ALL
+            .iter()
+            .map(|&method| MethodRow {
+                method,
+                random: Stats::default(),
+                all: Stats::default(),
+            })
+            .collect::<Vec<_>>(),
+    );
     let batch = std::cell::Cell::new(0usize);
     let result = runner.run(&(proptest::collection::vec(any_record(), 128)), |records| {
         let index = batch.get() % maps.len();
@@ -157,19 +226,24 @@ fn generated_records_stay_finite_bounded_and_agree_with_the_reference() {
         run_batch(
             &mut harnesses.borrow_mut()[index],
             &maps[index],
+            filter,
             &records,
-            &mut stats.borrow_mut(),
+            &mut methods.borrow_mut(),
         )
     });
-    let stats = stats.into_inner();
-    println!("generated records: {stats:?}");
+    let methods = methods.into_inner();
     if let Err(error) = result {
         panic!("{error}");
     }
-    assert!(
-        stats.records >= 10_000 * relief::material::ShadingMethod::ALL.len(),
-        "{stats:?}"
-    );
+    for row in &methods {
+        assert!(
+            row.random.records >= 10_000,
+            "{}: {:?}",
+            row.method,
+            row.random
+        );
+    }
+    assert_compared(&methods);
 }
 
 /// The harness has teeth: the same cases on a library whose march lost its grazing guard fail.

@@ -49,7 +49,7 @@ struct CaseRow {
     elevation: f32,
     height_map: String,
     gpu_ms_median: f64,
-    uv_err_median: f64,
+    uv_err_p95: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -74,7 +74,9 @@ pub struct TableEntry {
     pub elevation: f32,
     /// Median GPU milliseconds of the bench frame.
     pub gpu_ms: f64,
-    /// Median UV error against the reference, in height-map texels.
+    /// The 95th percentile of the UV error against the reference, in height-map texels: a
+    /// budget on it holds for 95 % of the pixels, where one on the median would let half exceed
+    /// it.
     pub error_texels: f64,
 }
 
@@ -150,7 +152,7 @@ pub struct AutoChoice {
     pub method: ShadingMethod,
     /// Its step setting from the table (`None` for methods without one).
     pub steps: Option<u32>,
-    /// Predicted median error, pixels.
+    /// Predicted error (95th percentile), pixels.
     pub error_px: f64,
     /// Predicted GPU milliseconds of the bench frame (a relative cost, not this frame's time).
     pub gpu_ms: f64,
@@ -211,7 +213,7 @@ impl MethodTable {
                     case.method
                 )));
             };
-            let numbers = [case.gpu_ms_median, case.uv_err_median];
+            let numbers = [case.gpu_ms_median, case.uv_err_p95];
             if !(case.elevation.is_finite()
                 && (0.0..=90.0).contains(&case.elevation)
                 && numbers.iter().all(|x| x.is_finite() && *x >= 0.0))
@@ -229,14 +231,14 @@ impl MethodTable {
             }) {
                 Some(entry) => {
                     entry.gpu_ms = entry.gpu_ms.max(case.gpu_ms_median);
-                    entry.error_texels = entry.error_texels.max(case.uv_err_median);
+                    entry.error_texels = entry.error_texels.max(case.uv_err_p95);
                 }
                 None => entries.push(TableEntry {
                     method,
                     steps: case.steps,
                     elevation: case.elevation,
                     gpu_ms: case.gpu_ms_median,
-                    error_texels: case.uv_err_median,
+                    error_texels: case.uv_err_p95,
                 }),
             }
         }
@@ -602,16 +604,18 @@ mod tests {
     #[test]
     fn the_choice_is_the_cheapest_within_budget_per_the_table() {
         let table = table();
-        let q = query(30.0, 0.5, 0.5);
+        // 0.05 px per texel: a p95 of 10 texels fits the budget (the pillars' walls keep every
+        // method's p95 above 5 texels at 30°).
+        let q = query(30.0, 0.05, 0.5);
         let choice = table.choose(&q, ALL_MAPS).expect("a choice");
-        assert!(choice.within_budget);
+        assert!(choice.within_budget, "{choice:?}");
         // Check against every setting of the table directly.
         for (method, steps) in table.settings() {
             if method == ShadingMethod::Reference || method == ShadingMethod::Flat {
                 continue;
             }
             let (texels, ms, _) = table.predict(method, steps, 30.0).expect("tabulated");
-            if texels * 0.5 <= 0.5 {
+            if texels * 0.05 <= 0.5 {
                 assert!(
                     ms >= choice.gpu_ms,
                     "{method} {steps:?} is cheaper: {ms} < {choice:?}"
@@ -725,7 +729,7 @@ mod tests {
         );
         let row = |method: &str, err: &str| {
             format!(
-                "{{\"cases\": [{{\"method\": \"{method}\", \"steps\": null, \"elevation\": 45.0, \"height_map\": \"h.png\", \"gpu_ms_median\": 1.0, \"uv_err_median\": {err}}}]}}"
+                "{{\"cases\": [{{\"method\": \"{method}\", \"steps\": null, \"elevation\": 45.0, \"height_map\": \"h.png\", \"gpu_ms_median\": 1.0, \"uv_err_p95\": {err}}}]}}"
             )
         };
         let e = MethodTable::from_json(&row("pom", "0.1"), path).expect_err("unknown method");

@@ -21,6 +21,7 @@
 mod app;
 pub mod auto_method;
 pub mod components;
+pub mod device_table;
 pub mod headless;
 mod keymap;
 pub mod load;

@@ -208,7 +208,10 @@ fn prepare_scene_file(
     {
         prepared.method_table = Some(match &prepared.scene.method_table {
             Some(table) => crate::auto_method::MethodTable::load(table)?,
-            None => crate::auto_method::MethodTable::bundled()?,
+            // Measured on this adapter at first use, then cached (crate::device_table).
+            None => crate::device_table::for_this_adapter(
+                &mut |line| log::info!(target: "relief_app::device_table", "{line}"),
+            )?,
         });
     }
     progress.report(path, Stage::Decoding, 1.0, 1.0);

@@ -179,7 +179,10 @@ impl Running {
         app.renderer
             .set_timing_readback(relief_render::TimingReadback::Latest);
         // `auto` draws a small probe on both paths once, before the first frame.
-        let path = options.path.resolve(&app.gpu).map_err(AppError::from)?;
+        let path = options
+            .path
+            .resolve(&app.gpu, (config.width, config.height))
+            .map_err(AppError::from)?;
         log::info!("shading path: {}", path.reason);
         app.renderer.set_path_choice(&path, Default::default());
         let mut loading = None;

@@ -828,6 +828,10 @@ struct ConeMarch {
     t_end: f64,
     found: bool,
     steps: u32,
+    /// How far (in t) the GPU's points may have drifted from these: each cone step's length is
+    /// `c·clearance/(w + c)`, so a clearance known to within its uncertainty moves every later
+    /// point by up to `c/(w + c)` times it (to first order, summed over the steps).
+    drift: f64,
 }
 
 fn cone_march(
@@ -851,7 +855,9 @@ fn cone_march(
         t_end: 0.0,
         found: false,
         steps: 0,
+        drift: 0.0,
     };
+    let texels = material.heights.width.max(material.heights.height);
     let mut t: f64 = 0.0;
     for i in 0..block.cone_steps {
         let uv = ray.uv0 + (ray.z_top - t * block.scale) * ray.d;
@@ -882,15 +888,23 @@ fn cone_march(
         march.t_above = t;
         march.clearance_above = clearance;
         let (c, texel_margin) = material.cone(uv);
-        m.texels = m.texels.min(texel_margin);
+        // The GPU's sample lies up to the drift from this one: an edge closer than that may be
+        // on either side of it.
+        m.texels = m
+            .texels
+            .min(texel_margin - march.drift * w * f64::from(texels));
         // The step to the cone's side: w·dt = c·(clearance − dt).
         let reach = w + c;
         m.clearance(reach - SPAN_EPSILON);
-        let dt = if reach > SPAN_EPSILON {
-            c * clearance / reach
+        let (dt, per_clearance) = if reach > SPAN_EPSILON {
+            (c * clearance / reach, c / reach)
         } else {
-            clearance
+            (clearance, 1.0)
         };
+        if dt > min_dt {
+            // The step's length moves with the clearance's error (a floor step does not).
+            march.drift += per_clearance * uncertainty;
+        }
         t = (t + dt.max(min_dt)).min(1.0);
     }
     march.t_end = if march.found { march.t_below } else { t };
@@ -984,6 +998,7 @@ fn method_hit(
                 // Short of the surface after every step: the point reached.
                 return ray.hit(march.t_end, march.steps);
             }
+            let uv_per_t = block.scale * ray.d.length();
             if method == ShadingMethod::Cone {
                 let t = if march.steps > 1 {
                     let uv = |t: f64| ray.uv0 + (ray.z_top - t * block.scale) * ray.d;
@@ -999,9 +1014,15 @@ fn method_hit(
                 } else {
                     march.t_below
                 };
+                // The bracket's ends may lie the march's drift from these on the GPU.
+                m.hit_error += march.drift * uv_per_t;
                 ray.hit(t, march.steps)
             } else {
-                let uv_per_t = block.scale * ray.d.length();
+                // The GPU halves a bracket shifted by that drift: both final intervals hold the
+                // crossing, so the answers lie within one final interval of each other.
+                m.hit_error += march.drift * uv_per_t
+                    + (march.t_below - march.t_above).abs() * uv_per_t
+                        / 2f64.powi(block.refine_steps as i32);
                 let t = bisect(
                     march.t_above,
                     march.t_below,

@@ -1,6 +1,9 @@
-//! Measuring `--path auto` (the decision itself is [`crate::compute::choice`]): a fixed probe is
-//! drawn with a renderer of its own on both paths, and the faster wins. It renders whole frames,
-//! so it sits above the renderer rather than inside the compute path.
+//! Measuring `--path auto` (the decision itself is [`crate::compute::choice`]): a probe is drawn
+//! at the frame's own size with a renderer of its own on both paths, and the faster wins. The
+//! size matters: a path's fixed costs (the compute path's raster pass, its dispatches) weigh
+//! differently against per-pixel work at 256² and at 4K, so the decision is made where the
+//! frames are drawn. It renders whole frames, so it sits above the renderer rather than inside
+//! the compute path.
 
 use relief_material::{MaterialTextures, ParallaxParams, ShadingMethod, TextureImage};
 
@@ -17,10 +20,12 @@ use crate::names::OFFSCREEN_FORMAT;
 use crate::renderer::Renderer;
 
 impl PathRequest {
-    /// The path to take on `gpu` and why (`auto` measures; a fixed path says it was asked for).
-    pub fn resolve(self, gpu: &GpuContext) -> Result<PathChoice, RenderError> {
+    /// The path to take on `gpu` for frames of `size` pixels and why (`auto` measures at that
+    /// size, at most [`MAX_PROBE_SIDE`] on a side with the aspect kept; a fixed path says it was
+    /// asked for).
+    pub fn resolve(self, gpu: &GpuContext, size: (u32, u32)) -> Result<PathChoice, RenderError> {
         match self {
-            Self::Auto => choose_path(gpu),
+            Self::Auto => choose_path(gpu, size),
             Self::Fixed(path) => Ok(PathChoice {
                 path,
                 scope: ComputeScope::Every,
@@ -36,8 +41,26 @@ impl PathRequest {
 /// Frames measured per path, after one warm-up frame (which also compiles the pipelines).
 const FRAMES: usize = 5;
 
-/// Measures the probe on both paths on `gpu` and picks the faster.
-pub(crate) fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
+/// The largest probe side: a frame above 4K is measured at 4K (the paths' balance no longer
+/// moves there, and a larger probe only costs start-up time).
+pub const MAX_PROBE_SIDE: u32 = 3840;
+
+/// The probe's size for frames of `size`: the frame's, shrunk to [`MAX_PROBE_SIDE`] with its
+/// aspect kept, at least 16² (a zero-sized frame measures a small one).
+fn probe_size(size: (u32, u32)) -> (u32, u32) {
+    let (w, h) = (size.0.max(16), size.1.max(16));
+    let longest = w.max(h);
+    if longest <= MAX_PROBE_SIDE {
+        return (w, h);
+    }
+    let shrink = |side: u32| {
+        ((u64::from(side) * u64::from(MAX_PROBE_SIDE)) / u64::from(longest)).max(16) as u32
+    };
+    (shrink(w), shrink(h))
+}
+
+/// Measures the probe on both paths on `gpu` at (up to) `size` and picks the faster.
+pub(crate) fn choose_path(gpu: &GpuContext, size: (u32, u32)) -> Result<PathChoice, RenderError> {
     if !gpu.timestamps {
         return Ok(PathChoice {
             path: ShadingPath::Forward,
@@ -59,7 +82,8 @@ pub(crate) fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
     );
     let params = ParallaxParams::with_scale_bias(0.04, -0.04).with_steps(32);
     let material = renderer.add_material_textures(gpu, textures, params, Specular::default());
-    let target = OffscreenTarget::new(gpu, 256, 256)?;
+    let (width, height) = probe_size(size);
+    let target = OffscreenTarget::new(gpu, width, height)?;
     let eye = glam::Vec3::new(0.0, 1.4, 1.4);
     let mut scene = FrameScene {
         camera: Camera {
@@ -124,6 +148,7 @@ pub(crate) fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
         }
     }
     let mut choice = decide(forward, &computes, &unmeasured.unwrap_or_default());
+    choice.reason = format!("{} (measured at {width}×{height})", choice.reason);
     if let Some(attributes) = choice.attributes {
         // The compute path won the marching probe: does a method that does not march gain too?
         let cheap = ShadingMethod::ParallaxOffset;
@@ -134,4 +159,18 @@ pub(crate) fn choose_path(gpu: &GpuContext) -> Result<PathChoice, RenderError> {
         }
     }
     Ok(choice)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_probe_takes_the_frames_size_up_to_4k_with_its_aspect() {
+        assert_eq!(probe_size((640, 480)), (640, 480));
+        assert_eq!(probe_size((3840, 2160)), (3840, 2160));
+        assert_eq!(probe_size((7680, 4320)), (3840, 2160));
+        assert_eq!(probe_size((0, 0)), (16, 16));
+        assert_eq!(probe_size((100_000, 10)), (3840, 16));
+    }
 }
