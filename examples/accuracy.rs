@@ -36,7 +36,8 @@ struct Args {
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let heights = if args.heights.is_empty() {
-        vec![concat!(env!("CARGO_MANIFEST_DIR"), "/assets/rock_height.png").to_owned()]
+        let assets = relief::app::scenes::DemoAssets::locate()?;
+        vec![assets.dir.join("rock_height.png").display().to_string()]
     } else {
         args.heights.clone()
     };

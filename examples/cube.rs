@@ -208,8 +208,10 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
 }
 
 fn main() -> anyhow::Result<()> {
+    relief::cli::runtime::ensure_private_runtime_dir();
     env_logger::Builder::from_env(
-        env_logger::Env::default().default_filter_or("warn,relief_app::device_table=info"),
+        env_logger::Env::default()
+            .default_filter_or("warn,relief_app::device_table=info,relief_app::assets=info"),
     )
     .init();
     let args = Args::parse();

@@ -48,8 +48,10 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
+    relief::cli::runtime::ensure_private_runtime_dir();
     env_logger::Builder::from_env(
-        env_logger::Env::default().default_filter_or("warn,relief_app::device_table=info"),
+        env_logger::Env::default()
+            .default_filter_or("warn,relief_app::device_table=info,relief_app::assets=info"),
     )
     .init();
     match run(Cli::parse().command) {

@@ -56,21 +56,20 @@ pub struct BenchArgs {
 }
 
 impl BenchArgs {
-    /// The sweep's options as the lab takes them; without `--heights`, the bundled rock height
-    /// map.
-    pub fn options(&self) -> SweepOptions {
+    /// The sweep's options as the lab takes them; without `--heights`, the demo's rock height
+    /// map (wherever relief finds or generates its assets).
+    pub fn options(&self) -> anyhow::Result<SweepOptions> {
         let heights = if self.heights.is_empty() {
             vec![HeightSpec {
-                path: PathBuf::from(concat!(
-                    env!("CARGO_MANIFEST_DIR"),
-                    "/assets/rock_height.png"
-                )),
+                path: relief_app::scenes::DemoAssets::locate()?
+                    .dir
+                    .join("rock_height.png"),
                 convention: HeightConvention::Height,
             }]
         } else {
             self.heights.iter().map(|h| parse_height(h)).collect()
         };
-        SweepOptions {
+        Ok(SweepOptions {
             methods: self.methods.clone(),
             steps: self.steps.clone(),
             elevations: self.elevations.clone(),
@@ -81,7 +80,7 @@ impl BenchArgs {
             warmup: self.warmup,
             attributes: self.attributes,
             quick: self.quick,
-        }
+        })
     }
 }
 
@@ -110,7 +109,7 @@ fn measure_with_progress(
 
 /// Runs `relief bench`.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
-    let mut sweep = Sweep::new(&args.options())?;
+    let mut sweep = Sweep::new(&args.options()?)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let inputs: Vec<&Path> = sweep.heights.iter().map(|h| h.path.as_path()).collect();

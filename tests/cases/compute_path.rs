@@ -787,7 +787,7 @@ fn rock_cube_renderer(
     relief::render::MaterialId,
 ) {
     let mut renderer = relief::render::Renderer::new(gpu, format).expect("renderer");
-    let assets = relief::app::scenes::DemoAssets::bundled();
+    let assets = super::support::repo_assets();
     let mesh = renderer.add_mesh(gpu, &assets.cube_mesh().expect("cube"));
     let textures =
         relief::material::MaterialTextures::load(&assets.rock_material(), "rock").expect("rock");
@@ -1013,7 +1013,7 @@ fn a_device_with_four_storage_buffers_keeps_the_gbuffer() {
         timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
     };
     let mut app = super::support::app_on(gpu);
-    app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())
+    app.load_demo_cube(&super::support::repo_assets())
         .expect("bundled assets load");
     let reason = app.renderer.visibility_unavailable().map(str::to_owned);
     // Where the adapter has the primitive index, the storage buffers are what is missing.

@@ -201,7 +201,7 @@ fn slab_cut(floor_method: ShadingMethod, effects: Effects) -> Option<Vec<Option<
     };
     let gpu = gpu()?;
     let mut renderer = Renderer::new(&gpu, OFFSCREEN_FORMAT).expect("renderer");
-    let assets = relief::app::scenes::DemoAssets::bundled();
+    let assets = super::support::repo_assets();
     let floor = renderer.add_mesh(&gpu, &relief::mesh::shapes::plane(1.0));
     let slab = renderer.add_mesh(&gpu, &relief::mesh::shapes::cube(1.0));
     let rock =

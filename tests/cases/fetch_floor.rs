@@ -56,7 +56,7 @@ fn the_compute_shade_pass_is_held_to_the_floor_of_its_counted_fetches() {
     let Some(mut app) = empty_app() else { return };
     app.renderer.set_shading_path(ShadingPath::Compute);
     let load = |app: &mut relief::app::App| -> anyhow::Result<()> {
-        app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())?;
+        app.load_demo_cube(&super::support::repo_assets())?;
         Ok(())
     };
     load(&mut app).expect("bundled assets load");

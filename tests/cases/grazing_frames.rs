@@ -65,7 +65,7 @@ impl Rig {
     /// A rig whose renderers compose `library` (a deliberately broken one shows the counts work).
     fn with_library(library: ShaderLibrary) -> Option<Self> {
         let gpu = gpu()?;
-        let assets = relief::app::scenes::DemoAssets::bundled();
+        let assets = super::support::repo_assets();
         let textures =
             MaterialTextures::load(&assets.rock_material(), "rock").expect("the rock loads");
         let lanes = OUTPUTS
@@ -226,7 +226,7 @@ fn poses(face_y: f32, distance: f32) -> Vec<Pose> {
 #[test]
 fn grazing_frames_of_every_method_and_effect_have_no_non_finite_pixels() {
     let Some(mut rig) = Rig::new() else { return };
-    let assets = relief::app::scenes::DemoAssets::bundled();
+    let assets = super::support::repo_assets();
     let cube = rig.add_mesh(&assets.cube_mesh().expect("cube"));
     let mut face = shapes::plane(1.0);
     face.name = "probe face".into();

@@ -13,6 +13,7 @@ mod hard_cases;
 mod hot_reload;
 mod house;
 mod input_switch;
+mod installed;
 mod modes;
 mod mtl_maps;
 mod no_display;

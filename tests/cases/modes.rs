@@ -220,7 +220,7 @@ fn the_gl_backend_matches_the_same_references() {
         }
     };
     let mut app = app_on(gpu);
-    app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())
+    app.load_demo_cube(&super::support::repo_assets())
         .expect("assets");
     let target = OffscreenTarget::new(&app.gpu, SIZE, SIZE).expect("offscreen target");
     for method in ShadingMethod::ALL {

@@ -91,7 +91,7 @@ fn switching_methods_by_key_after_load_compiles_nothing() {
 fn the_compute_path_precompiles_its_pipelines_too() {
     let Some(mut app) = empty_app() else { return };
     app.renderer.set_shading_path(ShadingPath::Compute);
-    app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())
+    app.load_demo_cube(&super::support::repo_assets())
         .expect("bundled assets load");
     let target = OffscreenTarget::new(&app.gpu, 128, 128).expect("offscreen target");
     frame(&mut app, &target);
@@ -107,7 +107,7 @@ fn the_compute_path_precompiles_its_pipelines_too() {
     app.renderer.set_shading_path(ShadingPath::Compute);
     app.renderer
         .set_compute_attributes(relief::render::compute_path::Attributes::Visibility);
-    app.load_demo_cube(&relief::app::scenes::DemoAssets::bundled())
+    app.load_demo_cube(&super::support::repo_assets())
         .expect("bundled assets load");
     let target = OffscreenTarget::new(&app.gpu, 128, 128).expect("offscreen target");
     let at_load = app.renderer.pipeline_compiles();

@@ -184,7 +184,7 @@ fn every_pass_is_timed_on_the_gpu_blocking_or_from_a_finished_frame() {
 #[test]
 fn two_objects_with_different_methods_render_in_one_frame() {
     let Some(mut app) = empty_app() else { return };
-    let assets = relief::app::scenes::DemoAssets::bundled();
+    let assets = super::support::repo_assets();
     let rock =
         || MaterialTextures::load(&assets.rock_material(), "rock").expect("the bundled rock loads");
     let place = |x: f32| Transform {

@@ -37,10 +37,10 @@ fn render(path: &Path, size: u32) -> Option<(relief::app::App, relief::render::F
 #[test]
 fn every_bundled_scene_renders_with_its_draws_and_variants() {
     // (file, draws, distinct methods) as the files are written.
-    // auto_sun's variants are what `method = "auto"` chooses at this test's 64² frame: occlusion
-    // for the floor and the nearest cube, normal mapping for the two further off.
+    // auto_sun's variants are what `method = "auto"` chooses at this test's 64² frame from the
+    // bundled table's p95 errors: cone, occlusion and normal mapping.
     let expected = [
-        ("auto_sun", 4, 2),
+        ("auto_sun", 4, 3),
         ("cube", 1, 1),
         ("cube_grid", 400, 1),
         ("field", 16, 2),

@@ -94,7 +94,7 @@ pub fn empty_app() -> Option<App> {
 /// An app drawing the demo rock cube offscreen, or `None` without a GPU.
 pub fn demo_app() -> Option<App> {
     let mut app = empty_app()?;
-    app.load_demo_cube(&DemoAssets::bundled())
+    app.load_demo_cube(&repo_assets())
         .expect("bundled assets load");
     Some(app)
 }
@@ -333,7 +333,7 @@ impl CubeProbe {
         use relief::render::{OffscreenTarget, PROBE_FORMAT, Renderer};
         let gpu = gpu()?;
         let mut renderer = Renderer::new_probe(&gpu).expect("probe renderer");
-        let assets = relief::app::scenes::DemoAssets::bundled();
+        let assets = repo_assets();
         let mesh = renderer.add_mesh(&gpu, &assets.cube_mesh().expect("cube"));
         let textures = relief::material::MaterialTextures::load(&assets.rock_material(), "rock")
             .expect("rock");
@@ -398,5 +398,13 @@ impl CubeProbe {
     /// Which pixels `texels` cover.
     pub fn coverage(texels: &[[f32; 4]]) -> Vec<bool> {
         texels.iter().map(|t| t[3] > 0.0).collect()
+    }
+}
+
+/// This checkout's `assets/` folder (tests run from the checkout; installed programs find theirs
+/// with `DemoAssets::locate`).
+pub fn repo_assets() -> DemoAssets {
+    DemoAssets {
+        dir: std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/assets")),
     }
 }

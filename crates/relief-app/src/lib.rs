@@ -86,6 +86,14 @@ pub enum AppError {
         /// The folders searched (relative to the executable and the working directory).
         looked_in: Vec<String>,
     },
+    /// The demo's assets could not be generated.
+    #[error("{}: cannot write the demo's generated assets: {message}", path.display())]
+    AssetsNotWritten {
+        /// The file or folder.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
     /// The geometry is too small, too large or too far out for 32-bit rendering.
     #[error(
         "{}: the geometry spans {min:?} to {max:?}; relief draws scenes between 1e-6 and 1e12 units across, within 1e12 of the origin (scale the model, or move it nearer the origin)",

@@ -19,20 +19,30 @@ pub struct DemoAssets {
     pub dir: PathBuf,
 }
 
-impl DemoAssets {
-    /// The repository's `assets/` folder, as seen from the compiled crate.
-    pub fn bundled() -> Self {
-        Self {
-            dir: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets")),
-        }
-    }
+/// The environment variable that names the demo's assets folder (generated there if it holds
+/// none).
+pub const ASSETS_ENV: &str = "RELIEF_ASSETS";
 
-    /// Finds the demo's assets for an installed program: `assets/` next to the executable (or
-    /// one folder up, as in `target/release/../assets`), then `assets/` in the working directory,
-    /// then this checkout's `assets/` as compiled in. The error names only the places a user can
-    /// act on, and the flag that overrides them.
+/// The file that tells a folder holds the demo's assets.
+const MARKER: &str = "rock_albedo.png";
+
+impl DemoAssets {
+    /// Finds the demo's assets wherever relief is installed: the folder `RELIEF_ASSETS` names
+    /// (generated there if empty), else `assets/` next to the executable (or one or two folders
+    /// up, as in `target/release/../../assets`), else `assets/` in the working directory, else
+    /// the cache folder's `assets` ([`crate::device_table::cache_dir`]), generated there on
+    /// first use with one line saying so. The rock maps are procedural
+    /// ([`generate`](Self::generate)), so nothing of a build machine is needed.
     pub fn locate() -> Result<Self, AppError> {
-        let marker = "rock_albedo.png";
+        if let Some(dir) = std::env::var_os(ASSETS_ENV).filter(|d| !d.is_empty()) {
+            let assets = Self {
+                dir: PathBuf::from(dir),
+            };
+            if !assets.file(MARKER).is_file() {
+                assets.generate()?;
+            }
+            return Ok(assets);
+        }
         let exe_dir = std::env::current_exe()
             .ok()
             .and_then(|exe| exe.parent().map(Path::to_path_buf));
@@ -47,13 +57,67 @@ impl DemoAssets {
             }
         }
         candidates.push(PathBuf::from("assets"));
+        if let Some(dir) = candidates.iter().find(|dir| dir.join(MARKER).is_file()) {
+            return Ok(Self { dir: dir.clone() });
+        }
         let shown: Vec<String> = candidates.iter().map(|p| p.display().to_string()).collect();
-        candidates.push(Self::bundled().dir);
-        candidates
-            .into_iter()
-            .find(|dir| dir.join(marker).is_file())
-            .map(|dir| Self { dir })
-            .ok_or(AppError::AssetsNotFound { looked_in: shown })
+        let Some(cache) = crate::device_table::cache_dir() else {
+            return Err(AppError::AssetsNotFound { looked_in: shown });
+        };
+        let assets = Self {
+            dir: cache.join("assets"),
+        };
+        if !assets.file(MARKER).is_file() {
+            assets.generate()?;
+        }
+        Ok(assets)
+    }
+
+    /// Writes the demo's procedural rock (1024² height, normal and albedo maps, seed 7, as
+    /// `relief gen-assets` does) into this folder, creating it, and says so in one line.
+    pub fn generate(&self) -> Result<(), AppError> {
+        let failed = |path: &Path, error: &dyn std::fmt::Display| AppError::AssetsNotWritten {
+            path: path.to_owned(),
+            message: error.to_string(),
+        };
+        std::fs::create_dir_all(&self.dir).map_err(|e| failed(&self.dir, &e))?;
+        log::info!(
+            target: "relief_app::assets",
+            "no assets folder found: generating the demo's rock maps into {} (set {ASSETS_ENV} to choose another)",
+            self.dir.display()
+        );
+        let height = relief_material::procedural::rock_height(DEMO_SIZE, DEMO_SEED);
+        let images = [
+            (
+                "rock_height.png",
+                image::DynamicImage::ImageLuma16(height.to_luma16()),
+            ),
+            (
+                "rock_normal.png",
+                image::DynamicImage::ImageRgb8(relief_material::bake::normal_from_height(
+                    &height,
+                    ParallaxParams::DEFAULT_SCALE,
+                    true,
+                )),
+            ),
+            (
+                "rock_albedo.png",
+                image::DynamicImage::ImageRgb8(relief_material::procedural::rock_albedo(
+                    &height, DEMO_SEED,
+                )),
+            ),
+        ];
+        // The marker (the albedo) is written last and renamed into place: a folder holding it
+        // holds the rest.
+        for (name, image) in images {
+            let path = self.file(name);
+            let partial = self.dir.join(format!(".{name}.partial"));
+            image
+                .save_with_format(&partial, image::ImageFormat::Png)
+                .map_err(|e| failed(&path, &e))?;
+            std::fs::rename(&partial, &path).map_err(|e| failed(&path, &e))?;
+        }
+        Ok(())
     }
 
     fn file(&self, name: &str) -> PathBuf {
@@ -80,6 +144,37 @@ impl DemoAssets {
         Ok(scene.meshes.swap_remove(0))
     }
 }
+
+/// The environment variable that names a shader folder to reload and watch.
+pub const SHADERS_ENV: &str = "RELIEF_SHADERS";
+
+/// The shader folder hot reload reads, where one exists on disk: `RELIEF_SHADERS`, else
+/// `shaders/` next to the executable (or one or two folders up, as in a checkout's
+/// `target/release/`), else `shaders/` in the working directory; a folder counts when it holds
+/// `prelude.wgsl`. `None` for an installed program, whose shaders are compiled in.
+pub fn locate_shaders() -> Option<PathBuf> {
+    if let Some(dir) = std::env::var_os(SHADERS_ENV).filter(|d| !d.is_empty()) {
+        return Some(PathBuf::from(dir));
+    }
+    let exe_dir = std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.parent().map(Path::to_path_buf));
+    let mut candidates: Vec<PathBuf> = Vec::new();
+    let mut dir = exe_dir;
+    for _ in 0..3 {
+        let Some(d) = dir else { break };
+        candidates.push(d.join("shaders"));
+        dir = d.parent().map(Path::to_path_buf);
+    }
+    candidates.push(PathBuf::from("shaders"));
+    candidates
+        .into_iter()
+        .find(|dir| dir.join("prelude.wgsl").is_file())
+}
+
+/// The generated rock's side in texels and seed: `relief gen-assets`'s defaults.
+const DEMO_SIZE: u32 = 1024;
+const DEMO_SEED: u32 = 7;
 
 /// `size` is the scene's radius: the light orbits at multiples of it.
 fn spawn_camera_and_light(world: &mut World, target: Vec3, distance: f32, size: f32) {

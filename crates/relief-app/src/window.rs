@@ -437,7 +437,10 @@ fn start_watcher(app: &App) -> Option<crate::watch::SceneWatcher> {
     if let Err(error) = watcher.follow(app.source_files()) {
         log::warn!("{error}; hot reload may miss changes there");
     }
-    if let Err(error) = watcher.watch_shaders(app.shader_path()) {
+    // The shaders are compiled in; a folder of them is watched only where one exists on disk.
+    if app.shader_path().join("prelude.wgsl").is_file()
+        && let Err(error) = watcher.watch_shaders(app.shader_path())
+    {
         log::warn!("{error}; shader files are not watched (R still reloads them)");
     }
     Some(watcher)

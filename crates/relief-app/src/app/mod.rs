@@ -63,7 +63,7 @@ impl App {
             input: InputState::new(keymap),
             materials: Vec::new(),
             last_report: FrameReport::default(),
-            shader_path: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shaders")),
+            shader_path: crate::scenes::locate_shaders().unwrap_or_default(),
             background: None,
             source: None,
             camera_spec: None,
@@ -323,7 +323,8 @@ impl App {
     }
 
     /// The folder [`actions::SHADER_RELOAD`](crate::systems::actions::SHADER_RELOAD) reads the
-    /// shader library from; by default this repository's `shaders/`.
+    /// shader library from; by default the one [`crate::scenes::locate_shaders`] finds (none for
+    /// an installed program: its shaders are compiled in, and nothing is watched).
     pub fn set_shader_path(&mut self, path: PathBuf) {
         self.shader_path = path;
     }

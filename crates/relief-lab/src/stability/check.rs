@@ -264,27 +264,8 @@ pub fn check(
         return failures;
     }
     stats.compared += 1;
-    let error = (f64::from(gpu.hit[0]) - expected.uv[0])
-        .hypot(f64::from(gpu.hit[1]) - expected.uv[1])
-        * texels;
-    stats.max_error_texels = stats.max_error_texels.max(error);
-    // The tolerance, how far the quantised filter may move the hit, and how far a halving
-    // within its noise may.
-    let allowed = UV_TOLERANCE_TEXELS + (expected.hit_error + expected.refine_slack) * texels;
-    if error > allowed {
-        failures.push(format!(
-            "{method}: hit {:?} is {error:.3} texels from the reference's {:?} (allowed: \
-             {UV_TOLERANCE_TEXELS} + the filter's {:.3} + the halvings' {:.3}; bracket margin \
-             {:.2e}, layer margin {:.2e}, texel margin {:.2e}, reference steps {})",
-            &gpu.hit[..2],
-            expected.uv,
-            expected.hit_error * texels,
-            expected.refine_slack * texels,
-            expected.bracket_margin,
-            expected.layer_margin,
-            expected.texel_margin,
-            expected.steps,
-        ));
+    if let Some(failure) = hit_failure(method, gpu, expected, texels, stats) {
+        failures.push(failure);
     }
     // Where the quantised filter alone could move the light visibility past its tolerance (next
     // to a step of a discontinuous map, a short first shadow sample), the light and the colour it
@@ -313,4 +294,38 @@ pub fn check(
         ));
     }
     failures
+}
+
+/// The hit's difference from the reference, as a failure where it exceeds what the record
+/// allows, and its contribution to `stats`.
+fn hit_failure(
+    method: relief_material::ShadingMethod,
+    gpu: &HarnessOutput,
+    expected: &Expected,
+    texels: f64,
+    stats: &mut Stats,
+) -> Option<String> {
+    let error = (f64::from(gpu.hit[0]) - expected.uv[0])
+        .hypot(f64::from(gpu.hit[1]) - expected.uv[1])
+        * texels;
+    stats.max_error_texels = stats.max_error_texels.max(error);
+    // The tolerance, how far the quantised filter may move the hit, and how far a halving
+    // within its noise may.
+    let allowed = UV_TOLERANCE_TEXELS + (expected.hit_error + expected.refine_slack) * texels;
+    if error > allowed {
+        return Some(format!(
+            "{method}: hit {:?} is {error:.3} texels from the reference's {:?} (allowed: \
+             {UV_TOLERANCE_TEXELS} + the filter's {:.3} + the halvings' {:.3}; bracket margin \
+             {:.2e}, layer margin {:.2e}, texel margin {:.2e}, reference steps {})",
+            &gpu.hit[..2],
+            expected.uv,
+            expected.hit_error * texels,
+            expected.refine_slack * texels,
+            expected.bracket_margin,
+            expected.layer_margin,
+            expected.texel_margin,
+            expected.steps,
+        ));
+    }
+    None
 }
