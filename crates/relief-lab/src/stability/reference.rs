@@ -1383,9 +1383,14 @@ mod tests {
         );
         assert_close(relief.bracket_margin, 0.002, 1e-5, "layer 6's clearance");
         assert!(relief.margin < relief.bracket_margin);
-        // A layer exactly on the surface is a decision the GPU's rounding can flip.
+        // A layer exactly on the surface is a decision the GPU's rounding can flip: within its
+        // f32 noise. The next layer lies clearly below, so stopping at either bounds the hit to
+        // the layers around it: the bracket stays comparable.
         let tie = expected(&frontal([0.5, 0.5]), &p, &constant(0.5));
-        assert_eq!((tie.steps, tie.margin), (5, 0.0));
+        assert_eq!(tie.steps, 5);
+        assert!(tie.margin <= 0.0 && tie.margin > -1e-6, "{}", tie.margin);
+        assert!(tie.bracket_margin > 0.0, "{}", tie.bracket_margin);
+        assert!(!tie.exact_tie);
 
         // 60° from the normal: v = (sin 60°, 0, 1/2), round(32·(1 − ½) + 8·½) = 20 layers at
         // z_k = −0.002·k; the surface 0.04·h − 0.04 for h = f16(0.31) ≈ −0.0276 is first
