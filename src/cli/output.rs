@@ -1,7 +1,10 @@
-//! How the command line writes files and text: never over one of its own inputs, always
-//! atomically (a temporary file in the same folder, renamed into place, so a crash or a full disk
-//! never leaves half a file under the output's name), and quietly stopping when the reader of
-//! its standard output goes away (`relief inspect big.obj | head -1`), as Unix tools do.
+//! How the command line writes files and text: never over one of its own inputs, never over
+//! anything but a regular file (a device, a FIFO, a socket or a folder is refused by name; a
+//! symlink is written through to the regular file it leads to, and refused when it leads nowhere
+//! or to anything else), never two outputs of one run onto one file, always atomically (a
+//! temporary file in the same folder, renamed into place, so a crash or a full disk never leaves
+//! half a file under the output's name), and quietly stopping when the reader of its standard
+//! output goes away (`relief inspect big.obj | head -1`), as Unix tools do.
 
 use std::io::Write as _;
 use std::path::Path;
@@ -40,22 +43,114 @@ fn same_identity(_: &std::fs::Metadata, _: &std::fs::Metadata) -> bool {
     false
 }
 
+/// What a file that is not a regular file is, in words (`None` for a regular file).
+fn kind_of(meta: &std::fs::Metadata) -> Option<&'static str> {
+    let kind = meta.file_type();
+    if kind.is_file() {
+        return None;
+    }
+    if kind.is_dir() {
+        return Some("a directory");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt as _;
+        if kind.is_char_device() {
+            return Some("a character device");
+        }
+        if kind.is_block_device() {
+            return Some("a block device");
+        }
+        if kind.is_fifo() {
+            return Some("a FIFO");
+        }
+        if kind.is_socket() {
+            return Some("a socket");
+        }
+    }
+    Some("not a regular file")
+}
+
+/// The file a write to `path` may replace: `path` itself where nothing or a regular file is
+/// there; through a symlink, the regular file it leads to. Anything else is refused, naming what
+/// is there.
+pub fn writable_target(path: &Path) -> anyhow::Result<std::path::PathBuf> {
+    let meta = match std::fs::symlink_metadata(path) {
+        Ok(meta) => meta,
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => return Ok(path.to_owned()),
+        Err(error) => {
+            return Err(error).with_context(|| format!("cannot write {}", path.display()));
+        }
+    };
+    if !meta.file_type().is_symlink() {
+        return match kind_of(&meta) {
+            None => Ok(path.to_owned()),
+            Some(kind) => anyhow::bail!("refusing to write {}: it is {kind}", path.display()),
+        };
+    }
+    let target = std::fs::canonicalize(path).map_err(|error| {
+        anyhow::anyhow!(
+            "refusing to write {}: it is a symlink that leads to no file ({error})",
+            path.display()
+        )
+    })?;
+    let target_meta =
+        std::fs::metadata(&target).with_context(|| format!("cannot write {}", path.display()))?;
+    match kind_of(&target_meta) {
+        None => Ok(target),
+        Some(kind) => anyhow::bail!(
+            "refusing to write {}: it is a symlink to {}, which is {kind}",
+            path.display(),
+            target.display()
+        ),
+    }
+}
+
+/// Refuses a run whose outputs name one file twice (`--out x.exr --shaded x.exr`, or an output
+/// onto another's sidecar): compared as absolute paths with `.` and `..` resolved, and by
+/// identity where the files exist.
+pub fn ensure_distinct(outputs: &[&Path]) -> anyhow::Result<()> {
+    let absolute = |path: &Path| -> std::path::PathBuf {
+        let joined = std::env::current_dir().unwrap_or_default().join(path);
+        let mut parts = std::path::PathBuf::new();
+        for part in joined.components() {
+            match part {
+                std::path::Component::ParentDir => {
+                    parts.pop();
+                }
+                std::path::Component::CurDir => {}
+                other => parts.push(other),
+            }
+        }
+        std::fs::canonicalize(&parts).unwrap_or(parts)
+    };
+    for (i, a) in outputs.iter().enumerate() {
+        for b in &outputs[i + 1..] {
+            anyhow::ensure!(
+                absolute(a) != absolute(b),
+                "refusing to write {} twice: two outputs of this run name it ({} and {})",
+                a.display(),
+                a.display(),
+                b.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Writes `path` atomically: `write` fills a temporary file in the same folder, which then
-/// replaces `path` in one rename. On any error the temporary file is removed and `path` keeps
-/// what it had.
+/// replaces `path` in one rename (through a symlink, the regular file it leads to:
+/// [`writable_target`]). On any error the temporary file is removed and `path` keeps what it
+/// had.
 pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut std::io::BufWriter<&std::fs::File>) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
-    let dir = path
+    let target = writable_target(path)?;
+    let dir = target
         .parent()
         .filter(|dir| !dir.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    anyhow::ensure!(
-        !path.is_dir(),
-        "cannot write {}: it is a directory",
-        path.display()
-    );
     let temp = tempfile::Builder::new()
         .prefix(".relief-")
         .suffix(".partial")
@@ -77,7 +172,7 @@ pub fn write_atomic(
     temp.as_file()
         .sync_all()
         .with_context(|| format!("writing {}", path.display()))?;
-    temp.persist(path)
+    temp.persist(&target)
         .map_err(|error| error.error)
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())

@@ -171,7 +171,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     let mut inputs: Vec<&Path> = vec![&args.height];
     inputs.extend(args.normal.as_deref());
     inputs.extend(args.albedo.as_deref());
-    for file in [
+    let outputs: Vec<&Path> = [
         Some(args.out.as_path()),
         Some(json.as_path()),
         args.shaded.as_deref(),
@@ -179,8 +179,11 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
     ]
     .into_iter()
     .flatten()
-    {
+    .collect();
+    output::ensure_distinct(&outputs)?;
+    for file in &outputs {
         output::ensure_not_an_input(file, &inputs)?;
+        output::writable_target(file)?;
     }
     let convention = if args.depth {
         HeightConvention::Depth

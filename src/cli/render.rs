@@ -4,6 +4,8 @@
 
 use std::path::PathBuf;
 
+use std::io::Write as _;
+
 use anyhow::Context as _;
 use clap::Args;
 use relief_render::path_choice::PathRequest;
@@ -85,9 +87,22 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let png = args.out.join("frame.png");
-    super::output::ensure_not_an_input(&png, &[&args.input])?;
+    let json_path = args.out.join("frame.json");
+    // Every file the scene read (the scene, its OBJ and MTL files, its textures) is an input.
+    let mut inputs: Vec<&std::path::Path> = vec![&args.input];
+    inputs.extend(app.source_files().iter().map(std::path::PathBuf::as_path));
+    for file in [&png, &json_path] {
+        super::output::ensure_not_an_input(file, &inputs)?;
+        super::output::writable_target(file)?;
+    }
     if let Some(pixels) = &pixels {
-        relief_app::headless::save_png(pixels, &png)?;
+        let image = image::RgbaImage::from_raw(pixels.width, pixels.height, pixels.rgba.clone())
+            .context("the frame does not match its size")?;
+        super::output::save_image(
+            &image::DynamicImage::ImageRgba8(image),
+            &png,
+            image::ImageFormat::Png,
+        )?;
     }
     let mut gpu_ms = serde_json::Map::new();
     for pass in &report.passes {
@@ -148,9 +163,11 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         "wall_ms_per_frame": wall_ms,
         "warnings": warnings,
     });
-    let json_path = args.out.join("frame.json");
-    std::fs::write(&json_path, serde_json::to_string_pretty(&json)? + "\n")
-        .with_context(|| format!("writing {}", json_path.display()))?;
+    let text = serde_json::to_string_pretty(&json)? + "\n";
+    super::output::write_atomic(&json_path, |writer| {
+        writer.write_all(text.as_bytes())?;
+        Ok(())
+    })?;
     // Warnings were logged by the load already (stderr, at the default log level).
     super::output::print(&format!(
         "{}: {draws} draws, {} variants, passes {}; wrote {} and {}\n",

@@ -18,6 +18,7 @@ mod modes;
 mod mtl_maps;
 mod no_display;
 mod obj_scenes;
+mod outputs;
 mod precompile;
 mod probe;
 mod scene_lights_instances;
