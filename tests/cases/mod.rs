@@ -2,6 +2,7 @@ mod async_load;
 mod auto_method;
 mod bench;
 mod bench_scene;
+mod bounded_reads;
 mod cli;
 mod compare_views;
 mod compare_window;

@@ -179,9 +179,9 @@ impl MethodTable {
 
     /// Reads `relief bench`'s `results.json` at `path`.
     pub fn load(path: &Path) -> Result<Self, TableError> {
-        let text = std::fs::read_to_string(path).map_err(|e| TableError {
+        let text = relief_fs::read_text(path, relief_fs::Limit::Scene).map_err(|e| TableError {
             file: path.to_owned(),
-            message: e.to_string(),
+            message: e.reason(),
         })?;
         Self::from_json(&text, path)
     }

@@ -113,7 +113,7 @@ pub fn for_adapter(
         });
     };
     let _one_at_a_time = MEASURING.lock().unwrap_or_else(|e| e.into_inner());
-    if let Ok(text) = std::fs::read_to_string(&file)
+    if let Ok(text) = relief_fs::read_text(&file, relief_fs::Limit::Scene)
         && measured_on(&text).as_deref() == Some(adapter.as_str())
     {
         return MethodTable::from_json(&text, &file);

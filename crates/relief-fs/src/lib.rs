@@ -25,6 +25,8 @@ pub enum Limit {
     Config,
     /// A WGSL shader file.
     Shader,
+    /// A scene file or a method table (`results.json`).
+    Scene,
 }
 
 impl Limit {
@@ -37,6 +39,7 @@ impl Limit {
             Self::Image => 1024 * MIB,
             Self::Config => MIB,
             Self::Shader => 4 * MIB,
+            Self::Scene => 64 * MIB,
         }
     }
 
@@ -96,6 +99,49 @@ impl ReadError {
     pub fn is_not_found(&self) -> bool {
         matches!(self, Self::NotFound { .. })
     }
+
+    /// The message without the leading path, for callers that name the file themselves.
+    pub fn reason(&self) -> String {
+        let text = self.to_string();
+        let path = match self {
+            Self::NotFound { path }
+            | Self::NotRegular { path, .. }
+            | Self::TooLarge { path, .. }
+            | Self::Io { path, .. } => path,
+        };
+        text.strip_prefix(&format!("{}: ", path.display()))
+            .map_or_else(|| text.clone(), str::to_owned)
+    }
+}
+
+/// Why the metadata of `path` could not be read, as a [`ReadError`]: a link that leads nowhere
+/// or in a circle is named as such, not as a missing file.
+fn metadata_error(path: &Path, source: std::io::Error) -> ReadError {
+    let is_link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+    if is_link && source.kind() == std::io::ErrorKind::NotFound {
+        return ReadError::NotRegular {
+            path: path.to_owned(),
+            kind: "a symlink to a file that does not exist",
+        };
+    }
+    // ELOOP: too many levels of symbolic links.
+    #[cfg(target_os = "linux")]
+    if is_link && source.raw_os_error() == Some(40) {
+        return ReadError::NotRegular {
+            path: path.to_owned(),
+            kind: "a symlink loop",
+        };
+    }
+    if source.kind() == std::io::ErrorKind::NotFound {
+        ReadError::NotFound {
+            path: path.to_owned(),
+        }
+    } else {
+        ReadError::Io {
+            path: path.to_owned(),
+            source,
+        }
+    }
 }
 
 fn kind_of(file_type: std::fs::FileType) -> Option<&'static str> {
@@ -123,18 +169,7 @@ fn kind_of(file_type: std::fs::FileType) -> Option<&'static str> {
 
 /// Checks that `path` is a regular file within `limit` and returns its size, without opening it.
 pub fn check(path: &Path, limit: Limit) -> Result<u64, ReadError> {
-    let metadata = std::fs::metadata(path).map_err(|source| {
-        if source.kind() == std::io::ErrorKind::NotFound {
-            ReadError::NotFound {
-                path: path.to_owned(),
-            }
-        } else {
-            ReadError::Io {
-                path: path.to_owned(),
-                source,
-            }
-        }
-    })?;
+    let metadata = std::fs::metadata(path).map_err(|source| metadata_error(path, source))?;
     if let Some(kind) = kind_of(metadata.file_type()) {
         return Err(ReadError::NotRegular {
             path: path.to_owned(),

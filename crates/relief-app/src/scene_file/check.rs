@@ -276,8 +276,9 @@ impl<'a> Checker<'a> {
             return Ok(None);
         };
         let resolved = self.dir.join(table.get_ref());
-        if !resolved.is_file() {
-            return Err(self.fail(
+        match relief_fs::check(&resolved, relief_fs::Limit::Scene) {
+            Ok(_) => Ok(Some(resolved)),
+            Err(error) if error.is_not_found() => Err(self.fail(
                 Some(table.span()),
                 Some("method_table".into()),
                 format!(
@@ -285,9 +286,18 @@ impl<'a> Checker<'a> {
                     table.get_ref().display(),
                     resolved.display()
                 ),
-            ));
+            )),
+            Err(error) => Err(self.fail(
+                Some(table.span()),
+                Some("method_table".into()),
+                format!(
+                    "method table \"{}\" ({}): {}",
+                    table.get_ref().display(),
+                    resolved.display(),
+                    error.reason()
+                ),
+            )),
         }
-        Ok(Some(resolved))
     }
 
     /// One `[[objects]]` table; `total` counts the copies of the objects before it.
@@ -338,18 +348,27 @@ impl<'a> Checker<'a> {
             }
             (None, Some(obj)) => {
                 let resolved = self.dir.join(obj.get_ref());
-                if !resolved.is_file() {
-                    return Err(self.fail(
+                match relief_fs::check(&resolved, relief_fs::Limit::Mesh) {
+                    Ok(_) => Ok(Source::Obj(resolved)),
+                    Err(error) => Err(self.fail(
                         Some(obj.span()),
                         object_key(index, "obj"),
-                        format!(
-                            "OBJ file \"{}\" not found (looked for {})",
-                            obj.get_ref().display(),
-                            resolved.display()
-                        ),
-                    ));
+                        if error.is_not_found() {
+                            format!(
+                                "OBJ file \"{}\" not found (looked for {})",
+                                obj.get_ref().display(),
+                                resolved.display()
+                            )
+                        } else {
+                            format!(
+                                "OBJ file \"{}\" ({}): {}",
+                                obj.get_ref().display(),
+                                resolved.display(),
+                                error.reason()
+                            )
+                        },
+                    )),
                 }
-                Ok(Source::Obj(resolved))
             }
             _ => Err(self.fail(
                 Some(span.clone()),

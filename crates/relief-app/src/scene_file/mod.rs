@@ -161,13 +161,14 @@ pub struct Scene {
 /// The error budget of `method = "auto"` when neither the object nor the scene sets one, pixels.
 pub const DEFAULT_ERROR_BUDGET_PX: f32 = 0.5;
 
-/// Reads and checks a scene file.
+/// Reads and checks a scene file: a regular file of at most the scene limit (docs/limits.md),
+/// refused before reading when it is a FIFO, a device, a folder or a link that leads nowhere.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+    let text = relief_fs::read_text(path, relief_fs::Limit::Scene).map_err(|e| SceneError {
         file: path.to_owned(),
         line: None,
         key: None,
-        message: e.to_string(),
+        message: e.reason(),
     })?;
     parse(&text, path)
 }
