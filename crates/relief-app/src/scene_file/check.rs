@@ -121,6 +121,17 @@ impl<'a> Checker<'a> {
                 "the scene has no objects to draw (add an [[objects]] table)".into(),
             ));
         }
+        // Tables and copies count together: each table without instances draws one copy.
+        if file.objects.len() as u64 > MAX_INSTANCES {
+            return Err(self.fail(
+                None,
+                Some("objects".into()),
+                format!(
+                    "{} [[objects]] tables; a scene may draw 1 to {MAX_INSTANCES} copies in all, tables and instances together",
+                    file.objects.len()
+                ),
+            ));
+        }
         let mut objects = Vec::with_capacity(file.objects.len());
         let mut total: u64 = 0;
         for (index, spanned) in file.objects.iter().enumerate() {
@@ -317,7 +328,19 @@ impl<'a> Checker<'a> {
             Some(material) => self.overrides(index, &span, material, scene_budget)?,
         };
         let (offsets, turns) = match &spec.instances {
-            None => (vec![Vec3::ZERO], vec![(Quat::IDENTITY, Vec3::ONE)]),
+            None => {
+                *total += 1;
+                if *total > MAX_INSTANCES {
+                    return Err(self.fail(
+                        Some(span),
+                        Some(format!("objects[{index}]")),
+                        format!(
+                            "one copy past the limit: a scene may draw 1 to {MAX_INSTANCES} copies in all, tables and instances together"
+                        ),
+                    ));
+                }
+                (vec![Vec3::ZERO], vec![(Quat::IDENTITY, Vec3::ONE)])
+            }
             Some(instances) => self.instances(index, instances, total)?,
         };
         Ok(SceneObject {

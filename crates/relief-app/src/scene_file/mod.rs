@@ -190,6 +190,30 @@ mod tests {
     }
 
     #[test]
+    fn tables_and_copies_count_together_against_the_scene_limit() {
+        let table = "[[objects]]\nshape = \"cube\"\n";
+        // 10 000 tables of one copy each fit; one more does not, before any is checked.
+        let fits = table.repeat(MAX_INSTANCES as usize);
+        assert_eq!(
+            parse(&fits, Path::new("many.toml"))
+                .expect("10 000 copies fit")
+                .objects
+                .len(),
+            MAX_INSTANCES as usize
+        );
+        let e = error(&table.repeat(MAX_INSTANCES as usize + 1));
+        assert!(e.to_string().contains("10001 [[objects]] tables"), "{e}");
+        // 9 999 copies in a grid plus two tables: the second table is one past.
+        let grid = "[[objects]]\nshape = \"cube\"\ninstances = { grid = [99, 1, 101], spacing = [1.0, 1.0, 1.0] }\n";
+        let e = error(&format!("{grid}{table}{table}"));
+        assert!(
+            e.to_string().contains("objects[2]")
+                && e.to_string().contains("tables and instances together"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn errors_name_the_line_and_key() {
         let e = error("ambient = 0.1\n[[objects]]\nshape = \"cube\"\nsclae = 2.0\n");
         assert_eq!(e.line, Some(4), "{e}");
