@@ -71,12 +71,19 @@ pub enum BenchError {
     /// A height map that is not a file.
     #[error("--heights: {} does not exist or is not a file", .0.display())]
     MissingHeight(PathBuf),
-    /// A relief depth that is not a positive number.
-    #[error("--scale must be a finite number above 0, not {0}")]
+    /// A relief depth that is not a positive number the shaders take.
+    #[error("--scale must be a number above 0 and at most {MAX_SCALE}, not {0}")]
     Scale(f32),
-    /// No timed frames.
-    #[error("--frames must be at least 1, not {0}")]
+    /// Timed frames outside 1 to [`MAX_FRAMES`].
+    #[error("--frames must be from 1 to {MAX_FRAMES}, not {0}")]
     Frames(u32),
+    /// Warm-up frames above [`MAX_FRAMES`].
+    #[error("--warmup must be from 0 to {MAX_FRAMES}, not {0}")]
+    Warmup(u32),
+    /// An image too small to leave pixels inside the face's silhouette, or larger than the
+    /// largest texture.
+    #[error("--size {0}x{1}: each side must be from {MIN_SIDE} to {MAX_SIDE} pixels")]
+    Size(u32, u32),
     /// A height map that could not be read.
     #[error("reading {}", path.display())]
     Read {
@@ -152,6 +159,16 @@ pub struct Sweep {
     /// What the compute path's raster pass keeps (the forward path ignores it).
     pub attributes: relief_render::compute_path::Attributes,
 }
+
+/// The most timed or warm-up frames a case takes (as `relief render`'s `--frames`).
+pub const MAX_FRAMES: u32 = 10_000;
+/// The deepest relief the shaders take (`|s| ≤ 1000` UV units, docs/methods.md).
+pub const MAX_SCALE: f32 = 1000.0;
+/// The smallest image side: the UV error counts pixels 2 inside the face's silhouette, and a
+/// smaller image has none, so its error would be empty.
+pub const MIN_SIDE: u32 = 16;
+/// The largest image side: wgpu's default maximum texture size.
+pub const MAX_SIDE: u32 = 8192;
 
 /// How a method takes the sweep's step settings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -270,12 +287,25 @@ impl Sweep {
         if let Some(height) = options.heights.iter().find(|h| !h.path.is_file()) {
             return Err(BenchError::MissingHeight(height.path.clone()));
         }
-        if !(options.scale.is_finite() && options.scale > 0.0) {
+        if !(options.scale.is_finite() && options.scale > 0.0 && options.scale <= MAX_SCALE) {
             return Err(BenchError::Scale(options.scale));
         }
         let frames = options.frames.unwrap_or(if quick { 3 } else { 20 });
-        if frames < 1 {
+        if !(1..=MAX_FRAMES).contains(&frames) {
             return Err(BenchError::Frames(frames));
+        }
+        let warmup = options.warmup.unwrap_or(if quick { 1 } else { 3 });
+        if warmup > MAX_FRAMES {
+            return Err(BenchError::Warmup(warmup));
+        }
+        let size = options
+            .size
+            .unwrap_or(if quick { (128, 128) } else { (256, 256) });
+        if ![size.0, size.1]
+            .iter()
+            .all(|side| (MIN_SIDE..=MAX_SIDE).contains(side))
+        {
+            return Err(BenchError::Size(size.0, size.1));
         }
         Ok(Self {
             methods,
@@ -283,11 +313,9 @@ impl Sweep {
             elevations,
             heights: options.heights.clone(),
             scale: options.scale,
-            size: options
-                .size
-                .unwrap_or(if quick { (128, 128) } else { (256, 256) }),
+            size,
             frames,
-            warmup: options.warmup.unwrap_or(if quick { 1 } else { 3 }),
+            warmup,
             attributes: options.attributes,
         })
     }
@@ -869,5 +897,56 @@ mod tests {
         assert_eq!(sweep.settings(ShadingMethod::Steep), vec![Some(8)]);
         assert_eq!(StepKind::of(ShadingMethod::ConeRelief), StepKind::ConeSteps);
         assert_eq!(StepKind::of(ShadingMethod::ParallaxOffset), StepKind::None);
+    }
+
+    #[test]
+    fn counts_sizes_and_scales_outside_their_bounds_are_refused_before_any_work() {
+        let file = tempfile_height();
+        let options = |f: &dyn Fn(&mut SweepOptions)| {
+            let mut o = SweepOptions {
+                methods: "occlusion".into(),
+                steps: Some(vec![8]),
+                elevations: Some(vec![45.0]),
+                heights: vec![HeightSpec {
+                    path: file.clone(),
+                    convention: relief_material::HeightConvention::Height,
+                }],
+                scale: 0.04,
+                size: None,
+                frames: None,
+                warmup: None,
+                attributes: Default::default(),
+                quick: true,
+            };
+            f(&mut o);
+            Sweep::new(&o).map(|_| ()).map_err(|e| e.to_string())
+        };
+        assert_eq!(options(&|_| {}), Ok(()));
+        let refused = [
+            (options(&|o| o.frames = Some(4_000_000_000)), "--frames"),
+            (options(&|o| o.frames = Some(0)), "--frames"),
+            (options(&|o| o.warmup = Some(4_000_000_000)), "--warmup"),
+            (options(&|o| o.size = Some((1, 1))), "--size 1x1"),
+            (
+                options(&|o| o.size = Some((100_000, 64))),
+                "--size 100000x64",
+            ),
+            (options(&|o| o.scale = 1e30), "--scale"),
+            (options(&|o| o.scale = f32::NAN), "--scale"),
+        ];
+        for (result, flag) in refused {
+            let message = result.expect_err(flag);
+            assert!(message.contains(flag), "{message}");
+        }
+    }
+
+    /// A small height map on disk (the sweep checks that its files exist).
+    fn tempfile_height() -> std::path::PathBuf {
+        let path =
+            std::env::temp_dir().join(format!("relief-bench-bounds-{}.png", std::process::id()));
+        image::GrayImage::from_pixel(4, 4, image::Luma([128]))
+            .save(&path)
+            .expect("a height map");
+        path
     }
 }
