@@ -69,6 +69,29 @@ impl<'a> Checker<'a> {
         }
     }
 
+    /// A TOML or type error at `span`: the key written before the `=` on that line is named
+    /// where there is one (`translation: invalid length 4, expected …`).
+    pub(super) fn fail_at_value(&self, span: Option<Span>, message: String) -> SceneError {
+        let key = span.clone().and_then(|span| {
+            let start = self.text[..span.start.min(self.text.len())]
+                .rfind('\n')
+                .map_or(0, |i| i + 1);
+            let line = &self.text[start..span.start.min(self.text.len())];
+            // The last `key =` before the value: inside an inline table, the inner key.
+            let (before, _) = line.rsplit_once('=')?;
+            let key = before
+                .rsplit([',', '{', ' '])
+                .find(|k| !k.is_empty())?
+                .trim();
+            (!key.is_empty()
+                && key
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.'))
+            .then(|| key.to_owned())
+        });
+        self.fail(span, key, message)
+    }
+
     fn finite(&self, values: &[f32], span: Span, key: String) -> Result<(), SceneError> {
         if values.iter().all(|x| x.is_finite()) {
             Ok(())

@@ -177,7 +177,7 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
 pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
     let checker = check::Checker::new(text, path);
     let file: SceneFile = toml::from_str(text)
-        .map_err(|e| checker.fail(e.span(), None, e.message().trim().replace('\n', " ")))?;
+        .map_err(|e| checker.fail_at_value(e.span(), e.message().trim().replace('\n', " ")))?;
     checker.scene(file)
 }
 
@@ -187,6 +187,35 @@ mod tests {
 
     fn error(text: &str) -> SceneError {
         parse(text, Path::new("bad.toml")).expect_err("invalid")
+    }
+
+    #[test]
+    fn fixed_length_arrays_refuse_extra_and_missing_items() {
+        for (text, key) in [
+            (
+                "[[objects]]\nshape = \"cube\"\ntranslation = [0, 0, 0, nan]\n",
+                "translation",
+            ),
+            (
+                "background = [0, 0, 0, \"junk\", {a = 1}]\n[[objects]]\nshape = \"cube\"\n",
+                "background",
+            ),
+            (
+                "[[objects]]\nshape = \"cube\"\ninstances = { grid = [2, 1, 1, 99999999], spacing = [1, 1, 1] }\n",
+                "grid",
+            ),
+            (
+                "[[objects]]\nshape = \"cube\"\nrotation = [0, 0]\n",
+                "rotation",
+            ),
+        ] {
+            let e = error(text);
+            println!("{e}");
+            assert!(
+                e.to_string().contains(key) || e.key.as_deref().is_some_and(|k| k.contains(key)),
+                "{e}"
+            );
+        }
     }
 
     #[test]

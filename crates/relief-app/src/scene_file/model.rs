@@ -4,15 +4,62 @@
 
 use std::path::PathBuf;
 
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
 use toml::Spanned;
+
+/// Exactly `N` items: serde reads a fixed-size array from a longer TOML array and drops the
+/// rest (`translation = [0, 0, 0, nan]`), so every fixed-length key reads a list and checks its
+/// length, naming what it expected.
+fn exact<'de, D, T, const N: usize>(deserializer: D) -> Result<[T; N], D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    let items: Vec<T> = Vec::deserialize(deserializer)?;
+    let found = items.len();
+    items.try_into().map_err(|_| {
+        serde::de::Error::invalid_length(
+            found,
+            &format!("an array of exactly {N} numbers").as_str(),
+        )
+    })
+}
+
+/// [`exact`] for an optional key.
+fn exact_opt<'de, D, T, const N: usize>(deserializer: D) -> Result<Option<[T; N]>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    exact::<D, T, N>(deserializer).map(Some)
+}
+
+/// [`exact`] for a key whose value keeps its span.
+fn exact_spanned<'de, D, const N: usize>(
+    deserializer: D,
+) -> Result<Option<Spanned<[f32; N]>>, D::Error>
+where
+    D: Deserializer<'de>,
+{
+    let spanned: Spanned<Vec<f32>> = Spanned::deserialize(deserializer)?;
+    let span = spanned.span();
+    let items = spanned.into_inner();
+    let found = items.len();
+    let array: [f32; N] = items.try_into().map_err(|_| {
+        serde::de::Error::invalid_length(
+            found,
+            &format!("an array of exactly {N} numbers").as_str(),
+        )
+    })?;
+    Ok(Some(Spanned::new(span, array)))
+}
 
 /// The scene file as written.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
     /// Clear colour, linear RGB.
-    #[serde(default = "default_background")]
+    #[serde(default = "default_background", deserialize_with = "exact")]
     pub background: [f32; 3],
     /// Ambient light strength (0–1).
     #[serde(default = "default_ambient")]
@@ -72,9 +119,10 @@ pub enum AutoWord {
 #[serde(deny_unknown_fields)]
 pub struct CameraSpec {
     /// Eye position, world units.
+    #[serde(deserialize_with = "exact")]
     pub position: [f32; 3],
     /// The point looked at, world units.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub target: [f32; 3],
     /// Vertical field of view, degrees.
     #[serde(default = "default_fov")]
@@ -93,11 +141,13 @@ pub struct LightSpec {
     #[serde(default = "default_kind")]
     pub kind: Spanned<String>,
     /// World position (point lights).
+    #[serde(default, deserialize_with = "exact_spanned")]
     pub position: Option<Spanned<[f32; 3]>>,
     /// The direction the light travels (directional lights), any length but not zero.
+    #[serde(default, deserialize_with = "exact_spanned")]
     pub direction: Option<Spanned<[f32; 3]>>,
     /// Linear RGB colour.
-    #[serde(default = "one3")]
+    #[serde(default = "one3", deserialize_with = "exact")]
     pub color: [f32; 3],
     /// Multiplies the colour.
     #[serde(default = "one")]
@@ -123,7 +173,7 @@ pub enum ScaleField {
     /// The same on every axis.
     Uniform(f32),
     /// Per axis.
-    PerAxis([f32; 3]),
+    PerAxis(#[serde(deserialize_with = "exact")] [f32; 3]),
 }
 
 impl ScaleField {
@@ -146,10 +196,10 @@ pub struct ObjectSpec {
     /// An OBJ file relative to the scene file, drawn with its MTL materials.
     pub obj: Option<Spanned<PathBuf>>,
     /// World position.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub translation: [f32; 3],
     /// XYZ Euler angles, degrees.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub rotation: [f32; 3],
     /// Scale, one number or per axis.
     #[serde(default = "unit_scale")]
@@ -189,9 +239,10 @@ pub struct MaterialSpec {
 #[serde(deny_unknown_fields)]
 pub struct InstancesSpec {
     /// Copies along X, Y and Z.
+    #[serde(default, deserialize_with = "exact_opt")]
     pub grid: Option<[u32; 3]>,
     /// Distance between copies along each axis, world units.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact_opt")]
     pub spacing: Option<[f32; 3]>,
     /// One transform per copy, on top of the object's own.
     pub list: Option<Vec<Spanned<InstanceSpec>>>,
@@ -202,10 +253,10 @@ pub struct InstancesSpec {
 #[serde(deny_unknown_fields)]
 pub struct InstanceSpec {
     /// Added to the object's translation, world units (world axes, as a grid's offsets).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub translation: [f32; 3],
     /// XYZ Euler angles, degrees, applied after the object's rotation (about the copy's centre).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub rotation: [f32; 3],
     /// Multiplies the object's scale, one number or per axis.
     #[serde(default = "unit_scale")]
