@@ -125,7 +125,14 @@ impl<'a> Checker<'a> {
     pub(super) fn scene(&self, file: SceneFile) -> Result<Scene, SceneError> {
         let whole = 0..0;
         self.finite(&file.background, whole.clone(), "background".into())?;
-        self.finite(&[file.ambient], whole, "ambient".into())?;
+        self.finite(&[file.ambient], whole.clone(), "ambient".into())?;
+        if !(0.0..=1.0).contains(&file.ambient) {
+            return Err(self.fail(
+                Some(self.field_span(&whole, "ambient")),
+                Some("ambient".into()),
+                format!("{} is outside 0–1 (a fraction of the albedo)", file.ambient),
+            ));
+        }
         let camera = self.camera(file.camera)?;
         let mut light = None;
         for (index, spanned) in file.lights.iter().enumerate() {
@@ -229,6 +236,17 @@ impl<'a> Checker<'a> {
         let mut all = spec.color.to_vec();
         all.push(spec.intensity);
         self.finite(&all, span.clone(), format!("lights[{index}]"))?;
+        // Light is added, never taken away: a negative colour or intensity would darken.
+        if spec.intensity < 0.0 || spec.color.iter().any(|c| *c < 0.0) {
+            return Err(self.fail(
+                Some(self.field_span(&span, "intensity")),
+                Some(format!("lights[{index}]")),
+                format!(
+                    "color {:?} × intensity {} must not be negative",
+                    spec.color, spec.intensity
+                ),
+            ));
+        }
         let (position, direction) = match (kind, &spec.position, &spec.direction) {
             ("point", Some(position), None) => {
                 self.finite(

@@ -190,6 +190,29 @@ mod tests {
     }
 
     #[test]
+    fn documented_ranges_are_enforced_with_the_key_and_value() {
+        let cube = "[[objects]]\nshape = \"cube\"\n";
+        for (text, words) in [
+            (format!("ambient = -5\n{cube}"), ["ambient", "-5"]),
+            (
+                format!("ambient = 1e30\n{cube}"),
+                ["ambient", "1000000000000000000000000000000"],
+            ),
+            (
+                format!(
+                    "[[lights]]\nkind = \"directional\"\ndirection = [0, -1, 0]\nintensity = -1\n{cube}"
+                ),
+                ["lights[0]", "intensity -1"],
+            ),
+        ] {
+            let e = error(&text).to_string();
+            for word in words {
+                assert!(e.contains(word), "{word:?} in {e}");
+            }
+        }
+    }
+
+    #[test]
     fn fixed_length_arrays_refuse_extra_and_missing_items() {
         for (text, key) in [
             (
