@@ -25,11 +25,12 @@ echo "measured filter: exit $status" | tee -a "$OUT/gpu.txt"
 /tmp/relief-bin/stability --filter eight-bits --json "$OUT/stability-8bit.json" \
   >"$OUT/stability-8bit.md" 2>&1
 echo "8-bit model: exit $?" | tee -a "$OUT/gpu.txt"
-/tmp/relief-bin/method_table "$OUT/method-table.json" 2>&1 | tee -a "$OUT/gpu.txt"
 for size in 512x512 3840x2160; do
-  /tmp/relief-bin/cube --headless --size "$size" --frames 5 --assets assets --path auto \
+  timeout 40 /tmp/relief-bin/cube --headless --size "$size" --frames 5 --assets assets --path auto \
     --methods normal_mapped,occlusion,relief --out "/tmp/cube-$size" 2>&1 \
     | grep -E "^(adapter|path|attributes)" | sed "s/^/$size: /" | tee -a "$OUT/gpu.txt"
 done
+# Last: its length on this adapter is what it measures.
+timeout 90 /tmp/relief-bin/method_table "$OUT/method-table.json" 2>&1 | tee -a "$OUT/gpu.txt"
 sed -n '1,4p;/^failures/,$p' "$OUT/stability.md" | cut -c1-600 | head -30
 sed -n '/^failures/,$p' "$OUT/stability-8bit.md" | head -8
