@@ -213,6 +213,44 @@ mod tests {
     }
 
     #[test]
+    fn either_or_keys_name_the_forms_they_accept() {
+        let cube = "[[objects]]\nshape = \"cube\"\n";
+        for (text, words) in [
+            (
+                format!("camera = \"front\"\n{cube}"),
+                vec!["camera", "\"auto\" or a [camera] table", "front"],
+            ),
+            (
+                format!("[camera]\nposition = [0, 0]\n{cube}"),
+                vec!["exactly 3"],
+            ),
+            (
+                format!("[camera]\nposition = [0, 1, 2]\nzoom = 2\n{cube}"),
+                vec!["zoom"],
+            ),
+            (
+                format!("{cube}scale = \"big\"\n"),
+                vec!["scale", "a number or an array of 3 numbers", "big"],
+            ),
+            (
+                format!("{cube}scale = [1, 2]\n"),
+                vec!["scale", "exactly 3"],
+            ),
+        ] {
+            let e = error(&text).to_string();
+            for word in words {
+                assert!(e.contains(word), "{word:?} in {e}");
+            }
+        }
+        // Both forms still read.
+        let ok = parse(
+            &format!("camera = \"auto\"\n{cube}scale = 2\n"),
+            Path::new("ok.toml"),
+        );
+        assert!(ok.is_ok(), "{ok:?}");
+    }
+
+    #[test]
     fn fixed_length_arrays_refuse_extra_and_missing_items() {
         for (text, key) in [
             (

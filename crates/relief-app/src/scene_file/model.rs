@@ -90,14 +90,29 @@ fn default_ambient() -> f32 {
     0.08
 }
 
-/// `camera = "auto"` or a `[camera]` table.
-#[derive(Debug, Deserialize)]
-#[serde(untagged)]
+/// `camera = "auto"` or a `[camera]` table (read by hand: an untagged enum would say only
+/// "data did not match any variant", hiding which form was meant and what is wrong with it).
+#[derive(Debug)]
 pub enum CameraField {
     /// The word `auto`.
     Auto(AutoWord),
     /// An explicit camera.
     Explicit(CameraSpec),
+}
+
+impl<'de> Deserialize<'de> for CameraField {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        match toml::Value::deserialize(deserializer)? {
+            toml::Value::String(word) if word == "auto" => Ok(Self::Auto(AutoWord::Auto)),
+            toml::Value::Table(table) => CameraSpec::deserialize(toml::Value::Table(table))
+                .map(Self::Explicit)
+                .map_err(D::Error::custom),
+            other => Err(D::Error::custom(format!(
+                "expected \"auto\" or a [camera] table with position (and target, fov), not {other}"
+            ))),
+        }
+    }
 }
 
 impl Default for CameraField {
@@ -166,14 +181,29 @@ fn one() -> f32 {
     1.0
 }
 
-/// `scale = 2.0` or `scale = [1.0, 2.0, 1.0]`.
-#[derive(Debug, Deserialize, Clone, Copy)]
-#[serde(untagged)]
+/// `scale = 2.0` or `scale = [1.0, 2.0, 1.0]` (read by hand, as [`CameraField`]).
+#[derive(Debug, Clone, Copy)]
 pub enum ScaleField {
     /// The same on every axis.
     Uniform(f32),
     /// Per axis.
-    PerAxis(#[serde(deserialize_with = "exact")] [f32; 3]),
+    PerAxis([f32; 3]),
+}
+
+impl<'de> Deserialize<'de> for ScaleField {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        match toml::Value::deserialize(deserializer)? {
+            toml::Value::Float(s) => Ok(Self::Uniform(s as f32)),
+            toml::Value::Integer(s) => Ok(Self::Uniform(s as f32)),
+            array @ toml::Value::Array(_) => exact::<_, f32, 3>(array)
+                .map(Self::PerAxis)
+                .map_err(D::Error::custom),
+            other => Err(D::Error::custom(format!(
+                "expected a number or an array of 3 numbers, not {other}"
+            ))),
+        }
+    }
 }
 
 impl ScaleField {
