@@ -37,6 +37,24 @@ pub enum MaterialError {
         /// What the decoder said.
         reason: image::ImageError,
     },
+    /// The image's texels would cost more memory in the pipeline (mips, float copies, bakes)
+    /// than the budget for decoded images (`RELIEF_MAX_IMAGE_BYTES`, docs/limits.md).
+    #[error(
+        "image {} is {width}×{height}: about {needed} bytes once decoded, mipmapped and baked, above the {budget}-byte budget for one image (set RELIEF_MAX_IMAGE_BYTES to change it)",
+        path.display()
+    )]
+    OverBudget {
+        /// The file.
+        path: PathBuf,
+        /// Its size in texels.
+        width: u32,
+        /// See `width`.
+        height: u32,
+        /// What the pipeline would allocate for it, bytes.
+        needed: u64,
+        /// The budget in force, bytes.
+        budget: u64,
+    },
     /// The image decoded but cannot serve the slot it was given to.
     #[error("image {} cannot be used as a {slot:?} texture: {reason}", path.display())]
     Unsupported {

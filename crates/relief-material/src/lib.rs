@@ -31,5 +31,6 @@ pub use height::{HeightConvention, HeightField};
 pub use material::{Material, MaterialTextures, ParallaxParams, TextureSource};
 pub use method::{ShadingMethod, TextureSlot};
 pub use texture::{
-    TexelFormat, TextureImage, decode_image, load_albedo, load_height_map, load_normal_map,
+    TexelFormat, TextureImage, check_budget, decode_image, decode_image_within, image_budget,
+    load_albedo, load_height_map, load_normal_map,
 };

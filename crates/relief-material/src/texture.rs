@@ -83,9 +83,59 @@ fn in_memory() -> PathBuf {
     PathBuf::from("<in-memory>")
 }
 
+/// Bytes the pipeline allocates per texel of a decoded image at most: the decoded RGBA16 or
+/// f32 pixels (16), the upload's RGBA8 or R16Float level 0 with its mips (4 × 4/3), the f32 height
+/// field and the normal map baked from it (4 + 4), and the cone map and its bake's scratch
+/// (4 + 8). A small file can decode to gigabytes (a 260 KB PNG of 16384² zeros): the budget is
+/// counted on this, not on the file or the decoder's own buffer.
+pub const PIPELINE_BYTES_PER_TEXEL: u64 = 42;
+
+/// The default budget for one decoded image: 1 GiB of pipeline memory (about 5 000² texels).
+pub const DEFAULT_IMAGE_BUDGET: u64 = 1 << 30;
+
+/// The budget in force: `RELIEF_MAX_IMAGE_BYTES` when set to a number, else
+/// [`DEFAULT_IMAGE_BUDGET`].
+pub fn image_budget() -> u64 {
+    std::env::var("RELIEF_MAX_IMAGE_BYTES")
+        .ok()
+        .and_then(|value| value.trim().parse().ok())
+        .unwrap_or(DEFAULT_IMAGE_BUDGET)
+}
+
+/// Refuses a `width × height` image from `path` whose pipeline memory exceeds `budget`.
+pub fn check_budget(
+    path: &Path,
+    width: u32,
+    height: u32,
+    budget: u64,
+) -> Result<(), MaterialError> {
+    let needed = u64::from(width)
+        .saturating_mul(u64::from(height))
+        .saturating_mul(PIPELINE_BYTES_PER_TEXEL);
+    if needed > budget {
+        return Err(MaterialError::OverBudget {
+            path: path.to_owned(),
+            width,
+            height,
+            needed,
+            budget,
+        });
+    }
+    Ok(())
+}
+
 /// Decodes an image file, naming the file in every error. The format is guessed from the content,
-/// not the extension.
+/// not the extension; an image whose pipeline memory would exceed [`image_budget`] is refused
+/// from its header, before any pixel is decoded.
 pub fn decode_image(path: impl AsRef<Path>) -> Result<DynamicImage, MaterialError> {
+    decode_image_within(path, image_budget())
+}
+
+/// [`decode_image`] with an explicit budget in bytes of pipeline memory.
+pub fn decode_image_within(
+    path: impl AsRef<Path>,
+    budget: u64,
+) -> Result<DynamicImage, MaterialError> {
     let path = path.as_ref();
     let io_error = |source: std::io::Error| {
         if source.kind() == std::io::ErrorKind::NotFound {
@@ -109,10 +159,23 @@ pub fn decode_image(path: impl AsRef<Path>) -> Result<DynamicImage, MaterialErro
             MaterialError::Read(error)
         }
     })?;
-    let reader = image::ImageReader::open(path)
-        .map_err(io_error)?
-        .with_guessed_format()
-        .map_err(io_error)?;
+    let open = || {
+        image::ImageReader::open(path)
+            .map_err(io_error)?
+            .with_guessed_format()
+            .map_err(io_error)
+    };
+    let decode_error = |source| match source {
+        image::ImageError::IoError(source) => io_error(source),
+        reason => MaterialError::Decode {
+            path: path.to_owned(),
+            reason,
+        },
+    };
+    // The header alone gives the size: refuse before decoding a single row.
+    let (width, height) = open()?.into_dimensions().map_err(decode_error)?;
+    check_budget(path, width, height, budget)?;
+    let reader = open()?;
     reader.decode().map_err(|source| match source {
         image::ImageError::IoError(source) => io_error(source),
         reason => MaterialError::Decode {
@@ -541,6 +604,32 @@ impl TextureImage {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn an_image_over_the_pipeline_budget_is_refused_from_its_header() {
+        // A 2048² PNG of zeros is a few kilobytes on disk and 176 MB in the pipeline.
+        let path = std::env::temp_dir().join(format!("relief-budget-{}.png", std::process::id()));
+        image::GrayImage::new(2048, 2048)
+            .save(&path)
+            .expect("a PNG");
+        let file_size = std::fs::metadata(&path).expect("written").len();
+        assert!(file_size < 64 * 1024, "{file_size}");
+        let error = decode_image_within(&path, 100 << 20).expect_err("over 100 MB");
+        let message = error.to_string();
+        assert!(
+            message.contains("2048×2048")
+                && message.contains(&format!("{}", 2048u64 * 2048 * PIPELINE_BYTES_PER_TEXEL))
+                && message.contains("RELIEF_MAX_IMAGE_BYTES")
+                && message.contains("relief-budget-"),
+            "{message}"
+        );
+        assert!(
+            decode_image_within(&path, 200 << 20).is_ok(),
+            "under 200 MB it decodes"
+        );
+        let _ = std::fs::remove_file(&path);
+    }
+
     use super::*;
     use image::{ImageBuffer, Luma, Rgb, RgbImage};
 
