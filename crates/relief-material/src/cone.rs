@@ -636,7 +636,12 @@ impl Baker {
             return best;
         }
         let (ipx, ipy) = (px as i64, py as i64);
+        // Of a cell's periodic images, the one nearest the apex along an axis is within one
+        // period of it, and every image farther along that axis has the same top and a larger
+        // gap, so a larger constraint: images beyond ±1 period never win. Searching them made
+        // thin strips quadratic (a 16384×1 map's cone reaches thousands of periods in y).
         let (kx, ky) = p.periods(apex);
+        let (kx, ky) = (kx.min(1), ky.min(1));
         let top = self.pyramid.depth() - 1;
         stack.clear();
         for ly in -ky..=ky {

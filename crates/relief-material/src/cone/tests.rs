@@ -107,6 +107,25 @@ fn fast_baker_matches_brute_force_on_discontinuities() {
 }
 
 #[test]
+fn fast_baker_matches_brute_force_on_thin_strips() {
+    // Strips wrap onto themselves every texel across: the brute force searches every periodic
+    // image the cone can reach, the fast baker only the nearest ones.
+    assert_bakers_agree(
+        "rock row 128x1",
+        &HeightField::from_fn(128, 1, |x, _| ((x * 37 % 101) as f32) / 100.0),
+    );
+    assert_bakers_agree(
+        "rock column 1x96",
+        &HeightField::from_fn(1, 96, |_, y| ((y * 53 % 89) as f32) / 88.0),
+    );
+    assert_bakers_agree("checker 64x2", &checkerboard(64, 2, 1));
+    assert_bakers_agree(
+        "spike 3x80",
+        &HeightField::from_fn(3, 80, |x, y| if (x, y) == (1, 40) { 1.0 } else { 0.0 }),
+    );
+}
+
+#[test]
 fn constant_fields_have_the_widest_cones() {
     for value in [0.0, 0.37, 1.0] {
         let field = HeightField::from_fn(32, 32, |_, _| value);
