@@ -161,3 +161,39 @@ fn render_refuses_outputs_linked_to_its_inputs_and_writes_through_other_links() 
     let written = image::open(&elsewhere).expect("a PNG written through the link");
     assert_eq!((written.width(), written.height()), (32, 32));
 }
+
+/// A map wider than the device's textures: `probe` refuses it naming the file, and a scene
+/// whose OBJ material names it as its albedo still draws, without that map, and says so.
+#[test]
+fn a_map_past_the_devices_texture_limit_costs_only_itself() {
+    let Some(gpu) = super::support::gpu() else {
+        return;
+    };
+    let limit = gpu.device.limits().max_texture_dimension_2d;
+    let dir = scratch("outputs-texture-limit");
+    let wide = dir.join("wide.png");
+    image::GrayImage::from_pixel(limit + 1, 1, image::Luma([128]))
+        .save(&wide)
+        .expect("a wide PNG");
+    refused(
+        probe(&wide, &dir.join("p.exr")),
+        &["wide.png", "beyond this device's limit"],
+    );
+    std::fs::write(dir.join("quad.mtl"), "newmtl wide\nmap_Kd wide.png\n").expect("mtl");
+    std::fs::write(
+        dir.join("quad.obj"),
+        "mtllib quad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl wide\nf 1/1 2/2 3/3 4/4\n",
+    )
+    .expect("obj");
+    let output = relief()
+        .arg("render")
+        .arg(dir.join("quad.obj"))
+        .args(["--size", "32x32", "--out"])
+        .arg(dir.join("out"))
+        .output()
+        .expect("render runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("beyond this device's limit"), "{stderr}");
+    assert!(dir.join("out/frame.png").is_file());
+}

@@ -322,6 +322,21 @@ pub struct ProbeImage {
 impl Prober {
     /// A prober drawing `material` on `gpu`.
     pub fn new(gpu: GpuContext, material: ProbeMaterial) -> Result<Self, RenderError> {
+        // The renderer would draw an oversized map as the neutral one; a probe of it would
+        // measure a flat face, so it is refused here, naming the file.
+        let limit = gpu.device.limits().max_texture_dimension_2d;
+        if material.heights.width > limit || material.heights.height > limit {
+            return Err(RenderError::Material(
+                relief_material::MaterialError::Unsupported {
+                    path: material.path.clone(),
+                    slot: relief_material::TextureSlot::Height,
+                    reason: format!(
+                        "it is {}×{} texels, beyond this device's limit of {limit}",
+                        material.heights.width, material.heights.height
+                    ),
+                },
+            ));
+        }
         let mut probe = Renderer::new_probe(&gpu)?;
         let probe_ids = add_face(&mut probe, &gpu, material.textures.clone());
         let (width, height) = (material.heights.width, material.heights.height);

@@ -135,6 +135,8 @@ pub struct GpuTextures {
     own: [Option<Arc<GpuTexture>>; 4],
     defaults: [Option<Arc<GpuTexture>>; 4],
     uploads: usize,
+    /// Slots whose own image is larger than the device takes (said once, drawn neutral).
+    too_large: [bool; 4],
 }
 
 /// The renderer's register of uploaded images by content, so materials whose images are the
@@ -212,7 +214,22 @@ impl GpuTextures {
         let i = slot.index();
         let label = textures.label();
         let uploads = &mut self.uploads;
-        if let Some(image) = textures.image(slot) {
+        let limit = device.limits().max_texture_dimension_2d;
+        // An image past the device's limit would fail validation (a panic in wgpu): that map
+        // costs only itself, drawn as the slot's neutral texture, and says so once.
+        let image = textures.image(slot).filter(|image| {
+            let fits = image.width <= limit && image.height <= limit;
+            if !fits && !self.too_large[i] {
+                self.too_large[i] = true;
+                log::warn!(
+                    "material {label}: its {slot:?} map is {}×{} texels, beyond this device's limit of {limit}; it is drawn without it",
+                    image.width,
+                    image.height
+                );
+            }
+            fits
+        });
+        if let Some(image) = image {
             return self.own[i].get_or_insert_with(|| {
                 let (texture, uploaded) =
                     share.get_or_upload(slot, image, device, queue, &format!("{label} {slot:?}"));
