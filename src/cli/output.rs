@@ -225,3 +225,23 @@ pub fn checked(
     );
     Ok(value)
 }
+
+/// Refuses an output named with another extension than the format written (`bake-normal --out
+/// n.exr` would otherwise be a PNG under an EXR name).
+pub fn ensure_extension(
+    flag: &str,
+    path: &Path,
+    extension: &str,
+    format: &str,
+) -> anyhow::Result<()> {
+    let matches = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case(extension));
+    anyhow::ensure!(
+        matches,
+        "{flag} {}: this command writes {format}; name the file .{extension}",
+        path.display()
+    );
+    Ok(())
+}

@@ -135,10 +135,19 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
     } else {
         args.methods.clone()
     };
+    // The growth is measured between the end of the warm-up and the last frame: a warm-up
+    // that takes every frame would pass having measured nothing.
+    if let Some(warmup) = args.warmup {
+        anyhow::ensure!(
+            warmup < args.frames,
+            "--warmup {warmup} must be fewer than --frames {}: the frames after the warm-up are what is measured",
+            args.frames
+        );
+    }
     let warmup = args
         .warmup
         .unwrap_or(args.switch_every * methods.len() as u64)
-        .min(args.frames);
+        .min(args.frames.saturating_sub(1));
     let gpu = GpuContext::headless()?;
     let adapter = gpu.adapter_description();
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;

@@ -197,3 +197,21 @@ fn a_map_past_the_devices_texture_limit_costs_only_itself() {
     assert!(stderr.contains("beyond this device's limit"), "{stderr}");
     assert!(dir.join("out/frame.png").is_file());
 }
+
+#[test]
+fn bakes_name_their_format_and_a_soak_must_measure_something() {
+    let dir = scratch("outputs-formats");
+    let height = probe_input(&dir);
+    for command in ["bake-normal", "bake-cone"] {
+        let mut bake = relief();
+        bake.arg(command)
+            .arg(&height)
+            .arg("--out")
+            .arg(dir.join("n.exr"));
+        refused(bake, &["n.exr", "name the file .png"]);
+    }
+    assert!(!dir.join("n.exr").exists());
+    let mut soak = relief();
+    soak.args(["soak", "--warmup", "1000", "--frames", "10"]);
+    refused(soak, &["--warmup 1000", "--frames 10"]);
+}
