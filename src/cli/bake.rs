@@ -61,8 +61,9 @@ const MAX_SIZE: u32 = 16_384;
 /// Runs `relief bake-normal`.
 pub fn run_bake_normal(args: &BakeNormalArgs) -> anyhow::Result<()> {
     super::output::checked("--strength", args.strength, 0.0..=MAX_STRENGTH)?;
-    super::output::ensure_extension("--out", &args.out, "png", "a PNG")?;
     super::output::ensure_not_an_input(&args.out, &[&args.height])?;
+    super::output::writable_target(&args.out)?;
+    super::output::ensure_extension("--out", &args.out, "png", "a PNG")?;
     let image = decode_image(&args.height)
         .with_context(|| format!("reading height map {}", args.height.display()))?;
     if image.color().has_color() {

@@ -22,7 +22,9 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',')]
     pub steps: Option<Vec<u32>>,
     /// Elevations in degrees above the face [default: 90,60,45,30,15,5; --quick: 90,45].
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    // A list starting with a minus is still this flag's value (`--elevations -90,0,90`); each
+    // number is then checked against the range.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub elevations: Option<Vec<f32>>,
     /// Height maps, comma-separated; append `:depth` for depth maps (white = deep).
     /// Default: the bundled rock height map.

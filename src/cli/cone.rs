@@ -36,8 +36,9 @@ pub fn run(args: &BakeConeArgs) -> anyhow::Result<()> {
         "--scale must be a finite number greater than 0, not {}",
         args.scale
     );
-    super::output::ensure_extension("--out", &args.out, "png", "a 16-bit PNG")?;
     super::output::ensure_not_an_input(&args.out, &[&args.height])?;
+    super::output::writable_target(&args.out)?;
+    super::output::ensure_extension("--out", &args.out, "png", "a 16-bit PNG")?;
     let image = decode_image(&args.height)
         .with_context(|| format!("reading height map {}", args.height.display()))?;
     if image.color().has_color() {

@@ -144,6 +144,9 @@ fn validate(args: &ProbeArgs) -> anyhow::Result<()> {
     if let Some(distance) = args.distance {
         output::checked("--distance", distance, 1e-3..=1e6)?;
     }
+    // Above the face from 0° (grazing) to 90° (straight down); below it down to −90° (the
+    // back-facing views the grazing tests take).
+    output::checked("--elevation", args.elevation, -90.0..=90.0)?;
     for (name, value, max) in [
         (
             "--cone-steps",

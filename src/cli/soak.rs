@@ -135,19 +135,7 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
     } else {
         args.methods.clone()
     };
-    // The growth is measured between the end of the warm-up and the last frame: a warm-up
-    // that takes every frame would pass having measured nothing.
-    if let Some(warmup) = args.warmup {
-        anyhow::ensure!(
-            warmup < args.frames,
-            "--warmup {warmup} must be fewer than --frames {}: the frames after the warm-up are what is measured",
-            args.frames
-        );
-    }
-    let warmup = args
-        .warmup
-        .unwrap_or(args.switch_every * methods.len() as u64)
-        .min(args.frames.saturating_sub(1));
+    let warmup = warmup_frames(args, methods.len())?;
     let gpu = GpuContext::headless()?;
     let adapter = gpu.adapter_description();
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
@@ -278,4 +266,21 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
         }
     );
     Ok(())
+}
+
+/// The warm-up's frames: as asked, else one switch of every method, and always fewer than the
+/// frames (the growth is measured between the end of the warm-up and the last frame: a warm-up
+/// that takes every frame would pass having measured nothing).
+fn warmup_frames(args: &SoakArgs, methods: usize) -> anyhow::Result<u64> {
+    if let Some(warmup) = args.warmup {
+        anyhow::ensure!(
+            warmup < args.frames,
+            "--warmup {warmup} must be fewer than --frames {}: the frames after the warm-up are what is measured",
+            args.frames
+        );
+    }
+    Ok(args
+        .warmup
+        .unwrap_or(args.switch_every * methods as u64)
+        .min(args.frames.saturating_sub(1)))
 }

@@ -215,3 +215,32 @@ fn bakes_name_their_format_and_a_soak_must_measure_something() {
     soak.args(["soak", "--warmup", "1000", "--frames", "10"]);
     refused(soak, &["--warmup 1000", "--frames 10"]);
 }
+
+#[test]
+fn negative_numbers_after_a_flag_are_values_and_ranges_are_checked() {
+    let dir = scratch("outputs-numbers");
+    let height = probe_input(&dir);
+    let mut bench = relief();
+    bench
+        .args(["bench", "--quick", "--elevations", "-90,0,90", "--heights"])
+        .arg(&height)
+        .arg("--out")
+        .arg(dir.join("b"));
+    // Parsed as numbers (not "unexpected argument '-9'"), then refused by the range.
+    refused(bench, &["-90"]);
+    let mut far = relief();
+    far.args([
+        "probe",
+        "--method",
+        "occlusion",
+        "--scale",
+        "0.04",
+        "--elevation",
+        "1000",
+    ])
+    .arg("--height")
+    .arg(&height)
+    .arg("--out")
+    .arg(dir.join("p.exr"));
+    refused(far, &["--elevation", "-90 to 90", "1000"]);
+}
