@@ -207,13 +207,16 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Warnings by default, relief's one-line notices about what it generates or measures, and not
+/// the GL backend's EGL probe, which reports an error on every machine without a GL driver while
+/// the Vulkan adapter serves (a GL failure that matters surfaces as relief's own "no adapter"
+/// error; `RUST_LOG=wgpu_hal=warn` shows the probe's).
+const DEFAULT_LOG: &str =
+    "warn,relief_app::device_table=info,relief_app::assets=info,wgpu_hal::gles::egl=off";
+
 fn main() -> anyhow::Result<()> {
     relief::cli::runtime::ensure_private_runtime_dir();
-    env_logger::Builder::from_env(
-        env_logger::Env::default()
-            .default_filter_or("warn,relief_app::device_table=info,relief_app::assets=info"),
-    )
-    .init();
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(DEFAULT_LOG)).init();
     let args = Args::parse();
     if args.headless {
         return run_headless(&args);

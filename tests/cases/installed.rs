@@ -91,7 +91,7 @@ impl Install {
             "{args:?} names the build checkout: {text}"
         );
         assert!(
-            !text.contains("XDG_RUNTIME_DIR"),
+            !text.contains("XDG_RUNTIME_DIR") && !text.contains("eglInitialize"),
             "{args:?} prints loader noise: {text}"
         );
         text
