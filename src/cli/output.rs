@@ -43,34 +43,6 @@ fn same_identity(_: &std::fs::Metadata, _: &std::fs::Metadata) -> bool {
     false
 }
 
-/// What a file that is not a regular file is, in words (`None` for a regular file).
-fn kind_of(meta: &std::fs::Metadata) -> Option<&'static str> {
-    let kind = meta.file_type();
-    if kind.is_file() {
-        return None;
-    }
-    if kind.is_dir() {
-        return Some("a directory");
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt as _;
-        if kind.is_char_device() {
-            return Some("a character device");
-        }
-        if kind.is_block_device() {
-            return Some("a block device");
-        }
-        if kind.is_fifo() {
-            return Some("a FIFO");
-        }
-        if kind.is_socket() {
-            return Some("a socket");
-        }
-    }
-    Some("not a regular file")
-}
-
 /// The file a write to `path` may replace: `path` itself where nothing or a regular file is
 /// there; through a symlink, the regular file it leads to. Anything else is refused, naming what
 /// is there.
@@ -83,7 +55,7 @@ pub fn writable_target(path: &Path) -> anyhow::Result<std::path::PathBuf> {
         }
     };
     if !meta.file_type().is_symlink() {
-        return match kind_of(&meta) {
+        return match relief_fs::kind_of(meta.file_type()) {
             None => Ok(path.to_owned()),
             Some(kind) => anyhow::bail!("refusing to write {}: it is {kind}", path.display()),
         };
@@ -96,7 +68,7 @@ pub fn writable_target(path: &Path) -> anyhow::Result<std::path::PathBuf> {
     })?;
     let target_meta =
         std::fs::metadata(&target).with_context(|| format!("cannot write {}", path.display()))?;
-    match kind_of(&target_meta) {
+    match relief_fs::kind_of(target_meta.file_type()) {
         None => Ok(target),
         Some(kind) => anyhow::bail!(
             "refusing to write {}: it is a symlink to {}, which is {kind}",

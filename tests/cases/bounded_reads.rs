@@ -42,17 +42,11 @@ fn both_refuse(dir: &Path, file: &Path, what: &str) {
 fn a_scene_that_is_a_fifo_or_a_device_is_refused_at_once_by_what_it_is() {
     let dir = scratch("bounded-scene");
     let fifo = dir.join("pipe.toml");
-    assert!(
-        Command::new("mkfifo")
-            .arg(&fifo)
-            .status()
-            .expect("mkfifo")
-            .success()
-    );
+    super::support::mkfifo(&fifo);
     both_refuse(&dir, &fifo, "a FIFO");
     let zero = dir.join("zero.toml");
     std::os::unix::fs::symlink("/dev/zero", &zero).expect("a link");
-    both_refuse(&dir, &zero, "a device");
+    both_refuse(&dir, &zero, "a character device");
     let folder = dir.join("folder.toml");
     std::fs::create_dir_all(&folder).expect("a folder");
     both_refuse(&dir, &folder, "a directory");
@@ -63,13 +57,7 @@ fn a_scene_that_is_a_fifo_or_a_device_is_refused_at_once_by_what_it_is() {
 fn a_scenes_obj_or_table_that_exists_is_never_not_found() {
     let dir = scratch("bounded-scene-parts");
     let fifo = dir.join("mesh.obj");
-    assert!(
-        Command::new("mkfifo")
-            .arg(&fifo)
-            .status()
-            .expect("mkfifo")
-            .success()
-    );
+    super::support::mkfifo(&fifo);
     std::os::unix::fs::symlink("loop_b.obj", dir.join("loop_a.obj")).expect("a link");
     std::os::unix::fs::symlink("loop_a.obj", dir.join("loop_b.obj")).expect("a link");
     std::os::unix::fs::symlink("gone.obj", dir.join("dangling.obj")).expect("a link");

@@ -300,7 +300,7 @@ fn special_and_oversized_files_are_refused_before_reading() {
     assert!(made, "mkfifo is part of coreutils");
     for (path, kind) in [
         (fifo.as_path(), "a FIFO"),
-        (std::path::Path::new("/dev/zero"), "a device"),
+        (std::path::Path::new("/dev/zero"), "a character device"),
         (dir.as_path(), "a directory"),
     ] {
         let mut command = Command::new(env!("CARGO_BIN_EXE_relief"));

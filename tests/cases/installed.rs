@@ -44,15 +44,9 @@ fn install(name: &str) -> Install {
     let built = PathBuf::from(env!("CARGO_BIN_EXE_relief"));
     let relief = bin.join("relief");
     std::fs::copy(&built, &relief).expect("copy relief");
-    // Examples are built beside the test binaries: target/<profile>/examples.
-    let examples = std::env::current_exe()
-        .expect("the test binary")
-        .parent()
-        .and_then(Path::parent)
-        .map(|profile| profile.join("examples").join("cube"))
-        .expect("target/<profile>");
     let cube = bin.join("cube");
-    std::fs::copy(&examples, &cube).expect("copy the cube example (cargo test builds it)");
+    std::fs::copy(super::window::example_binary(), &cube)
+        .expect("copy the cube example (cargo test builds it)");
     Install {
         home,
         work,

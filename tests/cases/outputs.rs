@@ -65,11 +65,7 @@ fn devices_fifos_and_colliding_outputs_are_refused_and_left_alone() {
     assert!(null.file_type().is_char_device());
     // A FIFO (reading it would block forever; writing it must not be tried).
     let fifo = dir.join("pipe.exr");
-    let made = Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .expect("mkfifo runs");
-    assert!(made.success());
+    super::support::mkfifo(&fifo);
     refused(probe(&height, &fifo), &["pipe.exr", "a FIFO"]);
     assert!(
         std::fs::symlink_metadata(&fifo)

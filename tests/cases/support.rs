@@ -408,3 +408,13 @@ pub fn repo_assets() -> DemoAssets {
         dir: std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/assets")),
     }
 }
+
+/// Makes a FIFO at `path` (reading one blocks until a writer comes: the inputs that once hung).
+#[cfg(unix)]
+pub fn mkfifo(path: &std::path::Path) {
+    let made = std::process::Command::new("mkfifo")
+        .arg(path)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success(), "mkfifo {}", path.display());
+}

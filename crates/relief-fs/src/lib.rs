@@ -67,7 +67,7 @@ pub enum ReadError {
     NotRegular {
         /// The path.
         path: PathBuf,
-        /// What it is: "a directory", "a FIFO", "a device", "a socket".
+        /// What it is: "a directory", "a FIFO", "a character device", "a socket" ([`kind_of`]).
         kind: &'static str,
     },
     /// The file is larger than the limit for its kind.
@@ -144,7 +144,10 @@ fn metadata_error(path: &Path, source: std::io::Error) -> ReadError {
     }
 }
 
-fn kind_of(file_type: std::fs::FileType) -> Option<&'static str> {
+/// What a file that is not a regular file is, in words ("a directory", "a FIFO", "a character
+/// device", …); `None` for a regular file. The command line's output checks name what they
+/// refuse with the same words.
+pub fn kind_of(file_type: std::fs::FileType) -> Option<&'static str> {
     if file_type.is_file() {
         return None;
     }
@@ -160,8 +163,11 @@ fn kind_of(file_type: std::fs::FileType) -> Option<&'static str> {
         if file_type.is_socket() {
             return Some("a socket");
         }
-        if file_type.is_block_device() || file_type.is_char_device() {
-            return Some("a device");
+        if file_type.is_char_device() {
+            return Some("a character device");
+        }
+        if file_type.is_block_device() {
+            return Some("a block device");
         }
     }
     Some("not a file")
@@ -237,7 +243,7 @@ mod tests {
         assert!(
             error
                 .to_string()
-                .contains("/dev/zero: not a regular file (it is a device)"),
+                .contains("/dev/zero: not a regular file (it is a character device)"),
             "{error}"
         );
         let fifo = dir.path().join("fifo");

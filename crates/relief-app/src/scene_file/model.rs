@@ -15,14 +15,15 @@ where
     D: Deserializer<'de>,
     T: Deserialize<'de>,
 {
-    let items: Vec<T> = Vec::deserialize(deserializer)?;
+    to_array(Vec::deserialize(deserializer)?)
+}
+
+/// `items` as an array of exactly `N`, or the error that says how many there were.
+fn to_array<E: serde::de::Error, T, const N: usize>(items: Vec<T>) -> Result<[T; N], E> {
     let found = items.len();
-    items.try_into().map_err(|_| {
-        serde::de::Error::invalid_length(
-            found,
-            &format!("an array of exactly {N} numbers").as_str(),
-        )
-    })
+    items
+        .try_into()
+        .map_err(|_| E::invalid_length(found, &format!("an array of exactly {N} numbers").as_str()))
 }
 
 /// [`exact`] for an optional key.
@@ -43,14 +44,7 @@ where
 {
     let spanned: Spanned<Vec<f32>> = Spanned::deserialize(deserializer)?;
     let span = spanned.span();
-    let items = spanned.into_inner();
-    let found = items.len();
-    let array: [f32; N] = items.try_into().map_err(|_| {
-        serde::de::Error::invalid_length(
-            found,
-            &format!("an array of exactly {N} numbers").as_str(),
-        )
-    })?;
+    let array: [f32; N] = to_array(spanned.into_inner())?;
     Ok(Some(Spanned::new(span, array)))
 }
 
