@@ -15,8 +15,10 @@ use std::path::{Path, PathBuf};
 /// What kind of file is read, which sets its size limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Limit {
-    /// An OBJ mesh.
+    /// A mesh file: OBJ, glTF (`.gltf`) or binary glTF (`.glb`).
     Mesh,
+    /// A glTF file's external binary buffer (`.bin`).
+    Buffer,
     /// An MTL material library.
     MaterialLibrary,
     /// An image (albedo, normal or height map).
@@ -35,6 +37,7 @@ impl Limit {
         const MIB: u64 = 1 << 20;
         match self {
             Self::Mesh => 2048 * MIB,
+            Self::Buffer => 2048 * MIB,
             Self::MaterialLibrary => 64 * MIB,
             Self::Image => 1024 * MIB,
             Self::Config => MIB,

@@ -64,4 +64,63 @@ pub enum MeshError {
         /// The number of vertices that was needed.
         count: usize,
     },
+    /// A glTF file, or its GLB container, does not parse or validate.
+    #[error("{}: not a valid glTF file: {message}", path.display())]
+    GltfSyntax {
+        /// The file.
+        path: PathBuf,
+        /// What the parser or the check said.
+        message: String,
+    },
+    /// Part of a glTF file's data is inconsistent: an accessor that reaches past its buffer, a
+    /// component type an attribute cannot have, an index past the vertices.
+    #[error("{}: {what}: {problem}", path.display())]
+    GltfData {
+        /// The file.
+        path: PathBuf,
+        /// What is at fault ("accessor 3 (POSITION of mesh 'box', primitive 0)").
+        what: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A glTF buffer or image URI that is refused or whose file cannot be read.
+    #[error("{}: {what} \"{uri}\": {problem}", path.display())]
+    GltfUri {
+        /// The glTF file.
+        path: PathBuf,
+        /// Which buffer or image ("buffer 0").
+        what: String,
+        /// The URI as written (a `data:` URI is shortened).
+        uri: String,
+        /// Why it was refused or not read.
+        problem: String,
+    },
+    /// A glTF material's `extras.relief` entry is malformed.
+    #[error("{}: material '{material}': extras.relief: {problem}", path.display())]
+    GltfMaterial {
+        /// The file.
+        path: PathBuf,
+        /// The material's name (or `#index` without one).
+        material: String,
+        /// What is wrong.
+        problem: String,
+    },
+    /// The meshes would need more vertices or triangles than relief loads (see
+    /// `docs/limits.md`); refused before allocating them.
+    #[error(
+        "{}: {what} brings the file to {count} {unit}, over the budget of {limit} {unit}",
+        path.display()
+    )]
+    OverBudget {
+        /// The file.
+        path: PathBuf,
+        /// What asked for them ("mesh 'x' (node 4)").
+        what: String,
+        /// How many it needs, with what came before.
+        count: u64,
+        /// The budget.
+        limit: u64,
+        /// "vertices" or "triangles".
+        unit: &'static str,
+    },
 }

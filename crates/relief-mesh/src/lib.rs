@@ -1,8 +1,10 @@
-//! relief-mesh turns Wavefront OBJ/MTL files (and a few procedural shapes) into indexed
-//! triangle meshes with complete tangent frames, on the CPU: it owns text normalisation,
-//! parsing through `tobj`, triangulation, normal and tangent generation (MikkTSpace or a fast
+//! relief-mesh turns Wavefront OBJ/MTL files, glTF 2.0 files (`.gltf`, `.glb`) and a few
+//! procedural shapes into indexed triangle meshes with complete tangent frames, on the CPU: it
+//! owns text normalisation, parsing through `tobj` and `gltf`, bounded reads of glTF buffers
+//! and accessors, triangulation, normal and tangent generation (MikkTSpace or a fast
 //! approximation, always followed by one fix-up pass), material descriptions with resolved
-//! texture paths, and a report of everything it dropped or repaired. It must never know
+//! texture paths (or a glTF file's embedded, still encoded images), and a report of everything
+//! it dropped or repaired. It must never know
 //! about wgpu, GPUs, texture pixels or shaders: its output is plain vertex/index data in one
 //! fixed convention (right-handed, Y up, UVs in texture space with the origin top-left,
 //! tangent along +u, `w` = bitangent sign with the bitangent pointing along OBJ +v).
@@ -10,6 +12,7 @@
 mod build;
 pub mod displace;
 mod error;
+mod gltf;
 mod load;
 mod mtl;
 mod report;
@@ -25,7 +28,8 @@ use std::path::Path;
 use serde::Serialize;
 
 pub use error::MeshError;
-pub use mtl::{MaterialDesc, TextureRef};
+pub use gltf::{GltfWriteOptions, MAX_TRIANGLES, MAX_VERTICES, glb_from_gltf};
+pub use mtl::{MaterialDesc, ReliefParams, TextureRef};
 pub use report::{MeshReport, MeshSummary, NormalSource};
 pub use tangents::{TangentMethod, TangentStats, generate_tangents};
 
@@ -196,17 +200,26 @@ pub fn load_obj_with_progress(
     options: &LoadOptions,
     progress: &mut dyn FnMut(LoadProgress),
 ) -> Result<ObjScene, MeshError> {
+    let bytes = read_mesh_file(path, progress)?;
+    load::load_bytes(&bytes, path, options, progress)
+}
+
+/// A mesh file's bytes, read as the [`LoadStage::Reading`] stage. Bounded: a FIFO, a device or
+/// a huge file is refused before anything is read.
+fn read_mesh_file(
+    path: &Path,
+    progress: &mut dyn FnMut(LoadProgress),
+) -> Result<Vec<u8>, MeshError> {
     progress(LoadProgress {
         stage: LoadStage::Reading,
         fraction: 0.0,
     });
-    // Bounded: a FIFO, a device or a huge file is refused before anything is read.
     let bytes = relief_fs::read(path, relief_fs::Limit::Mesh)?;
     progress(LoadProgress {
         stage: LoadStage::Reading,
         fraction: 1.0,
     });
-    load::load_bytes(&bytes, path, options, progress)
+    Ok(bytes)
 }
 
 /// Loads OBJ text. `path` is where the text notionally lives: it names the file in errors and
@@ -226,6 +239,46 @@ pub fn load_obj_from_bytes(
     options: &LoadOptions,
 ) -> Result<ObjScene, MeshError> {
     load::load_bytes(bytes, path, options, &mut |_| {})
+}
+
+/// Whether `path` names a glTF file (`.gltf` or `.glb`, any case) rather than an OBJ.
+pub fn is_gltf(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+}
+
+/// Loads a glTF 2.0 file (`.gltf` with external or `data:` buffers and images, or `.glb`):
+/// the meshes of its scene's nodes with their transforms baked into the vertices, its
+/// materials, and a report, as [`load_obj`] gives for an OBJ.
+pub fn load_gltf(path: &Path, options: &LoadOptions) -> Result<ObjScene, MeshError> {
+    let bytes = read_mesh_file(path, &mut |_| {})?;
+    gltf::load_bytes(&bytes, path, options, &mut |_| {})
+}
+
+/// [`load_gltf`] on bytes already read; `path` names the file in errors and its folder is
+/// where external buffers and images are looked up.
+pub fn load_gltf_from_bytes(
+    bytes: &[u8],
+    path: &Path,
+    options: &LoadOptions,
+) -> Result<ObjScene, MeshError> {
+    gltf::load_bytes(bytes, path, options, &mut |_| {})
+}
+
+/// Loads a mesh file by its extension: glTF for `.gltf` / `.glb` ([`is_gltf`]), OBJ otherwise,
+/// reporting progress as [`load_obj_with_progress`] does.
+pub fn load_mesh_file_with_progress(
+    path: &Path,
+    options: &LoadOptions,
+    progress: &mut dyn FnMut(LoadProgress),
+) -> Result<ObjScene, MeshError> {
+    let bytes = read_mesh_file(path, progress)?;
+    if is_gltf(path) {
+        gltf::load_bytes(&bytes, path, options, progress)
+    } else {
+        load::load_bytes(&bytes, path, options, progress)
+    }
 }
 
 #[cfg(test)]

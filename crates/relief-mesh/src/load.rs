@@ -98,13 +98,7 @@ pub(crate) fn load_bytes(
         ..MeshReport::default()
     };
     let meshes = finish_meshes(merged, path, options, &mut report, progress)?;
-    report.vertex_count = meshes.iter().map(|m| m.vertices.len()).sum();
-    report.triangle_count = meshes.iter().map(Mesh::triangle_count).sum();
-    report.bounds = meshes
-        .iter()
-        .map(Mesh::bounds)
-        .reduce(|a, b| a.union(&b))
-        .unwrap_or_default();
+    report.count(&meshes);
     report.triangulation_fallbacks = bst.fan_fallbacks;
     report.capped_polygons = bst.capped_polygons;
     report.degenerate_polygons = bst.degenerate_polygons;
@@ -272,6 +266,7 @@ fn finish_meshes(
             has_tangents: mesh.has_tangents,
             has_colors: mesh.colors.is_some(),
             normals,
+            tangents_from_file: false,
         });
         meshes.push(mesh);
     }

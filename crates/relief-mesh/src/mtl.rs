@@ -22,6 +22,42 @@ pub struct TextureRef {
     /// specification, though many exporters write normal maps there, so whoever loads it decides
     /// by the file's content.
     pub from_bump: bool,
+    /// How much the normal map's x and y are scaled before renormalising: glTF's
+    /// `normalTexture.scale`; 1 for MTL maps.
+    pub normal_scale: f32,
+    /// The encoded image when the file embeds it (a `data:` URI or a GLB buffer view); `path`
+    /// then only names it (`scene.glb#image0`) and is never opened. Decoding is the material
+    /// crate's business, so the bytes stay encoded here.
+    #[serde(skip)]
+    pub embedded: Option<std::sync::Arc<[u8]>>,
+}
+
+impl TextureRef {
+    /// A texture file at `path`, looked up now.
+    pub fn file(path: PathBuf, bump_multiplier: f32, from_bump: bool) -> Self {
+        let exists = path.is_file();
+        TextureRef {
+            path,
+            exists,
+            bump_multiplier,
+            from_bump,
+            normal_scale: 1.0,
+            embedded: None,
+        }
+    }
+}
+
+/// Relief-mapping parameters a mesh file sets for one material (glTF `extras.relief`; MTL has
+/// none). Each is `None` when the file leaves it to the settings.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct ReliefParams {
+    /// Relief depth `s`.
+    pub scale: Option<f32>,
+    /// Bias `b`.
+    pub bias: Option<f32>,
+    /// The shading method's name, as the file spells it; the app checks it against the
+    /// methods it knows.
+    pub method: Option<String>,
 }
 
 /// The parts of an MTL material relief uses.
@@ -38,8 +74,10 @@ pub struct MaterialDesc {
     /// `norm`, else `map_Bump` / `bump` (then [`TextureRef::from_bump`] is set: the file may hold
     /// a height map).
     pub normal_map: Option<TextureRef>,
-    /// `disp` / `map_disp`.
+    /// `disp` / `map_disp` (glTF: `extras.relief.height`).
     pub height_map: Option<TextureRef>,
+    /// The file's own relief parameters for this material.
+    pub relief: ReliefParams,
 }
 
 /// Options that take exactly this many arguments.
@@ -184,14 +222,7 @@ fn texture(dir: &Path, spec: Option<&str>, from_bump: bool) -> Option<TextureRef
     if name.is_empty() {
         return None;
     }
-    let path = dir.join(&name);
-    let exists = path.is_file();
-    Some(TextureRef {
-        path,
-        exists,
-        bump_multiplier: bm,
-        from_bump,
-    })
+    Some(TextureRef::file(dir.join(&name), bm, from_bump))
 }
 
 /// Converts `tobj`'s materials, resolving textures relative to the MTL each came from.
@@ -223,6 +254,7 @@ pub(crate) fn convert(mats: &[tobj::Material], log: &MtlLog, base_dir: &Path) ->
                 albedo_map: texture(dir, m.diffuse_texture.as_deref(), false),
                 normal_map: texture(dir, normal, from_bump),
                 height_map: texture(dir, height, false),
+                relief: ReliefParams::default(),
             }
         })
         .collect()

@@ -37,6 +37,8 @@ pub struct MeshSummary {
     pub has_colors: bool,
     /// Where the normals came from.
     pub normals: NormalSource,
+    /// Whether the tangents are the file's own (glTF `TANGENT`) rather than generated.
+    pub tangents_from_file: bool,
 }
 
 /// Everything `load_obj` noticed. `Display` gives a human-readable text, `Serialize` JSON.
@@ -87,6 +89,17 @@ pub struct MeshReport {
 }
 
 impl MeshReport {
+    /// Sets the vertex and triangle totals and the bounds from the finished meshes.
+    pub(crate) fn count(&mut self, meshes: &[crate::Mesh]) {
+        self.vertex_count = meshes.iter().map(|m| m.vertices.len()).sum();
+        self.triangle_count = meshes.iter().map(crate::Mesh::triangle_count).sum();
+        self.bounds = meshes
+            .iter()
+            .map(crate::Mesh::bounds)
+            .reduce(|a, b| a.union(&b))
+            .unwrap_or_default();
+    }
+
     /// Total faces dropped.
     pub fn faces_dropped_total(&self) -> usize {
         self.faces_dropped.values().sum()
@@ -135,7 +148,11 @@ impl fmt::Display for MeshReport {
                 } else {
                     "no (flat shading only)"
                 },
-                if m.has_tangents { "yes" } else { "no" },
+                match (m.has_tangents, m.tangents_from_file) {
+                    (true, true) => "from the file",
+                    (true, false) => "yes",
+                    (false, _) => "no",
+                },
                 if m.has_colors { "yes" } else { "no" },
                 m.normals
             )?;
