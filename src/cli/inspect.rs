@@ -5,21 +5,22 @@ use clap::Args;
 /// Arguments of `relief inspect`.
 #[derive(Args)]
 pub struct InspectArgs {
-    /// The OBJ file to load.
+    /// The mesh file to load: OBJ (`.obj`) or glTF (`.gltf`, `.glb`).
     pub file: std::path::PathBuf,
     /// Print the report as JSON instead of text.
     #[arg(long)]
     pub json: bool,
 }
 
-/// Runs `relief inspect`: loads the OBJ (with MikkTSpace tangents) and prints its report.
+/// Runs `relief inspect`: loads the mesh file (with MikkTSpace tangents where it has none) and
+/// prints its report.
 pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
     let bar = super::progress::LoadBar::new();
     let name = args.file.file_name().map_or_else(
         || args.file.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
-    let scene = relief_mesh::load_obj_with_progress(
+    let scene = relief_mesh::load_mesh_file_with_progress(
         &args.file,
         &relief_mesh::LoadOptions::default(),
         &mut |p| {

@@ -15,7 +15,8 @@ use relief_render::{FrameTarget, GpuContext, OFFSCREEN_FORMAT, OffscreenTarget};
 /// Arguments of `relief plan`.
 #[derive(Args)]
 pub struct PlanArgs {
-    /// A scene file (`.toml`, docs/scenes.md) or an OBJ file (default: the bundled rock cube).
+    /// A scene file (`.toml`, docs/scenes.md), an OBJ or a glTF file (default: the bundled rock
+    /// cube).
     pub input: Option<PathBuf>,
     /// An OBJ file (the older spelling of the positional argument).
     #[arg(long, conflicts_with = "input")]

@@ -38,7 +38,8 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let is_obj = args
         .input
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"))
+        || relief_mesh::is_gltf(&args.input);
     // Check the input before starting the GPU: a typo should not cost an adapter start-up.
     let scene = if is_obj {
         None

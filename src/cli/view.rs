@@ -1,4 +1,4 @@
-//! `relief view`: a scene file or an OBJ in the window (orbit camera, the overlay, the method
+//! `relief view`: a scene file, an OBJ or a glTF file in the window (orbit camera, the overlay, the method
 //! keys), the interactive side of `relief render`.
 
 use std::path::PathBuf;
@@ -10,7 +10,7 @@ use relief_render::path_choice::PathRequest;
 /// Arguments of `relief view`.
 #[derive(Args)]
 pub struct ViewArgs {
-    /// A scene file (`.toml`, see docs/scenes.md) or an OBJ file.
+    /// A scene file (`.toml`, see docs/scenes.md), an OBJ or a glTF file (`.gltf`, `.glb`).
     pub file: PathBuf,
     /// Initial window size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1024x720", value_parser = super::parse_size)]
@@ -28,7 +28,7 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
     // Check the file before a window opens, so a typo is an error, not an empty window.
     anyhow::ensure!(
         args.file.is_file(),
-        "{} is not a file (a scene .toml or an OBJ)",
+        "{} is not a file (a scene .toml, an OBJ or a glTF file)",
         args.file.display()
     );
     let options = WindowOptions {

@@ -14,7 +14,7 @@ use crate::AppError;
 pub enum Opened {
     /// A scene file.
     Scene(SceneReport),
-    /// An OBJ file.
+    /// A mesh file (OBJ or glTF).
     Obj(Box<MeshReport>),
 }
 
@@ -23,13 +23,14 @@ pub enum Opened {
 pub enum FileKind {
     /// `.toml`: a scene file (`docs/scenes.md`).
     Scene,
-    /// `.obj`: an OBJ file with its MTL materials.
+    /// A mesh file: `.obj` (with its MTL materials), `.gltf` or `.glb` (glTF 2.0).
     Obj,
 }
 
 impl FileKind {
     /// What the error for any other file says is accepted.
-    pub const ACCEPTED: &'static str = "a scene file (.toml) or an OBJ file (.obj)";
+    pub const ACCEPTED: &'static str =
+        "a scene file (.toml), an OBJ file (.obj) or a glTF file (.gltf, .glb)";
 
     /// The kind of `path` by its extension (any case), or an error naming the file and what is
     /// accepted.
@@ -40,7 +41,7 @@ impl FileKind {
             .map(str::to_ascii_lowercase);
         match extension.as_deref() {
             Some("toml") => Ok(Self::Scene),
-            Some("obj") => Ok(Self::Obj),
+            Some("obj" | "gltf" | "glb") => Ok(Self::Obj),
             _ => Err(AppError::Unsupported {
                 path: path.to_owned(),
                 accepted: Self::ACCEPTED,
@@ -49,7 +50,8 @@ impl FileKind {
     }
 }
 
-/// Every file an OBJ load read or looked for: the OBJ, its MTL libraries and their textures.
+/// Every file a mesh load read or looked for: the OBJ or glTF file, its MTL libraries and their
+/// textures (not the images a glTF file embeds: they have no file of their own).
 pub(crate) fn obj_files(report: &MeshReport) -> Vec<PathBuf> {
     let mut files = vec![report.file.clone()];
     files.extend(report.mtl_files.iter().cloned());
@@ -61,6 +63,7 @@ pub(crate) fn obj_files(report: &MeshReport) -> Vec<PathBuf> {
         ]
         .into_iter()
         .flatten()
+        .filter(|texture| texture.embedded.is_none())
         {
             files.push(texture.path.clone());
         }

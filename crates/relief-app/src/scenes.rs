@@ -1,11 +1,13 @@
-//! Building worlds: the tutorial's rock cube, and scenes loaded from OBJ files.
+//! Building worlds: the tutorial's rock cube, and scenes loaded from mesh files (OBJ or glTF).
 
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use hecs::World;
-use relief_material::{HeightConvention, Material, ParallaxParams, TextureSlot, TextureSource};
-use relief_mesh::{LoadOptions, MaterialDesc, Mesh, MeshReport, shapes};
+use relief_material::{
+    HeightConvention, Material, ParallaxParams, ShadingMethod, TextureSlot, TextureSource,
+};
+use relief_mesh::{LoadOptions, MaterialDesc, Mesh, MeshError, MeshReport, shapes};
 use relief_render::{GpuContext, MaterialId, Renderer, Specular};
 
 use crate::AppError;
@@ -259,7 +261,7 @@ pub(crate) fn spawn_prepared_obj(
     settings: &Settings,
 ) -> (Vec<MaterialId>, MeshReport) {
     let uploaded = upload_obj(renderer, gpu, prepared, settings.parallax);
-    for &(mesh, material, submesh) in &uploaded.parts {
+    for &(mesh, material, submesh, method) in &uploaded.parts {
         world.spawn((
             Transform::default(),
             Renderable {
@@ -267,7 +269,7 @@ pub(crate) fn spawn_prepared_obj(
                 material,
                 submesh,
             },
-            Shading(settings.method),
+            Shading(method.unwrap_or(settings.method)),
         ));
     }
     spawn_camera_and_light(
@@ -285,8 +287,8 @@ pub(crate) fn spawn_prepared_obj(
 #[derive(Clone, Debug)]
 pub struct PreparedObj {
     meshes: Vec<Mesh>,
-    /// One per MTL material, in the order the meshes' submeshes index them.
-    materials: Vec<(relief_material::MaterialTextures, Specular)>,
+    /// One per material, in the order the meshes' submeshes index them.
+    materials: Vec<PreparedMaterial>,
     report: MeshReport,
     centre: Vec3,
     radius: f32,
@@ -304,16 +306,37 @@ impl PreparedObj {
     }
 }
 
+/// One material of a mesh file, decoded: its textures, highlight, and the relief parameters
+/// the file sets for it (glTF `extras.relief`).
+#[derive(Clone, Debug)]
+struct PreparedMaterial {
+    textures: relief_material::MaterialTextures,
+    specular: Specular,
+    scale: Option<f32>,
+    bias: Option<f32>,
+    method: Option<ShadingMethod>,
+}
+
 /// Where [`PreparedObj`] went in the renderer.
 pub(crate) struct UploadedObj {
-    /// (mesh, material, submesh) of each entity to draw.
-    pub parts: Vec<(relief_render::MeshId, MaterialId, Option<usize>)>,
+    /// (mesh, material, submesh) of each entity to draw, with the method its material's file
+    /// asks for.
+    pub parts: Vec<ObjDraw>,
     /// The materials, the default one last.
     pub materials: Vec<MaterialId>,
     pub report: MeshReport,
     pub centre: Vec3,
     pub radius: f32,
 }
+
+/// One entity an uploaded mesh file draws: (mesh, material, submesh), and the method the file
+/// sets for the material (`None`: the settings' or the scene's).
+pub(crate) type ObjDraw = (
+    relief_render::MeshId,
+    MaterialId,
+    Option<usize>,
+    Option<ShadingMethod>,
+);
 
 /// How much of an OBJ's progress span the mesh loader gets; its materials' textures get the rest.
 const MESH_SHARE: f32 = 0.85;
@@ -330,7 +353,7 @@ pub fn prepare_obj(
 ) -> Result<PreparedObj, AppError> {
     progress.check()?;
     let mut scene = progress.within(0.0, MESH_SHARE, |sink| {
-        relief_mesh::load_obj_with_progress(path, &LoadOptions::default(), &mut |p| {
+        relief_mesh::load_mesh_file_with_progress(path, &LoadOptions::default(), &mut |p| {
             let (lo, hi) = mesh_stage_span(p.stage);
             sink.report(
                 path,
@@ -361,7 +384,13 @@ pub fn prepare_obj(
             exponent: desc.shininess.max(1.0),
             ..Specular::default()
         };
-        materials.push((textures, specular));
+        materials.push(PreparedMaterial {
+            textures,
+            specular,
+            scale: desc.relief.scale,
+            bias: desc.relief.bias,
+            method: file_method(path, desc)?,
+        });
     }
     let mut bounds_min = Vec3::splat(f32::INFINITY);
     let mut bounds_max = Vec3::splat(f32::NEG_INFINITY);
@@ -404,11 +433,17 @@ pub(crate) fn upload_obj(
     prepared: PreparedObj,
     parallax: ParallaxParams,
 ) -> UploadedObj {
+    let methods: Vec<Option<ShadingMethod>> = prepared.materials.iter().map(|m| m.method).collect();
     let mut materials: Vec<MaterialId> = prepared
         .materials
         .into_iter()
-        .map(|(textures, specular)| {
-            renderer.add_material_textures(gpu, textures, parallax, specular)
+        .map(|m| {
+            let own = ParallaxParams {
+                scale: m.scale.unwrap_or(parallax.scale),
+                bias: m.bias.or(parallax.bias),
+                ..parallax
+            };
+            renderer.add_material_textures(gpu, m.textures, own, m.specular)
         })
         .collect();
     let fallback = renderer.add_material_textures(
@@ -426,7 +461,10 @@ pub(crate) fn upload_obj(
                 .material
                 .and_then(|m| materials.get(m).copied())
                 .unwrap_or(fallback);
-            parts.push((mesh_id, material, Some(index)));
+            let method = submesh
+                .material
+                .and_then(|m| methods.get(m).copied().flatten());
+            parts.push((mesh_id, material, Some(index), method));
         }
     }
     UploadedObj {
@@ -453,17 +491,17 @@ pub(crate) fn upload_obj(
 ///
 /// Each map is loaded on its own: a corrupt or missing normal, bump or height map costs that map
 /// (its shading methods degrade), never the albedo; a corrupt albedo costs only the albedo.
-pub fn obj_material_textures(
-    desc: &MaterialDesc,
+pub fn obj_material_textures<'d>(
+    desc: &'d MaterialDesc,
     parallax: ParallaxParams,
     cache: &mut relief_material::TextureCache,
 ) -> (relief_material::MaterialTextures, Vec<String>) {
     use relief_material::texture::BumpMaps;
 
-    let existing = |texture: &Option<relief_mesh::TextureRef>| {
+    let existing = |texture: &'d Option<relief_mesh::TextureRef>| {
         texture.as_ref().and_then(|texture| {
             if texture.exists {
-                Some(texture.path.clone())
+                Some(texture)
             } else {
                 log::warn!(
                     "material '{}': texture {} is missing; leaving it out",
@@ -481,9 +519,8 @@ pub fn obj_material_textures(
         failed.push(message);
     };
     let albedo = existing(&desc.albedo_map)
-        .and_then(|path| {
-            cache
-                .load(TextureSlot::Albedo, &path, HeightConvention::Height)
+        .and_then(|texture| {
+            load_slot(cache, TextureSlot::Albedo, texture)
                 .map_err(|e| warn("albedo", &e))
                 .ok()
         })
@@ -491,23 +528,20 @@ pub fn obj_material_textures(
             TextureSource::Image(image) => relief_material::TextureImage::albedo_from_image(&image),
             _ => relief_material::TextureImage::neutral(TextureSlot::Albedo),
         });
-    let mut height = existing(&desc.height_map).and_then(|path| {
-        cache
-            .load(TextureSlot::Height, &path, HeightConvention::Height)
+    let mut height = existing(&desc.height_map).and_then(|texture| {
+        load_slot(cache, TextureSlot::Height, texture)
             .map_err(|e| warn("height map", &e))
             .ok()
-            .map(|image| (image, path))
+            .map(|image| (image, texture))
     });
     let from_bump = desc.normal_map.as_ref().is_some_and(|t| t.from_bump);
-    let normal = existing(&desc.normal_map).and_then(|path| {
+    let normal = existing(&desc.normal_map).and_then(|texture| {
         if !from_bump {
-            return cache
-                .load(TextureSlot::Normal, &path, HeightConvention::Height)
+            return load_slot(cache, TextureSlot::Normal, texture)
                 .map_err(|e| warn("normal map", &e))
                 .ok();
         }
-        let multiplier = desc.normal_map.as_ref().map_or(1.0, |t| t.bump_multiplier);
-        match cache.load_bump(&path, parallax.scale * multiplier) {
+        match cache.load_bump(&texture.path, parallax.scale * texture.bump_multiplier) {
             Ok(BumpMaps::Normal(normal)) => Some(normal),
             Ok(BumpMaps::Height {
                 height: bump,
@@ -515,7 +549,7 @@ pub fn obj_material_textures(
             }) => {
                 // `disp` is the explicit height map; the bump map only fills the slot without one.
                 if height.is_none() {
-                    height = Some((bump, path));
+                    height = Some((bump, texture));
                 }
                 Some(normal)
             }
@@ -530,11 +564,59 @@ pub fn obj_material_textures(
         desc.name.as_str(),
         [Some(albedo), normal, height],
     );
-    if let Some(path) = height_file {
+    if let Some(texture) = height_file.filter(|t| t.embedded.is_none()) {
         // Cone maps derive from the height file and are cached beside it.
-        textures = textures.with_height_file(path, HeightConvention::Height);
+        textures = textures.with_height_file(texture.path.clone(), HeightConvention::Height);
     }
     (textures, failed)
+}
+
+/// One map of a material for `slot`: a mesh file's embedded image decoded from its bytes, a
+/// glTF normal map with a `scale` decoded and scaled, any other file through `cache`.
+fn load_slot(
+    cache: &mut relief_material::TextureCache,
+    slot: TextureSlot,
+    texture: &relief_mesh::TextureRef,
+) -> Result<relief_material::TextureImage, relief_material::MaterialError> {
+    use relief_material::embedded::{decode_image_bytes, texture_for_slot};
+
+    let scale = if slot == TextureSlot::Normal {
+        texture.normal_scale
+    } else {
+        1.0
+    };
+    if let Some(bytes) = &texture.embedded {
+        let image = decode_image_bytes(&texture.path, bytes)?;
+        return texture_for_slot(slot, &image, scale, &texture.path);
+    }
+    if scale != 1.0 {
+        let image = relief_material::texture::decode_image(&texture.path)?;
+        return texture_for_slot(slot, &image, scale, &texture.path);
+    }
+    cache.load(slot, &texture.path, HeightConvention::Height)
+}
+
+/// The method a material's file asks for (glTF `extras.relief.method`), refused naming the file
+/// and the material when relief has no such method.
+fn file_method(path: &Path, desc: &MaterialDesc) -> Result<Option<ShadingMethod>, AppError> {
+    let Some(name) = &desc.relief.method else {
+        return Ok(None);
+    };
+    match ShadingMethod::from_id(name) {
+        Some(method) => Ok(Some(method)),
+        None => Err(AppError::Mesh(MeshError::GltfMaterial {
+            path: path.to_owned(),
+            material: desc.name.clone(),
+            problem: format!(
+                "method \"{name}\" is not a shading method (known: {})",
+                ShadingMethod::ALL
+                    .iter()
+                    .map(|m| m.id())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        })),
+    }
 }
 
 /// A 1×1 albedo of an MTL `Kd` colour, for materials without (a readable) `map_Kd`.

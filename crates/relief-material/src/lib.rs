@@ -16,6 +16,7 @@ pub mod bake;
 mod cache;
 pub mod cone;
 mod effects;
+pub mod embedded;
 mod error;
 mod height;
 pub mod material;

@@ -35,7 +35,7 @@ struct SceneUploads {
 /// One object's geometry on the GPU: (mesh, material, submesh) of each draw, the materials that
 /// take the object's overrides, and its local bounding sphere.
 struct ObjectParts {
-    draws: Vec<(MeshId, MaterialId, Option<usize>)>,
+    draws: Vec<crate::scenes::ObjDraw>,
     materials: Vec<MaterialId>,
     centre: Vec3,
     radius: f32,
@@ -277,7 +277,7 @@ impl App {
         // through the override step.
         let materials = if owned { vec![material] } else { Vec::new() };
         Ok(Some(ObjectParts {
-            draws: vec![(mesh, material, None)],
+            draws: vec![(mesh, material, None, None)],
             materials,
             centre,
             radius,
@@ -343,7 +343,11 @@ impl App {
                 transform.matrix().transform_point3(parts.centre),
                 parts.radius * max_scale,
             ));
-            for &(mesh, material, submesh) in &parts.draws {
+            for &(mesh, material, submesh, file_method) in &parts.draws {
+                // The scene's own method (or `auto`) wins over the one the mesh file asks for.
+                let chosen =
+                    object.overrides.method.is_none() && object.overrides.auto_budget_px.is_none();
+                let method = file_method.filter(|_| chosen).unwrap_or(method);
                 let entity = self.world.spawn((
                     transform,
                     Renderable {

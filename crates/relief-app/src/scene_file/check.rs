@@ -393,10 +393,11 @@ impl<'a> Checker<'a> {
         })
     }
 
-    /// Exactly one of `shape` (a known one) or `obj` (a file that exists).
+    /// Exactly one of `shape` (a known one), `obj` or `gltf` (a file that exists; `gltf` one
+    /// named `.gltf` or `.glb`).
     fn source(&self, index: usize, span: &Span, spec: &ObjectSpec) -> Result<Source, SceneError> {
-        match (&spec.shape, &spec.obj) {
-            (Some(shape), None) => {
+        match (&spec.shape, &spec.obj, &spec.gltf) {
+            (Some(shape), None, None) => {
                 if !SHAPES.contains(&shape.get_ref().as_str()) {
                     return Err(self.fail(
                         Some(shape.span()),
@@ -410,34 +411,56 @@ impl<'a> Checker<'a> {
                 }
                 Ok(Source::Shape(shape.get_ref().clone()))
             }
-            (None, Some(obj)) => {
-                let resolved = self.dir.join(obj.get_ref());
-                match relief_fs::check(&resolved, relief_fs::Limit::Mesh) {
-                    Ok(_) => Ok(Source::Obj(resolved)),
-                    Err(error) => Err(self.fail(
-                        Some(obj.span()),
-                        object_key(index, "obj"),
-                        if error.is_not_found() {
-                            format!(
-                                "OBJ file \"{}\" not found (looked for {})",
-                                obj.get_ref().display(),
-                                resolved.display()
-                            )
-                        } else {
-                            format!(
-                                "OBJ file \"{}\" ({}): {}",
-                                obj.get_ref().display(),
-                                resolved.display(),
-                                error.reason()
-                            )
-                        },
-                    )),
+            (None, Some(file), None) => self.mesh_file(index, file, "obj", "OBJ"),
+            (None, None, Some(file)) => {
+                if !relief_mesh::is_gltf(file.get_ref()) {
+                    return Err(self.fail(
+                        Some(file.span()),
+                        object_key(index, "gltf"),
+                        format!(
+                            "\"{}\" is not named .gltf or .glb",
+                            file.get_ref().display()
+                        ),
+                    ));
                 }
+                self.mesh_file(index, file, "gltf", "glTF")
             }
             _ => Err(self.fail(
                 Some(span.clone()),
                 Some(format!("objects[{index}]")),
-                "needs exactly one of `shape` or `obj`".into(),
+                "needs exactly one of `shape`, `obj` or `gltf`".into(),
+            )),
+        }
+    }
+
+    /// A mesh file named by an object's `key`, resolved beside the scene file and checked.
+    fn mesh_file(
+        &self,
+        index: usize,
+        file: &Spanned<PathBuf>,
+        key: &str,
+        kind: &str,
+    ) -> Result<Source, SceneError> {
+        let resolved = self.dir.join(file.get_ref());
+        match relief_fs::check(&resolved, relief_fs::Limit::Mesh) {
+            Ok(_) => Ok(Source::Obj(resolved)),
+            Err(error) => Err(self.fail(
+                Some(file.span()),
+                object_key(index, key),
+                if error.is_not_found() {
+                    format!(
+                        "{kind} file \"{}\" not found (looked for {})",
+                        file.get_ref().display(),
+                        resolved.display()
+                    )
+                } else {
+                    format!(
+                        "{kind} file \"{}\" ({}): {}",
+                        file.get_ref().display(),
+                        resolved.display(),
+                        error.reason()
+                    )
+                },
             )),
         }
     }

@@ -210,7 +210,7 @@ impl ScaleField {
     }
 }
 
-/// An object: a built-in shape or an OBJ file, placed, with optional material overrides and
+/// An object: a built-in shape, an OBJ file or a glTF file, placed, with optional material overrides and
 /// instancing.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -219,6 +219,8 @@ pub struct ObjectSpec {
     pub shape: Option<Spanned<String>>,
     /// An OBJ file relative to the scene file, drawn with its MTL materials.
     pub obj: Option<Spanned<PathBuf>>,
+    /// A glTF file (`.gltf` or `.glb`) relative to the scene file, drawn with its materials.
+    pub gltf: Option<Spanned<PathBuf>>,
     /// World position.
     #[serde(default, deserialize_with = "exact")]
     pub translation: [f32; 3],
