@@ -1,7 +1,8 @@
 //! The truth checked independently: the true-displacement reference (a displaced grid drawn by
-//! the GPU) against the f64 CPU ray cast of the bilinear surface (`relief::lab::probe::raycast`),
-//! per height map, elevation and grid density. Prints the Markdown table of `docs/methods.md`
-//! ("The reference against the ray cast").
+//! the GPU) and the exact tracer against the f64 CPU ray cast of the bilinear surface
+//! (`relief::lab::probe::raycast`), per height map, elevation and (for the reference) grid
+//! density. Prints the Markdown tables of `docs/methods.md` ("The reference against the ray
+//! cast", "The exact tracer against the ray cast").
 //!
 //! The two describe different surfaces on purpose: the ray cast intersects `z = s·h(u, v) + b`
 //! with `h` bilinear between texel centres, the surface every parallax method samples; the
@@ -9,18 +10,21 @@
 //! texel (a bilinear patch is a saddle, not two planes), the triangles cut the corner, and the
 //! disagreement is that, in texels of UV.
 //!
-//! `cargo run --release --example truth -- [--size 192] [--elevations 30,45,60,80]
-//! [--densities 1,2] [--heights FILE[:depth],...]`
+//! `cargo run --release --example truth -- [--methods reference,exact] [--size 192]
+//! [--elevations 30,45,60,80] [--densities 1,2] [--heights FILE[:depth],...]`
 
 use std::path::PathBuf;
 
 use clap::Parser;
-use relief::lab::probe::{ProbeMaterial, ProbeView, Prober, raycast_error};
+use relief::lab::probe::{ProbeMaterial, ProbeView, Prober, StepStats, raycast_error};
 use relief::material::{HeightConvention, HeightField, ShadingMethod, procedural};
 use relief::render::GpuContext;
 
 #[derive(Parser)]
 struct Args {
+    /// Methods to check, by id; grid densities apply to the reference only.
+    #[arg(long, value_delimiter = ',', default_value = "reference,exact")]
+    methods: Vec<String>,
     /// Probe image side in pixels.
     #[arg(long, default_value_t = 192)]
     size: u32,
@@ -61,8 +65,17 @@ fn main() -> anyhow::Result<()> {
     }
     let gpu = GpuContext::headless()?;
     println!("adapter: {}\n", gpu.adapter_description());
-    println!("| height map | elevation | grid density | pixels | median (texels) | p95 | max |");
-    println!("|---|---|---|---|---|---|---|");
+    let methods = args
+        .methods
+        .iter()
+        .map(|id| {
+            ShadingMethod::from_id(id).ok_or_else(|| anyhow::anyhow!("--methods: no method {id:?}"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    println!(
+        "| method | height map | elevation | grid density | pixels | median (texels) | p95 | max | mean steps |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
     let mut gpu = Some(gpu);
     for (name, field) in maps {
         // One adapter per map: the prober owns its context.
@@ -73,19 +86,38 @@ fn main() -> anyhow::Result<()> {
             None => GpuContext::headless()?,
         };
         let mut prober = Prober::new(context, material)?;
-        for &elevation in &args.elevations {
-            for &density in &args.densities {
-                let mut view = ProbeView::new(ShadingMethod::Reference, args.scale, elevation);
-                view.size = (args.size, args.size);
-                view.azimuth = 20.0;
-                view.params.grid_density = density;
-                let image = prober.probe(&view)?;
-                let error = raycast_error(&image, &heights, 2)
-                    .ok_or_else(|| anyhow::anyhow!("{name} at {elevation}°: no pixel hit"))?;
-                println!(
-                    "| {name} | {elevation}° | {density} | {} | {:.4} | {:.4} | {:.3} |",
-                    error.count, error.median, error.p95, error.max
-                );
+        for &method in &methods {
+            let densities = if method == ShadingMethod::Reference {
+                args.densities.clone()
+            } else {
+                vec![1.0]
+            };
+            for &elevation in &args.elevations {
+                for &density in &densities {
+                    let mut view = ProbeView::new(method, args.scale, elevation);
+                    view.size = (args.size, args.size);
+                    view.azimuth = 20.0;
+                    view.params.grid_density = density;
+                    let image = prober.probe(&view)?;
+                    let error = raycast_error(&image, &heights, 2).ok_or_else(|| {
+                        anyhow::anyhow!("{method} on {name} at {elevation}°: no pixel hit")
+                    })?;
+                    let steps = if method == ShadingMethod::Reference {
+                        "—".to_owned()
+                    } else {
+                        let steps = prober.steps(&view)?;
+                        StepStats::of(&steps).map_or("—".to_owned(), |s| format!("{:.1}", s.mean))
+                    };
+                    let density = if method == ShadingMethod::Reference {
+                        density.to_string()
+                    } else {
+                        "—".to_owned()
+                    };
+                    println!(
+                        "| {method} | {name} | {elevation}° | {density} | {} | {:.4} | {:.4} | {:.3} | {steps} |",
+                        error.count, error.median, error.p95, error.max
+                    );
+                }
             }
         }
     }

@@ -21,6 +21,8 @@
 @group(2) @binding(5) var<uniform> method: MethodParams;
 // Relaxed cone ratios (cone.wgsl), read with textureLoad only: R32Float is not filterable.
 @group(2) @binding(6) var cone_map: texture_2d<f32>;
+// The exact tracer's height pyramid (exact.wgsl): largest and smallest height per block of cells.
+@group(2) @binding(7) var height_pyramid: texture_2d<f32>;
 
 struct VertexOutput {
     @builtin(position) clip_position: vec4<f32>,

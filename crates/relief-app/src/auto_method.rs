@@ -130,7 +130,7 @@ impl Runnable {
         spec(method).textures.iter().all(|slot| match slot {
             TextureSlot::Albedo => true,
             TextureSlot::Normal => self.normal,
-            TextureSlot::Height | TextureSlot::Cone => self.height,
+            TextureSlot::Height | TextureSlot::Cone | TextureSlot::Pyramid => self.height,
         })
     }
 }

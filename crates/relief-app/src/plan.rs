@@ -143,6 +143,7 @@ fn slot_id(slot: TextureSlot) -> &'static str {
         TextureSlot::Normal => "normal",
         TextureSlot::Height => "height",
         TextureSlot::Cone => "cone",
+        TextureSlot::Pyramid => "pyramid",
     }
 }
 

@@ -45,6 +45,13 @@ impl TextureCache {
                 let (map, _) = crate::cone::cone_map_for(path, convention, true)?;
                 TextureImage::from_cone_ratios(map.width, map.height, &map.ratio)
             }
+            TextureSlot::Pyramid => {
+                let heights = load_height_map(path, convention)?;
+                match heights.height_field(0) {
+                    Some(field) => crate::pyramid::build(&field),
+                    None => TextureImage::neutral(TextureSlot::Pyramid),
+                }
+            }
         };
         self.decoded += 1;
         self.images.insert(key, image.clone());

@@ -22,6 +22,7 @@ mod height;
 pub mod material;
 mod method;
 pub mod procedural;
+pub mod pyramid;
 pub mod texture;
 
 pub use cache::TextureCache;

@@ -195,7 +195,7 @@ impl Material {
             TextureSlot::Normal => self.normal.as_ref(),
             TextureSlot::Height => self.height.as_ref(),
             // Derived from the height map, never given directly.
-            TextureSlot::Cone => None,
+            TextureSlot::Cone | TextureSlot::Pyramid => None,
         }
     }
 }
@@ -219,8 +219,8 @@ fn convert(
         (TextureSlot::Height, TextureSource::Image(image)) => {
             Ok(TextureImage::height_from_image(image, convention))
         }
-        // Never reached: `Material::source` has no cone source; cone maps are derived.
-        (TextureSlot::Cone, _) => Ok(TextureImage::neutral(TextureSlot::Cone)),
+        // Never reached: `Material::source` has no source for derived slots.
+        (slot @ (TextureSlot::Cone | TextureSlot::Pyramid), _) => Ok(TextureImage::neutral(slot)),
     }
 }
 
@@ -236,6 +236,7 @@ pub struct MaterialTextures {
     cpu: [Option<TextureImage>; 3],
     height_file: Option<(PathBuf, HeightConvention)>,
     cone: OnceLock<Option<TextureImage>>,
+    pyramid: OnceLock<Option<TextureImage>>,
 }
 
 impl MaterialTextures {
@@ -266,6 +267,7 @@ impl MaterialTextures {
             cpu: images,
             height_file: None,
             cone: OnceLock::new(),
+            pyramid: OnceLock::new(),
         }
     }
 
@@ -286,7 +288,9 @@ impl MaterialTextures {
     pub fn has(&self, slot: TextureSlot) -> bool {
         // Every slot named: a new slot derived from another must say where it comes from here.
         match slot {
-            TextureSlot::Cone => self.cpu[TextureSlot::Height.index()].is_some(),
+            TextureSlot::Cone | TextureSlot::Pyramid => {
+                self.cpu[TextureSlot::Height.index()].is_some()
+            }
             TextureSlot::Albedo | TextureSlot::Normal | TextureSlot::Height => {
                 self.cpu[slot.index()].is_some()
             }
@@ -297,6 +301,15 @@ impl MaterialTextures {
     pub fn image(&self, slot: TextureSlot) -> Option<&TextureImage> {
         match slot {
             TextureSlot::Cone => self.cone.get_or_init(|| self.derive_cone()).as_ref(),
+            // The CPU build: the renderer builds its own on the GPU from the uploaded heights;
+            // this one is for references and for checking that build.
+            TextureSlot::Pyramid => self
+                .pyramid
+                .get_or_init(|| {
+                    let heights = self.cpu[TextureSlot::Height.index()].as_ref()?;
+                    Some(crate::pyramid::build(&heights.height_field(0)?))
+                })
+                .as_ref(),
             TextureSlot::Albedo | TextureSlot::Normal | TextureSlot::Height => {
                 self.cpu[slot.index()].as_ref()
             }

@@ -51,6 +51,9 @@ shading_methods! {
     Cone = "cone",
     /// Relaxed cone stepping followed by a short binary search between the last two points.
     ConeRelief = "cone_relief",
+    /// The exact tracer: a max-mip hierarchical traversal (Tevs, Ihrke & Seidel 2008) that ends
+    /// in the exact intersection of the ray with the bilinear surface of the cell it reaches.
+    Exact = "exact",
     /// The true-displacement reference: each face replaced by a displaced grid of real geometry.
     Reference = "reference",
 }
@@ -67,11 +70,20 @@ pub enum TextureSlot {
     /// Relaxed cone ratios derived from the height map (`relief_material::cone`), one float per
     /// texel, read without filtering.
     Cone,
+    /// The height pyramid (`relief_material::pyramid`): per cell of the bilinear surface and per
+    /// 2ᵏ block of cells its largest and smallest height, read without filtering.
+    Pyramid,
 }
 
 impl TextureSlot {
     /// Every slot, in binding order.
-    pub const ALL: [TextureSlot; 4] = [Self::Albedo, Self::Normal, Self::Height, Self::Cone];
+    pub const ALL: [TextureSlot; 5] = [
+        Self::Albedo,
+        Self::Normal,
+        Self::Height,
+        Self::Cone,
+        Self::Pyramid,
+    ];
 
     /// Position of the slot in [`ALL`](Self::ALL).
     pub fn index(self) -> usize {
@@ -80,6 +92,7 @@ impl TextureSlot {
             Self::Normal => 1,
             Self::Height => 2,
             Self::Cone => 3,
+            Self::Pyramid => 4,
         }
     }
 }

@@ -41,6 +41,8 @@ pub enum TexelFormat {
     R16Float,
     /// One 32-bit float channel, read without filtering. Cone maps.
     R32Float,
+    /// Two 32-bit float channels, read without filtering. The height pyramid (largest, smallest).
+    Rg32Float,
 }
 
 impl TexelFormat {
@@ -50,6 +52,7 @@ impl TexelFormat {
             Self::Rgba8UnormSrgb | Self::Rgba8Unorm => 4,
             Self::R16Float => 2,
             Self::R32Float => 4,
+            Self::Rg32Float => 8,
         }
     }
 }
@@ -554,6 +557,11 @@ impl TextureImage {
             TextureSlot::Height => (TexelFormat::R16Float, f16::ZERO.to_le_bytes().to_vec()),
             // A flat height field has nothing above it: the widest cone.
             TextureSlot::Cone => (TexelFormat::R32Float, C_MAX.to_le_bytes().to_vec()),
+            // The pyramid of the neutral height 0: one cell, flat at 0.
+            TextureSlot::Pyramid => (
+                TexelFormat::Rg32Float,
+                [0.0f32.to_le_bytes(), 0.0f32.to_le_bytes()].concat(),
+            ),
         };
         Self {
             width: 1,

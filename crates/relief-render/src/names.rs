@@ -78,6 +78,10 @@ pub const MAX_LAYERS: u32 = 256;
 pub const MAX_REFINE_STEPS: u32 = 16;
 /// The largest cone-step count any loop runs.
 pub const MAX_CONE_STEPS: u32 = 64;
+/// The most iterations of the exact tracer's traversal (`shaders/exact.wgsl`): a ray crossing n
+/// cells of the height map takes at most about 2·n + 2·levels of them, so 1024 covers a ray
+/// across 500 cells (a 1024² map at s = 0.04 seen from 5° above).
+pub const MAX_TRACE_STEPS: u32 = 1024;
 /// The largest self-shadow sample count any loop runs.
 pub const MAX_SHADOW_STEPS: u32 = 64;
 /// The default grazing guard: views flatter than about 87° are marched as if at that angle.

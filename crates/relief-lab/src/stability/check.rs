@@ -70,17 +70,21 @@ pub enum NotCompared {
     LayerRounding,
     /// A cone step's UV lay within [`texel_margin`] of a texel with another cone ratio.
     TexelEdge,
+    /// The exact tracer's intersection lies further along the ray than its loop bound may
+    /// reach ([`Expected::beyond_bound`]).
+    BeyondBound,
 }
 
 impl NotCompared {
     /// Every reason, in report order.
-    pub const ALL: [NotCompared; 6] = [
+    pub const ALL: [NotCompared; 7] = [
         Self::Fallback,
         Self::NonFinite,
         Self::ExactTie,
         Self::NearTie,
         Self::LayerRounding,
         Self::TexelEdge,
+        Self::BeyondBound,
     ];
 
     /// Stable id for reports and JSON.
@@ -92,6 +96,7 @@ impl NotCompared {
             Self::NearTie => "decision_within_noise",
             Self::LayerRounding => "layer_count_at_rounding",
             Self::TexelEdge => "cone_step_at_texel_edge",
+            Self::BeyondBound => "beyond_loop_bound",
         }
     }
 }
@@ -256,6 +261,8 @@ pub fn check(
         Some(NotCompared::LayerRounding)
     } else if expected.texel_margin < texel_margin(record.uv, texels) {
         Some(NotCompared::TexelEdge)
+    } else if expected.beyond_bound {
+        Some(NotCompared::BeyondBound)
     } else {
         None
     };

@@ -275,6 +275,7 @@ impl<'g> Harness<'g> {
                     texture(texture_binding(TextureSlot::Height), true),
                     uniform(relief_render::variant::METHOD_PARAMS_BINDING),
                     texture(texture_binding(TextureSlot::Cone), false),
+                    texture(texture_binding(TextureSlot::Pyramid), false),
                 ],
             ),
             layout("harness records", &[storage(7, true), storage(8, false)]),

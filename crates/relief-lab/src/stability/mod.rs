@@ -1,9 +1,10 @@
 //! Numerical stability of the shading functions: the harness's inputs and bounds ([`cases`]),
-//! the independent f64 reference they are compared with ([`reference`]), the checks
+//! the independent f64 reference they are compared with ([`reference`], with the exact tracer's grid walk in `exact`), the checks
 //! ([`check`]) and the runs over maps and methods ([`run`]).
 
 pub mod cases;
 pub mod check;
+mod exact;
 pub mod filter;
 pub mod harness;
 pub mod reference;

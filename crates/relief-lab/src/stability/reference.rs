@@ -36,7 +36,9 @@ use relief_material::{
     HeightField, MaterialTextures, ShadingMethod, TexelFormat, TextureImage, TextureSlot,
 };
 use relief_render::method::{NormalSource, VertexStage, spec};
-use relief_render::uniforms::{MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SHADOW_STEPS};
+use relief_render::uniforms::{
+    MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SHADOW_STEPS, MAX_TRACE_STEPS,
+};
 
 use super::filter::FilterModel;
 
@@ -314,6 +316,10 @@ pub struct Expected {
     /// distance from the nearest half-integer, in layers (`+∞` for methods without layers, or
     /// when both counts are equal).
     pub layer_margin: f64,
+    /// Whether the exact tracer's intersection lies further along the ray than its loop bound
+    /// may reach (about `MAX_TRACE_STEPS / 2` cells less the pyramid's climbs): the GPU shades
+    /// where its traversal stopped, which nothing here predicts.
+    pub beyond_bound: bool,
     /// Cone methods: the smallest distance, in texels, from the UV of a cone step that moved the
     /// ray to a texel edge (or corner) beyond which the cone ratio differs; `+∞` otherwise.
     pub texel_margin: f64,
@@ -636,6 +642,8 @@ struct Margins {
     refine_slack: f64,
     /// Whether a bracket decision's value was exactly 0.
     exact_tie: bool,
+    /// Whether the exact tracer's answer lies beyond its loop bound.
+    beyond_bound: bool,
 }
 
 impl Margins {
@@ -1040,10 +1048,51 @@ fn method_hit(
                 ray.hit(t, march.steps + block.refine_steps)
             }
         }
+        ShadingMethod::Exact => exact_hit(uv0, view_ts, block, material, m),
         // In the harness the reference's geometry is not displaced (displaced_z = 0): the
         // rasterised point is the hit.
         ShadingMethod::Reference => flat,
     }
+}
+
+/// The exact tracer's hit: the f64 grid walk of [`super::exact`], with the GPU's noise on each
+/// patch's clearance (f32 arithmetic on heights and on cell-space positions as large as the
+/// ray's reach) gating its decisions, and moving its crossing by that noise over the crossing's
+/// slope. No filter enters: the shader reads the four texels with `textureGather`.
+fn exact_hit(
+    uv0: DVec2,
+    view_ts: DVec3,
+    block: &Block,
+    material: &ReferenceMaterial,
+    m: &mut Margins,
+) -> Hit {
+    let ray = Ray::new(uv0, view_ts, block);
+    let field = &material.heights;
+    if block.scale == 0.0 || field.width == 0 || field.height == 0 {
+        return ray.hit(0.0, 0);
+    }
+    let size = DVec2::new(f64::from(field.width), f64::from(field.height));
+    let q0 = ray.uv(0.0) * size - 0.5;
+    let dq = -block.scale.abs() * ray.d * size;
+    let levels = relief_material::texture::mip_count(field.width, field.height) + 1;
+    let cells = u64::from(MAX_TRACE_STEPS / 2 - 2 * levels);
+    let Some(answer) = super::exact::trace(field, q0, dq, block.scale < 0.0, cells) else {
+        m.beyond_bound = true;
+        return ray.hit(1.0, 0);
+    };
+    // Positions in cell space are as large as the ray's origin and reach; heights are O(1).
+    let reach = q0.abs().max_element() + dq.abs().max_element() + size.max_element();
+    let noise = f32_noise(4.0) + f32_noise(reach);
+    m.clearance_within(answer.near_miss, noise);
+    if answer.slope.is_finite() {
+        // The crossing is a decision too: over one cell's length of t the ray must enter the
+        // surface by more than the noise.
+        let cell_t = 1.0 / dq.abs().max_element().max(1.0);
+        m.clearance_within(answer.slope * cell_t, noise);
+        let uv_per_t = block.scale.abs() * ray.d.length();
+        m.hit_error += noise / answer.slope.max(f64::MIN_POSITIVE) * uv_per_t;
+    }
+    ray.hit(answer.t, answer.cells as u32)
 }
 
 /// Soft self-shadowing through the height field (docs/methods.md, "Effects"), and its
@@ -1162,6 +1211,7 @@ pub fn expected(
         hit_error: 0.0,
         refine_slack: 0.0,
         exact_tie: false,
+        beyond_bound: false,
     };
     let hit = method_hit(params.method, uv0, view_ts, &block, material, &mut margins);
     let keep = !effects.silhouette || {
@@ -1211,6 +1261,7 @@ pub fn expected(
         margin: margins.clearance,
         bracket_margin: margins.bracket,
         layer_margin: margins.layers,
+        beyond_bound: margins.beyond_bound,
         texel_margin: margins.texels,
         hit_error: margins.hit_error,
         refine_slack: margins.refine_slack,

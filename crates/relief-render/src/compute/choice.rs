@@ -199,14 +199,21 @@ mod tests {
     }
 
     #[test]
-    fn the_marching_methods_are_those_whose_steps_are_set() {
+    fn the_marching_methods_are_those_whose_main_loop_runs_over_the_relief() {
         let marching: Vec<&str> = crate::core::method::all_specs()
             .filter(|row| row.marches())
             .map(|row| row.method.id())
             .collect();
         assert_eq!(
             marching,
-            ["steep", "occlusion", "relief", "cone", "cone_relief"]
+            [
+                "steep",
+                "occlusion",
+                "relief",
+                "cone",
+                "cone_relief",
+                "exact"
+            ]
         );
         assert!(!ComputeScope::Marching.takes(ShadingMethod::NormalMapped));
         assert!(ComputeScope::Every.takes(ShadingMethod::NormalMapped));

@@ -5,7 +5,7 @@
 //! pipeline cache ([`pipeline`], with the compute kernels' formats in [`formats`]), the object
 //! buffer's per-draw slots ([`objects`]), a frame's prepared draws and the recording of them
 //! ([`draw`]), pass timing ([`timing`]) and the readback ring it shares ([`readback`]),
-//! offscreen targets ([`offscreen`]), what a frame is given and reports ([`scene`],
+//! offscreen targets ([`offscreen`]), the exact tracer's height pyramid ([`pyramid`]), what a frame is given and reports ([`scene`],
 //! [`report`]), and all of it held together ([`resources`]).
 //!
 //! Nothing here imports the path folders (`forward`, `compute`, `views`) or the renderer: paths
@@ -20,6 +20,7 @@ pub mod method;
 pub(crate) mod objects;
 pub mod offscreen;
 pub mod pipeline;
+pub mod pyramid;
 pub mod readback;
 pub mod report;
 pub(crate) mod resources;

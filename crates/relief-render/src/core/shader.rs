@@ -40,6 +40,7 @@ library!(
     "flat.wgsl",
     "march.wgsl",
     "cone.wgsl",
+    "exact.wgsl",
     "effects.wgsl",
     "shadow_map.wgsl",
     "visibility.wgsl",

@@ -8,6 +8,8 @@ use std::sync::{Arc, Weak};
 
 use relief_material::{MaterialTextures, TexelFormat, TextureImage, TextureSlot};
 
+use super::pyramid::PyramidBuilder;
+
 /// The sampler every material texture is read with: repeat addressing (tiling UVs) and
 /// trilinear filtering. The stability harness and the fetch calibration use it too, so they
 /// filter as the frame does.
@@ -31,6 +33,7 @@ pub fn wgpu_format(format: TexelFormat) -> wgpu::TextureFormat {
         TexelFormat::Rgba8Unorm => wgpu::TextureFormat::Rgba8Unorm,
         TexelFormat::R16Float => wgpu::TextureFormat::R16Float,
         TexelFormat::R32Float => wgpu::TextureFormat::R32Float,
+        TexelFormat::Rg32Float => wgpu::TextureFormat::Rg32Float,
     }
 }
 
@@ -132,12 +135,14 @@ pub fn upload(
 /// lacks, also uploaded once. Slots nobody asks for are never uploaded.
 #[derive(Debug, Default)]
 pub struct GpuTextures {
-    own: [Option<Arc<GpuTexture>>; 4],
-    defaults: [Option<Arc<GpuTexture>>; 4],
+    own: [Option<Arc<GpuTexture>>; SLOTS],
+    defaults: [Option<Arc<GpuTexture>>; SLOTS],
     uploads: usize,
     /// Slots whose own image is larger than the device takes (said once, drawn neutral).
-    too_large: [bool; 4],
+    too_large: [bool; SLOTS],
 }
+
+const SLOTS: usize = TextureSlot::ALL.len();
 
 /// The renderer's register of uploaded images by content, so materials whose images are the
 /// same (two scene objects with the same maps, an MTL naming one file for several materials,
@@ -147,6 +152,8 @@ pub struct GpuTextures {
 #[derive(Debug, Default)]
 pub struct TextureShare {
     by_content: HashMap<Fingerprint, Weak<GpuTexture>>,
+    /// The height pyramid's kernels, compiled on the first pyramid.
+    pyramid: Option<PyramidBuilder>,
 }
 
 /// What identifies an image's GPU texture: its slot, size, format and a hash of every mip level.
@@ -188,6 +195,29 @@ impl TextureShare {
         (texture, true)
     }
 
+    /// The height pyramid of `heights` (its image, for the content key, and its GPU texture),
+    /// built on the GPU the first time these heights need one.
+    fn get_or_build_pyramid(
+        &mut self,
+        image: &TextureImage,
+        heights: &GpuTexture,
+        (device, queue): (&wgpu::Device, &wgpu::Queue),
+        label: &str,
+    ) -> (Arc<GpuTexture>, bool) {
+        let key = fingerprint(TextureSlot::Pyramid, image);
+        if let Some(texture) = self.by_content.get(&key).and_then(Weak::upgrade) {
+            return (texture, false);
+        }
+        self.by_content
+            .retain(|_, texture| texture.strong_count() > 0);
+        let builder = self
+            .pyramid
+            .get_or_insert_with(|| PyramidBuilder::new(device));
+        let texture = Arc::new(builder.build(device, queue, &heights.texture, label));
+        self.by_content.insert(key, Arc::downgrade(&texture));
+        (texture, true)
+    }
+
     /// Whether two materials' textures are one GPU texture.
     pub(crate) fn same(a: &GpuTextures, b: &GpuTextures, slot: TextureSlot) -> bool {
         match (&a.own[slot.index()], &b.own[slot.index()]) {
@@ -211,6 +241,9 @@ impl GpuTextures {
         (device, queue): (&wgpu::Device, &wgpu::Queue),
         share: &mut TextureShare,
     ) -> &GpuTexture {
+        if slot == TextureSlot::Pyramid {
+            return self.pyramid(textures, (device, queue), share);
+        }
         let i = slot.index();
         let label = textures.label();
         let uploads = &mut self.uploads;
@@ -244,6 +277,44 @@ impl GpuTextures {
                 device,
                 queue,
                 &format!("default {slot:?}"),
+            );
+            *uploads += usize::from(uploaded);
+            texture
+        })
+    }
+
+    /// The pyramid slot: built on the GPU from the material's uploaded heights (uploading them
+    /// first where no method asked for them yet), or the neutral pyramid of height 0 where the
+    /// material has none or its heights were too large for the device.
+    fn pyramid(
+        &mut self,
+        textures: &MaterialTextures,
+        gpu: (&wgpu::Device, &wgpu::Queue),
+        share: &mut TextureShare,
+    ) -> &GpuTexture {
+        let i = TextureSlot::Pyramid.index();
+        let height = TextureSlot::Height;
+        if self.own[i].is_none() && textures.has(height) {
+            self.get(textures, height, gpu, share);
+            let heights = self.own[height.index()].clone();
+            if let (Some(heights), Some(image)) = (heights, textures.image(height)) {
+                let label = format!("{} Pyramid", textures.label());
+                let (texture, built) = share.get_or_build_pyramid(image, &heights, gpu, &label);
+                self.uploads += usize::from(built);
+                self.own[i] = Some(texture);
+            }
+        }
+        if let Some(texture) = &self.own[i] {
+            return texture;
+        }
+        let uploads = &mut self.uploads;
+        self.defaults[i].get_or_insert_with(|| {
+            let (texture, uploaded) = share.get_or_upload(
+                TextureSlot::Pyramid,
+                &TextureImage::neutral(TextureSlot::Pyramid),
+                gpu.0,
+                gpu.1,
+                "default Pyramid",
             );
             *uploads += usize::from(uploaded);
             texture

@@ -152,6 +152,7 @@ pub fn texture_binding(slot: TextureSlot) -> u32 {
         TextureSlot::Normal => 3,
         TextureSlot::Height => 4,
         TextureSlot::Cone => 6,
+        TextureSlot::Pyramid => 7,
     }
 }
 

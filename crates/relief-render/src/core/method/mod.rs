@@ -39,6 +39,22 @@ impl ShadingPath {
     }
 }
 
+/// What a method's main loop runs over, which sets how many iterations it may take.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum MainLoop {
+    /// No loop and no height fetch (flat, normal mapping, the reference's vertex stage).
+    None,
+    /// One pass of one fetch (offset limiting), counted as one step.
+    Once,
+    /// The linear search's layers (`max(min_layers, max_layers) + 1` at most).
+    Layers,
+    /// Cone steps (`cone_steps` at most).
+    Cones,
+    /// The exact tracer's traversal of the height pyramid (`MAX_TRACE_STEPS` at most; a ray
+    /// takes about two per cell of the height map it crosses).
+    Trace,
+}
+
 /// Where a method's shading normal comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum NormalSource {
@@ -132,6 +148,8 @@ pub struct MethodSpec {
     /// fetches in the loop of the WGSL function. What a pixel fetches in all:
     /// [`MethodSpec::fetches_for_steps`].
     pub fetches_per_step: u32,
+    /// What its main loop runs over.
+    pub main_loop: MainLoop,
     /// Its default key in the key map.
     pub key: &'static str,
     /// The per-material effects it can run; others a material asks for are ignored (and said).
@@ -156,6 +174,12 @@ const CONE_MAPS: &[TextureSlot] = &[
     TextureSlot::Normal,
     TextureSlot::Height,
     TextureSlot::Cone,
+];
+const PYRAMID_MAPS: &[TextureSlot] = &[
+    TextureSlot::Albedo,
+    TextureSlot::Normal,
+    TextureSlot::Height,
+    TextureSlot::Pyramid,
 ];
 const FORWARD: &[ShadingPath] = &[ShadingPath::Forward];
 /// Per-pixel methods run on either path.
@@ -188,6 +212,7 @@ pub fn spec(method: ShadingMethod) -> &'static MethodSpec {
         ShadingMethod::Relief => &RELIEF,
         ShadingMethod::Cone => &CONE,
         ShadingMethod::ConeRelief => &CONE_RELIEF,
+        ShadingMethod::Exact => &EXACT,
         ShadingMethod::Reference => &REFERENCE,
     }
 }
@@ -221,8 +246,10 @@ impl MethodSpec {
     /// fixed one to three texels a pixel; `--path auto` measures whether they gain from compute
     /// shading separately ([`crate::compute::path::ComputeScope`]).
     pub fn marches(&self) -> bool {
-        self.fetches_per_step > 0
-            && (self.params.contains(&Param::MaxLayers) || self.params.contains(&Param::ConeSteps))
+        matches!(
+            self.main_loop,
+            MainLoop::Layers | MainLoop::Cones | MainLoop::Trace
+        )
     }
 
     /// The refinement steps (one height fetch each, [`REFINE_FETCHES`]) a pixel of this method
@@ -267,15 +294,15 @@ impl MethodSpec {
     /// lavapipe): the linear search runs `max(min_layers, max_layers) + 1` layers, the cone march
     /// `cone_steps`; offset limiting fetches once; methods without fetches 0.
     pub fn loop_bound(&self, params: &ParallaxParams) -> u32 {
-        if self.fetches_per_step == 0 {
-            0
-        } else if self.params.contains(&Param::ConeSteps) {
-            params.cone_steps.clamp(1, crate::names::MAX_CONE_STEPS)
-        } else if self.params.contains(&Param::MaxLayers) {
-            let bound = |n: u32| n.clamp(1, crate::names::MAX_LAYERS);
-            bound(params.max_layers).max(bound(params.min_layers)) + 1
-        } else {
-            1
+        match self.main_loop {
+            MainLoop::None => 0,
+            MainLoop::Once => 1,
+            MainLoop::Cones => params.cone_steps.clamp(1, crate::names::MAX_CONE_STEPS),
+            MainLoop::Layers => {
+                let bound = |n: u32| n.clamp(1, crate::names::MAX_LAYERS);
+                bound(params.max_layers).max(bound(params.min_layers)) + 1
+            }
+            MainLoop::Trace => crate::names::MAX_TRACE_STEPS,
         }
     }
 
@@ -430,7 +457,9 @@ mod tests {
 
     /// Texture fetches written in `body` and in the library functions it calls.
     fn fetches_in(body: &str, functions: &std::collections::HashMap<String, String>) -> u32 {
-        let own = body.matches("textureSample").count() + body.matches("textureLoad(").count();
+        let own = body.matches("textureSample").count()
+            + body.matches("textureLoad(").count()
+            + body.matches("textureGather(").count();
         own as u32
             + calls(body, functions)
                 .iter()

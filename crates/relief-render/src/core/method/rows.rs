@@ -16,6 +16,7 @@ pub(super) const FLAT: MethodSpec = MethodSpec {
     family: "flat.wgsl",
     paths: BOTH_PATHS,
     fetches_per_step: 0,
+    main_loop: MainLoop::None,
     key: "1",
     effects: Effects::NONE,
 };
@@ -34,6 +35,7 @@ pub(super) const NORMAL_MAPPED: MethodSpec = MethodSpec {
     family: "flat.wgsl",
     paths: BOTH_PATHS,
     fetches_per_step: 0,
+    main_loop: MainLoop::None,
     key: "2",
     effects: Effects::NONE,
 };
@@ -52,6 +54,7 @@ pub(super) const PARALLAX_OFFSET: MethodSpec = MethodSpec {
     family: "flat.wgsl",
     paths: BOTH_PATHS,
     fetches_per_step: 1,
+    main_loop: MainLoop::Once,
     key: "3",
     effects: HEIGHT_EFFECTS,
 };
@@ -70,6 +73,7 @@ pub(super) const STEEP: MethodSpec = MethodSpec {
     family: "march.wgsl",
     paths: BOTH_PATHS,
     fetches_per_step: 1,
+    main_loop: MainLoop::Layers,
     key: "4",
     effects: HEIGHT_EFFECTS,
 };
@@ -89,6 +93,7 @@ pub(super) const OCCLUSION: MethodSpec = MethodSpec {
     family: "march.wgsl",
     paths: BOTH_PATHS,
     fetches_per_step: 1,
+    main_loop: MainLoop::Layers,
     key: "5",
     effects: HEIGHT_EFFECTS,
 };
@@ -113,6 +118,7 @@ pub(super) const RELIEF: MethodSpec = MethodSpec {
     family: "march.wgsl",
     paths: BOTH_PATHS,
     fetches_per_step: 1,
+    main_loop: MainLoop::Layers,
     key: "6",
     effects: HEIGHT_EFFECTS,
 };
@@ -138,6 +144,7 @@ pub(super) const CONE: MethodSpec = MethodSpec {
     family: "cone.wgsl",
     paths: BOTH_PATHS,
     fetches_per_step: 2,
+    main_loop: MainLoop::Cones,
     key: "8",
     effects: HEIGHT_EFFECTS,
 };
@@ -164,7 +171,28 @@ pub(super) const CONE_RELIEF: MethodSpec = MethodSpec {
     family: "cone.wgsl",
     paths: BOTH_PATHS,
     fetches_per_step: 2,
+    main_loop: MainLoop::Cones,
     key: "9",
+    effects: HEIGHT_EFFECTS,
+};
+
+pub(super) const EXACT: MethodSpec = MethodSpec {
+    method: ShadingMethod::Exact,
+    label: "exact tracer (max-mip)",
+    summary: "Walks a pyramid of the height map's maxima, cell boundary to cell boundary, \
+              climbing over open ground and descending where the ray dips, then solves the ray \
+              against the bilinear patch exactly: never steps over a feature, no layers.",
+    textures: PYRAMID_MAPS,
+    params: &[Param::Scale, Param::Bias],
+    default_bias: DefaultBias::FullScale,
+    vertex: VertexStage::Surface,
+    normal: NormalSource::NormalMap,
+    function: "exact_hit",
+    family: "exact.wgsl",
+    paths: BOTH_PATHS,
+    fetches_per_step: 2,
+    main_loop: MainLoop::Trace,
+    key: "0",
     effects: HEIGHT_EFFECTS,
 };
 
@@ -183,6 +211,7 @@ pub(super) const REFERENCE: MethodSpec = MethodSpec {
     family: "reference.wgsl",
     paths: FORWARD,
     fetches_per_step: 0,
+    main_loop: MainLoop::None,
     key: "7",
     effects: REFERENCE_EFFECTS,
 };

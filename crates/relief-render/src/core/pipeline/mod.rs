@@ -135,9 +135,10 @@ impl BindLayouts {
                         wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE
                     },
                     ty: wgpu::BindingType::Texture {
-                        // Cone ratios are read with `textureLoad`, never filtered (R32Float).
+                        // Cone ratios and the pyramid are read with `textureLoad`, never
+                        // filtered (32-bit floats).
                         sample_type: wgpu::TextureSampleType::Float {
-                            filterable: slot != TextureSlot::Cone,
+                            filterable: !matches!(slot, TextureSlot::Cone | TextureSlot::Pyramid),
                         },
                         view_dimension: wgpu::TextureViewDimension::D2,
                         multisampled: false,

@@ -8,8 +8,8 @@ use glam::{Mat4, Vec3, Vec4};
 use crate::core::scene::{Camera, PointLight};
 pub use crate::names::{
     MAX_CONE_STEPS, MAX_COORDINATE, MAX_FAR, MAX_GRID_STEPS, MAX_INTENSITY, MAX_LAYERS,
-    MAX_REFINE_STEPS, MAX_SCALE, MAX_SHADOW_STEPS, MAX_SPECULAR_EXPONENT, MAX_UV, MIN_FOV_Y,
-    MIN_NEAR, MIN_VIEW_COS, OBJECT_UNIFORM_STRIDE, clamp_finite,
+    MAX_REFINE_STEPS, MAX_SCALE, MAX_SHADOW_STEPS, MAX_SPECULAR_EXPONENT, MAX_TRACE_STEPS, MAX_UV,
+    MIN_FOV_Y, MIN_NEAR, MIN_VIEW_COS, OBJECT_UNIFORM_STRIDE, clamp_finite,
 };
 
 /// One field of a uniform struct: its name, WGSL type, and byte offset in the Rust struct.
@@ -178,7 +178,8 @@ pub fn wgsl_declarations() -> String {
     }
     text.push_str(&format!(
         "const MAX_LAYERS: u32 = {MAX_LAYERS}u;\nconst MAX_REFINE_STEPS: u32 = {MAX_REFINE_STEPS}u;\n\
-         const MAX_CONE_STEPS: u32 = {MAX_CONE_STEPS}u;\nconst MAX_SHADOW_STEPS: u32 = {MAX_SHADOW_STEPS}u;\n"
+         const MAX_CONE_STEPS: u32 = {MAX_CONE_STEPS}u;\nconst MAX_SHADOW_STEPS: u32 = {MAX_SHADOW_STEPS}u;\n\
+         const MAX_TRACE_STEPS: u32 = {MAX_TRACE_STEPS}u;\n"
     ));
     text
 }
