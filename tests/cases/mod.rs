@@ -9,6 +9,7 @@ mod compare_window;
 mod compute_path;
 mod effects;
 mod fetch_floor;
+mod gltf;
 mod grazing_frames;
 mod hard_cases;
 mod hot_reload;

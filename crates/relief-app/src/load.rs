@@ -17,7 +17,7 @@ use crate::opened::{FileKind, obj_files};
 use crate::progress::shown_name;
 pub use crate::progress::{LoadProgress, ProgressSink, Stage, mesh_stage_span};
 use crate::scene_file::{Scene, Source};
-use crate::scenes::{DemoAssets, PreparedObj, prepare_obj};
+use crate::scenes::{DemoAssets, PreparedObj, prepare_obj, prepare_obj_with_height};
 
 /// The part of [`LoadProgress::overall`] the CPU half fills; the commit takes the rest.
 pub(crate) const CPU_SHARE: f32 = 0.95;
@@ -38,6 +38,10 @@ pub(crate) enum Content {
     Obj(Box<PreparedObj>),
 }
 
+/// A mesh file and the height map a scene object puts on its materials: objects that differ in
+/// either are prepared apart.
+pub(crate) type ObjKey = (PathBuf, Option<PathBuf>);
+
 /// A scene file's CPU half: the checked file, the meshes of its shapes, the rock's textures when
 /// a shape uses them, each distinct OBJ prepared once, and the auto method table.
 #[derive(Debug)]
@@ -45,8 +49,9 @@ pub(crate) struct PreparedSceneFile {
     pub(crate) scene: Scene,
     pub(crate) shapes: Vec<(String, Mesh)>,
     pub(crate) rock: Option<(MaterialTextures, Effects)>,
-    /// Per distinct OBJ path: the prepared OBJ, and how many objects use it.
-    pub(crate) objs: Vec<(PathBuf, PreparedObj, usize)>,
+    /// Per distinct mesh file and height override: the prepared file, and how many objects
+    /// use it.
+    pub(crate) objs: Vec<(ObjKey, PreparedObj, usize)>,
     pub(crate) method_table: Option<crate::auto_method::MethodTable>,
     pub(crate) files: Vec<PathBuf>,
     pub(crate) warnings: Vec<String>,
@@ -183,19 +188,21 @@ fn prepare_scene_file(
                 }
             }
             Source::Obj(file) => {
-                if let Some(entry) = prepared.objs.iter_mut().find(|(p, _, _)| p == file) {
+                let key = (file.clone(), object.overrides.height.clone());
+                if let Some(entry) = prepared.objs.iter_mut().find(|(k, _, _)| *k == key) {
                     entry.2 += 1;
                     continue;
                 }
                 let (lo, hi) = next_step();
-                let obj = progress
-                    .within(lo, hi, |sink| prepare_obj(file, parallax, &mut cache, sink))?;
+                let obj = progress.within(lo, hi, |sink| {
+                    prepare_obj_with_height(file, key.1.as_deref(), parallax, &mut cache, sink)
+                })?;
                 for read in obj_files(obj.report()) {
                     if !prepared.files.contains(&read) {
                         prepared.files.push(read);
                     }
                 }
-                prepared.objs.push((file.clone(), obj, 1));
+                prepared.objs.push((key, obj, 1));
             }
         }
     }

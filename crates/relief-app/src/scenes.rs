@@ -351,6 +351,18 @@ pub fn prepare_obj(
     cache: &mut relief_material::TextureCache,
     progress: &mut ProgressSink<'_>,
 ) -> Result<PreparedObj, AppError> {
+    prepare_obj_with_height(path, None, parallax, cache, progress)
+}
+
+/// [`prepare_obj`] with `height` (a scene object's `material.height`) as the height map of every
+/// material of the file.
+pub fn prepare_obj_with_height(
+    path: &Path,
+    height: Option<&Path>,
+    parallax: ParallaxParams,
+    cache: &mut relief_material::TextureCache,
+    progress: &mut ProgressSink<'_>,
+) -> Result<PreparedObj, AppError> {
     progress.check()?;
     let mut scene = progress.within(0.0, MESH_SHARE, |sink| {
         relief_mesh::load_mesh_file_with_progress(path, &LoadOptions::default(), &mut |p| {
@@ -363,6 +375,17 @@ pub fn prepare_obj(
             );
         })
     })?;
+    if let Some(height) = height {
+        if scene.materials.is_empty() {
+            scene.report.warnings.push(format!(
+                "height map {} not used: the file has no materials to put it on",
+                height.display()
+            ));
+        }
+        for desc in &mut scene.materials {
+            desc.height_map = Some(relief_mesh::TextureRef::file(height.to_owned(), 1.0, false));
+        }
+    }
     let count = scene.materials.len();
     let mut materials = Vec::with_capacity(count);
     for (index, desc) in scene.materials.iter().enumerate() {

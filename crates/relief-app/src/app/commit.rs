@@ -2,7 +2,7 @@
 //! ([`crate::load`]) prepared, spawns its entities, light and camera into a fresh world,
 //! compiles the pipelines and swaps the scene in all or nothing.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::Vec3;
 use relief_material::{Effects, MaterialTextures, ShadingMethod};
@@ -29,7 +29,7 @@ struct SceneUploads {
     rock: Option<(MaterialTextures, Effects)>,
     shared_rock: Option<MaterialId>,
     /// Per distinct OBJ path: the prepared OBJ, and how many objects still use it.
-    objs: Vec<(PathBuf, PreparedObj, usize)>,
+    objs: Vec<(crate::load::ObjKey, PreparedObj, usize)>,
 }
 
 /// One object's geometry on the GPU: (mesh, material, submesh) of each draw, the materials that
@@ -207,7 +207,9 @@ impl App {
         let owned = object.overrides.owns_material();
         let parts = match &object.source {
             Source::Shape(name) => self.upload_shape(name, owned, uploads)?,
-            Source::Obj(file) => self.upload_scene_obj(file, uploads),
+            Source::Obj(file) => {
+                self.upload_scene_obj(&(file.clone(), object.overrides.height.clone()), uploads)
+            }
         };
         let Some(parts) = parts else {
             return Ok(());
@@ -287,8 +289,12 @@ impl App {
     /// An OBJ object's meshes and materials, uploaded for it. The last object using an OBJ takes
     /// the prepared file; earlier ones upload a copy (each object owns its GPU materials, as
     /// overrides may differ). `None` when the OBJ was not prepared.
-    fn upload_scene_obj(&mut self, file: &Path, uploads: &mut SceneUploads) -> Option<ObjectParts> {
-        let at = uploads.objs.iter().position(|(p, _, _)| p == file)?;
+    fn upload_scene_obj(
+        &mut self,
+        key: &crate::load::ObjKey,
+        uploads: &mut SceneUploads,
+    ) -> Option<ObjectParts> {
+        let at = uploads.objs.iter().position(|(k, _, _)| k == key)?;
         let obj = if uploads.objs[at].2 <= 1 {
             uploads.objs.swap_remove(at).1
         } else {

@@ -368,6 +368,14 @@ impl<'a> Checker<'a> {
             None => Overrides::default(),
             Some(material) => self.overrides(index, &span, material, scene_budget)?,
         };
+        if overrides.height.is_some() && matches!(source, Source::Shape(_)) {
+            return Err(self.fail(
+                Some(span),
+                object_key(index, "material.height"),
+                "applies to an `obj` or `gltf` object; a shape is drawn with the bundled rock"
+                    .into(),
+            ));
+        }
         let (offsets, turns) = match &spec.instances {
             None => {
                 *total += 1;
@@ -564,7 +572,29 @@ impl<'a> Checker<'a> {
             bias: m.bias,
             steps: m.steps,
             effects,
+            height: match &m.height {
+                Some(file) => Some(self.height_file(index, file)?),
+                None => None,
+            },
         })
+    }
+
+    /// A material's `height` file, resolved beside the scene file: a regular image file.
+    fn height_file(&self, index: usize, file: &Spanned<PathBuf>) -> Result<PathBuf, SceneError> {
+        let resolved = self.dir.join(file.get_ref());
+        match relief_fs::check(&resolved, relief_fs::Limit::Image) {
+            Ok(_) => Ok(resolved),
+            Err(error) => Err(self.fail(
+                Some(file.span()),
+                object_key(index, "material.height"),
+                format!(
+                    "height map \"{}\" ({}): {}",
+                    file.get_ref().display(),
+                    resolved.display(),
+                    error.reason()
+                ),
+            )),
+        }
     }
 
     /// A list of effect ids, together.

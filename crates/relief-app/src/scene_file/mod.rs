@@ -63,6 +63,8 @@ pub struct Overrides {
     pub steps: Option<u32>,
     /// Effects.
     pub effects: Option<Effects>,
+    /// A height map replacing the height map of every material of the object's mesh file.
+    pub height: Option<std::path::PathBuf>,
 }
 
 impl Overrides {

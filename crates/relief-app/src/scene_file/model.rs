@@ -258,6 +258,9 @@ pub struct MaterialSpec {
     pub effects: Option<Vec<Spanned<String>>>,
     /// With `method = "auto"`: this object's error budget in pixels (the scene's otherwise).
     pub error_budget_px: Option<Spanned<f32>>,
+    /// A height map (white = high) for every material of the object's OBJ or glTF file,
+    /// relative to the scene file.
+    pub height: Option<Spanned<PathBuf>>,
 }
 
 /// Copies of an object: a grid, or a list of transforms.

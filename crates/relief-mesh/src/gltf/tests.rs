@@ -6,8 +6,8 @@ use std::path::Path;
 use serde_json::json;
 
 use crate::{
-    GltfWriteOptions, LoadOptions, Mesh, MeshError, ObjScene, Submesh, Vertex, glb_from_gltf,
-    load_gltf, load_gltf_from_bytes, load_obj_from_str,
+    GltfWriteOptions, LoadOptions, Mesh, MeshError, ObjScene, Vertex, glb_from_gltf, load_gltf,
+    load_gltf_from_bytes, load_obj_from_str,
 };
 
 const AT: &str = "/nonexistent/scene.gltf";
@@ -35,25 +35,15 @@ fn quad(uvs: [[f32; 2]; 4], tangent: Option<[f32; 4]>) -> Mesh {
         [1.0, 1.0, 0.0],
         [0.0, 1.0, 0.0],
     ];
-    Mesh {
-        name: "quad".into(),
-        vertices: (0..4)
-            .map(|k| Vertex {
-                position: positions[k],
-                normal: [0.0, 0.0, 1.0],
-                uv: uvs[k],
-                tangent: tangent.unwrap_or_default(),
-            })
-            .collect(),
-        indices: vec![0, 1, 2, 0, 2, 3],
-        submeshes: vec![Submesh {
-            material: None,
-            indices: 0..6,
-        }],
-        colors: None,
-        has_uvs: true,
-        has_tangents: tangent.is_some(),
-    }
+    let vertices = (0..4)
+        .map(|k| Vertex {
+            position: positions[k],
+            normal: [0.0, 0.0, 1.0],
+            uv: uvs[k],
+            tangent: tangent.unwrap_or_default(),
+        })
+        .collect();
+    Mesh::from_vertices("quad", vertices, vec![0, 1, 2, 0, 2, 3], None)
 }
 
 /// Vertices in a fixed order, rounded so that float noise in the last bit does not count.

@@ -31,6 +31,30 @@ fn push_f32s(bytes: &mut Vec<u8>, values: impl IntoIterator<Item = f32>) {
 }
 
 impl Mesh {
+    /// A mesh of one submesh drawn with `material`, from vertices taken as they are (UVs in
+    /// texture space, tangents as given, `has_tangents` when any is non-zero): how tests and
+    /// round trips state a file's own vertex data.
+    pub fn from_vertices(
+        name: &str,
+        vertices: Vec<crate::Vertex>,
+        indices: Vec<u32>,
+        material: Option<usize>,
+    ) -> Mesh {
+        let has_tangents = vertices.iter().any(|v| v.tangent != [0.0; 4]);
+        Mesh {
+            name: name.to_owned(),
+            vertices,
+            submeshes: vec![crate::Submesh {
+                material,
+                indices: 0..indices.len() as u32,
+            }],
+            indices,
+            colors: None,
+            has_uvs: true,
+            has_tangents,
+        }
+    }
+
     /// The mesh as glTF JSON: one primitive per submesh, UVs as stored (texture space is glTF's
     /// UV space), indices as `UNSIGNED_INT`.
     pub fn to_gltf_string(&self, options: &GltfWriteOptions) -> String {
