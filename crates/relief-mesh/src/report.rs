@@ -176,11 +176,25 @@ impl fmt::Display for MeshReport {
                         if t.exists { "exists" } else { "MISSING" },
                         if t.bump_multiplier != 1.0 {
                             format!(", -bm {}", t.bump_multiplier)
+                        } else if t.normal_scale != 1.0 {
+                            format!(", scale {}", t.normal_scale)
                         } else {
                             String::new()
                         }
                     )?;
                 }
+            }
+            let r = &mat.relief;
+            if r.scale.is_some() || r.bias.is_some() || r.method.is_some() {
+                let show =
+                    |v: Option<f32>| v.map_or_else(|| "settings".to_owned(), |v| v.to_string());
+                writeln!(
+                    f,
+                    "    relief: scale {}, bias {}, method {}",
+                    show(r.scale),
+                    show(r.bias),
+                    r.method.as_deref().unwrap_or("settings")
+                )?;
             }
         }
         map_line(f, "faces dropped", &self.faces_dropped)?;
