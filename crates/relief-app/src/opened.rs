@@ -89,3 +89,26 @@ pub struct SceneReport {
     /// reload watches).
     pub files: Vec<PathBuf>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::FileKind;
+    use std::path::Path;
+
+    #[test]
+    fn gltf_files_open_and_drop_as_mesh_files_and_others_are_refused_naming_them() {
+        for name in ["a.gltf", "b.GLB", "c.obj"] {
+            assert_eq!(
+                FileKind::of(Path::new(name)).ok(),
+                Some(FileKind::Obj),
+                "{name}"
+            );
+        }
+        let error = FileKind::of(Path::new("d.fbx")).expect_err("not a kind relief opens");
+        let text = error.to_string();
+        assert!(
+            text.contains("d.fbx") && text.contains(".gltf, .glb"),
+            "{text}"
+        );
+    }
+}
