@@ -22,14 +22,11 @@
 // and the next cell is found by an integer step across the face the ray left by, so a ray that
 // lands exactly on a boundary cannot stall on it.
 //
-// Bounds: MAX_TRACE_STEPS iterations. A ray crossing n cells of level 0 takes at most about
+// Bounds: MAX_TRACE_STEPS iterations, left as soon as the hit is found. A ray crossing n cells of level 0 takes at most about
 // 2·n + 2·levels iterations (each leaf once, each climb and descent once); the bottom of the slab
 // lies below every surface point, so a ray that reaches t = 1 hits there. A ray still above the
 // surface when the bound runs out shades where it stopped. The grazing guard, the finite
 // parameters and the wrapping are the marching family's (`relief_ray`).
-
-// An empty cell (the pyramid's padding): it lies below every ray.
-const PYRAMID_EMPTY: f32 = 1e30;
 
 struct ExactTrace {
     t: f32,
@@ -82,7 +79,7 @@ fn exact_trace(ray: Ray) -> ExactTrace {
     var t = 0.0;
     var trace = ExactTrace(1.0, false, 0u);
     for (var i = 0u; i < MAX_TRACE_STEPS; i = i + 1u) {
-        // Both fetches every iteration, outside the branches (lavapipe, see march.wgsl).
+        // Both fetches every iteration, outside the branches, as the other loops fetch.
         let block = cell >> vec2<u32>(u32(level));
         let bounds = textureLoad(height_pyramid, block, level).rg;
         let texels = textureGather(0, height_map, material_sampler, (vec2<f32>(cell) + 1.0) / size_f);
@@ -153,7 +150,10 @@ fn exact_trace(ray: Ray) -> ExactTrace {
                 }
             }
         }
-        if early_exit && trace.found {
+        // Leaves as soon as it has its hit on every adapter, lavapipe included: what lavapipe's
+        // early exit breaks is a divergent loop of textureSampleGrad (march.wgsl); this loop
+        // reads with textureLoad and textureGather only (the stability check runs it there).
+        if trace.found {
             break;
         }
     }

@@ -54,6 +54,7 @@ fn marching() -> impl Iterator<Item = ShadingMethod> {
         ShadingMethod::Relief,
         ShadingMethod::Cone,
         ShadingMethod::ConeRelief,
+        ShadingMethod::Exact,
     ]
     .into_iter()
 }
@@ -614,4 +615,57 @@ fn small_rock() -> Option<Prober> {
         )
         .expect("prober"),
     )
+}
+
+/// The exact tracer against the f64 ray cast of the same bilinear surface on two synthetic maps
+/// (thin pillars: walls a texel wide that a layer can step over; a smooth sine field), from
+/// straight down to 5° above the face: it must agree to well under a texel where the others
+/// are a layer off, and cross the rock in O(log n) steps.
+#[test]
+fn the_exact_tracer_meets_the_ray_cast_from_straight_down_to_five_degrees() {
+    let Some(context) = gpu() else { return };
+    let maps = [
+        ("pillars", relief::material::procedural::pillars(64, 8, 3)),
+        ("sine", relief::material::procedural::sine_field(64, 3)),
+    ];
+    let mut context = Some(context);
+    for (name, field) in maps {
+        let material = ProbeMaterial::from_field(field, SCALE).expect("material");
+        let gpu = match context.take() {
+            Some(gpu) => gpu,
+            None => gpu().expect("a second adapter"),
+        };
+        let mut prober = Prober::new(gpu, material).expect("prober");
+        for elevation in [90.0, 45.0, 25.0, 10.0, 5.0] {
+            let probe = prober
+                .probe(&view(ShadingMethod::Exact, elevation))
+                .expect("probe");
+            let error = raycast_error(&probe, &prober.heights, 2).expect("pixels hit");
+            println!("exact on {name} at {elevation}°: {error:?}");
+            let (median, p95) = if elevation >= 10.0 {
+                (0.01, 0.05)
+            } else {
+                (0.05, f64::INFINITY)
+            };
+            assert!(
+                error.median <= median && error.p95 <= p95,
+                "exact on {name} at {elevation}°: median {} (≤ {median}), p95 {} (≤ {p95})",
+                error.median,
+                error.p95
+            );
+        }
+    }
+    let Some(mut rock) = small_rock() else { return };
+    let steps = relief::lab::probe::StepStats::of(
+        &rock
+            .steps(&view(ShadingMethod::Exact, 45.0))
+            .expect("steps"),
+    )
+    .expect("covered");
+    // 2·log₂(64) + 4: a descent and a climb per level, and a few leaves.
+    assert!(
+        steps.mean <= 16.0,
+        "mean steps {} on the 64² rock at 45°",
+        steps.mean
+    );
 }

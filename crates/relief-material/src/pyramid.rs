@@ -20,8 +20,9 @@
 use crate::HeightField;
 use crate::texture::{TexelFormat, TextureImage, mip_count, mip_size};
 
-/// What an empty (padding) cell holds: the largest height `−EMPTY`, the smallest `+EMPTY`.
-pub const EMPTY: f32 = 1e30;
+/// What an empty (padding) cell holds: the largest height `−EMPTY`, the smallest `+EMPTY` (a
+/// power of two, exact in f16, far outside every height).
+pub const EMPTY: f32 = 32768.0;
 
 /// The padded size of level 0 for a `width × height` height map: the next power of two of each.
 pub fn padded_size(width: u32, height: u32) -> (u32, u32) {
@@ -77,8 +78,8 @@ pub fn build_levels(heights: &HeightField) -> Vec<Vec<[f32; 2]>> {
     levels
 }
 
-/// The pyramid as an `Rg32Float` texture with its full (padded) mip chain: red the largest
-/// height, green the smallest.
+/// The pyramid as an `Rgba16Float` texture with its full (padded) mip chain: red the largest
+/// height, green the smallest. Exact for heights that are f16 values (as uploaded heights are).
 pub fn build(heights: &HeightField) -> TextureImage {
     let (pw, ph) = padded_size(heights.width, heights.height);
     let mips = build_levels(heights)
@@ -86,14 +87,18 @@ pub fn build(heights: &HeightField) -> TextureImage {
         .map(|level| {
             level
                 .iter()
-                .flat_map(|&[max, min]| max.to_le_bytes().into_iter().chain(min.to_le_bytes()))
+                .flat_map(|&[max, min]| {
+                    [max, min, 0.0, 0.0]
+                        .into_iter()
+                        .flat_map(|value| half::f16::from_f32(value).to_le_bytes())
+                })
                 .collect()
         })
         .collect();
     TextureImage {
         width: pw,
         height: ph,
-        format: TexelFormat::Rg32Float,
+        format: TexelFormat::Rgba16Float,
         mips,
     }
 }
@@ -155,10 +160,10 @@ mod tests {
     }
 
     #[test]
-    fn the_texture_is_rg32_float_at_the_padded_size_with_the_gpus_mip_count() {
+    fn the_texture_is_rgba16_float_at_the_padded_size_with_the_gpus_mip_count() {
         let image = build(&HeightField::new(348, 5, vec![0.5; 348 * 5]));
         assert_eq!((image.width, image.height), (512, 8));
-        assert_eq!(image.format, TexelFormat::Rg32Float);
+        assert_eq!(image.format, TexelFormat::Rgba16Float);
         assert_eq!(image.mip_level_count(), 10);
         assert_eq!(image.mips[9].len(), 8);
         assert_eq!(image.mips[0].len(), 512 * 8 * 8);

@@ -41,8 +41,10 @@ pub enum TexelFormat {
     R16Float,
     /// One 32-bit float channel, read without filtering. Cone maps.
     R32Float,
-    /// Two 32-bit float channels, read without filtering. The height pyramid (largest, smallest).
-    Rg32Float,
+    /// Four 16-bit float channels. The height pyramid: largest and smallest height (the other two
+    /// unused). Heights are f16 values, so their extremes are exact in it; it is what every
+    /// backend can write from a compute shader (GL has no two-channel storage formats).
+    Rgba16Float,
 }
 
 impl TexelFormat {
@@ -52,7 +54,7 @@ impl TexelFormat {
             Self::Rgba8UnormSrgb | Self::Rgba8Unorm => 4,
             Self::R16Float => 2,
             Self::R32Float => 4,
-            Self::Rg32Float => 8,
+            Self::Rgba16Float => 8,
         }
     }
 }
@@ -558,10 +560,7 @@ impl TextureImage {
             // A flat height field has nothing above it: the widest cone.
             TextureSlot::Cone => (TexelFormat::R32Float, C_MAX.to_le_bytes().to_vec()),
             // The pyramid of the neutral height 0: one cell, flat at 0.
-            TextureSlot::Pyramid => (
-                TexelFormat::Rg32Float,
-                [0.0f32.to_le_bytes(), 0.0f32.to_le_bytes()].concat(),
-            ),
+            TextureSlot::Pyramid => (TexelFormat::Rgba16Float, vec![0; 8]),
         };
         Self {
             width: 1,

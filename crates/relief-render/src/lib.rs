@@ -27,7 +27,7 @@ pub use crate::compute::choice as path_choice;
 pub use crate::compute::path as compute_path;
 pub use crate::compute::tiles as compute_tiles;
 pub use crate::core::{
-    gpu, method, offscreen, pipeline, scene, shader, texture, timing, uniforms, variant,
+    gpu, method, offscreen, pipeline, pyramid, scene, shader, texture, timing, uniforms, variant,
 };
 pub use crate::forward::shadow;
 pub use crate::renderer::precompile;

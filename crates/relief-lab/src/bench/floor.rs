@@ -163,7 +163,7 @@ pub fn method_floors(
                 calibration.texel_rate,
                 shade_ms,
             );
-            let at_loop_bound = (!early_exit).then(|| {
+            let at_loop_bound = (!early_exit && !row.always_leaves_early()).then(|| {
                 let fetches = row.fetches_at_loop_bound(&params, effects);
                 let total = shade_pass_fetches(pixels, covered, fetches);
                 let bound = FetchFloor::new(

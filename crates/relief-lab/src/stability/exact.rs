@@ -170,7 +170,7 @@ mod tests {
     fn ramp() -> HeightField {
         // Columns rising 0, 0.25, 0.5, 0.75: bilinear is linear in x within each cell.
         let row = [0.0, 0.25, 0.5, 0.75];
-        HeightField::new(4, 1, row.repeat(1))
+        HeightField::new(4, 1, row.to_vec())
     }
 
     #[test]
@@ -204,9 +204,9 @@ mod tests {
         let mut data = vec![0.0; 64];
         data[32] = 1.0;
         let field = HeightField::new(64, 1, data);
-        // From q = (20, 0) across 40 cells per unit t: the spike at q = 32 (t = 0.3) is a tent
-        // f = 1 − |x − 32| in its two cells; H = 0.7 there, so the ray meets its left flank
-        // where 1 − (32 − x) = 1 − t with x = 20 + 40t: 40t − 12 = −t + ... solved below.
+        // From q = (20, 0) across 40 cells per unit t: the spike at q = 32 is a tent
+        // f = 1 − |x − 32| over its two cells, which a march of 1/8-cell steps in t would see
+        // but a layer-by-layer march of 32 layers (1.25 cells each) can step over.
         let answer = trace(
             &field,
             DVec2::new(20.0, 0.0),

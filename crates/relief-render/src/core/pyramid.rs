@@ -7,11 +7,10 @@
 use relief_material::pyramid::padded_size;
 use relief_material::texture::mip_count;
 
-use super::texture::GpuTexture;
-
 const SHADER: &str = include_str!("../../../../shaders/pyramid.wgsl");
-/// The pyramid's format: largest and smallest height, 32-bit each (read with `textureLoad`).
-pub const PYRAMID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Float;
+/// The pyramid's format: largest and smallest height in red and green (read with `textureLoad`;
+/// f16 like the heights, so exact).
+pub const PYRAMID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 const WORKGROUP: u32 = 8;
 
 /// The two kernels (level 0 from the heights, level k from level k − 1), compiled once per
@@ -53,7 +52,23 @@ impl PyramidBuilder {
         queue: &wgpu::Queue,
         heights: &wgpu::Texture,
         label: &str,
-    ) -> GpuTexture {
+    ) -> wgpu::Texture {
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
+        let pyramid = self.record(device, &mut encoder, heights, (label, None));
+        queue.submit([encoder.finish()]);
+        pyramid
+    }
+
+    /// Records the build of `heights`' pyramid into `encoder` as one compute pass (with
+    /// `timestamps` when timed), returning the texture it fills.
+    pub fn record(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        heights: &wgpu::Texture,
+        (label, timestamps): (&str, Option<wgpu::ComputePassTimestampWrites<'_>>),
+    ) -> wgpu::Texture {
         let (width, height) = padded_size(heights.width(), heights.height());
         let levels = mip_count(width, height);
         let texture = device.create_texture(&wgpu::TextureDescriptor {
@@ -80,49 +95,108 @@ impl PyramidBuilder {
                 ..Default::default()
             })
         };
+        // Levels 0 to `level − 1`, of which the kernel reads the last.
+        let lower_levels = |level: u32| {
+            texture.create_view(&wgpu::TextureViewDescriptor {
+                label: Some(label),
+                base_mip_level: 0,
+                mip_level_count: Some(level),
+                ..Default::default()
+            })
+        };
         let height_view = heights.create_view(&wgpu::TextureViewDescriptor {
             base_mip_level: 0,
             mip_level_count: Some(1),
             ..Default::default()
         });
-        let mut encoder =
-            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some(label),
-                timestamp_writes: None,
-            });
-            for level in 0..levels {
-                let (pipeline, source) = if level == 0 {
-                    (&self.base, height_view.clone())
-                } else {
-                    (&self.level, level_view(level - 1))
-                };
-                let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some(label),
-                    layout: &pipeline.get_bind_group_layout(0),
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: wgpu::BindingResource::TextureView(&source),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: wgpu::BindingResource::TextureView(&level_view(level)),
-                        },
-                    ],
-                });
-                let (w, h) = ((width >> level).max(1), (height >> level).max(1));
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &bind, &[]);
-                pass.dispatch_workgroups(w.div_ceil(WORKGROUP), h.div_ceil(WORKGROUP), 1);
-            }
-        }
-        queue.submit([encoder.finish()]);
-        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some(label),
-            ..Default::default()
+            timestamp_writes: timestamps,
         });
-        GpuTexture { texture, view }
+        for level in 0..levels {
+            let (pipeline, source) = if level == 0 {
+                (&self.base, height_view.clone())
+            } else {
+                (&self.level, lower_levels(level))
+            };
+            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(label),
+                layout: &pipeline.get_bind_group_layout(0),
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&source),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&level_view(level)),
+                    },
+                ],
+            });
+            let (w, h) = ((width >> level).max(1), (height >> level).max(1));
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(w.div_ceil(WORKGROUP), h.div_ceil(WORKGROUP), 1);
+        }
+        drop(pass);
+        texture
     }
+}
+
+/// Level `level` of a pyramid texture read back as `[largest, smallest]` per cell, row-major
+/// (tests and tools: it waits for the GPU).
+pub fn read_level(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    pyramid: &wgpu::Texture,
+    level: u32,
+) -> Result<Vec<[f32; 2]>, crate::RenderError> {
+    let (width, height) = (
+        (pyramid.width() >> level).max(1),
+        (pyramid.height() >> level).max(1),
+    );
+    let unpadded = width * 8;
+    let padded =
+        unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("pyramid readback"),
+        size: u64::from(padded) * u64::from(height),
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("pyramid readback"),
+    });
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture: pyramid,
+            mip_level: level,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(height),
+            },
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
+    queue.submit([encoder.finish()]);
+    crate::core::readback::read_mapped(device, &buffer, |data| {
+        data.chunks(padded as usize)
+            .flat_map(|row| {
+                row[..unpadded as usize].chunks_exact(8).map(|texel| {
+                    let value = |at: usize| half::f16::from_le_bytes([texel[at], texel[at + 1]]);
+                    [value(0).to_f32(), value(2).to_f32()]
+                })
+            })
+            .collect()
+    })
 }

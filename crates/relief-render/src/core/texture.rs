@@ -33,7 +33,7 @@ pub fn wgpu_format(format: TexelFormat) -> wgpu::TextureFormat {
         TexelFormat::Rgba8Unorm => wgpu::TextureFormat::Rgba8Unorm,
         TexelFormat::R16Float => wgpu::TextureFormat::R16Float,
         TexelFormat::R32Float => wgpu::TextureFormat::R32Float,
-        TexelFormat::Rg32Float => wgpu::TextureFormat::Rg32Float,
+        TexelFormat::Rgba16Float => wgpu::TextureFormat::Rgba16Float,
     }
 }
 
@@ -210,10 +210,28 @@ impl TextureShare {
         }
         self.by_content
             .retain(|_, texture| texture.strong_count() > 0);
-        let builder = self
-            .pyramid
-            .get_or_insert_with(|| PyramidBuilder::new(device));
-        let texture = Arc::new(builder.build(device, queue, &heights.texture, label));
+        let texture = if device.adapter_info().backend == wgpu::Backend::Gl {
+            // GL's texture views of a mip range do not isolate the level a kernel writes from
+            // those it reads (the levels above 0 come out wrong): there the CPU build is
+            // uploaded instead.
+            let cpu = relief_material::pyramid::build(
+                &image
+                    .height_field(0)
+                    .unwrap_or_else(|| relief_material::HeightField::new(1, 1, vec![0.0])),
+            );
+            upload(&cpu, device, queue, label)
+        } else {
+            let builder = self
+                .pyramid
+                .get_or_insert_with(|| PyramidBuilder::new(device));
+            let texture = builder.build(device, queue, &heights.texture, label);
+            let view = texture.create_view(&wgpu::TextureViewDescriptor {
+                label: Some(label),
+                ..Default::default()
+            });
+            GpuTexture { texture, view }
+        };
+        let texture = Arc::new(texture);
         self.by_content.insert(key, Arc::downgrade(&texture));
         (texture, true)
     }
@@ -336,7 +354,7 @@ impl GpuTextures {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -364,7 +382,7 @@ mod tests {
         assert!(matches!(pad_rows(&aligned, 256, 2), Cow::Borrowed(_)));
     }
 
-    fn device() -> Option<(wgpu::Device, wgpu::Queue)> {
+    pub(crate) fn device() -> Option<(wgpu::Device, wgpu::Queue)> {
         let instance = wgpu::Instance::default();
         let adapter =
             pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()));
@@ -518,5 +536,44 @@ mod tests {
             &mut share,
         );
         assert_eq!(fourth.upload_count(), 1);
+    }
+
+    #[test]
+    fn the_pyramid_is_built_on_the_gpu_as_the_cpu_builds_it_level_by_level() {
+        let Some((device, queue)) = device() else {
+            return;
+        };
+        // Not a power of two, not square, values that are not dyadic.
+        let data = (0..45 * 19u32)
+            .map(|i| ((i.wrapping_mul(2_654_435_761) >> 12) % 1000) as f32 / 999.0)
+            .collect();
+        let image =
+            TextureImage::from_height_field(&relief_material::HeightField::new(45, 19, data));
+        let field = image.height_field(0).expect("R16Float");
+        let textures = MaterialTextures::from_images("p", [None, None, Some(image)]);
+        let mut gpu = GpuTextures::default();
+        let mut share = TextureShare::default();
+        let pyramid = &gpu
+            .get(
+                &textures,
+                TextureSlot::Pyramid,
+                (&device, &queue),
+                &mut share,
+            )
+            .texture;
+        let expected = relief_material::pyramid::build_levels(&field);
+        assert_eq!(pyramid.mip_level_count() as usize, expected.len());
+        assert_eq!((pyramid.width(), pyramid.height()), (64, 32));
+        for (level, cells) in expected.iter().enumerate() {
+            let read = crate::core::pyramid::read_level(&device, &queue, pyramid, level as u32)
+                .expect("read back");
+            assert_eq!(&read, cells, "level {level}");
+        }
+        // The heights it was built from were uploaded for it; nothing else was.
+        assert_eq!(
+            gpu.uploaded_slots(),
+            [TextureSlot::Height, TextureSlot::Pyramid]
+        );
+        assert!(!textures.cone_derived());
     }
 }

@@ -306,6 +306,12 @@ impl MethodSpec {
         }
     }
 
+    /// Whether its main loop leaves at its hit even where the others run to their bound
+    /// (`early_exit` off): the exact tracer's, whose fetches lavapipe takes in divergent loops.
+    pub fn always_leaves_early(&self) -> bool {
+        self.main_loop == MainLoop::Trace
+    }
+
     /// The texture fetches of one pixel when every loop runs to its bound.
     pub fn fetches_at_loop_bound(&self, params: &ParallaxParams, effects: Effects) -> f64 {
         let steps = self.loop_bound(params) + self.refine_steps(params);
