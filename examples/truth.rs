@@ -16,7 +16,9 @@
 use std::path::PathBuf;
 
 use clap::Parser;
-use relief::lab::probe::{ProbeMaterial, ProbeView, Prober, StepStats, raycast_error};
+use relief::lab::probe::{
+    ProbeMaterial, ProbeView, Prober, StepStats, raycast_error, raycast_outliers,
+};
 use relief::material::{HeightConvention, HeightField, ShadingMethod, procedural};
 use relief::render::GpuContext;
 
@@ -73,9 +75,9 @@ fn main() -> anyhow::Result<()> {
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
     println!(
-        "| method | height map | elevation | grid density | pixels | median (texels) | p95 | max | mean steps |"
+        "| method | height map | elevation | grid density | pixels | median (texels) | p95 | max | > 1 texel (shaded off the face) | mean steps |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut gpu = Some(gpu);
     for (name, field) in maps {
         // One adapter per map: the prober owns its context.
@@ -113,8 +115,9 @@ fn main() -> anyhow::Result<()> {
                     } else {
                         "—".to_owned()
                     };
+                    let (far, outside) = raycast_outliers(&image, &heights, 2, 1.0);
                     println!(
-                        "| {method} | {name} | {elevation}° | {density} | {} | {:.4} | {:.4} | {:.3} | {steps} |",
+                        "| {method} | {name} | {elevation}° | {density} | {} | {:.4} | {:.4} | {:.3} | {far} ({outside}) | {steps} |",
                         error.count, error.median, error.p95, error.max
                     );
                 }

@@ -11,11 +11,7 @@ use relief::render::OffscreenTarget;
 use super::support::{empty_app, scratch};
 
 fn marching(method: ShadingMethod) -> bool {
-    use ShadingMethod as M;
-    matches!(
-        method,
-        M::Steep | M::Occlusion | M::Relief | M::Cone | M::ConeRelief
-    )
+    relief::render::method::spec(method).marches()
 }
 
 /// A floor 4 units wide seen from 0.3 units above it, looking along it (about 12° above its
@@ -100,18 +96,21 @@ fn a_far_small_object_is_normal_mapped_and_a_close_grazing_one_marches() {
     assert!(drawn.contains(&ShadingMethod::NormalMapped), "{drawn:?}");
     assert!(drawn.contains(&floor.method), "{drawn:?}");
     assert!(!drawn.contains(&ShadingMethod::Reference), "{drawn:?}");
-    // The floor's material got the step count of its choice (cone methods: cone steps).
+    // The floor's material got the step count of its choice (cone methods: cone steps; the
+    // exact tracer, the most accurate, has none to set).
     let material = app
         .world
         .get::<&relief::app::Renderable>(choices[0].0)
         .expect("renderable")
         .material;
     let params = app.renderer.parallax(material).expect("params");
-    let steps = floor.steps.expect("a marching setting has steps");
-    assert!(
-        params.max_layers == steps || params.cone_steps == steps,
-        "{params:?} for {floor:?}"
-    );
+    match floor.steps {
+        Some(steps) => assert!(
+            params.max_layers == steps || params.cone_steps == steps,
+            "{params:?} for {floor:?}"
+        ),
+        None => assert_eq!(floor.method, ShadingMethod::Exact, "{floor:?}"),
+    }
 }
 
 #[test]

@@ -563,11 +563,7 @@ mod tests {
     }
 
     fn marching(method: ShadingMethod) -> bool {
-        use ShadingMethod as M;
-        matches!(
-            method,
-            M::Steep | M::Occlusion | M::Relief | M::Cone | M::ConeRelief
-        )
+        spec(method).marches()
     }
 
     #[test]

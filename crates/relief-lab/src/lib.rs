@@ -3,7 +3,7 @@
 //! It owns the numerical stability harness's checks and its independent f64 reference
 //! ([`stability`]: the GPU harness and its f64 reference together), the probe of one face
 //! with its CPU ray caster ([`probe`]), the accuracy and cost sweep with its report and plots
-//! ([`bench`]), the texel-fetch calibration ([`calibrate`]) and the raster floor
+//! ([`bench`]), the check of the relaxed cones against the exact tracer ([`cone_check`]), the texel-fetch calibration ([`calibrate`]) and the raster floor
 //! ([`raster_floor`]). Every per-method figure it needs (loop bounds, offset bounds, fetches)
 //! comes from the method's row, `relief_render::method::spec`.
 //!
@@ -13,6 +13,7 @@
 
 pub mod bench;
 pub mod calibrate;
+pub mod cone_check;
 pub mod probe;
 pub mod raster_floor;
 pub mod stability;

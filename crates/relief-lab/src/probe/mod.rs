@@ -743,6 +743,41 @@ pub fn raycast_errors(image: &ProbeImage, heights: &HeightField, margin: u32) ->
     errors
 }
 
+/// Of the pixels [`raycast_error`] compares, those more than `texels` from the ray cast's hit,
+/// and how many of them the method shaded outside the face's UV square `[0, 1]²`: there the
+/// method's wrapped surface goes on while the ray cast has none and meets the face further on.
+pub fn raycast_outliers(
+    image: &ProbeImage,
+    heights: &HeightField,
+    margin: u32,
+    texels: f64,
+) -> (usize, usize) {
+    let field = raycast::Heights {
+        width: heights.width,
+        height: heights.height,
+        data: heights.data.clone(),
+    };
+    let cast = raycast::cast_all(&image.raycast_setup(), &field);
+    let scale = f64::from(heights.width.max(heights.height));
+    let (mut far, mut outside) = (0, 0);
+    for (index, hit) in cast.iter().enumerate() {
+        let (x, y) = (
+            index as u32 % image.setup.width,
+            index as u32 / image.setup.width,
+        );
+        if let (true, Some(hit)) = (interior(image, x, y, margin), hit) {
+            let texel = image.at(x, y);
+            let error = (f64::from(texel[0]) - hit.u).hypot(f64::from(texel[1]) - hit.v) * scale;
+            if error > texels {
+                far += 1;
+                let inside = (0.0..=1.0).contains(&texel[0]) && (0.0..=1.0).contains(&texel[1]);
+                outside += usize::from(!inside);
+            }
+        }
+    }
+    (far, outside)
+}
+
 /// The fraction of pixels covered by exactly one of the two probes.
 pub fn coverage_mismatch(a: &ProbeImage, b: &ProbeImage) -> f64 {
     let differ = a

@@ -12,9 +12,12 @@ use glam::DVec2;
 use relief_material::HeightField;
 
 /// The first intersection and its conditioning.
-pub(super) struct ExactAnswer {
-    /// The ray parameter of the first intersection (1: the slab's bottom, below every point).
+pub(crate) struct ExactAnswer {
+    /// The ray parameter of the first intersection (1: the slab's bottom, below every point), or
+    /// the end of the range walked where the ray stayed above the surface over it.
     pub t: f64,
+    /// Whether the ray met the surface (always, for a range that ends at the slab's bottom).
+    pub found: bool,
     /// Cells of level 0 the walk entered up to it.
     pub cells: u64,
     /// The smallest clearance of the ray over a cell it crossed without meeting the surface
@@ -108,14 +111,26 @@ fn largest((a, b, c): (f64, f64, f64), span: f64) -> f64 {
 
 /// The ray `q(t) = q0 + t·dq`, `t ∈ [0, 1]`, against the bilinear surface, walking at most
 /// `max_cells` cells (`None` beyond: the answer lies further than the GPU's bound may reach).
-pub(super) fn trace(
+pub(crate) fn trace(
     heights: &HeightField,
     q0: DVec2,
     dq: DVec2,
     flip: bool,
     max_cells: u64,
 ) -> Option<ExactAnswer> {
-    let mut cell = [q0.x.floor() as i64, q0.y.floor() as i64];
+    trace_between(heights, (q0, dq), flip, (0.0, 1.0), max_cells)
+}
+
+/// [`trace`] over the part `t ∈ [start, end]` of the ray `(q0, dq)` only.
+pub(crate) fn trace_between(
+    heights: &HeightField,
+    (q0, dq): (DVec2, DVec2),
+    flip: bool,
+    (start, end): (f64, f64),
+    max_cells: u64,
+) -> Option<ExactAnswer> {
+    let first = q0 + start * dq;
+    let mut cell = [first.x.floor() as i64, first.y.floor() as i64];
     let step = [
         if dq.x > 0.0 { 1 } else { -1 },
         if dq.y > 0.0 { 1 } else { -1 },
@@ -129,28 +144,30 @@ pub(super) fn trace(
             (face as f64 - origin) / direction
         }
     };
-    let mut t = 0.0;
+    let mut t = start;
     let mut near_miss = f64::INFINITY;
     for cells in 1..=max_cells {
         let (exit_x, exit_y) = (exit(cell, 0), exit(cell, 1));
         let t_exit = exit_x.min(exit_y).max(t);
-        let span = t_exit.min(1.0) - t;
+        let span = t_exit.min(end) - t;
         let p = q0 + t * dq - DVec2::new(cell[0] as f64, cell[1] as f64);
         let g = Patch::at(heights, cell, flip).against(p, dq, 1.0 - t);
         if let Some(root) = first_root(g, span) {
             let (a, b, _) = g;
             return Some(ExactAnswer {
                 t: t + root,
+                found: true,
                 cells,
                 near_miss,
                 slope: 2.0 * a * root + b,
             });
         }
         near_miss = near_miss.min(-largest(g, span));
-        if t_exit >= 1.0 {
+        if t_exit >= end {
             // The slab's bottom lies below every surface point: f ≥ 0 = H there.
             return Some(ExactAnswer {
-                t: 1.0,
+                t: end,
+                found: end >= 1.0,
                 cells,
                 near_miss,
                 slope: f64::INFINITY,

@@ -4,7 +4,7 @@
 
 pub mod cases;
 pub mod check;
-mod exact;
+pub(crate) mod exact;
 pub mod filter;
 pub mod harness;
 pub mod reference;
