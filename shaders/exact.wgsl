@@ -79,10 +79,8 @@ fn exact_trace(ray: Ray) -> ExactTrace {
     var t = 0.0;
     var trace = ExactTrace(1.0, false, 0u);
     for (var i = 0u; i < MAX_TRACE_STEPS; i = i + 1u) {
-        // Both fetches every iteration, outside the branches, as the other loops fetch.
         let block = cell >> vec2<u32>(u32(level));
         let bounds = textureLoad(height_pyramid, block, level).rg;
-        let texels = textureGather(0, height_map, material_sampler, (vec2<f32>(cell) + 1.0) / size_f);
         if !trace.found {
             trace.steps = i + 1u;
             let extent = 1 << u32(level);
@@ -105,7 +103,10 @@ fn exact_trace(ray: Ray) -> ExactTrace {
                 // Inside the block whatever the rounding: its child is then one of the block's.
                 cell = clamp(vec2<i32>(floor(q0 + t * dq - period)), lo, hi - 1);
             } else if !leave {
-                // A leaf: the bilinear patch f = f00 + a·x + b·y + c·x·y against the ray.
+                // A leaf: the bilinear patch f = f00 + a·x + b·y + c·x·y against the ray, its
+                // four texels in one gather at the cell's centre (read only here: most
+                // iterations are climbs and descents).
+                let texels = textureGather(0, height_map, material_sampler, (vec2<f32>(cell) + 1.0) / size_f);
                 let h = select(texels, vec4<f32>(1.0) - texels, flip);
                 // textureGather: x = (i, j+1), y = (i+1, j+1), z = (i+1, j), w = (i, j).
                 let f00 = h.w;
