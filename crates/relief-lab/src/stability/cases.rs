@@ -123,7 +123,13 @@ pub fn record(uv: [f32; 2], view: [f32; 3]) -> HarnessRecord {
 
 /// The unit view vector at `elevation` degrees above the face, azimuth 30°.
 pub fn view_at(elevation: f64) -> [f32; 3] {
-    let (e, a) = (elevation.to_radians(), 30f64.to_radians());
+    view_towards(elevation, 30.0)
+}
+
+/// The unit view vector at `elevation` degrees above the face and `azimuth` degrees from the
+/// tangent.
+pub fn view_towards(elevation: f64, azimuth: f64) -> [f32; 3] {
+    let (e, a) = (elevation.to_radians(), azimuth.to_radians());
     [
         (e.cos() * a.cos()) as f32,
         (e.cos() * a.sin()) as f32,
@@ -162,6 +168,7 @@ pub fn named_cases() -> Vec<Case> {
         });
     };
     view_cases(&mut push);
+    traversal_cases(&mut push);
     frame_cases(&mut push);
     parameter_cases(&mut push);
     uv_cases(&mut push);
@@ -200,6 +207,53 @@ fn view_cases(push: &mut impl FnMut(&'static str, String, HarnessParams, Harness
             false,
         );
     }
+}
+
+/// Rays that stress a traversal of cells (the exact tracer's, and every march's sampling):
+/// along a row of texel centres (a cell boundary of the bilinear surface in maps of 32ⁿ texels),
+/// diagonally through texel centres (the corners of cells and of pyramid blocks, where the ray
+/// leaves through two faces at once), along the v axis (parallel to a ridge of the checkerboard
+/// and the ramp), and 0.5° above the face with the grazing guard lowered to let it through (the
+/// exact tracer's ray then crosses more cells than its bound).
+fn traversal_cases(
+    push: &mut impl FnMut(&'static str, String, HarnessParams, HarnessRecord, bool),
+) {
+    let centre = 0.5 / 32.0;
+    let rays: [(&str, [f32; 2], [f32; 3]); 3] = [
+        (
+            "along a cell boundary (a texel-centre row, azimuth 0°)",
+            [0.3, centre],
+            view_towards(30.0, 0.0),
+        ),
+        (
+            "through cell and block corners (azimuth 45° from a texel centre)",
+            [centre, centre],
+            view_towards(30.0, 45.0),
+        ),
+        (
+            "parallel to a ridge (azimuth 90°)",
+            [centre, 0.7],
+            view_towards(20.0, 90.0),
+        ),
+    ];
+    for (name, uv, view) in rays {
+        push(
+            "traversal",
+            name.to_owned(),
+            base_params(),
+            record(uv, view),
+            true,
+        );
+    }
+    let mut low_guard = base_params();
+    low_guard.min_view_cos = 0.005;
+    push(
+        "traversal",
+        "0.5° above the face, grazing guard 0.005".to_owned(),
+        low_guard,
+        record(BASE_UV, view_at(0.5)),
+        true,
+    );
 }
 
 /// Tangent frames: degenerate, non-finite, scaled, mirrored, back-facing.
