@@ -79,7 +79,11 @@ fn soft_self_shadows_fall_where_the_references_shadow_map_puts_them() {
     let none = shadow_agreement(&unshadowed, &reference).expect("overlap");
     println!("no self-shadow: {none:?}");
     assert!(none.iou < 0.05, "{none:?}");
-    for method in [ShadingMethod::Occlusion, ShadingMethod::ConeRelief] {
+    for method in [
+        ShadingMethod::Occlusion,
+        ShadingMethod::ConeRelief,
+        ShadingMethod::Exact,
+    ] {
         let probe = prober.probe(&shadowed(method)).expect("probe");
         let a = shadow_agreement(&probe, &reference).expect("overlap");
         println!(

@@ -294,7 +294,7 @@ fn an_effect_runs_only_in_variants_whose_material_turned_it_on() {
             .expect("validates");
         if allowed.self_shadow {
             let expected = match spec(method).vertex {
-                VertexStage::Surface => "soft_shadow",
+                VertexStage::Surface => spec(method).shadow,
                 VertexStage::DisplacedGrid => "shadow_map_visibility",
             };
             assert_eq!(callees(&all, "method_light"), [expected], "{method}");

@@ -62,10 +62,11 @@ impl Patch {
         }
     }
 
-    /// `g(τ) = f(p + τ·dq) − (height − τ)` as `(A, B, C)` of `A·τ² + B·τ + C`.
-    fn against(&self, p: DVec2, dq: DVec2, height: f64) -> (f64, f64, f64) {
+    /// `g(τ) = f(p + τ·dq) − (height + rise·τ)` as `(A, B, C)` of `A·τ² + B·τ + C` (`rise`
+    /// −1 down the view ray, +1 up towards the light).
+    fn against(&self, p: DVec2, dq: DVec2, height: f64, rise: f64) -> (f64, f64, f64) {
         let c0 = self.f00 + self.a * p.x + self.b * p.y + self.c * p.x * p.y - height;
-        let b1 = self.a * dq.x + self.b * dq.y + self.c * (p.x * dq.y + p.y * dq.x) + 1.0;
+        let b1 = self.a * dq.x + self.b * dq.y + self.c * (p.x * dq.y + p.y * dq.x) - rise;
         (self.c * dq.x * dq.y, b1, c0)
     }
 }
@@ -129,29 +130,11 @@ pub(crate) fn trace_between(
     (start, end): (f64, f64),
     max_cells: u64,
 ) -> Option<ExactAnswer> {
-    let first = q0 + start * dq;
-    let mut cell = [first.x.floor() as i64, first.y.floor() as i64];
-    let step = [
-        if dq.x > 0.0 { 1 } else { -1 },
-        if dq.y > 0.0 { 1 } else { -1 },
-    ];
-    let exit = |cell: [i64; 2], axis: usize| {
-        let (origin, direction) = (q0[axis], dq[axis]);
-        if direction == 0.0 {
-            f64::INFINITY
-        } else {
-            let face = cell[axis] + i64::from(direction > 0.0);
-            (face as f64 - origin) / direction
-        }
-    };
-    let mut t = start;
     let mut near_miss = f64::INFINITY;
-    for cells in 1..=max_cells {
-        let (exit_x, exit_y) = (exit(cell, 0), exit(cell, 1));
-        let t_exit = exit_x.min(exit_y).max(t);
+    for (cells, (cell, t, t_exit)) in (1..=max_cells).zip(Cells::new(q0, dq, start)) {
         let span = t_exit.min(end) - t;
         let p = q0 + t * dq - DVec2::new(cell[0] as f64, cell[1] as f64);
-        let g = Patch::at(heights, cell, flip).against(p, dq, 1.0 - t);
+        let g = Patch::at(heights, cell, flip).against(p, dq, 1.0 - t, -1.0);
         if let Some(root) = first_root(g, span) {
             let (a, b, _) = g;
             return Some(ExactAnswer {
@@ -173,11 +156,104 @@ pub(crate) fn trace_between(
                 slope: f64::INFINITY,
             });
         }
-        let axis = usize::from(exit_x > exit_y);
-        cell[axis] += step[axis];
-        t = t_exit;
     }
     None
+}
+
+/// The largest rise of the surface above a ray climbing from height `h0` at 1 per unit of its
+/// parameter, `q(t) = q0 + t·dq`, relative to `t`: `max (f(q(t)) − h0 − t) / t` over
+/// `t ∈ [start, end]`, each cell's patch maximised exactly (the exact tracer's self-shadow,
+/// before its scale to a distance along the ray).
+pub(crate) fn largest_rise(
+    heights: &HeightField,
+    (q0, dq): (DVec2, DVec2),
+    flip: bool,
+    h0: f64,
+    (start, end): (f64, f64),
+) -> f64 {
+    let mut best = f64::NEG_INFINITY;
+    for (cell, t_in, t_exit) in Cells::new(q0, dq, 0.0) {
+        if t_exit > start {
+            let t_e = t_in.max(start);
+            let span = (t_exit.min(end) - t_e).max(0.0);
+            let p = q0 + t_e * dq - DVec2::new(cell[0] as f64, cell[1] as f64);
+            let g = Patch::at(heights, cell, flip).against(p, dq, h0 + t_e, 1.0);
+            best = best.max(largest_ratio(g, t_e, span));
+        }
+        if t_exit >= end {
+            break;
+        }
+    }
+    best
+}
+
+/// The largest of `g(u) / (t_e + u)` over `u ∈ [0, span]`: at the ends or where its derivative
+/// vanishes, `a·u² + 2a·t_e·u + b·t_e − c = 0`.
+fn largest_ratio((a, b, c): (f64, f64, f64), t_e: f64, span: f64) -> f64 {
+    let ratio = |u: f64| ((a * u + b) * u + c) / (t_e + u).max(1e-300);
+    let mut best = ratio(0.0).max(ratio(span));
+    if a != 0.0 {
+        let d = t_e * t_e - (b * t_e - c) / a;
+        if d >= 0.0 {
+            for u in [-t_e - d.sqrt(), -t_e + d.sqrt()] {
+                if u > 0.0 && u < span {
+                    best = best.max(ratio(u));
+                }
+            }
+        }
+    }
+    best
+}
+
+/// The level-0 cells a ray `q0 + t·dq` crosses from `start` on, each with the `t` it enters at
+/// and the `t` it leaves at (a plain grid walk; cells are unbounded integers, wrapped only to
+/// read texels).
+struct Cells {
+    q0: DVec2,
+    dq: DVec2,
+    cell: [i64; 2],
+    step: [i64; 2],
+    t: f64,
+}
+
+impl Cells {
+    fn new(q0: DVec2, dq: DVec2, start: f64) -> Self {
+        let first = q0 + start * dq;
+        Self {
+            q0,
+            dq,
+            cell: [first.x.floor() as i64, first.y.floor() as i64],
+            step: [
+                if dq.x > 0.0 { 1 } else { -1 },
+                if dq.y > 0.0 { 1 } else { -1 },
+            ],
+            t: start,
+        }
+    }
+
+    fn exit(&self, axis: usize) -> f64 {
+        let (origin, direction) = (self.q0[axis], self.dq[axis]);
+        if direction == 0.0 {
+            f64::INFINITY
+        } else {
+            let face = self.cell[axis] + i64::from(direction > 0.0);
+            (face as f64 - origin) / direction
+        }
+    }
+}
+
+impl Iterator for Cells {
+    type Item = ([i64; 2], f64, f64);
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let (exit_x, exit_y) = (self.exit(0), self.exit(1));
+        let t_exit = exit_x.min(exit_y).max(self.t);
+        let item = (self.cell, self.t, t_exit);
+        let axis = usize::from(exit_x > exit_y);
+        self.cell[axis] += self.step[axis];
+        self.t = t_exit;
+        Some(item)
+    }
 }
 
 #[cfg(test)]

@@ -35,7 +35,7 @@ use relief_material::cone::C_MAX;
 use relief_material::{
     HeightField, MaterialTextures, ShadingMethod, TexelFormat, TextureImage, TextureSlot,
 };
-use relief_render::method::{NormalSource, VertexStage, spec};
+use relief_render::method::{MainLoop, NormalSource, VertexStage, spec};
 use relief_render::uniforms::{
     MAX_CONE_STEPS, MAX_LAYERS, MAX_REFINE_STEPS, MAX_SHADOW_STEPS, MAX_TRACE_STEPS,
 };
@@ -1095,6 +1095,47 @@ fn exact_hit(
     ray.hit(answer.t, answer.cells as u32)
 }
 
+/// The exact tracer's self-shadow (`exact_shadow` in `shaders/exact.wgsl`): the soft shadow's
+/// penumbra with its largest rise over the continuous ray from the first sample's height on,
+/// by the f64 grid walk of [`super::exact::largest_rise`]. No filter enters; its error is the
+/// f32 noise of the patches' clearances over the shortest distance it divides by.
+fn exact_shadow(
+    frame: &Frame,
+    (position, light_position): (DVec3, DVec3),
+    hit: &Hit,
+    block: &Block,
+    material: &ReferenceMaterial,
+) -> (f64, f64, f64) {
+    let l = frame.to_tangent_space(safe_normalize(light_position - position, frame.normal));
+    let gate_margin = (l.z - LIGHT_Z_GATE).abs();
+    if l.z.is_nan() || l.z <= LIGHT_Z_GATE {
+        return (0.0, gate_margin, 0.0);
+    }
+    let field = &material.heights;
+    if block.scale == 0.0 || field.width == 0 || field.height == 0 {
+        return (1.0, gate_margin, 0.0);
+    }
+    let light_cos = l.z.max(block.floor_cos);
+    // From the surface at the hit, as the shader starts (the patch there, not z − b).
+    let h = material.height(hit.uv);
+    let h0 = if block.scale < 0.0 { 1.0 - h } else { h }.clamp(0.0, 1.0);
+    let end = 1.0 - h0;
+    if end <= 0.0 {
+        return (1.0, gate_margin, 0.0);
+    }
+    let start = end / f64::from(block.shadow_steps);
+    let size = DVec2::new(f64::from(field.width), f64::from(field.height));
+    let q0 = hit.uv * size - 0.5;
+    let dq = DVec2::new(l.x, -l.y) / light_cos * block.scale.abs() * size;
+    let rise = super::exact::largest_rise(field, (q0, dq), block.scale < 0.0, h0, (start, end));
+    let blocked = rise.max(0.0) * light_cos;
+    let reach = q0.abs().max_element() + dq.abs().max_element() + size.max_element();
+    let noise = f32_noise(4.0) + f32_noise(reach);
+    let light_error = SHADOW_SOFTNESS * noise * light_cos / start;
+    let visibility = 1.0 - (blocked * SHADOW_SOFTNESS).clamp(0.0, 1.0);
+    (visibility, gate_margin, light_error)
+}
+
 /// Soft self-shadowing through the height field (docs/methods.md, "Effects"), and its
 /// conditioning.
 fn soft_shadow(
@@ -1220,6 +1261,9 @@ pub fn expected(
     };
     let (light, shadow_margin, light_error) = match (effects.self_shadow, row.vertex) {
         (false, _) => (1.0, f64::INFINITY, 0.0),
+        (true, VertexStage::Surface) if row.main_loop == MainLoop::Trace => {
+            exact_shadow(&frame, (position, light_position), &hit, &block, material)
+        }
         (true, VertexStage::Surface) => {
             soft_shadow(&frame, position, light_position, hit.uv, &block, material)
         }

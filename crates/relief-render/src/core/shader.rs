@@ -191,9 +191,11 @@ impl ShaderLibrary {
             NormalSource::NormalMap => "mapped_normal(s.tbn, uv, s.ddx, s.ddy)",
         };
         let light = match (effects.self_shadow, row.vertex) {
-            (false, _) => "1.0",
-            (true, VertexStage::Surface) => "soft_shadow(s, hit)",
-            (true, VertexStage::DisplacedGrid) => "shadow_map_visibility(s.world_position)",
+            (false, _) => "1.0".to_owned(),
+            (true, VertexStage::Surface) => format!("{}(s, hit)", row.shadow),
+            (true, VertexStage::DisplacedGrid) => {
+                "shadow_map_visibility(s.world_position)".to_owned()
+            }
         };
         let keep = if effects.silhouette {
             "inside_silhouette(s, hit)"

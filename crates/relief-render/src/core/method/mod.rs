@@ -150,6 +150,11 @@ pub struct MethodSpec {
     pub fetches_per_step: u32,
     /// What its main loop runs over.
     pub main_loop: MainLoop,
+    /// Its soft self-shadow's WGSL function, `fn NAME(s: Surface, hit: Hit) -> f32` (1 lit, 0
+    /// in shadow), called where `self_shadow` is on for a surface-stage method: the march
+    /// towards the light (`soft_shadow` in `shaders/effects.wgsl`) or the exact tracer's walk
+    /// (`exact_shadow`).
+    pub shadow: &'static str,
     /// Its default key in the key map.
     pub key: &'static str,
     /// The per-material effects it can run; others a material asks for are ignored (and said).
@@ -266,7 +271,14 @@ impl MethodSpec {
     /// reference's shadow is a shadow-map lookup instead): one surface height at the hit, then
     /// [`SHADOW_FETCHES_PER_STEP`] per shadow step.
     pub fn shadow_fetches(&self, params: &ParallaxParams, effects: Effects) -> u32 {
-        if effects.self_shadow && self.effects.self_shadow && self.vertex == VertexStage::Surface {
+        // The exact tracer's shadow walks the pyramid as its hit does: its fetches follow the
+        // ray, not a setting, and are not counted here.
+        if self.main_loop == MainLoop::Trace {
+            0
+        } else if effects.self_shadow
+            && self.effects.self_shadow
+            && self.vertex == VertexStage::Surface
+        {
             1 + SHADOW_FETCHES_PER_STEP
                 * params.shadow_steps.clamp(1, crate::names::MAX_SHADOW_STEPS)
         } else {

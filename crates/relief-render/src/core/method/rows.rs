@@ -17,6 +17,7 @@ pub(super) const FLAT: MethodSpec = MethodSpec {
     paths: BOTH_PATHS,
     fetches_per_step: 0,
     main_loop: MainLoop::None,
+    shadow: "soft_shadow",
     key: "1",
     effects: Effects::NONE,
 };
@@ -36,6 +37,7 @@ pub(super) const NORMAL_MAPPED: MethodSpec = MethodSpec {
     paths: BOTH_PATHS,
     fetches_per_step: 0,
     main_loop: MainLoop::None,
+    shadow: "soft_shadow",
     key: "2",
     effects: Effects::NONE,
 };
@@ -55,6 +57,7 @@ pub(super) const PARALLAX_OFFSET: MethodSpec = MethodSpec {
     paths: BOTH_PATHS,
     fetches_per_step: 1,
     main_loop: MainLoop::Once,
+    shadow: "soft_shadow",
     key: "3",
     effects: HEIGHT_EFFECTS,
 };
@@ -74,6 +77,7 @@ pub(super) const STEEP: MethodSpec = MethodSpec {
     paths: BOTH_PATHS,
     fetches_per_step: 1,
     main_loop: MainLoop::Layers,
+    shadow: "soft_shadow",
     key: "4",
     effects: HEIGHT_EFFECTS,
 };
@@ -94,6 +98,7 @@ pub(super) const OCCLUSION: MethodSpec = MethodSpec {
     paths: BOTH_PATHS,
     fetches_per_step: 1,
     main_loop: MainLoop::Layers,
+    shadow: "soft_shadow",
     key: "5",
     effects: HEIGHT_EFFECTS,
 };
@@ -119,6 +124,7 @@ pub(super) const RELIEF: MethodSpec = MethodSpec {
     paths: BOTH_PATHS,
     fetches_per_step: 1,
     main_loop: MainLoop::Layers,
+    shadow: "soft_shadow",
     key: "6",
     effects: HEIGHT_EFFECTS,
 };
@@ -145,6 +151,7 @@ pub(super) const CONE: MethodSpec = MethodSpec {
     paths: BOTH_PATHS,
     fetches_per_step: 2,
     main_loop: MainLoop::Cones,
+    shadow: "soft_shadow",
     key: "8",
     effects: HEIGHT_EFFECTS,
 };
@@ -172,6 +179,7 @@ pub(super) const CONE_RELIEF: MethodSpec = MethodSpec {
     paths: BOTH_PATHS,
     fetches_per_step: 2,
     main_loop: MainLoop::Cones,
+    shadow: "soft_shadow",
     key: "9",
     effects: HEIGHT_EFFECTS,
 };
@@ -192,6 +200,7 @@ pub(super) const EXACT: MethodSpec = MethodSpec {
     paths: BOTH_PATHS,
     fetches_per_step: 2,
     main_loop: MainLoop::Trace,
+    shadow: "exact_shadow",
     key: "0",
     effects: HEIGHT_EFFECTS,
 };
@@ -212,6 +221,7 @@ pub(super) const REFERENCE: MethodSpec = MethodSpec {
     paths: FORWARD,
     fetches_per_step: 0,
     main_loop: MainLoop::None,
+    shadow: "soft_shadow",
     key: "7",
     effects: REFERENCE_EFFECTS,
 };
