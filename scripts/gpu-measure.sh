@@ -9,16 +9,22 @@
 #   here:  cargo build --release --bin relief --example cube --example stability --example pyramid
 #          mkdir -p .bin && for b in relief examples/cube examples/stability examples/pyramid; do
 #            strip -o .bin/$(basename $b) target/release/$b && gzip -f .bin/$(basename $b); done
-#   there: bash scripts/gpu-measure.sh
+#   there: bash scripts/gpu-measure.sh [PART ...]
+# PARTs (default all): frames (the peer's cube per method and path), peer (Bevy), pyramid,
+# cube (the cube example's shading at 4K), stability, accuracy (needs the truth example too:
+# the exact tracer against the ray cast, and `relief bench` of normal mapping, occlusion and
+# exact).
 set -uo pipefail
+parts=" ${*:-frames peer pyramid cube stability accuracy} "
+part() { [[ "$parts" == *" $1 "* ]]; }
 for f in .gl/*.deb; do dpkg -x "$f" /; done
 ldconfig
 export XDG_RUNTIME_DIR="$(mktemp -d)"
 chmod 0700 "$XDG_RUNTIME_DIR"
 bin=/tmp/relief-bin
 mkdir -p "$bin"
-for b in relief cube stability pyramid; do
-  gunzip -c ".bin/$b.gz" >"$bin/$b" && chmod +x "$bin/$b"
+for b in relief cube stability pyramid truth; do
+  [ -f ".bin/$b.gz" ] && gunzip -c ".bin/$b.gz" >"$bin/$b" && chmod +x "$bin/$b"
 done
 peer_dir=.peer
 [ -d "$peer_dir" ] || peer_dir=shared/peer
@@ -31,10 +37,11 @@ card=$(nvidia-smi --query-gpu=name,driver_version --format=csv,noheader 2>/dev/n
   echo "Card: $card. Script: scripts/gpu-measure.sh; binaries built from the commit named in the results file."
   echo
 } >"$md"
-echo "[" >"$json"
-first=1
 
 # The peer's rock cube in relief: every shading path for each method, 30 frames (GPU ms per pass).
+if part frames; then
+echo "[" >"$json"
+first=1
 echo "## relief on the peer's rock cube (\`relief render SCENE --frames 30 --path P\`)" >>"$md"
 echo >>"$md"
 echo "| size | method | path | GPU ms per pass | total |" >>"$md"
@@ -67,8 +74,10 @@ PY
   done
 done
 echo "]" >>"$json"
+fi
 
 # The Bevy peer on the same pixels.
+if part peer; then
 echo >>"$md"
 echo "## The Bevy 0.19.1 peer (main pass, 200 frames)" >>"$md"
 echo >>"$md"
@@ -84,26 +93,63 @@ if [ -f "$peer_dir/bevy_parallax_peer.gz" ]; then
 else
   echo "(no peer binary found)" >>"$md"
 fi
+fi
 
 # The exact tracer's pyramid build, timestamp queries.
+if part pyramid; then
 echo >>"$md"
 echo "## The height pyramid's build (\`examples/pyramid\`)" >>"$md"
 echo >>"$md"
 timeout 120 "$bin/pyramid" --sizes 256,1024,2048,4096 2>&1 | grep -v '^$' >>"$md"
+fi
 
 # The cube example at 4K on the compute path (per-pass timings of every method but the reference).
+if part cube; then
 echo >>"$md"
 echo "## The cube example at 3840×2160, compute path (median of 5 frames)" >>"$md"
 echo >>"$md"
 timeout 200 "$bin/cube" --headless --size 3840x2160 --frames 5 --assets assets --path compute \
   --methods normal_mapped,occlusion,relief,cone,cone_relief,exact --out /tmp/cube-4k 2>&1 \
   | grep -E " ms|adapter" | sed 's/^/    /' >>"$md"
+fi
 
 # Stability on this card with its measured filter.
+if part stability; then
 echo >>"$md"
 echo "## Stability (\`examples/stability\`)" >>"$md"
 echo >>"$md"
 timeout 120 "$bin/stability" --json "$OUT/stability.json" >"$OUT/stability.md" 2>&1
 echo "exit $?" >>"$md"
 grep -E "^failures|^\| (method|exact|occlusion|cone) " "$OUT/stability.md" | head -8 >>"$md"
+fi
+
+# Accuracy: the exact tracer against the ray cast, and the bench's accuracy/time rows.
+if part accuracy; then
+depth=.peer/cube_depth.png
+echo >>"$md"
+echo "## The exact tracer against the ray cast (\`examples/truth\`)" >>"$md"
+echo >>"$md"
+extra=""
+[ -f "$depth" ] && extra="--heights $depth:depth"
+timeout 200 "$bin/truth" --methods exact,occlusion --elevations 90,45,30,10,5 $extra 2>&1 \
+  | grep -E '^\||^adapter' >>"$md"
+echo >>"$md"
+echo "## \`relief bench\` (normal mapping, occlusion at 32 layers, exact; 192², 5 frames)" >>"$md"
+echo >>"$md"
+heights=assets/rock_height.png,assets/pillars_height.png,assets/sine_height.png
+[ -f "$depth" ] && heights="$heights,$depth:depth"
+timeout 240 "$bin/relief" bench --methods normal_mapped,occlusion,exact --heights "$heights" \
+  --steps 32 --elevations 90,45,30,15 --size 192x192 --frames 5 --warmup 1 --out "$OUT/bench" \
+  >"$OUT/bench.log" 2>&1
+echo "exit $?" >>"$md"
+python3 - "$OUT/bench/results.json" >>"$md" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+print("| height map | elevation | method | GPU ms (median) | UV error median (texels) | p95 | mean steps |")
+print("|---|---|---|---|---|---|---|")
+for c in d["cases"]:
+    steps = "" if c["steps"] is None else f" {c['steps']}"
+    print(f"| {c['height_map']} | {c['elevation']:.0f}° | {c['method']}{steps} | {c['gpu_ms_median']:.3f} | {c['uv_err_median']:.3f} | {c['uv_err_p95']:.3f} | {c['steps_mean']:.1f} |")
+PY
+fi
 cat "$md"
