@@ -278,6 +278,13 @@ pub fn run(args: &BenchSceneArgs) -> anyhow::Result<()> {
     if let Some(&bad) = args.objects.iter().find(|&&n| n == 0 || n > limit) {
         anyhow::bail!("--objects {bad}: each scene size must be from 1 to {limit} cubes");
     }
+    let frames = u64::from(args.warmup) + u64::from(args.frames);
+    let runs: Vec<(u64, u64)> = args.objects.iter().map(|&n| (frames, n)).collect();
+    super::reference_work::check("bench-scene", &runs, &args.methods)?;
+    if let Some(path) = &args.json {
+        // Refused now, not after the measurements.
+        super::output::writable_target(path)?;
+    }
     let gpu = GpuContext::headless()?;
     let adapter = gpu.adapter_description();
     let choice = args.path.resolve(&gpu, args.size)?;

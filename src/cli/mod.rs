@@ -10,6 +10,7 @@ pub mod output;
 pub mod plan;
 pub mod probe;
 pub mod progress;
+pub mod reference_work;
 pub mod render;
 pub mod runtime;
 pub mod soak;

@@ -136,6 +136,11 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
         args.methods.clone()
     };
     let warmup = warmup_frames(args, methods.len())?;
+    super::reference_work::check("soak", &[(args.frames, args.objects)], &methods)?;
+    if let Some(path) = &args.json {
+        // Refused now, not after the frames.
+        super::output::writable_target(path)?;
+    }
     let gpu = GpuContext::headless()?;
     let adapter = gpu.adapter_description();
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;

@@ -240,3 +240,71 @@ fn negative_numbers_after_a_flag_are_values_and_ranges_are_checked() {
     .arg(dir.join("p.exr"));
     refused(far, &["--elevation", "-90 to 90", "1000"]);
 }
+
+/// The measuring commands refuse a bad `--json` and a reference-heavy run before any work: a
+/// device is named at once (not after minutes of frames) and stays a device; a field whose
+/// reference cubes would draw hours of triangles is refused naming the budget.
+#[cfg(unix)]
+#[test]
+fn measuring_runs_refuse_bad_outputs_and_reference_heavy_fields_before_any_work() {
+    use std::os::unix::fs::FileTypeExt as _;
+    let started = std::time::Instant::now();
+    for command in ["soak", "bench-scene"] {
+        let mut run = relief();
+        run.args([command, "--json", "/dev/null"]);
+        refused(run, &["/dev/null", "a character device"]);
+        let mut heavy = relief();
+        heavy.args([
+            command,
+            "--methods",
+            "occlusion,reference",
+            "--objects",
+            "100",
+        ]);
+        refused(heavy, &["reference", "RELIEF_MAX_REFERENCE_TRIANGLES"]);
+    }
+    assert!(
+        std::fs::symlink_metadata("/dev/null")
+            .expect("/dev/null")
+            .file_type()
+            .is_char_device()
+    );
+    // Refused before a device was opened (a GPU run takes seconds on lavapipe).
+    assert!(started.elapsed().as_secs() < 20, "{:?}", started.elapsed());
+}
+
+/// A scene of many reference objects shares the frame's triangle budget: each grid is
+/// coarsened, the plan says so, and the plan takes seconds, not minutes.
+#[test]
+fn many_reference_objects_share_the_frames_triangle_budget() {
+    if super::support::gpu().is_none() {
+        return;
+    }
+    let dir = scratch("outputs-reference-budget");
+    let scene = dir.join("refs.toml");
+    let objects: String = (0..12)
+        .map(|i| {
+            format!(
+                "[[objects]]\nshape = \"cube\"\nmaterial = {{ method = \"reference\" }}\ntranslation = [{}, 0, 0]\n",
+                i * 2
+            )
+        })
+        .collect();
+    std::fs::write(&scene, objects).expect("a scene");
+    let output = relief()
+        .arg("plan")
+        .arg(&scene)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("relief runs");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(
+        stdout.contains("reference grid coarsened from") && stdout.contains("per frame"),
+        "{stdout}"
+    );
+}

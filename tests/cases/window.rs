@@ -141,11 +141,6 @@ fn the_window_switches_modes_on_keys_and_quits_cleanly_on_escape() {
     x(&display, "xdotool", &["windowfocus", "--sync", &window]);
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("window-test");
     std::fs::create_dir_all(&dir).expect("output dir");
-    let with_overlay = screenshot(&display, &window, &dir.join("overlay.png"));
-    // Hide the overlay and stop the rotation so the screenshots differ only by mode.
-    x(&display, "xdotool", &["key", "F1", "space"]);
-    std::thread::sleep(Duration::from_secs(1));
-    let without_overlay = screenshot(&display, &window, &dir.join("no-overlay.png"));
     // The overlay sits in the top-left corner, away from the cube.
     let corner = |pixels: &Pixels| -> Vec<u8> {
         (20..60)
@@ -153,6 +148,22 @@ fn the_window_switches_modes_on_keys_and_quits_cleanly_on_escape() {
             .flat_map(|i| pixels.rgba[i * 4..i * 4 + 3].to_vec())
             .collect()
     };
+    // On a loaded machine the first frames (pipelines compiling) take longer than the wait
+    // above: look until the overlay is there (the corner no longer one flat colour), at most
+    // 30 s.
+    let flat = |pixels: &Pixels| corner(pixels).chunks(3).all(|p| p == &corner(pixels)[..3]);
+    let mut with_overlay = screenshot(&display, &window, &dir.join("overlay.png"));
+    for _ in 0..60 {
+        if !flat(&with_overlay) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(500));
+        with_overlay = screenshot(&display, &window, &dir.join("overlay.png"));
+    }
+    // Hide the overlay and stop the rotation so the screenshots differ only by mode.
+    x(&display, "xdotool", &["key", "F1", "space"]);
+    std::thread::sleep(Duration::from_secs(1));
+    let without_overlay = screenshot(&display, &window, &dir.join("no-overlay.png"));
     assert_ne!(
         corner(&with_overlay),
         corner(&without_overlay),

@@ -35,6 +35,9 @@ pub struct Plan {
     pub buffers: Vec<Sized>,
     /// Methods a draw asked for and could not run, the method used instead and why.
     pub fallbacks: Vec<Fallback>,
+    /// The reference's grids: steps per triangle side wanted and used (fewer where a mesh's or
+    /// the frame's triangle budget coarsened them).
+    pub reference_grids: Vec<(u32, u32)>,
     /// What `method = "auto"` chose, per auto object.
     pub auto: Vec<serde_json::Value>,
     /// Pipelines compiled at load, and compiles the frame added (0 when precompiling works).
@@ -254,6 +257,11 @@ pub fn build(
         transients,
         buffers,
         fallbacks,
+        reference_grids: report
+            .reference_grid
+            .iter()
+            .map(|steps| (steps.wanted, steps.used))
+            .collect(),
         auto: auto_json(app),
         compiles: Compiles {
             at_load,
@@ -536,6 +544,16 @@ pub fn text(plan: &Plan) -> String {
     }
     for choice in &plan.auto {
         text.push_str(&format!("  auto: {choice}\n"));
+    }
+    for &(wanted, used) in &plan.reference_grids {
+        if used < wanted {
+            text.push_str(&format!(
+                "  reference grid coarsened from {wanted} to {used} steps per triangle side: the \
+                 triangle budget ({} per mesh, {} per frame shared by its reference draws)\n",
+                relief_render::REFERENCE_TRIANGLE_BUDGET,
+                relief_render::names::SCENE_REFERENCE_TRIANGLE_BUDGET
+            ));
+        }
     }
     text.push_str("textures uploaded:\n");
     for texture in &plan.textures {

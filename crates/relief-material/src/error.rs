@@ -15,13 +15,14 @@ pub enum MaterialError {
         path: PathBuf,
     },
     /// The file exists but could not be read.
-    #[error("could not read texture file {}: {source}", path.display())]
+    // What the operating system said is in the text and not chained as a `source` (a field
+    // named `source` would be), so a message printed with its causes says it once.
+    #[error("could not read texture file {}: {reason}", path.display())]
     Io {
         /// The file that was read.
         path: PathBuf,
         /// What the operating system said.
-        #[source]
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// The file is not a regular file, or larger than its limit (see `docs/limits.md`).
     #[error(transparent)]

@@ -150,7 +150,7 @@ pub fn decode_image_within(
         } else {
             MaterialError::Io {
                 path: path.to_owned(),
-                source,
+                reason: source,
             }
         }
     };
@@ -639,6 +639,37 @@ mod tests {
 
     use super::*;
     use image::{ImageBuffer, Luma, Rgb, RgbImage};
+
+    #[test]
+    fn a_truncated_image_says_what_went_wrong_once() {
+        let path =
+            std::env::temp_dir().join(format!("relief-truncated-{}.png", std::process::id()));
+        let mut bytes = Vec::new();
+        image::GrayImage::from_fn(64, 64, |x, y| image::Luma([(x * 4 + y) as u8]))
+            .write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Png,
+            )
+            .expect("a PNG");
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).expect("written");
+        let error = super::decode_image(&path).expect_err("truncated");
+        let chain = format!("{:#}", anyhow_like(&error));
+        std::fs::remove_file(&path).ok();
+        assert!(chain.contains("relief-truncated"), "{chain}");
+        // The cause is in the message, not repeated by the error chain.
+        assert_eq!(chain.matches("end of file").count(), 1, "{chain}");
+    }
+
+    /// The message with every source appended, as `anyhow`'s `{:#}` prints it.
+    fn anyhow_like(error: &dyn std::error::Error) -> String {
+        let mut text = error.to_string();
+        let mut source = error.source();
+        while let Some(cause) = source {
+            text.push_str(&format!(": {cause}"));
+            source = cause.source();
+        }
+        text
+    }
 
     #[test]
     fn npot_chain_has_floor_sizes() {

@@ -56,6 +56,11 @@ pub const VISIBILITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint
 /// the frame report's `reference_grid` says so). 16.7 M triangles take about 1 s a frame on
 /// lavapipe.
 pub const REFERENCE_TRIANGLE_BUDGET: u64 = 1 << 24;
+/// The most sub-triangles all of a frame's reference grids may have together: each of the
+/// frame's reference draws gets an equal share (at most [`REFERENCE_TRIANGLE_BUDGET`]) and is
+/// coarsened to it, so a scene of many reference objects costs about 2 s a frame on lavapipe,
+/// not minutes. The frame report's `reference_grid` shows the steps wanted and used.
+pub const SCENE_REFERENCE_TRIANGLE_BUDGET: u64 = 1 << 25;
 /// The most passes one frame times: a split view times two passes a strip (its picture and its
 /// records) besides the rest.
 pub const MAX_TIMED_PASSES: u32 = 48;

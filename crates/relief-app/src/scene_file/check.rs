@@ -185,11 +185,15 @@ impl<'a> Checker<'a> {
             CameraField::Explicit(spec) => spec,
         };
         let key = |k: &str| Some(format!("camera.{k}"));
-        let mut all = spec.position.to_vec();
-        all.extend(spec.target);
-        all.push(spec.fov);
-        if !all.iter().all(|x| x.is_finite()) {
-            return Err(self.fail(None, key("position"), "must be finite numbers".into()));
+        let finite = |values: &[f32]| values.iter().all(|x| x.is_finite());
+        for (name, values) in [
+            ("position", &spec.position[..]),
+            ("target", &spec.target[..]),
+            ("fov", &[spec.fov][..]),
+        ] {
+            if !finite(values) {
+                return Err(self.fail(None, key(name), "must be finite numbers".into()));
+            }
         }
         if !(1.0..=179.0).contains(&spec.fov) {
             return Err(self.fail(
@@ -530,7 +534,7 @@ impl<'a> Checker<'a> {
                     object_key(index, "material.method"),
                     format!(
                         "unknown method \"{}\" (known: {}, or {AUTO_METHOD})",
-                        id.get_ref(),
+                        shortened(id.get_ref()),
                         known.join(", ")
                     ),
                 )
@@ -744,5 +748,17 @@ impl<'a> Checker<'a> {
         }
         let turns = vec![(Quat::IDENTITY, Vec3::ONE); offsets.len()];
         Ok((offsets, turns))
+    }
+}
+
+/// `text` as a message quotes it: whole when short, else its first 60 characters and how long
+/// it was (a 1 MB value is not echoed back).
+fn shortened(text: &str) -> String {
+    const SHOWN: usize = 60;
+    if text.chars().count() <= SHOWN {
+        text.to_owned()
+    } else {
+        let head: String = text.chars().take(SHOWN).collect();
+        format!("{head}… ({} characters)", text.chars().count())
     }
 }

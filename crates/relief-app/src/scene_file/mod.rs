@@ -192,6 +192,30 @@ mod tests {
     }
 
     #[test]
+    fn a_camera_value_names_its_own_key_and_a_huge_value_is_not_echoed() {
+        let cube = "[[objects]]\nshape = \"cube\"\n";
+        let fov = error(&format!(
+            "[camera]\nposition = [2, 2, 2]\nfov = nan\n{cube}"
+        ))
+        .to_string();
+        assert!(
+            fov.contains("camera.fov") && !fov.contains("camera.position"),
+            "{fov}"
+        );
+        let target = error(&format!(
+            "[camera]\nposition = [2, 2, 2]\ntarget = [0, inf, 0]\n{cube}"
+        ));
+        assert!(target.to_string().contains("camera.target"), "{target}");
+        let long = "x".repeat(1_000_000);
+        let method = error(&format!("{cube}material = {{ method = \"{long}\" }}\n")).to_string();
+        assert!(
+            method.len() < 600 && method.contains("1000000 characters"),
+            "{}",
+            &method[..200]
+        );
+    }
+
+    #[test]
     fn documented_ranges_are_enforced_with_the_key_and_value() {
         let cube = "[[objects]]\nshape = \"cube\"\n";
         for (text, words) in [

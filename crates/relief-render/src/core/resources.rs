@@ -23,7 +23,7 @@ use crate::core::texture::{TextureShare, material_sampler};
 use crate::core::timing::{PassTimer, TimingReadback};
 use crate::core::uniforms::FrameUniform;
 use crate::core::variant::VariantKey;
-use crate::names::{MAX_TIMED_PASSES, REFERENCE_TRIANGLE_BUDGET};
+use crate::names::{MAX_TIMED_PASSES, REFERENCE_TRIANGLE_BUDGET, SCENE_REFERENCE_TRIANGLE_BUDGET};
 
 /// Compiles what a draw of `key` needs beyond the depth-only shadow pipelines, once per run of
 /// equal draws, and says whether the compute pass shades it: the caller's path decides which
@@ -124,6 +124,15 @@ impl GpuCore {
     ) -> Result<Vec<PreparedDraw>, RenderError> {
         let mut draws = Vec::with_capacity(items.len());
         let mut writer = self.objects.writer(base + items.len());
+        // The frame's reference draws share one triangle budget.
+        let references = scene
+            .draws
+            .iter()
+            .filter(|draw| spec(draw.method).vertex == VertexStage::DisplacedGrid)
+            .count()
+            .max(1) as u64;
+        let grid_budget =
+            REFERENCE_TRIANGLE_BUDGET.min(SCENE_REFERENCE_TRIANGLE_BUDGET / references);
         // What the previous item resolved to: a run of copies of one object (the scene file's
         // instancing) resolves its variant, material binding and pipelines once.
         let mut last: Option<(
@@ -150,7 +159,7 @@ impl GpuCore {
                 }
             };
             last = Some((memo, key, computed));
-            let grid = self.grid_of(gpu, scene, item, key, report);
+            let grid = self.grid_of(gpu, (scene, item, key), grid_budget, report);
             let slot = base + index;
             let mesh = &self.meshes[item.mesh.0];
             let built = ObjectInputs {
@@ -233,9 +242,8 @@ impl GpuCore {
     fn grid_of(
         &mut self,
         gpu: &GpuContext,
-        scene: &FrameScene,
-        item: &DrawItem,
-        key: VariantKey,
+        (scene, item, key): (&FrameScene, &DrawItem, VariantKey),
+        budget: u64,
         report: &mut FrameReport,
     ) -> DrawGrid {
         let mesh = &mut self.meshes[item.mesh.0];
@@ -251,9 +259,7 @@ impl GpuCore {
         let texels = material.height_texels();
         let density = material.params.grid_density;
         let grid = mesh.grid(&gpu.device);
-        let steps: GridSteps = grid
-            .data
-            .steps_for(texels, density, REFERENCE_TRIANGLE_BUDGET);
+        let steps: GridSteps = grid.data.steps_for(texels, density, budget);
         if !report.reference_grid.contains(&steps) {
             report.reference_grid.push(steps);
         }
