@@ -42,7 +42,9 @@ impl Limit {
             Self::Image => 1024 * MIB,
             Self::Config => MIB,
             Self::Shader => 4 * MIB,
-            Self::Scene => 64 * MIB,
+            // Parsed, a TOML scene takes some 50 times its bytes: 8 MiB stays under half a
+            // gigabyte, and a scene of 10 000 copies is well under 1 MiB.
+            Self::Scene => 8 * MIB,
         }
     }
 

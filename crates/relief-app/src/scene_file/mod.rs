@@ -178,6 +178,21 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
 /// Checks scene text; `path` names the file in errors and OBJ paths are relative to its folder.
 pub fn parse(text: &str, path: &Path) -> Result<Scene, SceneError> {
     let checker = check::Checker::new(text, path);
+    // Counted before parsing: the parsed tables take some 50 times the text's bytes.
+    let tables = text
+        .lines()
+        .filter(|line| line.trim_start().starts_with("[[objects]]"))
+        .count() as u64;
+    if tables > MAX_INSTANCES {
+        return Err(SceneError {
+            file: path.to_owned(),
+            line: None,
+            key: Some("objects".into()),
+            message: format!(
+                "{tables} [[objects]] tables; a scene may draw 1 to {MAX_INSTANCES} copies in all, tables and instances together"
+            ),
+        });
+    }
     let file: SceneFile = toml::from_str(text)
         .map_err(|e| checker.fail_at_value(e.span(), e.message().trim().replace('\n', " ")))?;
     checker.scene(file)
