@@ -720,27 +720,10 @@ pub fn raycast_error(image: &ProbeImage, heights: &HeightField, margin: u32) -> 
 
 /// The per-pixel errors of [`raycast_error`], in texels, in pixel order.
 pub fn raycast_errors(image: &ProbeImage, heights: &HeightField, margin: u32) -> Vec<f64> {
-    let field = raycast::Heights {
-        width: heights.width,
-        height: heights.height,
-        data: heights.data.clone(),
-    };
-    let cast = raycast::cast_all(&image.raycast_setup(), &field);
-    let texels = f64::from(heights.width.max(heights.height));
-    let mut errors = Vec::new();
-    for (index, hit) in cast.iter().enumerate() {
-        let (x, y) = (
-            index as u32 % image.setup.width,
-            index as u32 / image.setup.width,
-        );
-        if let (true, Some(hit)) = (interior(image, x, y, margin), hit) {
-            let texel = image.at(x, y);
-            let du = f64::from(texel[0]) - hit.u;
-            let dv = f64::from(texel[1]) - hit.v;
-            errors.push(du.hypot(dv) * texels);
-        }
-    }
-    errors
+    raycast_pairs(image, heights, margin)
+        .into_iter()
+        .map(|(_, error)| error)
+        .collect()
 }
 
 /// Of the pixels [`raycast_error`] compares, those more than `texels` from the ray cast's hit,
@@ -752,6 +735,19 @@ pub fn raycast_outliers(
     margin: u32,
     texels: f64,
 ) -> (usize, usize) {
+    let far: Vec<[f32; 4]> = raycast_pairs(image, heights, margin)
+        .into_iter()
+        .filter(|&(_, error)| error > texels)
+        .map(|(texel, _)| texel)
+        .collect();
+    let inside = |t: &[f32; 4]| (0.0..=1.0).contains(&t[0]) && (0.0..=1.0).contains(&t[1]);
+    let outside = far.iter().filter(|t| !inside(t)).count();
+    (far.len(), outside)
+}
+
+/// The pixels both `image` and the ray cast hit, at least `margin` inside the silhouette, in
+/// pixel order: the method's texel and its UV distance from the ray cast's hit, in texels.
+fn raycast_pairs(image: &ProbeImage, heights: &HeightField, margin: u32) -> Vec<([f32; 4], f64)> {
     let field = raycast::Heights {
         width: heights.width,
         height: heights.height,
@@ -759,7 +755,7 @@ pub fn raycast_outliers(
     };
     let cast = raycast::cast_all(&image.raycast_setup(), &field);
     let scale = f64::from(heights.width.max(heights.height));
-    let (mut far, mut outside) = (0, 0);
+    let mut pairs = Vec::new();
     for (index, hit) in cast.iter().enumerate() {
         let (x, y) = (
             index as u32 % image.setup.width,
@@ -768,14 +764,10 @@ pub fn raycast_outliers(
         if let (true, Some(hit)) = (interior(image, x, y, margin), hit) {
             let texel = image.at(x, y);
             let error = (f64::from(texel[0]) - hit.u).hypot(f64::from(texel[1]) - hit.v) * scale;
-            if error > texels {
-                far += 1;
-                let inside = (0.0..=1.0).contains(&texel[0]) && (0.0..=1.0).contains(&texel[1]);
-                outside += usize::from(!inside);
-            }
+            pairs.push((texel, error));
         }
     }
-    (far, outside)
+    pairs
 }
 
 /// The fraction of pixels covered by exactly one of the two probes.

@@ -1095,6 +1095,22 @@ fn exact_hit(
     ray.hit(answer.t, answer.cells as u32)
 }
 
+/// The light's tangent-space direction and how far `l.z` is from the gate below which the face
+/// itself blocks it; `Err` with that distance where it does (a light at or below the plane).
+fn light_above_face(
+    frame: &Frame,
+    position: DVec3,
+    light_position: DVec3,
+) -> Result<(DVec3, f64), f64> {
+    let l = frame.to_tangent_space(safe_normalize(light_position - position, frame.normal));
+    let gate_margin = (l.z - LIGHT_Z_GATE).abs();
+    if l.z.is_nan() || l.z <= LIGHT_Z_GATE {
+        Err(gate_margin)
+    } else {
+        Ok((l, gate_margin))
+    }
+}
+
 /// The exact tracer's self-shadow (`exact_shadow` in `shaders/exact.wgsl`): the soft shadow's
 /// penumbra with its largest rise over the continuous ray from the first sample's height on,
 /// by the f64 grid walk of [`super::exact::largest_rise`]. No filter enters; its error is the
@@ -1106,11 +1122,10 @@ fn exact_shadow(
     block: &Block,
     material: &ReferenceMaterial,
 ) -> (f64, f64, f64) {
-    let l = frame.to_tangent_space(safe_normalize(light_position - position, frame.normal));
-    let gate_margin = (l.z - LIGHT_Z_GATE).abs();
-    if l.z.is_nan() || l.z <= LIGHT_Z_GATE {
-        return (0.0, gate_margin, 0.0);
-    }
+    let (l, gate_margin) = match light_above_face(frame, position, light_position) {
+        Ok(light) => light,
+        Err(gate_margin) => return (0.0, gate_margin, 0.0),
+    };
     let field = &material.heights;
     if block.scale == 0.0 || field.width == 0 || field.height == 0 {
         return (1.0, gate_margin, 0.0);
@@ -1146,12 +1161,10 @@ fn soft_shadow(
     block: &Block,
     material: &ReferenceMaterial,
 ) -> (f64, f64, f64) {
-    let l = frame.to_tangent_space(safe_normalize(light_position - position, frame.normal));
-    let gate_margin = (l.z - LIGHT_Z_GATE).abs();
-    if l.z.is_nan() || l.z <= LIGHT_Z_GATE {
-        // A light at or below the face's plane is blocked by the face.
-        return (0.0, gate_margin, 0.0);
-    }
+    let (l, gate_margin) = match light_above_face(frame, position, light_position) {
+        Ok(light) => light,
+        Err(gate_margin) => return (0.0, gate_margin, 0.0),
+    };
     let z_top = block.z_top();
     // From the surface at the hit's UV: a steep layer below the surface must not shadow itself.
     let z0 = block.surface_z(material.height(hit_uv)).min(z_top);

@@ -2,7 +2,6 @@
 
 use crate::RenderError;
 use crate::core::gpu::GpuContext;
-use crate::core::readback::read_mapped;
 use crate::names::OFFSCREEN_FORMAT;
 
 /// Pixels read back from the GPU: tightly packed RGBA8 rows, top row first.
@@ -150,44 +149,11 @@ impl OffscreenTarget {
     }
 
     fn read_bytes(&self, gpu: &GpuContext, bytes_per_texel: u32) -> Result<Vec<u8>, RenderError> {
-        let (width, height) = self.size;
-        let unpadded = width * bytes_per_texel;
-        let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("frame readback"),
-            size: u64::from(padded) * u64::from(height),
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("readback"),
-            });
-        encoder.copy_texture_to_buffer(
-            self.texture.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded),
-                    rows_per_image: Some(height),
-                },
-            },
-            wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-        );
-        gpu.queue.submit([encoder.finish()]);
-        read_mapped(&gpu.device, &buffer, |data| {
-            let mut rgba = Vec::with_capacity((unpadded * height) as usize);
-            for row in data.chunks(padded as usize) {
-                rgba.extend_from_slice(&row[..unpadded as usize]);
-            }
-            rgba
-        })
+        crate::core::readback::read_texture_level(
+            &gpu.device,
+            &gpu.queue,
+            &self.texture,
+            (0, bytes_per_texel),
+        )
     }
 }

@@ -151,52 +151,10 @@ pub fn read_level(
     pyramid: &wgpu::Texture,
     level: u32,
 ) -> Result<Vec<[f32; 2]>, crate::RenderError> {
-    let (width, height) = (
-        (pyramid.width() >> level).max(1),
-        (pyramid.height() >> level).max(1),
-    );
-    let unpadded = width * 8;
-    let padded =
-        unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("pyramid readback"),
-        size: u64::from(padded) * u64::from(height),
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-        label: Some("pyramid readback"),
-    });
-    encoder.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo {
-            texture: pyramid,
-            mip_level: level,
-            origin: wgpu::Origin3d::ZERO,
-            aspect: wgpu::TextureAspect::All,
-        },
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded),
-                rows_per_image: Some(height),
-            },
-        },
-        wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-    );
-    queue.submit([encoder.finish()]);
-    crate::core::readback::read_mapped(device, &buffer, |data| {
-        data.chunks(padded as usize)
-            .flat_map(|row| {
-                row[..unpadded as usize].chunks_exact(8).map(|texel| {
-                    let value = |at: usize| half::f16::from_le_bytes([texel[at], texel[at + 1]]);
-                    [value(0).to_f32(), value(2).to_f32()]
-                })
-            })
-            .collect()
-    })
+    let bytes = crate::core::readback::read_texture_level(device, queue, pyramid, (level, 8))?;
+    let value = |texel: &[u8], at: usize| half::f16::from_le_bytes([texel[at], texel[at + 1]]);
+    Ok(bytes
+        .chunks_exact(8)
+        .map(|texel| [value(texel, 0).to_f32(), value(texel, 2).to_f32()])
+        .collect())
 }

@@ -34,6 +34,61 @@ pub fn read_mapped<T>(
     Ok(out)
 }
 
+/// Level `level` of `texture` (`bytes_per_texel` a texel) read back, tight rows, top row
+/// first, waiting for the GPU: the one copy-and-map of offscreen frames and of tools' textures.
+pub fn read_texture_level(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    (level, bytes_per_texel): (u32, u32),
+) -> Result<Vec<u8>, RenderError> {
+    let (width, height) = (
+        (texture.width() >> level).max(1),
+        (texture.height() >> level).max(1),
+    );
+    let unpadded = width * bytes_per_texel;
+    let padded =
+        unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("texture readback"),
+        size: u64::from(padded) * u64::from(height),
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("texture readback"),
+    });
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: level,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(height),
+            },
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
+    queue.submit([encoder.finish()]);
+    read_mapped(device, &buffer, |data| {
+        let mut bytes = Vec::with_capacity((unpadded * height) as usize);
+        for row in data.chunks(padded as usize) {
+            bytes.extend_from_slice(&row[..unpadded as usize]);
+        }
+        bytes
+    })
+}
+
 /// When figures read back through the ring (pass timings, the compare views' figures) are
 /// taken.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
