@@ -23,8 +23,10 @@ export XDG_RUNTIME_DIR="$(mktemp -d)"
 chmod 0700 "$XDG_RUNTIME_DIR"
 bin=/tmp/relief-bin
 mkdir -p "$bin"
+# BIN_DIR names another folder of binaries (to measure two builds in one call).
+bins="${BIN_DIR:-.bin}"
 for b in relief cube stability pyramid truth; do
-  [ -f ".bin/$b.gz" ] && gunzip -c ".bin/$b.gz" >"$bin/$b" && chmod +x "$bin/$b"
+  [ -f "$bins/$b.gz" ] && gunzip -c "$bins/$b.gz" >"$bin/$b" && chmod +x "$bin/$b"
 done
 peer_dir=.peer
 [ -d "$peer_dir" ] || peer_dir=shared/peer

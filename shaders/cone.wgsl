@@ -43,8 +43,7 @@ fn cone_march(ray: Ray, s: Surface) -> ConeMarch {
     let entry_uv = ray.entry_uv;
     let uv_per_z = ray.uv_per_z;
     let z_top = ray.z_top;
-    let ddx = s.ddx;
-    let ddy = s.ddy;
+    let lod = height_lod(s);
     // UV distance moved per unit of t.
     let w = length(uv_per_z) * max(scale, 0.0);
     let n = clamp(method.cone_steps, 1u, MAX_CONE_STEPS);
@@ -59,7 +58,7 @@ fn cone_march(ray: Ray, s: Surface) -> ConeMarch {
     var t = 0.0;
     for (var i = 0u; i < n; i = i + 1u) {
         let uv = entry_uv + (z_top - t * scale) * uv_per_z;
-        let h = textureSampleGrad(height_map, material_sampler, uv, ddx, ddy).r;
+        let h = textureSampleLevel(height_map, material_sampler, uv, lod).r;
         let c = max(textureLoad(cone_map, cone_texel(uv), 0).r, 0.0);
         let clearance = (1.0 - t) - h;
         if !march.found {
@@ -113,14 +112,13 @@ fn cone_relief_hit(s: Surface) -> Hit {
     let entry_uv = ray.entry_uv;
     let uv_per_z = ray.uv_per_z;
     let z_top = ray.z_top;
-    let ddx = s.ddx;
-    let ddy = s.ddy;
+    let lod = height_lod(s);
     var above = m.t_above;
     var below = m.t_below;
     let refine = min(method.refine_steps, MAX_REFINE_STEPS);
     for (var i = 0u; i < refine; i = i + 1u) {
         let mid = 0.5 * (above + below);
-        let h = textureSampleGrad(height_map, material_sampler, entry_uv + (z_top - mid * scale) * uv_per_z, ddx, ddy).r;
+        let h = textureSampleLevel(height_map, material_sampler, entry_uv + (z_top - mid * scale) * uv_per_z, lod).r;
         let is_below = (1.0 - mid) - h <= 0.0;
         below = select(below, mid, is_below);
         above = select(mid, above, is_below);

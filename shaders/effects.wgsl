@@ -25,8 +25,7 @@ fn soft_shadow(s: Surface, hit: Hit) -> f32 {
     let scale = height_scale();
     let bias = height_bias();
     let z_top = max(bias, scale + bias);
-    let ddx = s.ddx;
-    let ddy = s.ddy;
+    let lod = height_lod(s);
     // Start on the surface at the hit's UV (the method's own z can sit a layer below it).
     let z0 = min(surface_z(hit.uv, s), z_top);
     let floor_cos = clamp(finite_or(method.min_view_cos, 0.05), 1e-3, 1.0);
@@ -37,7 +36,7 @@ fn soft_shadow(s: Surface, hit: Hit) -> f32 {
     for (var i = 1u; i <= n; i = i + 1u) {
         let rise = dz * f32(i);
         let z = z0 + rise;
-        let h = textureSampleGrad(height_map, material_sampler, hit.uv + rise * uv_per_z, ddx, ddy).r;
+        let h = textureSampleLevel(height_map, material_sampler, hit.uv + rise * uv_per_z, lod).r;
         let above = scale * h + bias - z;
         // Distance along the ray in UV units, so the ratio is an angle's tangent.
         let travelled = max(rise / max(l.z, floor_cos), 1e-6);

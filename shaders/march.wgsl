@@ -13,8 +13,9 @@
 //
 // Every loop has a uniform trip bound (the method's max_layers or refine_steps, themselves
 // capped by the constants MAX_LAYERS and MAX_REFINE_STEPS), and its fetch is written out in the
-// loop body with the gradients of the original UV. A pixel's own layer count saturates inside the
-// loop rather than ending it; with `early_exit` a pixel leaves the loop once it has its hit.
+// loop body at the mip level of the original UV's footprint (`height_lod`). A pixel's own layer
+// count saturates inside the loop rather than ending it; with `early_exit` a pixel leaves the
+// loop once it has its hit.
 // Why: lavapipe (Mesa 22.3, the CI adapter) smashes its stack on texture fetches in loops whose
 // lanes diverge (a data-dependent break or trip count, or a fetch inside a function called from
 // the loop), so the renderer sets `early_exit = false` there; GPUs keep it.
@@ -81,8 +82,7 @@ fn linear_search(ray: Ray, s: Surface) -> Bracket {
     let uv_per_z = ray.uv_per_z;
     let z_top = ray.z_top;
     let z_bottom = ray.z_bottom;
-    let ddx = s.ddx;
-    let ddy = s.ddy;
+    let lod = height_lod(s);
     let scale = height_scale();
     let bias = height_bias();
     var t_above = 0.0;
@@ -95,7 +95,7 @@ fn linear_search(ray: Ray, s: Surface) -> Bracket {
         let k = min(i, n);
         let t = f32(k) * dt;
         let z = mix(z_top, z_bottom, t);
-        let h = textureSampleGrad(height_map, material_sampler, entry_uv + z * uv_per_z, ddx, ddy).r;
+        let h = textureSampleLevel(height_map, material_sampler, entry_uv + z * uv_per_z, lod).r;
         let clearance = z - (scale * h + bias);
         // The last layer is the slab's bottom, below every surface point; counting it as a hit
         // even when rounding leaves it a hair above keeps the bracket well defined.
@@ -153,12 +153,11 @@ fn relief_hit(s: Surface) -> Hit {
     let uv_per_z = ray.uv_per_z;
     let z_top = ray.z_top;
     let z_bottom = ray.z_bottom;
-    let ddx = s.ddx;
-    let ddy = s.ddy;
+    let lod = height_lod(s);
     for (var i = 0u; i < refine; i = i + 1u) {
         let mid = 0.5 * (above + below);
         let z = mix(z_top, z_bottom, mid);
-        let h = textureSampleGrad(height_map, material_sampler, entry_uv + z * uv_per_z, ddx, ddy).r;
+        let h = textureSampleLevel(height_map, material_sampler, entry_uv + z * uv_per_z, lod).r;
         let is_below = z - (scale * h + bias) <= 0.0;
         below = select(below, mid, is_below);
         above = select(mid, above, is_below);
