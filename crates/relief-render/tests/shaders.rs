@@ -164,8 +164,14 @@ fn every_method_function_is_callable_from_a_compute_entry_point() {
     // The check has teeth: an implicit-derivative fetch in a method function is refused.
     let mut broken = ShaderLibrary::bundled();
     let march = broken.file_mut("march.wgsl").expect("march.wgsl");
+    let fetch =
+        "let h = textureSampleLevel(height_map, material_sampler, entry_uv + z * uv_per_z, lod).r;";
+    assert!(
+        march.text.contains(fetch),
+        "the march's fetch changed: update this test"
+    );
     march.text = march.text.replace(
-        "let h = textureSampleGrad(height_map, material_sampler, entry_uv + z * uv_per_z, ddx, ddy).r;",
+        fetch,
         "let h = textureSample(height_map, material_sampler, entry_uv + z * uv_per_z).r;",
     );
     let mut composed = broken.compose_functions(ShadingMethod::Steep);
