@@ -1,6 +1,13 @@
 // Fragment entry points, the same for every method: the composed module's `method_hit` and
 // `method_normal` (generated from the method's row of the method table) do the method's work.
 
+// A back face of a closed mesh seen from outside its bounds (`object.cull_back`): always hidden
+// behind the mesh's front faces, so it is discarded before the method runs instead of being
+// shaded and overdrawn. Open meshes, silhouettes and eyes inside the bounds keep both sides.
+fn hidden_back_face(front_facing: bool) -> bool {
+    return object.cull_back != 0u && front_facing == (object.handedness < 0.0);
+}
+
 fn surface_at(input: VertexOutput, front_facing: bool) -> Surface {
     // Derivatives of the original UV, taken here in uniform control flow: the methods' UVs are
     // only piecewise smooth, and their loops cannot take implicit derivatives.
@@ -12,6 +19,9 @@ fn surface_at(input: VertexOutput, front_facing: bool) -> Surface {
 
 @fragment
 fn fs_shade(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
+    if hidden_back_face(front_facing) {
+        discard;
+    }
     let s = surface_at(input, front_facing);
     let hit = method_hit(s);
     if !method_keep(s, hit) {
@@ -29,6 +39,9 @@ struct DepthFragment {
 // `depth_offset` effect only, since writing depth turns off early depth testing).
 @fragment
 fn fs_shade_depth(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> DepthFragment {
+    if hidden_back_face(front_facing) {
+        discard;
+    }
     let s = surface_at(input, front_facing);
     let hit = method_hit(s);
     if !method_keep(s, hit) {
@@ -42,6 +55,9 @@ fn fs_shade_depth(input: VertexOutput, @builtin(front_facing) front_facing: bool
 // self-shadowing; the clear colour 0 means no coverage). Non-finite values are written as 0.
 @fragment
 fn fs_probe(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
+    if hidden_back_face(front_facing) {
+        discard;
+    }
     let s = surface_at(input, front_facing);
     let hit = method_hit(s);
     if !method_keep(s, hit) {
@@ -55,6 +71,9 @@ fn fs_probe(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @
 // visibility, A = 1 (coverage; the clear colour is 0).
 @fragment
 fn fs_steps(input: VertexOutput, @builtin(front_facing) front_facing: bool) -> @location(0) vec4<f32> {
+    if hidden_back_face(front_facing) {
+        discard;
+    }
     let s = surface_at(input, front_facing);
     let hit = method_hit(s);
     if !method_keep(s, hit) {

@@ -60,7 +60,8 @@ struct TangentFrame {
 };
 
 // The interpolated normal, turned towards the viewer on back faces: surfaces are drawn
-// two-sided, so an open OBJ (a Cornell box seen from outside) shades its inner walls correctly.
+// two-sided, so an open OBJ (a Cornell box seen from outside) shades its inner walls correctly
+// (closed meshes seen from outside skip their back faces: `hidden_back_face`, fragment.wgsl).
 fn surface_normal(input: VertexOutput, front_facing: bool) -> vec3<f32> {
     let normal = safe_normalize(input.world_normal, vec3<f32>(0.0, 0.0, 1.0));
     let mirrored = object.handedness < 0.0;

@@ -248,3 +248,36 @@ fn non_finite_parallax_parameters_are_neutralised_not_passed_to_the_shader() {
         "NaN/∞ parameters must act as s = b = 0"
     );
 }
+
+/// Back faces of a closed mesh are skipped only where they cannot be seen: from inside the cube
+/// every wall is a back face, and every wall is still drawn.
+#[test]
+fn from_inside_a_closed_cube_its_walls_are_drawn() {
+    let Some(mut app) = demo_app() else { return };
+    let target = OffscreenTarget::new(&app.gpu, 96, 96).expect("offscreen target");
+    let outside = render(&mut app, ShadingMethod::Occlusion, &target);
+    let background = &outside.rgba[..3];
+    app.set_camera(OrbitCamera {
+        target: glam::Vec3::ZERO,
+        distance: 0.05,
+        yaw: 0.4,
+        pitch: 0.3,
+        fov_y: 1.2,
+    });
+    let inside = render(&mut app, ShadingMethod::Occlusion, &target);
+    let empty = inside
+        .rgba
+        .chunks_exact(4)
+        .filter(|p| {
+            p[..3]
+                .iter()
+                .zip(background)
+                .all(|(a, b)| a.abs_diff(*b) <= 2)
+        })
+        .count();
+    assert!(
+        empty * 20 < inside.rgba.len() / 4,
+        "{empty} of {} pixels show the background from inside the cube",
+        inside.rgba.len() / 4
+    );
+}

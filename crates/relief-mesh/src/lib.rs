@@ -121,6 +121,38 @@ impl Mesh {
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
     }
+
+    /// Whether the surface is closed: every edge, by its end positions (vertices split for
+    /// normals or UVs count as one point), is shared by exactly two triangles that run along it
+    /// in opposite directions. From outside a closed surface its back faces are always hidden
+    /// by its front faces. Degenerate edges (both ends at one point) are skipped.
+    pub fn is_closed(&self) -> bool {
+        let key = |i: u32| {
+            self.vertices
+                .get(i as usize)
+                .map(|v| v.position.map(f32::to_bits))
+        };
+        let mut edges: std::collections::HashMap<([u32; 3], [u32; 3]), (u32, u32)> =
+            std::collections::HashMap::new();
+        for triangle in self.indices.chunks_exact(3) {
+            for (a, b) in [(0, 1), (1, 2), (2, 0)] {
+                let (Some(p), Some(q)) = (key(triangle[a]), key(triangle[b])) else {
+                    return false;
+                };
+                if p == q {
+                    continue;
+                }
+                // Counted per direction: (p → q uses with p < q, the reverse uses).
+                let entry = edges.entry((p.min(q), p.max(q))).or_default();
+                if p < q {
+                    entry.0 += 1;
+                } else {
+                    entry.1 += 1;
+                }
+            }
+        }
+        !edges.is_empty() && edges.values().all(|&uses| uses == (1, 1))
+    }
 }
 
 /// How [`load_obj`] processes the file.

@@ -36,3 +36,21 @@ fn quad_with_uvs() {
         v0.tangent
     );
 }
+
+#[test]
+fn a_cube_is_closed_a_plane_or_an_opened_cube_is_not() {
+    let cube = crate::shapes::cube(1.0);
+    // The cube's faces have their own vertices (split normals and UVs): closed by position.
+    assert!(cube.is_closed());
+    assert!(!crate::shapes::plane(1.0).is_closed());
+    assert!(!crate::shapes::grid(1.0, 4).is_closed());
+    let mut opened = cube.clone();
+    opened.indices.truncate(opened.indices.len() - 6);
+    assert!(!opened.is_closed(), "one face removed");
+    let mut flipped = cube.clone();
+    flipped.indices.swap(0, 1);
+    assert!(
+        !flipped.is_closed(),
+        "a triangle wound against its neighbours"
+    );
+}

@@ -39,7 +39,7 @@ pub(crate) struct PreparedDraw {
     /// The bits of the object block's values the fragment stages read that vary per transform
     /// (`handedness`, `world_uv_length`): draws batched into one instanced call share the first one's
     /// uniform block, so these must agree (the rest follows from mesh and material).
-    pub(crate) batch_tag: [u32; 2],
+    pub(crate) batch_tag: [u32; 3],
     /// Whether the compute pass shades it (its frame is on the compute path and the renderer's
     /// `ComputeScope` takes its method); else it draws
     /// forward.

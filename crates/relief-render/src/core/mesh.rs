@@ -22,6 +22,9 @@ pub(crate) struct GpuMesh {
     pub(crate) uv: UvExtent,
     /// Object-space bounds of the vertex positions (finite ones), for the light's frustum.
     pub(crate) bounds: (glam::Vec3, glam::Vec3),
+    /// Whether the surface is closed (`Mesh::is_closed`): seen from outside its bounds, its back
+    /// faces need no shading.
+    pub(crate) closed: bool,
     source: Mesh,
     pub(crate) grid: Option<GpuGrid>,
 }
@@ -68,6 +71,7 @@ impl GpuMesh {
             has_tangents: has_usable_tangents(mesh),
             uv: uv_extent(mesh),
             bounds: position_bounds(mesh),
+            closed: mesh.is_closed(),
             source: mesh.clone(),
             grid: None,
         }

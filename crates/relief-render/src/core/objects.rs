@@ -21,7 +21,9 @@ pub(crate) struct ObjectInputs {
     pub(crate) uv_length: f32,
     pub(crate) bounds: [f32; 4],
     pub(crate) index: u32,
-    pub(crate) batch_tag: [u32; 2],
+    /// Whether the fragment stage discards back faces (`ObjectUniform::cull_back`).
+    pub(crate) cull_back: bool,
+    pub(crate) batch_tag: [u32; 3],
 }
 
 /// The object buffer and its bind group, with a CPU copy of its blocks slot by slot and what
@@ -141,7 +143,7 @@ impl ObjectSlots {
 impl SlotWriter {
     /// Writes `slot`'s block from `built` unless it already holds it, and gives the slot's batch
     /// tag (`PreparedDraw::batch_tag`).
-    pub(crate) fn write(&mut self, slot: usize, mut built: ObjectInputs) -> [u32; 2] {
+    pub(crate) fn write(&mut self, slot: usize, mut built: ObjectInputs) -> [u32; 3] {
         // NaN inputs never compare equal, so such a slot is always rebuilt.
         let known = self.inputs[slot].filter(|known| {
             let same = ObjectInputs {
@@ -160,6 +162,7 @@ impl SlotWriter {
             built.bounds,
         );
         uniform.place(built.index, slot);
+        uniform.cull_back_faces(built.cull_back);
         let bytes = bytemuck::bytes_of(&uniform);
         let at = slot * OBJECT_UNIFORM_STRIDE as usize;
         self.scratch[at..at + bytes.len()].copy_from_slice(bytes);

@@ -173,7 +173,8 @@ impl GpuCore {
                     mesh.uv.max[1],
                 ],
                 index: index as u32,
-                batch_tag: [0; 2],
+                cull_back: culls_back_faces(mesh, item, key, scene.camera.eye),
+                batch_tag: [0; 3],
             };
             let batch_tag = writer.write(slot, built);
             draws.push(PreparedDraw {
@@ -295,4 +296,17 @@ struct DrawGrid {
     steps: u32,
     uv_length: f32,
     runs: Vec<std::ops::Range<u32>>,
+}
+
+/// Whether a draw's back faces can be discarded unshaded: its mesh is closed, the eye is outside
+/// the mesh's bounds (so outside the solid: every ray from it that meets the solid meets a front
+/// face first), the draw shows the surface itself, and no silhouette can cut a notch that shows
+/// the inside.
+fn culls_back_faces(mesh: &GpuMesh, item: &DrawItem, key: VariantKey, eye: glam::Vec3) -> bool {
+    if !mesh.closed || key.effects.silhouette || spec(key.method).vertex != VertexStage::Surface {
+        return false;
+    }
+    let local = item.transform.inverse().transform_point3(eye);
+    let (min, max) = mesh.bounds;
+    local.is_finite() && (local.cmplt(min).any() || local.cmpgt(max).any())
 }

@@ -112,8 +112,12 @@ uniform_struct! {
         /// The world length of one UV unit (the model's mean scale times `uv_length`), for depth
         /// offsets.
         world_uv_length: f32 => "f32",
+        /// 1 where the fragment stage discards back faces: a closed mesh seen from outside its
+        /// bounds, without silhouettes (whose notches show the inside), where they are always
+        /// hidden behind its front faces and shading them is wasted work.
+        cull_back: u32 => "u32",
         /// Pads `uv_bounds` to the 16-byte alignment WGSL gives a `vec4`.
-        pad: [u32; 2] => "vec2<u32>",
+        pad: u32 => "u32",
         /// The mesh's UV bounds (min u, min v, max u, max v): silhouettes discard marched UVs
         /// outside them.
         uv_bounds: [f32; 4] => "vec4<f32>",
@@ -343,7 +347,8 @@ impl ObjectUniform {
             grid_steps: grid_steps.min(MAX_GRID_STEPS),
             uv_length,
             world_uv_length: clamp_finite(world_uv_length, 0.0, 0.0, MAX_COORDINATE),
-            pad: [0; 2],
+            cull_back: 0,
+            pad: 0,
             uv_bounds: [lower(min_u), lower(min_v), upper(max_u), upper(max_v)],
         }
     }
@@ -358,11 +363,20 @@ impl ObjectUniform {
         self.slot = slot as u32;
     }
 
-    /// The bits of the values the fragment stages read that vary per transform (`handedness`,
-    /// `world_uv_length`): draws batched into one instanced call share the first one's block,
-    /// so these must agree.
-    pub(crate) fn batch_tag(&self) -> [u32; 2] {
-        [self.handedness.to_bits(), self.world_uv_length.to_bits()]
+    /// Sets whether the fragment stage discards back faces (`cull_back`).
+    pub(crate) fn cull_back_faces(&mut self, cull: bool) {
+        self.cull_back = u32::from(cull);
+    }
+
+    /// The bits of the values the fragment stages read that vary per draw (`handedness`,
+    /// `world_uv_length`, `cull_back`): draws batched into one instanced call share the first
+    /// one's block, so these must agree.
+    pub(crate) fn batch_tag(&self) -> [u32; 3] {
+        [
+            self.handedness.to_bits(),
+            self.world_uv_length.to_bits(),
+            self.cull_back,
+        ]
     }
 }
 
