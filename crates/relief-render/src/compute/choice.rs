@@ -101,6 +101,10 @@ pub(crate) fn scope_by(choice: &mut PathChoice, forward: f64, compute: f64) {
     }
 }
 
+/// How much slower than forward the compute path's probe may be and still be chosen: within it
+/// the two are a tie of the probe's noise.
+pub const PATH_TIE: f64 = 0.05;
+
 /// The choice from the probe's median times: `forward` ms, and ms on the compute path per raster
 /// pass measured; `note` ends the reason (what was not measured).
 pub(crate) fn decide(
@@ -129,6 +133,21 @@ pub(crate) fn decide(
                 "compute ({attributes}): the occlusion probe took {listed} in compute against \
                  {f:.3} ms forward ({:.1}× faster){note}",
                 f / c
+            ),
+        },
+        // A tie goes to compute: the probe is one open face, while a scene's forward pass also
+        // pays for overdraw and for methods heavier than its 32-layer occlusion, which the
+        // compute path's one shading per pixel does not.
+        (Some(f), Some((attributes, c))) if c <= f * (1.0 + PATH_TIE) => PathChoice {
+            path: ShadingPath::Compute,
+            scope: ComputeScope::Every,
+            attributes: Some(attributes),
+            forward_ms: forward,
+            compute_ms: Some(c),
+            reason: format!(
+                "compute ({attributes}): the occlusion probe took {listed} in compute against \
+                 {f:.3} ms forward, within {:.0} % of each other, where compute is taken{note}",
+                PATH_TIE * 100.0
             ),
         },
         (Some(f), Some((_, c))) => PathChoice {
@@ -252,6 +271,12 @@ mod tests {
             "{}",
             slower.reason
         );
+
+        // Within the probe's noise of each other, compute is taken.
+        let tie = decide(Some(1.98), &both, "");
+        assert_eq!(tie.path, ShadingPath::Compute, "{}", tie.reason);
+        assert!(tie.reason.contains("within 5 %"), "{}", tie.reason);
+        assert_eq!(decide(Some(1.85), &both, "").path, ShadingPath::Forward);
 
         let gbuffer_only = decide(
             Some(8.0),
