@@ -1080,9 +1080,7 @@ fn exact_hit(
         m.beyond_bound = true;
         return ray.hit(1.0, 0);
     };
-    // Positions in cell space are as large as the ray's origin and reach; heights are O(1).
-    let reach = q0.abs().max_element() + dq.abs().max_element() + size.max_element();
-    let noise = f32_noise(4.0) + f32_noise(reach);
+    let noise = cell_noise(q0, dq, size);
     m.clearance_within(answer.near_miss, noise);
     if answer.slope.is_finite() {
         // The crossing is a decision too: over one cell's length of t the ray must enter the
@@ -1093,6 +1091,14 @@ fn exact_hit(
         m.hit_error += noise / answer.slope.max(f64::MIN_POSITIVE) * uv_per_t;
     }
     ray.hit(answer.t, answer.cells as u32)
+}
+
+/// How far f32 arithmetic may move the exact walk's clearance of a patch (height units):
+/// positions in cell space are as large as the ray's origin, its reach and the map; heights are
+/// O(1).
+fn cell_noise(q0: DVec2, dq: DVec2, size: DVec2) -> f64 {
+    let reach = q0.abs().max_element() + dq.abs().max_element() + size.max_element();
+    f32_noise(4.0) + f32_noise(reach)
 }
 
 /// The light's tangent-space direction and how far `l.z` is from the gate below which the face
@@ -1144,9 +1150,7 @@ fn exact_shadow(
     let dq = DVec2::new(l.x, -l.y) / light_cos * block.scale.abs() * size;
     let rise = super::exact::largest_rise(field, (q0, dq), block.scale < 0.0, h0, (start, end));
     let blocked = rise.max(0.0) * light_cos;
-    let reach = q0.abs().max_element() + dq.abs().max_element() + size.max_element();
-    let noise = f32_noise(4.0) + f32_noise(reach);
-    let light_error = SHADOW_SOFTNESS * noise * light_cos / start;
+    let light_error = SHADOW_SOFTNESS * cell_noise(q0, dq, size) * light_cos / start;
     let visibility = 1.0 - (blocked * SHADOW_SOFTNESS).clamp(0.0, 1.0);
     (visibility, gate_margin, light_error)
 }

@@ -123,18 +123,6 @@ pub(crate) fn decide(
         .collect::<Vec<_>>()
         .join(" and ");
     match (forward, best) {
-        (Some(f), Some((attributes, c))) if c < f => PathChoice {
-            path: ShadingPath::Compute,
-            scope: ComputeScope::Every,
-            attributes: Some(attributes),
-            forward_ms: forward,
-            compute_ms: Some(c),
-            reason: format!(
-                "compute ({attributes}): the occlusion probe took {listed} in compute against \
-                 {f:.3} ms forward ({:.1}× faster){note}",
-                f / c
-            ),
-        },
         // A tie goes to compute: the probe is one open face, while a scene's forward pass also
         // pays for overdraw and for methods heavier than its 32-layer occlusion, which the
         // compute path's one shading per pixel does not.
@@ -144,11 +132,19 @@ pub(crate) fn decide(
             attributes: Some(attributes),
             forward_ms: forward,
             compute_ms: Some(c),
-            reason: format!(
-                "compute ({attributes}): the occlusion probe took {listed} in compute against \
-                 {f:.3} ms forward, within {:.0} % of each other, where compute is taken{note}",
-                PATH_TIE * 100.0
-            ),
+            reason: if c < f {
+                format!(
+                    "compute ({attributes}): the occlusion probe took {listed} in compute against \
+                     {f:.3} ms forward ({:.1}× faster){note}",
+                    f / c
+                )
+            } else {
+                format!(
+                    "compute ({attributes}): the occlusion probe took {listed} in compute against \
+                     {f:.3} ms forward, within {:.0} % of each other, where compute is taken{note}",
+                    PATH_TIE * 100.0
+                )
+            },
         },
         (Some(f), Some((_, c))) => PathChoice {
             path: ShadingPath::Forward,

@@ -124,9 +124,9 @@ impl GpuCore {
     ) -> Result<Vec<PreparedDraw>, RenderError> {
         let mut draws = Vec::with_capacity(items.len());
         let mut writer = self.objects.writer(base + items.len());
-        // The frame's reference draws share one triangle budget.
-        let references = scene
-            .draws
+        // The group's reference draws share one triangle budget (a frame's draws are one group;
+        // each compare view's strip is its own).
+        let references = items
             .iter()
             .filter(|draw| spec(draw.method).vertex == VertexStage::DisplacedGrid)
             .count()
