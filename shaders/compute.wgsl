@@ -2,8 +2,8 @@
 // G-buffer and the depth buffer, then runs exactly what fs_shade, fs_probe and fs_steps run — the
 // same method, effect and lighting functions — and stores the result.
 //
-// Which pixels each draw's dispatch visits: cs_tiles reads the depth (and where something was
-// drawn, the G-buffer) once per pixel, writes the background where no draw covered it, and lists
+// Which pixels each draw's dispatch visits: cs_tiles reads the draw field of the G-buffer or the
+// visibility buffer once per pixel, writes the background where no draw covered it, and lists
 // per draw the 8×8 tiles holding its pixels;
 // cs_tile_args turns the lists' lengths into indirect dispatch sizes; then one cs_shade dispatch
 // per batch runs over the batch's tiles only. A batch is what the raster pass draws as one
@@ -126,16 +126,14 @@ fn cs_tiles(@builtin(global_invocation_id) id: vec3<u32>) {
         let xy = vec2<u32>(id.x * 8u + i, id.y);
         if xy.x < size.x {
             let pixel = vec2<i32>(xy);
-            // The depth test is Less against a clear of 1: only drawn pixels are nearer. Depth is
-            // a quarter of the G-buffer texel, and most pixels of most frames are background.
-            if textureLoad(gbuffer_depth, pixel, 0) >= 1.0 {
+            // Both rasters store draw 0 where nothing was drawn (the raster pass clears to it, the
+            // compute raster writes every pixel), so the draw field alone tells background.
+            let draw = gbuffer_draw(textureLoad(gbuffer_b, pixel, 0));
+            if draw == 0u {
                 textureStore(shaded_out, pixel, compute_shade.background);
-            } else {
-                let draw = gbuffer_draw(textureLoad(gbuffer_b, pixel, 0));
-                if draw != last {
-                    list_tile(xy, draw);
-                    last = draw;
-                }
+            } else if draw != last {
+                list_tile(xy, draw);
+                last = draw;
             }
         }
     }

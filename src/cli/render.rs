@@ -31,6 +31,10 @@ pub struct RenderArgs {
     /// The compute path's raster attributes.
     #[arg(long, default_value = "visibility", help = super::ATTRIBUTES_HELP)]
     pub attributes: relief_render::compute_path::Attributes,
+    /// Which raster writes the compute path's visibility buffer: auto (the compute raster for
+    /// frames of few triangles), hardware or compute.
+    #[arg(long, default_value = "auto")]
+    pub raster: relief_render::compute_path::RasterChoice,
 }
 
 /// Runs `relief render`.
@@ -50,6 +54,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     let choice = args.path.resolve(&gpu, args.size)?;
     let mut app = relief_app::App::new(gpu, OFFSCREEN_FORMAT, relief_app::load_keymap(None)?)?;
     app.renderer.set_path_choice(&choice, args.attributes);
+    app.renderer.set_compute_raster(args.raster);
     let attributes = choice.attributes_or(args.attributes);
     let mut warnings = Vec::new();
     let kind = if scene.is_some() {
@@ -141,10 +146,13 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         // why the device cannot run the visibility buffer where it cannot (the passes say which
         // ran).
         "attributes": attributes.id(),
+        "raster": args.raster.id(),
         "visibility_unavailable": app.renderer.visibility_unavailable(),
         "draws": draws,
         "passes": report.passes,
         "culled": report.culled,
+        // Which raster wrote the visibility buffer (compute path only).
+        "raster_used": report.raster.map(|r| r.id()),
         "variants": variants,
         "degraded": report.degraded.iter().map(|f| serde_json::json!({
             "requested": f.requested.id(),

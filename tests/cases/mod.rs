@@ -7,6 +7,7 @@ mod cli;
 mod compare_views;
 mod compare_window;
 mod compute_path;
+mod compute_raster;
 mod effects;
 mod fetch_floor;
 mod gltf;

@@ -71,6 +71,10 @@ pub const GBUFFER_MAX_DRAWS: usize = 0xFFFF;
 /// The storage buffers `cs_shade_visibility` binds: the draws' entries, the tile lists, the
 /// mesh's vertices and indices, and the object slots (for each pixel's transform).
 pub const VISIBILITY_STORAGE_BUFFERS: u32 = 5;
+/// The most triangle instances a frame hands the compute raster under `--raster auto`
+/// (`crate::compute::raster`): each of its 16×16 tiles reads every visible triangle's bounds, so
+/// past a few thousand the hardware pass is faster (`docs/gpu-timings.md`, "The compute raster").
+pub const COMPUTE_RASTER_MAX_TRIANGLES: u64 = 4096;
 /// Dynamic uniform offsets must be multiples of this on every backend we target: one object
 /// block a slot.
 pub const OBJECT_UNIFORM_STRIDE: u64 = 256;

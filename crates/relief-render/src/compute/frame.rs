@@ -8,6 +8,7 @@ use std::collections::HashMap;
 
 use crate::RenderError;
 use crate::compute::path::{ComputeBindGroups, ComputeScope, ComputeShadeUniform};
+use crate::compute::raster::{Raster, RasterBuffers, RasterChoice, RasterDispatch};
 use crate::compute::tiles::{ComputeDraw, TileBuffers};
 use crate::core::draw::{PreparedDraw, batch_ranges};
 use crate::core::formats::Attributes;
@@ -36,6 +37,12 @@ pub(crate) struct ComputePath {
     /// The per-draw bounds and tile lists (`compute_draws` and the tile buffers in
     /// `compute.wgsl`), grown on demand.
     pub(crate) tiles: TileBuffers,
+    /// Which raster writes the visibility buffer, as asked for (`Renderer::set_compute_raster`).
+    pub(crate) raster_choice: RasterChoice,
+    /// The compute raster's buffers, grown on demand.
+    pub(crate) raster: RasterBuffers,
+    /// This frame's compute raster dispatches (empty on the hardware pass).
+    pub(crate) raster_dispatches: Vec<RasterDispatch>,
 }
 
 impl ComputePath {
@@ -53,6 +60,9 @@ impl ComputePath {
                 mapped_at_creation: false,
             }),
             tiles: TileBuffers::new(device),
+            raster_choice: RasterChoice::default(),
+            raster: RasterBuffers::new(device),
+            raster_dispatches: Vec::new(),
         }
     }
 
@@ -126,6 +136,34 @@ impl ComputePath {
         Attributes::Visibility
     }
 
+    /// The raster a compute frame of `draws` on `attributes` takes: the compute raster where it
+    /// is asked for or `auto` finds the frame small enough ([`COMPUTE_RASTER_MAX_TRIANGLES`]
+    /// triangle instances), on the visibility buffer, with every draw computed (it writes no
+    /// depth for forward draws to test against) and its records within one storage binding.
+    ///
+    /// [`COMPUTE_RASTER_MAX_TRIANGLES`]: crate::names::COMPUTE_RASTER_MAX_TRIANGLES
+    pub(crate) fn frame_raster(
+        &self,
+        attributes: Attributes,
+        draws: &[PreparedDraw],
+        meshes: &[GpuMesh],
+    ) -> Raster {
+        if attributes != Attributes::Visibility
+            || self.raster_choice == RasterChoice::Hardware
+            || !draws.iter().all(|draw| draw.computed)
+        {
+            return Raster::Hardware;
+        }
+        let triangles = crate::compute::raster::frame_triangles(draws, meshes);
+        let fits = triangles.saturating_mul(64) <= self.max_storage_binding;
+        let small = triangles <= crate::names::COMPUTE_RASTER_MAX_TRIANGLES;
+        match (self.raster_choice, fits) {
+            (RasterChoice::Compute, true) => Raster::Compute,
+            (RasterChoice::Auto, true) if small => Raster::Compute,
+            _ => Raster::Hardware,
+        }
+    }
+
     /// Each draw's batch's bounds and tile segment for the compute pass
     /// ([`ComputeFrame::draws`](crate::compute::path::ComputeFrame::draws)), uploaded to `compute_draws`: from the projected bounds of the
     /// batch's meshes, nothing for draws the compute pass does not shade.
@@ -186,7 +224,7 @@ impl ComputePath {
         core: &GpuCore,
         resources: &relief_graph::Resources<'_>,
         shaded: &wgpu::TextureView,
-        draws: &[PreparedDraw],
+        (draws, raster): (&[PreparedDraw], Raster),
         blits: bool,
     ) -> Result<ComputeBindGroups, RenderError> {
         let attributes = core.pipelines.compute.attributes;
@@ -272,7 +310,6 @@ impl ComputePath {
                 &common[..],
                 &[
                     view(4, draw_target),
-                    view(5, resources.view(DEPTH)?),
                     buffer(12, &tiles.counts),
                     buffer(13, &tiles.args),
                 ],
@@ -291,12 +328,31 @@ impl ComputePath {
                 entries: &[view(0, shaded)],
             })
         });
+        let raster = match core.pipelines.compute.compute_raster_layouts() {
+            Some((setup, tiles)) if raster == Raster::Compute => {
+                let mut groups = HashMap::new();
+                for draw in draws {
+                    let mesh = &core.meshes[draw.mesh];
+                    if groups.contains_key(&draw.mesh)
+                        || mesh.vertices.size() == 0
+                        || mesh.indices.size() == 0
+                    {
+                        continue;
+                    }
+                    groups.insert(draw.mesh, self.raster.setup_group(&gpu.device, setup, mesh));
+                }
+                let ids = resources.view(VISIBILITY_IDS)?;
+                Some((groups, self.raster.tile_group(&gpu.device, tiles, ids)))
+            }
+            _ => None,
+        };
         Ok(ComputeBindGroups {
             attributes,
             shade,
             visibility,
             tiles: tile_group,
             blit,
+            raster,
         })
     }
 }

@@ -48,6 +48,8 @@ impl Delivery {
 /// brings the result to the frame. Declares them with their resources and gives their nodes.
 pub(crate) struct ComputePasses {
     pub(crate) attributes: Attributes,
+    /// Which raster writes the visibility buffer.
+    pub(crate) raster: crate::compute::raster::Raster,
     pub(crate) shaded: ShadedFormat,
     pub(crate) delivery: Delivery,
 }
@@ -57,7 +59,13 @@ impl ComputePasses {
     /// blit into the frame).
     pub(crate) fn declare(&self, graph: &mut RenderGraph, size: (u32, u32)) {
         let direct = self.delivery == Delivery::Direct;
-        declare_passes(graph, size, self.attributes, self.shaded, direct);
+        declare_passes(
+            graph,
+            size,
+            (self.attributes, self.raster),
+            self.shaded,
+            direct,
+        );
         let delivery = match self.delivery {
             Delivery::Direct | Delivery::Kept => return,
             Delivery::Copy => graph.add_pass(COPY_PASS, PassKind::Copy),
@@ -72,8 +80,20 @@ impl ComputePasses {
         frame: ComputeFrame<'a>,
     ) -> Vec<(String, Box<dyn PassNode<FrameContext<'a, 'o>> + 'a>)> {
         let blit = frame.groups.blit.as_ref();
+        let raster = match (&frame.groups.raster, frame.raster) {
+            (Some((setup, tiles)), Some((dispatches, count))) => {
+                crate::compute::raster::node(crate::compute::raster::RasterFrame {
+                    dispatches,
+                    setup,
+                    tiles,
+                    count,
+                    size: frame.size,
+                })
+            }
+            _ => raster_node(self.attributes),
+        };
         let mut nodes = vec![
-            raster_node(self.attributes),
+            raster,
             (
                 SHADE_PASS.to_owned(),
                 Box::new(ShadePass { frame }) as Box<_>,

@@ -32,6 +32,9 @@ use std::collections::HashMap;
 
 use bytemuck::{Pod, Zeroable};
 
+pub use crate::compute::raster::{
+    COMPUTE_RASTER_MAX_TRIANGLES, Raster, RasterChoice, UnknownRaster,
+};
 pub use crate::core::formats::{Attributes, ShadedFormat, UnknownAttributes};
 pub use crate::core::pipeline::ComputeLayouts;
 use crate::core::scene::FrameScene;
@@ -191,6 +194,8 @@ pub(crate) struct ComputeBindGroups {
     /// The blit's source binding (none where the result is copied:
     /// [`crate::compute::passes::copies_into`]).
     pub(crate) blit: Option<wgpu::BindGroup>,
+    /// The compute raster's setup groups (by mesh) and tile group, where the frame takes it.
+    pub(crate) raster: Option<(HashMap<usize, wgpu::BindGroup>, wgpu::BindGroup)>,
 }
 
 /// What the compute path's passes share, beside the frame context.
@@ -203,6 +208,11 @@ pub(crate) struct ComputeFrame<'a> {
     pub(crate) tiles: &'a crate::compute::tiles::TileBuffers,
     /// The frame's size in pixels.
     pub(crate) size: (u32, u32),
+    /// The compute raster's dispatches and its count buffer (where the frame takes it).
+    pub(crate) raster: Option<(
+        &'a [crate::compute::raster::RasterDispatch],
+        &'a wgpu::Buffer,
+    )>,
 }
 
 /// Declares the compute path's raster pass (creating its targets — both G-buffer targets, or the
@@ -214,7 +224,7 @@ pub(crate) struct ComputeFrame<'a> {
 pub(crate) fn declare_passes(
     graph: &mut relief_graph::RenderGraph,
     size: (u32, u32),
-    attributes: Attributes,
+    (attributes, raster): (Attributes, crate::compute::raster::Raster),
     shaded: ShadedFormat,
     into_frame: bool,
 ) {
@@ -235,16 +245,34 @@ pub(crate) fn declare_passes(
                 .reads(GBUFFER_B)
         }
         Attributes::Visibility => {
-            graph
-                .add_pass(VISIBILITY_PASS, PassKind::Render)
-                .creates(VISIBILITY_IDS, target(VISIBILITY_FORMAT, "visibility ids"))
-                .creates(DEPTH, depth);
+            match raster {
+                crate::compute::raster::Raster::Hardware => {
+                    graph
+                        .add_pass(VISIBILITY_PASS, PassKind::Render)
+                        .creates(VISIBILITY_IDS, target(VISIBILITY_FORMAT, "visibility ids"))
+                        .creates(DEPTH, depth);
+                }
+                // No depth buffer: the compute raster keeps each pixel's depth in registers.
+                crate::compute::raster::Raster::Compute => {
+                    let stored =
+                        wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING;
+                    graph.add_pass(VISIBILITY_PASS, PassKind::Compute).creates(
+                        VISIBILITY_IDS,
+                        TextureInfo::new(size, VISIBILITY_FORMAT, stored)
+                            .with_label("visibility ids"),
+                    );
+                }
+            }
             graph
                 .add_pass(SHADE_PASS, PassKind::Compute)
                 .reads(VISIBILITY_IDS)
         }
     };
-    shade = shade.reads(DEPTH);
+    // The G-buffer's shading takes each pixel's position from depth; the visibility buffer's
+    // intersects the pixel's ray with its triangle, and the tile lists read the draw field.
+    if attributes == Attributes::GBuffer {
+        shade = shade.reads(DEPTH);
+    }
     if into_frame {
         shade.writes(FRAME);
         return;

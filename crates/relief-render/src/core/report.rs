@@ -44,6 +44,9 @@ pub struct FrameReport {
     /// On the compute path, how its draws' shading was dispatched, one dispatch per batch: over
     /// listed tiles or over their bounds (single view only).
     pub compute_tiles: TileUse,
+    /// On the compute path, which raster wrote the visibility buffer (or the G-buffer: always
+    /// the hardware pass); `None` on the forward path (single view only).
+    pub raster: Option<crate::compute::raster::Raster>,
 }
 
 /// CPU time of one frame's stages on the calling thread, in milliseconds; the GPU's own work is

@@ -50,6 +50,7 @@ library!(
     "gbuffer.wgsl",
     "compute.wgsl",
     "visibility_raster.wgsl",
+    "raster_compute.wgsl",
 );
 
 /// The files with the raster pipelines' entry points (the rest, but [`COMPUTE_FILES`], define
@@ -63,6 +64,10 @@ pub const COMPUTE_FILES: [&str; 1] = ["compute.wgsl"];
 /// into [`ShaderLibrary::compose_visibility_raster`]: it reads `@builtin(primitive_index)`, which
 /// a device without wgpu's `PRIMITIVE_INDEX` feature rejects in any module.
 pub const VISIBILITY_RASTER_FILES: [&str; 1] = ["visibility_raster.wgsl"];
+
+/// The files with the compute raster's entry points (`cs_raster_setup`, `cs_raster`), composed
+/// only into [`ShaderLibrary::compose_compute_raster`].
+pub const COMPUTE_RASTER_FILES: [&str; 1] = ["raster_compute.wgsl"];
 
 /// The compute entry points every compute composition must have, with the file defining them.
 pub const COMPUTE_ENTRY_POINTS: [(&str, &str); 4] = [
@@ -236,6 +241,7 @@ impl ShaderLibrary {
                     !ENTRY_FILES.contains(&n)
                         && !COMPUTE_FILES.contains(&n)
                         && !VISIBILITY_RASTER_FILES.contains(&n)
+                        && !COMPUTE_RASTER_FILES.contains(&n)
                 })
         })
     }
@@ -282,6 +288,17 @@ impl ShaderLibrary {
             composed.push(&file.path, &file.text);
         }
         for file in self.named(&VISIBILITY_RASTER_FILES) {
+            composed.push(&file.path, &file.text);
+        }
+        composed
+    }
+
+    /// The compute raster's module: the flat method's functions (for the frame and object
+    /// blocks and the object slots) and `raster_compute.wgsl`.
+    pub fn compose_compute_raster(&self) -> Composed {
+        let mut composed = Composed::default();
+        self.push_functions(&mut composed, ShadingMethod::Flat, Effects::NONE);
+        for file in self.named(&COMPUTE_RASTER_FILES) {
             composed.push(&file.path, &file.text);
         }
         composed
@@ -336,6 +353,12 @@ impl ShaderLibrary {
             ),
         ] {
             self.require_entry(&raster, name, stage, home, ShadingMethod::Flat)?;
+        }
+        let compute_raster = self.compose_compute_raster().validate()?;
+        for name in ["cs_raster_setup", "cs_raster"] {
+            let stage = naga::ShaderStage::Compute;
+            let home = COMPUTE_RASTER_FILES[0];
+            self.require_entry(&compute_raster, name, stage, home, ShadingMethod::Flat)?;
         }
         Ok(())
     }

@@ -11,6 +11,7 @@ use relief_graph::{PassNode, RenderGraph};
 use crate::RenderError;
 use crate::compute::passes::{ComputePasses, Delivery};
 use crate::compute::path::{ComputeFrame, ComputeShadeUniform};
+use crate::compute::raster::Raster;
 use crate::core::draw::{
     FrameContext, OverlayNode, OverlayPass, PreparedDraw, batches, declare_overlay,
 };
@@ -173,6 +174,20 @@ impl Renderer {
         }
         // The compute path runs when chosen and some draw's method can take it.
         let compute = path == ShadingPath::Compute && draws.iter().any(|draw| draw.computed);
+        let attributes = self.core.pipelines.compute.attributes;
+        let raster = match compute {
+            true => self
+                .compute
+                .frame_raster(attributes, &draws, &self.core.meshes),
+            false => Raster::Hardware,
+        };
+        report.raster = compute.then_some(raster);
+        if compute {
+            for draw in draws.iter().filter(|draw| draw.computed) {
+                let (layouts, pipelines) = (&self.core.layouts, &mut self.core.pipelines);
+                pipelines.prepare_raster(&gpu.device, layouts, raster, draw.key.layout);
+            }
+        }
         let plan = FramePlan {
             forward: ForwardPasses {
                 shadowed,
@@ -180,7 +195,8 @@ impl Renderer {
                 after_compute: compute,
             },
             compute: compute.then(|| ComputePasses {
-                attributes: self.core.pipelines.compute.attributes,
+                attributes,
+                raster,
                 shaded,
                 delivery: Delivery::into(target.view.texture(), shaded),
             }),
@@ -217,6 +233,15 @@ impl Renderer {
         );
         gpu.queue
             .write_buffer(&self.compute.uniform, 0, bytemuck::bytes_of(&uniform));
+        self.compute.raster_dispatches = match compute.raster {
+            Raster::Compute => self.compute.raster.write(
+                &gpu.device,
+                &gpu.queue,
+                (draws, &self.core.meshes),
+                target.size,
+            ),
+            Raster::Hardware => Vec::new(),
+        };
         self.compute
             .write_draws(gpu, &self.core.meshes, scene, draws, target.size)
     }
@@ -262,10 +287,14 @@ impl Renderer {
                     resources.view(SHADED)?
                 };
                 let blits = compute.delivery == Delivery::Blit;
-                Some(
-                    self.compute
-                        .bind_groups(gpu, core, &resources, shaded, draws, blits)?,
-                )
+                Some(self.compute.bind_groups(
+                    gpu,
+                    core,
+                    &resources,
+                    shaded,
+                    (draws, compute.raster),
+                    blits,
+                )?)
             }
             None => None,
         };
@@ -276,6 +305,10 @@ impl Renderer {
                 draws: rects,
                 tiles: &self.compute.tiles,
                 size: target.size,
+                raster: (compute.raster == Raster::Compute).then_some((
+                    &self.compute.raster_dispatches[..],
+                    &self.compute.raster.count,
+                )),
             }));
         }
         nodes.extend(plan.forward.nodes());

@@ -207,6 +207,18 @@ impl Renderer {
         self.compute.attributes
     }
 
+    /// Chooses which raster writes the compute path's visibility buffer: `auto` (the default)
+    /// takes the compute raster for frames small enough, `hardware` always the raster pipeline,
+    /// `compute` the compute raster wherever it can run ([`crate::compute::raster`]).
+    pub fn set_compute_raster(&mut self, choice: crate::compute::raster::RasterChoice) {
+        self.compute.raster_choice = choice;
+    }
+
+    /// The raster choice as asked for.
+    pub fn compute_raster(&self) -> crate::compute::raster::RasterChoice {
+        self.compute.raster_choice
+    }
+
     /// The attributes this device runs of those asked for: the G-buffer where it cannot run the
     /// visibility buffer (a frame whose mesh exceeds a storage binding also falls back, per frame).
     pub fn runnable_attributes(&self) -> Attributes {

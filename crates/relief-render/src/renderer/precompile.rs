@@ -8,7 +8,8 @@
 
 use relief_material::{Effects, ShadingMethod};
 
-use crate::core::formats::ShadedFormat;
+use crate::compute::raster::{Raster, RasterChoice};
+use crate::core::formats::{Attributes, ShadedFormat};
 use crate::core::gpu::GpuContext;
 use crate::core::method::ShadingPath;
 use crate::core::scene::{MaterialId, MeshId};
@@ -124,6 +125,22 @@ impl Renderer {
             self.core
                 .pipelines
                 .prepare_compute(&gpu.device, &self.core.layouts, key);
+        }
+        // Both rasters where the compute raster may run: a frame takes the hardware pass when a
+        // key switches a draw to a method drawn forward (the reference) or the frame outgrows
+        // the compute raster (`crate::compute::raster`), and either switch must not compile.
+        let rasters: &[Raster] = match self.compute.raster_choice {
+            _ if self.core.pipelines.compute.attributes == Attributes::GBuffer => {
+                &[Raster::Hardware]
+            }
+            RasterChoice::Hardware => &[Raster::Hardware],
+            RasterChoice::Auto | RasterChoice::Compute => &[Raster::Hardware, Raster::Compute],
+        };
+        for &key in &computed {
+            for &raster in rasters {
+                let (layouts, pipelines) = (&self.core.layouts, &mut self.core.pipelines);
+                pipelines.prepare_raster(&gpu.device, layouts, raster, key.layout);
+            }
         }
         if !computed.is_empty() && !shaded.copies_to(format) {
             self.core

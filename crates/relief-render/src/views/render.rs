@@ -342,7 +342,9 @@ impl ViewResources {
                     let computed = path == ShadingPath::Compute && scope.takes(key.method);
                     match output {
                         FragmentOutput::Shaded if computed => {
-                            pipelines.prepare_compute(device, layouts, key)
+                            pipelines.prepare_compute(device, layouts, key);
+                            let raster = crate::compute::raster::Raster::Hardware;
+                            pipelines.prepare_raster(device, layouts, raster, key.layout);
                         }
                         FragmentOutput::Shaded => pipelines.prepare(device, layouts, key),
                         FragmentOutput::Probe | FragmentOutput::Steps => {
@@ -434,7 +436,8 @@ impl ViewResources {
                 let shaded = resources.view(SHADED)?;
                 let draws = frame.groups.first().map_or(&[][..], |g| &g.draws[..]);
                 // The view pass reads the records itself: no blit.
-                Some(compute.bind_groups(gpu, core, &resources, shaded, draws, false)?)
+                let raster = crate::compute::raster::Raster::Hardware;
+                Some(compute.bind_groups(gpu, core, &resources, shaded, (draws, raster), false)?)
             }
             None => None,
         };
@@ -512,6 +515,7 @@ impl ViewResources {
                 draws: frame.compute_rects,
                 tiles: &compute.tiles,
                 size: frame.target.size,
+                raster: None,
             }));
         }
         let [r, g, b] = frame.scene.clear_color;
@@ -676,6 +680,7 @@ fn declare<'a>(
         if plan.compute_steps {
             let passes = ComputePasses {
                 attributes: core.pipelines.compute.attributes,
+                raster: crate::compute::raster::Raster::Hardware,
                 shaded: core.pipelines.compute.shaded,
                 delivery: Delivery::Kept,
             };

@@ -74,7 +74,7 @@ pub struct ComputeLayouts {
     /// the pass can work with.
     pub visibility: wgpu::BindGroupLayout,
     /// `cs_tiles` and `cs_tile_args` (the only groups they use): the G-buffer's draw field (or the
-    /// visibility buffer) and depth, the output (for the background), the parameters, the draws'
+    /// visibility buffer), the output (for the background), the parameters, the draws'
     /// entries and the tile lists (with their flags), counts and dispatch sizes.
     pub tiles: wgpu::BindGroupLayout,
 }
@@ -85,7 +85,7 @@ impl ComputeLayouts {
         Self {
             shade: layout("compute shading layout", &[3, 4, 5, 6, 9, 10, 11, 12]),
             visibility: layout("visibility shading layout", &[4, 6, 9, 10, 11, 14, 15]),
-            tiles: layout("compute tiles layout", &[4, 5, 6, 9, 10, 11, 12, 13]),
+            tiles: layout("compute tiles layout", &[4, 6, 9, 10, 11, 12, 13]),
         }
     }
 }
@@ -113,6 +113,8 @@ pub(crate) struct ComputePipelines {
     /// `cs_shade_visibility` per method, effects and vertex layout.
     visibility_shade:
         HashMap<(ShadingMethod, Effects, VertexLayout, ShadedFormat), wgpu::ComputePipeline>,
+    /// The compute raster (`shaders/raster_compute.wgsl`), compiled where a frame takes it.
+    compute_raster: Option<ComputeRasterPipelines>,
     /// The compute compositions per method, effects and result format (`cs_shade` and
     /// `cs_shade_visibility`).
     modules: HashMap<(ShadingMethod, Effects, ShadedFormat), wgpu::ShaderModule>,
@@ -132,40 +134,10 @@ impl ComputePipelines {
         device: &wgpu::Device,
         layouts: &BindLayouts,
         library: &ShaderLibrary,
-        (gbuffer_module, depth, early_exit): (&wgpu::ShaderModule, wgpu::TextureFormat, bool),
+        early_exit: bool,
         key: VariantKey,
     ) {
         let attributes = self.attributes;
-        if attributes == Attributes::GBuffer {
-            self.gbuffer.entry(key.layout).or_insert_with(|| {
-                raster_pipeline(
-                    device,
-                    layouts,
-                    (gbuffer_module, "fs_gbuffer", GBUFFER_FORMAT, 2),
-                    depth,
-                    key.layout,
-                )
-            });
-        } else if !self.visibility.contains_key(&key.layout) {
-            let module = self
-                .visibility_module
-                .get_or_insert_with(|| {
-                    let composed = library.compose_visibility_raster();
-                    device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                        label: Some("visibility raster"),
-                        source: wgpu::ShaderSource::Wgsl(composed.text.into()),
-                    })
-                })
-                .clone();
-            let pipeline = raster_pipeline(
-                device,
-                layouts,
-                (&module, "fs_visibility", VISIBILITY_FORMAT, 1),
-                depth,
-                key.layout,
-            );
-            self.visibility.insert(key.layout, pipeline);
-        }
         let early = if early_exit { 1.0 } else { 0.0 };
         let constants = [("early_exit", early)];
         let shaded = self.shaded;
@@ -253,6 +225,75 @@ impl ComputePipelines {
         }
     }
 
+    /// Compiles (once) the hardware raster pass of the frame's attributes for `layout`.
+    pub(crate) fn prepare_raster(
+        &mut self,
+        device: &wgpu::Device,
+        layouts: &BindLayouts,
+        library: &ShaderLibrary,
+        (gbuffer_module, depth): (&wgpu::ShaderModule, wgpu::TextureFormat),
+        layout: VertexLayout,
+    ) {
+        if self.attributes == Attributes::GBuffer {
+            self.gbuffer.entry(layout).or_insert_with(|| {
+                raster_pipeline(
+                    device,
+                    layouts,
+                    (gbuffer_module, "fs_gbuffer", GBUFFER_FORMAT, 2),
+                    depth,
+                    layout,
+                )
+            });
+        } else if !self.visibility.contains_key(&layout) {
+            let module = self
+                .visibility_module
+                .get_or_insert_with(|| {
+                    let composed = library.compose_visibility_raster();
+                    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                        label: Some("visibility raster"),
+                        source: wgpu::ShaderSource::Wgsl(composed.text.into()),
+                    })
+                })
+                .clone();
+            let pipeline = raster_pipeline(
+                device,
+                layouts,
+                (&module, "fs_visibility", VISIBILITY_FORMAT, 1),
+                depth,
+                layout,
+            );
+            self.visibility.insert(layout, pipeline);
+        }
+    }
+
+    /// Compiles (once) the compute raster's two pipelines and their group-3 layouts.
+    pub(crate) fn prepare_compute_raster(
+        &mut self,
+        device: &wgpu::Device,
+        layouts: &BindLayouts,
+        library: &ShaderLibrary,
+    ) {
+        if self.compute_raster.is_none() {
+            self.compute_raster = Some(ComputeRasterPipelines::new(device, layouts, library));
+        }
+    }
+
+    /// The compute raster's setup and tile pipelines, once prepared.
+    pub(crate) fn compute_raster(
+        &self,
+    ) -> Option<(&wgpu::ComputePipeline, &wgpu::ComputePipeline)> {
+        self.compute_raster.as_ref().map(|r| (&r.setup, &r.tiles))
+    }
+
+    /// The compute raster's group-3 layouts (setup, tiles), once prepared.
+    pub(crate) fn compute_raster_layouts(
+        &self,
+    ) -> Option<(&wgpu::BindGroupLayout, &wgpu::BindGroupLayout)> {
+        self.compute_raster
+            .as_ref()
+            .map(|r| (&r.setup_layout, &r.tiles_layout))
+    }
+
     /// The compute composition of `method` with `effects` storing [`Self::shaded`], created on
     /// first use.
     fn module(
@@ -283,6 +324,7 @@ impl ComputePipelines {
             + self.visibility_shade.len()
             + self.blit.len()
             + 2 * self.tiles.len()
+            + 2 * usize::from(self.compute_raster.is_some())
     }
 
     /// `cs_tiles` and `cs_tile_args` for the frame's result format.
@@ -421,4 +463,90 @@ fn raster_pipeline(
         stage,
         Some(fragment_state),
     )
+}
+
+/// The compute raster's pipelines: `cs_raster_setup` (groups 0, 1 and its group 3 per mesh) and
+/// `cs_raster` (group 3 only).
+struct ComputeRasterPipelines {
+    setup: wgpu::ComputePipeline,
+    tiles: wgpu::ComputePipeline,
+    setup_layout: wgpu::BindGroupLayout,
+    tiles_layout: wgpu::BindGroupLayout,
+}
+
+impl ComputeRasterPipelines {
+    fn new(device: &wgpu::Device, layouts: &BindLayouts, library: &ShaderLibrary) -> Self {
+        let storage = |read_only| wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        };
+        let ty = |binding| match binding {
+            20 | 21 => storage(true),
+            22 | 23 => storage(false),
+            24 => wgpu::BindingType::StorageTexture {
+                access: wgpu::StorageTextureAccess::WriteOnly,
+                format: VISIBILITY_FORMAT,
+                view_dimension: wgpu::TextureViewDimension::D2,
+            },
+            _ => wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: true,
+                min_binding_size: None,
+            },
+        };
+        let layout = |label, bindings: &[u32]| {
+            let entries: Vec<_> = bindings
+                .iter()
+                .map(|&binding| wgpu::BindGroupLayoutEntry {
+                    binding,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: ty(binding),
+                    count: None,
+                })
+                .collect();
+            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some(label),
+                entries: &entries,
+            })
+        };
+        let setup_layout = layout("raster setup layout", &[20, 21, 22, 23, 25]);
+        let tiles_layout = layout("raster tiles layout", &[22, 23, 24]);
+        let composed = library.compose_compute_raster();
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("compute raster"),
+            source: wgpu::ShaderSource::Wgsl(composed.text.into()),
+        });
+        let pipeline = |entry: &str, groups: &[Option<&wgpu::BindGroupLayout>]| {
+            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(entry),
+                bind_group_layouts: groups,
+                immediate_size: 0,
+            });
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&layout),
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                cache: None,
+            })
+        };
+        let setup = pipeline(
+            "cs_raster_setup",
+            &[
+                Some(&layouts.frame),
+                Some(&layouts.object),
+                None,
+                Some(&setup_layout),
+            ],
+        );
+        let tiles = pipeline("cs_raster", &[None, None, None, Some(&tiles_layout)]);
+        Self {
+            setup,
+            tiles,
+            setup_layout,
+            tiles_layout,
+        }
+    }
 }

@@ -253,8 +253,8 @@ impl PipelineCache {
         self.early_exit
     }
 
-    /// Compiles (once) the compute path's pipelines for `key`: its G-buffer raster and its
-    /// shading dispatch.
+    /// Compiles (once) the compute path's shading dispatch for `key` (its raster pass:
+    /// [`prepare_raster`](Self::prepare_raster)).
     pub fn prepare_compute(
         &mut self,
         device: &wgpu::Device,
@@ -262,18 +262,35 @@ impl PipelineCache {
         key: VariantKey,
     ) {
         let early_exit = self.early_exit;
+        self.compute
+            .prepare(device, layouts, &self.library, early_exit, key);
+    }
+
+    /// Compiles (once) the raster pass a compute frame takes: `raster`'s, for draws of `layout`.
+    pub(crate) fn prepare_raster(
+        &mut self,
+        device: &wgpu::Device,
+        layouts: &BindLayouts,
+        raster: crate::compute::raster::Raster,
+        layout: crate::core::variant::VertexLayout,
+    ) {
+        if raster == crate::compute::raster::Raster::Compute {
+            self.compute
+                .prepare_compute_raster(device, layouts, &self.library);
+            return;
+        }
         let depth = self.formats.depth;
         let gbuffer_key = VariantKey::new(
             ShadingMethod::Flat,
-            key.layout == crate::core::variant::VertexLayout::PositionNormalUvTangent,
+            layout == crate::core::variant::VertexLayout::PositionNormalUvTangent,
         );
         let gbuffer_module = self.module(device, gbuffer_key).clone();
-        self.compute.prepare(
+        self.compute.prepare_raster(
             device,
             layouts,
             &self.library,
-            (&gbuffer_module, depth, early_exit),
-            key,
+            (&gbuffer_module, depth),
+            layout,
         );
     }
 
