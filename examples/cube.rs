@@ -152,37 +152,14 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
         "path": path.path.id(),
         "path_reason": path.reason,
         "attributes": attributes.id(),
+        "raster": app.renderer.compute_raster().id(),
         "size": [size.0, size.1],
         "methods": summary,
     });
-    if path.path == relief::render::method::ShadingPath::Compute {
-        // The shade pass against the texel-fetch floor (relief::floor).
-        let calibration = relief::lab::calibrate::calibrate(&app.gpu, Default::default())?;
-        let steps = floor::step_counts(&app, &|app| load(app, args), methods, size)?;
-        let shade: Vec<_> = shots
-            .iter()
-            .map(|shot| (shot.method, shot.median_ms(SHADE_PASS)))
-            .collect();
-        let floors = floor::method_floors(&app, &calibration, size, &shade, &steps);
-        println!(
-            "texel rate: {:.3e} fetches/s ({} fetches in {:.3} ms, {})",
-            calibration.texel_rate,
-            calibration.fetches,
-            calibration.gpu_ms,
-            calibration.clock.id()
-        );
-        for f in &floors {
-            println!(
-                "{:<16} shade {:.3} ms, {:.1} fetches/pixel, floor {:.3} ms, ratio {:.2}",
-                f.method, f.shade_ms, f.fetches_per_pixel, f.floor_ms, f.ratio
-            );
-        }
-        report["calibration"] = serde_json::to_value(floor::CalibrationReport::from(&calibration))?;
-        report["fetch_floor"] = serde_json::to_value(&floors)?;
-    }
     // What a frame-covering raster pass costs here with shaders that do nothing, per kind of
     // output: the floor the raster pass of either path is read against (docs/gpu-timings.md).
-    if let Some(floor) = relief::lab::raster_floor::raster_floor(&app.gpu, size, 9)? {
+    let raster_floor = relief::lab::raster_floor::raster_floor(&app.gpu, size, 9)?;
+    if let Some(floor) = &raster_floor {
         let listed: Vec<String> = floor
             .median_ms
             .iter()
@@ -201,9 +178,80 @@ fn run_headless(args: &Args) -> anyhow::Result<()> {
             .collect::<serde_json::Map<_, _>>()
             .into();
     }
+    if path.path == relief::render::method::ShadingPath::Compute {
+        compute_floors(
+            &app,
+            args,
+            (methods, size),
+            (&shots, raster_floor.as_ref()),
+            &mut report,
+        )?;
+    }
     let report_path = args.out.join("timings.json");
     std::fs::write(&report_path, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", report_path.display()))?;
+    Ok(())
+}
+
+/// The compute path's two passes against their floors: the shade pass against the texel-fetch
+/// floor of its counted fetches (`relief::floor`), the visibility pass against the raster floor
+/// over the pixels the cube covers (its coverage from the same step counts).
+fn compute_floors(
+    app: &App,
+    args: &Args,
+    (methods, size): (&[ShadingMethod], (u32, u32)),
+    (shots, raster_floor): (
+        &[relief::app::headless::MethodShot],
+        Option<&relief::lab::raster_floor::RasterFloor>,
+    ),
+    report: &mut serde_json::Value,
+) -> anyhow::Result<()> {
+    let calibration = relief::lab::calibrate::calibrate(&app.gpu, Default::default())?;
+    let steps = floor::step_counts(app, &|app| load(app, args), methods, size)?;
+    let shade: Vec<_> = shots
+        .iter()
+        .map(|shot| (shot.method, shot.median_ms(SHADE_PASS)))
+        .collect();
+    let floors = floor::method_floors(app, &calibration, size, &shade, &steps);
+    println!(
+        "texel rate: {:.3e} fetches/s ({} fetches in {:.3} ms, {})",
+        calibration.texel_rate,
+        calibration.fetches,
+        calibration.gpu_ms,
+        calibration.clock.id()
+    );
+    for f in &floors {
+        println!(
+            "{:<16} shade {:.3} ms, {:.1} fetches/pixel, floor {:.3} ms, ratio {:.2}",
+            f.method, f.shade_ms, f.fetches_per_pixel, f.floor_ms, f.ratio
+        );
+    }
+    report["calibration"] = serde_json::to_value(floor::CalibrationReport::from(&calibration))?;
+    report["fetch_floor"] = serde_json::to_value(&floors)?;
+    // The visibility buffer's ids are 8 bytes a pixel: the id64 floor, over the covered pixels.
+    let mut ratios = Vec::new();
+    for (shot, counts) in shots.iter().zip(&steps) {
+        let covered = counts.iter().filter(|c| c.is_some()).count();
+        let coverage = covered as f64 / counts.len().max(1) as f64;
+        let pass_ms = shot.median_ms(relief::render::compute_path::VISIBILITY_PASS);
+        let ratio = raster_floor.zip(pass_ms).and_then(|(floor, ms)| {
+            floor.ratio(relief::lab::raster_floor::FloorPass::Id64, ms, coverage)
+        });
+        let Some(ratio) = ratio else { continue };
+        let raster = shot.raster.map_or("", |r| r.id());
+        println!(
+            "{:<16} visibility {:.3} ms ({raster} raster) over {:.1} % of the frame, floor {:.3} ms, ratio {:.2}",
+            shot.method.id(),
+            ratio.pass_ms,
+            ratio.coverage * 100.0,
+            ratio.floor_ms,
+            ratio.ratio
+        );
+        ratios.push(
+            serde_json::json!({"method": shot.method.id(), "raster": raster, "ratio": ratio}),
+        );
+    }
+    report["raster_floor_ratio"] = ratios.into();
     Ok(())
 }
 

@@ -10,12 +10,13 @@
 #          mkdir -p .bin && for b in relief examples/cube examples/stability examples/pyramid; do
 #            strip -o .bin/$(basename $b) target/release/$b && gzip -f .bin/$(basename $b); done
 #   there: bash scripts/gpu-measure.sh [PART ...]
-# PARTs (default all): frames (the peer's cube per method and path), peer (Bevy), pyramid,
+# PARTs (default all): frames (the peer's cube per method and path), field (10 000 cubes through
+# each raster), grazing (the bench's grazing 4K probe on both paths), peer (Bevy), pyramid,
 # cube (the cube example's shading at 4K), stability, accuracy (needs the truth example too:
 # the exact tracer against the ray cast, and `relief bench` of normal mapping, occlusion and
 # exact).
 set -uo pipefail
-parts=" ${*:-frames peer pyramid cube stability accuracy} "
+parts=" ${*:-frames field grazing peer pyramid cube stability accuracy} "
 part() { [[ "$parts" == *" $1 "* ]]; }
 for f in .gl/*.deb; do dpkg -x "$f" /; done
 ldconfig
@@ -51,10 +52,13 @@ echo "|---|---|---|---|---|" >>"$md"
 for size in 512x512 3840x2160; do
   for method in normal_mapped occlusion relief exact; do
     sed "s/method = \"[a-z_]*\"/method = \"$method\"/" "$peer_dir/cube_occlusion.toml" >"/tmp/cube_$method.toml"
-    for path in forward compute auto; do
+    # compute-hw: the compute path through the hardware raster pass (compute: its `auto` raster).
+    for path in forward compute-hw compute auto; do
       dir="/tmp/r-$size-$method-$path"
+      raster=auto
+      [ "$path" = compute-hw ] && raster=hardware
       timeout 120 "$bin/relief" render "/tmp/cube_$method.toml" --size "$size" --frames 30 \
-        --path "$path" --out "$dir" >/dev/null 2>"$dir.err"
+        --path "${path%-hw}" --raster "$raster" --out "$dir" >/dev/null 2>"$dir.err"
       if [ -f "$dir/frame.json" ]; then
         row=$(python3 - "$dir/frame.json" <<'PY'
 import json, sys
@@ -76,6 +80,53 @@ PY
   done
 done
 echo "]" >>"$json"
+fi
+
+# A field of 10 000 rock cubes (120 000 triangles) at 4K through each raster, occlusion-32.
+if part field; then
+echo >>"$md"
+echo "## A field of 100×100 rock cubes at 3840×2160 (\`relief render --path compute --raster R\`, 30 frames)" >>"$md"
+echo >>"$md"
+cat >/tmp/field.toml <<'TOML'
+ambient = 0.1
+[camera]
+position = [0.0, 40.0, 90.0]
+target = [0.0, 0.0, 0.0]
+[[lights]]
+position = [30.0, 60.0, 40.0]
+[[objects]]
+shape = "cube"
+material = { method = "occlusion", scale = 0.04, steps = 32 }
+instances = { grid = [100, 1, 100], spacing = [1.5, 0.0, 1.5] }
+TOML
+echo "| raster | GPU ms per pass | total |" >>"$md"
+echo "|---|---|---|" >>"$md"
+for raster in hardware compute; do
+  dir="/tmp/field-$raster"
+  timeout 200 "$bin/relief" render /tmp/field.toml --size 3840x2160 --frames 30 --path compute \
+    --raster "$raster" --out "$dir" >/dev/null 2>"$dir.err"
+  row=$(python3 - "$dir/frame.json" <<'PY' 2>&1
+import json, sys
+f = json.load(open(sys.argv[1]))
+ms = f.get("gpu_ms", {})
+print(" · ".join(f"{k} {v:.3f}" for k, v in ms.items()), "|", f"{sum(ms.values()):.3f}", f"({f.get('raster_used')})")
+PY
+)
+  echo "| $raster | $row |" >>"$md"
+done
+fi
+
+# The bench's grazing 4K probe (one face filling the frame at 15°), forward and compute.
+if part grazing; then
+echo >>"$md"
+echo "## The bench's grazing probe at 3840×2160 (occlusion-32, 15°, 10 frames)" >>"$md"
+echo >>"$md"
+for path in forward compute; do
+  timeout 240 "$bin/relief" bench --methods occlusion --steps 32 --elevations 15 \
+    --size 3840x2160 --frames 10 --warmup 2 --path "$path" --out "/tmp/grazing-$path" \
+    >"/tmp/grazing-$path.log" 2>&1
+  echo "    $path (exit $?): $(grep -E 'occlusion' "/tmp/grazing-$path.log" | tail -1)" >>"$md"
+done
 fi
 
 # The Bevy peer on the same pixels.

@@ -18,6 +18,8 @@ pub struct MethodShot {
     pub pixels: Pixels,
     /// GPU time of each pass, per timed frame.
     pub timings: Vec<Vec<PassTiming>>,
+    /// On the compute path, which raster wrote the last frame's visibility buffer.
+    pub raster: Option<relief_render::compute_path::Raster>,
 }
 
 impl MethodShot {
@@ -125,6 +127,7 @@ pub fn render_methods(
             path,
             pixels,
             timings,
+            raster: app.last_report().raster,
         });
     }
     Ok(shots)

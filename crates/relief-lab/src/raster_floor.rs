@@ -82,6 +82,33 @@ impl RasterFloor {
             .find(|(id, _)| id == pass.id())
             .map(|(_, ms)| *ms)
     }
+
+    /// A raster pass of `pass_ms` writing what `pass` writes over `coverage` (0–1) of the frame,
+    /// against the floor over those pixels: the whole frame's floor times the coverage. `None`
+    /// where `pass` was not measured or nothing is covered.
+    pub fn ratio(&self, pass: FloorPass, pass_ms: f64, coverage: f64) -> Option<RasterRatio> {
+        let floor_ms = self.ms(pass)? * coverage;
+        (floor_ms > 0.0 && pass_ms.is_finite()).then(|| RasterRatio {
+            pass_ms,
+            coverage,
+            floor_ms,
+            ratio: pass_ms / floor_ms,
+        })
+    }
+}
+
+/// A raster pass against its floor over the pixels it covers ([`RasterFloor::ratio`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct RasterRatio {
+    /// The pass's GPU milliseconds.
+    pub pass_ms: f64,
+    /// The share of the frame's pixels it covers.
+    pub coverage: f64,
+    /// The floor's milliseconds over those pixels.
+    pub floor_ms: f64,
+    /// `pass_ms / floor_ms`: 1 is the floor, below 1 a pass that beats the hardware pass's floor
+    /// (the compute raster does not rasterise through the fragment stage at all).
+    pub ratio: f64,
 }
 
 /// The pipeline of `pass`: the frame-covering triangle with a depth test and write, and the

@@ -377,6 +377,10 @@ pub struct Case {
     pub steps_mean: Option<f64>,
     /// 95th percentile of them.
     pub steps_p95: Option<u32>,
+    /// On the compute path, the visibility pass's milliseconds over its floor across the pixels
+    /// the probe covers ([`Results::raster_floor_ms`] times the coverage): 1 is the hardware
+    /// pass's floor; the compute raster runs below it.
+    pub raster_floor_ratio: Option<f64>,
 }
 
 /// The reference against itself at twice the grid density: how converged the truth is.
@@ -450,6 +454,9 @@ pub struct Results {
     pub reference_convergence: Vec<Convergence>,
     /// Every case.
     pub cases: Vec<Case>,
+    /// On the compute path, the raster floor of the sweep's frame size: a frame-covering
+    /// triangle writing 8-byte ids (`crate::raster_floor`), median GPU ms.
+    pub raster_floor_ms: Option<f64>,
     /// FLIP error maps (magma colour map) of each method's shaded image against the
     /// reference's, at the elevation nearest 45° and each method's largest step setting: file
     /// name and image. Not part of the JSON.
@@ -579,6 +586,22 @@ fn timed(
     Ok((Timed { times, passes }, last))
 }
 
+/// The visibility pass of `passes` over `floor_ms` (the whole frame's) times the share of a
+/// `size` frame that `loops` counted as covered.
+fn raster_ratio(
+    floor_ms: Option<f64>,
+    passes: &[(String, f64)],
+    loops: Option<StepStats>,
+    size: (u32, u32),
+) -> Option<f64> {
+    let pass = passes
+        .iter()
+        .find(|(name, _)| name == relief_render::compute_path::VISIBILITY_PASS)?;
+    let coverage = loops?.count as f64 / (f64::from(size.0) * f64::from(size.1)).max(1.0);
+    let floor = floor_ms? * coverage;
+    (floor > 0.0).then(|| pass.1 / floor)
+}
+
 /// One finished case, as the sweep hands it to its caller's progress sink.
 #[derive(Clone, Copy, Debug)]
 pub struct CaseDone<'a> {
@@ -594,8 +617,11 @@ impl CaseDone<'_> {
     /// The progress line `relief bench` prints to stderr for it.
     pub fn line(&self) -> String {
         let case = self.case;
+        let raster = case
+            .raster_floor_ratio
+            .map_or_else(String::new, |r| format!(", visibility/floor {r:.2}"));
         format!(
-            "[{}/{}] {} {} {}° {}: {} ms ({}), UV error median {} texels, FLIP {:.4}",
+            "[{}/{}] {} {} {}° {}: {} ms ({}{raster}), UV error median {} texels, FLIP {:.4}",
             self.done,
             self.total,
             case.method,
@@ -647,6 +673,8 @@ struct MapRun<'a> {
     texels: u32,
     sweep: &'a Sweep,
     choice: &'a PathChoice,
+    /// [`Results::raster_floor_ms`].
+    raster_floor: Option<f64>,
 }
 
 /// What the sweep has gathered so far, and where its progress goes.
@@ -758,6 +786,12 @@ impl MapRun<'_> {
             psnr,
             steps_mean: loops.map(|s| s.mean),
             steps_p95: loops.map(|s| s.p95),
+            raster_floor_ratio: raster_ratio(
+                self.raster_floor,
+                &times.passes,
+                loops,
+                self.sweep.size,
+            ),
         };
         Ok((case, map))
     }
@@ -805,6 +839,7 @@ pub fn measure(
             machine: machine(sweep, &gpu, choice),
             reference_convergence: Vec::new(),
             cases: Vec::new(),
+            raster_floor_ms: None,
             flip_maps: Vec::new(),
         },
         done: 0,
@@ -817,6 +852,12 @@ pub fn measure(
             .unwrap_or(45.0),
         progress,
     };
+    // The floor the visibility pass is read against, once per sweep (one size).
+    if choice.path == ShadingPath::Compute {
+        gathered.results.raster_floor_ms = crate::raster_floor::raster_floor(&gpu, sweep.size, 9)?
+            .and_then(|floor| floor.ms(crate::raster_floor::FloorPass::Id64));
+    }
+    let raster_floor = gathered.results.raster_floor_ms;
     let mut gpu = Some(gpu);
     for height in &sweep.heights {
         let material = ProbeMaterial::load(&height.path, None, sweep.scale, height.convention)
@@ -839,6 +880,7 @@ pub fn measure(
             texels,
             sweep,
             choice,
+            raster_floor,
         };
         for &elevation in &sweep.elevations {
             run.elevation(elevation, &mut gathered)?;

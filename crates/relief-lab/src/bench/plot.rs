@@ -529,6 +529,7 @@ mod tests {
                 psnr: 30.0,
                 steps_mean: steps.map(f64::from),
                 steps_p95: steps,
+                raster_floor_ratio: None,
             });
         };
         case("flat", None, 0.26, 10.0);

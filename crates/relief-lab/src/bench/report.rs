@@ -34,7 +34,7 @@ pub fn civil_from_days(days: i64) -> (i64, u32, u32) {
 
 /// The CSV columns, in order.
 pub const CSV_HEADER: &str = "method,steps,elevation,azimuth,height_map,gpu_ms_median,gpu_ms_p5,gpu_ms_p95,\
-uv_err_median,uv_err_p95,uv_err_max,uv_err_pixels,flip_mean,flip_p95,psnr,steps_mean,steps_p95,gpu_passes";
+uv_err_median,uv_err_p95,uv_err_max,uv_err_pixels,flip_mean,flip_p95,psnr,steps_mean,steps_p95,gpu_passes,raster_floor_ratio";
 
 /// Each pass's median as `pass=ms` joined by `;` (`visibility=1.2;shade=0.4;copy=0.05`).
 pub fn pass_list(passes: &[(String, f64)]) -> String {
@@ -53,7 +53,7 @@ pub fn csv(results: &Results) -> String {
         // Method ids and file names are quoted: a file name may hold a comma.
         let _ = writeln!(
             text,
-            "{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             c.method,
             c.steps.map_or_else(String::new, |n| n.to_string()),
             c.elevation,
@@ -72,6 +72,7 @@ pub fn csv(results: &Results) -> String {
             o(c.steps_mean),
             c.steps_p95.map_or_else(String::new, |n| n.to_string()),
             pass_list(&c.gpu_pass_ms_median),
+            o(c.raster_floor_ratio),
         );
     }
     text

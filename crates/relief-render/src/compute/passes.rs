@@ -166,7 +166,11 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for RasterPass {
             if !draw.computed {
                 continue;
             }
-            let Some(pipeline) = context.pipelines.compute.raster(draw.key.layout) else {
+            let Some(pipeline) = context
+                .pipelines
+                .compute
+                .raster(draw.key.layout, draw.cull())
+            else {
                 continue;
             };
             let mesh = &context.meshes[draw.mesh];

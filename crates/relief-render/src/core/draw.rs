@@ -53,6 +53,17 @@ impl PreparedDraw {
         self.object_offset / OBJECT_UNIFORM_STRIDE as u32
     }
 
+    /// The faces a raster pass may drop for it: the back faces where its object block says so
+    /// (`cull_back`: a closed mesh seen from outside its bounds), by winding the front ones
+    /// under a mirroring transform, which flips every triangle's winding.
+    pub(crate) fn cull(&self) -> Option<wgpu::Face> {
+        let [handedness, _, cull_back] = self.batch_tag;
+        (cull_back != 0).then(|| match f32::from_bits(handedness) < 0.0 {
+            true => wgpu::Face::Front,
+            false => wgpu::Face::Back,
+        })
+    }
+
     /// Whether `next` can join this draw's instanced call: the same surface variant, mesh,
     /// submesh and material, the very next slot, and the same per-transform fragment values.
     fn batches_with(&self, next: &PreparedDraw) -> bool {

@@ -185,7 +185,8 @@ impl Renderer {
         if compute {
             for draw in draws.iter().filter(|draw| draw.computed) {
                 let (layouts, pipelines) = (&self.core.layouts, &mut self.core.pipelines);
-                pipelines.prepare_raster(&gpu.device, layouts, raster, draw.key.layout);
+                let layout = (draw.key.layout, draw.cull());
+                pipelines.prepare_raster(&gpu.device, layouts, raster, layout);
             }
         }
         let plan = FramePlan {

@@ -136,10 +136,15 @@ impl Renderer {
             RasterChoice::Hardware => &[Raster::Hardware],
             RasterChoice::Auto | RasterChoice::Compute => &[Raster::Hardware, Raster::Compute],
         };
+        // Each way the hardware pass may cull: the eye moving into or out of a closed mesh's
+        // bounds changes it without a key.
+        let culls = [None, Some(wgpu::Face::Back), Some(wgpu::Face::Front)];
         for &key in &computed {
             for &raster in rasters {
-                let (layouts, pipelines) = (&self.core.layouts, &mut self.core.pipelines);
-                pipelines.prepare_raster(&gpu.device, layouts, raster, key.layout);
+                for cull in culls {
+                    let (layouts, pipelines) = (&self.core.layouts, &mut self.core.pipelines);
+                    pipelines.prepare_raster(&gpu.device, layouts, raster, (key.layout, cull));
+                }
             }
         }
         if !computed.is_empty() && !shaded.copies_to(format) {

@@ -344,7 +344,7 @@ impl ViewResources {
                         FragmentOutput::Shaded if computed => {
                             pipelines.prepare_compute(device, layouts, key);
                             let raster = crate::compute::raster::Raster::Hardware;
-                            pipelines.prepare_raster(device, layouts, raster, key.layout);
+                            pipelines.prepare_raster(device, layouts, raster, (key.layout, None));
                         }
                         FragmentOutput::Shaded => pipelines.prepare(device, layouts, key),
                         FragmentOutput::Probe | FragmentOutput::Steps => {

@@ -95,7 +95,8 @@ const BLIT_SHADER: &str = include_str!("../../../../../shaders/blit.wgsl");
 /// The compute path's pipelines, compiled on first use.
 #[derive(Default)]
 pub(crate) struct ComputePipelines {
-    gbuffer: HashMap<VertexLayout, wgpu::RenderPipeline>,
+    /// The G-buffer's raster per vertex layout and culled faces.
+    gbuffer: HashMap<(VertexLayout, Option<wgpu::Face>), wgpu::RenderPipeline>,
     shade: HashMap<(ShadingMethod, Effects, ShadedFormat), wgpu::ComputePipeline>,
     /// `cs_tiles` and `cs_tile_args` (from the flat method's composition: they use no method).
     tiles: HashMap<ShadedFormat, (wgpu::ComputePipeline, wgpu::ComputePipeline)>,
@@ -107,8 +108,8 @@ pub(crate) struct ComputePipelines {
     /// What the shading pass stores, set with the attributes: the frame's lit colour in 8 bits
     /// or records as floats ([`ShadedFormat::for_frame`]; the steps view stores floats).
     pub(crate) shaded: ShadedFormat,
-    /// The visibility buffer's raster per vertex layout.
-    visibility: HashMap<VertexLayout, wgpu::RenderPipeline>,
+    /// The visibility buffer's raster per vertex layout and culled faces.
+    visibility: HashMap<(VertexLayout, Option<wgpu::Face>), wgpu::RenderPipeline>,
     visibility_module: Option<wgpu::ShaderModule>,
     /// `cs_shade_visibility` per method, effects and vertex layout.
     visibility_shade:
@@ -225,26 +226,27 @@ impl ComputePipelines {
         }
     }
 
-    /// Compiles (once) the hardware raster pass of the frame's attributes for `layout`.
+    /// Compiles (once) the hardware raster pass of the frame's attributes for `layout`, dropping
+    /// `cull` faces (the back faces of closed meshes seen from outside: `PreparedDraw::cull`).
     pub(crate) fn prepare_raster(
         &mut self,
         device: &wgpu::Device,
         layouts: &BindLayouts,
         library: &ShaderLibrary,
         (gbuffer_module, depth): (&wgpu::ShaderModule, wgpu::TextureFormat),
-        layout: VertexLayout,
+        (layout, cull): (VertexLayout, Option<wgpu::Face>),
     ) {
         if self.attributes == Attributes::GBuffer {
-            self.gbuffer.entry(layout).or_insert_with(|| {
+            self.gbuffer.entry((layout, cull)).or_insert_with(|| {
                 raster_pipeline(
                     device,
                     layouts,
                     (gbuffer_module, "fs_gbuffer", GBUFFER_FORMAT, 2),
                     depth,
-                    layout,
+                    (layout, cull),
                 )
             });
-        } else if !self.visibility.contains_key(&layout) {
+        } else if !self.visibility.contains_key(&(layout, cull)) {
             let module = self
                 .visibility_module
                 .get_or_insert_with(|| {
@@ -260,9 +262,9 @@ impl ComputePipelines {
                 layouts,
                 (&module, "fs_visibility", VISIBILITY_FORMAT, 1),
                 depth,
-                layout,
+                (layout, cull),
             );
-            self.visibility.insert(layout, pipeline);
+            self.visibility.insert((layout, cull), pipeline);
         }
     }
 
@@ -332,12 +334,20 @@ impl ComputePipelines {
         self.tiles.get(&self.shaded)
     }
 
-    /// The raster pipeline of `layout` for the attributes the frame uses.
-    pub(crate) fn raster(&self, layout: VertexLayout) -> Option<&wgpu::RenderPipeline> {
-        match self.attributes {
-            Attributes::GBuffer => self.gbuffer.get(&layout),
-            Attributes::Visibility => self.visibility.get(&layout),
-        }
+    /// The raster pipeline of `layout` dropping `cull` faces for the attributes the frame uses;
+    /// the two-sided one where that was not compiled (the compare views compile only it).
+    pub(crate) fn raster(
+        &self,
+        layout: VertexLayout,
+        cull: Option<wgpu::Face>,
+    ) -> Option<&wgpu::RenderPipeline> {
+        let pipelines = match self.attributes {
+            Attributes::GBuffer => &self.gbuffer,
+            Attributes::Visibility => &self.visibility,
+        };
+        pipelines
+            .get(&(layout, cull))
+            .or_else(|| pipelines.get(&(layout, None)))
     }
 
     /// The shading pipeline of `key` for the attributes and result format the frame uses.
@@ -425,7 +435,7 @@ fn raster_pipeline(
     layouts: &BindLayouts,
     (module, fragment, format, targets): (&wgpu::ShaderModule, &str, wgpu::TextureFormat, usize),
     depth: wgpu::TextureFormat,
-    layout: VertexLayout,
+    (layout, cull): (VertexLayout, Option<wgpu::Face>),
 ) -> wgpu::RenderPipeline {
     let key = VariantKey::new(
         ShadingMethod::Flat,
@@ -448,6 +458,7 @@ fn raster_pipeline(
         part: DrawPart::Surface,
         depth,
         bias: wgpu::DepthBiasState::default(),
+        cull,
     };
     let fragment_state = wgpu::FragmentState {
         module,
@@ -455,7 +466,7 @@ fn raster_pipeline(
         compilation_options: wgpu::PipelineCompilationOptions::default(),
         targets: &targets,
     };
-    let label = format!("{fragment} / {layout:?}");
+    let label = format!("{fragment} / {layout:?} / cull {cull:?}");
     surface_pipeline(
         device,
         &label,

@@ -272,7 +272,7 @@ impl PipelineCache {
         device: &wgpu::Device,
         layouts: &BindLayouts,
         raster: crate::compute::raster::Raster,
-        layout: crate::core::variant::VertexLayout,
+        (layout, cull): (crate::core::variant::VertexLayout, Option<wgpu::Face>),
     ) {
         if raster == crate::compute::raster::Raster::Compute {
             self.compute
@@ -290,7 +290,7 @@ impl PipelineCache {
             layouts,
             &self.library,
             (&gbuffer_module, depth),
-            layout,
+            (layout, cull),
         );
     }
 
@@ -487,6 +487,7 @@ fn create_pipeline(
         part,
         depth: formats.depth,
         bias: wgpu::DepthBiasState::default(),
+        cull: None,
     };
     let targets = [Some(wgpu::ColorTargetState {
         format: formats.color,
@@ -514,9 +515,11 @@ pub(crate) struct SurfaceStage<'a> {
     pub(crate) part: DrawPart,
     pub(crate) depth: wgpu::TextureFormat,
     pub(crate) bias: wgpu::DepthBiasState,
+    /// The faces the rasteriser drops (none: two-sided).
+    pub(crate) cull: Option<wgpu::Face>,
 }
 
-/// A surface pipeline: `stage`'s vertex stage and depth test, drawn two-sided, with `fragment`
+/// A surface pipeline: `stage`'s vertex stage, depth test and culling, with `fragment`
 /// (none for depth only).
 pub(crate) fn surface_pipeline(
     device: &wgpu::Device,
@@ -536,9 +539,9 @@ pub(crate) fn surface_pipeline(
             buffers: &buffers,
         },
         primitive: wgpu::PrimitiveState {
-            // Two-sided: OBJ scenes are often open (walls seen from behind); the shader turns
-            // back-face normals towards the viewer.
-            cull_mode: None,
+            // Two-sided unless the stage says otherwise: OBJ scenes are often open (walls seen
+            // from behind), and the shader turns back-face normals towards the viewer.
+            cull_mode: stage.cull,
             ..Default::default()
         },
         depth_stencil: Some(wgpu::DepthStencilState {
@@ -587,6 +590,7 @@ fn create_shadow_pipeline(
         part,
         depth,
         bias: SHADOW_DEPTH_BIAS,
+        cull: None,
     };
     // Depth only: nothing but the rasteriser runs per pixel.
     surface_pipeline(device, &label, &layout, stage, None)
