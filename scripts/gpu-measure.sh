@@ -125,7 +125,8 @@ for path in forward compute; do
   timeout 240 "$bin/relief" bench --methods occlusion --steps 32 --elevations 15 \
     --size 3840x2160 --frames 10 --warmup 2 --path "$path" --out "/tmp/grazing-$path" \
     >"/tmp/grazing-$path.log" 2>&1
-  echo "    $path (exit $?): $(grep -E 'occlusion' "/tmp/grazing-$path.log" | tail -1)" >>"$md"
+  echo "    $path (exit $?):" >>"$md"
+  grep -E '^\[' "/tmp/grazing-$path.log" | sed 's/^/      /' >>"$md"
 done
 fi
 

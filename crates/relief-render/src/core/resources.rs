@@ -303,7 +303,7 @@ struct DrawGrid {
 /// face first), the draw shows the surface itself, and no silhouette can cut a notch that shows
 /// the inside.
 fn culls_back_faces(mesh: &GpuMesh, item: &DrawItem, key: VariantKey, eye: glam::Vec3) -> bool {
-    if !mesh.closed || key.effects.silhouette || spec(key.method).vertex != VertexStage::Surface {
+    if !mesh.closed || !key.may_cull() {
         return false;
     }
     let local = item.transform.inverse().transform_point3(eye);

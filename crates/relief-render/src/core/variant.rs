@@ -95,6 +95,13 @@ impl VariantKey {
             VertexStage::DisplacedGrid => &[DrawPart::Grid, DrawPart::Seam, DrawPart::Cap],
         }
     }
+
+    /// Whether its draws may drop their back faces where their mesh is closed and the eye
+    /// outside it: it draws the mesh's own surface, and no silhouette cuts a notch that would
+    /// show the inside. Such a variant also gets a pipeline whose rasteriser culls back faces.
+    pub fn may_cull(self) -> bool {
+        spec(self.method).vertex == VertexStage::Surface && !self.effects.silhouette
+    }
 }
 
 /// One draw of a variant: which vertex entry point and vertex buffers it uses.

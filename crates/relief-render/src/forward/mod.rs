@@ -55,8 +55,9 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for SurfacePass {
                 };
                 pass.set_bind_group(3, shadow, &[]);
             }
+            let cull = draw.cull();
             record_batch(&mut pass, context, batch, &draw.grid_runs, |key, part| {
-                context.pipelines.compiled_pipeline(key, part)
+                context.pipelines.forward_pipeline(key, part, cull)
             });
         }
         Ok(())

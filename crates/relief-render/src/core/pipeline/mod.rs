@@ -183,6 +183,10 @@ pub struct PipelineCache {
     output: FragmentOutput,
     early_exit: bool,
     pipelines: BTreeMap<(VariantKey, DrawPart), wgpu::RenderPipeline>,
+    /// The surface pipeline of each variant that [may cull](VariantKey::may_cull), with the
+    /// rasteriser dropping back faces: a closed mesh seen from outside (not mirrored) draws with
+    /// it, so its hidden back faces cost no fragment work at all.
+    culled: BTreeMap<VariantKey, wgpu::RenderPipeline>,
     shadow_pipelines: BTreeMap<(VariantKey, DrawPart), wgpu::RenderPipeline>,
     /// The compute shading path's pipelines: its G-buffer raster per vertex layout, its shading
     /// per method and effects, and the blit per target.
@@ -215,6 +219,7 @@ impl PipelineCache {
             output,
             early_exit,
             pipelines: BTreeMap::new(),
+            culled: BTreeMap::new(),
             shadow_pipelines: BTreeMap::new(),
             compute: ComputePipelines::default(),
             compiles: 0,
@@ -343,25 +348,33 @@ impl PipelineCache {
 
     /// Compiles (once) every pipeline `key` draws with.
     pub fn prepare(&mut self, device: &wgpu::Device, layouts: &BindLayouts, key: VariantKey) {
-        for &part in key.parts() {
-            if self.pipelines.contains_key(&(key, part)) {
+        for job in key_jobs(key) {
+            if self.has(job) {
                 continue;
             }
             let (formats, output, early_exit) = (self.formats, self.output, self.early_exit);
             let module = self.module(device, key);
-            log::debug!("compiling pipeline variant {key:?} {part:?}");
+            log::debug!("compiling pipeline variant {key:?} {job:?}");
             let constants = [("early_exit", if early_exit { 1.0 } else { 0.0 })];
-            let pipeline = create_pipeline(
-                device,
-                module,
-                layouts,
-                (formats, output, &constants),
-                key,
-                part,
-            );
-            self.pipelines.insert((key, part), pipeline);
-            self.compiles += 1;
+            let pipeline =
+                create_pipeline(device, module, layouts, (formats, output, &constants), job);
+            self.insert(job, pipeline);
         }
+    }
+
+    fn has(&self, (key, part, culled): PipelineJob) -> bool {
+        match culled {
+            true => self.culled.contains_key(&key),
+            false => self.pipelines.contains_key(&(key, part)),
+        }
+    }
+
+    fn insert(&mut self, (key, part, culled): PipelineJob, pipeline: wgpu::RenderPipeline) {
+        match culled {
+            true => self.culled.insert(key, pipeline),
+            false => self.pipelines.insert((key, part), pipeline),
+        };
+        self.compiles += 1;
     }
 
     /// Compiles (once) every pipeline of `keys` as [`prepare`](Self::prepare) would, the render
@@ -376,12 +389,12 @@ impl PipelineCache {
         keys: &[VariantKey],
         threads: usize,
     ) {
-        let mut jobs: Vec<(VariantKey, DrawPart)> = Vec::new();
+        let mut jobs: Vec<PipelineJob> = Vec::new();
         for &key in keys {
-            for &part in key.parts() {
-                if !self.pipelines.contains_key(&(key, part)) && !jobs.contains(&(key, part)) {
+            for job in key_jobs(key) {
+                if !self.has(job) && !jobs.contains(&job) {
                     self.module(device, key);
-                    jobs.push((key, part));
+                    jobs.push(job);
                 }
             }
         }
@@ -391,18 +404,13 @@ impl PipelineCache {
         let (formats, output, early_exit) = (self.formats, self.output, self.early_exit);
         let constants = [("early_exit", if early_exit { 1.0 } else { 0.0 })];
         let modules = &self.modules;
-        let build = |&(key, part): &(VariantKey, DrawPart)| {
-            log::debug!("compiling pipeline variant {key:?} {part:?}");
+        let build = |&job: &PipelineJob| {
+            log::debug!("compiling pipeline variant {job:?}");
+            let key = job.0;
             let module = &modules[&(key.method, key.effects)];
-            let pipeline = create_pipeline(
-                device,
-                module,
-                layouts,
-                (formats, output, &constants),
-                key,
-                part,
-            );
-            ((key, part), pipeline)
+            let pipeline =
+                create_pipeline(device, module, layouts, (formats, output, &constants), job);
+            (job, pipeline)
         };
         let threads = threads.clamp(1, jobs.len());
         let built: Vec<_> = if threads == 1 {
@@ -436,8 +444,9 @@ impl PipelineCache {
                     .collect()
             })
         };
-        self.compiles += built.len();
-        self.pipelines.extend(built);
+        for (job, pipeline) in built {
+            self.insert(job, pipeline);
+        }
     }
 
     /// The pipeline for `key`'s `part` if [`prepare`](Self::prepare) compiled it.
@@ -449,6 +458,22 @@ impl PipelineCache {
         self.pipelines.get(&(key, part))
     }
 
+    /// The pipeline a forward draw of `key`'s `part` records with where a raster pass may drop
+    /// `cull` faces (`PreparedDraw::cull`): the back-face-culled surface pipeline for back faces,
+    /// else the two-sided one (a mirrored closed mesh keeps it; the fragment stage discards its
+    /// hidden faces: `hidden_back_face`).
+    pub(crate) fn forward_pipeline(
+        &self,
+        key: VariantKey,
+        part: DrawPart,
+        cull: Option<wgpu::Face>,
+    ) -> Option<&wgpu::RenderPipeline> {
+        let culled = (part == DrawPart::Surface && cull == Some(wgpu::Face::Back))
+            .then(|| self.culled.get(&key))
+            .flatten();
+        culled.or_else(|| self.compiled_pipeline(key, part))
+    }
+
     /// The variants compiled so far, in key order.
     pub fn compiled(&self) -> Vec<VariantKey> {
         let mut keys: Vec<VariantKey> = self.pipelines.keys().map(|(key, _)| *key).collect();
@@ -457,19 +482,32 @@ impl PipelineCache {
     }
 }
 
+/// One render pipeline to compile: a variant's part, and whether it is the back-face-culled
+/// surface pipeline.
+type PipelineJob = (VariantKey, DrawPart, bool);
+
+/// The pipelines of `key`: each of its parts, and the culled surface where it may cull.
+fn key_jobs(key: VariantKey) -> impl Iterator<Item = PipelineJob> {
+    let culled = key.may_cull().then_some((key, DrawPart::Surface, true));
+    key.parts()
+        .iter()
+        .map(move |&part| (key, part, false))
+        .chain(culled)
+}
+
 fn create_pipeline(
     device: &wgpu::Device,
     module: &wgpu::ShaderModule,
     layouts: &BindLayouts,
     (formats, output, constants): (TargetFormats, FragmentOutput, &[(&str, f64)]),
-    key: VariantKey,
-    part: DrawPart,
+    (key, part, culled): PipelineJob,
 ) -> wgpu::RenderPipeline {
     let label = format!(
-        "{} {} / {:?} / {part:?}",
+        "{} {} / {:?} / {part:?}{}",
         key.method.id(),
         key.effects.ids().join("+"),
-        key.layout
+        key.layout,
+        if culled { " / culled" } else { "" }
     );
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(&label),
@@ -487,7 +525,7 @@ fn create_pipeline(
         part,
         depth: formats.depth,
         bias: wgpu::DepthBiasState::default(),
-        cull: None,
+        cull: culled.then_some(wgpu::Face::Back),
     };
     let targets = [Some(wgpu::ColorTargetState {
         format: formats.color,
