@@ -10,13 +10,14 @@
 #          mkdir -p .bin && for b in relief examples/cube examples/stability examples/pyramid; do
 #            strip -o .bin/$(basename $b) target/release/$b && gzip -f .bin/$(basename $b); done
 #   there: bash scripts/gpu-measure.sh [PART ...]
-# PARTs (default all): frames (the peer's cube per method and path), field (10 000 cubes through
+# PARTs (default all): frames (the peer's cube per method and path), bevy-rule (the same at
+# Bevy's layer rule), field (10 000 cubes through
 # each raster), grazing (the bench's grazing 4K probe on both paths), peer (Bevy), pyramid,
 # cube (the cube example's shading at 4K), stability, accuracy (needs the truth example too:
 # the exact tracer against the ray cast, and `relief bench` of normal mapping, occlusion and
 # exact).
 set -uo pipefail
-parts=" ${*:-frames field grazing peer pyramid cube stability accuracy} "
+parts=" ${*:-frames bevy-rule field grazing peer pyramid cube stability accuracy} "
 part() { [[ "$parts" == *" $1 "* ]]; }
 for f in .gl/*.deb; do dpkg -x "$f" /; done
 ldconfig
@@ -80,6 +81,36 @@ PY
   done
 done
 echo "]" >>"$json"
+fi
+
+# The peer's cube at Bevy's layer rule (1 layer head-on, `min_steps = 1`; relief with Bevy's 5
+# binary steps), forward and auto, beside the default rule's rows of `frames`.
+if part bevy-rule; then
+echo >>"$md"
+echo "## The peer's cube at Bevy's layer rule (\`min_steps = 1\`; relief \`refine_steps = 5\`)" >>"$md"
+echo >>"$md"
+echo "| size | method | path | GPU ms per pass | total |" >>"$md"
+echo "|---|---|---|---|---|" >>"$md"
+for size in 512x512 3840x2160; do
+  for method in occlusion relief; do
+    extra="min_steps = 1"
+    [ "$method" = relief ] && extra="min_steps = 1, refine_steps = 5"
+    sed "s/method = \"[a-z_]*\"/method = \"$method\", $extra/" "$peer_dir/cube_occlusion.toml" >"/tmp/bevy_$method.toml"
+    for path in forward auto; do
+      dir="/tmp/b-$size-$method-$path"
+      timeout 120 "$bin/relief" render "/tmp/bevy_$method.toml" --size "$size" --frames 30 \
+        --path "$path" --out "$dir" >/dev/null 2>"$dir.err"
+      row=$(python3 - "$dir/frame.json" <<'PY' 2>&1
+import json, sys
+f = json.load(open(sys.argv[1]))
+ms = f.get("gpu_ms", {})
+print(" · ".join(f"{k} {v:.3f}" for k, v in ms.items()), "|", f"{sum(ms.values()):.3f}")
+PY
+)
+      echo "| $size | $method | $path | $row |" >>"$md"
+    done
+  done
+done
 fi
 
 # A field of 10 000 rock cubes (120 000 triangles) at 4K through each raster, occlusion-32.

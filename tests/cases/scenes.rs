@@ -400,6 +400,16 @@ fn a_corpus_of_broken_scene_files_fails_cleanly_through_the_cli() {
             "steps",
         ),
         (
+            "min_above_steps.toml",
+            "[[objects]]\nshape = \"cube\"\nmaterial = { steps = 16, min_steps = 40 }\n",
+            "material.min_steps",
+        ),
+        (
+            "refine_too_many.toml",
+            "[[objects]]\nshape = \"cube\"\nmaterial = { refine_steps = 99 }\n",
+            "material.refine_steps",
+        ),
+        (
             "bad_camera.toml",
             "camera = \"orbit\"\n[[objects]]\nshape = \"cube\"\n",
             "camera",

@@ -328,6 +328,12 @@ impl App {
             params = params.with_steps(steps);
             params.cone_steps = steps;
         }
+        if let Some(min) = overrides.min_steps {
+            params.min_layers = min.min(params.max_layers);
+        }
+        if let Some(refine) = overrides.refine_steps {
+            params.refine_steps = refine;
+        }
         self.renderer.set_parallax(&self.gpu, material, params)?;
         self.renderer
             .set_effects(material, overrides.effects.unwrap_or(self.settings.effects))?;

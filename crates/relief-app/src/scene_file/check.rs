@@ -569,18 +569,54 @@ impl<'a> Checker<'a> {
                 "must be at least 1".into(),
             ));
         }
+        self.layer_bounds(index, m, span.clone())?;
         Ok(Overrides {
             method,
             auto_budget_px,
             scale: m.scale,
             bias: m.bias,
             steps: m.steps,
+            min_steps: m.min_steps,
+            refine_steps: m.refine_steps,
             effects,
             height: match &m.height {
                 Some(file) => Some(self.height_file(index, file)?),
                 None => None,
             },
         })
+    }
+
+    /// A material's `min_steps` (1 up to `steps`, or up to the most layers a shader runs) and
+    /// `refine_steps` (up to the most a shader runs).
+    fn layer_bounds(
+        &self,
+        index: usize,
+        m: &MaterialSpec,
+        span: std::ops::Range<usize>,
+    ) -> Result<(), SceneError> {
+        let most = m.steps.unwrap_or(relief_render::uniforms::MAX_LAYERS);
+        if let Some(min) = m.min_steps
+            && !(1..=most).contains(&min)
+        {
+            return Err(self.fail(
+                Some(span),
+                object_key(index, "material.min_steps"),
+                format!("{min} is not within 1..={most} (the most layers: `steps` or the shaders' bound)"),
+            ));
+        }
+        if let Some(refine) = m.refine_steps
+            && refine > relief_render::uniforms::MAX_REFINE_STEPS
+        {
+            return Err(self.fail(
+                Some(span),
+                object_key(index, "material.refine_steps"),
+                format!(
+                    "{refine} is more than the shaders run ({})",
+                    relief_render::uniforms::MAX_REFINE_STEPS
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// A material's `height` file, resolved beside the scene file: a regular image file.

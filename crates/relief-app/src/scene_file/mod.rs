@@ -61,6 +61,10 @@ pub struct Overrides {
     pub bias: Option<f32>,
     /// Steps.
     pub steps: Option<u32>,
+    /// Layers at a frontal view.
+    pub min_steps: Option<u32>,
+    /// Relief mapping's binary-search steps.
+    pub refine_steps: Option<u32>,
     /// Effects.
     pub effects: Option<Effects>,
     /// A height map replacing the height map of every material of the object's mesh file.
@@ -75,6 +79,8 @@ impl Overrides {
             || self.scale.is_some()
             || self.bias.is_some()
             || self.steps.is_some()
+            || self.min_steps.is_some()
+            || self.refine_steps.is_some()
             || self.effects.is_some()
     }
 }
@@ -228,6 +234,31 @@ mod tests {
             "{}",
             &method[..200]
         );
+    }
+
+    #[test]
+    fn layer_bounds_are_read_and_checked_against_each_other() {
+        let scene = parse(
+            "[[objects]]\nshape = \"cube\"\nmaterial = { steps = 32, min_steps = 1, refine_steps = 5 }\n",
+            Path::new("bevy.toml"),
+        )
+        .expect("valid");
+        let overrides = &scene.objects[0].overrides;
+        assert_eq!(
+            (overrides.steps, overrides.min_steps, overrides.refine_steps),
+            (Some(32), Some(1), Some(5))
+        );
+        assert!(overrides.owns_material());
+        for (text, key) in [
+            ("steps = 8, min_steps = 9", "material.min_steps"),
+            ("min_steps = 0", "material.min_steps"),
+            ("refine_steps = 17", "material.refine_steps"),
+        ] {
+            let e = error(&format!(
+                "[[objects]]\nshape = \"cube\"\nmaterial = {{ {text} }}\n"
+            ));
+            assert!(e.to_string().contains(key), "{text}: {e}");
+        }
     }
 
     #[test]

@@ -254,6 +254,10 @@ pub struct MaterialSpec {
     pub bias: Option<f32>,
     /// Most layers marched (and cone steps of the cone methods).
     pub steps: Option<u32>,
+    /// Layers marched at a frontal view (at most `steps`).
+    pub min_steps: Option<u32>,
+    /// Binary-search steps after relief mapping's linear search.
+    pub refine_steps: Option<u32>,
     /// Effect ids.
     pub effects: Option<Vec<Spanned<String>>>,
     /// With `method = "auto"`: this object's error budget in pixels (the scene's otherwise).
