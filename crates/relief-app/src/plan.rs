@@ -171,10 +171,19 @@ fn pass_reason(
             "the reference draws a self-shadowed material: its depth as the light sees it".into()
         }
         GBUFFER_PASS => format!("compute path ({path_reason}): the G-buffer of {computed} objects"),
-        VISIBILITY_PASS => format!(
-            "compute path ({path_reason}): the visibility buffer (draw and triangle) of {computed} \
-             objects"
-        ),
+        VISIBILITY_PASS => {
+            let raster = match report.raster {
+                Some(relief_render::compute_path::Raster::Compute) => {
+                    "; written by the compute raster (every draw computed, few enough triangles: \
+                     no raster pipeline, no depth buffer)"
+                }
+                _ => "; written by the raster pipeline with a depth buffer",
+            };
+            format!(
+                "compute path ({path_reason}): the visibility buffer (draw and triangle) of \
+                 {computed} objects{raster}"
+            )
+        }
         SHADE_PASS => {
             let tiles = report.compute_tiles;
             let dispatches = tiles.listed + tiles.by_bounds;

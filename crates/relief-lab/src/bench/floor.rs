@@ -4,8 +4,8 @@
 //! `pixels × fetches per pixel / texel rate` with the rate from the calibration pass
 //! ([`crate::calibrate`]) of the same run, and the ratio.
 //!
-//! The fetches of the shade pass over a `W × H` frame: `cs_tiles` loads every pixel's depth and,
-//! where something was drawn, the G-buffer's draw field ([`TILES_FETCHES`] at a covered pixel);
+//! The fetches of the shade pass over a `W × H` frame: `cs_tiles` loads every pixel's draw field
+//! (of the G-buffer or the visibility buffer: [`TILES_FETCHES`]);
 //! then each batch's dispatch, over the tiles its draws fill, reads the G-buffer at its own pixels
 //! ([`COMPUTE_GBUFFER_FETCHES`]) and runs the method
 //! ([`MethodSpec::fetches_for_steps`](relief_render::method::MethodSpec::fetches_for_steps)).
@@ -25,9 +25,9 @@ use crate::probe::StepStats;
 /// G-buffer's two targets and the depth.
 pub const COMPUTE_GBUFFER_FETCHES: u32 = 3;
 
-/// Texture loads of `cs_tiles` at a covered pixel: its depth and the G-buffer's draw field. A
-/// pixel nothing covers loads its depth only.
-pub const TILES_FETCHES: u32 = 2;
+/// Texture loads of `cs_tiles` at every pixel: the draw field (0 where nothing was drawn, which
+/// is also how it tells the background).
+pub const TILES_FETCHES: u32 = 1;
 
 /// The calibration as reported.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -114,9 +114,10 @@ pub fn covered_pixel_fetches(method_fetches: f64) -> f64 {
 }
 
 /// Total fetches of the shade pass over a `pixels`-pixel frame, where `covered` pixels run the
-/// method at `method_fetches` each (the others load their depth in `cs_tiles` and no more).
+/// method at `method_fetches` each (the others load their draw field in `cs_tiles` and no more).
 pub fn shade_pass_fetches(pixels: u64, covered: u64, method_fetches: f64) -> f64 {
-    covered as f64 * covered_pixel_fetches(method_fetches) + pixels.saturating_sub(covered) as f64
+    let uncovered = pixels.saturating_sub(covered) as f64;
+    covered as f64 * covered_pixel_fetches(method_fetches) + uncovered * f64::from(TILES_FETCHES)
 }
 
 /// What the frame being measured ran with: the parameters and effects of its materials, and
@@ -200,8 +201,8 @@ mod tests {
 
     #[test]
     fn uncovered_pixels_cost_one_load() {
-        // 100 pixels, 30 covered at 10 method fetches: 30 × (2 + 3 + 10) + 70 × 1.
-        assert_eq!(shade_pass_fetches(100, 30, 10.0), 450.0 + 70.0);
+        // 100 pixels, 30 covered at 10 method fetches: 30 × (1 + 3 + 10) + 70 × 1.
+        assert_eq!(shade_pass_fetches(100, 30, 10.0), 420.0 + 70.0);
         assert_eq!(shade_pass_fetches(100, 0, 10.0), 100.0);
     }
 
