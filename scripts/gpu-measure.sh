@@ -152,10 +152,13 @@ if part grazing; then
 echo >>"$md"
 echo "## The bench's grazing probe at 3840×2160 (occlusion-32, 15°, 10 frames)" >>"$md"
 echo >>"$md"
-for path in forward compute; do
+# compute-hw: the compute path through the hardware raster pass.
+for path in forward compute-hw compute; do
+  raster=auto
+  [ "$path" = compute-hw ] && raster=hardware
   timeout 240 "$bin/relief" bench --methods occlusion --steps 32 --elevations 15 \
-    --size 3840x2160 --frames 10 --warmup 2 --path "$path" --out "/tmp/grazing-$path" \
-    >"/tmp/grazing-$path.log" 2>&1
+    --size 3840x2160 --frames 10 --warmup 2 --path "${path%-hw}" --raster "$raster" \
+    --out "/tmp/grazing-$path" >"/tmp/grazing-$path.log" 2>&1
   echo "    $path (exit $?):" >>"$md"
   grep -E '^\[' "/tmp/grazing-$path.log" | sed 's/^/      /' >>"$md"
 done

@@ -48,6 +48,10 @@ pub struct BenchArgs {
     /// The compute path's raster attributes.
     #[arg(long, default_value = "visibility", help = super::ATTRIBUTES_HELP)]
     pub attributes: relief_render::compute_path::Attributes,
+    /// Which raster writes the compute path's visibility buffer: auto (the compute raster for
+    /// frames of few triangles), hardware or compute.
+    #[arg(long, default_value = "auto")]
+    pub raster: relief_render::compute_path::RasterChoice,
     /// A short sweep (steps 8,32; elevations 90,45; 128²; 3 frames after 1 warm-up); flags given
     /// explicitly still win.
     #[arg(long)]
@@ -81,6 +85,7 @@ impl BenchArgs {
             frames: self.frames,
             warmup: self.warmup,
             attributes: self.attributes,
+            raster: self.raster,
             quick: self.quick,
         })
     }

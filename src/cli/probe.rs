@@ -225,6 +225,7 @@ pub fn run(args: &ProbeArgs) -> anyhow::Result<()> {
         light: args.light,
         path: path.path_of(args.method),
         attributes: path.attributes_or(args.attributes),
+        raster: Default::default(),
     };
     let probe = prober.probe(&view)?;
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {

@@ -292,8 +292,11 @@ fn a_scope_of_marching_methods_draws_the_others_forward_in_the_same_frame() {
             .map(|p| p.reason.clone())
             .unwrap_or_default()
     };
+    // The 8 occlusion cubes; the normal-mapped ones draw forward against the raster's depth, so
+    // the hardware pass writes it.
     assert!(
-        reason(raster).ends_with("of 8 objects"),
+        reason(raster).contains("of 8 objects")
+            && (raster != "visibility" || reason(raster).contains("raster pipeline")),
         "{}",
         reason(raster)
     );

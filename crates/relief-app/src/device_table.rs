@@ -169,6 +169,7 @@ pub fn measure_table(gpu: GpuContext, file: &Path) -> Result<String, TableError>
         frames: Some(frames),
         warmup: Some(warmup),
         attributes: Default::default(),
+        raster: Default::default(),
         quick: false,
     })
     .map_err(|e| fail(e.to_string()))?;

@@ -124,6 +124,8 @@ pub struct SweepOptions {
     pub warmup: Option<u32>,
     /// What the compute path's raster pass keeps.
     pub attributes: relief_render::compute_path::Attributes,
+    /// What writes the compute path's visibility buffer.
+    pub raster: relief_render::compute_path::RasterChoice,
     /// The short sweep's defaults.
     pub quick: bool,
 }
@@ -158,6 +160,8 @@ pub struct Sweep {
     pub warmup: u32,
     /// What the compute path's raster pass keeps (the forward path ignores it).
     pub attributes: relief_render::compute_path::Attributes,
+    /// What writes the compute path's visibility buffer (the forward path ignores it).
+    pub raster: relief_render::compute_path::RasterChoice,
 }
 
 /// The most timed or warm-up frames a case takes (as `relief render`'s `--frames`).
@@ -317,6 +321,7 @@ impl Sweep {
             frames,
             warmup,
             attributes: options.attributes,
+            raster: options.raster,
         })
     }
 
@@ -483,6 +488,7 @@ pub fn view(
     view.size = sweep.size;
     view.path = path;
     view.attributes = sweep.attributes;
+    view.raster = sweep.raster;
     view
 }
 
@@ -922,6 +928,7 @@ mod tests {
             frames: 1,
             warmup: 0,
             attributes: relief_render::compute_path::Attributes::Visibility,
+            raster: Default::default(),
         };
         let path = ShadingPath::Forward;
         let cone = view(&sweep, ShadingMethod::Cone, Some(8), 45.0, path);
@@ -958,6 +965,7 @@ mod tests {
                 frames: None,
                 warmup: None,
                 attributes: Default::default(),
+                raster: Default::default(),
                 quick: true,
             };
             f(&mut o);

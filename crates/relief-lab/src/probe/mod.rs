@@ -50,6 +50,8 @@ pub struct ProbeView {
     pub path: relief_render::method::ShadingPath,
     /// What the compute path's raster pass keeps (the forward path ignores it).
     pub attributes: relief_render::compute_path::Attributes,
+    /// What writes the compute path's visibility buffer (the forward path ignores it).
+    pub raster: relief_render::compute_path::RasterChoice,
 }
 
 /// How far a light given by direction sits from the face centre: 100 face widths, so its rays
@@ -71,6 +73,7 @@ impl ProbeView {
             light: None,
             path: relief_render::method::ShadingPath::Forward,
             attributes: relief_render::compute_path::Attributes::default(),
+            raster: relief_render::compute_path::RasterChoice::default(),
         }
     }
 
@@ -369,6 +372,7 @@ impl Prober {
         self.probe.set_effects(material, view.effects)?;
         self.probe.set_shading_path(view.path);
         self.probe.set_compute_attributes(view.attributes);
+        self.probe.set_compute_raster(view.raster);
         let target =
             OffscreenTarget::with_format(&self.gpu, view.size.0, view.size.1, PROBE_FORMAT)?;
         let report = self.probe.render(
@@ -476,6 +480,7 @@ impl Prober {
         renderer.set_effects(*material, view.effects)?;
         renderer.set_shading_path(view.path);
         renderer.set_compute_attributes(view.attributes);
+        renderer.set_compute_raster(view.raster);
         let target =
             OffscreenTarget::with_format(&self.gpu, view.size.0, view.size.1, PROBE_FORMAT)?;
         renderer.render(
@@ -505,6 +510,7 @@ impl Prober {
         renderer.set_effects(*material, view.effects)?;
         renderer.set_shading_path(view.path);
         renderer.set_compute_attributes(view.attributes);
+        renderer.set_compute_raster(view.raster);
         let target = OffscreenTarget::new(&self.gpu, view.size.0, view.size.1)?;
         renderer.render(
             &self.gpu,

@@ -202,8 +202,8 @@ impl ComputePath {
                 None => [0, 0, size.0, size.1],
             };
             // The first triangle of the draws' index span: the visibility buffer's triangle
-            // index counts from it (`crate::compute::passes::index_span`).
-            let first = crate::compute::passes::index_span(&mesh.index_ranges(lead.submesh))
+            // index counts from it (`crate::core::mesh::index_span`).
+            let first = crate::core::mesh::index_span(&mesh.index_ranges(lead.submesh))
                 .map_or(0, |span| span.start / 3);
             rects[batch.clone()].fill(Some(rect));
             first_triangles[batch.clone()].fill(first);

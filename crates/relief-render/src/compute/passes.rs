@@ -12,6 +12,7 @@ use relief_graph::{PassKind, RenderGraph};
 use crate::compute::path::{ComputeFrame, declare_passes};
 use crate::core::draw::{FrameContext, batches, begin_render_pass};
 use crate::core::formats::{Attributes, ShadedFormat, takes_copies, takes_whole_frame};
+use crate::core::mesh::index_span;
 use crate::names::{
     BLIT_PASS, COPY_PASS, DEPTH, FRAME, GBUFFER_A, GBUFFER_B, SHADE_PASS, SHADED, VISIBILITY_IDS,
 };
@@ -196,15 +197,6 @@ impl<'a, 'o> PassNode<FrameContext<'a, 'o>> for RasterPass {
         }
         Ok(())
     }
-}
-
-/// The one range holding `ranges` (a draw's submeshes). A mesh's submeshes cover its index list
-/// (`relief_mesh::Mesh::submeshes`), so a draw of every submesh is the whole list and a draw of
-/// one is its range: the span holds no index the draw does not draw.
-pub(crate) fn index_span(ranges: &[std::ops::Range<u32>]) -> Option<std::ops::Range<u32>> {
-    let start = ranges.iter().map(|r| r.start).min()?;
-    let end = ranges.iter().map(|r| r.end).max()?;
-    Some(start..end)
 }
 
 /// The shading pass: the tile lists, then one dispatch per batch of computed draws, with the

@@ -4,8 +4,8 @@
 //! over 16×16 tiles testing each pixel against the triangles whose bounds meet its tile. The
 //! ids are the hardware pass's (`fs_visibility`), so the shading pass cannot tell the two apart.
 //!
-//! Why: on GPUs whose fragment work runs on a few of the chip's units (the lent H100s:
-//! `docs/gpu-timings.md`), the hardware pass over a few large triangles costs more than the
+//! Why: on GPUs whose fragment work runs on a few of the chip's units (`docs/gpu-timings.md`,
+//! "The compute raster"), the hardware pass over a few large triangles costs more than the
 //! whole compute shading after it, while per-pixel edge tests in compute run on every unit. Every
 //! tile reads every triangle's bounds, so the work grows with triangles × tiles: `auto` takes the
 //! compute raster up to [`COMPUTE_RASTER_MAX_TRIANGLES`] and the hardware pass beyond.
@@ -16,78 +16,10 @@
 use relief_graph::{GraphError, PassNode, Resources};
 
 use crate::core::draw::{FrameContext, PreparedDraw, batches};
-use crate::core::mesh::GpuMesh;
+pub use crate::core::formats::{Raster, RasterChoice, UnknownRaster};
+use crate::core::mesh::{GpuMesh, index_span};
 pub use crate::names::COMPUTE_RASTER_MAX_TRIANGLES;
 use crate::names::VISIBILITY_PASS;
-
-/// Which raster writes the visibility buffer, as asked for (`--raster`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum RasterChoice {
-    /// The compute raster for frames of at most [`COMPUTE_RASTER_MAX_TRIANGLES`] triangles whose
-    /// draws are all computed, the hardware pass otherwise.
-    #[default]
-    Auto,
-    /// Always the raster pipeline.
-    Hardware,
-    /// The compute raster wherever it can run (every draw computed), whatever the triangles.
-    Compute,
-}
-
-impl RasterChoice {
-    /// Every choice, in the order `--raster` lists them.
-    pub const ALL: [RasterChoice; 3] = [Self::Auto, Self::Hardware, Self::Compute];
-
-    /// The name on the command line and in reports.
-    pub fn id(self) -> &'static str {
-        match self {
-            Self::Auto => "auto",
-            Self::Hardware => "hardware",
-            Self::Compute => "compute",
-        }
-    }
-}
-
-impl std::fmt::Display for RasterChoice {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.id())
-    }
-}
-
-/// A name that is no [`RasterChoice`] id.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown raster `{0}` (expected auto, hardware or compute)")]
-pub struct UnknownRaster(pub String);
-
-impl std::str::FromStr for RasterChoice {
-    type Err = UnknownRaster;
-
-    fn from_str(text: &str) -> Result<Self, Self::Err> {
-        Self::ALL
-            .into_iter()
-            .find(|r| r.id() == text.trim())
-            .ok_or_else(|| UnknownRaster(text.to_owned()))
-    }
-}
-
-/// Which raster a frame's visibility buffer came from.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum Raster {
-    /// The raster pipeline (`fs_visibility`, or the G-buffer's `fs_gbuffer`) with a depth buffer.
-    #[default]
-    Hardware,
-    /// [`cs_raster_setup` and `cs_raster`](self).
-    Compute,
-}
-
-impl Raster {
-    /// Stable id for reports and `relief plan`.
-    pub fn id(self) -> &'static str {
-        match self {
-            Self::Hardware => "hardware",
-            Self::Compute => "compute",
-        }
-    }
-}
 
 /// The uniform block of one batch's setup dispatch (`RasterBatch` in `raster_compute.wgsl`), at
 /// its own [`BATCH_STRIDE`] offset.
@@ -127,8 +59,7 @@ fn frame_batches<'d>(
         if !draw.computed {
             return None;
         }
-        let span =
-            crate::compute::passes::index_span(&meshes[draw.mesh].index_ranges(draw.submesh))?;
+        let span = index_span(&meshes[draw.mesh].index_ranges(draw.submesh))?;
         let triangles = (span.end - span.start) / 3;
         (triangles > 0).then_some((lead, span.start / 3, triangles, batch.len() as u32))
     })

@@ -68,6 +68,76 @@ impl std::str::FromStr for Attributes {
     }
 }
 
+/// Which raster writes the visibility buffer, as asked for (`--raster`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum RasterChoice {
+    /// The compute raster for frames of at most
+    /// [`COMPUTE_RASTER_MAX_TRIANGLES`](crate::names::COMPUTE_RASTER_MAX_TRIANGLES) triangles
+    /// whose draws are all computed, the hardware pass otherwise.
+    #[default]
+    Auto,
+    /// Always the raster pipeline.
+    Hardware,
+    /// The compute raster wherever it can run (every draw computed), whatever the triangles.
+    Compute,
+}
+
+impl RasterChoice {
+    /// Every choice, in the order `--raster` lists them.
+    pub const ALL: [RasterChoice; 3] = [Self::Auto, Self::Hardware, Self::Compute];
+
+    /// The name on the command line and in reports.
+    pub fn id(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Hardware => "hardware",
+            Self::Compute => "compute",
+        }
+    }
+}
+
+impl std::fmt::Display for RasterChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.id())
+    }
+}
+
+/// A name that is no [`RasterChoice`] id.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown raster `{0}` (expected auto, hardware or compute)")]
+pub struct UnknownRaster(pub String);
+
+impl std::str::FromStr for RasterChoice {
+    type Err = UnknownRaster;
+
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|r| r.id() == text.trim())
+            .ok_or_else(|| UnknownRaster(text.to_owned()))
+    }
+}
+
+/// Which raster a frame's visibility buffer came from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Raster {
+    /// The raster pipeline (`fs_visibility`, or the G-buffer's `fs_gbuffer`) with a depth buffer.
+    #[default]
+    Hardware,
+    /// The compute raster (`crate::compute::raster`: `cs_raster_setup` and `cs_raster`).
+    Compute,
+}
+
+impl Raster {
+    /// Stable id for reports and `relief plan`.
+    pub fn id(self) -> &'static str {
+        match self {
+            Self::Hardware => "hardware",
+            Self::Compute => "compute",
+        }
+    }
+}
+
 /// Whether a whole-frame copy may write `target` (a swapchain texture configured without
 /// `COPY_DST` may not).
 pub(crate) fn takes_copies(target: &wgpu::Texture) -> bool {

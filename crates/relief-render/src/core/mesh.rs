@@ -245,3 +245,12 @@ mod tests {
         );
     }
 }
+
+/// The one range holding `ranges` (a draw's submeshes). A mesh's submeshes cover its index list
+/// (`relief_mesh::Mesh::submeshes`), so a draw of every submesh is the whole list and a draw of
+/// one is its range: the span holds no index the draw does not draw.
+pub(crate) fn index_span(ranges: &[std::ops::Range<u32>]) -> Option<std::ops::Range<u32>> {
+    let start = ranges.iter().map(|r| r.start).min()?;
+    let end = ranges.iter().map(|r| r.end).max()?;
+    Some(start..end)
+}

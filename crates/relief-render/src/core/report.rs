@@ -46,7 +46,7 @@ pub struct FrameReport {
     pub compute_tiles: TileUse,
     /// On the compute path, which raster wrote the visibility buffer (or the G-buffer: always
     /// the hardware pass); `None` on the forward path (single view only).
-    pub raster: Option<crate::compute::raster::Raster>,
+    pub raster: Option<crate::core::formats::Raster>,
 }
 
 /// CPU time of one frame's stages on the calling thread, in milliseconds; the GPU's own work is

@@ -276,10 +276,10 @@ impl PipelineCache {
         &mut self,
         device: &wgpu::Device,
         layouts: &BindLayouts,
-        raster: crate::compute::raster::Raster,
+        raster: crate::core::formats::Raster,
         (layout, cull): (crate::core::variant::VertexLayout, Option<wgpu::Face>),
     ) {
-        if raster == crate::compute::raster::Raster::Compute {
+        if raster == crate::core::formats::Raster::Compute {
             self.compute
                 .prepare_compute_raster(device, layouts, &self.library);
             return;
