@@ -199,6 +199,15 @@ impl GridPattern {
     }
 }
 
+/// The one range holding `ranges` (a draw's submeshes). A mesh's submeshes cover its index list
+/// (`relief_mesh::Mesh::submeshes`), so a draw of every submesh is the whole list and a draw of
+/// one is its range: the span holds no index the draw does not draw.
+pub(crate) fn index_span(ranges: &[std::ops::Range<u32>]) -> Option<std::ops::Range<u32>> {
+    let start = ranges.iter().map(|r| r.start).min()?;
+    let end = ranges.iter().map(|r| r.end).max()?;
+    Some(start..end)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -244,13 +253,4 @@ mod tests {
             "the mesh's own flag is respected"
         );
     }
-}
-
-/// The one range holding `ranges` (a draw's submeshes). A mesh's submeshes cover its index list
-/// (`relief_mesh::Mesh::submeshes`), so a draw of every submesh is the whole list and a draw of
-/// one is its range: the span holds no index the draw does not draw.
-pub(crate) fn index_span(ranges: &[std::ops::Range<u32>]) -> Option<std::ops::Range<u32>> {
-    let start = ranges.iter().map(|r| r.start).min()?;
-    let end = ranges.iter().map(|r| r.end).max()?;
-    Some(start..end)
 }
