@@ -171,19 +171,7 @@ impl ViewResources {
             source: wgpu::ShaderSource::Wgsl(VIEWS_SHADER.into()),
         });
         let pipeline = |entry: &str, layouts: &[Option<&wgpu::BindGroupLayout>]| {
-            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some(entry),
-                bind_group_layouts: layouts,
-                immediate_size: 0,
-            });
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&layout),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-                cache: None,
-            })
+            crate::core::pipeline::compute_pipeline(device, &module, entry, layouts)
         };
         let stats_pipeline = pipeline("cs_view_stats", &[Some(&group0)]);
         let image_pipeline = pipeline("cs_view_image", &[Some(&group0), Some(&group1)]);

@@ -529,19 +529,7 @@ impl ComputeRasterPipelines {
             source: wgpu::ShaderSource::Wgsl(composed.text.into()),
         });
         let pipeline = |entry: &str, groups: &[Option<&wgpu::BindGroupLayout>]| {
-            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some(entry),
-                bind_group_layouts: groups,
-                immediate_size: 0,
-            });
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&layout),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: wgpu::PipelineCompilationOptions::default(),
-                cache: None,
-            })
+            crate::core::pipeline::compute_pipeline(device, &module, entry, groups)
         };
         let setup = pipeline(
             "cs_raster_setup",

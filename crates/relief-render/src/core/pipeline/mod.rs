@@ -596,6 +596,29 @@ pub(crate) fn surface_pipeline(
     })
 }
 
+/// The compute pipeline of `entry` in `module` over the bind group layouts `groups` (a `None`
+/// group is one the entry does not use).
+pub(crate) fn compute_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    groups: &[Option<&wgpu::BindGroupLayout>],
+) -> wgpu::ComputePipeline {
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(entry),
+        bind_group_layouts: groups,
+        immediate_size: 0,
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(entry),
+        layout: Some(&layout),
+        module,
+        entry_point: Some(entry),
+        compilation_options: wgpu::PipelineCompilationOptions::default(),
+        cache: None,
+    })
+}
+
 /// Slope-scaled bias of the shadow pass: the displaced surface is steep in places, and a constant
 /// bias alone would either leave acne on the slopes or detach shadows on the flats.
 const SHADOW_DEPTH_BIAS: wgpu::DepthBiasState = wgpu::DepthBiasState {
