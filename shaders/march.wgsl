@@ -85,6 +85,9 @@ fn linear_search(ray: Ray, s: Surface) -> Bracket {
     let lod = height_lod(s);
     let scale = height_scale();
     let bias = height_bias();
+    if early_exit {
+        return first_layer_below(ray, n, lod);
+    }
     var t_above = 0.0;
     var clearance_above = 0.0;
     var t_below = 1.0;
@@ -120,6 +123,34 @@ fn linear_search(ray: Ray, s: Surface) -> Bracket {
         }
     }
     return Bracket(t_above, clearance_above, t_below, clearance_below, steps);
+}
+
+// linear_search where loops may leave early: the same layers and arithmetic, marched until the
+// first one at or below the surface (the slab's bottom, layer n, always is), keeping only the
+// layer before it. Fewer values live across the loop than in the uniform-trip form below, which
+// costs less where fragment work runs on a few units; stepping the height and UV by constant
+// increments instead of mix() bought nothing more (docs/gpu-timings.md has both measurements).
+fn first_layer_below(ray: Ray, n: u32, lod: f32) -> Bracket {
+    let dt = 1.0 / f32(n);
+    let scale = height_scale();
+    let bias = height_bias();
+    var k = 0u;
+    var t = 0.0;
+    var clearance = ray.z_top - (scale * textureSampleLevel(height_map, material_sampler, ray.entry_uv + ray.z_top * ray.uv_per_z, lod).r + bias);
+    var t_above = t;
+    var clearance_above = clearance;
+    loop {
+        if clearance <= 0.0 || k >= n {
+            break;
+        }
+        t_above = t;
+        clearance_above = clearance;
+        k = k + 1u;
+        t = f32(k) * dt;
+        let z = mix(ray.z_top, ray.z_bottom, t);
+        clearance = z - (scale * textureSampleLevel(height_map, material_sampler, ray.entry_uv + z * ray.uv_per_z, lod).r + bias);
+    }
+    return Bracket(t_above, clearance_above, t, clearance, k + 1u);
 }
 
 // Steep parallax: the first layer below the surface wins (staircase artefacts between layers).
