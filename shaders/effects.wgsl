@@ -25,7 +25,7 @@ fn soft_shadow(s: Surface, hit: Hit) -> f32 {
     let scale = height_scale();
     let bias = height_bias();
     let z_top = max(bias, scale + bias);
-    let lod = height_lod(s);
+    let lod = footprint_lod(s);
     // Start on the surface at the hit's UV (the method's own z can sit a layer below it).
     let z0 = min(surface_z(hit.uv, s), z_top);
     let floor_cos = clamp(finite_or(method.min_view_cos, 0.05), 1e-3, 1.0);

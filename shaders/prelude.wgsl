@@ -173,17 +173,25 @@ fn height_bias() -> f32 {
     return clamp(finite_or(method.bias, 0.0), -MAX_RELIEF, MAX_RELIEF);
 }
 
-// The mip level of the height map that the original UV's footprint selects (isotropic, as the
-// material sampler filters: the longer derivative, in texels), taken once per pixel: the loops
-// sample with it (textureSampleLevel), which GPUs run faster than a fetch with explicit gradients
-// and which reads the same texels. 0 where the map is magnified or the derivatives are not
-// numbers.
-fn height_lod(s: Surface) -> f32 {
+// The mip level of the height map that the original UV's footprint selects, as the material
+// sampler would (isotropic: the longer derivative, in texels), fractional. 0 where the map is
+// magnified or the derivatives are not numbers.
+fn footprint_lod(s: Surface) -> f32 {
     let size = vec2<f32>(textureDimensions(height_map, 0));
     let dx = s.ddx * size;
     let dy = s.ddy * size;
     let rho2 = max(dot(dx, dx), dot(dy, dy));
     return select(0.0, 0.5 * log2(rho2), rho2 > 1.0 && rho2 < 3.0e38);
+}
+
+// The level the marches fetch their heights at, taken once per pixel: the footprint's, rounded
+// down to a whole level. The loops sample with it (textureSampleLevel), which GPUs run faster
+// than a fetch with explicit gradients, and a whole level is one bilinear fetch where a fraction
+// blends two (twice the filtering); the heights come from the finer level, the truth's side.
+// The soft shadow keeps the footprint's own level: it starts on the surface as surface_z filters
+// it, and must march the same heights.
+fn height_lod(s: Surface) -> f32 {
+    return floor(footprint_lod(s));
 }
 
 // The surface height z = s·h + b at `uv`, with the explicit gradients of the original UV.

@@ -493,41 +493,42 @@ fn the_probe_runs_the_compute_path_through_either_raster_pass() {
 /// against the f64 ray cast of the bilinear surface (texels), and its mean loop iterations, as
 /// measured on lavapipe. A method's band is ±[`BAND`] of each error (at least [`BAND_FLOOR`])
 /// and ±[`STEP_BAND`] of its steps: every method falls outside its neighbours' bands, so a
-/// method swapped for another, or relief mapping with half its halvings, fails.
+/// method swapped for another, or relief mapping with half its halvings, fails. At 25° the map is
+/// slightly minified: the marches fetch its finer whole level (`height_lod`), the ray cast's.
 const PINNED: [(ShadingMethod, [Fingerprint; 2]); 5] = [
     (
         ShadingMethod::Steep,
         [
             (45.0, 0.04119, 0.07944, 6.927),
-            (25.0, 0.07040, 0.1375, 9.040),
+            (25.0, 0.05937, 0.1191, 8.853),
         ],
     ),
     (
         ShadingMethod::Occlusion,
         [
             (45.0, 0.00002314, 0.0001108, 6.927),
-            (25.0, 0.0003919, 0.004854, 9.040),
+            (25.0, 0.0001104, 0.0004707, 8.853),
         ],
     ),
     (
         ShadingMethod::Relief,
         [
             (45.0, 0.0003258, 0.0006567, 12.93),
-            (25.0, 0.0008362, 0.001742, 15.04),
+            (25.0, 0.0004647, 0.0009224, 14.85),
         ],
     ),
     (
         ShadingMethod::Cone,
         [
             (45.0, 0.00002429, 0.0001127, 5.526),
-            (25.0, 0.0004103, 0.004818, 7.638),
+            (25.0, 0.0001112, 0.0005155, 7.442),
         ],
     ),
     (
         ShadingMethod::ConeRelief,
         [
             (45.0, 0.0003266, 0.0006438, 11.53),
-            (25.0, 0.0008045, 0.001701, 13.64),
+            (25.0, 0.0004503, 0.0009100, 13.44),
         ],
     ),
 ];
