@@ -155,7 +155,8 @@ impl ComputePath {
             return Raster::Hardware;
         }
         let triangles = crate::compute::raster::frame_triangles(draws, meshes);
-        let fits = triangles.saturating_mul(64) <= self.max_storage_binding;
+        let records = triangles.saturating_mul(crate::compute::raster::RECORD_BYTES);
+        let fits = records <= self.max_storage_binding;
         let small = triangles <= crate::names::COMPUTE_RASTER_MAX_TRIANGLES;
         match (self.raster_choice, fits) {
             (RasterChoice::Compute, true) => Raster::Compute,

@@ -33,7 +33,7 @@ struct RasterBatchUniform {
 /// The dynamic-offset alignment every device takes (WebGPU's default limit).
 const BATCH_STRIDE: u64 = 256;
 /// Four `vec4<f32>` a triangle record.
-const RECORD_BYTES: u64 = 64;
+pub(crate) const RECORD_BYTES: u64 = 64;
 /// Invocations a setup workgroup (`@workgroup_size(64)`).
 const SETUP_GROUP: u64 = 64;
 
@@ -284,4 +284,39 @@ pub(crate) fn node<'a, 'o>(
         VISIBILITY_PASS.to_owned(),
         Box::new(ComputeRasterPass { frame }),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SHADER: &str = include_str!("../../../../shaders/raster_compute.wgsl");
+
+    /// The sizes both sides assume: the tile the dispatch is sized by, the setup's workgroup,
+    /// the record (four vec4 a triangle) and the batch block's two vec4.
+    #[test]
+    fn the_shader_and_the_recorder_agree_on_tile_workgroup_record_and_block() {
+        assert!(SHADER.contains(&format!("const RASTER_TILE: u32 = {RASTER_TILE}u;")));
+        assert!(SHADER.contains(&format!(
+            "@workgroup_size({RASTER_TILE}, {RASTER_TILE})\nfn cs_raster("
+        )));
+        assert!(SHADER.contains(&format!(
+            "@workgroup_size({SETUP_GROUP})\nfn cs_raster_setup("
+        )));
+        assert!(SHADER.contains("raster_triangles[4u * at + 3u]"));
+        assert_eq!(RECORD_BYTES, 4 * 16);
+        assert!(SHADER.contains("struct RasterBatch {\n    span: vec4<u32>,"));
+        assert_eq!(std::mem::size_of::<RasterBatchUniform>(), 32);
+    }
+
+    #[test]
+    fn choices_parse_from_their_ids_and_refuse_others() {
+        for choice in RasterChoice::ALL {
+            assert_eq!(choice.id().parse::<RasterChoice>(), Ok(choice));
+        }
+        let error = "software"
+            .parse::<RasterChoice>()
+            .expect_err("no such raster");
+        assert!(error.to_string().contains("`software`"), "{error}");
+    }
 }
