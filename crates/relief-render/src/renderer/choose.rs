@@ -113,6 +113,10 @@ pub(crate) fn choose_path(gpu: &GpuContext, size: (u32, u32)) -> Result<PathChoi
     let unmeasured = renderer
         .visibility_unavailable()
         .map(|why| format!("; the visibility buffer cannot run here: {why}"));
+    // Which raster wrote the probe's visibility buffer (the compute raster for its one face,
+    // where `--raster` allows): the reason says so, since a scene past the compute raster's bound
+    // pays the raster pipeline's pass instead.
+    let probe_raster = std::cell::Cell::new(None);
     let mut median = |path, attributes, method| -> Result<Option<f64>, RenderError> {
         renderer.set_shading_path(path);
         renderer.set_compute_attributes(attributes);
@@ -131,6 +135,9 @@ pub(crate) fn choose_path(gpu: &GpuContext, size: (u32, u32)) -> Result<PathChoi
             if frame > 0 && !report.timings.is_empty() {
                 times.push(report.timings.iter().map(|t| t.milliseconds).sum::<f64>());
             }
+            if attributes == Attributes::Visibility && report.raster.is_some() {
+                probe_raster.set(report.raster);
+            }
         }
         times.sort_by(f64::total_cmp);
         Ok(times.get(times.len() / 2).copied())
@@ -148,7 +155,14 @@ pub(crate) fn choose_path(gpu: &GpuContext, size: (u32, u32)) -> Result<PathChoi
         }
     }
     let mut choice = decide(forward, &computes, &unmeasured.unwrap_or_default());
-    choice.reason = format!("{} (measured at {width}×{height})", choice.reason);
+    let raster = match probe_raster.get() {
+        Some(crate::core::formats::Raster::Compute) => {
+            "; the probe's visibility buffer was written by the compute raster (frames past \
+             its bound or with forward draws use the raster pipeline)"
+        }
+        _ => "",
+    };
+    choice.reason = format!("{} (measured at {width}×{height}){raster}", choice.reason);
     if let Some(attributes) = choice.attributes {
         // The compute path won the marching probe: does a method that does not march gain too?
         let cheap = ShadingMethod::ParallaxOffset;
