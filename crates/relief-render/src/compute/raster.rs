@@ -123,7 +123,11 @@ impl RasterBuffers {
         size: (u32, u32),
     ) -> Vec<RasterDispatch> {
         let batches: Vec<_> = frame_batches(draws, meshes).collect();
-        let triangles = frame_triangles(draws, meshes).max(1);
+        let triangles = batches
+            .iter()
+            .map(|&(_, _, triangles, instances)| u64::from(triangles) * u64::from(instances))
+            .sum::<u64>()
+            .max(1);
         let max = device.limits().max_storage_buffer_binding_size / RECORD_BYTES;
         let records = triangles.min(max);
         if self.triangles.size() < records * RECORD_BYTES {

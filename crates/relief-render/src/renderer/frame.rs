@@ -183,9 +183,17 @@ impl Renderer {
         };
         report.raster = compute.then_some(raster);
         if compute {
-            for draw in draws.iter().filter(|draw| draw.computed) {
+            // Once per vertex layout and culled face, not per draw: a field of thousands of
+            // draws uses one or two.
+            let mut needed: Vec<_> = draws
+                .iter()
+                .filter(|draw| draw.computed)
+                .map(|draw| (draw.key.layout, draw.cull()))
+                .collect();
+            needed.sort_by_key(|&(layout, cull)| (layout as u8, cull.map(|face| face as u8)));
+            needed.dedup();
+            for layout in needed {
                 let (layouts, pipelines) = (&self.core.layouts, &mut self.core.pipelines);
-                let layout = (draw.key.layout, draw.cull());
                 pipelines.prepare_raster(&gpu.device, layouts, raster, layout);
             }
         }
